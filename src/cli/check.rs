@@ -1,0 +1,33 @@
+//! `tprf check SCENE`: validate a scene and say what a render will compute and leave out.
+
+use super::summary::describe_scene;
+use anyhow::Result;
+use clap::Args;
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct CheckArgs {
+    /// Scene file (JSON).
+    scene: PathBuf,
+    /// Bounce layers to plan for (default: the scene's, else 8).
+    #[arg(long)]
+    max_bounces: Option<usize>,
+    /// Print the plan as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: CheckArgs) -> Result<()> {
+    let scene = tprf::scene::load(&args.scene)?;
+    let max_bounces = args.max_bounces.unwrap_or(scene.defaults.max_bounces);
+    tprf::scene::check_memory(&scene, &args.scene, max_bounces, tprf::scene::DEFAULT_MEMORY_LIMIT_BYTES)?;
+    let plan = describe_scene(&scene, &args.scene, max_bounces, scene.defaults.samples);
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&plan.json)?)?;
+    } else {
+        write!(out, "{}", plan.text)?;
+    }
+    Ok(())
+}

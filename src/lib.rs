@@ -1,0 +1,12 @@
+//! tprf: transient rendering after Smith and Skorupski, from scene file to time-resolved response.
+//!
+//! Data flows one way: [`scene`] (typed, validated input) feeds [`render`] (the light-transport
+//! solvers, pure computation), which produces a [`tprf::Tprf`]; [`output`] writes it to files.
+//! The physics core (`geometry`, `render`, `tprf`) does no I/O.
+
+pub mod geometry;
+pub mod output;
+pub mod render;
+pub mod scene;
+pub mod tprf;
+pub mod units;

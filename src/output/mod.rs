@@ -1,0 +1,17 @@
+//! Writing a [`Tprf`](crate::tprf::Tprf) to files: CSV for spreadsheets, JSON with full metadata,
+//! and `.npy` images for numpy.
+
+mod csv;
+mod json;
+mod npy;
+
+pub use self::csv::write_csv;
+pub use self::json::{Provenance, to_json};
+pub use self::npy::write_npy;
+
+/// Column names shared by the CSV and JSON writers: `bounce_0..bounce_K`, then `beyond_K`.
+pub fn layer_names(max_bounce: usize) -> Vec<String> {
+    let mut names: Vec<String> = (0..=max_bounce).map(|k| format!("bounce_{k}")).collect();
+    names.push(format!("beyond_{max_bounce}"));
+    names
+}

@@ -1,0 +1,83 @@
+//! Light transport: the solvers that turn a [`Scene`] into a [`Tprf`], and closed forms to check them.
+//!
+//! Pure computation: no files, no terminal. Progress is reported through a callback.
+
+pub mod analytic;
+mod emission;
+mod eye;
+mod path;
+pub mod rng;
+pub mod sampling;
+
+use crate::scene::Scene;
+use crate::tprf::Tprf;
+
+/// Which solver computes the TPRF.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Time-resolved Monte Carlo path tracing with next-event estimation.
+    Path,
+}
+
+impl Method {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Path => "path",
+        }
+    }
+}
+
+/// Hard cap on bounces of one path. Paths normally end earlier, by Russian roulette or by running
+/// past the window; the cap only guards against scenes where neither happens (mirrors facing
+/// each other at distance zero), and every path it stops is counted in the result.
+pub const DEFAULT_MAX_DEPTH: usize = 100_000;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderSettings {
+    /// Samples (eye paths) per pixel.
+    pub samples: u64,
+    pub seed: u64,
+    /// Bounce layers reported separately; light scattered more often goes to the "beyond" layer.
+    pub max_bounces: usize,
+    pub max_depth: usize,
+}
+
+/// Work counters of one render, for throughput figures.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RenderStats {
+    pub paths: u64,
+    /// Closest-hit ray casts.
+    pub rays: u64,
+    /// Visibility tests towards lights.
+    pub shadow_rays: u64,
+}
+
+impl RenderStats {
+    pub fn add(&mut self, other: &RenderStats) {
+        self.paths += other.paths;
+        self.rays += other.rays;
+        self.shadow_rays += other.shadow_rays;
+    }
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum RenderError {
+    #[error("samples per pixel must be at least 1")]
+    NoSamples,
+}
+
+/// Render `scene` with `method`. `progress` is called with the number of samples finished since
+/// the last call (from one thread at a time).
+pub fn render(
+    scene: &Scene,
+    method: Method,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<(Tprf, RenderStats), RenderError> {
+    if settings.samples == 0 {
+        return Err(RenderError::NoSamples);
+    }
+    match method {
+        Method::Path => Ok(path::render(scene, settings, progress)),
+    }
+}

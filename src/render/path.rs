@@ -1,0 +1,336 @@
+//! The time-resolved Monte Carlo path tracer: paths from the eye, next-event estimation to every
+//! light, each contribution binned at its exact arrival time and filed under its bounce count.
+
+use super::eye::sample_eye;
+use super::rng::SampleRng;
+use super::sampling::cosine_hemisphere;
+use super::{RenderSettings, RenderStats};
+use crate::geometry::surface_offset;
+use crate::geometry::{Frame, Ray, Vec3};
+use crate::scene::{Light, Material, Scene};
+use crate::tprf::Tprf;
+use crate::units::path_m_from_s;
+use rayon::prelude::*;
+use std::f64::consts::FRAC_1_PI;
+
+/// Samples of one pixel handled as one work item. Fixed, so results do not depend on threads.
+const SAMPLES_PER_ITEM: u64 = 4096;
+/// Bounces before Russian roulette may end a path; early bounces carry most energy.
+const ROULETTE_AFTER: usize = 3;
+/// Memory the in-flight work items may use for their accumulators.
+const BATCH_MEMORY_BYTES: usize = 256 << 20;
+
+/// One pixel's sample range.
+#[derive(Debug, Clone, Copy)]
+struct Item {
+    pixel: usize,
+    first_sample: u64,
+    samples: u64,
+}
+
+/// Sums over one item's samples: per (layer, bin) the value and its square, per bin the same for
+/// the total, and the counters.
+struct ItemSums {
+    sum: Vec<f64>,
+    sum_sq: Vec<f64>,
+    total: Vec<f64>,
+    total_sq: Vec<f64>,
+    stats: RenderStats,
+    cut_past_window: u64,
+    at_depth_cap: u64,
+    depth_cap_throughput: f64,
+}
+
+/// One contribution of a sample before it is merged: bin, layer, value.
+type Contribution = (u32, u32, f64);
+
+pub fn render(scene: &Scene, settings: &RenderSettings, progress: &(dyn Fn(u64) + Sync)) -> (Tprf, RenderStats) {
+    let eye = &scene.eye;
+    let axis = eye.axis;
+    let layers = settings.max_bounces + 2;
+    let pixels = eye.layout.count();
+    let mut tprf = Tprf::zeros(axis, eye.layout, eye.response.quantity(), settings.max_bounces);
+    tprf.samples_per_pixel = settings.samples;
+
+    let items: Vec<Item> = (0..pixels)
+        .flat_map(|pixel| {
+            (0..settings.samples.div_ceil(SAMPLES_PER_ITEM)).map(move |k| {
+                let first_sample = k * SAMPLES_PER_ITEM;
+                Item { pixel, first_sample, samples: SAMPLES_PER_ITEM.min(settings.samples - first_sample) }
+            })
+        })
+        .collect();
+    let item_bytes = (2 * layers + 2) * axis.count * 8;
+    let batch = (BATCH_MEMORY_BYTES / item_bytes.max(1)).clamp(1, 1024).max(2 * rayon::current_num_threads());
+
+    let tracer = Tracer::new(scene, settings);
+    let mut stats = RenderStats::default();
+    let bins = axis.count;
+    for chunk in items.chunks(batch) {
+        let results: Vec<ItemSums> = chunk.par_iter().map(|item| tracer.run_item(item, layers)).collect();
+        // Reduce in item order: the sums are the same bits whatever ran where.
+        for (item, r) in chunk.iter().zip(results) {
+            let base = item.pixel * bins;
+            for layer in 0..layers {
+                let dst = &mut tprf.layers[layer][base..base + bins];
+                let dst_sq = &mut tprf.layer_variance[layer][base..base + bins];
+                for b in 0..bins {
+                    dst[b] += r.sum[layer * bins + b];
+                    dst_sq[b] += r.sum_sq[layer * bins + b];
+                }
+            }
+            for b in 0..bins {
+                tprf.total[base + b] += r.total[b];
+                tprf.total_variance[base + b] += r.total_sq[b];
+            }
+            stats.add(&r.stats);
+            tprf.left_out.paths_cut_past_window += r.cut_past_window;
+            tprf.left_out.paths_at_depth_cap += r.at_depth_cap;
+            tprf.left_out.depth_cap_throughput += r.depth_cap_throughput;
+            progress(item.samples);
+        }
+    }
+
+    // Sums of x and x^2 over n samples -> mean and the variance of the mean.
+    let n = settings.samples as f64;
+    let finish = |sum: &mut [f64], sum_sq: &mut [f64]| {
+        for (s, q) in sum.iter_mut().zip(sum_sq.iter_mut()) {
+            let mean = *s / n;
+            *q = if n > 1.0 { ((*q / n - mean * mean) * n / (n - 1.0)).max(0.0) / n } else { 0.0 };
+            *s = mean;
+        }
+    };
+    for layer in 0..layers {
+        let (values, var) = (&mut tprf.layers[layer], &mut tprf.layer_variance[layer]);
+        finish(values, var);
+    }
+    finish(&mut tprf.total, &mut tprf.total_variance);
+    tprf.left_out.depth_cap_throughput /= n;
+    tprf.left_out.energy_bound = (tprf.left_out.paths_at_depth_cap == 0).then_some(0.0);
+    tprf.left_out.note = if tprf.left_out.paths_at_depth_cap == 0 {
+        "nothing inside the window was left out: the estimate is unbiased, its error is statistical (see the variance); \
+         paths cut past the window end could not have arrived inside it"
+            .to_string()
+    } else {
+        format!(
+            "{} paths reached the depth cap of {} bounces and were stopped; what they would still have added is not estimated",
+            tprf.left_out.paths_at_depth_cap, settings.max_depth
+        )
+    };
+    (tprf, stats)
+}
+
+struct Tracer<'a> {
+    scene: &'a Scene,
+    settings: &'a RenderSettings,
+    /// A path longer than this cannot arrive before the window ends, whatever its light's delay.
+    budget_m: f64,
+}
+
+impl<'a> Tracer<'a> {
+    fn new(scene: &'a Scene, settings: &'a RenderSettings) -> Self {
+        let earliest_emission_s = scene.lights.iter().map(|l| l.emission().support_s().0).fold(f64::INFINITY, f64::min);
+        let earliest = if earliest_emission_s.is_finite() { path_m_from_s(earliest_emission_s) } else { 0.0 };
+        Tracer { scene, settings, budget_m: scene.eye.axis.end_m() - earliest }
+    }
+
+    fn run_item(&self, item: &Item, layers: usize) -> ItemSums {
+        let bins = self.scene.eye.axis.count;
+        let mut sums = ItemSums {
+            sum: vec![0.0; layers * bins],
+            sum_sq: vec![0.0; layers * bins],
+            total: vec![0.0; bins],
+            total_sq: vec![0.0; bins],
+            stats: RenderStats::default(),
+            cut_past_window: 0,
+            at_depth_cap: 0,
+            depth_cap_throughput: 0.0,
+        };
+        let mut buffer: Vec<Contribution> = Vec::with_capacity(64);
+        for s in item.first_sample..item.first_sample + item.samples {
+            buffer.clear();
+            let mut rng = SampleRng::new(self.settings.seed, item.pixel as u64, s);
+            self.trace(item.pixel, &mut rng, &mut buffer, &mut sums);
+            merge_sample(&mut buffer, &mut sums, bins);
+        }
+        sums
+    }
+
+    /// Follow one path from the eye, pushing every contribution it makes into `out`.
+    fn trace(&self, pixel: usize, rng: &mut SampleRng, out: &mut Vec<Contribution>, sums: &mut ItemSums) {
+        let scene = self.scene;
+        let eye = &scene.eye;
+        let max_layer = (self.settings.max_bounces + 1) as u32;
+        let start = sample_eye(eye, &eye.regions[pixel], rng);
+        let mut ray = Ray::new(eye.position, start.direction);
+        let mut throughput = start.weight;
+        let initial_throughput = start.weight;
+        let mut path_m = 0.0f64;
+        let mut bounces = 0usize;
+        // Solid-angle pdf of the last scattering direction, for MIS on emitter hits;
+        // `None` after the eye or a mirror, where light sampling could not have found the emitter.
+        let mut last_pdf: Option<f64> = None;
+        sums.stats.paths += 1;
+        loop {
+            sums.stats.rays += 1;
+            let Some(hit) = scene.closest_hit(&ray, f64::INFINITY) else { break };
+            path_m += hit.t;
+            if path_m > self.budget_m {
+                sums.cut_past_window += 1;
+                break;
+            }
+            let point = ray.at(hit.t);
+            let primitive = &scene.primitives[hit.primitive as usize];
+            let facing = if hit.normal.dot(ray.direction) < 0.0 { hit.normal } else { -hit.normal };
+
+            if let Some(light_index) = primitive.emitter {
+                let light = &scene.lights[light_index as usize];
+                if let Light::Area { radiance, area_m2, normal, emission, .. } = *light {
+                    let cos_light = -normal.dot(ray.direction);
+                    if cos_light > 0.0 {
+                        let mis = match last_pdf {
+                            None => 1.0,
+                            Some(pdf_bsdf) => {
+                                let pdf_light = hit.t * hit.t / (area_m2 * cos_light);
+                                power_heuristic(pdf_bsdf, pdf_light)
+                            }
+                        };
+                        let layer = (bounces as u32).min(max_layer);
+                        emission.spread(&eye.axis, path_m, throughput * radiance * mis, |bin, v| out.push((bin as u32, layer, v)));
+                    }
+                }
+            }
+
+            if bounces >= self.settings.max_depth {
+                sums.at_depth_cap += 1;
+                sums.depth_cap_throughput += throughput;
+                break;
+            }
+            match scene.materials[primitive.material as usize] {
+                Material::Absorber | Material::Virtual => break,
+                Material::Mirror { reflectance } => {
+                    throughput *= reflectance;
+                    let d = ray.direction;
+                    let reflected = d - 2.0 * d.dot(hit.normal) * hit.normal;
+                    ray = Ray::new(point + facing * surface_offset(point), reflected);
+                    last_pdf = None;
+                }
+                Material::Lambertian { albedo } => {
+                    let origin = point + facing * surface_offset(point);
+                    let layer = ((bounces + 1) as u32).min(max_layer);
+                    for light in &scene.lights {
+                        self.next_event(light, origin, facing, path_m, throughput * albedo * FRAC_1_PI, layer, rng, out, &mut sums.stats);
+                    }
+                    let local = cosine_hemisphere(rng.next_f64(), rng.next_f64());
+                    let direction = Frame::around(facing).to_world(local);
+                    throughput *= albedo;
+                    last_pdf = Some(local.z * FRAC_1_PI);
+                    ray = Ray::new(origin, direction);
+                }
+            }
+            bounces += 1;
+            if throughput <= 0.0 {
+                break;
+            }
+            if bounces >= ROULETTE_AFTER {
+                let keep = (throughput / initial_throughput).min(1.0);
+                if rng.next_f64() >= keep {
+                    break;
+                }
+                throughput /= keep;
+            }
+        }
+    }
+
+    /// Light arriving at `origin` straight from `light`, scattered towards the path: `scale` is the
+    /// path throughput times the BRDF.
+    #[allow(clippy::too_many_arguments)]
+    fn next_event(
+        &self,
+        light: &Light,
+        origin: Vec3,
+        normal: Vec3,
+        path_m: f64,
+        scale: f64,
+        layer: u32,
+        rng: &mut SampleRng,
+        out: &mut Vec<Contribution>,
+        stats: &mut RenderStats,
+    ) {
+        let axis = &self.scene.eye.axis;
+        let (target, intensity, emission, area_term) = match *light {
+            Light::Point { position, intensity_j_per_sr, emission } => (position, intensity_j_per_sr, emission, None),
+            Light::Laser { position, direction, cos_divergence, intensity_j_per_sr, emission } => {
+                let to_point = (origin - position).normalize();
+                if to_point.dot(direction) < cos_divergence {
+                    return;
+                }
+                (position, intensity_j_per_sr, emission, None)
+            }
+            Light::Area { corner, u, v, normal: light_normal, area_m2, radiance, emission, .. } => {
+                let y = corner + u * rng.next_f64() + v * rng.next_f64();
+                (y, radiance, emission, Some((light_normal, area_m2)))
+            }
+        };
+        let to = target - origin;
+        let dist2 = to.length_squared();
+        let dist = dist2.sqrt();
+        let w = to / dist;
+        let cos_here = normal.dot(w);
+        if !(cos_here > 0.0) || path_m + dist > self.budget_m {
+            return;
+        }
+        let mut value = scale * cos_here * intensity / dist2;
+        if let Some((light_normal, area_m2)) = area_term {
+            let cos_light = -light_normal.dot(w);
+            if !(cos_light > 0.0) {
+                return;
+            }
+            // Uniform area sampling: radiance x cos_light x area / r^2, weighted against the
+            // chance that BSDF sampling would have found the same point.
+            let pdf_light = dist2 / (area_m2 * cos_light);
+            value *= cos_light * area_m2 * power_heuristic(pdf_light, cos_here * FRAC_1_PI);
+        }
+        stats.shadow_rays += 1;
+        // Stop short of the target so the light's own surface does not shadow it.
+        if self.scene.occluded(&Ray::new(origin, w), dist * (1.0 - 1e-9)) {
+            return;
+        }
+        emission.spread(axis, path_m + dist, value, |bin, v| out.push((bin as u32, layer, v)));
+    }
+}
+
+/// Veach's power heuristic (beta = 2) for the strategy with pdf `a` against one with pdf `b`.
+#[inline]
+fn power_heuristic(a: f64, b: f64) -> f64 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 { a2 / (a2 + b2) } else { 0.0 }
+}
+
+/// Add one sample's contributions to the sums: values merged per (bin, layer) and per bin first,
+/// so the squares are of the sample's whole contribution to that bin (what the variance needs).
+fn merge_sample(buffer: &mut [Contribution], sums: &mut ItemSums, bins: usize) {
+    if buffer.is_empty() {
+        return;
+    }
+    buffer.sort_by_key(|&(bin, layer, _)| (bin, layer));
+    let mut i = 0;
+    while i < buffer.len() {
+        let bin = buffer[i].0;
+        let mut bin_total = 0.0;
+        while i < buffer.len() && buffer[i].0 == bin {
+            let layer = buffer[i].1;
+            let mut v = 0.0;
+            while i < buffer.len() && buffer[i].0 == bin && buffer[i].1 == layer {
+                v += buffer[i].2;
+                i += 1;
+            }
+            let k = layer as usize * bins + bin as usize;
+            sums.sum[k] += v;
+            sums.sum_sq[k] += v * v;
+            bin_total += v;
+        }
+        sums.total[bin as usize] += bin_total;
+        sums.total_sq[bin as usize] += bin_total * bin_total;
+    }
+}

@@ -1,0 +1,233 @@
+//! The scene file format as serde types: what a user writes, before names and units are resolved.
+//!
+//! Every struct refuses unknown fields, so a misspelt key is an error rather than a silent default.
+
+use super::values::{Count, OpenAngleDeg, Positive, UnitInterval};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+pub type Vec3File = [f64; 3];
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// One line saying what the scene is for.
+    #[serde(default)]
+    pub description: String,
+    pub materials: BTreeMap<String, MaterialFile>,
+    pub shapes: Vec<ShapeFile>,
+    #[serde(default)]
+    pub lights: Vec<LightFile>,
+    pub eye: EyeFile,
+    #[serde(default)]
+    pub render: RenderFile,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum MaterialFile {
+    Lambertian { albedo: UnitInterval },
+    Mirror { reflectance: UnitInterval },
+    Absorber {},
+    /// The seed's virtual interface: light passes unchanged (K = delta).
+    Virtual {},
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ShapeFile {
+    /// Parallelogram `corner + a edge_u + b edge_v`, a, b in [0, 1].
+    Quad {
+        corner: Vec3File,
+        edge_u: Vec3File,
+        edge_v: Vec3File,
+        material: String,
+        #[serde(default)]
+        transform: Vec<TransformStepFile>,
+    },
+    /// Mitsuba's rectangle: [-1, 1]^2 in the plane z = 0, normal +z, then `transform`.
+    Rectangle {
+        material: String,
+        #[serde(default)]
+        transform: Vec<TransformStepFile>,
+    },
+    /// Mitsuba's cube: [-1, 1]^3, then `transform`.
+    Cube {
+        material: String,
+        #[serde(default)]
+        transform: Vec<TransformStepFile>,
+    },
+    Triangle {
+        vertices: [Vec3File; 3],
+        material: String,
+        #[serde(default)]
+        transform: Vec<TransformStepFile>,
+    },
+    /// A triangle mesh from an OBJ or STL (ASCII or binary) file, relative to the scene file.
+    Mesh {
+        file: String,
+        material: String,
+        #[serde(default)]
+        transform: Vec<TransformStepFile>,
+    },
+    Sphere {
+        center: Vec3File,
+        radius: Positive,
+        material: String,
+        #[serde(default)]
+        transform: Vec<TransformStepFile>,
+    },
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum TransformStepFile {
+    Translate(Vec3File),
+    Rotate { axis: Vec3File, angle_deg: f64 },
+    Scale(ScaleFile),
+    LookAt { origin: Vec3File, target: Vec3File, up: Vec3File },
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(untagged)]
+pub enum ScaleFile {
+    Uniform(f64),
+    PerAxis(Vec3File),
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LightFile {
+    /// Isotropic point light: give the pulse energy or the radiant intensity, not both.
+    Point {
+        position: Vec3File,
+        energy_j: Option<Positive>,
+        intensity_j_per_sr: Option<Positive>,
+        #[serde(default)]
+        emission: EmissionFile,
+    },
+    /// A narrow beam: energy spread uniformly over a cone of half-angle `divergence_deg`.
+    Laser {
+        position: Vec3File,
+        direction: Vec3File,
+        divergence_deg: Positive,
+        energy_j: Positive,
+        #[serde(default)]
+        emission: EmissionFile,
+    },
+    /// A one-sided Lambertian emitter on a quad or rectangle (a diffused LED): give the radiance
+    /// (time-integrated, J m^-2 sr^-1) or the pulse energy, not both.
+    Area {
+        shape: ShapeFile,
+        radiance: Option<Positive>,
+        energy_j: Option<Positive>,
+        #[serde(default)]
+        emission: EmissionFile,
+    },
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum EmissionFile {
+    Impulse {
+        #[serde(default)]
+        delay_s: f64,
+    },
+    Rect {
+        #[serde(default)]
+        start_s: f64,
+        width_s: Positive,
+    },
+    Gaussian {
+        #[serde(default)]
+        center_s: f64,
+        fwhm_s: Positive,
+    },
+}
+
+impl Default for EmissionFile {
+    fn default() -> Self {
+        EmissionFile::Impulse { delay_s: 0.0 }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EyeFile {
+    pub position: Vec3File,
+    /// Give `look_at` (a point) or `direction`, not both.
+    pub look_at: Option<Vec3File>,
+    pub direction: Option<Vec3File>,
+    pub up: Vec3File,
+    pub field_of_view: FieldOfViewFile,
+    pub response: ResponseFile,
+    pub bins: BinsFile,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FieldOfViewFile {
+    /// Everything within `half_angle_deg` of the look direction (up to 180: the whole sphere).
+    Cone { half_angle_deg: f64 },
+    /// One rectangular field of view, full angles.
+    Frustum { width_deg: OpenAngleDeg, height_deg: OpenAngleDeg },
+    /// A rows x columns grid of equal zones over a frustum, row 0 at the top.
+    ZoneGrid { rows: Count, columns: Count, width_deg: OpenAngleDeg, height_deg: OpenAngleDeg },
+    /// Zones given one by one as angular rectangles (x to the right, y up, degrees from the look
+    /// direction), laid out `columns` per row.
+    Zones { columns: Count, zones: Vec<ZoneFile> },
+    /// A pinhole image, `fov_deg` across the axis `fov_axis` names.
+    Image {
+        width: Count,
+        height: Count,
+        fov_deg: OpenAngleDeg,
+        #[serde(default)]
+        fov_axis: FovAxisFile,
+    },
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ZoneFile {
+    pub x_deg: [f64; 2],
+    pub y_deg: [f64; 2],
+}
+
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FovAxisFile {
+    X,
+    Y,
+    #[default]
+    Smaller,
+    Larger,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ResponseFile {
+    Flat,
+    Isotropic,
+    Radiance,
+}
+
+/// Time bins: a start and a width each in seconds (`_s`) or optical path length (`_m`), and a count.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BinsFile {
+    pub start_s: Option<f64>,
+    pub start_m: Option<f64>,
+    pub width_s: Option<Positive>,
+    pub width_m: Option<Positive>,
+    pub count: Count,
+}
+
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderFile {
+    /// Samples per pixel when the command line does not say.
+    pub samples: Option<u64>,
+    /// Bounce layers reported separately when the command line does not say.
+    pub max_bounces: Option<usize>,
+    pub seed: Option<u64>,
+}

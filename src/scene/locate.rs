@@ -1,0 +1,205 @@
+//! JSON paths (`shapes[3].material`) and finding where such a path sits in the source text.
+//!
+//! serde reports a line and column only for errors it finds while parsing; checks that need the
+//! whole scene (an unknown material name, a mesh that fails to load) run later, so they find
+//! their position again here from the path.
+
+use std::fmt;
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Segment {
+    Key(String),
+    Index(usize),
+}
+
+/// A path from the document root, e.g. `eye.bins.width_m` or `shapes[2]`.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct JsonPath(pub Vec<Segment>);
+
+impl JsonPath {
+    pub fn root() -> Self {
+        JsonPath(Vec::new())
+    }
+
+    pub fn key(&self, key: &str) -> Self {
+        let mut p = self.clone();
+        p.0.push(Segment::Key(key.to_string()));
+        p
+    }
+
+    pub fn index(&self, index: usize) -> Self {
+        let mut p = self.clone();
+        p.0.push(Segment::Index(index));
+        p
+    }
+
+    pub fn from_serde(path: &serde_path_to_error::Path) -> Self {
+        use serde_path_to_error::Segment as S;
+        JsonPath(
+            path.iter()
+                .filter_map(|s| match s {
+                    S::Seq { index } => Some(Segment::Index(*index)),
+                    S::Map { key } => Some(Segment::Key(key.clone())),
+                    S::Enum { .. } | S::Unknown => None,
+                })
+                .collect(),
+        )
+    }
+}
+
+impl fmt::Display for JsonPath {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.0.is_empty() {
+            return write!(f, "(document root)");
+        }
+        for (i, s) in self.0.iter().enumerate() {
+            match s {
+                Segment::Key(k) if i == 0 => write!(f, "{k}")?,
+                Segment::Key(k) => write!(f, ".{k}")?,
+                Segment::Index(n) => write!(f, "[{n}]")?,
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Line and column (1-based) of the value at `path` in `text`, or of the deepest ancestor that
+/// exists. `text` must be valid JSON (it parsed already).
+pub fn locate(text: &str, path: &JsonPath) -> (usize, usize) {
+    let bytes = text.as_bytes();
+    let mut pos = skip_ws(bytes, 0);
+    for seg in &path.0 {
+        match find_child(bytes, pos, seg) {
+            Some(child) => pos = child,
+            None => break,
+        }
+    }
+    line_col(text, pos)
+}
+
+fn line_col(text: &str, pos: usize) -> (usize, usize) {
+    let before = &text[..pos.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+fn skip_ws(b: &[u8], mut i: usize) -> usize {
+    while i < b.len() && b[i].is_ascii_whitespace() {
+        i += 1;
+    }
+    i
+}
+
+/// Start of the child value `seg` of the container starting at `pos`.
+fn find_child(b: &[u8], pos: usize, seg: &Segment) -> Option<usize> {
+    match (b.get(pos)?, seg) {
+        (b'{', Segment::Key(key)) => {
+            let mut i = skip_ws(b, pos + 1);
+            while b.get(i) == Some(&b'"') {
+                let key_end = skip_string(b, i)?;
+                let this_key: String = serde_json::from_slice(&b[i..key_end]).ok()?;
+                i = skip_ws(b, key_end);
+                if b.get(i) != Some(&b':') {
+                    return None;
+                }
+                let value = skip_ws(b, i + 1);
+                if &this_key == key {
+                    return Some(value);
+                }
+                i = skip_ws(b, skip_value(b, value)?);
+                if b.get(i) == Some(&b',') {
+                    i = skip_ws(b, i + 1);
+                }
+            }
+            None
+        }
+        (b'[', Segment::Index(n)) => {
+            let mut i = skip_ws(b, pos + 1);
+            let mut k = 0;
+            while i < b.len() && b[i] != b']' {
+                if k == *n {
+                    return Some(i);
+                }
+                i = skip_ws(b, skip_value(b, i)?);
+                if b.get(i) == Some(&b',') {
+                    i = skip_ws(b, i + 1);
+                }
+                k += 1;
+            }
+            None
+        }
+        _ => None,
+    }
+}
+
+/// Index just past the string starting at `i` (which is a quote).
+fn skip_string(b: &[u8], mut i: usize) -> Option<usize> {
+    i += 1;
+    while i < b.len() {
+        match b[i] {
+            b'\\' => i += 2,
+            b'"' => return Some(i + 1),
+            _ => i += 1,
+        }
+    }
+    None
+}
+
+/// Index just past the value starting at `i`.
+fn skip_value(b: &[u8], i: usize) -> Option<usize> {
+    match *b.get(i)? {
+        b'"' => skip_string(b, i),
+        b'{' | b'[' => {
+            let mut depth = 0usize;
+            let mut j = i;
+            while j < b.len() {
+                match b[j] {
+                    b'"' => {
+                        j = skip_string(b, j)?;
+                        continue;
+                    }
+                    b'{' | b'[' => depth += 1,
+                    b'}' | b']' => {
+                        depth -= 1;
+                        if depth == 0 {
+                            return Some(j + 1);
+                        }
+                    }
+                    _ => {}
+                }
+                j += 1;
+            }
+            None
+        }
+        _ => {
+            let mut j = i;
+            while j < b.len() && !matches!(b[j], b',' | b'}' | b']') && !b[j].is_ascii_whitespace() {
+                j += 1;
+            }
+            Some(j)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DOC: &str = "{\n  \"a\": {\"b\": [1, {\"c\": \"x]\"}, 3]},\n  \"d\": 4\n}";
+
+    #[test]
+    fn paths_are_found_at_their_line_and_column() {
+        let p = JsonPath::root().key("a").key("b").index(1).key("c");
+        assert_eq!(p.to_string(), "a.b[1].c");
+        assert_eq!(locate(DOC, &p), (2, 27));
+        assert_eq!(locate(DOC, &JsonPath::root().key("d")), (3, 8));
+        assert_eq!(locate(DOC, &JsonPath::root().key("a").key("b").index(2)), (2, 33));
+    }
+
+    #[test]
+    fn a_missing_path_falls_back_to_its_deepest_ancestor() {
+        let p = JsonPath::root().key("a").key("missing");
+        assert_eq!(locate(DOC, &p), (2, 8));
+    }
+}

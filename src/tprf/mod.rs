@@ -1,0 +1,7 @@
+//! The result of a transient render: the time axis, per-bounce layers, variances and what was left out.
+
+mod axis;
+mod result;
+
+pub use axis::TimeAxis;
+pub use result::{LeftOut, PixelLayout, Quantity, Tprf};

@@ -1,0 +1,186 @@
+//! `Tprf`: per-pixel, per-bin, per-bounce energy with its variance and the account of what was left out.
+
+use super::TimeAxis;
+
+/// What one bin of the eye measures; fixes the unit of every value in a [`Tprf`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    /// Cosine-weighted irradiance on a surface facing the look direction, integrated over the bin.
+    RadiantExposure,
+    /// Irradiance on a small sphere (no cosine), integrated over the bin.
+    Fluence,
+    /// Radiance averaged over the pixel (film area for rectangles, solid angle for cones).
+    Radiance,
+}
+
+impl Quantity {
+    pub fn unit(&self) -> &'static str {
+        match self {
+            Quantity::RadiantExposure | Quantity::Fluence => "J m^-2",
+            Quantity::Radiance => "J m^-2 sr^-1",
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Quantity::RadiantExposure => "radiant exposure (flat, cosine-weighted)",
+            Quantity::Fluence => "fluence (isotropic)",
+            Quantity::Radiance => "radiance (mean over pixel)",
+        }
+    }
+}
+
+/// How the eye's pixels are arranged: `width * height` of them, row-major, row 0 at the top.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PixelLayout {
+    pub width: usize,
+    pub height: usize,
+    /// `"pixel"` for images and single fields of view, `"zone"` for zone sensors.
+    pub kind: &'static str,
+}
+
+impl PixelLayout {
+    pub fn count(&self) -> usize {
+        self.width * self.height
+    }
+}
+
+/// The account of what a render did not compute, so a user knows what the numbers omit.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LeftOut {
+    /// Paths stopped because their length already exceeded the window end. They could not have
+    /// contributed inside the window, so stopping them changes nothing in the result.
+    pub paths_cut_past_window: u64,
+    /// Paths stopped at the hard depth cap, with their summed throughput (importance still carried).
+    pub paths_at_depth_cap: u64,
+    pub depth_cap_throughput: f64,
+    /// Upper bound on the energy missing from the window per bin sum (same unit as the values),
+    /// when one can be stated; `None` when it cannot (see `note`).
+    pub energy_bound: Option<f64>,
+    /// One sentence on what the bound covers.
+    pub note: String,
+}
+
+/// A transient photometric response: for each pixel and time bin, the energy the eye received in
+/// that bin, split by the number of scattering events (bounce 0 = straight from an emitter).
+///
+/// Values are integrated over each bin (not densities), for the scene's lights as written: a light
+/// of 1 J gives values per joule emitted. `layers[k]` holds bounce k for k = 0..=max_bounce, and
+/// `layers[max_bounce + 1]` everything scattered more than `max_bounce` times.
+/// Each layer is `pixels * bins`, pixel-major.
+#[derive(Debug, Clone)]
+pub struct Tprf {
+    pub axis: TimeAxis,
+    pub pixels: PixelLayout,
+    pub quantity: Quantity,
+    pub max_bounce: usize,
+    pub layers: Vec<Vec<f64>>,
+    /// Variance of each layer's estimate (zero for a deterministic solver).
+    pub layer_variance: Vec<Vec<f64>>,
+    /// Sum over layers, and the variance of that sum (not the sum of layer variances: layers of
+    /// one path are correlated).
+    pub total: Vec<f64>,
+    pub total_variance: Vec<f64>,
+    pub samples_per_pixel: u64,
+    pub left_out: LeftOut,
+}
+
+impl Tprf {
+    /// An all-zero result with room for `max_bounce + 2` layers.
+    pub fn zeros(axis: TimeAxis, pixels: PixelLayout, quantity: Quantity, max_bounce: usize) -> Self {
+        let n = pixels.count() * axis.count;
+        let layer_count = max_bounce + 2;
+        Tprf {
+            axis,
+            pixels,
+            quantity,
+            max_bounce,
+            layers: vec![vec![0.0; n]; layer_count],
+            layer_variance: vec![vec![0.0; n]; layer_count],
+            total: vec![0.0; n],
+            total_variance: vec![0.0; n],
+            samples_per_pixel: 0,
+            left_out: LeftOut::default(),
+        }
+    }
+
+    /// Bytes a result of this shape occupies; the memory check in scene validation uses it.
+    pub fn bytes_needed(bins: usize, pixels: usize, max_bounce: usize) -> u128 {
+        let per_value = 2 * (max_bounce as u128 + 2) + 2;
+        bins as u128 * pixels as u128 * per_value * 8
+    }
+
+    pub fn layer_count(&self) -> usize {
+        self.layers.len()
+    }
+
+    /// Index of the "more than `max_bounce`" layer.
+    pub fn beyond_layer(&self) -> usize {
+        self.max_bounce + 1
+    }
+
+    /// The bins of one pixel in the total.
+    pub fn pixel_total(&self, pixel: usize) -> &[f64] {
+        let bins = self.axis.count;
+        &self.total[pixel * bins..(pixel + 1) * bins]
+    }
+
+    /// The bins of one pixel in one layer.
+    pub fn pixel_layer(&self, layer: usize, pixel: usize) -> &[f64] {
+        let bins = self.axis.count;
+        &self.layers[layer][pixel * bins..(pixel + 1) * bins]
+    }
+
+    /// Standard error of one total bin.
+    pub fn total_std_error(&self, index: usize) -> f64 {
+        self.total_variance[index].max(0.0).sqrt()
+    }
+
+    /// Sum of all bins of all pixels in one layer.
+    pub fn layer_sum(&self, layer: usize) -> f64 {
+        self.layers[layer].iter().sum()
+    }
+
+    /// Sum of all bins of all pixels.
+    pub fn total_sum(&self) -> f64 {
+        self.total.iter().sum()
+    }
+
+    /// Variance of `total_sum`, assuming pixels are independent (they are: separate samples) but
+    /// not bins (one path contributes to several), so this sums bin variances as a lower figure
+    /// only where bins are independent. Used for summaries, not for tests.
+    pub fn total_sum_variance_independent_bins(&self) -> f64 {
+        self.total_variance.iter().sum()
+    }
+
+    /// Time of the peak of one pixel's total, at the centre of the peak bin, seconds.
+    pub fn peak_time_s(&self, pixel: usize) -> Option<f64> {
+        let bins = self.pixel_total(pixel);
+        let (index, value) =
+            bins.iter().enumerate().fold((0, f64::NEG_INFINITY), |best, (i, &v)| if v > best.1 { (i, v) } else { best });
+        if value > 0.0 {
+            let (a, b) = self.axis.bin_edges_s(index);
+            Some(0.5 * (a + b))
+        } else {
+            None
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fresh_result_has_the_requested_shape() {
+        let axis = TimeAxis::from_path_m(0.0, 0.01, 10);
+        let layout = PixelLayout { width: 3, height: 2, kind: "pixel" };
+        let tprf = Tprf::zeros(axis, layout, Quantity::Radiance, 4);
+        assert_eq!(tprf.layer_count(), 6);
+        assert_eq!(tprf.beyond_layer(), 5);
+        assert_eq!(tprf.total.len(), 60);
+        assert_eq!(tprf.pixel_layer(5, 5).len(), 10);
+        assert_eq!(Tprf::bytes_needed(10, 6, 4), 60 * 14 * 8);
+        assert_eq!(tprf.peak_time_s(0), None);
+    }
+}
