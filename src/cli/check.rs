@@ -21,7 +21,12 @@ pub struct CheckArgs {
 pub fn run(args: CheckArgs) -> Result<()> {
     let scene = tprf::scene::load(&args.scene)?;
     let max_bounces = args.max_bounces.unwrap_or(scene.defaults.max_bounces);
-    tprf::scene::check_memory(&scene, &args.scene, max_bounces, tprf::scene::DEFAULT_MEMORY_LIMIT_BYTES)?;
+    tprf::scene::check_memory(
+        &scene,
+        &args.scene,
+        max_bounces,
+        tprf::scene::DEFAULT_MEMORY_LIMIT_BYTES,
+    )?;
     let plan = describe_scene(&scene, &args.scene, max_bounces, scene.defaults.samples);
     let mut out = std::io::stdout().lock();
     if args.json {

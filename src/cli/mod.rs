@@ -8,7 +8,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "tprf", version, about = "Transient rendering: how a pulse of light reaches a sensor over time")]
+#[command(
+    name = "tprf",
+    version,
+    about = "Transient rendering: how a pulse of light reaches a sensor over time"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -40,5 +44,8 @@ pub fn main() -> ExitCode {
 
 /// A reader that closed our stdout early (`tprf ... | head`) is not a failure.
 fn is_broken_pipe(err: &anyhow::Error) -> bool {
-    err.chain().any(|e| e.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe))
+    err.chain().any(|e| {
+        e.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }

@@ -52,11 +52,19 @@ enum Format {
 }
 
 fn format_of(path: &Path) -> Result<Format> {
-    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
         Some("csv") => Ok(Format::Csv),
         Some("json") => Ok(Format::Json),
         Some("npy") => Ok(Format::Npy),
-        _ => bail!("{}: unknown output format; use a name ending in .csv, .json or .npy", path.display()),
+        _ => bail!(
+            "{}: unknown output format; use a name ending in .csv, .json or .npy",
+            path.display()
+        ),
     }
 }
 
@@ -69,19 +77,31 @@ pub fn run(args: RenderArgs) -> Result<()> {
         max_bounces: args.max_bounces.unwrap_or(scene.defaults.max_bounces),
         max_depth: DEFAULT_MAX_DEPTH,
     };
-    tprf::scene::check_memory(&scene, &args.scene, settings.max_bounces, args.memory_limit_mib.saturating_mul(1 << 20))?;
+    tprf::scene::check_memory(
+        &scene,
+        &args.scene,
+        settings.max_bounces,
+        args.memory_limit_mib.saturating_mul(1 << 20),
+    )?;
     let method = match args.method {
         MethodArg::Path => Method::Path,
     };
     if !args.json {
-        eprint!("{}", describe_scene(&scene, &args.scene, settings.max_bounces, settings.samples).text);
+        eprint!(
+            "{}",
+            describe_scene(&scene, &args.scene, settings.max_bounces, settings.samples).text
+        );
     }
 
-    let total_samples = settings.samples.saturating_mul(scene.eye.layout.count() as u64);
+    let total_samples = settings
+        .samples
+        .saturating_mul(scene.eye.layout.count() as u64);
     let bar = ProgressBar::new(total_samples);
     bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} paths, eta {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} paths, eta {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0))
@@ -93,7 +113,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
     bar.finish_and_clear();
 
     if let (Some(path), Some(format)) = (&args.output, format) {
-        let file = std::fs::File::create(path).with_context(|| format!("{}: cannot create the output file", path.display()))?;
+        let file = std::fs::File::create(path)
+            .with_context(|| format!("{}: cannot create the output file", path.display()))?;
         let mut w = BufWriter::new(file);
         let provenance = Provenance {
             scene_file: args.scene.display().to_string(),
@@ -105,12 +126,15 @@ pub fn run(args: RenderArgs) -> Result<()> {
             stats,
         };
         match format {
-            Format::Csv => write_csv(&tprf, &mut w).with_context(|| format!("{}: writing CSV", path.display()))?,
+            Format::Csv => write_csv(&tprf, &mut w)
+                .with_context(|| format!("{}: writing CSV", path.display()))?,
             Format::Json => serde_json::to_writer(&mut w, &to_json(&tprf, &provenance))
                 .with_context(|| format!("{}: writing JSON", path.display()))?,
-            Format::Npy => write_npy(&tprf, &mut w).with_context(|| format!("{}: writing .npy", path.display()))?,
+            Format::Npy => write_npy(&tprf, &mut w)
+                .with_context(|| format!("{}: writing .npy", path.display()))?,
         }
-        w.flush().with_context(|| format!("{}: writing", path.display()))?;
+        w.flush()
+            .with_context(|| format!("{}: writing", path.display()))?;
     }
 
     let summary = describe_result(&tprf, wall, stats.paths);

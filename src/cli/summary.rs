@@ -18,13 +18,28 @@ pub fn describe_scene(scene: &Scene, file: &Path, max_bounces: usize, samples: u
     let axis = eye.axis;
     let pixels = eye.layout.count();
     let memory = Tprf::bytes_needed(axis.count, pixels, max_bounces) as u64;
-    let count = |f: fn(&Material) -> bool| scene.primitives.iter().filter(|p| f(&scene.materials[p.material as usize])).count();
+    let count = |f: fn(&Material) -> bool| {
+        scene
+            .primitives
+            .iter()
+            .filter(|p| f(&scene.materials[p.material as usize]))
+            .count()
+    };
     let virtual_count = count(|m| matches!(m, Material::Virtual));
     let mirrors = count(|m| matches!(m, Material::Mirror { .. }));
-    let delta_lights = scene.lights.iter().filter(|l| !matches!(l, Light::Area { .. })).count();
+    let delta_lights = scene
+        .lights
+        .iter()
+        .filter(|l| !matches!(l, Light::Area { .. }))
+        .count();
     let fov = match eye.regions.first() {
-        Some(Region::Cone { half_angle_rad }) if pixels == 1 => format!("cone of half-angle {:.4} deg", half_angle_rad.to_degrees()),
-        _ => format!("{} x {} {}s", eye.layout.width, eye.layout.height, eye.layout.kind),
+        Some(Region::Cone { half_angle_rad }) if pixels == 1 => {
+            format!("cone of half-angle {:.4} deg", half_angle_rad.to_degrees())
+        }
+        _ => format!(
+            "{} x {} {}s",
+            eye.layout.width, eye.layout.height, eye.layout.kind
+        ),
     };
     let mut notes = vec![format!(
         "paths longer than {:.6} m of optical path are stopped: they cannot arrive before the window ends",
@@ -44,12 +59,44 @@ pub fn describe_scene(scene: &Scene, file: &Path, max_bounces: usize, samples: u
         let _ = writeln!(text, "           {}", scene.description);
     }
     let _ = writeln!(text, "sha256     {}", scene.sha256);
-    let _ = writeln!(text, "geometry   {} primitives, {} materials, {} lights ({:.6e} J emitted in all)", scene.primitives.len(), scene.materials.len(), scene.lights.len(), scene.total_emitted_j());
-    let _ = writeln!(text, "eye        {fov}, response {}, values in {}", eye.response.quantity().name(), eye.response.quantity().unit());
-    let _ = writeln!(text, "bins       {} of {:.6e} s ({:.6} m of optical path)", axis.count, axis.width_s(), axis.width_m);
-    let _ = writeln!(text, "window     {:.6e} s to {:.6e} s ({:.6} m to {:.6} m)", axis.start_s(), axis.end_s(), axis.start_m, axis.end_m());
-    let _ = writeln!(text, "layers     bounce 0..{max_bounces} separately, then one layer for more than {max_bounces}");
-    let _ = writeln!(text, "samples    {samples} per pixel x {pixels} pixels = {} paths", samples as u128 * pixels as u128);
+    let _ = writeln!(
+        text,
+        "geometry   {} primitives, {} materials, {} lights ({:.6e} J emitted in all)",
+        scene.primitives.len(),
+        scene.materials.len(),
+        scene.lights.len(),
+        scene.total_emitted_j()
+    );
+    let _ = writeln!(
+        text,
+        "eye        {fov}, response {}, values in {}",
+        eye.response.quantity().name(),
+        eye.response.quantity().unit()
+    );
+    let _ = writeln!(
+        text,
+        "bins       {} of {:.6e} s ({:.6} m of optical path)",
+        axis.count,
+        axis.width_s(),
+        axis.width_m
+    );
+    let _ = writeln!(
+        text,
+        "window     {:.6e} s to {:.6e} s ({:.6} m to {:.6} m)",
+        axis.start_s(),
+        axis.end_s(),
+        axis.start_m,
+        axis.end_m()
+    );
+    let _ = writeln!(
+        text,
+        "layers     bounce 0..{max_bounces} separately, then one layer for more than {max_bounces}"
+    );
+    let _ = writeln!(
+        text,
+        "samples    {samples} per pixel x {pixels} pixels = {} paths",
+        samples as u128 * pixels as u128
+    );
     let _ = writeln!(text, "memory     {} for the result", format_bytes(memory));
     for n in &notes {
         let _ = writeln!(text, "note       {n}");
@@ -78,7 +125,12 @@ pub fn describe_scene(scene: &Scene, file: &Path, max_bounces: usize, samples: u
 pub fn describe_result(tprf: &Tprf, wall_seconds: f64, paths: u64) -> Described {
     let total = tprf.total_sum();
     let mut text = String::new();
-    let _ = writeln!(text, "total      {:.6e} {} summed over bins and pixels", total, tprf.quantity.unit());
+    let _ = writeln!(
+        text,
+        "total      {:.6e} {} summed over bins and pixels",
+        total,
+        tprf.quantity.unit()
+    );
     let names = tprf::output::layer_names(tprf.max_bounce);
     let mut shares = serde_json::Map::new();
     let mut line = String::from("bounces   ");
@@ -86,19 +138,37 @@ pub fn describe_result(tprf: &Tprf, wall_seconds: f64, paths: u64) -> Described 
         let s = tprf.layer_sum(k);
         shares.insert(name.clone(), json!(s));
         if s != 0.0 {
-            let _ = write!(line, " {}={:.3}%", name.trim_start_matches("bounce_"), 100.0 * s / total);
+            let _ = write!(
+                line,
+                " {}={:.3}%",
+                name.trim_start_matches("bounce_"),
+                100.0 * s / total
+            );
         }
     }
     let _ = writeln!(text, "{line}");
     if tprf.pixels.count() == 1 {
         if let Some(t) = tprf.peak_time_s(0) {
-            let _ = writeln!(text, "peak       {:.6e} s ({:.6} m of optical path)", t, tprf::units::path_m_from_s(t));
+            let _ = writeln!(
+                text,
+                "peak       {:.6e} s ({:.6} m of optical path)",
+                t,
+                tprf::units::path_m_from_s(t)
+            );
         }
     }
     let left = &tprf.left_out;
-    let _ = writeln!(text, "left out   {} paths cut past the window end; {} at the depth cap", left.paths_cut_past_window, left.paths_at_depth_cap);
+    let _ = writeln!(
+        text,
+        "left out   {} paths cut past the window end; {} at the depth cap",
+        left.paths_cut_past_window, left.paths_at_depth_cap
+    );
     let _ = writeln!(text, "           {}", left.note);
-    let _ = writeln!(text, "time       {wall_seconds:.3} s wall, {:.3e} paths/s", paths as f64 / wall_seconds.max(1e-9));
+    let _ = writeln!(
+        text,
+        "time       {wall_seconds:.3} s wall, {:.3e} paths/s",
+        paths as f64 / wall_seconds.max(1e-9)
+    );
     let json = json!({
         "total": total,
         "unit": tprf.quantity.unit(),

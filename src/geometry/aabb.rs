@@ -9,18 +9,27 @@ pub struct Aabb {
 }
 
 impl Aabb {
-    pub const EMPTY: Aabb = Aabb { min: Vec3::splat(f64::INFINITY), max: Vec3::splat(f64::NEG_INFINITY) };
+    pub const EMPTY: Aabb = Aabb {
+        min: Vec3::splat(f64::INFINITY),
+        max: Vec3::splat(f64::NEG_INFINITY),
+    };
 
     pub fn from_points(points: &[Vec3]) -> Self {
         points.iter().fold(Aabb::EMPTY, |b, &p| b.grow(p))
     }
 
     pub fn grow(self, p: Vec3) -> Self {
-        Aabb { min: self.min.min(p), max: self.max.max(p) }
+        Aabb {
+            min: self.min.min(p),
+            max: self.max.max(p),
+        }
     }
 
     pub fn union(self, other: Aabb) -> Self {
-        Aabb { min: self.min.min(other.min), max: self.max.max(other.max) }
+        Aabb {
+            min: self.min.min(other.min),
+            max: self.max.max(other.max),
+        }
     }
 
     pub fn centroid(&self) -> Vec3 {
@@ -43,7 +52,11 @@ impl Aabb {
         let near = t0.min(t1).max_element().max(0.0);
         let far = t0.max(t1).min_element().min(t_max);
         // Widen by a few ulps so that boxes of flat primitives (zero thickness) are not missed.
-        if near <= far * (1.0 + 4.0 * f64::EPSILON) { Some(near) } else { None }
+        if near <= far * (1.0 + 4.0 * f64::EPSILON) {
+            Some(near)
+        } else {
+            None
+        }
     }
 }
 
@@ -53,13 +66,22 @@ mod tests {
 
     #[test]
     fn slab_test_finds_entry_and_misses() {
-        let b = Aabb { min: Vec3::new(1.0, -1.0, -1.0), max: Vec3::new(2.0, 1.0, 1.0) };
+        let b = Aabb {
+            min: Vec3::new(1.0, -1.0, -1.0),
+            max: Vec3::new(2.0, 1.0, 1.0),
+        };
         let inv = Vec3::new(1.0, f64::INFINITY, f64::INFINITY);
         assert_eq!(b.entry(Vec3::ZERO, inv, 10.0), Some(1.0));
         assert_eq!(b.entry(Vec3::ZERO, inv, 0.5), None);
         assert_eq!(b.entry(Vec3::new(0.0, 2.0, 0.0), inv, 10.0), None);
-        let flat = Aabb { min: Vec3::new(1.0, -1.0, 0.0), max: Vec3::new(2.0, 1.0, 0.0) };
+        let flat = Aabb {
+            min: Vec3::new(1.0, -1.0, 0.0),
+            max: Vec3::new(2.0, 1.0, 0.0),
+        };
         let down = Vec3::new(0.0, 0.0, -1.0);
-        assert!(flat.entry(Vec3::new(1.5, 0.0, 1.0), down.recip(), 10.0).is_some());
+        assert!(
+            flat.entry(Vec3::new(1.5, 0.0, 1.0), down.recip(), 10.0)
+                .is_some()
+        );
     }
 }

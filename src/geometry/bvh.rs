@@ -29,7 +29,10 @@ pub struct Bvh {
 impl Bvh {
     /// Build over `primitives[i]` for every `i` in `members`.
     pub fn build(primitives: &[Primitive], members: Vec<u32>) -> Self {
-        let mut bvh = Bvh { nodes: Vec::new(), order: members };
+        let mut bvh = Bvh {
+            nodes: Vec::new(),
+            order: members,
+        };
         if bvh.order.is_empty() {
             return bvh;
         }
@@ -41,8 +44,14 @@ impl Bvh {
 
     fn build_node(&mut self, bounds: &[Aabb], start: usize, end: usize, depth: usize) -> usize {
         let index = self.nodes.len();
-        let node_bounds = self.order[start..end].iter().fold(Aabb::EMPTY, |b, &i| b.union(bounds[i as usize]));
-        self.nodes.push(Node { bounds: node_bounds, offset: start as u32, count: (end - start) as u32 });
+        let node_bounds = self.order[start..end]
+            .iter()
+            .fold(Aabb::EMPTY, |b, &i| b.union(bounds[i as usize]));
+        self.nodes.push(Node {
+            bounds: node_bounds,
+            offset: start as u32,
+            count: (end - start) as u32,
+        });
         if end - start <= LEAF_SIZE {
             return index;
         }
@@ -65,9 +74,17 @@ impl Bvh {
 
     /// Partition `order[start..end]` by the cheapest binned SAH split; `None` keeps a leaf.
     fn split(&mut self, bounds: &[Aabb], start: usize, end: usize) -> Option<usize> {
-        let centroids = self.order[start..end].iter().fold(Aabb::EMPTY, |b, &i| b.grow(bounds[i as usize].centroid()));
+        let centroids = self.order[start..end]
+            .iter()
+            .fold(Aabb::EMPTY, |b, &i| b.grow(bounds[i as usize].centroid()));
         let extent = centroids.max - centroids.min;
-        let axis = if extent.x >= extent.y && extent.x >= extent.z { 0 } else if extent.y >= extent.z { 1 } else { 2 };
+        let axis = if extent.x >= extent.y && extent.x >= extent.z {
+            0
+        } else if extent.y >= extent.z {
+            1
+        } else {
+            2
+        };
         let lo = centroids.min[axis];
         let span = extent[axis];
         if !(span > 0.0) {
@@ -117,36 +134,64 @@ impl Bvh {
     }
 
     /// Nearest hit with `t` in `(t_min, t_max)`.
-    pub fn closest(&self, primitives: &[Primitive], ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
+    pub fn closest(
+        &self,
+        primitives: &[Primitive],
+        ray: &Ray,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut limit = t_max;
-        self.traverse(ray, |first, count, _| {
-            for &p in &self.order[first..first + count] {
-                if let Some((t, normal)) = primitives[p as usize].shape.intersect(ray, t_min, limit) {
-                    limit = t;
-                    best = Some(Hit { t, normal, primitive: p });
+        self.traverse(
+            ray,
+            |first, count, _| {
+                for &p in &self.order[first..first + count] {
+                    if let Some((t, normal)) =
+                        primitives[p as usize].shape.intersect(ray, t_min, limit)
+                    {
+                        limit = t;
+                        best = Some(Hit {
+                            t,
+                            normal,
+                            primitive: p,
+                        });
+                    }
                 }
-            }
-            (limit, false)
-        }, t_max);
+                (limit, false)
+            },
+            t_max,
+        );
         best
     }
 
     /// True if anything lies strictly between `t_min` and `t_max` along the ray.
     pub fn occluded(&self, primitives: &[Primitive], ray: &Ray, t_min: f64, t_max: f64) -> bool {
         let mut hit = false;
-        self.traverse(ray, |first, count, limit| {
-            hit = self.order[first..first + count]
-                .iter()
-                .any(|&p| primitives[p as usize].shape.intersect(ray, t_min, limit).is_some());
-            (limit, hit)
-        }, t_max);
+        self.traverse(
+            ray,
+            |first, count, limit| {
+                hit = self.order[first..first + count].iter().any(|&p| {
+                    primitives[p as usize]
+                        .shape
+                        .intersect(ray, t_min, limit)
+                        .is_some()
+                });
+                (limit, hit)
+            },
+            t_max,
+        );
         hit
     }
 
     /// Visit leaves front to back. `visit(first, count, limit)` returns the new distance limit and
     /// whether to stop.
-    fn traverse(&self, ray: &Ray, mut visit: impl FnMut(usize, usize, f64) -> (f64, bool), t_max: f64) {
+    fn traverse(
+        &self,
+        ray: &Ray,
+        mut visit: impl FnMut(usize, usize, f64) -> (f64, bool),
+        t_max: f64,
+    ) {
         if self.nodes.is_empty() {
             return;
         }
@@ -171,11 +216,19 @@ impl Bvh {
             let first = stack[top] + 1;
             let second = node.offset;
             // Push the farther child first so the nearer one is visited first.
-            let d1 = self.nodes[first as usize].bounds.entry(ray.origin, inv_dir, limit);
-            let d2 = self.nodes[second as usize].bounds.entry(ray.origin, inv_dir, limit);
+            let d1 = self.nodes[first as usize]
+                .bounds
+                .entry(ray.origin, inv_dir, limit);
+            let d2 = self.nodes[second as usize]
+                .bounds
+                .entry(ray.origin, inv_dir, limit);
             match (d1, d2) {
                 (Some(a), Some(b)) => {
-                    let (near, far) = if a <= b { (first, second) } else { (second, first) };
+                    let (near, far) = if a <= b {
+                        (first, second)
+                    } else {
+                        (second, first)
+                    };
                     stack[top] = far;
                     stack[top + 1] = near;
                     top += 2;
@@ -209,7 +262,9 @@ mod tests {
     fn bvh_agrees_with_brute_force() {
         let mut state = 12345u64;
         let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((state >> 11) as f64) / (1u64 << 53) as f64
         };
         let mut prims = Vec::new();
@@ -217,9 +272,20 @@ mod tests {
             let p0 = Vec3::new(next(), next(), next()) * 10.0;
             let e1 = Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5);
             let e2 = Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5);
-            prims.push(Primitive { shape: Shape::Triangle { p0, e1, e2 }, material: 0, emitter: None });
+            prims.push(Primitive {
+                shape: Shape::Triangle { p0, e1, e2 },
+                material: 0,
+                emitter: None,
+            });
         }
-        prims.push(Primitive { shape: Shape::Sphere { center: Vec3::splat(5.0), radius: 0.7 }, material: 0, emitter: None });
+        prims.push(Primitive {
+            shape: Shape::Sphere {
+                center: Vec3::splat(5.0),
+                radius: 0.7,
+            },
+            material: 0,
+            emitter: None,
+        });
         let bvh = Bvh::build(&prims, (0..prims.len() as u32).collect());
         let mut hits = 0;
         for _ in 0..2000 {
@@ -229,13 +295,25 @@ mod tests {
             let brute = prims
                 .iter()
                 .enumerate()
-                .filter_map(|(i, p)| p.shape.intersect(&ray, 0.0, f64::INFINITY).map(|(t, _)| (t, i as u32)))
+                .filter_map(|(i, p)| {
+                    p.shape
+                        .intersect(&ray, 0.0, f64::INFINITY)
+                        .map(|(t, _)| (t, i as u32))
+                })
                 .min_by(|a, b| a.0.total_cmp(&b.0));
-            let fast = bvh.closest(&prims, &ray, 0.0, f64::INFINITY).map(|h| (h.t, h.primitive));
+            let fast = bvh
+                .closest(&prims, &ray, 0.0, f64::INFINITY)
+                .map(|h| (h.t, h.primitive));
             assert_eq!(brute, fast);
-            assert_eq!(bvh.occluded(&prims, &ray, 0.0, f64::INFINITY), brute.is_some());
+            assert_eq!(
+                bvh.occluded(&prims, &ray, 0.0, f64::INFINITY),
+                brute.is_some()
+            );
             hits += brute.is_some() as usize;
         }
-        assert!(hits > 200, "the test rays should hit something often ({hits})");
+        assert!(
+            hits > 200,
+            "the test rays should hit something often ({hits})"
+        );
     }
 }

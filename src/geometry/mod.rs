@@ -47,11 +47,21 @@ mod tests {
 
     #[test]
     fn frames_are_orthonormal_for_any_axis() {
-        for w in [Vec3::Z, -Vec3::Z, Vec3::X, Vec3::new(0.3, -0.4, 0.866).normalize(), Vec3::new(0.0, 1e-12, -1.0).normalize()] {
+        for w in [
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::X,
+            Vec3::new(0.3, -0.4, 0.866).normalize(),
+            Vec3::new(0.0, 1e-12, -1.0).normalize(),
+        ] {
             let f = Frame::around(w);
             assert!((f.u.length() - 1.0).abs() < 1e-12);
             assert!((f.v.length() - 1.0).abs() < 1e-12);
-            assert!(f.u.dot(f.v).abs() < 1e-12 && f.u.dot(f.w).abs() < 1e-12 && f.v.dot(f.w).abs() < 1e-12);
+            assert!(
+                f.u.dot(f.v).abs() < 1e-12
+                    && f.u.dot(f.w).abs() < 1e-12
+                    && f.v.dot(f.w).abs() < 1e-12
+            );
             assert!((f.u.cross(f.v) - f.w).length() < 1e-12);
         }
     }

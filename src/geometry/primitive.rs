@@ -35,8 +35,13 @@ impl Shape {
     pub fn bounds(&self) -> Aabb {
         match *self {
             Shape::Triangle { p0, e1, e2 } => Aabb::from_points(&[p0, p0 + e1, p0 + e2]),
-            Shape::Parallelogram { corner, u, v } => Aabb::from_points(&[corner, corner + u, corner + v, corner + u + v]),
-            Shape::Sphere { center, radius } => Aabb { min: center - Vec3::splat(radius), max: center + Vec3::splat(radius) },
+            Shape::Parallelogram { corner, u, v } => {
+                Aabb::from_points(&[corner, corner + u, corner + v, corner + u + v])
+            }
+            Shape::Sphere { center, radius } => Aabb {
+                min: center - Vec3::splat(radius),
+                max: center + Vec3::splat(radius),
+            },
         }
     }
 
@@ -52,7 +57,9 @@ impl Shape {
     pub fn is_degenerate(&self) -> bool {
         match *self {
             Shape::Triangle { e1, e2, .. } | Shape::Parallelogram { u: e1, v: e2, .. } => {
-                !(e1.cross(e2).length() > 1e-12 * e1.length() * e2.length()) || e1.length() == 0.0 || e2.length() == 0.0
+                !(e1.cross(e2).length() > 1e-12 * e1.length() * e2.length())
+                    || e1.length() == 0.0
+                    || e2.length() == 0.0
             }
             Shape::Sphere { radius, .. } => !(radius > 0.0),
         }
@@ -64,7 +71,8 @@ impl Shape {
         match *self {
             Shape::Triangle { p0, e1, e2 } => {
                 let (t, a, b) = plane_param(ray, p0, e1, e2)?;
-                (a >= 0.0 && b >= 0.0 && a + b <= 1.0 && t > t_min && t < t_max).then(|| (t, e1.cross(e2).normalize()))
+                (a >= 0.0 && b >= 0.0 && a + b <= 1.0 && t > t_min && t < t_max)
+                    .then(|| (t, e1.cross(e2).normalize()))
             }
             Shape::Parallelogram { corner, u, v } => {
                 let (t, a, b) = plane_param(ray, corner, u, v)?;
@@ -130,13 +138,21 @@ mod tests {
 
     #[test]
     fn parallelogram_and_triangle_hits_respect_their_edges() {
-        let quad = Shape::Parallelogram { corner: Vec3::ZERO, u: Vec3::X, v: Vec3::Y };
+        let quad = Shape::Parallelogram {
+            corner: Vec3::ZERO,
+            u: Vec3::X,
+            v: Vec3::Y,
+        };
         let (t, n) = quad.intersect(&down_from(0.5, 0.5), 0.0, 10.0).unwrap();
         assert_eq!(t, 1.0);
         assert_eq!(n, Vec3::Z);
         assert!(quad.intersect(&down_from(1.5, 0.5), 0.0, 10.0).is_none());
         assert!(quad.intersect(&down_from(0.5, 0.5), 0.0, 0.9).is_none());
-        let tri = Shape::Triangle { p0: Vec3::ZERO, e1: Vec3::X, e2: Vec3::Y };
+        let tri = Shape::Triangle {
+            p0: Vec3::ZERO,
+            e1: Vec3::X,
+            e2: Vec3::Y,
+        };
         assert!(tri.intersect(&down_from(0.2, 0.2), 0.0, 10.0).is_some());
         assert!(tri.intersect(&down_from(0.6, 0.6), 0.0, 10.0).is_none());
         assert_eq!(tri.area(), 0.5);
@@ -145,7 +161,10 @@ mod tests {
     #[test]
     fn sphere_hits_from_outside_and_inside_at_kilometre_offsets() {
         let far = Vec3::new(1000.0, 0.0, 0.0);
-        let s = Shape::Sphere { center: far, radius: 1e-3 };
+        let s = Shape::Sphere {
+            center: far,
+            radius: 1e-3,
+        };
         let ray = Ray::new(Vec3::ZERO, Vec3::X);
         let (t, n) = s.intersect(&ray, 0.0, f64::INFINITY).unwrap();
         assert!((t - (1000.0 - 1e-3)).abs() < 1e-9, "t = {t}");
@@ -158,9 +177,36 @@ mod tests {
 
     #[test]
     fn degenerate_shapes_are_recognised() {
-        assert!(Shape::Parallelogram { corner: Vec3::ZERO, u: Vec3::X, v: 2.0 * Vec3::X }.is_degenerate());
-        assert!(Shape::Triangle { p0: Vec3::ZERO, e1: Vec3::ZERO, e2: Vec3::Y }.is_degenerate());
-        assert!(Shape::Sphere { center: Vec3::ZERO, radius: 0.0 }.is_degenerate());
-        assert!(!Shape::Parallelogram { corner: Vec3::ZERO, u: 1e-6 * Vec3::X, v: 1e-6 * Vec3::Y }.is_degenerate());
+        assert!(
+            Shape::Parallelogram {
+                corner: Vec3::ZERO,
+                u: Vec3::X,
+                v: 2.0 * Vec3::X
+            }
+            .is_degenerate()
+        );
+        assert!(
+            Shape::Triangle {
+                p0: Vec3::ZERO,
+                e1: Vec3::ZERO,
+                e2: Vec3::Y
+            }
+            .is_degenerate()
+        );
+        assert!(
+            Shape::Sphere {
+                center: Vec3::ZERO,
+                radius: 0.0
+            }
+            .is_degenerate()
+        );
+        assert!(
+            !Shape::Parallelogram {
+                corner: Vec3::ZERO,
+                u: 1e-6 * Vec3::X,
+                v: 1e-6 * Vec3::Y
+            }
+            .is_degenerate()
+        );
     }
 }

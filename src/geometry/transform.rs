@@ -9,10 +9,17 @@ use glam::{DAffine3, DMat3, DQuat};
 pub enum TransformStep {
     Translate(Vec3),
     /// Right-handed rotation about `axis` (need not be unit) by `angle_deg`.
-    Rotate { axis: Vec3, angle_deg: f64 },
+    Rotate {
+        axis: Vec3,
+        angle_deg: f64,
+    },
     Scale(Vec3),
     /// Place local +z along `target - origin`, local +y towards `up`, local origin at `origin`.
-    LookAt { origin: Vec3, target: Vec3, up: Vec3 },
+    LookAt {
+        origin: Vec3,
+        target: Vec3,
+        up: Vec3,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,7 +41,9 @@ pub enum TransformError {
 }
 
 impl Transform {
-    pub const IDENTITY: Transform = Transform { affine: DAffine3::IDENTITY };
+    pub const IDENTITY: Transform = Transform {
+        affine: DAffine3::IDENTITY,
+    };
 
     pub fn from_steps(steps: &[TransformStep]) -> Result<Self, TransformError> {
         let mut affine = DAffine3::IDENTITY;
@@ -92,7 +101,11 @@ impl Transform {
         let orthogonal = m.x_axis.dot(m.y_axis).abs() <= tol * s
             && m.y_axis.dot(m.z_axis).abs() <= tol * s
             && m.z_axis.dot(m.x_axis).abs() <= tol * s;
-        if (a - s).abs() <= tol && (b - s).abs() <= tol && (c - s).abs() <= tol && orthogonal { Some(s) } else { None }
+        if (a - s).abs() <= tol && (b - s).abs() <= tol && (c - s).abs() <= tol && orthogonal {
+            Some(s)
+        } else {
+            None
+        }
     }
 }
 
@@ -108,7 +121,10 @@ mod tests {
     fn steps_apply_in_list_order() {
         let t = Transform::from_steps(&[
             TransformStep::Scale(Vec3::new(2.0, 1.0, 1.0)),
-            TransformStep::Rotate { axis: Vec3::Z, angle_deg: 90.0 },
+            TransformStep::Rotate {
+                axis: Vec3::Z,
+                angle_deg: 90.0,
+            },
             TransformStep::Translate(Vec3::new(0.0, 0.0, 5.0)),
         ])
         .unwrap();
@@ -134,9 +150,25 @@ mod tests {
 
     #[test]
     fn degenerate_steps_are_errors() {
-        assert_eq!(Transform::from_steps(&[TransformStep::Rotate { axis: Vec3::ZERO, angle_deg: 1.0 }]), Err(TransformError::ZeroAxis));
-        assert_eq!(Transform::from_steps(&[TransformStep::Scale(Vec3::new(1.0, 0.0, 1.0))]), Err(TransformError::ZeroScale));
-        let parallel = TransformStep::LookAt { origin: Vec3::ZERO, target: Vec3::Z, up: Vec3::Z };
-        assert_eq!(Transform::from_steps(&[parallel]), Err(TransformError::LookAtUpParallel));
+        assert_eq!(
+            Transform::from_steps(&[TransformStep::Rotate {
+                axis: Vec3::ZERO,
+                angle_deg: 1.0
+            }]),
+            Err(TransformError::ZeroAxis)
+        );
+        assert_eq!(
+            Transform::from_steps(&[TransformStep::Scale(Vec3::new(1.0, 0.0, 1.0))]),
+            Err(TransformError::ZeroScale)
+        );
+        let parallel = TransformStep::LookAt {
+            origin: Vec3::ZERO,
+            target: Vec3::Z,
+            up: Vec3::Z,
+        };
+        assert_eq!(
+            Transform::from_steps(&[parallel]),
+            Err(TransformError::LookAtUpParallel)
+        );
     }
 }

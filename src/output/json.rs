@@ -20,14 +20,32 @@ pub struct Provenance {
 /// The whole result as one JSON document. `values_per_pixel` arrays are indexed [pixel][bin].
 pub fn to_json(tprf: &Tprf, prov: &Provenance) -> Value {
     let bins = tprf.axis.count;
-    let per_pixel = |values: &[f64]| -> Value { values.chunks(bins).map(|c| c.to_vec()).collect::<Vec<_>>().into() };
-    let std_error: Vec<f64> = tprf.total_variance.iter().map(|v| v.max(0.0).sqrt()).collect();
-    let layers: serde_json::Map<String, Value> =
-        layer_names(tprf.max_bounce).into_iter().zip(&tprf.layers).map(|(name, l)| (name, per_pixel(l))).collect();
+    let per_pixel = |values: &[f64]| -> Value {
+        values
+            .chunks(bins)
+            .map(|c| c.to_vec())
+            .collect::<Vec<_>>()
+            .into()
+    };
+    let std_error: Vec<f64> = tprf
+        .total_variance
+        .iter()
+        .map(|v| v.max(0.0).sqrt())
+        .collect();
+    let layers: serde_json::Map<String, Value> = layer_names(tprf.max_bounce)
+        .into_iter()
+        .zip(&tprf.layers)
+        .map(|(name, l)| (name, per_pixel(l)))
+        .collect();
     let layer_std_error: serde_json::Map<String, Value> = layer_names(tprf.max_bounce)
         .into_iter()
         .zip(&tprf.layer_variance)
-        .map(|(name, v)| (name, per_pixel(&v.iter().map(|x| x.max(0.0).sqrt()).collect::<Vec<_>>())))
+        .map(|(name, v)| {
+            (
+                name,
+                per_pixel(&v.iter().map(|x| x.max(0.0).sqrt()).collect::<Vec<_>>()),
+            )
+        })
         .collect();
     let left = &tprf.left_out;
     json!({

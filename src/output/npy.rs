@@ -14,8 +14,8 @@ pub fn write_npy<W: Write>(tprf: &Tprf, mut out: W) -> io::Result<()> {
     let unpadded = 10 + dict.len() + 1;
     let padding = (64 - unpadded % 64) % 64;
     let header_len = dict.len() + padding + 1;
-    let header_len_u16 =
-        u16::try_from(header_len).map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "npy header too long"))?;
+    let header_len_u16 = u16::try_from(header_len)
+        .map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "npy header too long"))?;
     out.write_all(b"\x93NUMPY\x01\x00")?;
     out.write_all(&header_len_u16.to_le_bytes())?;
     out.write_all(dict.as_bytes())?;
@@ -38,7 +38,16 @@ mod tests {
     #[test]
     fn header_is_aligned_and_data_follows() {
         let axis = TimeAxis::from_path_m(0.0, 1.0, 3);
-        let mut tprf = Tprf::zeros(axis, PixelLayout { width: 2, height: 1, kind: "pixel" }, Quantity::Radiance, 1);
+        let mut tprf = Tprf::zeros(
+            axis,
+            PixelLayout {
+                width: 2,
+                height: 1,
+                kind: "pixel",
+            },
+            Quantity::Radiance,
+            1,
+        );
         tprf.total[4] = 2.5;
         let mut bytes = Vec::new();
         write_npy(&tprf, &mut bytes).unwrap();

@@ -9,15 +9,31 @@ use crate::tprf::TimeAxis;
 ///
 /// E(l) = 64 rho I h^3 / l^6 on [2h, 2h / cos a], so a bin [la, lb] holds
 /// (64 / 5) rho I h^3 (la^-5 - lb^-5) after clipping to that range.
-pub fn plane_flat(axis: &TimeAxis, rho: f64, intensity_j_per_sr: f64, h: f64, half_angle_rad: f64) -> Vec<f64> {
+pub fn plane_flat(
+    axis: &TimeAxis,
+    rho: f64,
+    intensity_j_per_sr: f64,
+    h: f64,
+    half_angle_rad: f64,
+) -> Vec<f64> {
     let (lo, hi) = (2.0 * h, 2.0 * h / half_angle_rad.cos());
-    per_bin(axis, lo, hi, |la, lb| 64.0 / 5.0 * rho * intensity_j_per_sr * h.powi(3) * (la.powi(-5) - lb.powi(-5)))
+    per_bin(axis, lo, hi, |la, lb| {
+        64.0 / 5.0 * rho * intensity_j_per_sr * h.powi(3) * (la.powi(-5) - lb.powi(-5))
+    })
 }
 
 /// As [`plane_flat`] for an isotropic eye: E(l) = 32 rho I h^2 / l^5, per bin 8 rho I h^2 (la^-4 - lb^-4).
-pub fn plane_isotropic(axis: &TimeAxis, rho: f64, intensity_j_per_sr: f64, h: f64, half_angle_rad: f64) -> Vec<f64> {
+pub fn plane_isotropic(
+    axis: &TimeAxis,
+    rho: f64,
+    intensity_j_per_sr: f64,
+    h: f64,
+    half_angle_rad: f64,
+) -> Vec<f64> {
     let (lo, hi) = (2.0 * h, 2.0 * h / half_angle_rad.cos());
-    per_bin(axis, lo, hi, |la, lb| 8.0 * rho * intensity_j_per_sr * h * h * (la.powi(-4) - lb.powi(-4)))
+    per_bin(axis, lo, hi, |la, lb| {
+        8.0 * rho * intensity_j_per_sr * h * h * (la.powi(-4) - lb.powi(-4))
+    })
 }
 
 /// Fluence of bounce `k` (k >= 1) at the centre of a closed Lambertian sphere of radius `r` with
@@ -31,7 +47,9 @@ pub fn sphere_bounce_total(rho: f64, intensity_j_per_sr: f64, r: f64, k: u32) ->
 /// distributed as c / (2 r^2) on [0, 2r], so the CDF is (c / 2r)^2.
 pub fn sphere_second_bounce_shares(axis: &TimeAxis, r: f64) -> Vec<f64> {
     let cdf = |l: f64| ((l - 2.0 * r) / (2.0 * r)).clamp(0.0, 1.0).powi(2);
-    (0..axis.count).map(|i| cdf(axis.bin_start_m(i + 1)) - cdf(axis.bin_start_m(i))).collect()
+    (0..axis.count)
+        .map(|i| cdf(axis.bin_start_m(i + 1)) - cdf(axis.bin_start_m(i)))
+        .collect()
 }
 
 /// Integrate a density over each bin's overlap with [lo, hi], given its antiderivative form
@@ -56,10 +74,20 @@ mod tests {
     fn plane_bins_sum_to_the_steady_state_totals() {
         let axis = TimeAxis::from_path_m(0.0, 0.5, 200_000);
         let (rho, i, h) = (0.5, 1.0 / (4.0 * std::f64::consts::PI), 1.3);
-        let flat: f64 = plane_flat(&axis, rho, i, h, 89.999f64.to_radians()).iter().sum();
-        let iso: f64 = plane_isotropic(&axis, rho, i, h, 89.999f64.to_radians()).iter().sum();
-        assert!((flat / (2.0 * rho * i / (5.0 * h * h)) - 1.0).abs() < 1e-6, "{flat}");
-        assert!((iso / (rho * i / (2.0 * h * h)) - 1.0).abs() < 1e-3, "{iso}");
+        let flat: f64 = plane_flat(&axis, rho, i, h, 89.999f64.to_radians())
+            .iter()
+            .sum();
+        let iso: f64 = plane_isotropic(&axis, rho, i, h, 89.999f64.to_radians())
+            .iter()
+            .sum();
+        assert!(
+            (flat / (2.0 * rho * i / (5.0 * h * h)) - 1.0).abs() < 1e-6,
+            "{flat}"
+        );
+        assert!(
+            (iso / (rho * i / (2.0 * h * h)) - 1.0).abs() < 1e-3,
+            "{iso}"
+        );
     }
 
     #[test]

@@ -25,7 +25,13 @@ impl Emission {
     /// the share of the emission profile that lands in it. Weights of a profile inside the window
     /// sum to 1; mass outside the window is dropped (it is outside what was asked for).
     #[inline]
-    pub fn spread(&self, axis: &TimeAxis, path_m: f64, value: f64, mut add: impl FnMut(usize, f64)) {
+    pub fn spread(
+        &self,
+        axis: &TimeAxis,
+        path_m: f64,
+        value: f64,
+        mut add: impl FnMut(usize, f64),
+    ) {
         match *self {
             Emission::Impulse { delay_s } => {
                 if let Some(bin) = axis.bin_of_path_m(path_m + path_m_from_s(delay_s)) {
@@ -37,7 +43,9 @@ impl Emission {
                 let lo = path_m + path_m_from_s(lo_s);
                 let hi = path_m + path_m_from_s(hi_s);
                 let first = ((lo - axis.start_m) / axis.width_m).floor().max(0.0);
-                let last = ((hi - axis.start_m) / axis.width_m).floor().min(axis.count as f64 - 1.0);
+                let last = ((hi - axis.start_m) / axis.width_m)
+                    .floor()
+                    .min(axis.count as f64 - 1.0);
                 if !(first <= last) {
                     return;
                 }
@@ -66,7 +74,11 @@ impl Emission {
             Emission::Gaussian { center_s, fwhm_s } => {
                 let sigma = path_m_from_s(sigma_of_fwhm(fwhm_s));
                 let z = (delay_m - path_m_from_s(center_s)) / sigma;
-                if z.abs() > GAUSSIAN_CUT_SIGMA { (z > 0.0) as u8 as f64 } else { 0.5 * libm::erfc(-z / std::f64::consts::SQRT_2) }
+                if z.abs() > GAUSSIAN_CUT_SIGMA {
+                    (z > 0.0) as u8 as f64
+                } else {
+                    0.5 * libm::erfc(-z / std::f64::consts::SQRT_2)
+                }
             }
         }
     }
@@ -99,18 +111,40 @@ mod tests {
     fn a_rectangle_spreads_in_proportion_to_overlap() {
         let axis = TimeAxis::from_path_m(0.0, 1.0, 10);
         let width_s = crate::units::s_from_path_m(2.0);
-        let bins = spread_all(Emission::Rect { start_s: 0.0, width_s }, &axis, 3.5);
-        assert!((bins[3] - 0.25).abs() < 1e-12 && (bins[4] - 0.5).abs() < 1e-12 && (bins[5] - 0.25).abs() < 1e-12);
+        let bins = spread_all(
+            Emission::Rect {
+                start_s: 0.0,
+                width_s,
+            },
+            &axis,
+            3.5,
+        );
+        assert!(
+            (bins[3] - 0.25).abs() < 1e-12
+                && (bins[4] - 0.5).abs() < 1e-12
+                && (bins[5] - 0.25).abs() < 1e-12
+        );
     }
 
     #[test]
     fn a_gaussian_conserves_energy_and_is_centred() {
         let axis = TimeAxis::from_path_m(0.0, 0.01, 400);
         let fwhm_s = crate::units::s_from_path_m(0.2);
-        let bins = spread_all(Emission::Gaussian { center_s: 0.0, fwhm_s }, &axis, 2.0);
+        let bins = spread_all(
+            Emission::Gaussian {
+                center_s: 0.0,
+                fwhm_s,
+            },
+            &axis,
+            2.0,
+        );
         let total: f64 = bins.iter().sum();
         assert!((total - 1.0).abs() < 1e-12, "total {total}");
-        let mean: f64 = bins.iter().enumerate().map(|(i, w)| (i as f64 + 0.5) * 0.01 * w).sum();
+        let mean: f64 = bins
+            .iter()
+            .enumerate()
+            .map(|(i, w)| (i as f64 + 0.5) * 0.01 * w)
+            .sum();
         assert!((mean - 2.0).abs() < 1e-9, "mean {mean}");
     }
 }

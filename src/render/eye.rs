@@ -31,16 +31,32 @@ pub fn sample_eye(eye: &Eye, region: &Region, rng: &mut SampleRng) -> EyeSample 
                 Response::Isotropic => area * cos.powi(3),
                 Response::Flat => area * cos.powi(4),
             };
-            EyeSample { direction: d / len, weight }
+            EyeSample {
+                direction: d / len,
+                weight,
+            }
         }
         Region::Cone { half_angle_rad } => {
-            let frame = Frame { u: eye.right, v: eye.up, w: eye.forward };
+            let frame = Frame {
+                u: eye.right,
+                v: eye.up,
+                w: eye.forward,
+            };
             let (local, weight) = match eye.response {
                 Response::Radiance => (uniform_cone(half_angle_rad, u1, u2), 1.0),
-                Response::Isotropic => (uniform_cone(half_angle_rad, u1, u2), cone_solid_angle(half_angle_rad)),
-                Response::Flat => (cosine_cone(half_angle_rad, u1, u2), PI * half_angle_rad.sin().powi(2)),
+                Response::Isotropic => (
+                    uniform_cone(half_angle_rad, u1, u2),
+                    cone_solid_angle(half_angle_rad),
+                ),
+                Response::Flat => (
+                    cosine_cone(half_angle_rad, u1, u2),
+                    PI * half_angle_rad.sin().powi(2),
+                ),
             };
-            EyeSample { direction: frame.to_world(local), weight }
+            EyeSample {
+                direction: frame.to_world(local),
+                weight,
+            }
         }
     }
 }

@@ -35,6 +35,9 @@ struct ItemSums {
     sum_sq: Vec<f64>,
     total: Vec<f64>,
     total_sq: Vec<f64>,
+    /// Sum over samples of (the sample's whole contribution to the window) and its square.
+    window: f64,
+    window_sq: f64,
     stats: RenderStats,
     cut_past_window: u64,
     at_depth_cap: u64,
@@ -44,30 +47,50 @@ struct ItemSums {
 /// One contribution of a sample before it is merged: bin, layer, value.
 type Contribution = (u32, u32, f64);
 
-pub fn render(scene: &Scene, settings: &RenderSettings, progress: &(dyn Fn(u64) + Sync)) -> (Tprf, RenderStats) {
+pub fn render(
+    scene: &Scene,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u64) + Sync),
+) -> (Tprf, RenderStats) {
     let eye = &scene.eye;
     let axis = eye.axis;
     let layers = settings.max_bounces + 2;
     let pixels = eye.layout.count();
-    let mut tprf = Tprf::zeros(axis, eye.layout, eye.response.quantity(), settings.max_bounces);
+    let mut tprf = Tprf::zeros(
+        axis,
+        eye.layout,
+        eye.response.quantity(),
+        settings.max_bounces,
+    );
     tprf.samples_per_pixel = settings.samples;
 
     let items: Vec<Item> = (0..pixels)
         .flat_map(|pixel| {
             (0..settings.samples.div_ceil(SAMPLES_PER_ITEM)).map(move |k| {
                 let first_sample = k * SAMPLES_PER_ITEM;
-                Item { pixel, first_sample, samples: SAMPLES_PER_ITEM.min(settings.samples - first_sample) }
+                Item {
+                    pixel,
+                    first_sample,
+                    samples: SAMPLES_PER_ITEM.min(settings.samples - first_sample),
+                }
             })
         })
         .collect();
     let item_bytes = (2 * layers + 2) * axis.count * 8;
-    let batch = (BATCH_MEMORY_BYTES / item_bytes.max(1)).clamp(1, 1024).max(2 * rayon::current_num_threads());
+    let batch = (BATCH_MEMORY_BYTES / item_bytes.max(1))
+        .clamp(1, 1024)
+        .max(2 * rayon::current_num_threads());
 
     let tracer = Tracer::new(scene, settings);
     let mut stats = RenderStats::default();
     let bins = axis.count;
+    let mut window_sums = vec![0.0; pixels];
+    let mut window_sq_sums = vec![0.0; pixels];
     for chunk in items.chunks(batch) {
-        let results: Vec<ItemSums> = chunk.par_iter().map(|item| tracer.run_item(item, layers)).collect();
+        let results: Vec<ItemSums> = chunk
+            .par_iter()
+            .map(|item| tracer.run_item(item, layers))
+            .collect();
         // Reduce in item order: the sums are the same bits whatever ran where.
         for (item, r) in chunk.iter().zip(results) {
             let base = item.pixel * bins;
@@ -83,6 +106,8 @@ pub fn render(scene: &Scene, settings: &RenderSettings, progress: &(dyn Fn(u64) 
                 tprf.total[base + b] += r.total[b];
                 tprf.total_variance[base + b] += r.total_sq[b];
             }
+            window_sums[item.pixel] += r.window;
+            window_sq_sums[item.pixel] += r.window_sq;
             stats.add(&r.stats);
             tprf.left_out.paths_cut_past_window += r.cut_past_window;
             tprf.left_out.paths_at_depth_cap += r.at_depth_cap;
@@ -96,7 +121,11 @@ pub fn render(scene: &Scene, settings: &RenderSettings, progress: &(dyn Fn(u64) 
     let finish = |sum: &mut [f64], sum_sq: &mut [f64]| {
         for (s, q) in sum.iter_mut().zip(sum_sq.iter_mut()) {
             let mean = *s / n;
-            *q = if n > 1.0 { ((*q / n - mean * mean) * n / (n - 1.0)).max(0.0) / n } else { 0.0 };
+            *q = if n > 1.0 {
+                ((*q / n - mean * mean) * n / (n - 1.0)).max(0.0) / n
+            } else {
+                0.0
+            };
             *s = mean;
         }
     };
@@ -105,6 +134,8 @@ pub fn render(scene: &Scene, settings: &RenderSettings, progress: &(dyn Fn(u64) 
         finish(values, var);
     }
     finish(&mut tprf.total, &mut tprf.total_variance);
+    finish(&mut window_sums, &mut window_sq_sums);
+    tprf.pixel_sum_variance = window_sq_sums;
     tprf.left_out.depth_cap_throughput /= n;
     tprf.left_out.energy_bound = (tprf.left_out.paths_at_depth_cap == 0).then_some(0.0);
     tprf.left_out.note = if tprf.left_out.paths_at_depth_cap == 0 {
@@ -129,9 +160,21 @@ struct Tracer<'a> {
 
 impl<'a> Tracer<'a> {
     fn new(scene: &'a Scene, settings: &'a RenderSettings) -> Self {
-        let earliest_emission_s = scene.lights.iter().map(|l| l.emission().support_s().0).fold(f64::INFINITY, f64::min);
-        let earliest = if earliest_emission_s.is_finite() { path_m_from_s(earliest_emission_s) } else { 0.0 };
-        Tracer { scene, settings, budget_m: scene.eye.axis.end_m() - earliest }
+        let earliest_emission_s = scene
+            .lights
+            .iter()
+            .map(|l| l.emission().support_s().0)
+            .fold(f64::INFINITY, f64::min);
+        let earliest = if earliest_emission_s.is_finite() {
+            path_m_from_s(earliest_emission_s)
+        } else {
+            0.0
+        };
+        Tracer {
+            scene,
+            settings,
+            budget_m: scene.eye.axis.end_m() - earliest,
+        }
     }
 
     fn run_item(&self, item: &Item, layers: usize) -> ItemSums {
@@ -141,6 +184,8 @@ impl<'a> Tracer<'a> {
             sum_sq: vec![0.0; layers * bins],
             total: vec![0.0; bins],
             total_sq: vec![0.0; bins],
+            window: 0.0,
+            window_sq: 0.0,
             stats: RenderStats::default(),
             cut_past_window: 0,
             at_depth_cap: 0,
@@ -157,7 +202,13 @@ impl<'a> Tracer<'a> {
     }
 
     /// Follow one path from the eye, pushing every contribution it makes into `out`.
-    fn trace(&self, pixel: usize, rng: &mut SampleRng, out: &mut Vec<Contribution>, sums: &mut ItemSums) {
+    fn trace(
+        &self,
+        pixel: usize,
+        rng: &mut SampleRng,
+        out: &mut Vec<Contribution>,
+        sums: &mut ItemSums,
+    ) {
         let scene = self.scene;
         let eye = &scene.eye;
         let max_layer = (self.settings.max_bounces + 1) as u32;
@@ -166,6 +217,9 @@ impl<'a> Tracer<'a> {
         let mut throughput = start.weight;
         let initial_throughput = start.weight;
         let mut path_m = 0.0f64;
+        // Path length is measured between true vertices, not from the offset ray origins, so
+        // arrival times carry no offset error.
+        let mut vertex = eye.position;
         let mut bounces = 0usize;
         // Solid-angle pdf of the last scattering direction, for MIS on emitter hits;
         // `None` after the eye or a mirror, where light sampling could not have found the emitter.
@@ -173,19 +227,33 @@ impl<'a> Tracer<'a> {
         sums.stats.paths += 1;
         loop {
             sums.stats.rays += 1;
-            let Some(hit) = scene.closest_hit(&ray, f64::INFINITY) else { break };
-            path_m += hit.t;
+            let Some(hit) = scene.closest_hit(&ray, f64::INFINITY) else {
+                break;
+            };
+            let point = ray.at(hit.t);
+            path_m += (point - vertex).length();
+            vertex = point;
             if path_m > self.budget_m {
                 sums.cut_past_window += 1;
                 break;
             }
-            let point = ray.at(hit.t);
             let primitive = &scene.primitives[hit.primitive as usize];
-            let facing = if hit.normal.dot(ray.direction) < 0.0 { hit.normal } else { -hit.normal };
+            let facing = if hit.normal.dot(ray.direction) < 0.0 {
+                hit.normal
+            } else {
+                -hit.normal
+            };
 
             if let Some(light_index) = primitive.emitter {
                 let light = &scene.lights[light_index as usize];
-                if let Light::Area { radiance, area_m2, normal, emission, .. } = *light {
+                if let Light::Area {
+                    radiance,
+                    area_m2,
+                    normal,
+                    emission,
+                    ..
+                } = *light
+                {
                     let cos_light = -normal.dot(ray.direction);
                     if cos_light > 0.0 {
                         let mis = match last_pdf {
@@ -196,7 +264,12 @@ impl<'a> Tracer<'a> {
                             }
                         };
                         let layer = (bounces as u32).min(max_layer);
-                        emission.spread(&eye.axis, path_m, throughput * radiance * mis, |bin, v| out.push((bin as u32, layer, v)));
+                        emission.spread(
+                            &eye.axis,
+                            path_m,
+                            throughput * radiance * mis,
+                            |bin, v| out.push((bin as u32, layer, v)),
+                        );
                     }
                 }
             }
@@ -219,7 +292,19 @@ impl<'a> Tracer<'a> {
                     let origin = point + facing * surface_offset(point);
                     let layer = ((bounces + 1) as u32).min(max_layer);
                     for light in &scene.lights {
-                        self.next_event(light, origin, facing, path_m, throughput * albedo * FRAC_1_PI, layer, rng, out, &mut sums.stats);
+                        let scale = throughput * albedo * FRAC_1_PI;
+                        self.next_event(
+                            light,
+                            point,
+                            origin,
+                            facing,
+                            path_m,
+                            scale,
+                            layer,
+                            rng,
+                            out,
+                            &mut sums.stats,
+                        );
                     }
                     let local = cosine_hemisphere(rng.next_f64(), rng.next_f64());
                     let direction = Frame::around(facing).to_world(local);
@@ -242,12 +327,13 @@ impl<'a> Tracer<'a> {
         }
     }
 
-    /// Light arriving at `origin` straight from `light`, scattered towards the path: `scale` is the
-    /// path throughput times the BRDF.
+    /// Light arriving at `point` straight from `light`, scattered towards the path: `scale` is the
+    /// path throughput times the BRDF. Shadow rays start at `origin`, `point` pushed off the surface.
     #[allow(clippy::too_many_arguments)]
     fn next_event(
         &self,
         light: &Light,
+        point: Vec3,
         origin: Vec3,
         normal: Vec3,
         path_m: f64,
@@ -259,23 +345,44 @@ impl<'a> Tracer<'a> {
     ) {
         let axis = &self.scene.eye.axis;
         let (target, intensity, emission, area_term) = match *light {
-            Light::Point { position, intensity_j_per_sr, emission } => (position, intensity_j_per_sr, emission, None),
-            Light::Laser { position, direction, cos_divergence, intensity_j_per_sr, emission } => {
-                let to_point = (origin - position).normalize();
+            Light::Point {
+                position,
+                intensity_j_per_sr,
+                emission,
+            } => (position, intensity_j_per_sr, emission, None),
+            Light::Laser {
+                position,
+                direction,
+                cos_divergence,
+                intensity_j_per_sr,
+                emission,
+            } => {
+                let to_point = (point - position).normalize();
                 if to_point.dot(direction) < cos_divergence {
                     return;
                 }
                 (position, intensity_j_per_sr, emission, None)
             }
-            Light::Area { corner, u, v, normal: light_normal, area_m2, radiance, emission, .. } => {
+            Light::Area {
+                corner,
+                u,
+                v,
+                normal: light_normal,
+                area_m2,
+                radiance,
+                emission,
+                ..
+            } => {
                 let y = corner + u * rng.next_f64() + v * rng.next_f64();
                 (y, radiance, emission, Some((light_normal, area_m2)))
             }
         };
-        let to = target - origin;
+        let to = target - point;
         let dist2 = to.length_squared();
         let dist = dist2.sqrt();
         let w = to / dist;
+        let shadow_to = target - origin;
+        let shadow_dist = shadow_to.length();
         let cos_here = normal.dot(w);
         if !(cos_here > 0.0) || path_m + dist > self.budget_m {
             return;
@@ -293,10 +400,15 @@ impl<'a> Tracer<'a> {
         }
         stats.shadow_rays += 1;
         // Stop short of the target so the light's own surface does not shadow it.
-        if self.scene.occluded(&Ray::new(origin, w), dist * (1.0 - 1e-9)) {
+        if self.scene.occluded(
+            &Ray::new(origin, shadow_to / shadow_dist),
+            shadow_dist * (1.0 - 1e-9),
+        ) {
             return;
         }
-        emission.spread(axis, path_m + dist, value, |bin, v| out.push((bin as u32, layer, v)));
+        emission.spread(axis, path_m + dist, value, |bin, v| {
+            out.push((bin as u32, layer, v))
+        });
     }
 }
 
@@ -313,6 +425,9 @@ fn merge_sample(buffer: &mut [Contribution], sums: &mut ItemSums, bins: usize) {
     if buffer.is_empty() {
         return;
     }
+    let sample_total: f64 = buffer.iter().map(|c| c.2).sum();
+    sums.window += sample_total;
+    sums.window_sq += sample_total * sample_total;
     buffer.sort_by_key(|&(bin, layer, _)| (bin, layer));
     let mut i = 0;
     while i < buffer.len() {

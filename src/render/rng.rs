@@ -23,7 +23,9 @@ impl SampleRng {
     pub fn new(seed: u64, item: u64, sample: u64) -> Self {
         // Each mix separates the fields, so (seed, item, sample) triples that differ anywhere give
         // unrelated keys (a plain xor would collide on (a, b) vs (b, a)).
-        let key = mix64(mix64(mix64(seed ^ 0x7470_7266_5f72_6e67).wrapping_add(item)).wrapping_add(sample));
+        let key = mix64(
+            mix64(mix64(seed ^ 0x7470_7266_5f72_6e67).wrapping_add(item)).wrapping_add(sample),
+        );
         SampleRng { state: key }
     }
 
@@ -46,11 +48,23 @@ mod tests {
 
     #[test]
     fn streams_are_reproducible_and_distinct() {
-        let a: Vec<u64> = (0..4).map(|_| 0).scan(SampleRng::new(1, 2, 3), |r, _: i32| Some(r.next_u64())).collect();
-        let b: Vec<u64> = (0..4).map(|_| 0).scan(SampleRng::new(1, 2, 3), |r, _: i32| Some(r.next_u64())).collect();
+        let a: Vec<u64> = (0..4)
+            .map(|_| 0)
+            .scan(SampleRng::new(1, 2, 3), |r, _: i32| Some(r.next_u64()))
+            .collect();
+        let b: Vec<u64> = (0..4)
+            .map(|_| 0)
+            .scan(SampleRng::new(1, 2, 3), |r, _: i32| Some(r.next_u64()))
+            .collect();
         assert_eq!(a, b);
-        assert_ne!(SampleRng::new(1, 2, 3).next_u64(), SampleRng::new(1, 3, 2).next_u64());
-        assert_ne!(SampleRng::new(0, 0, 0).next_u64(), SampleRng::new(0, 0, 1).next_u64());
+        assert_ne!(
+            SampleRng::new(1, 2, 3).next_u64(),
+            SampleRng::new(1, 3, 2).next_u64()
+        );
+        assert_ne!(
+            SampleRng::new(0, 0, 0).next_u64(),
+            SampleRng::new(0, 0, 1).next_u64()
+        );
     }
 
     /// Mean and variance of uniform [0, 1) are 1/2 and 1/12: check both with z scores.
@@ -69,6 +83,9 @@ mod tests {
         let z_mean = (mean - 0.5) / (1.0f64 / 12.0 / n as f64).sqrt();
         // Var(x^2) for uniform = 1/5 - 1/9.
         let z_sq = (sum_sq / n as f64 - 1.0 / 3.0) / ((1.0 / 5.0 - 1.0 / 9.0) / n as f64).sqrt();
-        assert!(z_mean.abs() < 5.0 && z_sq.abs() < 5.0, "z = {z_mean}, {z_sq}");
+        assert!(
+            z_mean.abs() < 5.0 && z_sq.abs() < 5.0,
+            "z = {z_mean}, {z_sq}"
+        );
     }
 }

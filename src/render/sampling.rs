@@ -29,7 +29,11 @@ pub fn cosine_cone(half_angle: f64, u1: f64, u2: f64) -> Vec3 {
     let sin2_t = u1 * half_angle.sin().powi(2);
     let phi = 2.0 * PI * u2;
     let sin_t = sin2_t.sqrt();
-    Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), (1.0 - sin2_t).max(0.0).sqrt())
+    Vec3::new(
+        sin_t * phi.cos(),
+        sin_t * phi.sin(),
+        (1.0 - sin2_t).max(0.0).sqrt(),
+    )
 }
 
 /// 1 - cos(a), accurate for small a.
@@ -53,7 +57,10 @@ mod tests {
     fn cosine_hemisphere_has_the_right_mean_cosine() {
         let n = 100_000;
         let mut rng = SampleRng::new(1, 0, 0);
-        let mean: f64 = (0..n).map(|_| cosine_hemisphere(rng.next_f64(), rng.next_f64()).z).sum::<f64>() / n as f64;
+        let mean: f64 = (0..n)
+            .map(|_| cosine_hemisphere(rng.next_f64(), rng.next_f64()).z)
+            .sum::<f64>()
+            / n as f64;
         let z = (mean - 2.0 / 3.0) / (1.0f64 / 18.0 / n as f64).sqrt();
         assert!(z.abs() < 5.0, "z = {z}");
     }

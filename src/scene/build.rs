@@ -27,7 +27,13 @@ pub(super) struct Source<'a> {
 impl Source<'_> {
     fn error(&self, path: &JsonPath, message: impl Into<String>) -> SceneError {
         let (line, column) = locate(self.text, path);
-        SceneError::Field { file: self.file.to_path_buf(), path: path.to_string(), line, column, message: message.into() }
+        SceneError::Field {
+            file: self.file.to_path_buf(),
+            path: path.to_string(),
+            line,
+            column,
+            message: message.into(),
+        }
     }
 }
 
@@ -38,16 +44,30 @@ pub(super) fn build(file: SceneFile, src: &Source, bytes: &[u8]) -> Result<Scene
 
     let material_names: Vec<String> = file.materials.keys().cloned().collect();
     let materials: Vec<Material> = file.materials.values().map(|m| material(*m)).collect();
-    let index_of: BTreeMap<&str, u32> = material_names.iter().enumerate().map(|(i, n)| (n.as_str(), i as u32)).collect();
+    let index_of: BTreeMap<&str, u32> = material_names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.as_str(), i as u32))
+        .collect();
 
     let mut primitives = Vec::new();
     let mut warnings = Vec::new();
     let base_dir = src.file.parent().map(Path::to_path_buf).unwrap_or_default();
     for (i, shape) in file.shapes.iter().enumerate() {
         let path = root.key("shapes").index(i);
-        let material = resolve_material(src, &path, shape_material(shape), &index_of, &material_names)?;
+        let material = resolve_material(
+            src,
+            &path,
+            shape_material(shape),
+            &index_of,
+            &material_names,
+        )?;
         for s in shapes_of(src, &path, shape, &base_dir, &mut hasher, &mut warnings)? {
-            primitives.push(Primitive { shape: s, material, emitter: None });
+            primitives.push(Primitive {
+                shape: s,
+                material,
+                emitter: None,
+            });
         }
     }
 
@@ -56,15 +76,33 @@ pub(super) fn build(file: SceneFile, src: &Source, bytes: &[u8]) -> Result<Scene
         let path = root.key("lights").index(i);
         let light_index = i as u32;
         let light = match light_file {
-            LightFile::Point { position, energy_j, intensity_j_per_sr, emission } => {
+            LightFile::Point {
+                position,
+                energy_j,
+                intensity_j_per_sr,
+                emission,
+            } => {
                 let intensity = match (energy_j, intensity_j_per_sr) {
                     (Some(e), None) => e.0 / (4.0 * PI),
                     (None, Some(i)) => i.0,
-                    _ => return Err(src.error(&path, "give exactly one of `energy_j` (pulse energy, J) and `intensity_j_per_sr`")),
+                    _ => return Err(src.error(
+                        &path,
+                        "give exactly one of `energy_j` (pulse energy, J) and `intensity_j_per_sr`",
+                    )),
                 };
-                Light::Point { position: vec3(*position), intensity_j_per_sr: intensity, emission: emission_of(src, &path, *emission)? }
+                Light::Point {
+                    position: vec3(*position),
+                    intensity_j_per_sr: intensity,
+                    emission: emission_of(src, &path, *emission)?,
+                }
             }
-            LightFile::Laser { position, direction, divergence_deg, energy_j, emission } => {
+            LightFile::Laser {
+                position,
+                direction,
+                divergence_deg,
+                energy_j,
+                emission,
+            } => {
                 let direction = unit(src, &path.key("direction"), *direction)?;
                 if divergence_deg.0 > 90.0 {
                     return Err(src.error(&path.key("divergence_deg"), format!("a laser's divergence is a half-angle of at most 90 degrees, got {}; use a point light for wider emission", divergence_deg.0)));
@@ -80,22 +118,54 @@ pub(super) fn build(file: SceneFile, src: &Source, bytes: &[u8]) -> Result<Scene
                     emission: emission_of(src, &path, *emission)?,
                 }
             }
-            LightFile::Area { shape, radiance, energy_j, emission } => {
+            LightFile::Area {
+                shape,
+                radiance,
+                energy_j,
+                emission,
+            } => {
                 let shape_path = path.key("shape");
-                let material = resolve_material(src, &shape_path, shape_material(shape), &index_of, &material_names)?;
-                let parts = shapes_of(src, &shape_path, shape, &base_dir, &mut hasher, &mut warnings)?;
+                let material = resolve_material(
+                    src,
+                    &shape_path,
+                    shape_material(shape),
+                    &index_of,
+                    &material_names,
+                )?;
+                let parts = shapes_of(
+                    src,
+                    &shape_path,
+                    shape,
+                    &base_dir,
+                    &mut hasher,
+                    &mut warnings,
+                )?;
                 let (corner, u, v) = match parts.as_slice() {
                     [Shape::Parallelogram { corner, u, v }] => (*corner, *u, *v),
-                    _ => return Err(src.error(&shape_path, "an area light's shape must be a `quad` or a `rectangle`")),
+                    _ => {
+                        return Err(src.error(
+                            &shape_path,
+                            "an area light's shape must be a `quad` or a `rectangle`",
+                        ));
+                    }
                 };
                 let area_m2 = u.cross(v).length();
                 let radiance = match (radiance, energy_j) {
                     (Some(r), None) => r.0,
                     (None, Some(e)) => e.0 / (PI * area_m2),
-                    _ => return Err(src.error(&path, "give exactly one of `radiance` (J m^-2 sr^-1) and `energy_j`")),
+                    _ => {
+                        return Err(src.error(
+                            &path,
+                            "give exactly one of `radiance` (J m^-2 sr^-1) and `energy_j`",
+                        ));
+                    }
                 };
                 let primitive = primitives.len() as u32;
-                primitives.push(Primitive { shape: parts[0], material, emitter: Some(light_index) });
+                primitives.push(Primitive {
+                    shape: parts[0],
+                    material,
+                    emitter: Some(light_index),
+                });
                 Light::Area {
                     primitive,
                     corner,
@@ -118,7 +188,10 @@ pub(super) fn build(file: SceneFile, src: &Source, bytes: &[u8]) -> Result<Scene
         seed: file.render.seed.unwrap_or(0),
     };
     if defaults.samples == 0 {
-        return Err(src.error(&root.key("render").key("samples"), "expected at least 1 sample per pixel"));
+        return Err(src.error(
+            &root.key("render").key("samples"),
+            "expected at least 1 sample per pixel",
+        ));
     }
     if lights.is_empty() {
         warnings.push("the scene has no lights, so every bin will be zero".to_string());
@@ -128,12 +201,32 @@ pub(super) fn build(file: SceneFile, src: &Source, bytes: &[u8]) -> Result<Scene
         .filter(|&i| materials[primitives[i as usize].material as usize] != Material::Virtual)
         .collect();
     let bvh = Bvh::build(&primitives, traced);
-    let sha256 = hasher.finalize().iter().map(|b| format!("{b:02x}")).collect();
-    Ok(Scene { description: file.description, materials, material_names, primitives, lights, eye, defaults, sha256, warnings, bvh })
+    let sha256 = hasher
+        .finalize()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    Ok(Scene {
+        description: file.description,
+        materials,
+        material_names,
+        primitives,
+        lights,
+        eye,
+        defaults,
+        sha256,
+        warnings,
+        bvh,
+    })
 }
 
 /// Refuse a render whose result would not fit in `limit_bytes`; says how much it would need.
-pub fn check_memory(scene: &Scene, file: &Path, max_bounces: usize, limit_bytes: u64) -> Result<(), SceneError> {
+pub fn check_memory(
+    scene: &Scene,
+    file: &Path,
+    max_bounces: usize,
+    limit_bytes: u64,
+) -> Result<(), SceneError> {
     let bins = scene.eye.axis.count;
     let pixels = scene.eye.layout.count();
     let needed = Tprf::bytes_needed(bins, pixels, max_bounces);
@@ -153,7 +246,9 @@ pub fn check_memory(scene: &Scene, file: &Path, max_bounces: usize, limit_bytes:
 fn material(m: MaterialFile) -> Material {
     match m {
         MaterialFile::Lambertian { albedo } => Material::Lambertian { albedo: albedo.0 },
-        MaterialFile::Mirror { reflectance } => Material::Mirror { reflectance: reflectance.0 },
+        MaterialFile::Mirror { reflectance } => Material::Mirror {
+            reflectance: reflectance.0,
+        },
         MaterialFile::Absorber {} => Material::Absorber,
         MaterialFile::Virtual {} => Material::Virtual,
     }
@@ -178,8 +273,15 @@ fn resolve_material(
     names: &[String],
 ) -> Result<u32, SceneError> {
     index_of.get(name).copied().ok_or_else(|| {
-        let known = if names.is_empty() { "none (add a `materials` entry)".to_string() } else { names.join(", ") };
-        src.error(&shape_path.key("material"), format!("unknown material `{name}`; the scene defines: {known}"))
+        let known = if names.is_empty() {
+            "none (add a `materials` entry)".to_string()
+        } else {
+            names.join(", ")
+        };
+        src.error(
+            &shape_path.key("material"),
+            format!("unknown material `{name}`; the scene defines: {known}"),
+        )
     })
 }
 
@@ -190,20 +292,35 @@ fn vec3(v: Vec3File) -> Vec3 {
 fn unit(src: &Source, path: &JsonPath, v: Vec3File) -> Result<Vec3, SceneError> {
     let v = vec3(v);
     let len = v.length();
-    if len > 0.0 && len.is_finite() { Ok(v / len) } else { Err(src.error(path, "expected a direction, got a zero-length vector")) }
+    if len > 0.0 && len.is_finite() {
+        Ok(v / len)
+    } else {
+        Err(src.error(path, "expected a direction, got a zero-length vector"))
+    }
 }
 
-fn transform_of(src: &Source, path: &JsonPath, steps: &[TransformStepFile]) -> Result<Transform, SceneError> {
+fn transform_of(
+    src: &Source,
+    path: &JsonPath,
+    steps: &[TransformStepFile],
+) -> Result<Transform, SceneError> {
     let steps: Vec<TransformStep> = steps
         .iter()
         .map(|s| match s {
             TransformStepFile::Translate(t) => TransformStep::Translate(vec3(*t)),
-            TransformStepFile::Rotate { axis, angle_deg } => TransformStep::Rotate { axis: vec3(*axis), angle_deg: *angle_deg },
-            TransformStepFile::Scale(ScaleFile::Uniform(s)) => TransformStep::Scale(Vec3::splat(*s)),
-            TransformStepFile::Scale(ScaleFile::PerAxis(s)) => TransformStep::Scale(vec3(*s)),
-            TransformStepFile::LookAt { origin, target, up } => {
-                TransformStep::LookAt { origin: vec3(*origin), target: vec3(*target), up: vec3(*up) }
+            TransformStepFile::Rotate { axis, angle_deg } => TransformStep::Rotate {
+                axis: vec3(*axis),
+                angle_deg: *angle_deg,
+            },
+            TransformStepFile::Scale(ScaleFile::Uniform(s)) => {
+                TransformStep::Scale(Vec3::splat(*s))
             }
+            TransformStepFile::Scale(ScaleFile::PerAxis(s)) => TransformStep::Scale(vec3(*s)),
+            TransformStepFile::LookAt { origin, target, up } => TransformStep::LookAt {
+                origin: vec3(*origin),
+                target: vec3(*target),
+                up: vec3(*up),
+            },
         })
         .collect();
     // Build step by step so the error can name the step that fails.
@@ -217,7 +334,11 @@ fn transform_of(src: &Source, path: &JsonPath, steps: &[TransformStepFile]) -> R
 
 fn parallelogram(t: &Transform, corner: Vec3, u: Vec3, v: Vec3) -> Shape {
     let c = t.point(corner);
-    Shape::Parallelogram { corner: c, u: t.point(corner + u) - c, v: t.point(corner + v) - c }
+    Shape::Parallelogram {
+        corner: c,
+        u: t.point(corner + u) - c,
+        v: t.point(corner + v) - c,
+    }
 }
 
 /// The primitives one shape entry makes, in world space.
@@ -229,9 +350,17 @@ fn shapes_of(
     hasher: &mut Sha256,
     warnings: &mut Vec<String>,
 ) -> Result<Vec<Shape>, SceneError> {
-    let degenerate = |what: &str| src.error(path, format!("degenerate {what}: it has no area (collinear edges, repeated vertices or a zero scale)"));
+    let degenerate = |what: &str| {
+        src.error(path, format!("degenerate {what}: it has no area (collinear edges, repeated vertices or a zero scale)"))
+    };
     let shapes = match shape {
-        ShapeFile::Quad { corner, edge_u, edge_v, transform, .. } => {
+        ShapeFile::Quad {
+            corner,
+            edge_u,
+            edge_v,
+            transform,
+            ..
+        } => {
             let t = transform_of(src, path, transform)?;
             let s = parallelogram(&t, vec3(*corner), vec3(*edge_u), vec3(*edge_v));
             if s.is_degenerate() {
@@ -241,7 +370,12 @@ fn shapes_of(
         }
         ShapeFile::Rectangle { transform, .. } => {
             let t = transform_of(src, path, transform)?;
-            let s = parallelogram(&t, Vec3::new(-1.0, -1.0, 0.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0));
+            let s = parallelogram(
+                &t,
+                Vec3::new(-1.0, -1.0, 0.0),
+                Vec3::new(2.0, 0.0, 0.0),
+                Vec3::new(0.0, 2.0, 0.0),
+            );
             if s.is_degenerate() {
                 return Err(degenerate("rectangle"));
             }
@@ -260,34 +394,58 @@ fn shapes_of(
                 (Vec3::new(-1.0, 1.0, -1.0), z, x),
                 (lo, x, z),
             ];
-            let shapes: Vec<Shape> = faces.iter().map(|&(c, u, v)| parallelogram(&t, c, u, v)).collect();
+            let shapes: Vec<Shape> = faces
+                .iter()
+                .map(|&(c, u, v)| parallelogram(&t, c, u, v))
+                .collect();
             if shapes.iter().any(Shape::is_degenerate) {
                 return Err(degenerate("cube"));
             }
             shapes
         }
-        ShapeFile::Triangle { vertices, transform, .. } => {
+        ShapeFile::Triangle {
+            vertices,
+            transform,
+            ..
+        } => {
             let t = transform_of(src, path, transform)?;
             let [a, b, c] = vertices.map(|v| t.point(vec3(v)));
-            let s = Shape::Triangle { p0: a, e1: b - a, e2: c - a };
+            let s = Shape::Triangle {
+                p0: a,
+                e1: b - a,
+                e2: c - a,
+            };
             if s.is_degenerate() {
                 return Err(degenerate("triangle"));
             }
             vec![s]
         }
-        ShapeFile::Mesh { file, transform, .. } => {
+        ShapeFile::Mesh {
+            file, transform, ..
+        } => {
             let t = transform_of(src, path, transform)?;
             let mesh_path: PathBuf = base_dir.join(file);
             let data = read_mesh(&mesh_path).map_err(|message| {
                 let (line, column) = locate(src.text, &path.key("file"));
-                SceneError::Mesh { file: src.file.to_path_buf(), path: path.key("file").to_string(), line, column, mesh: mesh_path.clone(), message }
+                SceneError::Mesh {
+                    file: src.file.to_path_buf(),
+                    path: path.key("file").to_string(),
+                    line,
+                    column,
+                    mesh: mesh_path.clone(),
+                    message,
+                }
             })?;
             hasher.update(&data.bytes);
             let mut shapes = Vec::with_capacity(data.triangles.len());
             let mut skipped = 0;
             for tri in &data.triangles {
                 let [a, b, c] = tri.map(|v| t.point(v));
-                let s = Shape::Triangle { p0: a, e1: b - a, e2: c - a };
+                let s = Shape::Triangle {
+                    p0: a,
+                    e1: b - a,
+                    e2: c - a,
+                };
                 if s.is_degenerate() || !a.is_finite() || !b.is_finite() || !c.is_finite() {
                     skipped += 1;
                 } else {
@@ -295,30 +453,51 @@ fn shapes_of(
                 }
             }
             if skipped > 0 {
-                warnings.push(format!("{path}: skipped {skipped} degenerate or non-finite triangles of {}", mesh_path.display()));
+                warnings.push(format!(
+                    "{path}: skipped {skipped} degenerate or non-finite triangles of {}",
+                    mesh_path.display()
+                ));
             }
             if shapes.is_empty() {
                 return Err(degenerate("mesh (every triangle)"));
             }
             shapes
         }
-        ShapeFile::Sphere { center, radius, transform, .. } => {
+        ShapeFile::Sphere {
+            center,
+            radius,
+            transform,
+            ..
+        } => {
             let t = transform_of(src, path, transform)?;
             let Some(scale) = t.uniform_scale() else {
                 return Err(src.error(&path.key("transform"), "a sphere allows only rotations, translations and uniform scales (an ellipsoid is not a sphere)"));
             };
-            vec![Shape::Sphere { center: t.point(vec3(*center)), radius: radius.0 * scale }]
+            vec![Shape::Sphere {
+                center: t.point(vec3(*center)),
+                radius: radius.0 * scale,
+            }]
         }
     };
     Ok(shapes)
 }
 
-fn emission_of(src: &Source, light_path: &JsonPath, e: EmissionFile) -> Result<Emission, SceneError> {
+fn emission_of(
+    src: &Source,
+    light_path: &JsonPath,
+    e: EmissionFile,
+) -> Result<Emission, SceneError> {
     let path = light_path.key("emission");
     let e = match e {
         EmissionFile::Impulse { delay_s } => Emission::Impulse { delay_s },
-        EmissionFile::Rect { start_s, width_s } => Emission::Rect { start_s, width_s: width_s.0 },
-        EmissionFile::Gaussian { center_s, fwhm_s } => Emission::Gaussian { center_s, fwhm_s: fwhm_s.0 },
+        EmissionFile::Rect { start_s, width_s } => Emission::Rect {
+            start_s,
+            width_s: width_s.0,
+        },
+        EmissionFile::Gaussian { center_s, fwhm_s } => Emission::Gaussian {
+            center_s,
+            fwhm_s: fwhm_s.0,
+        },
     };
     let (lo, hi) = e.support_s();
     if !(lo.is_finite() && hi.is_finite()) {
@@ -333,17 +512,28 @@ fn eye(src: &Source, path: &JsonPath, e: &EyeFile) -> Result<Eye, SceneError> {
         (Some(target), None) => {
             let d = vec3(target) - position;
             if !(d.length() > 0.0) {
-                return Err(src.error(&path.key("look_at"), "`look_at` equals the eye position, so there is no look direction"));
+                return Err(src.error(
+                    &path.key("look_at"),
+                    "`look_at` equals the eye position, so there is no look direction",
+                ));
             }
             d.normalize()
         }
         (None, Some(d)) => unit(src, &path.key("direction"), d)?,
-        _ => return Err(src.error(path, "give exactly one of `look_at` (a point) and `direction`")),
+        _ => {
+            return Err(src.error(
+                path,
+                "give exactly one of `look_at` (a point) and `direction`",
+            ));
+        }
     };
     let up_hint = vec3(e.up);
     let right = forward.cross(up_hint);
     if !(right.length() > 1e-9 * up_hint.length()) {
-        return Err(src.error(&path.key("up"), "`up` is zero or parallel to the look direction"));
+        return Err(src.error(
+            &path.key("up"),
+            "`up` is zero or parallel to the look direction",
+        ));
     }
     let right = right.normalize();
     let up = right.cross(forward);
@@ -359,27 +549,76 @@ fn eye(src: &Source, path: &JsonPath, e: &EyeFile) -> Result<Eye, SceneError> {
         FieldOfViewFile::Cone { half_angle_deg } => {
             let a = *half_angle_deg;
             if !(a > 0.0 && a <= 180.0) {
-                return Err(src.error(&fov_path.key("half_angle_deg"), format!("expected a cone half-angle in (0, 180] degrees, got {a}")));
+                return Err(src.error(
+                    &fov_path.key("half_angle_deg"),
+                    format!("expected a cone half-angle in (0, 180] degrees, got {a}"),
+                ));
             }
             if response == Response::Flat && a > 90.0 {
                 return Err(src.error(&fov_path.key("half_angle_deg"), format!("a flat (cosine-weighted) eye sees only its front hemisphere: the half-angle must be at most 90 degrees, got {a}")));
             }
-            (vec![Region::Cone { half_angle_rad: a.to_radians() }], PixelLayout { width: 1, height: 1, kind: "pixel" })
+            (
+                vec![Region::Cone {
+                    half_angle_rad: a.to_radians(),
+                }],
+                PixelLayout {
+                    width: 1,
+                    height: 1,
+                    kind: "pixel",
+                },
+            )
         }
-        FieldOfViewFile::Frustum { width_deg, height_deg } => {
+        FieldOfViewFile::Frustum {
+            width_deg,
+            height_deg,
+        } => {
             let (hu, hv) = (tan_half(width_deg.0), tan_half(height_deg.0));
-            (vec![Region::Rect { u0: -hu, u1: hu, v0: -hv, v1: hv }], PixelLayout { width: 1, height: 1, kind: "pixel" })
+            (
+                vec![Region::Rect {
+                    u0: -hu,
+                    u1: hu,
+                    v0: -hv,
+                    v1: hv,
+                }],
+                PixelLayout {
+                    width: 1,
+                    height: 1,
+                    kind: "pixel",
+                },
+            )
         }
-        FieldOfViewFile::ZoneGrid { rows, columns, width_deg, height_deg } => {
+        FieldOfViewFile::ZoneGrid {
+            rows,
+            columns,
+            width_deg,
+            height_deg,
+        } => {
             let (hu, hv) = (tan_half(width_deg.0), tan_half(height_deg.0));
-            (grid(columns.0, rows.0, hu, hv), PixelLayout { width: columns.0, height: rows.0, kind: "zone" })
+            (
+                grid(columns.0, rows.0, hu, hv),
+                PixelLayout {
+                    width: columns.0,
+                    height: rows.0,
+                    kind: "zone",
+                },
+            )
         }
         FieldOfViewFile::Zones { columns, zones } => {
             if zones.is_empty() {
-                return Err(src.error(&fov_path.key("zones"), "the field of view is empty: list at least one zone"));
+                return Err(src.error(
+                    &fov_path.key("zones"),
+                    "the field of view is empty: list at least one zone",
+                ));
             }
             if zones.len() % columns.0 != 0 {
-                return Err(src.error(&fov_path.key("columns"), format!("{} zones do not fill rows of {} columns", zones.len(), columns.0)));
+                return Err(src.error(
+                    &fov_path.key("columns"),
+                    format!(
+                        "{} zones do not fill rows of {} columns",
+                        zones.len(),
+                        columns.0
+                    ),
+                ));
             }
             let mut regions = Vec::new();
             for (k, z) in zones.iter().enumerate() {
@@ -390,12 +629,29 @@ fn eye(src: &Source, path: &JsonPath, e: &EyeFile) -> Result<Eye, SceneError> {
                     }
                 }
                 let t = |d: f64| d.to_radians().tan();
-                regions.push(Region::Rect { u0: t(z.x_deg[0]), u1: t(z.x_deg[1]), v0: t(z.y_deg[0]), v1: t(z.y_deg[1]) });
+                regions.push(Region::Rect {
+                    u0: t(z.x_deg[0]),
+                    u1: t(z.x_deg[1]),
+                    v0: t(z.y_deg[0]),
+                    v1: t(z.y_deg[1]),
+                });
             }
             let height = zones.len() / columns.0;
-            (regions, PixelLayout { width: columns.0, height, kind: "zone" })
+            (
+                regions,
+                PixelLayout {
+                    width: columns.0,
+                    height,
+                    kind: "zone",
+                },
+            )
         }
-        FieldOfViewFile::Image { width, height, fov_deg, fov_axis } => {
+        FieldOfViewFile::Image {
+            width,
+            height,
+            fov_deg,
+            fov_axis,
+        } => {
             let (w, h) = (width.0, height.0);
             let t = tan_half(fov_deg.0);
             let aspect = w as f64 / h as f64;
@@ -405,8 +661,19 @@ fn eye(src: &Source, path: &JsonPath, e: &EyeFile) -> Result<Eye, SceneError> {
                 FovAxisFile::Smaller => w <= h,
                 FovAxisFile::Larger => w >= h,
             };
-            let (hu, hv) = if along_x { (t, t / aspect) } else { (t * aspect, t) };
-            (grid(w, h, hu, hv), PixelLayout { width: w, height: h, kind: "pixel" })
+            let (hu, hv) = if along_x {
+                (t, t / aspect)
+            } else {
+                (t * aspect, t)
+            };
+            (
+                grid(w, h, hu, hv),
+                PixelLayout {
+                    width: w,
+                    height: h,
+                    kind: "pixel",
+                },
+            )
         }
     };
 
@@ -422,9 +689,21 @@ fn eye(src: &Source, path: &JsonPath, e: &EyeFile) -> Result<Eye, SceneError> {
         _ => return Err(src.error(&bins_path, "give start and width in the same unit: `start_s` with `width_s`, or `start_m` with `width_m`")),
     };
     if !axis.end_m().is_finite() || axis.width_m <= axis.start_m.abs() * 1e-15 {
-        return Err(src.error(&bins_path, "the bins are too narrow for their start time to be told apart in f64"));
+        return Err(src.error(
+            &bins_path,
+            "the bins are too narrow for their start time to be told apart in f64",
+        ));
     }
-    Ok(Eye { position, forward, right, up, regions, layout, response, axis })
+    Ok(Eye {
+        position,
+        forward,
+        right,
+        up,
+        regions,
+        layout,
+        response,
+        axis,
+    })
 }
 
 /// `columns x rows` equal rectangles over [-hu, hu] x [-hv, hv], row-major with row 0 at the top.

@@ -6,19 +6,49 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     #[error("{file}: cannot read the scene file: {source}")]
-    Read { file: PathBuf, source: std::io::Error },
+    Read {
+        file: PathBuf,
+        source: std::io::Error,
+    },
 
     #[error("{file}:{line}:{column}: the file is not valid JSON: {message}")]
-    Syntax { file: PathBuf, line: usize, column: usize, message: String },
+    Syntax {
+        file: PathBuf,
+        line: usize,
+        column: usize,
+        message: String,
+    },
 
     /// A value of the wrong type or out of range, an unknown or missing field.
     #[error("{file}:{line}:{column}: at `{path}`: {message}")]
-    Field { file: PathBuf, path: String, line: usize, column: usize, message: String },
+    Field {
+        file: PathBuf,
+        path: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
 
     /// A mesh file referenced by the scene cannot be read or parsed.
     #[error("{file}:{line}:{column}: at `{path}`: mesh `{mesh}`: {message}")]
-    Mesh { file: PathBuf, path: String, line: usize, column: usize, mesh: PathBuf, message: String },
+    Mesh {
+        file: PathBuf,
+        path: String,
+        line: usize,
+        column: usize,
+        mesh: PathBuf,
+        message: String,
+    },
 
-    #[error("{file}: the result would need {needed} of memory ({bins} bins x {pixels} pixels x {layers} layers), more than the limit of {limit}; use fewer bins or pixels, fewer bounce layers, or raise --memory-limit")]
-    TooLarge { file: PathBuf, needed: String, limit: String, bins: usize, pixels: usize, layers: usize },
+    #[error(
+        "{file}: the result would need {needed} of memory ({bins} bins x {pixels} pixels x {layers} layers), more than the limit of {limit}; use fewer bins or pixels, fewer bounce layers, or raise --memory-limit"
+    )]
+    TooLarge {
+        file: PathBuf,
+        needed: String,
+        limit: String,
+        bins: usize,
+        pixels: usize,
+        layers: usize,
+    },
 }

@@ -26,8 +26,12 @@ pub struct SceneFile {
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum MaterialFile {
-    Lambertian { albedo: UnitInterval },
-    Mirror { reflectance: UnitInterval },
+    Lambertian {
+        albedo: UnitInterval,
+    },
+    Mirror {
+        reflectance: UnitInterval,
+    },
     Absorber {},
     /// The seed's virtual interface: light passes unchanged (K = delta).
     Virtual {},
@@ -83,9 +87,16 @@ pub enum ShapeFile {
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum TransformStepFile {
     Translate(Vec3File),
-    Rotate { axis: Vec3File, angle_deg: f64 },
+    Rotate {
+        axis: Vec3File,
+        angle_deg: f64,
+    },
     Scale(ScaleFile),
-    LookAt { origin: Vec3File, target: Vec3File, up: Vec3File },
+    LookAt {
+        origin: Vec3File,
+        target: Vec3File,
+        up: Vec3File,
+    },
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]
@@ -170,12 +181,23 @@ pub enum FieldOfViewFile {
     /// Everything within `half_angle_deg` of the look direction (up to 180: the whole sphere).
     Cone { half_angle_deg: f64 },
     /// One rectangular field of view, full angles.
-    Frustum { width_deg: OpenAngleDeg, height_deg: OpenAngleDeg },
+    Frustum {
+        width_deg: OpenAngleDeg,
+        height_deg: OpenAngleDeg,
+    },
     /// A rows x columns grid of equal zones over a frustum, row 0 at the top.
-    ZoneGrid { rows: Count, columns: Count, width_deg: OpenAngleDeg, height_deg: OpenAngleDeg },
+    ZoneGrid {
+        rows: Count,
+        columns: Count,
+        width_deg: OpenAngleDeg,
+        height_deg: OpenAngleDeg,
+    },
     /// Zones given one by one as angular rectangles (x to the right, y up, degrees from the look
     /// direction), laid out `columns` per row.
-    Zones { columns: Count, zones: Vec<ZoneFile> },
+    Zones {
+        columns: Count,
+        zones: Vec<ZoneFile>,
+    },
     /// A pinhole image, `fov_deg` across the axis `fov_axis` names.
     Image {
         width: Count,

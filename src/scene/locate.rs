@@ -174,7 +174,8 @@ fn skip_value(b: &[u8], i: usize) -> Option<usize> {
         }
         _ => {
             let mut j = i;
-            while j < b.len() && !matches!(b[j], b',' | b'}' | b']') && !b[j].is_ascii_whitespace() {
+            while j < b.len() && !matches!(b[j], b',' | b'}' | b']') && !b[j].is_ascii_whitespace()
+            {
                 j += 1;
             }
             Some(j)
@@ -194,7 +195,10 @@ mod tests {
         assert_eq!(p.to_string(), "a.b[1].c");
         assert_eq!(locate(DOC, &p), (2, 27));
         assert_eq!(locate(DOC, &JsonPath::root().key("d")), (3, 8));
-        assert_eq!(locate(DOC, &JsonPath::root().key("a").key("b").index(2)), (2, 33));
+        assert_eq!(
+            locate(DOC, &JsonPath::root().key("a").key("b").index(2)),
+            (2, 33)
+        );
     }
 
     #[test]

@@ -12,7 +12,10 @@ pub struct MeshData {
 /// Read a mesh, choosing the format by extension (`.obj`, `.stl`, any case).
 pub fn read_mesh(path: &Path) -> Result<MeshData, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read the file: {e}"))?;
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
     let triangles = match ext.as_deref() {
         Some("obj") => read_obj(&bytes)?,
         Some("stl") => read_stl(&bytes)?,
@@ -25,10 +28,17 @@ pub fn read_mesh(path: &Path) -> Result<MeshData, String> {
 }
 
 fn read_obj(bytes: &[u8]) -> Result<Vec<[Vec3; 3]>, String> {
-    let options = tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true };
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ignore_points: true,
+        ignore_lines: true,
+    };
     // Materials do not matter here (the scene assigns one): answer every mtllib with an empty set.
-    let (models, _) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &options, |_| Ok(Default::default()))
-        .map_err(|e| format!("not a valid OBJ file: {e}"))?;
+    let (models, _) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &options, |_| {
+        Ok(Default::default())
+    })
+    .map_err(|e| format!("not a valid OBJ file: {e}"))?;
     let mut triangles = Vec::new();
     for model in &models {
         let m = &model.mesh;
@@ -37,7 +47,13 @@ fn read_obj(bytes: &[u8]) -> Result<Vec<[Vec3; 3]>, String> {
             m.positions
                 .get(k..k + 3)
                 .map(|p| Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
-                .ok_or_else(|| format!("OBJ object `{}` refers to vertex {} which does not exist", model.name, i + 1))
+                .ok_or_else(|| {
+                    format!(
+                        "OBJ object `{}` refers to vertex {} which does not exist",
+                        model.name,
+                        i + 1
+                    )
+                })
         };
         for face in m.indices.chunks(3) {
             if let [a, b, c] = *face {
@@ -49,12 +65,25 @@ fn read_obj(bytes: &[u8]) -> Result<Vec<[Vec3; 3]>, String> {
 }
 
 fn read_stl(bytes: &[u8]) -> Result<Vec<[Vec3; 3]>, String> {
-    let mesh = stl_io::read_stl(&mut std::io::Cursor::new(bytes)).map_err(|e| format!("not a valid STL file: {e}"))?;
+    let mesh = stl_io::read_stl(&mut std::io::Cursor::new(bytes))
+        .map_err(|e| format!("not a valid STL file: {e}"))?;
     let vertex = |i: usize| -> Result<Vec3, String> {
-        let v = mesh.vertices.get(i).ok_or_else(|| format!("STL face refers to vertex {i} which does not exist"))?;
+        let v = mesh
+            .vertices
+            .get(i)
+            .ok_or_else(|| format!("STL face refers to vertex {i} which does not exist"))?;
         Ok(Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64))
     };
-    mesh.faces.iter().map(|f| Ok([vertex(f.vertices[0])?, vertex(f.vertices[1])?, vertex(f.vertices[2])?])).collect()
+    mesh.faces
+        .iter()
+        .map(|f| {
+            Ok([
+                vertex(f.vertices[0])?,
+                vertex(f.vertices[1])?,
+                vertex(f.vertices[2])?,
+            ])
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -74,7 +103,9 @@ mod tests {
         let ascii = b"solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid t\n";
         let mut binary = vec![0u8; 80];
         binary.extend_from_slice(&1u32.to_le_bytes());
-        for x in [0.0f32, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
+        for x in [
+            0.0f32, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0,
+        ] {
             binary.extend_from_slice(&x.to_le_bytes());
         }
         binary.extend_from_slice(&[0, 0]);

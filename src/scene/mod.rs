@@ -24,12 +24,20 @@ pub const DEFAULT_MEMORY_LIMIT_BYTES: u64 = 4 << 30;
 
 /// Read and validate a scene file. Mesh paths are relative to the scene file's folder.
 pub fn load(file: &Path) -> Result<Scene, SceneError> {
-    let bytes = std::fs::read(file).map_err(|source| SceneError::Read { file: file.to_path_buf(), source })?;
+    let bytes = std::fs::read(file).map_err(|source| SceneError::Read {
+        file: file.to_path_buf(),
+        source,
+    })?;
     let text = String::from_utf8(bytes).map_err(|e| {
         let before = &e.as_bytes()[..e.utf8_error().valid_up_to()];
         let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
         let column = before.iter().rev().take_while(|&&b| b != b'\n').count() + 1;
-        SceneError::Syntax { file: file.to_path_buf(), line, column, message: "the file is not UTF-8 text".to_string() }
+        SceneError::Syntax {
+            file: file.to_path_buf(),
+            line,
+            column,
+            message: "the file is not UTF-8 text".to_string(),
+        }
     })?;
     parse(file, &text)
 }
@@ -46,16 +54,30 @@ pub fn parse(file: &Path, text: &str) -> Result<Scene, SceneError> {
             let (line, column) = (inner.line(), inner.column());
             let message = strip_position(&inner.to_string());
             return Err(match inner.classify() {
-                serde_json::error::Category::Data => {
-                    SceneError::Field { file: file.to_path_buf(), path: path.to_string(), line, column, message }
-                }
-                _ => SceneError::Syntax { file: file.to_path_buf(), line, column, message },
+                serde_json::error::Category::Data => SceneError::Field {
+                    file: file.to_path_buf(),
+                    path: path.to_string(),
+                    line,
+                    column,
+                    message,
+                },
+                _ => SceneError::Syntax {
+                    file: file.to_path_buf(),
+                    line,
+                    column,
+                    message,
+                },
             });
         }
     };
     let source = build::Source { file, text };
     let scene = build::build(scene_file, &source, text.as_bytes())?;
-    check_memory(&scene, file, scene.defaults.max_bounces, DEFAULT_MEMORY_LIMIT_BYTES)?;
+    check_memory(
+        &scene,
+        file,
+        scene.defaults.max_bounces,
+        DEFAULT_MEMORY_LIMIT_BYTES,
+    )?;
     Ok(scene)
 }
 

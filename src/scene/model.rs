@@ -5,8 +5,12 @@ use crate::tprf::{PixelLayout, Quantity, TimeAxis};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Material {
-    Lambertian { albedo: f64 },
-    Mirror { reflectance: f64 },
+    Lambertian {
+        albedo: f64,
+    },
+    Mirror {
+        reflectance: f64,
+    },
     Absorber,
     /// The seed's transparent virtual interface (K = delta): rays pass through unchanged.
     Virtual,
@@ -35,17 +39,38 @@ pub enum Emission {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Light {
     /// Radiant intensity in J/sr, the same in every direction.
-    Point { position: Vec3, intensity_j_per_sr: f64, emission: Emission },
+    Point {
+        position: Vec3,
+        intensity_j_per_sr: f64,
+        emission: Emission,
+    },
     /// Intensity `intensity_j_per_sr` inside the cone `direction . w >= cos_divergence`, zero outside.
-    Laser { position: Vec3, direction: Vec3, cos_divergence: f64, intensity_j_per_sr: f64, emission: Emission },
+    Laser {
+        position: Vec3,
+        direction: Vec3,
+        cos_divergence: f64,
+        intensity_j_per_sr: f64,
+        emission: Emission,
+    },
     /// One-sided Lambertian emitter on the parallelogram `primitive` of the world.
-    Area { primitive: u32, corner: Vec3, u: Vec3, v: Vec3, normal: Vec3, area_m2: f64, radiance: f64, emission: Emission },
+    Area {
+        primitive: u32,
+        corner: Vec3,
+        u: Vec3,
+        v: Vec3,
+        normal: Vec3,
+        area_m2: f64,
+        radiance: f64,
+        emission: Emission,
+    },
 }
 
 impl Light {
     pub fn emission(&self) -> Emission {
         match *self {
-            Light::Point { emission, .. } | Light::Laser { emission, .. } | Light::Area { emission, .. } => emission,
+            Light::Point { emission, .. }
+            | Light::Laser { emission, .. }
+            | Light::Area { emission, .. } => emission,
         }
     }
 
@@ -53,9 +78,17 @@ impl Light {
     pub fn energy_j(&self) -> f64 {
         use std::f64::consts::PI;
         match *self {
-            Light::Point { intensity_j_per_sr, .. } => 4.0 * PI * intensity_j_per_sr,
-            Light::Laser { cos_divergence, intensity_j_per_sr, .. } => 2.0 * PI * (1.0 - cos_divergence) * intensity_j_per_sr,
-            Light::Area { area_m2, radiance, .. } => PI * area_m2 * radiance,
+            Light::Point {
+                intensity_j_per_sr, ..
+            } => 4.0 * PI * intensity_j_per_sr,
+            Light::Laser {
+                cos_divergence,
+                intensity_j_per_sr,
+                ..
+            } => 2.0 * PI * (1.0 - cos_divergence) * intensity_j_per_sr,
+            Light::Area {
+                area_m2, radiance, ..
+            } => PI * area_m2 * radiance,
         }
     }
 }

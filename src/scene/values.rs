@@ -17,7 +17,9 @@ impl TryFrom<f64> for UnitInterval {
         if (0.0..=1.0).contains(&x) {
             Ok(UnitInterval(x))
         } else {
-            Err(format!("expected a fraction in [0, 1] (albedo or reflectance), got {x}"))
+            Err(format!(
+                "expected a fraction in [0, 1] (albedo or reflectance), got {x}"
+            ))
         }
     }
 }
@@ -30,7 +32,11 @@ pub struct Positive(pub f64);
 impl TryFrom<f64> for Positive {
     type Error = String;
     fn try_from(x: f64) -> Result<Self, String> {
-        if x > 0.0 && x.is_finite() { Ok(Positive(x)) } else { Err(format!("expected a positive number, got {x}")) }
+        if x > 0.0 && x.is_finite() {
+            Ok(Positive(x))
+        } else {
+            Err(format!("expected a positive number, got {x}"))
+        }
     }
 }
 
@@ -45,7 +51,9 @@ impl TryFrom<u64> for Count {
         if n == 0 {
             return Err("expected a count of at least 1, got 0".to_string());
         }
-        usize::try_from(n).map(Count).map_err(|_| format!("count {n} does not fit this machine's address space"))
+        usize::try_from(n)
+            .map(Count)
+            .map_err(|_| format!("count {n} does not fit this machine's address space"))
     }
 }
 
@@ -60,7 +68,9 @@ impl TryFrom<f64> for OpenAngleDeg {
         if x > 0.0 && x < 180.0 {
             Ok(OpenAngleDeg(x))
         } else {
-            Err(format!("expected an angle in degrees strictly between 0 and 180, got {x}"))
+            Err(format!(
+                "expected an angle in degrees strictly between 0 and 180, got {x}"
+            ))
         }
     }
 }

@@ -16,7 +16,11 @@ pub struct TimeAxis {
 
 impl TimeAxis {
     pub fn from_path_m(start_m: f64, width_m: f64, count: usize) -> Self {
-        TimeAxis { start_m, width_m, count }
+        TimeAxis {
+            start_m,
+            width_m,
+            count,
+        }
     }
 
     pub fn from_seconds(start_s: f64, width_s: f64, count: usize) -> Self {
@@ -50,7 +54,10 @@ impl TimeAxis {
 
     /// Lower and upper edge of bin `i` in seconds.
     pub fn bin_edges_s(&self, i: usize) -> (f64, f64) {
-        (s_from_path_m(self.bin_start_m(i)), s_from_path_m(self.bin_start_m(i + 1)))
+        (
+            s_from_path_m(self.bin_start_m(i)),
+            s_from_path_m(self.bin_start_m(i + 1)),
+        )
     }
 
     /// The bin holding optical path `path_m`, or `None` outside the window.
@@ -63,7 +70,11 @@ impl TimeAxis {
             return None;
         }
         let i = x.floor();
-        if i < self.count as f64 { Some(i as usize) } else { None }
+        if i < self.count as f64 {
+            Some(i as usize)
+        } else {
+            None
+        }
     }
 }
 

@@ -81,14 +81,23 @@ pub struct Tprf {
     /// one path are correlated).
     pub total: Vec<f64>,
     pub total_variance: Vec<f64>,
+    /// Variance of each pixel's sum over the window (bins of one path are correlated, so this
+    /// is not the sum of the bin variances). One value per pixel.
+    pub pixel_sum_variance: Vec<f64>,
     pub samples_per_pixel: u64,
     pub left_out: LeftOut,
 }
 
 impl Tprf {
     /// An all-zero result with room for `max_bounce + 2` layers.
-    pub fn zeros(axis: TimeAxis, pixels: PixelLayout, quantity: Quantity, max_bounce: usize) -> Self {
+    pub fn zeros(
+        axis: TimeAxis,
+        pixels: PixelLayout,
+        quantity: Quantity,
+        max_bounce: usize,
+    ) -> Self {
         let n = pixels.count() * axis.count;
+        let pixel_count = pixels.count();
         let layer_count = max_bounce + 2;
         Tprf {
             axis,
@@ -99,6 +108,7 @@ impl Tprf {
             layer_variance: vec![vec![0.0; n]; layer_count],
             total: vec![0.0; n],
             total_variance: vec![0.0; n],
+            pixel_sum_variance: vec![0.0; pixel_count],
             samples_per_pixel: 0,
             left_out: LeftOut::default(),
         }
@@ -146,18 +156,20 @@ impl Tprf {
         self.total.iter().sum()
     }
 
-    /// Variance of `total_sum`, assuming pixels are independent (they are: separate samples) but
-    /// not bins (one path contributes to several), so this sums bin variances as a lower figure
-    /// only where bins are independent. Used for summaries, not for tests.
-    pub fn total_sum_variance_independent_bins(&self) -> f64 {
-        self.total_variance.iter().sum()
+    /// Variance of `total_sum`: pixels are sampled independently, so their sum variances add.
+    pub fn total_sum_variance(&self) -> f64 {
+        self.pixel_sum_variance.iter().sum()
     }
 
     /// Time of the peak of one pixel's total, at the centre of the peak bin, seconds.
     pub fn peak_time_s(&self, pixel: usize) -> Option<f64> {
         let bins = self.pixel_total(pixel);
-        let (index, value) =
-            bins.iter().enumerate().fold((0, f64::NEG_INFINITY), |best, (i, &v)| if v > best.1 { (i, v) } else { best });
+        let (index, value) = bins
+            .iter()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |best, (i, &v)| {
+                if v > best.1 { (i, v) } else { best }
+            });
         if value > 0.0 {
             let (a, b) = self.axis.bin_edges_s(index);
             Some(0.5 * (a + b))
@@ -174,7 +186,11 @@ mod tests {
     #[test]
     fn a_fresh_result_has_the_requested_shape() {
         let axis = TimeAxis::from_path_m(0.0, 0.01, 10);
-        let layout = PixelLayout { width: 3, height: 2, kind: "pixel" };
+        let layout = PixelLayout {
+            width: 3,
+            height: 2,
+            kind: "pixel",
+        };
         let tprf = Tprf::zeros(axis, layout, Quantity::Radiance, 4);
         assert_eq!(tprf.layer_count(), 6);
         assert_eq!(tprf.beyond_layer(), 5);

@@ -1,0 +1,195 @@
+//! The real `tprf` binary on real files: render to each format, check, and exit codes.
+
+mod common;
+
+use common::repo_path;
+use std::process::Command;
+
+fn tprf() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tprf"))
+}
+
+#[test]
+fn render_writes_csv_with_the_documented_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plane.csv");
+    let status = tprf()
+        .args([
+            "render",
+            repo_path("scenes/plane.json").to_str().unwrap(),
+            "--samples",
+            "20000",
+            "--max-bounces",
+            "2",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("t_start_s,t_end_s,total,bounce_0,bounce_1,bounce_2,beyond_2,total_std_error")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 220);
+    // Bins are contiguous: each row starts where the previous one ended; 1 cm is 33.356 ps.
+    for pair in rows.windows(2) {
+        assert_eq!(pair[0][1], pair[1][0]);
+    }
+    assert!((rows[0][1] - rows[0][0] - 0.01 / 299_792_458.0).abs() < 1e-20);
+    assert!((rows[0][0] - 1.9 / 299_792_458.0).abs() < 1e-20);
+    // total = sum of the layers.
+    for r in &rows {
+        assert!((r[2] - (r[3] + r[4] + r[5] + r[6])).abs() <= 1e-12 * r[2].abs().max(1e-300));
+    }
+    let summary = String::from_utf8(status.stdout).unwrap();
+    assert!(summary.contains("written"), "{summary}");
+}
+
+#[test]
+fn render_writes_json_with_metadata_and_npy_with_image_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    let json_path = dir.path().join("cb.json");
+    let npy_path = dir.path().join("cb.npy");
+    let scene = repo_path("scenes/cornell-box.json");
+    for path in [&json_path, &npy_path] {
+        let o = tprf()
+            .args([
+                "render",
+                scene.to_str().unwrap(),
+                "--samples",
+                "4",
+                "--seed",
+                "7",
+                "-o",
+            ])
+            .arg(path)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json_path).unwrap()).unwrap();
+    assert_eq!(doc["seed"], 7);
+    assert_eq!(doc["samples_per_pixel"], 4);
+    assert_eq!(doc["method"], "path");
+    assert_eq!(doc["scene"]["sha256"].as_str().unwrap().len(), 64);
+    assert_eq!(doc["time_axis"]["count"], 300);
+    assert_eq!(doc["pixels"]["width"], 32);
+    assert_eq!(doc["total"].as_array().unwrap().len(), 1024);
+    assert!(doc["layers"]["beyond_8"].is_array());
+    assert!(doc["units"]["values"].as_str().unwrap().contains("sr^-1"));
+    let bytes = std::fs::read(&npy_path).unwrap();
+    let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
+    assert!(header.contains("'shape': (32, 32, 300)"), "{header}");
+    assert_eq!(bytes.len() - 10 - header_len, 32 * 32 * 300 * 8);
+    // The npy total equals the JSON total, pixel by pixel.
+    let first_pixel = &doc["total"][0];
+    let data = &bytes[10 + header_len..];
+    for b in 0..300 {
+        let v = f64::from_le_bytes(data[8 * b..8 * b + 8].try_into().unwrap());
+        assert_eq!(v, first_pixel[b].as_f64().unwrap());
+    }
+}
+
+#[test]
+fn csv_output_is_the_same_for_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = repo_path("scenes/corner.json");
+    let mut outputs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("corner-{threads}.csv"));
+        let o = tprf()
+            .args([
+                "render",
+                scene.to_str().unwrap(),
+                "--samples",
+                "10000",
+                "--threads",
+                threads,
+                "-o",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        outputs.push(std::fs::read(&out).unwrap());
+    }
+    assert_eq!(outputs[0], outputs[1]);
+}
+
+#[test]
+fn check_prints_the_plan_in_seconds_and_metres() {
+    let o = tprf()
+        .args(["check", repo_path("scenes/plane.json").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let text = String::from_utf8(o.stdout).unwrap();
+    for fragment in [
+        "220 of 3.335641e-11 s",
+        "1.900000 m to 4.100000 m",
+        "memory",
+        "paths longer than 4.100000 m",
+    ] {
+        assert!(text.contains(fragment), "missing `{fragment}` in:\n{text}");
+    }
+    let o = tprf()
+        .args([
+            "check",
+            "--json",
+            repo_path("scenes/cornell-box.json").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(doc["eye"]["pixels"], 1024);
+    assert_eq!(doc["bins"]["count"], 300);
+}
+
+#[test]
+fn bad_invocations_fail_with_a_message_not_a_panic() {
+    let o = tprf()
+        .args(["render", "does-not-exist.json"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&o.stderr)
+            .contains("does-not-exist.json: cannot read the scene file")
+    );
+    let o = tprf()
+        .args([
+            "render",
+            repo_path("scenes/plane.json").to_str().unwrap(),
+            "-o",
+            "out.png",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("use a name ending in .csv, .json or .npy")
+    );
+    let o = tprf()
+        .args([
+            "render",
+            repo_path("scenes/cornell-box.json").to_str().unwrap(),
+            "--memory-limit-mib",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("would need"));
+}
