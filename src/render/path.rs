@@ -38,6 +38,26 @@ struct ItemSums {
     /// Sum over samples of (the sample's whole contribution to the window) and its square.
     window: f64,
     window_sq: f64,
+    /// Bins `touched_lo..touched_hi` hold every nonzero sum: the reduction visits only those.
+    touched_lo: usize,
+    touched_hi: usize,
+    stats: RenderStats,
+    cut_past_window: u64,
+    at_depth_cap: u64,
+    depth_cap_throughput: f64,
+}
+
+/// What one item adds to its pixel: the sums of `ItemSums` over the touched bins `lo..lo + width`
+/// only (layer-major), so results waiting for the ordered reduction stay small.
+struct ItemResult {
+    lo: usize,
+    width: usize,
+    sum: Vec<f64>,
+    sum_sq: Vec<f64>,
+    total: Vec<f64>,
+    total_sq: Vec<f64>,
+    window: f64,
+    window_sq: f64,
     stats: RenderStats,
     cut_past_window: u64,
     at_depth_cap: u64,
@@ -87,22 +107,26 @@ pub fn render(
     let mut window_sums = vec![0.0; pixels];
     let mut window_sq_sums = vec![0.0; pixels];
     for chunk in items.chunks(batch) {
-        let results: Vec<ItemSums> = chunk
+        let results: Vec<ItemResult> = chunk
             .par_iter()
-            .map(|item| tracer.run_item(item, layers))
+            .map_init(
+                || tracer.scratch(layers),
+                |scratch, item| tracer.run_item(item, layers, scratch),
+            )
             .collect();
         // Reduce in item order: the sums are the same bits whatever ran where.
         for (item, r) in chunk.iter().zip(results) {
-            let base = item.pixel * bins;
+            let base = item.pixel * bins + r.lo;
+            let w = r.width;
             for layer in 0..layers {
-                let dst = &mut tprf.layers[layer][base..base + bins];
-                let dst_sq = &mut tprf.layer_variance[layer][base..base + bins];
-                for b in 0..bins {
-                    dst[b] += r.sum[layer * bins + b];
-                    dst_sq[b] += r.sum_sq[layer * bins + b];
+                let dst = &mut tprf.layers[layer][base..base + w];
+                let dst_sq = &mut tprf.layer_variance[layer][base..base + w];
+                for b in 0..w {
+                    dst[b] += r.sum[layer * w + b];
+                    dst_sq[b] += r.sum_sq[layer * w + b];
                 }
             }
-            for b in 0..bins {
+            for b in 0..w {
                 tprf.total[base + b] += r.total[b];
                 tprf.total_variance[base + b] += r.total_sq[b];
             }
@@ -177,28 +201,71 @@ impl<'a> Tracer<'a> {
         }
     }
 
-    fn run_item(&self, item: &Item, layers: usize) -> ItemSums {
+    /// Dense sums for one item, reused from item to item on the same thread.
+    fn scratch(&self, layers: usize) -> ItemSums {
         let bins = self.scene.eye.axis.count;
-        let mut sums = ItemSums {
+        ItemSums {
             sum: vec![0.0; layers * bins],
             sum_sq: vec![0.0; layers * bins],
             total: vec![0.0; bins],
             total_sq: vec![0.0; bins],
             window: 0.0,
             window_sq: 0.0,
+            touched_lo: bins,
+            touched_hi: 0,
             stats: RenderStats::default(),
             cut_past_window: 0,
             at_depth_cap: 0,
             depth_cap_throughput: 0.0,
-        };
+        }
+    }
+
+    /// Trace one item's samples into `sums` (all zero on entry, and left all zero on return) and
+    /// hand back only the bins it touched.
+    fn run_item(&self, item: &Item, layers: usize, sums: &mut ItemSums) -> ItemResult {
+        let bins = self.scene.eye.axis.count;
         let mut buffer: Vec<Contribution> = Vec::with_capacity(64);
         for s in item.first_sample..item.first_sample + item.samples {
             buffer.clear();
             let mut rng = SampleRng::new(self.settings.seed, item.pixel as u64, s);
-            self.trace(item.pixel, &mut rng, &mut buffer, &mut sums);
-            merge_sample(&mut buffer, &mut sums, bins);
+            self.trace(item.pixel, &mut rng, &mut buffer, sums);
+            merge_sample(&mut buffer, sums, bins);
         }
-        sums
+        let lo = sums.touched_lo.min(sums.touched_hi);
+        let hi = sums.touched_hi;
+        let width = hi - lo;
+        let mut result = ItemResult {
+            lo,
+            width,
+            sum: Vec::with_capacity(layers * width),
+            sum_sq: Vec::with_capacity(layers * width),
+            total: sums.total[lo..hi].to_vec(),
+            total_sq: sums.total_sq[lo..hi].to_vec(),
+            window: sums.window,
+            window_sq: sums.window_sq,
+            stats: sums.stats,
+            cut_past_window: sums.cut_past_window,
+            at_depth_cap: sums.at_depth_cap,
+            depth_cap_throughput: sums.depth_cap_throughput,
+        };
+        for layer in 0..layers {
+            let range = layer * bins + lo..layer * bins + hi;
+            result.sum.extend_from_slice(&sums.sum[range.clone()]);
+            result.sum_sq.extend_from_slice(&sums.sum_sq[range.clone()]);
+            sums.sum[range.clone()].fill(0.0);
+            sums.sum_sq[range].fill(0.0);
+        }
+        sums.total[lo..hi].fill(0.0);
+        sums.total_sq[lo..hi].fill(0.0);
+        sums.window = 0.0;
+        sums.window_sq = 0.0;
+        sums.touched_lo = bins;
+        sums.touched_hi = 0;
+        sums.stats = RenderStats::default();
+        sums.cut_past_window = 0;
+        sums.at_depth_cap = 0;
+        sums.depth_cap_throughput = 0.0;
+        result
     }
 
     /// Follow one path from the eye, pushing every contribution it makes into `out`.
@@ -429,6 +496,8 @@ fn merge_sample(buffer: &mut [Contribution], sums: &mut ItemSums, bins: usize) {
     sums.window += sample_total;
     sums.window_sq += sample_total * sample_total;
     buffer.sort_by_key(|&(bin, layer, _)| (bin, layer));
+    sums.touched_lo = sums.touched_lo.min(buffer[0].0 as usize);
+    sums.touched_hi = sums.touched_hi.max(buffer[buffer.len() - 1].0 as usize + 1);
     let mut i = 0;
     while i < buffer.len() {
         let bin = buffer[i].0;

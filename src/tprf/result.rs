@@ -164,12 +164,12 @@ impl Tprf {
     /// Time of the peak of one pixel's total, at the centre of the peak bin, seconds.
     pub fn peak_time_s(&self, pixel: usize) -> Option<f64> {
         let bins = self.pixel_total(pixel);
-        let (index, value) = bins
-            .iter()
-            .enumerate()
-            .fold((0, f64::NEG_INFINITY), |best, (i, &v)| {
-                if v > best.1 { (i, v) } else { best }
-            });
+        let (index, value) =
+            bins.iter()
+                .enumerate()
+                .fold((0, f64::NEG_INFINITY), |best, (i, &v)| {
+                    if v > best.1 { (i, v) } else { best }
+                });
         if value > 0.0 {
             let (a, b) = self.axis.bin_edges_s(index);
             Some(0.5 * (a + b))
