@@ -35,7 +35,7 @@ mod tests {
 
     #[test]
     fn one_nanosecond_is_about_thirty_centimetres() {
-        assert_eq!(path_m_from_s(1e-9), 0.299_792_458);
+        assert!((path_m_from_s(1e-9) - 0.299_792_458).abs() < 1e-15);
         assert_eq!(s_from_path_m(299_792_458.0), 1.0);
     }
 

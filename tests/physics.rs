@@ -186,3 +186,36 @@ fn mesh_planes_from_obj_and_stl_match_the_closed_form() {
         assert!(z.abs() < 4.5, "{mesh}: total is {z:.2} standard errors off");
     }
 }
+
+/// A laser pointing straight down at a plane, seen by a co-located flat eye: integrating the spot's
+/// radiance gives H = rho Q / (pi h^2) (1 - cos^5 d) / (5 (1 - cos d)) for divergence d, all of it
+/// arriving between 2h and 2h / cos d.
+#[test]
+fn a_laser_spot_matches_its_closed_form() {
+    let scene = parse(
+        r#"{
+        "materials": { "m": { "type": "lambertian", "albedo": 0.8 } },
+        "shapes": [ { "type": "quad", "corner": [-5, -5, 0], "edge_u": [10, 0, 0], "edge_v": [0, 10, 0], "material": "m" } ],
+        "lights": [ { "type": "laser", "position": [0, 0, 2], "direction": [0, 0, -1], "divergence_deg": 5, "energy_j": 1.0 } ],
+        "eye": { "position": [0, 0, 2], "direction": [0, 0, -1], "up": [0, 1, 0],
+                 "field_of_view": { "type": "cone", "half_angle_deg": 30 }, "response": "flat",
+                 "bins": { "start_m": 3.9, "width_m": 0.002, "count": 100 } }
+    }"#,
+    );
+    let tprf = render_with(&scene, 1 << 20, 6, 2);
+    let (rho, h, d) = (0.8f64, 2.0f64, 5f64.to_radians());
+    let truth = rho / (PI * h * h) * (1.0 - d.cos().powi(5)) / (5.0 * (1.0 - d.cos()));
+    let z = sum_z(&tprf, 0, truth);
+    assert!(
+        z.abs() < 4.5,
+        "laser spot total {} against {truth}: z = {z:.2}",
+        tprf.total_sum()
+    );
+    let (lo, hi) = (2.0 * h, 2.0 * h / d.cos());
+    for (b, &v) in tprf.total.iter().enumerate() {
+        let (a, e) = (tprf.axis.bin_start_m(b), tprf.axis.bin_start_m(b + 1));
+        if e <= lo || a >= hi {
+            assert_eq!(v, 0.0, "light outside [2h, 2h / cos d] in bin {b}");
+        }
+    }
+}

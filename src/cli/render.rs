@@ -70,7 +70,8 @@ fn format_of(path: &Path) -> Result<Format> {
 
 pub fn run(args: RenderArgs) -> Result<()> {
     let format = args.output.as_deref().map(format_of).transpose()?;
-    let scene = tprf::scene::load(&args.scene)?;
+    let memory_limit = args.memory_limit_mib.saturating_mul(1 << 20);
+    let scene = tprf::scene::load_with_limit(&args.scene, memory_limit)?;
     let settings = RenderSettings {
         samples: args.samples.unwrap_or(scene.defaults.samples),
         seed: args.seed.unwrap_or(scene.defaults.seed),

@@ -17,7 +17,7 @@ pub fn describe_scene(scene: &Scene, file: &Path, max_bounces: usize, samples: u
     let eye = &scene.eye;
     let axis = eye.axis;
     let pixels = eye.layout.count();
-    let memory = Tprf::bytes_needed(axis.count, pixels, max_bounces) as u64;
+    let memory = Tprf::bytes_needed(axis.count as u128, pixels as u128, max_bounces) as u64;
     let count = |f: fn(&Material) -> bool| {
         scene
             .primitives

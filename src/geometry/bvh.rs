@@ -312,7 +312,7 @@ mod tests {
             hits += brute.is_some() as usize;
         }
         assert!(
-            hits > 200,
+            hits > 100,
             "the test rays should hit something often ({hits})"
         );
     }

@@ -17,6 +17,8 @@ use std::path::{Path, PathBuf};
 /// Samples per pixel, bounce layers and seed when neither the scene nor the command line says.
 pub const DEFAULT_SAMPLES: u64 = 4096;
 pub const DEFAULT_MAX_BOUNCES: usize = 8;
+/// Most bounce layers a result may carry; deeper light still counts, in the "beyond" layer.
+pub const MAX_BOUNCE_LAYERS: usize = 1000;
 
 /// Where the text came from, to turn a JSON path into a located error.
 pub(super) struct Source<'a> {
@@ -37,7 +39,12 @@ impl Source<'_> {
     }
 }
 
-pub(super) fn build(file: SceneFile, src: &Source, bytes: &[u8]) -> Result<Scene, SceneError> {
+pub(super) fn build(
+    file: SceneFile,
+    src: &Source,
+    bytes: &[u8],
+    memory_limit_bytes: u64,
+) -> Result<Scene, SceneError> {
     let mut hasher = Sha256::new();
     hasher.update(bytes);
     let root = JsonPath::root();
@@ -181,7 +188,6 @@ pub(super) fn build(file: SceneFile, src: &Source, bytes: &[u8]) -> Result<Scene
         lights.push(light);
     }
 
-    let eye = eye(src, &root.key("eye"), &file.eye)?;
     let defaults = RenderDefaults {
         samples: file.render.samples.unwrap_or(DEFAULT_SAMPLES),
         max_bounces: file.render.max_bounces.unwrap_or(DEFAULT_MAX_BOUNCES),
@@ -193,6 +199,22 @@ pub(super) fn build(file: SceneFile, src: &Source, bytes: &[u8]) -> Result<Scene
             "expected at least 1 sample per pixel",
         ));
     }
+    if defaults.max_bounces > MAX_BOUNCE_LAYERS {
+        return Err(src.error(
+            &root.key("render").key("max_bounces"),
+            format!(
+                "at most {MAX_BOUNCE_LAYERS} bounce layers can be reported separately, got {}",
+                defaults.max_bounces
+            ),
+        ));
+    }
+    let eye = eye(
+        src,
+        &root.key("eye"),
+        &file.eye,
+        defaults.max_bounces,
+        memory_limit_bytes,
+    )?;
     if lights.is_empty() {
         warnings.push("the scene has no lights, so every bin will be zero".to_string());
     }
@@ -227,17 +249,33 @@ pub fn check_memory(
     max_bounces: usize,
     limit_bytes: u64,
 ) -> Result<(), SceneError> {
-    let bins = scene.eye.axis.count;
-    let pixels = scene.eye.layout.count();
-    let needed = Tprf::bytes_needed(bins, pixels, max_bounces);
-    if needed > limit_bytes as u128 {
+    memory_fits(
+        file,
+        scene.eye.axis.count as u128,
+        scene.eye.layout.count() as u128,
+        max_bounces,
+        limit_bytes,
+    )
+}
+
+/// The memory check on raw counts, so it can run before anything of that size is allocated.
+fn memory_fits(
+    file: &Path,
+    bins: u128,
+    pixels: u128,
+    max_bounces: usize,
+    limit_bytes: u64,
+) -> Result<(), SceneError> {
+    let layers = max_bounces.min(MAX_BOUNCE_LAYERS + 1) + 2;
+    let needed = Tprf::bytes_needed(bins, pixels, layers - 2);
+    if needed > limit_bytes as u128 || max_bounces > MAX_BOUNCE_LAYERS {
         return Err(SceneError::TooLarge {
             file: file.to_path_buf(),
             needed: format_bytes(needed.min(u64::MAX as u128) as u64),
             limit: format_bytes(limit_bytes),
-            bins,
-            pixels,
-            layers: max_bounces + 2,
+            bins: bins.to_string(),
+            pixels: pixels.to_string(),
+            layers,
         });
     }
     Ok(())
@@ -506,7 +544,27 @@ fn emission_of(
     Ok(e)
 }
 
-fn eye(src: &Source, path: &JsonPath, e: &EyeFile) -> Result<Eye, SceneError> {
+fn eye(
+    src: &Source,
+    path: &JsonPath,
+    e: &EyeFile,
+    max_bounces: usize,
+    memory_limit_bytes: u64,
+) -> Result<Eye, SceneError> {
+    // Refuse an oversized result before building per-pixel data of that size.
+    let pixels: u128 = match &e.field_of_view {
+        FieldOfViewFile::Cone { .. } | FieldOfViewFile::Frustum { .. } => 1,
+        FieldOfViewFile::ZoneGrid { rows, columns, .. } => rows.0 as u128 * columns.0 as u128,
+        FieldOfViewFile::Zones { zones, .. } => zones.len() as u128,
+        FieldOfViewFile::Image { width, height, .. } => width.0 as u128 * height.0 as u128,
+    };
+    memory_fits(
+        src.file,
+        e.bins.count.0 as u128,
+        pixels,
+        max_bounces,
+        memory_limit_bytes,
+    )?;
     let position = vec3(e.position);
     let forward = match (e.look_at, e.direction) {
         (Some(target), None) => {

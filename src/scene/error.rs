@@ -41,14 +41,14 @@ pub enum SceneError {
     },
 
     #[error(
-        "{file}: the result would need {needed} of memory ({bins} bins x {pixels} pixels x {layers} layers), more than the limit of {limit}; use fewer bins or pixels, fewer bounce layers, or raise --memory-limit"
+        "{file}: the result would need {needed} of memory ({bins} bins x {pixels} pixels x {layers} layers), more than the limit of {limit}; use fewer bins or pixels, fewer bounce layers (at most 1000), or raise --memory-limit-mib"
     )]
     TooLarge {
         file: PathBuf,
         needed: String,
         limit: String,
-        bins: usize,
-        pixels: usize,
+        bins: String,
+        pixels: String,
         layers: usize,
     },
 }

@@ -14,6 +14,7 @@ pub struct SceneFile {
     /// One line saying what the scene is for.
     #[serde(default)]
     pub description: String,
+    #[serde(deserialize_with = "unique_names")]
     pub materials: BTreeMap<String, MaterialFile>,
     pub shapes: Vec<ShapeFile>,
     #[serde(default)]
@@ -21,6 +22,38 @@ pub struct SceneFile {
     pub eye: EyeFile,
     #[serde(default)]
     pub render: RenderFile,
+}
+
+/// A name-to-value map that refuses a name given twice (a plain map would keep the last silently).
+fn unique_names<'de, D, T>(de: D) -> Result<BTreeMap<String, T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    struct Names<T>(std::marker::PhantomData<T>);
+    impl<'de, T: Deserialize<'de>> serde::de::Visitor<'de> for Names<T> {
+        type Value = BTreeMap<String, T>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("an object of named entries")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            mut map: A,
+        ) -> Result<Self::Value, A::Error> {
+            let mut out = BTreeMap::new();
+            while let Some(name) = map.next_key::<String>()? {
+                if out.contains_key(&name) {
+                    return Err(serde::de::Error::custom(format!(
+                        "duplicate name `{name}`: each material needs its own name"
+                    )));
+                }
+                let value = map.next_value()?;
+                out.insert(name, value);
+            }
+            Ok(out)
+        }
+    }
+    de.deserialize_map(Names(std::marker::PhantomData))
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]

@@ -66,6 +66,11 @@ impl fmt::Display for JsonPath {
 /// Line and column (1-based) of the value at `path` in `text`, or of the deepest ancestor that
 /// exists. `text` must be valid JSON (it parsed already).
 pub fn locate(text: &str, path: &JsonPath) -> (usize, usize) {
+    line_col(text, locate_offset(text, path))
+}
+
+/// Byte offset of the value at `path` (or of its deepest existing ancestor).
+pub fn locate_offset(text: &str, path: &JsonPath) -> usize {
     let bytes = text.as_bytes();
     let mut pos = skip_ws(bytes, 0);
     for seg in &path.0 {
@@ -74,7 +79,62 @@ pub fn locate(text: &str, path: &JsonPath) -> (usize, usize) {
             None => break,
         }
     }
-    line_col(text, pos)
+    pos
+}
+
+/// serde reads an internally tagged object (`{"type": ..., ...}`) whole before checking its
+/// fields, so an error inside it arrives with the object's path and the position after it.
+/// Find the field the message is about: the key an "unknown field `k`" names, or the one
+/// number field whose value is the "got X" of a range error. `None` when no single field fits.
+pub fn refine_inside_object(text: &str, object: &JsonPath, message: &str) -> Option<JsonPath> {
+    let start = locate_offset(text, object);
+    let value: serde_json::Value = serde_json::Deserializer::from_str(&text[start..])
+        .into_iter()
+        .next()?
+        .ok()?;
+    if !value.is_object() {
+        return None;
+    }
+    let mut found = Vec::new();
+    if let Some(key) = message
+        .strip_prefix("unknown field `")
+        .and_then(|r| r.split('`').next())
+    {
+        find_fields(&value, object, &mut |k, _| k == key, &mut found);
+    } else if let Some(got) = message
+        .rsplit("got ")
+        .next()
+        .filter(|_| message.contains("got "))
+    {
+        let target: f64 = got
+            .trim_end_matches(|c: char| !c.is_ascii_digit())
+            .parse()
+            .ok()?;
+        find_fields(
+            &value,
+            object,
+            &mut |_, v| v.as_f64() == Some(target),
+            &mut found,
+        );
+    }
+    if found.len() == 1 { found.pop() } else { None }
+}
+
+/// Paths of the fields (in nested objects, not arrays) for which `want(key, value)` holds.
+fn find_fields(
+    value: &serde_json::Value,
+    at: &JsonPath,
+    want: &mut dyn FnMut(&str, &serde_json::Value) -> bool,
+    found: &mut Vec<JsonPath>,
+) {
+    if let serde_json::Value::Object(map) = value {
+        for (k, v) in map {
+            if want(k, v) {
+                found.push(at.key(k));
+            }
+            find_fields(v, &at.key(k), want, found);
+        }
+    }
 }
 
 fn line_col(text: &str, pos: usize) -> (usize, usize) {
@@ -193,11 +253,11 @@ mod tests {
     fn paths_are_found_at_their_line_and_column() {
         let p = JsonPath::root().key("a").key("b").index(1).key("c");
         assert_eq!(p.to_string(), "a.b[1].c");
-        assert_eq!(locate(DOC, &p), (2, 27));
+        assert_eq!(locate(DOC, &p), (2, 24));
         assert_eq!(locate(DOC, &JsonPath::root().key("d")), (3, 8));
         assert_eq!(
             locate(DOC, &JsonPath::root().key("a").key("b").index(2)),
-            (2, 33)
+            (2, 31)
         );
     }
 

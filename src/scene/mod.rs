@@ -12,7 +12,7 @@ mod mesh;
 mod model;
 mod values;
 
-pub use build::{DEFAULT_MAX_BOUNCES, DEFAULT_SAMPLES, check_memory};
+pub use build::{DEFAULT_MAX_BOUNCES, DEFAULT_SAMPLES, MAX_BOUNCE_LAYERS, check_memory};
 pub use error::SceneError;
 pub use locate::JsonPath;
 pub use model::{Emission, Eye, Light, Material, Region, RenderDefaults, Response, Scene};
@@ -22,8 +22,14 @@ use std::path::Path;
 /// Default ceiling on the memory a result may take; `--memory-limit` changes it.
 pub const DEFAULT_MEMORY_LIMIT_BYTES: u64 = 4 << 30;
 
-/// Read and validate a scene file. Mesh paths are relative to the scene file's folder.
+/// Read and validate a scene file with the default memory limit. Mesh paths are relative to the
+/// scene file's folder.
 pub fn load(file: &Path) -> Result<Scene, SceneError> {
+    load_with_limit(file, DEFAULT_MEMORY_LIMIT_BYTES)
+}
+
+/// As [`load`], refusing scenes whose result would need more than `memory_limit_bytes`.
+pub fn load_with_limit(file: &Path, memory_limit_bytes: u64) -> Result<Scene, SceneError> {
     let bytes = std::fs::read(file).map_err(|source| SceneError::Read {
         file: file.to_path_buf(),
         source,
@@ -39,11 +45,20 @@ pub fn load(file: &Path) -> Result<Scene, SceneError> {
             message: "the file is not UTF-8 text".to_string(),
         }
     })?;
-    parse(file, &text)
+    parse_with_limit(file, &text, memory_limit_bytes)
 }
 
 /// Validate scene text; `file` names it in errors and anchors relative mesh paths.
 pub fn parse(file: &Path, text: &str) -> Result<Scene, SceneError> {
+    parse_with_limit(file, text, DEFAULT_MEMORY_LIMIT_BYTES)
+}
+
+/// As [`parse`] with a memory limit for the result.
+pub fn parse_with_limit(
+    file: &Path,
+    text: &str,
+    memory_limit_bytes: u64,
+) -> Result<Scene, SceneError> {
     let mut de = serde_json::Deserializer::from_str(text);
     let parsed = serde_path_to_error::deserialize::<_, file::SceneFile>(&mut de)
         .map_err(|err| (JsonPath::from_serde(err.path()), err.into_inner()))
@@ -51,8 +66,27 @@ pub fn parse(file: &Path, text: &str) -> Result<Scene, SceneError> {
     let scene_file = match parsed {
         Ok(f) => f,
         Err((path, inner)) => {
-            let (line, column) = (inner.line(), inner.column());
+            let (mut line, mut column) = (inner.line(), inner.column());
             let message = strip_position(&inner.to_string());
+            let mut path = path;
+            // An error reported at an object came from a tagged object serde read whole: point at
+            // the field inside it if one can be told, else at the object's start, not past its end.
+            let at = locate::locate_offset(text, &path);
+            let is_object = text.as_bytes().get(at) == Some(&b'{');
+            if inner.classify() == serde_json::error::Category::Data && is_object {
+                if let Some(name) = message
+                    .strip_prefix("duplicate name `")
+                    .and_then(|r| r.split('`').next())
+                {
+                    // Raised while streaming, at the repeated key itself: keep the position.
+                    path = path.key(name);
+                } else {
+                    if let Some(field) = locate::refine_inside_object(text, &path, &message) {
+                        path = field;
+                    }
+                    (line, column) = locate::locate(text, &path);
+                }
+            }
             return Err(match inner.classify() {
                 serde_json::error::Category::Data => SceneError::Field {
                     file: file.to_path_buf(),
@@ -71,14 +105,7 @@ pub fn parse(file: &Path, text: &str) -> Result<Scene, SceneError> {
         }
     };
     let source = build::Source { file, text };
-    let scene = build::build(scene_file, &source, text.as_bytes())?;
-    check_memory(
-        &scene,
-        file,
-        scene.defaults.max_bounces,
-        DEFAULT_MEMORY_LIMIT_BYTES,
-    )?;
-    Ok(scene)
+    build::build(scene_file, &source, text.as_bytes(), memory_limit_bytes)
 }
 
 /// serde_json appends " at line L column C"; the error type prints the position itself.

@@ -115,9 +115,11 @@ impl Tprf {
     }
 
     /// Bytes a result of this shape occupies; the memory check in scene validation uses it.
-    pub fn bytes_needed(bins: usize, pixels: usize, max_bounce: usize) -> u128 {
+    pub fn bytes_needed(bins: u128, pixels: u128, max_bounce: usize) -> u128 {
         let per_value = 2 * (max_bounce as u128 + 2) + 2;
-        bins as u128 * pixels as u128 * per_value * 8
+        bins.saturating_mul(pixels)
+            .saturating_mul(per_value)
+            .saturating_mul(8)
     }
 
     pub fn layer_count(&self) -> usize {
@@ -197,6 +199,7 @@ mod tests {
         assert_eq!(tprf.total.len(), 60);
         assert_eq!(tprf.pixel_layer(5, 5).len(), 10);
         assert_eq!(Tprf::bytes_needed(10, 6, 4), 60 * 14 * 8);
+        assert_eq!(Tprf::bytes_needed(u128::MAX, 2, 4), u128::MAX);
         assert_eq!(tprf.peak_time_s(0), None);
     }
 }
