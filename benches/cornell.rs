@@ -10,7 +10,7 @@ use tprf::geometry::{Ray, Vec3};
 use tprf::render::rng::SampleRng;
 use tprf::render::{DEFAULT_MAX_DEPTH, Method, RenderSettings, render};
 
-const SAMPLES_PER_PIXEL: u64 = 32;
+const SAMPLES_PER_PIXEL: u64 = 256;
 
 fn cornell(c: &mut Criterion) {
     let scene =
@@ -31,7 +31,7 @@ fn cornell(c: &mut Criterion) {
     );
 
     let mut group = c.benchmark_group("cornell-box");
-    group.sample_size(20);
+    group.sample_size(10);
     group.throughput(Throughput::Elements(stats.paths));
     group.bench_function("render/paths", |b| {
         b.iter(|| black_box(render(&scene, Method::Path, &settings, &|_| {}).unwrap()))
