@@ -21,6 +21,7 @@ fn cornell(c: &mut Criterion) {
         seed: 1,
         max_bounces: 8,
         max_depth: DEFAULT_MAX_DEPTH,
+        ..Default::default()
     };
     // The work is deterministic for a fixed seed, so one render counts it exactly.
     let (_, stats) = render(&scene, Method::Path, &settings, &|_| {}).unwrap();

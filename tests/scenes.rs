@@ -65,6 +65,7 @@ fn render_in_pool(threads: usize, scene: &tprf::scene::Scene, samples: u64) -> t
         seed: 42,
         max_bounces: 4,
         max_depth: DEFAULT_MAX_DEPTH,
+        ..Default::default()
     };
     pool.install(|| render(scene, Method::Path, &settings, &|_| {}).unwrap().0)
 }
@@ -108,6 +109,7 @@ fn different_seeds_give_different_but_consistent_estimates() {
             seed: 43,
             max_bounces: 4,
             max_depth: DEFAULT_MAX_DEPTH,
+            ..Default::default()
         };
         render(&scene, Method::Path, &settings, &|_| {}).unwrap().0
     };

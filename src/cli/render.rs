@@ -14,6 +14,8 @@ use tprf::render::{DEFAULT_MAX_DEPTH, Method, RenderSettings, render};
 enum MethodArg {
     /// Time-resolved Monte Carlo path tracing.
     Path,
+    /// The seed's deterministic procedure on tessellated patches (Lambertian scenes).
+    Cells,
 }
 
 #[derive(Args)]
@@ -40,6 +42,16 @@ pub struct RenderArgs {
     /// Refuse renders whose result needs more memory than this, MiB.
     #[arg(long, default_value_t = tprf::scene::DEFAULT_MEMORY_LIMIT_BYTES >> 20)]
     memory_limit_mib: u64,
+    /// Cells method: longest patch edge, metres.
+    #[arg(long, default_value_t = 0.125)]
+    cell_size: f64,
+    /// Cells method: eye directions per pixel along each side of the pixel.
+    #[arg(long, default_value_t = 64)]
+    eye_grid: usize,
+    /// Cells method: stop when the bound on the remaining bounces is below this fraction of the
+    /// result.
+    #[arg(long, default_value_t = 1e-4)]
+    tol: f64,
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -77,6 +89,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
         seed: args.seed.unwrap_or(scene.defaults.seed),
         max_bounces: args.max_bounces.unwrap_or(scene.defaults.max_bounces),
         max_depth: DEFAULT_MAX_DEPTH,
+        cell_size_m: args.cell_size,
+        eye_grid: args.eye_grid,
+        tolerance: args.tol,
     };
     tprf::scene::check_memory(
         &scene,
@@ -86,6 +101,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     )?;
     let method = match args.method {
         MethodArg::Path => Method::Path,
+        MethodArg::Cells => Method::Cells,
     };
     if !args.json {
         eprint!(

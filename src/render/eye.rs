@@ -17,6 +17,12 @@ pub struct EyeSample {
 
 pub fn sample_eye(eye: &Eye, region: &Region, rng: &mut SampleRng) -> EyeSample {
     let (u1, u2) = (rng.next_f64(), rng.next_f64());
+    eye_direction(eye, region, u1, u2)
+}
+
+/// The direction of the point `(u1, u2)` of the unit square mapped into the region, with its
+/// weight; the deterministic solver calls it on a regular grid of the square.
+pub fn eye_direction(eye: &Eye, region: &Region, u1: f64, u2: f64) -> EyeSample {
     match *region {
         Region::Rect { u0, u1: ue, v0, v1 } => {
             // Uniform on the film rectangle of the tangent plane; there d(omega) = cos^3 du dv.

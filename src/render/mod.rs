@@ -3,6 +3,7 @@
 //! Pure computation: no files, no terminal. Progress is reported through a callback.
 
 pub mod analytic;
+mod cells;
 mod emission;
 mod eye;
 mod path;
@@ -17,12 +18,15 @@ use crate::tprf::Tprf;
 pub enum Method {
     /// Time-resolved Monte Carlo path tracing with next-event estimation.
     Path,
+    /// The seed's deterministic procedure on tessellated patches (Lambertian scenes).
+    Cells,
 }
 
 impl Method {
     pub fn name(&self) -> &'static str {
         match self {
             Method::Path => "path",
+            Method::Cells => "cells",
         }
     }
 }
@@ -40,6 +44,27 @@ pub struct RenderSettings {
     /// Bounce layers reported separately; light scattered more often goes to the "beyond" layer.
     pub max_bounces: usize,
     pub max_depth: usize,
+    /// Cells method: longest patch edge, metres.
+    pub cell_size_m: f64,
+    /// Cells method: eye directions per pixel along each side of the pixel.
+    pub eye_grid: usize,
+    /// Cells method: stop when the bound on the bounces still to come is below this fraction
+    /// of what the eye has seen.
+    pub tolerance: f64,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            samples: crate::scene::DEFAULT_SAMPLES,
+            seed: 0,
+            max_bounces: crate::scene::DEFAULT_MAX_BOUNCES,
+            max_depth: DEFAULT_MAX_DEPTH,
+            cell_size_m: 0.125,
+            eye_grid: 64,
+            tolerance: 1e-4,
+        }
+    }
 }
 
 /// Work counters of one render, for throughput figures.
@@ -64,6 +89,10 @@ impl RenderStats {
 pub enum RenderError {
     #[error("samples per pixel must be at least 1")]
     NoSamples,
+    #[error("{0}")]
+    Unsupported(String),
+    #[error("the cells method needs a positive cell size and eye grid")]
+    BadCells,
 }
 
 /// Render `scene` with `method`. `progress` is called with the number of samples finished since
@@ -79,5 +108,11 @@ pub fn render(
     }
     match method {
         Method::Path => Ok(path::render(scene, settings, progress)),
+        Method::Cells => {
+            if !(settings.cell_size_m > 0.0) || settings.eye_grid == 0 {
+                return Err(RenderError::BadCells);
+            }
+            cells::render(scene, settings)
+        }
     }
 }

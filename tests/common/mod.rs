@@ -25,6 +25,7 @@ pub fn render_with(scene: &Scene, samples: u64, seed: u64, max_bounces: usize) -
         seed,
         max_bounces,
         max_depth: DEFAULT_MAX_DEPTH,
+        ..Default::default()
     };
     render(scene, Method::Path, &settings, &|_| {})
         .expect("render")

@@ -1,0 +1,158 @@
+//! Delays on the time grid: how a histogram bin's energy lands in later bins after a transfer
+//! whose delay is spread over a range (the extent of the patches), computed exactly.
+//!
+//! A bin's energy is taken as spread uniformly over the bin (the histogram is piecewise
+//! constant); a transfer adds a delay uniform on [d - W/2, d + W/2], with W the width whose
+//! variance matches the spread of distances between the two patches. The arrival is the sum of
+//! the two uniforms, a trapezoid, and its mass in each target bin comes from its exact CDF,
+//! so weights sum to 1 and energy is conserved to rounding.
+
+/// Weights of a delay kernel on a grid of bin width `w`: bin `n`'s energy goes to bins
+/// `n + offset + q` with weight `weights[q]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DelayKernel {
+    pub offset: i64,
+    pub weights: Vec<f64>,
+}
+
+impl DelayKernel {
+    /// Kernel for mean delay `delay` (same units as `w`) and spread width `spread` (>= 0).
+    pub fn new(delay: f64, spread: f64, w: f64) -> Self {
+        // Arrival relative to the source bin's start: U[0, w) + U[delay - spread/2, delay + spread/2).
+        let lo = delay - 0.5 * spread;
+        let hi = delay + w + 0.5 * spread;
+        let first = (lo / w).floor() as i64;
+        let last = ((hi / w).ceil() as i64 - 1).max(first);
+        let cdf = |x: f64| sum_of_uniforms_cdf(x - lo, w, spread);
+        let mut weights = Vec::with_capacity((last - first + 1) as usize);
+        let mut below = cdf(first as f64 * w);
+        for m in first..=last {
+            let above = cdf((m + 1) as f64 * w);
+            weights.push((above - below).max(0.0));
+            below = above;
+        }
+        // Rounding in the CDF differences: renormalise so the transfer conserves energy exactly.
+        let total: f64 = weights.iter().sum();
+        if total > 0.0 {
+            weights.iter_mut().for_each(|x| *x /= total);
+        }
+        DelayKernel {
+            offset: first,
+            weights,
+        }
+    }
+}
+
+impl DelayKernel {
+    /// Kernel for an impulse (not a bin) arriving at `arrival` after the grid origin, spread
+    /// uniformly over a width `spread` (>= 0): the mass of [arrival - spread/2, arrival + spread/2)
+    /// in each bin `offset + q`.
+    pub fn for_impulse(arrival: f64, spread: f64, w: f64) -> Self {
+        let lo = arrival - 0.5 * spread;
+        let first = (lo / w).floor() as i64;
+        if spread <= 1e-12 * w {
+            return DelayKernel {
+                offset: (arrival / w).floor() as i64,
+                weights: vec![1.0],
+            };
+        }
+        let hi = lo + spread;
+        let last = ((hi / w).ceil() as i64 - 1).max(first);
+        let mut weights: Vec<f64> = (first..=last)
+            .map(|m| (((m + 1) as f64 * w).min(hi) - (m as f64 * w).max(lo)).max(0.0) / spread)
+            .collect();
+        let total: f64 = weights.iter().sum();
+        weights.iter_mut().for_each(|x| *x /= total);
+        DelayKernel {
+            offset: first,
+            weights,
+        }
+    }
+
+    /// Add `scale x source[n]` to `target[n + offset + q] x weights[q]` for `n` in `active`,
+    /// dropping what falls outside `target`.
+    #[inline]
+    pub fn apply(
+        &self,
+        source: &[f64],
+        active: std::ops::Range<usize>,
+        scale: f64,
+        target: &mut [f64],
+    ) {
+        let len = target.len() as i64;
+        for (q, &wq) in self.weights.iter().enumerate() {
+            let shift = self.offset + q as i64;
+            let k = scale * wq;
+            // n + shift must lie in [0, len).
+            let n_lo = (active.start as i64).max(-shift).max(0) as usize;
+            let n_hi = (active.end as i64).min(len - shift).max(0) as usize;
+            for n in n_lo..n_hi {
+                target[(n as i64 + shift) as usize] += k * source[n];
+            }
+        }
+    }
+}
+
+/// CDF at `x` of U[0, a) + U[0, b) (a > 0, b >= 0): a trapezoid on [0, a + b].
+fn sum_of_uniforms_cdf(x: f64, a: f64, b: f64) -> f64 {
+    let (small, large) = if a <= b { (a, b) } else { (b, a) };
+    if x <= 0.0 {
+        0.0
+    } else if x >= small + large {
+        1.0
+    } else if small <= 1e-12 * large {
+        // One uniform only.
+        (x / large).min(1.0)
+    } else if x <= small {
+        x * x / (2.0 * small * large)
+    } else if x <= large {
+        (x - 0.5 * small) / large
+    } else {
+        let r = small + large - x;
+        1.0 - r * r / (2.0 * small * large)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_impulse_kernel_splits_by_overlap() {
+        let k = DelayKernel::for_impulse(2.5, 1.0, 1.0);
+        assert_eq!(k.offset, 2);
+        assert_eq!(k.weights, vec![1.0]);
+        let k = DelayKernel::for_impulse(2.0, 1.0, 1.0);
+        assert_eq!(k.offset, 1);
+        assert!((k.weights[0] - 0.5).abs() < 1e-15 && (k.weights[1] - 0.5).abs() < 1e-15);
+        let mut target = vec![0.0; 4];
+        k.apply(&[1.0, 2.0, 3.0], 0..3, 2.0, &mut target);
+        // source[n] goes to n + 1 and n + 2 with weight 1/2 each, scaled by 2; n + 2 = 4 drops.
+        assert_eq!(target, vec![0.0, 1.0, 3.0, 5.0]);
+    }
+
+    #[test]
+    fn a_whole_bin_delay_without_spread_moves_energy_intact() {
+        let k = DelayKernel::new(3.0, 0.0, 1.0);
+        assert_eq!(k.offset, 3);
+        assert_eq!(k.weights, vec![1.0]);
+    }
+
+    #[test]
+    fn a_fractional_delay_splits_linearly_and_conserves_energy() {
+        let k = DelayKernel::new(2.25, 0.0, 1.0);
+        assert_eq!(k.offset, 2);
+        assert!((k.weights[0] - 0.75).abs() < 1e-12 && (k.weights[1] - 0.25).abs() < 1e-12);
+        let spread = DelayKernel::new(10.3, 3.7, 0.5);
+        assert!((spread.weights.iter().sum::<f64>() - 1.0).abs() < 1e-15);
+        // Mean delay is preserved: bin m's mass sits at its centre on average, so the mean
+        // arrival bin centre minus the source bin centre equals the delay.
+        let mean: f64 = spread
+            .weights
+            .iter()
+            .enumerate()
+            .map(|(q, w)| (spread.offset + q as i64) as f64 * 0.5 * w)
+            .sum();
+        assert!((mean - 10.3).abs() < 1e-12, "{mean}");
+    }
+}

@@ -1,0 +1,618 @@
+//! The seed's approximation procedure, deterministic: tessellate the interfaces into patches,
+//! compute the first irradiance I_1 from the lights, then repeat R_k = S I_k (Lambertian
+//! scattering, no delay) and I_{k+1} = P R_k (each patch's radiosity reaches every visible patch
+//! through the exact point-to-polygon form factor, delayed by distance / c), summing what the eye
+//! sees of each R_k. Stops when a certified bound on the energy still to come is below tolerance.
+//!
+//! Radiosity and irradiance are histograms on one time grid aligned with the eye's bins; a delay
+//! lands on that grid through exact bin-overlap weights (see `kernel`), so energy is conserved.
+
+mod form_factor;
+mod kernel;
+mod patches;
+
+use super::eye::eye_direction;
+use super::{RenderError, RenderSettings, RenderStats};
+use crate::geometry::{Ray, Vec3, surface_offset};
+use crate::scene::{Light, Scene};
+use crate::tprf::Tprf;
+use crate::units::path_m_from_s;
+use form_factor::point_to_polygon;
+use kernel::DelayKernel;
+use patches::{Side, check_supported, tessellate};
+use rayon::prelude::*;
+use std::f64::consts::{FRAC_1_PI, PI};
+
+/// Points per patch edge used to integrate the direct light over a patch.
+const DIRECT_SUBSAMPLES: usize = 4;
+/// Iterations of R_{k+1} = S P R_k at most, whatever the bound says.
+const MAX_ITERATIONS: usize = 100_000;
+
+/// A direction from the eye, the surface it hits and what the eye's pixel makes of it.
+struct EyeSample {
+    pixel: usize,
+    weight: f64,
+    point: Vec3,
+    /// Side of the patch hit, facing the eye.
+    side: usize,
+    distance_m: f64,
+    /// Width of the spread of `distance_m` over the sample's cell (variance-matched).
+    spread_m: f64,
+    /// Edge vectors of the cell's footprint on the surface, for spreads of longer paths.
+    foot_a: Vec3,
+    foot_b: Vec3,
+}
+
+/// One sender seen by a receiver: form factor and delay kernel.
+struct Link {
+    sender: u32,
+    form_factor: f64,
+    kernel: DelayKernel,
+}
+
+pub fn render(
+    scene: &Scene,
+    settings: &RenderSettings,
+) -> Result<(Tprf, RenderStats), RenderError> {
+    check_supported(scene)?;
+    let tess = tessellate(scene, settings.cell_size_m);
+    let sides = &tess.sides;
+    let eye = &scene.eye;
+    let axis = eye.axis;
+    let w = axis.width_m;
+    let mut stats = RenderStats::default();
+
+    // The grid: eye bins extended back to the earliest emission, aligned with the eye's bins.
+    let earliest_m = scene
+        .lights
+        .iter()
+        .map(|l| match l.emission() {
+            crate::scene::Emission::Impulse { delay_s } => path_m_from_s(delay_s),
+            _ => 0.0,
+        })
+        .fold(0.0f64, f64::min);
+    let lead = (((axis.start_m - earliest_m) / w).ceil().max(0.0)) as usize;
+    let origin_m = axis.start_m - lead as f64 * w;
+    let grid_len = lead + axis.count;
+
+    let samples = eye_samples(scene, &tess, settings.eye_grid, &mut stats);
+    let layers = settings.max_bounces + 2;
+    let pixels = eye.layout.count();
+    let mut tprf = Tprf::zeros(
+        axis,
+        eye.layout,
+        eye.response.quantity(),
+        settings.max_bounces,
+    );
+    tprf.samples_per_pixel = (settings.eye_grid * settings.eye_grid) as u64;
+    // Eye histograms per layer on the grid, folded onto the eye's bins at the end.
+    let mut eye_grid_layers = vec![vec![0.0; pixels * grid_len]; layers];
+    let layer_of = |k: usize| k.min(settings.max_bounces + 1);
+
+    // Bounce 0 (emitters seen directly) and bounce 1 (direct light at the visible point), exact
+    // at each eye sample rather than averaged over its patch.
+    for s in &samples {
+        let side = &sides[s.side];
+        let out = &mut eye_grid_layers[0][s.pixel * grid_len..(s.pixel + 1) * grid_len];
+        if side.emitted_radiance > 0.0 {
+            let delay = light_delay_m(scene, s.side, &tess);
+            DelayKernel::for_impulse(s.distance_m + delay - origin_m, s.spread_m, w).apply(
+                &[1.0],
+                0..1,
+                s.weight * side.emitted_radiance,
+                out,
+            );
+        }
+        let out = &mut eye_grid_layers[layer_of(1)][s.pixel * grid_len..(s.pixel + 1) * grid_len];
+        let scale = s.weight * side.albedo * FRAC_1_PI;
+        if scale > 0.0 {
+            direct_at_point(
+                scene,
+                sides,
+                s.point,
+                side.normal,
+                s.distance_m,
+                s.foot_a,
+                s.foot_b,
+                scale,
+                origin_m,
+                w,
+                out,
+                &mut stats,
+            );
+        }
+    }
+
+    // I_1 on every patch side from the lights.
+    let mut irradiance: Vec<f64> = vec![0.0; sides.len() * grid_len];
+    irradiance
+        .par_chunks_mut(grid_len)
+        .enumerate()
+        .for_each(|(j, out)| {
+            let side = &sides[j];
+            if side.albedo > 0.0 {
+                direct_on_side(scene, sides, side, origin_m, w, out);
+            }
+        });
+
+    let links = build_links(scene, sides, grid_len, w, &mut stats);
+    let rho_max = sides.iter().map(|s| s.albedo).fold(0.0, f64::max);
+    // Flux reaching all receivers per unit flux leaving sender i, at most.
+    let mut outflow = vec![0.0; sides.len()];
+    for (j, list) in links.iter().enumerate() {
+        for l in list {
+            outflow[l.sender as usize] += sides[j].area * l.form_factor;
+        }
+    }
+    let spread_max = outflow
+        .iter()
+        .zip(sides)
+        .map(|(o, s)| o / s.area)
+        .fold(0.0, f64::max);
+    let contraction = rho_max * spread_max;
+    // Eye value per unit flux leaving a side, at most: bounds what later bounces can add.
+    let mut seen = vec![0.0; sides.len()];
+    for s in &samples {
+        seen[s.side] += s.weight;
+    }
+    let eye_per_flux = seen
+        .iter()
+        .zip(sides)
+        .map(|(v, s)| v * FRAC_1_PI / s.area)
+        .fold(0.0, f64::max);
+    let shortest_to_eye: Vec<f64> = sides
+        .iter()
+        .map(|s| ((s.center - eye.position).length() - s.radius()).max(0.0))
+        .collect();
+
+    let mut radiosity = vec![0.0; sides.len() * grid_len];
+    let mut bound = f64::INFINITY;
+    let mut iterations = 0;
+    let mut k = 1;
+    loop {
+        // R_k = S I_k: Lambertian scattering, no delay.
+        radiosity
+            .par_chunks_mut(grid_len)
+            .zip(irradiance.par_chunks(grid_len))
+            .enumerate()
+            .for_each(|(j, (r, e))| {
+                let albedo = sides[j].albedo;
+                r.iter_mut().zip(e).for_each(|(r, e)| *r = albedo * e);
+            });
+        // What the eye sees of R_k for k >= 2 (k = 1 was done exactly above).
+        if k >= 2 {
+            let layer = &mut eye_grid_layers[layer_of(k)];
+            for s in &samples {
+                let r = &radiosity[s.side * grid_len..(s.side + 1) * grid_len];
+                let kernel = DelayKernel::new(s.distance_m, s.spread_m, w);
+                kernel.apply(
+                    r,
+                    0..grid_len,
+                    s.weight * FRAC_1_PI,
+                    &mut layer[s.pixel * grid_len..(s.pixel + 1) * grid_len],
+                );
+            }
+        }
+        // Flux of R_k that can still reach the eye before the window ends.
+        let live_flux: f64 = (0..sides.len())
+            .into_par_iter()
+            .map(|j| {
+                let last = ((axis.end_m() - shortest_to_eye[j] - origin_m) / w)
+                    .ceil()
+                    .clamp(0.0, grid_len as f64) as usize;
+                sides[j].area
+                    * radiosity[j * grid_len..j * grid_len + last]
+                        .iter()
+                        .sum::<f64>()
+            })
+            .sum();
+        iterations = k;
+        let seen_so_far: f64 = eye_grid_layers.iter().flatten().sum();
+        bound = if contraction < 1.0 {
+            eye_per_flux * live_flux * contraction / (1.0 - contraction)
+        } else {
+            f64::INFINITY
+        };
+        if live_flux == 0.0 || bound <= settings.tolerance * seen_so_far || k >= MAX_ITERATIONS {
+            if live_flux == 0.0 {
+                bound = 0.0;
+            }
+            break;
+        }
+        // I_{k+1} = P R_k.
+        irradiance
+            .par_chunks_mut(grid_len)
+            .enumerate()
+            .for_each(|(j, e)| {
+                e.fill(0.0);
+                for link in &links[j] {
+                    let i = link.sender as usize;
+                    let source = &radiosity[i * grid_len..(i + 1) * grid_len];
+                    link.kernel
+                        .apply(source, active_range(source), link.form_factor, e);
+                }
+            });
+        k += 1;
+    }
+
+    // Fold the grid onto the eye's bins.
+    for (layer, grid) in eye_grid_layers.iter().enumerate() {
+        for p in 0..pixels {
+            let src = &grid[p * grid_len + lead..(p + 1) * grid_len];
+            tprf.layers[layer][p * axis.count..(p + 1) * axis.count].copy_from_slice(src);
+        }
+    }
+    for i in 0..tprf.total.len() {
+        tprf.total[i] = tprf.layers.iter().map(|l| l[i]).sum();
+    }
+    tprf.left_out.energy_bound = bound.is_finite().then_some(bound);
+    tprf.left_out.note = if bound.is_finite() {
+        format!(
+            "deterministic: {} patch sides of at most {} m, {} bounces computed; the bounces not computed add at most {:.3e} \
+             (certified for the tessellated scene: contraction {:.4}); tessellation error is not bounded, compare a finer --cell-size",
+            sides.len(),
+            settings.cell_size_m,
+            iterations,
+            bound,
+            contraction
+        )
+    } else {
+        format!(
+            "deterministic: {} bounces computed; no bound on the rest, since the transfer does not contract (factor {:.4} >= 1)",
+            iterations, contraction
+        )
+    };
+    Ok((tprf, stats))
+}
+
+/// Bins of `h` that hold anything: transfers skip the empty head and tail.
+fn active_range(h: &[f64]) -> std::ops::Range<usize> {
+    let first = h.iter().position(|&x| x != 0.0).unwrap_or(h.len());
+    let last = h.iter().rposition(|&x| x != 0.0).map_or(first, |i| i + 1);
+    first..last
+}
+
+/// Emission delay of the light whose emitter side is `side`, metres.
+fn light_delay_m(scene: &Scene, _side: usize, _tess: &patches::Tessellation) -> f64 {
+    // Every area light's side carries radiance; impulses may be delayed per light, but the
+    // tessellation does not keep which light a side belongs to, so delays must agree.
+    scene
+        .lights
+        .iter()
+        .filter_map(|l| match (l, l.emission()) {
+            (Light::Area { .. }, crate::scene::Emission::Impulse { delay_s }) => {
+                Some(path_m_from_s(delay_s))
+            }
+            _ => None,
+        })
+        .next()
+        .unwrap_or(0.0)
+}
+
+/// A regular `n x n` grid of directions per pixel, each traced to the first surface.
+fn eye_samples(
+    scene: &Scene,
+    tess: &patches::Tessellation,
+    n: usize,
+    stats: &mut RenderStats,
+) -> Vec<EyeSample> {
+    let eye = &scene.eye;
+    let cell = 1.0 / n as f64;
+    let mut out = Vec::new();
+    for (pixel, region) in eye.regions.iter().enumerate() {
+        for a in 0..n {
+            for b in 0..n {
+                let (u1, u2) = ((a as f64 + 0.5) * cell, (b as f64 + 0.5) * cell);
+                let dir = eye_direction(eye, region, u1, u2);
+                stats.rays += 1;
+                let ray = Ray::new(eye.position, dir.direction);
+                let Some(hit) = scene.closest_hit(&ray, f64::INFINITY) else {
+                    continue;
+                };
+                let point = ray.at(hit.t);
+                let Some(side) = tess.side_at(scene, hit.primitive, point, -dir.direction) else {
+                    continue;
+                };
+                // Footprint of the cell on the hit plane, from the directions at its edge midpoints.
+                let on_plane = |u: f64, v: f64| {
+                    let d =
+                        eye_direction(eye, region, u.clamp(0.0, 1.0), v.clamp(0.0, 1.0)).direction;
+                    let denom = hit.normal.dot(d);
+                    if denom.abs() < 1e-12 {
+                        point
+                    } else {
+                        eye.position + d * (hit.normal.dot(point - eye.position) / denom)
+                    }
+                };
+                let foot_a = on_plane(u1 + 0.5 * cell, u2) - on_plane(u1 - 0.5 * cell, u2);
+                let foot_b = on_plane(u1, u2 + 0.5 * cell) - on_plane(u1, u2 - 0.5 * cell);
+                let dist = |p: Vec3| (p - eye.position).length();
+                let da = dist(on_plane(u1 + 0.5 * cell, u2)) - dist(on_plane(u1 - 0.5 * cell, u2));
+                let db = dist(on_plane(u1, u2 + 0.5 * cell)) - dist(on_plane(u1, u2 - 0.5 * cell));
+                out.push(EyeSample {
+                    pixel,
+                    weight: dir.weight * cell * cell,
+                    point,
+                    side,
+                    distance_m: hit.t,
+                    spread_m: (da * da + db * db).sqrt(),
+                    foot_a,
+                    foot_b,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Irradiance straight from the lights at one point (an eye sample), times `scale`, added to
+/// `out` at the delay `eye_distance_m` + light path; the spread over the sample's footprint
+/// (edges `foot_a`, `foot_b`) follows the gradient of the total path.
+#[allow(clippy::too_many_arguments)]
+fn direct_at_point(
+    scene: &Scene,
+    sides: &[Side],
+    x: Vec3,
+    normal: Vec3,
+    eye_distance_m: f64,
+    foot_a: Vec3,
+    foot_b: Vec3,
+    scale: f64,
+    origin_m: f64,
+    w: f64,
+    out: &mut [f64],
+    stats: &mut RenderStats,
+) {
+    let eye_dir = (x - scene.eye.position).normalize();
+    let origin = x + normal * surface_offset(x);
+    for light in &scene.lights {
+        let (position, intensity, delay_s) = match *light {
+            Light::Point {
+                position,
+                intensity_j_per_sr,
+                emission,
+            } => (position, intensity_j_per_sr, emission.support_s().0),
+            Light::Laser {
+                position,
+                direction,
+                cos_divergence,
+                intensity_j_per_sr,
+                emission,
+            } => {
+                if (x - position).normalize().dot(direction) < cos_divergence {
+                    continue;
+                }
+                (position, intensity_j_per_sr, emission.support_s().0)
+            }
+            Light::Area { .. } => continue,
+        };
+        let to = position - x;
+        let r = to.length();
+        let cos = normal.dot(to) / r;
+        if cos <= 0.0 {
+            continue;
+        }
+        stats.shadow_rays += 1;
+        if scene.occluded(
+            &Ray::new(origin, (position - origin).normalize()),
+            (position - origin).length() * (1.0 - 1e-9),
+        ) {
+            continue;
+        }
+        let grad = eye_dir - to / r;
+        let spread = (grad.dot(foot_a).powi(2) + grad.dot(foot_b).powi(2)).sqrt();
+        let arrival = eye_distance_m + r + path_m_from_s(delay_s) - origin_m;
+        DelayKernel::for_impulse(arrival, spread, w).apply(
+            &[1.0],
+            0..1,
+            scale * intensity * cos / (r * r),
+            out,
+        );
+    }
+    // Area emitters: exact point-to-polygon form factor from this point to each emitting side.
+    for (i, s) in sides.iter().enumerate() {
+        if s.emitted_radiance <= 0.0 || s.normal.dot(x - s.center) <= 0.0 {
+            continue;
+        }
+        let _ = i;
+        let ff = point_to_polygon(x, normal, s.polygon());
+        if ff <= 0.0 {
+            continue;
+        }
+        stats.shadow_rays += 1;
+        let target = s.center + s.normal * surface_offset(s.center);
+        if scene.occluded(
+            &Ray::new(origin, (target - origin).normalize()),
+            (target - origin).length() * (1.0 - 1e-6),
+        ) {
+            continue;
+        }
+        let d = (s.center - x).length();
+        let r_hat = (s.center - x) / d;
+        let spread = (eye_dir.dot(foot_a).powi(2)
+            + eye_dir.dot(foot_b).powi(2)
+            + r_hat.dot(s.edge_a).powi(2)
+            + r_hat.dot(s.edge_b).powi(2))
+        .sqrt();
+        let arrival = eye_distance_m + d + emitter_delay_m(scene) - origin_m;
+        DelayKernel::for_impulse(arrival, spread, w).apply(
+            &[1.0],
+            0..1,
+            scale * ff * PI * s.emitted_radiance,
+            out,
+        );
+    }
+}
+
+fn emitter_delay_m(scene: &Scene) -> f64 {
+    light_delay_m(scene, 0, &patches::Tessellation::empty())
+}
+
+/// Patch-averaged irradiance straight from the lights on one side, as a histogram.
+fn direct_on_side(
+    scene: &Scene,
+    sides: &[Side],
+    side: &Side,
+    origin_m: f64,
+    w: f64,
+    out: &mut [f64],
+) {
+    let m = DIRECT_SUBSAMPLES;
+    let (a, b) = (side.edge_a / m as f64, side.edge_b / m as f64);
+    let base = side.polygon[0];
+    let triangle = side.vertex_count == 3;
+    let mut points = Vec::with_capacity(m * m);
+    for i in 0..m {
+        for j in 0..m {
+            let (s, t) = ((i as f64 + 0.5) / m as f64, (j as f64 + 0.5) / m as f64);
+            // For a triangle, fold points beyond the diagonal back inside (a uniform map).
+            let (s, t) = if triangle && s + t > 1.0 {
+                (1.0 - s, 1.0 - t)
+            } else {
+                (s, t)
+            };
+            points.push(base + side.edge_a * s + side.edge_b * t);
+        }
+    }
+    let share = 1.0 / points.len() as f64;
+    for light in &scene.lights {
+        let (position, intensity, delay_s) = match *light {
+            Light::Point {
+                position,
+                intensity_j_per_sr,
+                emission,
+            } => (position, intensity_j_per_sr, emission.support_s().0),
+            Light::Laser {
+                position,
+                intensity_j_per_sr,
+                emission,
+                ..
+            } => (position, intensity_j_per_sr, emission.support_s().0),
+            Light::Area { .. } => continue,
+        };
+        for &y in &points {
+            if let Light::Laser {
+                direction,
+                cos_divergence,
+                ..
+            } = *light
+            {
+                if (y - position).normalize().dot(direction) < cos_divergence {
+                    continue;
+                }
+            }
+            let to = position - y;
+            let r = to.length();
+            let cos = side.normal.dot(to) / r;
+            if cos <= 0.0 {
+                continue;
+            }
+            let origin = y + side.normal * surface_offset(y);
+            if scene.occluded(
+                &Ray::new(origin, (position - origin).normalize()),
+                (position - origin).length() * (1.0 - 1e-9),
+            ) {
+                continue;
+            }
+            let r_hat = to / r;
+            let spread = (r_hat.dot(a).powi(2) + r_hat.dot(b).powi(2)).sqrt();
+            let arrival = r + path_m_from_s(delay_s) - origin_m;
+            DelayKernel::for_impulse(arrival, spread, w).apply(
+                &[1.0],
+                0..1,
+                share * intensity * cos / (r * r),
+                out,
+            );
+        }
+    }
+    // Area emitters onto this side.
+    for s in sides {
+        if s.emitted_radiance <= 0.0
+            || s.normal.dot(side.center - s.center) <= 0.0
+            || side.normal.dot(s.center - side.center) <= 0.0
+        {
+            continue;
+        }
+        let ff = point_to_polygon(side.center, side.normal, s.polygon());
+        if ff <= 0.0 || !visible(scene, side, s) {
+            continue;
+        }
+        let d = (s.center - side.center).length();
+        let r_hat = (s.center - side.center) / d;
+        let spread = (r_hat.dot(s.edge_a).powi(2)
+            + r_hat.dot(s.edge_b).powi(2)
+            + r_hat.dot(side.edge_a).powi(2)
+            + r_hat.dot(side.edge_b).powi(2))
+        .sqrt();
+        let arrival = d + emitter_delay_m(scene) - origin_m;
+        DelayKernel::for_impulse(arrival, spread, w).apply(
+            &[1.0],
+            0..1,
+            ff * PI * s.emitted_radiance,
+            out,
+        );
+    }
+}
+
+/// Centre-to-centre visibility between two sides (virtual interfaces are transparent).
+fn visible(scene: &Scene, a: &Side, b: &Side) -> bool {
+    let from = a.center + a.normal * surface_offset(a.center);
+    let to = b.center + b.normal * surface_offset(b.center);
+    let d = to - from;
+    let len = d.length();
+    !scene.occluded(&Ray::new(from, d / len), len * (1.0 - 1e-9))
+}
+
+/// For every receiving side, the sides it sees with their form factors and delay kernels.
+fn build_links(
+    scene: &Scene,
+    sides: &[Side],
+    _grid_len: usize,
+    w: f64,
+    stats: &mut RenderStats,
+) -> Vec<Vec<Link>> {
+    let rays = std::sync::atomic::AtomicU64::new(0);
+    let links: Vec<Vec<Link>> = (0..sides.len())
+        .into_par_iter()
+        .map(|j| {
+            let rj = &sides[j];
+            let mut list = Vec::new();
+            if rj.albedo <= 0.0 {
+                return list;
+            }
+            for (i, si) in sides.iter().enumerate() {
+                // Senders with radiosity to give, other patches only, facing each other.
+                if si.albedo <= 0.0 || i / 2 == j / 2 {
+                    continue;
+                }
+                let d = si.center - rj.center;
+                if si.normal.dot(-d) <= 0.0 || rj.normal.dot(d) <= 0.0 {
+                    continue;
+                }
+                let form_factor = point_to_polygon(rj.center, rj.normal, si.polygon());
+                if form_factor <= 0.0 {
+                    continue;
+                }
+                rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if !visible(scene, rj, si) {
+                    continue;
+                }
+                let dist = d.length();
+                let r_hat = d / dist;
+                let spread = (r_hat.dot(si.edge_a).powi(2)
+                    + r_hat.dot(si.edge_b).powi(2)
+                    + r_hat.dot(rj.edge_a).powi(2)
+                    + r_hat.dot(rj.edge_b).powi(2))
+                .sqrt();
+                list.push(Link {
+                    sender: i as u32,
+                    form_factor,
+                    kernel: DelayKernel::new(dist, spread, w),
+                });
+            }
+            list
+        })
+        .collect();
+    stats.shadow_rays += rays.into_inner();
+    links
+}
