@@ -164,11 +164,15 @@ pub fn describe_result(tprf: &Tprf, wall_seconds: f64, paths: u64) -> Described 
         left.paths_cut_past_window, left.paths_at_depth_cap
     );
     let _ = writeln!(text, "           {}", left.note);
-    let _ = writeln!(
-        text,
-        "time       {wall_seconds:.3} s wall, {:.3e} paths/s",
-        paths as f64 / wall_seconds.max(1e-9)
-    );
+    if paths > 0 {
+        let rate = paths as f64 / wall_seconds.max(1e-9);
+        let _ = writeln!(
+            text,
+            "time       {wall_seconds:.3} s wall, {rate:.3e} paths/s"
+        );
+    } else {
+        let _ = writeln!(text, "time       {wall_seconds:.3} s wall");
+    }
     let json = json!({
         "total": total,
         "unit": tprf.quantity.unit(),

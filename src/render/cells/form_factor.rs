@@ -10,8 +10,18 @@ use crate::geometry::Vec3;
 /// irradiance at `x` per unit radiosity of the polygon. The part of the polygon behind the
 /// point's tangent plane is clipped away first.
 pub fn point_to_polygon(x: Vec3, n: Vec3, vertices: &[Vec3]) -> f64 {
-    let mut clipped: [Vec3; 8] = [Vec3::ZERO; 8];
-    let count = clip_to_front(x, n, vertices, &mut clipped);
+    // Clipping adds at most one vertex per crossing edge pair; patches have 3 or 4 vertices, so
+    // a stack buffer serves them and only larger polygons allocate.
+    let mut stack = [Vec3::ZERO; 8];
+    let mut heap = Vec::new();
+    let buffer: &mut [Vec3] = if vertices.len() + 2 <= stack.len() {
+        &mut stack
+    } else {
+        heap.resize(vertices.len() + 2, Vec3::ZERO);
+        &mut heap
+    };
+    let count = clip_to_front(x, n, vertices, buffer);
+    let clipped = &buffer[..count];
     if count < 3 {
         return 0.0;
     }
@@ -33,7 +43,7 @@ pub fn point_to_polygon(x: Vec3, n: Vec3, vertices: &[Vec3]) -> f64 {
 }
 
 /// Sutherland-Hodgman against the half-space `n . (p - x) >= 0`; returns the vertex count.
-fn clip_to_front(x: Vec3, n: Vec3, vertices: &[Vec3], out: &mut [Vec3; 8]) -> usize {
+fn clip_to_front(x: Vec3, n: Vec3, vertices: &[Vec3], out: &mut [Vec3]) -> usize {
     let height = |p: Vec3| n.dot(p - x);
     let mut count = 0;
     for k in 0..vertices.len() {

@@ -166,8 +166,8 @@ pub fn render(
         .collect();
 
     let mut radiosity = vec![0.0; sides.len() * grid_len];
-    let mut bound = f64::INFINITY;
-    let mut iterations = 0;
+    let mut bound;
+    let iterations;
     let mut k = 1;
     loop {
         // R_k = S I_k: Lambertian scattering, no delay.
@@ -206,7 +206,6 @@ pub fn render(
                         .sum::<f64>()
             })
             .sum();
-        iterations = k;
         let seen_so_far: f64 = eye_grid_layers.iter().flatten().sum();
         bound = if contraction < 1.0 {
             eye_per_flux * live_flux * contraction / (1.0 - contraction)
@@ -217,6 +216,7 @@ pub fn render(
             if live_flux == 0.0 {
                 bound = 0.0;
             }
+            iterations = k;
             break;
         }
         // I_{k+1} = P R_k.
