@@ -69,6 +69,38 @@ impl DelayKernel {
         }
     }
 
+    /// Kernel for an impulse arriving at `arrival` plus a delay that varies linearly over a cell,
+    /// by `a` along one edge and `b` along the other: the sum of two uniforms of widths |a| and
+    /// |b|, a trapezoid, put on the bins through its exact CDF.
+    pub fn for_cell(arrival: f64, a: f64, b: f64, w: f64) -> Self {
+        let (a, b) = (a.abs(), b.abs());
+        if a + b <= 1e-12 * w {
+            return DelayKernel {
+                offset: (arrival / w).floor() as i64,
+                weights: vec![1.0],
+            };
+        }
+        let lo = arrival - 0.5 * (a + b);
+        let hi = arrival + 0.5 * (a + b);
+        let first = (lo / w).floor() as i64;
+        let last = ((hi / w).ceil() as i64 - 1).max(first);
+        let (wide, narrow) = if a >= b { (a, b) } else { (b, a) };
+        let cdf = |x: f64| sum_of_uniforms_cdf(x - lo, wide, narrow);
+        let mut weights = Vec::with_capacity((last - first + 1) as usize);
+        let mut below = cdf(first as f64 * w);
+        for m in first..=last {
+            let above = cdf((m + 1) as f64 * w);
+            weights.push((above - below).max(0.0));
+            below = above;
+        }
+        let total: f64 = weights.iter().sum();
+        weights.iter_mut().for_each(|x| *x /= total);
+        DelayKernel {
+            offset: first,
+            weights,
+        }
+    }
+
     /// Add `scale x source[n]` to `target[n + offset + q] x weights[q]` for `n` in `active`,
     /// dropping what falls outside `target`.
     #[inline]
@@ -93,7 +125,7 @@ impl DelayKernel {
     }
 }
 
-/// CDF at `x` of U[0, a) + U[0, b) (a > 0, b >= 0): a trapezoid on [0, a + b].
+/// CDF at `x` of U[0, a) + U[0, b) (a + b > 0): a trapezoid on [0, a + b].
 fn sum_of_uniforms_cdf(x: f64, a: f64, b: f64) -> f64 {
     let (small, large) = if a <= b { (a, b) } else { (b, a) };
     if x <= 0.0 {
@@ -116,6 +148,20 @@ fn sum_of_uniforms_cdf(x: f64, a: f64, b: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cell_kernel_is_the_trapezoid_of_its_two_edges() {
+        // Widths 1 and 1 centred on 2.0: a triangle on [1, 3], half in each of bins 1 and 2.
+        let k = DelayKernel::for_cell(2.0, 1.0, -1.0, 1.0);
+        assert_eq!(k.offset, 1);
+        assert!((k.weights[0] - 0.5).abs() < 1e-15 && (k.weights[1] - 0.5).abs() < 1e-15);
+        // Triangle on [1, 3] over bins of 0.5: masses 1/8, 3/8, 3/8, 1/8.
+        let k = DelayKernel::for_cell(2.0, 1.0, 1.0, 0.5);
+        assert_eq!(k.offset, 2);
+        for (got, want) in k.weights.iter().zip([0.125, 0.375, 0.375, 0.125]) {
+            assert!((got - want).abs() < 1e-12, "{:?}", k.weights);
+        }
+    }
 
     #[test]
     fn an_impulse_kernel_splits_by_overlap() {

@@ -36,11 +36,23 @@ struct EyeSample {
     /// Side of the patch hit, facing the eye.
     side: usize,
     distance_m: f64,
-    /// Width of the spread of `distance_m` over the sample's cell (variance-matched).
-    spread_m: f64,
+    /// Change of `distance_m` across the sample's cell along its two edges.
+    distance_change_a: f64,
+    distance_change_b: f64,
     /// Edge vectors of the cell's footprint on the surface, for spreads of longer paths.
-    foot_a: Vec3,
-    foot_b: Vec3,
+    /// Where the directions through the midpoints of the cell's edges meet the hit plane:
+    /// along the first edge (minus, plus), then the second. Differences of a path length between
+    /// them give its change across the cell exactly, not by linearising it.
+    edge_points: [Vec3; 4],
+}
+
+impl EyeSample {
+    /// Change of `eye leg + leg(point)` across the cell along its two edges.
+    fn change(&self, eye: Vec3, leg: impl Fn(Vec3) -> f64) -> (f64, f64) {
+        let total = |p: Vec3| (p - eye).length() + leg(p);
+        let [am, ap, bm, bp] = self.edge_points;
+        (total(ap) - total(am), total(bp) - total(bm))
+    }
 }
 
 /// One sender seen by a receiver: form factor and delay kernel.
@@ -96,12 +108,13 @@ pub fn render(
         let out = &mut eye_grid_layers[0][s.pixel * grid_len..(s.pixel + 1) * grid_len];
         if side.emitted_radiance > 0.0 {
             let delay = light_delay_m(scene, s.side, &tess);
-            DelayKernel::for_impulse(s.distance_m + delay - origin_m, s.spread_m, w).apply(
-                &[1.0],
-                0..1,
-                s.weight * side.emitted_radiance,
-                out,
-            );
+            DelayKernel::for_cell(
+                s.distance_m + delay - origin_m,
+                s.distance_change_a,
+                s.distance_change_b,
+                w,
+            )
+            .apply(&[1.0], 0..1, s.weight * side.emitted_radiance, out);
         }
         let out = &mut eye_grid_layers[layer_of(1)][s.pixel * grid_len..(s.pixel + 1) * grid_len];
         let scale = s.weight * side.albedo * FRAC_1_PI;
@@ -109,11 +122,8 @@ pub fn render(
             direct_at_point(
                 scene,
                 sides,
-                s.point,
+                s,
                 side.normal,
-                s.distance_m,
-                s.foot_a,
-                s.foot_b,
                 scale,
                 origin_m,
                 w,
@@ -179,15 +189,29 @@ pub fn render(
                 let albedo = sides[j].albedo;
                 r.iter_mut().zip(e).for_each(|(r, e)| *r = albedo * e);
             });
-        // What the eye sees of R_k for k >= 2 (k = 1 was done exactly above).
-        if k >= 2 {
+        // What the eye sees of R_k. Bounce 1 was done exactly above; bounce 2 is gathered at each
+        // eye sample's own point from the patches' R_1 (a final gather: no averaging over the
+        // visible patch); later bounces use the visible patch's R_k.
+        if k == 1 {
+            let layer = &mut eye_grid_layers[layer_of(2)];
+            if scene.lights.iter().any(|l| matches!(l, Light::Area { .. })) {
+                final_gather(
+                    scene, sides, &samples, &radiosity, grid_len, w, layer, &mut stats,
+                );
+            } else {
+                second_bounce_from_point_lights(
+                    scene, sides, &samples, origin_m, grid_len, w, layer, &mut stats,
+                );
+            }
+        } else if k >= 3 {
             let layer = &mut eye_grid_layers[layer_of(k)];
             for s in &samples {
                 let r = &radiosity[s.side * grid_len..(s.side + 1) * grid_len];
-                let kernel = DelayKernel::new(s.distance_m, s.spread_m, w);
+                let spread = s.distance_change_a.hypot(s.distance_change_b);
+                let kernel = DelayKernel::new(s.distance_m, spread, w);
                 kernel.apply(
                     r,
-                    0..grid_len,
+                    active_range(r),
                     s.weight * FRAC_1_PI,
                     &mut layer[s.pixel * grid_len..(s.pixel + 1) * grid_len],
                 );
@@ -324,8 +348,12 @@ fn eye_samples(
                         eye.position + d * (hit.normal.dot(point - eye.position) / denom)
                     }
                 };
-                let foot_a = on_plane(u1 + 0.5 * cell, u2) - on_plane(u1 - 0.5 * cell, u2);
-                let foot_b = on_plane(u1, u2 + 0.5 * cell) - on_plane(u1, u2 - 0.5 * cell);
+                let edge_points = [
+                    on_plane(u1 - 0.5 * cell, u2),
+                    on_plane(u1 + 0.5 * cell, u2),
+                    on_plane(u1, u2 - 0.5 * cell),
+                    on_plane(u1, u2 + 0.5 * cell),
+                ];
                 let dist = |p: Vec3| (p - eye.position).length();
                 let da = dist(on_plane(u1 + 0.5 * cell, u2)) - dist(on_plane(u1 - 0.5 * cell, u2));
                 let db = dist(on_plane(u1, u2 + 0.5 * cell)) - dist(on_plane(u1, u2 - 0.5 * cell));
@@ -335,9 +363,9 @@ fn eye_samples(
                     point,
                     side,
                     distance_m: hit.t,
-                    spread_m: (da * da + db * db).sqrt(),
-                    foot_a,
-                    foot_b,
+                    distance_change_a: da,
+                    distance_change_b: db,
+                    edge_points,
                 });
             }
         }
@@ -352,18 +380,15 @@ fn eye_samples(
 fn direct_at_point(
     scene: &Scene,
     sides: &[Side],
-    x: Vec3,
+    sample: &EyeSample,
     normal: Vec3,
-    eye_distance_m: f64,
-    foot_a: Vec3,
-    foot_b: Vec3,
     scale: f64,
     origin_m: f64,
     w: f64,
     out: &mut [f64],
     stats: &mut RenderStats,
 ) {
-    let eye_dir = (x - scene.eye.position).normalize();
+    let (x, eye_distance_m, eye) = (sample.point, sample.distance_m, scene.eye.position);
     let origin = x + normal * surface_offset(x);
     for light in &scene.lights {
         let (position, intensity, delay_s) = match *light {
@@ -399,10 +424,9 @@ fn direct_at_point(
         ) {
             continue;
         }
-        let grad = eye_dir - to / r;
-        let spread = (grad.dot(foot_a).powi(2) + grad.dot(foot_b).powi(2)).sqrt();
+        let (a, b) = sample.change(eye, |p| (position - p).length());
         let arrival = eye_distance_m + r + path_m_from_s(delay_s) - origin_m;
-        DelayKernel::for_impulse(arrival, spread, w).apply(
+        DelayKernel::for_cell(arrival, a, b, w).apply(
             &[1.0],
             0..1,
             scale * intensity * cos / (r * r),
@@ -429,11 +453,9 @@ fn direct_at_point(
         }
         let d = (s.center - x).length();
         let r_hat = (s.center - x) / d;
-        let spread = (eye_dir.dot(foot_a).powi(2)
-            + eye_dir.dot(foot_b).powi(2)
-            + r_hat.dot(s.edge_a).powi(2)
-            + r_hat.dot(s.edge_b).powi(2))
-        .sqrt();
+        let (ea, eb) = sample.change(eye, |p| (s.center - p).length());
+        let spread =
+            (ea * ea + eb * eb + r_hat.dot(s.edge_a).powi(2) + r_hat.dot(s.edge_b).powi(2)).sqrt();
         let arrival = eye_distance_m + d + emitter_delay_m(scene) - origin_m;
         DelayKernel::for_impulse(arrival, spread, w).apply(
             &[1.0],
@@ -459,21 +481,7 @@ fn direct_on_side(
 ) {
     let m = DIRECT_SUBSAMPLES;
     let (a, b) = (side.edge_a / m as f64, side.edge_b / m as f64);
-    let base = side.polygon[0];
-    let triangle = side.vertex_count == 3;
-    let mut points = Vec::with_capacity(m * m);
-    for i in 0..m {
-        for j in 0..m {
-            let (s, t) = ((i as f64 + 0.5) / m as f64, (j as f64 + 0.5) / m as f64);
-            // For a triangle, fold points beyond the diagonal back inside (a uniform map).
-            let (s, t) = if triangle && s + t > 1.0 {
-                (1.0 - s, 1.0 - t)
-            } else {
-                (s, t)
-            };
-            points.push(base + side.edge_a * s + side.edge_b * t);
-        }
-    }
+    let points = subsample_points(side, m);
     let share = 1.0 / points.len() as f64;
     for light in &scene.lights {
         let (position, intensity, delay_s) = match *light {
@@ -552,6 +560,268 @@ fn direct_on_side(
             out,
         );
     }
+}
+
+/// Bounce 2 at each eye sample for scenes lit by point lights and lasers: light -> patch ->
+/// eye point -> eye, with the delay taken at the patch centre and its spread over the patch
+/// from the gradient of the whole path (the light and eye legs vary together over the patch, so
+/// spreading them one after the other would count the patch's extent twice).
+#[allow(clippy::too_many_arguments)]
+fn second_bounce_from_point_lights(
+    scene: &Scene,
+    sides: &[Side],
+    samples: &[EyeSample],
+    origin_m: f64,
+    grid_len: usize,
+    w: f64,
+    layer: &mut [f64],
+    stats: &mut RenderStats,
+) {
+    // Per side and point light: patch-averaged direct irradiance (with visibility).
+    let lights: Vec<(Vec3, f64)> = scene
+        .lights
+        .iter()
+        .filter_map(|l| match *l {
+            Light::Point {
+                position, emission, ..
+            }
+            | Light::Laser {
+                position, emission, ..
+            } => Some((position, path_m_from_s(emission.support_s().0))),
+            Light::Area { .. } => None,
+        })
+        .collect();
+    let direct: Vec<Vec<f64>> = sides
+        .par_iter()
+        .map(|side| {
+            scene
+                .lights
+                .iter()
+                .filter(|l| !matches!(l, Light::Area { .. }))
+                .map(|light| {
+                    if side.albedo > 0.0 {
+                        average_direct(scene, side, light)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let eye = scene.eye.position;
+    let rays = std::sync::atomic::AtomicU64::new(0);
+    for batch in samples.chunks(1024) {
+        let results: Vec<Vec<(i64, Vec<f64>)>> = batch
+            .par_iter()
+            .map(|s| {
+                let mut kernels = Vec::new();
+                let receiver = &sides[s.side];
+                let scale = s.weight * receiver.albedo * FRAC_1_PI;
+                if scale <= 0.0 {
+                    return kernels;
+                }
+                let (x, n) = (s.point, receiver.normal);
+                let origin = x + n * surface_offset(x);
+                for (i, si) in sides.iter().enumerate() {
+                    if direct[i].iter().all(|&e| e == 0.0) {
+                        continue;
+                    }
+                    let d = si.center - x;
+                    if si.normal.dot(-d) <= 0.0 || n.dot(d) <= 0.0 {
+                        continue;
+                    }
+                    let ff = point_to_polygon(x, n, si.polygon());
+                    if ff <= 0.0 {
+                        continue;
+                    }
+                    rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let target = si.center + si.normal * surface_offset(si.center);
+                    let to = target - origin;
+                    if scene.occluded(
+                        &Ray::new(origin, to.normalize()),
+                        to.length() * (1.0 - 1e-9),
+                    ) {
+                        continue;
+                    }
+                    let dist = d.length();
+                    let from_x = d / dist;
+                    for (&(light, delay_m), &e_avg) in lights.iter().zip(&direct[i]) {
+                        if e_avg == 0.0 {
+                            continue;
+                        }
+                        let leg = si.center - light;
+                        let leg_len = leg.length();
+                        // d(|y - L| + |y - x|)/dy at the patch centre.
+                        let patch_grad = leg / leg_len + from_x;
+                        let (ea, eb) = s.change(eye, |p| (si.center - p).length());
+                        let a = patch_grad.dot(si.edge_a).hypot(ea);
+                        let b = patch_grad.dot(si.edge_b).hypot(eb);
+                        let arrival = s.distance_m + dist + leg_len + delay_m - origin_m;
+                        let k = DelayKernel::for_cell(arrival, a, b, w);
+                        let value = scale * ff * si.albedo * e_avg;
+                        kernels.push((k.offset, k.weights.iter().map(|q| q * value).collect()));
+                    }
+                }
+                kernels
+            })
+            .collect();
+        for (s, list) in batch.iter().zip(results) {
+            let out = &mut layer[s.pixel * grid_len..(s.pixel + 1) * grid_len];
+            for (offset, weights) in list {
+                for (q, v) in weights.into_iter().enumerate() {
+                    let bin = offset + q as i64;
+                    if (0..grid_len as i64).contains(&bin) {
+                        out[bin as usize] += v;
+                    }
+                }
+            }
+        }
+    }
+    stats.shadow_rays += rays.into_inner();
+}
+
+/// Direct irradiance from one point light or laser averaged over a side (subsampled, with
+/// visibility), J m^-2.
+fn average_direct(scene: &Scene, side: &Side, light: &Light) -> f64 {
+    let (position, intensity) = match *light {
+        Light::Point {
+            position,
+            intensity_j_per_sr,
+            ..
+        }
+        | Light::Laser {
+            position,
+            intensity_j_per_sr,
+            ..
+        } => (position, intensity_j_per_sr),
+        Light::Area { .. } => return 0.0,
+    };
+    let m = DIRECT_SUBSAMPLES;
+    let mut sum = 0.0;
+    for y in subsample_points(side, m) {
+        if let Light::Laser {
+            direction,
+            cos_divergence,
+            ..
+        } = *light
+        {
+            if (y - position).normalize().dot(direction) < cos_divergence {
+                continue;
+            }
+        }
+        let to = position - y;
+        let r = to.length();
+        let cos = side.normal.dot(to) / r;
+        if cos <= 0.0 {
+            continue;
+        }
+        let origin = y + side.normal * surface_offset(y);
+        if scene.occluded(
+            &Ray::new(origin, (position - origin).normalize()),
+            (position - origin).length() * (1.0 - 1e-9),
+        ) {
+            continue;
+        }
+        sum += intensity * cos / (r * r);
+    }
+    sum / (m * m) as f64
+}
+
+/// `m x m` points spread evenly over a side (folded into the triangle for triangular patches).
+fn subsample_points(side: &Side, m: usize) -> Vec<Vec3> {
+    let base = side.polygon[0];
+    let triangle = side.vertex_count == 3;
+    let mut points = Vec::with_capacity(m * m);
+    for i in 0..m {
+        for j in 0..m {
+            let (s, t) = ((i as f64 + 0.5) / m as f64, (j as f64 + 0.5) / m as f64);
+            let (s, t) = if triangle && s + t > 1.0 {
+                (1.0 - s, 1.0 - t)
+            } else {
+                (s, t)
+            };
+            points.push(base + side.edge_a * s + side.edge_b * t);
+        }
+    }
+    points
+}
+
+/// Radiance at each eye sample's point from every patch side's radiosity `radiosity` (one bounce
+/// further), through the exact point-to-polygon form factor, added to the pixels of `layer`.
+#[allow(clippy::too_many_arguments)]
+fn final_gather(
+    scene: &Scene,
+    sides: &[Side],
+    samples: &[EyeSample],
+    radiosity: &[f64],
+    grid_len: usize,
+    w: f64,
+    layer: &mut [f64],
+    stats: &mut RenderStats,
+) {
+    let active: Vec<std::ops::Range<usize>> = (0..sides.len())
+        .map(|i| active_range(&radiosity[i * grid_len..(i + 1) * grid_len]))
+        .collect();
+    let senders: Vec<usize> = (0..sides.len())
+        .filter(|&i| !active[i].is_empty())
+        .collect();
+    let eye = scene.eye.position;
+    let rays = std::sync::atomic::AtomicU64::new(0);
+    // Batches keep the per-sample histograms bounded; they are added in sample order.
+    for batch in samples.chunks(1024) {
+        let results: Vec<Vec<f64>> = batch
+            .par_iter()
+            .map(|s| {
+                let mut h = vec![0.0; grid_len];
+                let receiver = &sides[s.side];
+                let scale = s.weight * receiver.albedo * FRAC_1_PI;
+                if scale <= 0.0 {
+                    return h;
+                }
+                let x = s.point;
+                let n = receiver.normal;
+                let origin = x + n * surface_offset(x);
+                for &i in &senders {
+                    let si = &sides[i];
+                    let d = si.center - x;
+                    if si.normal.dot(-d) <= 0.0 || n.dot(d) <= 0.0 {
+                        continue;
+                    }
+                    let ff = point_to_polygon(x, n, si.polygon());
+                    if ff <= 0.0 {
+                        continue;
+                    }
+                    rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let target = si.center + si.normal * surface_offset(si.center);
+                    let to = target - origin;
+                    if scene.occluded(
+                        &Ray::new(origin, to.normalize()),
+                        to.length() * (1.0 - 1e-9),
+                    ) {
+                        continue;
+                    }
+                    let dist = d.length();
+                    let r_hat = d / dist;
+                    // Path eye -> x -> sender: its change across the eye cell, plus the sender's extent.
+                    let (ea, eb) = s.change(eye, |p| (si.center - p).length());
+                    let spread = (ea * ea
+                        + eb * eb
+                        + r_hat.dot(si.edge_a).powi(2)
+                        + r_hat.dot(si.edge_b).powi(2))
+                    .sqrt();
+                    let kernel = DelayKernel::new(s.distance_m + dist, spread, w);
+                    let source = &radiosity[i * grid_len..(i + 1) * grid_len];
+                    kernel.apply(source, active[i].clone(), scale * ff, &mut h);
+                }
+                h
+            })
+            .collect();
+        for (s, h) in batch.iter().zip(results) {
+            let out = &mut layer[s.pixel * grid_len..(s.pixel + 1) * grid_len];
+            out.iter_mut().zip(h).for_each(|(o, v)| *o += v);
+        }
+    }
+    stats.shadow_rays += rays.into_inner();
 }
 
 /// Centre-to-centre visibility between two sides (virtual interfaces are transparent).

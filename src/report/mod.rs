@@ -1,0 +1,15 @@
+//! Reports on renders: references to measure against, error figures, the convergence table and the error-against-time plot.
+//!
+//! Pure computation on strings and [`Tprf`](crate::tprf::Tprf)s: callers read and write the files.
+
+mod error;
+mod plane;
+mod plot;
+mod reference;
+mod table;
+
+pub use error::{ErrorFigures, REPORTED_BOUNCES, measure, relative_l1, relative_l2};
+pub use plane::plane_reference;
+pub use plot::{PlotError, Series, error_time_svg};
+pub use reference::{Reference, ReferenceError};
+pub use table::{ConvergenceRow, convergence_csv, convergence_header};
