@@ -7,6 +7,7 @@
 pub mod geometry;
 pub mod output;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod tprf;
 pub mod units;

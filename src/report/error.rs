@@ -18,22 +18,27 @@ pub struct ErrorFigures {
     pub bounce_rel_l1: [Option<f64>; REPORTED_BOUNCES],
 }
 
-/// sum |x - r| / sum |r|; NaN when the reference is all zero.
+/// sum |x - r| / sum |r|; not finite when the reference is all zero.
 pub fn relative_l1(x: &[f64], reference: &[f64]) -> f64 {
     assert_eq!(x.len(), reference.len(), "compared arrays differ in length");
     let (diff, mass) = x
         .iter()
         .zip(reference)
-        .fold((0.0, 0.0), |(d, m), (&x, &r)| (d + (x - r).abs(), m + r.abs()));
+        .fold((0.0, 0.0), |(d, m), (&x, &r)| {
+            (d + (x - r).abs(), m + r.abs())
+        });
     diff / mass
 }
 
-/// sqrt(sum (x - r)^2 / sum r^2); NaN when the reference is all zero.
+/// sqrt(sum (x - r)^2 / sum r^2); not finite when the reference is all zero.
 pub fn relative_l2(x: &[f64], reference: &[f64]) -> f64 {
     assert_eq!(x.len(), reference.len(), "compared arrays differ in length");
-    let (diff, mass) = x.iter().zip(reference).fold((0.0, 0.0), |(d, m), (&x, &r)| {
-        (d + (x - r) * (x - r), m + r * r)
-    });
+    let (diff, mass) = x
+        .iter()
+        .zip(reference)
+        .fold((0.0, 0.0), |(d, m), (&x, &r)| {
+            (d + (x - r) * (x - r), m + r * r)
+        });
     (diff / mass).sqrt()
 }
 
@@ -68,6 +73,6 @@ mod tests {
         assert!((relative_l1(&x, &r) - 1.0 / 4.0).abs() < 1e-15);
         assert!((relative_l2(&x, &r) - (0.5f64 / 6.0).sqrt()).abs() < 1e-15);
         assert_eq!(relative_l1(&r, &r), 0.0);
-        assert!(relative_l1(&x, &[0.0; 4]).is_nan());
+        assert!(!relative_l1(&x, &[0.0; 4]).is_finite());
     }
 }

@@ -65,7 +65,9 @@ pub fn plane_reference(scene: &Scene) -> Result<Reference, ReferenceError> {
         return Err(not("its light is not at the eye".to_string()));
     }
     if eye.forward.z * -h.signum() < 1.0 - 1e-12 {
-        return Err(not("the eye does not look straight at the plane".to_string()));
+        return Err(not(
+            "the eye does not look straight at the plane".to_string()
+        ));
     }
     let half_angle = match eye.regions.as_slice() {
         [Region::Cone { half_angle_rad }] => *half_angle_rad,
@@ -80,10 +82,7 @@ pub fn plane_reference(scene: &Scene) -> Result<Reference, ReferenceError> {
     let radius = h.abs() * half_angle.tan();
     let d = eye.position - corner;
     let area = cross.length();
-    let (a, b) = (
-        d.cross(v).dot(normal) / area,
-        u.cross(d).dot(normal) / area,
-    );
+    let (a, b) = (d.cross(v).dot(normal) / area, u.cross(d).dot(normal) / area);
     let margin = (a.min(1.0 - a) * area / v.length()).min(b.min(1.0 - b) * area / u.length());
     if margin < radius {
         return Err(not(format!(

@@ -47,11 +47,19 @@ struct EyeSample {
 }
 
 impl EyeSample {
-    /// Change of `eye leg + leg(point)` across the cell along its two edges.
-    fn change(&self, eye: Vec3, leg: impl Fn(Vec3) -> f64) -> (f64, f64) {
+    /// Change of `eye leg + leg(point)` across the cell along its two edges, and how far the
+    /// middle of its range lies from its value at the centre (the path is not linear over the
+    /// cell: centring the spread on the centre value would reach outside the true range).
+    fn change(&self, eye: Vec3, leg: impl Fn(Vec3) -> f64) -> (f64, f64, f64) {
         let total = |p: Vec3| (p - eye).length() + leg(p);
         let [am, ap, bm, bp] = self.edge_points;
-        (total(ap) - total(am), total(bp) - total(bm))
+        let (tam, tap, tbm, tbp) = (total(am), total(ap), total(bm), total(bp));
+        let centre = total(self.point);
+        (
+            tap - tam,
+            tbp - tbm,
+            0.5 * (tam + tap) + 0.5 * (tbm + tbp) - 2.0 * centre,
+        )
     }
 }
 
@@ -424,8 +432,8 @@ fn direct_at_point(
         ) {
             continue;
         }
-        let (a, b) = sample.change(eye, |p| (position - p).length());
-        let arrival = eye_distance_m + r + path_m_from_s(delay_s) - origin_m;
+        let (a, b, shift) = sample.change(eye, |p| (position - p).length());
+        let arrival = eye_distance_m + r + shift + path_m_from_s(delay_s) - origin_m;
         DelayKernel::for_cell(arrival, a, b, w).apply(
             &[1.0],
             0..1,
@@ -453,7 +461,7 @@ fn direct_at_point(
         }
         let d = (s.center - x).length();
         let r_hat = (s.center - x) / d;
-        let (ea, eb) = sample.change(eye, |p| (s.center - p).length());
+        let (ea, eb, _) = sample.change(eye, |p| (s.center - p).length());
         let spread =
             (ea * ea + eb * eb + r_hat.dot(s.edge_a).powi(2) + r_hat.dot(s.edge_b).powi(2)).sqrt();
         let arrival = eye_distance_m + d + emitter_delay_m(scene) - origin_m;
@@ -653,7 +661,7 @@ fn second_bounce_from_point_lights(
                         let leg_len = leg.length();
                         // d(|y - L| + |y - x|)/dy at the patch centre.
                         let patch_grad = leg / leg_len + from_x;
-                        let (ea, eb) = s.change(eye, |p| (si.center - p).length());
+                        let (ea, eb, _) = s.change(eye, |p| (si.center - p).length());
                         let a = patch_grad.dot(si.edge_a).hypot(ea);
                         let b = patch_grad.dot(si.edge_b).hypot(eb);
                         let arrival = s.distance_m + dist + leg_len + delay_m - origin_m;
@@ -803,7 +811,7 @@ fn final_gather(
                     let dist = d.length();
                     let r_hat = d / dist;
                     // Path eye -> x -> sender: its change across the eye cell, plus the sender's extent.
-                    let (ea, eb) = s.change(eye, |p| (si.center - p).length());
+                    let (ea, eb, _) = s.change(eye, |p| (si.center - p).length());
                     let spread = (ea * ea
                         + eb * eb
                         + r_hat.dot(si.edge_a).powi(2)

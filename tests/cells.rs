@@ -1,0 +1,192 @@
+//! The deterministic cells solver (the seed's procedure) against closed forms, against the path
+//! tracer, and its certified bound on the bounces it did not compute.
+//!
+//! The cells method has no statistical error; its error is discretisation (eye grid, patch
+//! size), so its tolerances are stated discretisation limits measured for the settings used,
+//! while comparisons with the path tracer take their z scores from the path tracer's variance.
+
+mod common;
+
+use common::{load, parse, render_with, repo_path};
+use std::f64::consts::PI;
+use tprf::render::{Method, RenderError, RenderSettings, analytic, render};
+use tprf::scene::Scene;
+use tprf::tprf::Tprf;
+
+fn cells(scene: &Scene, cell_size_m: f64, eye_grid: usize, tolerance: f64) -> Tprf {
+    let settings = RenderSettings {
+        cell_size_m,
+        eye_grid,
+        tolerance,
+        max_bounces: 8,
+        ..Default::default()
+    };
+    render(scene, Method::Cells, &settings, &|_| {})
+        .expect("cells render")
+        .0
+}
+
+#[test]
+fn cells_on_the_plane_converge_to_the_closed_form_at_second_order() {
+    let scene = load("scenes/plane.json");
+    let truth = analytic::plane_flat(
+        &scene.eye.axis,
+        0.5,
+        1.0 / (4.0 * PI),
+        1.0,
+        60f64.to_radians(),
+    );
+    let l1 = |t: &Tprf| -> f64 {
+        t.total
+            .iter()
+            .zip(&truth)
+            .map(|(a, b)| (a - b).abs())
+            .sum::<f64>()
+            / truth.iter().sum::<f64>()
+    };
+    let coarse = cells(&scene, 1.0, 64, 1e-6);
+    let fine = cells(&scene, 1.0, 128, 1e-6);
+    // The window total is exact up to the eye grid's quadrature (measured 1e-5 at 64).
+    let total_error = coarse.total_sum() / truth.iter().sum::<f64>() - 1.0;
+    assert!(
+        total_error.abs() < 1e-4,
+        "window total off by {total_error:e}"
+    );
+    // Doubling the eye grid cuts the per-bin error about four times (measured 0.71% -> 0.17%).
+    let (e64, e128) = (l1(&coarse), l1(&fine));
+    assert!(
+        e128 < 0.3 * e64,
+        "L1 {e64} at 64 and {e128} at 128: not second order"
+    );
+    assert!(e128 < 0.0025, "L1 {e128} at an eye grid of 128");
+    // Light arrives nowhere outside [2h, 2h / cos 60] = [2, 4] m.
+    for (b, (&v, &t)) in coarse.total.iter().zip(&truth).enumerate() {
+        assert!(v >= 0.0 && v.is_finite(), "bin {b}: {v}");
+        if t == 0.0 {
+            assert_eq!(
+                v, 0.0,
+                "energy in bin {b}, outside the closed form's support"
+            );
+        }
+    }
+}
+
+#[test]
+fn cells_and_path_tracer_agree_on_the_corner() {
+    let scene = load("scenes/corner.json");
+    let det = cells(&scene, 0.125, 64, 1e-6);
+    let mc = render_with(&scene, 1 << 21, 11, 8);
+    // Bounce 1 is computed at each eye sample exactly up to the eye grid (0.03% in its sum):
+    // it must agree within the path tracer's own error.
+    let sum = |t: &Tprf, k: usize| t.layer_sum(k);
+    let var1: f64 = mc.layer_variance[1].iter().sum();
+    let z1 = (sum(&det, 1) - sum(&mc, 1)) / var1.sqrt();
+    assert!(
+        z1.abs() < 4.5,
+        "bounce 1: cells {} path {} (z = {z1:.2})",
+        sum(&det, 1),
+        sum(&mc, 1)
+    );
+    // Bounces 2-4 carry discretisation error of the 0.125 m patches (measured at most 1.6% of
+    // each bounce's energy against a 16M-sample reference): allow 3%, plus 4.5 path-tracer sigma.
+    for k in 2..=4 {
+        let var: f64 = mc.layer_variance[k].iter().sum();
+        let diff = (sum(&det, k) - sum(&mc, k)).abs();
+        assert!(
+            diff < 0.03 * sum(&mc, k) + 4.5 * var.sqrt(),
+            "bounce {k}: cells {} path {}",
+            sum(&det, k),
+            sum(&mc, k)
+        );
+    }
+    // The whole window: within 0.5% (measured 0.05%) plus noise.
+    let z = (det.total_sum() - mc.total_sum()) / mc.total_sum_variance().sqrt();
+    let rel = det.total_sum() / mc.total_sum() - 1.0;
+    assert!(
+        rel.abs() < 0.005 || z.abs() < 4.5,
+        "window total: {rel:e} relative, z = {z:.2}"
+    );
+}
+
+#[test]
+fn the_certified_bound_covers_what_an_early_stop_leaves_out() {
+    let scene = load("scenes/corner.json");
+    let early = cells(&scene, 0.25, 16, 0.05);
+    let late = cells(&scene, 0.25, 16, 1e-12);
+    let bound = early
+        .left_out
+        .energy_bound
+        .expect("the corner's transfer contracts, so a bound exists");
+    let missing = late.total_sum() - early.total_sum();
+    assert!(
+        missing >= 0.0,
+        "stopping early cannot add energy ({missing:e})"
+    );
+    assert!(
+        missing <= bound,
+        "left out {missing:e}, more than the bound {bound:e}"
+    );
+    assert!(
+        bound <= 0.05 * early.total_sum() * 1.0001,
+        "the bound must meet the requested tolerance"
+    );
+    assert!(late.left_out.energy_bound.unwrap() <= 1e-12 * late.total_sum() * 1.0001);
+}
+
+#[test]
+fn cells_conserve_energy_and_stay_finite_in_a_closed_white_box() {
+    // Six inward-facing walls of albedo 0.9 around a point light, seen by a full-sphere eye.
+    let scene = parse(
+        r#"{
+        "materials": { "w": { "type": "lambertian", "albedo": 0.9 } },
+        "shapes": [ { "type": "cube", "material": "w" } ],
+        "lights": [ { "type": "point", "position": [0.1, -0.2, 0.05], "intensity_j_per_sr": 1.0 } ],
+        "eye": { "position": [0, 0, 0], "direction": [0, 0, 1], "up": [0, 1, 0],
+                 "field_of_view": { "type": "cone", "half_angle_deg": 180 }, "response": "isotropic",
+                 "bins": { "start_m": 0.0, "width_m": 0.05, "count": 2000 } }
+    }"#,
+    );
+    let t = cells(&scene, 0.5, 32, 1e-6);
+    assert!(
+        t.total
+            .iter()
+            .chain(t.layers.iter().flatten())
+            .all(|v| v.is_finite() && *v >= 0.0)
+    );
+    // Each bounce can only lose energy (albedo 0.9, closed box): successive layers shrink by at
+    // least that factor, allowing the uneven first bounce a little slack.
+    for k in 2..=6 {
+        let (prev, this) = (t.layer_sum(k - 1), t.layer_sum(k));
+        assert!(
+            this <= prev * 0.9 * 1.3,
+            "bounce {k} ({this:e}) is not below bounce {} ({prev:e})",
+            k - 1
+        );
+    }
+    let mc = render_with(&scene, 1 << 18, 3, 8);
+    let z = (t.layer_sum(1) - mc.layer_sum(1)) / mc.layer_variance[1].iter().sum::<f64>().sqrt();
+    assert!(
+        z.abs() < 4.5,
+        "bounce 1 in the box: cells {} path {} (z = {z:.2})",
+        t.layer_sum(1),
+        mc.layer_sum(1)
+    );
+}
+
+#[test]
+fn the_cells_method_says_what_it_cannot_solve() {
+    let text = std::fs::read_to_string(repo_path("scenes/corner.json"))
+        .unwrap()
+        .replace(
+            r#""white": { "type": "lambertian", "albedo": 0.8 }"#,
+            r#""white": { "type": "mirror", "reflectance": 0.8 }"#,
+        );
+    assert!(text.contains("mirror"));
+    let scene = parse(&text);
+    let err = render(&scene, Method::Cells, &RenderSettings::default(), &|_| {}).unwrap_err();
+    assert!(matches!(err, RenderError::Unsupported(_)));
+    assert!(
+        err.to_string().contains("material `white` is a mirror"),
+        "{err}"
+    );
+}
