@@ -190,3 +190,32 @@ fn the_cells_method_says_what_it_cannot_solve() {
         "{err}"
     );
 }
+
+/// The seed's convex regions with a virtual doorway decide visibility by walking from region to
+/// region; casting rays through the whole scene must give the same answer.
+#[test]
+fn regions_and_ray_casting_see_the_same_two_rooms() {
+    let with_regions = load("scenes/two-rooms.json");
+    assert_eq!(with_regions.regions.len(), 2);
+    let text = std::fs::read_to_string(repo_path("scenes/two-rooms.json")).unwrap();
+    let start = text.find("  \"regions\"").unwrap();
+    let end = start + text[start..].find("],\n  \"lights\"").unwrap() + 3;
+    let without = parse(&(text[..start].to_string() + &text[end..]));
+    assert!(without.regions.is_empty());
+    let started = std::time::Instant::now();
+    let a = cells(&with_regions, 0.5, 16, 1e-4);
+    let t_regions = started.elapsed();
+    let started = std::time::Instant::now();
+    let b = cells(&without, 0.5, 16, 1e-4);
+    let t_rays = started.elapsed();
+    eprintln!("two rooms: regions {t_regions:?}, ray casting {t_rays:?}");
+    assert!(a.total_sum() > 0.0);
+    let rel = (a.total_sum() - b.total_sum()).abs() / b.total_sum();
+    assert!(rel < 1e-12, "regions and ray casting differ by {rel:e}");
+    for (x, y) in a.total.iter().zip(&b.total) {
+        assert!(
+            (x - y).abs() <= 1e-12 * y.abs().max(1e-300) + 1e-300,
+            "{x} vs {y}"
+        );
+    }
+}

@@ -60,7 +60,10 @@ pub(super) fn build(
     let mut primitives = Vec::new();
     let mut warnings = Vec::new();
     let base_dir = src.file.parent().map(Path::to_path_buf).unwrap_or_default();
+    // Primitives made by each shape entry, for regions that refer to shapes by index.
+    let mut shape_primitives: Vec<std::ops::Range<u32>> = Vec::with_capacity(file.shapes.len());
     for (i, shape) in file.shapes.iter().enumerate() {
+        let first_primitive = primitives.len() as u32;
         let path = root.key("shapes").index(i);
         let material = resolve_material(
             src,
@@ -76,6 +79,7 @@ pub(super) fn build(
                 emitter: None,
             });
         }
+        shape_primitives.push(first_primitive..primitives.len() as u32);
     }
 
     let mut lights = Vec::new();
@@ -228,7 +232,11 @@ pub(super) fn build(
         .iter()
         .map(|b| format!("{b:02x}"))
         .collect();
+    let (regions, primitive_regions) =
+        regions_of(src, &file.regions, &shape_primitives, &primitives)?;
     Ok(Scene {
+        regions,
+        primitive_regions,
         description: file.description,
         materials,
         material_names,
@@ -240,6 +248,109 @@ pub(super) fn build(
         warnings,
         bvh,
     })
+}
+
+/// Resolve the declared regions to primitives and check that each is convex: every vertex of
+/// its boundary lies on the inner side of every boundary plane (or on it).
+fn regions_of(
+    src: &Source,
+    declared: &[RegionFile],
+    shape_primitives: &[std::ops::Range<u32>],
+    primitives: &[Primitive],
+) -> Result<(Vec<ConvexRegion>, Vec<Vec<u32>>), SceneError> {
+    let mut regions = Vec::new();
+    let mut primitive_regions = vec![Vec::new(); primitives.len()];
+    for (r, region) in declared.iter().enumerate() {
+        let path = JsonPath::root().key("regions").index(r);
+        let mut members = Vec::new();
+        for (k, &shape) in region.shapes.iter().enumerate() {
+            let Some(range) = shape_primitives.get(shape) else {
+                return Err(src.error(
+                    &path.key("shapes").index(k),
+                    format!(
+                        "region `{}` names shape {shape}, but the scene has {} shapes",
+                        region.name,
+                        shape_primitives.len()
+                    ),
+                ));
+            };
+            members.extend(range.clone());
+        }
+        if members.len() < 2 {
+            return Err(src.error(
+                &path.key("shapes"),
+                format!(
+                    "region `{}` needs at least two bounding shapes",
+                    region.name
+                ),
+            ));
+        }
+        // Convexity: the centroid of all boundary vertices is inside; each boundary plane must
+        // have every boundary vertex on the centroid's side.
+        let vertices: Vec<Vec3> = members
+            .iter()
+            .flat_map(|&p| shape_vertices(&primitives[p as usize].shape))
+            .collect();
+        let centroid = vertices.iter().copied().sum::<Vec3>() / vertices.len() as f64;
+        let scale = vertices
+            .iter()
+            .map(|v| (*v - centroid).length())
+            .fold(0.0, f64::max);
+        for &p in &members {
+            let Some((point, normal)) = plane_of(&primitives[p as usize].shape) else {
+                return Err(src.error(
+                    &path.key("shapes"),
+                    format!(
+                        "region `{}` is bounded by a sphere; regions need flat boundaries",
+                        region.name
+                    ),
+                ));
+            };
+            let inward = if normal.dot(centroid - point) >= 0.0 {
+                normal
+            } else {
+                -normal
+            };
+            if let Some(v) = vertices
+                .iter()
+                .find(|v| inward.dot(**v - point) < -1e-9 * scale)
+            {
+                return Err(src.error(
+                    &path,
+                    format!(
+                        "region `{}` is not convex: the boundary point ({:.4}, {:.4}, {:.4}) lies outside the plane of primitive {p}",
+                        region.name, v.x, v.y, v.z
+                    ),
+                ));
+            }
+        }
+        for &p in &members {
+            primitive_regions[p as usize].push(r as u32);
+        }
+        regions.push(ConvexRegion {
+            name: region.name.clone(),
+            primitives: members,
+        });
+    }
+    Ok((regions, primitive_regions))
+}
+
+fn shape_vertices(shape: &Shape) -> Vec<Vec3> {
+    match *shape {
+        Shape::Triangle { p0, e1, e2 } => vec![p0, p0 + e1, p0 + e2],
+        Shape::Parallelogram { corner, u, v } => {
+            vec![corner, corner + u, corner + v, corner + u + v]
+        }
+        Shape::Sphere { center, .. } => vec![center],
+    }
+}
+
+fn plane_of(shape: &Shape) -> Option<(Vec3, Vec3)> {
+    match *shape {
+        Shape::Triangle { p0, e1, e2 } => Some((p0, e1.cross(e2).normalize())),
+        Shape::Parallelogram { corner, u, v } => Some((corner, u.cross(v).normalize())),
+        Shape::Sphere { .. } => None,
+    }
 }
 
 /// Refuse a render whose result would not fit in `limit_bytes`; says how much it would need.

@@ -22,6 +22,18 @@ pub struct SceneFile {
     pub eye: EyeFile,
     #[serde(default)]
     pub render: RenderFile,
+    /// The seed's convex regions: each lists the shapes (indices into `shapes`) that bound it;
+    /// regions meet at shapes of material `virtual` (portals). Used by the cells method for
+    /// visibility without shadow rays.
+    #[serde(default)]
+    pub regions: Vec<RegionFile>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionFile {
+    pub name: String,
+    pub shapes: Vec<usize>,
 }
 
 /// A name-to-value map that refuses a name given twice (a plain map would keep the last silently).

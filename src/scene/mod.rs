@@ -15,7 +15,9 @@ mod values;
 pub use build::{DEFAULT_MAX_BOUNCES, DEFAULT_SAMPLES, MAX_BOUNCE_LAYERS, check_memory};
 pub use error::SceneError;
 pub use locate::JsonPath;
-pub use model::{Emission, Eye, Light, Material, Region, RenderDefaults, Response, Scene};
+pub use model::{
+    ConvexRegion, Emission, Eye, Light, Material, Region, RenderDefaults, Response, Scene,
+};
 
 use std::path::Path;
 

@@ -143,6 +143,15 @@ pub struct RenderDefaults {
     pub seed: u64,
 }
 
+/// A convex region of empty space bounded by primitives (some of them virtual portals): any two
+/// points on its boundary see each other unless a primitive of the same region is in between,
+/// which convexity rules out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConvexRegion {
+    pub name: String,
+    pub primitives: Vec<u32>,
+}
+
 /// A validated, resolved scene.
 #[derive(Debug, Clone)]
 pub struct Scene {
@@ -155,6 +164,9 @@ pub struct Scene {
     pub defaults: RenderDefaults,
     /// SHA-256 of the scene file and every mesh it loads, hex, for provenance in outputs.
     pub sha256: String,
+    /// Declared convex regions, and for each primitive the regions it bounds.
+    pub regions: Vec<ConvexRegion>,
+    pub primitive_regions: Vec<Vec<u32>>,
     /// Things the loader accepted but a user should know (skipped degenerate mesh triangles, ...).
     pub warnings: Vec<String>,
     /// Hierarchy over the primitives rays can hit (virtual interfaces are transparent and left out).

@@ -10,6 +10,7 @@
 mod form_factor;
 mod kernel;
 mod patches;
+mod regions;
 
 use super::eye::eye_direction;
 use super::{RenderError, RenderSettings, RenderStats};
@@ -834,6 +835,9 @@ fn final_gather(
 
 /// Centre-to-centre visibility between two sides (virtual interfaces are transparent).
 fn visible(scene: &Scene, a: &Side, b: &Side) -> bool {
+    if let Some(answer) = regions::visible(scene, a, b) {
+        return answer;
+    }
     let from = a.center + a.normal * surface_offset(a.center);
     let to = b.center + b.normal * surface_offset(b.center);
     let d = to - from;

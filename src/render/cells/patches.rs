@@ -19,6 +19,8 @@ pub struct Side {
     pub albedo: f64,
     /// Radiance emitted by this side (an area light's front), J m^-2 sr^-1 per pulse.
     pub emitted_radiance: f64,
+    /// The primitive this patch was cut from.
+    pub primitive: u32,
 }
 
 impl Side {
@@ -124,7 +126,17 @@ pub fn tessellate(scene: &Scene, cell_size_m: f64) -> Tessellation {
                     for b in 0..n_v {
                         let c0 = corner + du * a as f64 + dv * b as f64;
                         let polygon = [c0, c0 + du, c0 + du + dv, c0 + dv];
-                        push_sides(&mut sides, polygon, 4, du, dv, normal, albedo, radiance);
+                        push_sides(
+                            &mut sides,
+                            polygon,
+                            4,
+                            du,
+                            dv,
+                            normal,
+                            albedo,
+                            radiance,
+                            index as u32,
+                        );
                     }
                 }
             }
@@ -141,10 +153,30 @@ pub fn tessellate(scene: &Scene, cell_size_m: f64) -> Tessellation {
                     for j in 0..n - i {
                         let base = p0 + a * i as f64 + b * j as f64;
                         let lower = [base, base + a, base + b, Vec3::ZERO];
-                        push_sides(&mut sides, lower, 3, a, b, normal, albedo, radiance);
+                        push_sides(
+                            &mut sides,
+                            lower,
+                            3,
+                            a,
+                            b,
+                            normal,
+                            albedo,
+                            radiance,
+                            index as u32,
+                        );
                         if i + j + 1 < n {
                             let upper = [base + a, base + a + b, base + b, Vec3::ZERO];
-                            push_sides(&mut sides, upper, 3, a, b, normal, albedo, radiance);
+                            push_sides(
+                                &mut sides,
+                                upper,
+                                3,
+                                a,
+                                b,
+                                normal,
+                                albedo,
+                                radiance,
+                                index as u32,
+                            );
                         }
                     }
                 }
@@ -165,6 +197,7 @@ fn push_sides(
     normal: Vec3,
     albedo: f64,
     radiance: f64,
+    primitive: u32,
 ) {
     let center = polygon[..count].iter().copied().sum::<Vec3>() / count as f64;
     let area = if count == 4 {
@@ -183,6 +216,7 @@ fn push_sides(
             edge_b: b,
             albedo,
             emitted_radiance: emitted,
+            primitive,
         });
     }
 }
