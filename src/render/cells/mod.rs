@@ -68,6 +68,8 @@ impl EyeSample {
 struct Link {
     sender: u32,
     form_factor: f64,
+    /// Centre-to-centre distance, metres.
+    delay_m: f64,
     kernel: DelayKernel,
 }
 
@@ -187,6 +189,7 @@ pub fn render(
     let mut radiosity = vec![0.0; sides.len() * grid_len];
     let mut bound;
     let iterations;
+    let mut window_exhausted = false;
     let mut k = 1;
     loop {
         // R_k = S I_k: Lambertian scattering, no delay.
@@ -248,21 +251,28 @@ pub fn render(
         if live_flux == 0.0 || bound <= settings.tolerance * seen_so_far || k >= MAX_ITERATIONS {
             if live_flux == 0.0 {
                 bound = 0.0;
+                window_exhausted = true;
             }
             iterations = k;
             break;
         }
-        // I_{k+1} = P R_k.
+        // I_{k+1} = P R_k, over the bins that hold radiosity and whose light can still reach the
+        // eye inside the window after the transfer (later bins are left out: they cannot).
+        let active: Vec<std::ops::Range<usize>> =
+            radiosity.par_chunks(grid_len).map(active_range).collect();
         irradiance
             .par_chunks_mut(grid_len)
             .enumerate()
             .for_each(|(j, e)| {
                 e.fill(0.0);
+                let reach_m = axis.end_m() - origin_m - shortest_to_eye[j];
                 for link in &links[j] {
                     let i = link.sender as usize;
                     let source = &radiosity[i * grid_len..(i + 1) * grid_len];
-                    link.kernel
-                        .apply(source, active_range(source), link.form_factor, e);
+                    let useful = (((reach_m - link.delay_m) / w).ceil() + 2.0)
+                        .clamp(0.0, grid_len as f64) as usize;
+                    let range = active[i].start..active[i].end.min(useful);
+                    link.kernel.apply(source, range, link.form_factor, e);
                 }
             });
         k += 1;
@@ -279,7 +289,14 @@ pub fn render(
         tprf.total[i] = tprf.layers.iter().map(|l| l[i]).sum();
     }
     tprf.left_out.energy_bound = bound.is_finite().then_some(bound);
-    tprf.left_out.note = if bound.is_finite() {
+    tprf.left_out.note = if window_exhausted {
+        format!(
+            "deterministic: {} patch sides of at most {} m, {} bounces computed, until no radiosity was left that could reach the eye              before the window ends: nothing inside the window was left out; tessellation error is not bounded, compare a finer --cell-size",
+            sides.len(),
+            settings.cell_size_m,
+            iterations
+        )
+    } else if bound.is_finite() {
         format!(
             "deterministic: {} patch sides of at most {} m, {} bounces computed; the bounces not computed add at most {:.3e} \
              (certified for the tessellated scene: contraction {:.4}); tessellation error is not bounded, compare a finer --cell-size",
@@ -889,6 +906,7 @@ fn build_links(
                 list.push(Link {
                     sender: i as u32,
                     form_factor,
+                    delay_m: dist,
                     kernel: DelayKernel::new(dist, spread, w),
                 });
             }
