@@ -51,6 +51,19 @@ pub fn describe_scene(scene: &Scene, file: &Path, max_bounces: usize, samples: u
     if mirrors > 0 && delta_lights > 0 {
         notes.push("light from a point light or laser reflected by a mirror straight into a Lambertian path (a caustic) cannot be found by tracing from the eye; the path method leaves it out".to_string());
     }
+    match tprf::render::cells_supported(scene) {
+        Ok(()) => notes.push(
+            "--method cells: iterates bounces until its certified bound on the rest is below --tol, or until no radiosity              left can reach the eye before the window ends; transfers skip bins whose light would arrive after it"
+                .to_string(),
+        ),
+        Err(e) => notes.push(format!("--method cells is not available for this scene: {e}")),
+    }
+    if !scene.regions.is_empty() {
+        notes.push(format!(
+            "{} convex regions declared: the cells method decides visibility by walking through their portals",
+            scene.regions.len()
+        ));
+    }
     notes.extend(scene.warnings.iter().cloned());
 
     let mut text = String::new();

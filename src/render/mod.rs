@@ -95,6 +95,11 @@ pub enum RenderError {
     BadCells,
 }
 
+/// Whether the cells method can solve `scene`, and if not, why.
+pub fn cells_supported(scene: &Scene) -> Result<(), RenderError> {
+    cells::supported(scene)
+}
+
 /// Render `scene` with `method`. `progress` is called with the number of samples finished since
 /// the last call (from one thread at a time).
 pub fn render(

@@ -73,6 +73,12 @@ struct Link {
     kernel: DelayKernel,
 }
 
+/// Whether this method can solve `scene` (Lambertian, absorbing and virtual flat surfaces, impulse
+/// emission), and if not, why.
+pub fn supported(scene: &Scene) -> Result<(), RenderError> {
+    check_supported(scene)
+}
+
 pub fn render(
     scene: &Scene,
     settings: &RenderSettings,
