@@ -297,7 +297,7 @@ pub fn render(
     tprf.left_out.energy_bound = bound.is_finite().then_some(bound);
     tprf.left_out.note = if window_exhausted {
         format!(
-            "deterministic: {} patch sides of at most {} m, {} bounces computed, until no radiosity was left that could reach the eye              before the window ends: nothing inside the window was left out; tessellation error is not bounded, compare a finer --cell-size",
+            "deterministic: {} patch sides of at most {} m, {} bounces computed, until no radiosity was left that could reach the eye before the window ends: nothing inside the window was left out; tessellation error is not bounded, compare a finer --cell-size",
             sides.len(),
             settings.cell_size_m,
             iterations
