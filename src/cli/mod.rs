@@ -1,6 +1,7 @@
 //! Command-line parsing and dispatch; one file per subcommand.
 
 mod check;
+mod convergence;
 mod render;
 mod summary;
 
@@ -24,6 +25,9 @@ enum Command {
     Render(render::RenderArgs),
     /// Validate a scene and print what a render would compute.
     Check(check::CheckArgs),
+    /// Error against run time: render with each method at increasing effort, measure against a
+    /// reference, write a CSV table and an SVG plot.
+    Convergence(convergence::ConvergenceArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -31,6 +35,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render(args) => render::run(args),
         Command::Check(args) => check::run(args),
+        Command::Convergence(args) => convergence::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

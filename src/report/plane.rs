@@ -117,14 +117,77 @@ pub fn plane_reference(scene: &Scene) -> Result<Reference, ReferenceError> {
     layers[1] = Some(values.clone());
     Ok(Reference {
         description: format!(
-            "analytic plane ({kind} eye, albedo {albedo}, height {} m, {:.4} degree cone)",
+            "closed form of REFERENCE.md section 1 ({kind} eye, albedo {albedo}, height {} m, {} degree cone)",
             h.abs(),
-            half_angle.to_degrees()
+            (half_angle.to_degrees() * 1e4).round() / 1e4
         ),
         total: values,
         layers,
         method: None,
         seed: None,
+        noise_rel_l1: None,
         warnings: Vec::new(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    const PLANE: &str = include_str!("../../scenes/plane.json");
+
+    fn parse(text: &str) -> Scene {
+        crate::scene::parse(Path::new("plane.json"), text).unwrap()
+    }
+
+    #[test]
+    fn the_plane_scene_gets_its_closed_form_as_bounce_one() {
+        let scene = parse(PLANE);
+        let r = plane_reference(&scene).unwrap();
+        let truth = analytic::plane_flat(
+            &scene.eye.axis,
+            0.5,
+            1.0 / (4.0 * std::f64::consts::PI),
+            1.0,
+            60f64.to_radians(),
+        );
+        assert_eq!(r.total, truth);
+        assert_eq!(r.layers[1].as_deref(), Some(truth.as_slice()));
+        assert!(r.layers[2].as_ref().unwrap().iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn other_scenes_are_refused_with_the_reason() {
+        let cases = [
+            (
+                PLANE.replace(
+                    "\"edge_u\": [40, 0, 0], \"edge_v\": [0, 40, 0]",
+                    "\"edge_u\": [2, 0, 0], \"edge_v\": [0, 2, 0]",
+                ),
+                "does not cover the cone's footprint",
+            ),
+            (
+                PLANE.replace("\"response\": \"flat\"", "\"response\": \"radiance\""),
+                "response is radiance",
+            ),
+            (
+                PLANE.replace(
+                    "\"position\": [0, 0, 1], \"energy_j\"",
+                    "\"position\": [0.5, 0, 1], \"energy_j\"",
+                ),
+                "light is not at the eye",
+            ),
+            (
+                PLANE.replace("\"direction\": [0, 0, -1]", "\"direction\": [0, 0.1, -1]"),
+                "does not look straight at the plane",
+            ),
+        ];
+        for (text, why) in cases {
+            assert_ne!(text, PLANE, "the case for `{why}` did not change the scene");
+            let err = plane_reference(&parse(&text)).unwrap_err().to_string();
+            assert!(err.contains(why), "{err}");
+            assert!(err.starts_with(COVERED), "{err}");
+        }
+    }
 }

@@ -26,11 +26,15 @@ const COLOURS: [RGBColor; 4] = [
     RGBColor(204, 121, 167),
 ];
 
-/// An SVG document of `width` x `height` pixels plotting every series. Points that a log axis
-/// cannot show (zero, negative or not finite) are left out.
+/// An SVG document of `width` x `height` pixels plotting every series under a `title` line and a
+/// smaller `subtitle` line, with a dashed line at `reference_noise` (the error the reference
+/// itself is expected to have) when given. Points that a log axis cannot show (zero, negative or
+/// not finite) are left out.
 pub fn error_time_svg(
     title: &str,
+    subtitle: &str,
     series: &[Series],
+    reference_noise: Option<f64>,
     (width, height): (u32, u32),
 ) -> Result<String, PlotError> {
     let err = |e: &dyn std::fmt::Display| PlotError(e.to_string());
@@ -47,14 +51,23 @@ pub fn error_time_svg(
         })
         .collect();
     let xs = decade_range(shown.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
-    let ys = decade_range(shown.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+    let noise = reference_noise.filter(|v| *v > 0.0 && v.is_finite());
+    let ys = decade_range(
+        shown
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1))
+            .chain(noise),
+    );
 
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(&e))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 22))
+        let area = root
+            .titled(title, ("sans-serif", 22))
+            .map_err(|e| err(&e))?;
+        let mut chart = ChartBuilder::on(&area)
+            .caption(subtitle, ("sans-serif", 16))
             .margin(20)
             .x_label_area_size(45)
             .y_label_area_size(70)
@@ -87,6 +100,21 @@ pub fn error_time_svg(
                 .draw_series(s.points.iter().map(|&p| Circle::new(p, 4, colour.filled())))
                 .map_err(|e| err(&e))?;
         }
+        if let Some(level) = noise {
+            let grey = RGBColor(90, 90, 90);
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(xs.0, level), (xs.1, level)],
+                    8,
+                    5,
+                    grey.stroke_width(1),
+                ))
+                .map_err(|e| err(&e))?
+                .label("reference's own expected error")
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 18, y)], grey.stroke_width(1))
+                });
+        }
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)
@@ -106,7 +134,7 @@ fn decade_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
         (lo.min(v), hi.max(v))
     });
-    if !(lo <= hi) {
+    if lo > hi {
         return (0.1, 10.0);
     }
     let (mut a, mut b) = (lo.log10().floor(), hi.log10().ceil());
@@ -155,7 +183,7 @@ mod tests {
                 points: vec![(0.5, 0.02), (4.0, 0.004)],
             },
         ];
-        let svg = error_time_svg("test", &series, (800, 500)).unwrap();
+        let svg = error_time_svg("test", "reference", &series, Some(2e-3), (800, 500)).unwrap();
         assert!(svg.contains("<svg"));
         let series_lines = format!("stroke-width=\"{SERIES_STROKE_WIDTH}\" points=");
         assert_eq!(svg.matches(&series_lines).count(), 2, "{svg}");

@@ -18,14 +18,26 @@ pub struct Reference {
     /// same seed shares its samples with the reference and would look more accurate than it is.
     pub method: Option<String>,
     pub seed: Option<u64>,
+    /// The relative L1 error the reference itself is expected to have, from its own standard
+    /// errors (`None` for a closed form): errors of renders measured against it cannot fall much
+    /// below this. For Gaussian bins E|x - truth| = sqrt(2 / pi) sigma, so it is
+    /// sqrt(2 / pi) sum sigma / sum |ref|.
+    pub noise_rel_l1: Option<f64>,
     /// Things a user should know, e.g. that the reference came from a different scene file.
     pub warnings: Vec<String>,
+}
+
+/// Expected relative L1 error of values with standard errors `std_error`.
+fn expected_rel_l1(values: &[f64], std_error: impl Iterator<Item = f64>) -> Option<f64> {
+    let mass: f64 = values.iter().map(|v| v.abs()).sum();
+    let spread: f64 = std_error.sum();
+    (mass > 0.0 && spread > 0.0).then(|| (2.0 / std::f64::consts::PI).sqrt() * spread / mass)
 }
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReferenceError {
     #[error("not a JSON file as written by `tprf render SCENE -o FILE.json`: {0}")]
-    Format(#[from] serde_json::Error),
+    Format(String),
     /// The reference does not describe the scene's bins, pixels or quantity.
     #[error("{0}")]
     Mismatch(String),
@@ -45,6 +57,10 @@ impl Reference {
                 .collect(),
             method: Some(method.to_string()),
             seed: Some(seed),
+            noise_rel_l1: expected_rel_l1(
+                &tprf.total,
+                tprf.total_variance.iter().map(|v| v.max(0.0).sqrt()),
+            ),
             warnings: Vec::new(),
         }
     }
@@ -52,7 +68,8 @@ impl Reference {
     /// Read a render's JSON (`text`, named `name` in messages) and check it describes `scene`:
     /// the same time axis, pixel layout and quantity.
     pub fn from_json(text: &str, name: &str, scene: &Scene) -> Result<Self, ReferenceError> {
-        let doc: RenderDoc = serde_json::from_str(text)?;
+        let doc: RenderDoc =
+            serde_json::from_str(text).map_err(|e| ReferenceError::Format(e.to_string()))?;
         let axis = scene.eye.axis;
         let layout = scene.eye.layout;
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * axis.width_m.abs().max(1e-300);
@@ -101,6 +118,13 @@ impl Reference {
             Ok(rows.concat())
         };
         let total = flatten("total", doc.total)?;
+        let noise_rel_l1 = match doc.total_std_error {
+            Some(rows) => {
+                let sigma = flatten("total_std_error", rows)?;
+                expected_rel_l1(&total, sigma.into_iter())
+            }
+            None => None,
+        };
         let mut layers: Vec<Option<Vec<f64>>> = Vec::new();
         for (key, rows) in doc.layers {
             let Some(k) = key
@@ -131,11 +155,12 @@ impl Reference {
             .map(|s| format!(", {s} samples per pixel"))
             .unwrap_or_default();
         Ok(Reference {
-            description: format!("{name} ({method}{samples})"),
+            description: format!("{method} render{samples}"),
             total,
             layers,
             method: Some(method),
             seed: doc.seed,
+            noise_rel_l1,
             warnings,
         })
     }
@@ -152,6 +177,7 @@ struct RenderDoc {
     time_axis: AxisDoc,
     pixels: PixelsDoc,
     total: Vec<Vec<f64>>,
+    total_std_error: Option<Vec<Vec<f64>>>,
     #[serde(default)]
     layers: BTreeMap<String, Vec<Vec<f64>>>,
 }
@@ -172,4 +198,56 @@ struct AxisDoc {
 struct PixelsDoc {
     width: usize,
     height: usize,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::output::{Provenance, to_json};
+    use crate::render::{Method, RenderSettings, render};
+    use std::path::Path;
+
+    #[test]
+    fn a_render_read_back_from_json_is_the_same_reference() {
+        let text = include_str!("../../scenes/plane.json");
+        let scene = crate::scene::parse(Path::new("plane.json"), text).unwrap();
+        let settings = RenderSettings {
+            samples: 256,
+            max_bounces: 4,
+            ..RenderSettings::default()
+        };
+        let (tprf, stats) = render(&scene, Method::Path, &settings, &|_| {}).unwrap();
+        let provenance = Provenance {
+            scene_file: "plane.json".into(),
+            scene_sha256: scene.sha256.clone(),
+            description: String::new(),
+            method: "path".into(),
+            seed: 0,
+            wall_seconds: 0.0,
+            stats,
+        };
+        let json = to_json(&tprf, &provenance).to_string();
+        let read = Reference::from_json(&json, "plane-ref.json", &scene).unwrap();
+        let made = Reference::from_tprf(&tprf, read.description.clone(), "path", 0);
+        // serde_json's default float parsing can be off by an ulp: compare to 1e-15.
+        let same = |a: &[f64], b: &[f64]| {
+            a.len() == b.len()
+                && a.iter()
+                    .zip(b)
+                    .all(|(x, y)| (x - y).abs() <= 1e-15 * x.abs().max(y.abs()))
+        };
+        assert!(same(&read.total, &made.total));
+        assert_eq!(read.layers.len(), made.layers.len());
+        for (a, b) in read.layers.iter().zip(&made.layers) {
+            assert!(same(a.as_ref().unwrap(), b.as_ref().unwrap()));
+        }
+        assert_eq!((&read.method, read.seed), (&made.method, made.seed));
+        assert!(read.noise_rel_l1.unwrap() > 0.0);
+        assert!(read.warnings.is_empty());
+
+        let other = text.replace("\"count\": 220", "\"count\": 221");
+        let other = crate::scene::parse(Path::new("other.json"), &other).unwrap();
+        let err = Reference::from_json(&json, "plane-ref.json", &other).unwrap_err();
+        assert!(err.to_string().contains("time axis"), "{err}");
+    }
 }
