@@ -84,7 +84,8 @@ pub fn render(
     settings: &RenderSettings,
 ) -> Result<(Tprf, RenderStats), RenderError> {
     check_supported(scene)?;
-    let tess = tessellate(scene, settings.cell_size_m);
+    let reach = reach_of(scene);
+    let tess = tessellate(scene, settings.cell_size_m, &reach);
     let sides = &tess.sides;
     let eye = &scene.eye;
     let axis = eye.axis;
@@ -297,17 +298,19 @@ pub fn render(
     tprf.left_out.energy_bound = bound.is_finite().then_some(bound);
     tprf.left_out.note = if window_exhausted {
         format!(
-            "deterministic: {} patch sides of at most {} m, {} bounces computed, until no radiosity was left that could reach the eye before the window ends: nothing inside the window was left out; tessellation error is not bounded, compare a finer --cell-size",
+            "deterministic: {} patch sides of at most {} m ({} patches culled: no light path through them arrives in the window), {} bounces computed, until no radiosity was left that could reach the eye before the window ends: nothing inside the window was left out; tessellation error is not bounded, compare a finer --cell-size",
             sides.len(),
             settings.cell_size_m,
+            tess.culled_patches,
             iterations
         )
     } else if bound.is_finite() {
         format!(
-            "deterministic: {} patch sides of at most {} m, {} bounces computed; the bounces not computed add at most {:.3e} \
+            "deterministic: {} patch sides of at most {} m ({} patches culled: no light path through them arrives in the window), {} bounces computed; the bounces not computed add at most {:.3e} \
              (certified for the tessellated scene: contraction {:.4}); tessellation error is not bounded, compare a finer --cell-size",
             sides.len(),
             settings.cell_size_m,
+            tess.culled_patches,
             iterations,
             bound,
             contraction
@@ -319,6 +322,37 @@ pub fn render(
         )
     };
     Ok((tprf, stats))
+}
+
+/// The lights and the window's budget of path length, for culling patches no light path through
+/// which can arrive before the window ends.
+fn reach_of(scene: &Scene) -> patches::Reach {
+    let earliest_s = scene
+        .lights
+        .iter()
+        .map(|l| l.emission().support_s().0)
+        .fold(f64::INFINITY, f64::min);
+    let earliest_m = if earliest_s.is_finite() {
+        path_m_from_s(earliest_s)
+    } else {
+        0.0
+    };
+    let sources = scene
+        .lights
+        .iter()
+        .map(|l| match *l {
+            Light::Point { position, .. } | Light::Laser { position, .. } => (position, 0.0),
+            Light::Area { corner, u, v, .. } => {
+                let centre = corner + 0.5 * (u + v);
+                (centre, 0.5 * (u + v).length().max((u - v).length()))
+            }
+        })
+        .collect();
+    patches::Reach {
+        sources,
+        eye: scene.eye.position,
+        budget_m: scene.eye.axis.end_m() - earliest_m,
+    }
 }
 
 /// Bins of `h` that hold anything: transfers skip the empty head and tail.

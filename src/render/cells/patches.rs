@@ -40,7 +40,7 @@ impl Side {
 /// How one primitive was cut, to find the side an eye ray hits.
 #[derive(Debug, Clone, Copy)]
 enum Cut {
-    /// `n_u x n_v` patches; patch (a, b) has sides `first + 2 (a n_v + b)` (front) and `+ 1` (back).
+    /// `n_u x n_v` patches; patch (a, b) is patch number `first + a n_v + b`.
     Grid {
         first: usize,
         n_u: usize,
@@ -55,6 +55,31 @@ enum Cut {
 pub struct Tessellation {
     pub sides: Vec<Side>,
     cuts: Vec<Cut>,
+    /// For each patch, the index of its front side (the back side follows), or `CULLED`.
+    patch_sides: Vec<u32>,
+    /// Patches left out because no path through them can arrive inside the window.
+    pub culled_patches: usize,
+}
+
+const CULLED: u32 = u32::MAX;
+
+/// What limits which patches matter: a path light -> ... -> x -> ... -> eye is at least
+/// |light - x| + |x - eye| long, so a patch for which that lower bound exceeds the window's
+/// budget can carry no light that arrives in time (the ellipsoid of the issue).
+pub struct Reach {
+    /// Light positions (or emitter centres) with the radius of what they cover.
+    pub sources: Vec<(Vec3, f64)>,
+    pub eye: Vec3,
+    pub budget_m: f64,
+}
+
+impl Reach {
+    fn admits(&self, center: Vec3, radius: f64) -> bool {
+        let to_eye = ((center - self.eye).length() - radius).max(0.0);
+        self.sources
+            .iter()
+            .any(|&(s, r)| ((center - s).length() - radius - r).max(0.0) + to_eye <= self.budget_m)
+    }
 }
 
 /// Check the scene is one the cells method can solve, and say exactly what it cannot.
@@ -87,15 +112,19 @@ pub fn check_supported(scene: &Scene) -> Result<(), RenderError> {
 }
 
 /// Cut every non-virtual primitive into patches no longer than `cell_size_m` along an edge.
-pub fn tessellate(scene: &Scene, cell_size_m: f64) -> Tessellation {
-    let mut sides = Vec::new();
-    let mut cuts = Vec::with_capacity(scene.primitives.len());
+pub fn tessellate(scene: &Scene, cell_size_m: f64, reach: &Reach) -> Tessellation {
+    let mut t = Tessellation {
+        sides: Vec::new(),
+        cuts: Vec::with_capacity(scene.primitives.len()),
+        patch_sides: Vec::new(),
+        culled_patches: 0,
+    };
     for (index, p) in scene.primitives.iter().enumerate() {
         let albedo = match scene.materials[p.material as usize] {
             Material::Lambertian { albedo } => albedo,
             Material::Absorber => 0.0,
             Material::Virtual => {
-                cuts.push(Cut::None);
+                t.cuts.push(Cut::None);
                 continue;
             }
             Material::Mirror { .. } => 0.0,
@@ -115,8 +144,8 @@ pub fn tessellate(scene: &Scene, cell_size_m: f64) -> Tessellation {
             Shape::Parallelogram { corner, u, v } => {
                 let n_u = ((u.length() / cell_size_m).ceil() as usize).max(1);
                 let n_v = ((v.length() / cell_size_m).ceil() as usize).max(1);
-                cuts.push(Cut::Grid {
-                    first: sides.len(),
+                t.cuts.push(Cut::Grid {
+                    first: t.patch_sides.len(),
                     n_u,
                     n_v,
                 });
@@ -126,8 +155,8 @@ pub fn tessellate(scene: &Scene, cell_size_m: f64) -> Tessellation {
                     for b in 0..n_v {
                         let c0 = corner + du * a as f64 + dv * b as f64;
                         let polygon = [c0, c0 + du, c0 + du + dv, c0 + dv];
-                        push_sides(
-                            &mut sides,
+                        t.add_patch(
+                            reach,
                             polygon,
                             4,
                             du,
@@ -143,8 +172,8 @@ pub fn tessellate(scene: &Scene, cell_size_m: f64) -> Tessellation {
             Shape::Triangle { p0, e1, e2 } => {
                 let longest = e1.length().max(e2.length()).max((e2 - e1).length());
                 let n = ((longest / cell_size_m).ceil() as usize).max(1);
-                cuts.push(Cut::Triangles {
-                    first: sides.len(),
+                t.cuts.push(Cut::Triangles {
+                    first: t.patch_sides.len(),
                     n,
                 });
                 let (a, b) = (e1 / n as f64, e2 / n as f64);
@@ -153,8 +182,8 @@ pub fn tessellate(scene: &Scene, cell_size_m: f64) -> Tessellation {
                     for j in 0..n - i {
                         let base = p0 + a * i as f64 + b * j as f64;
                         let lower = [base, base + a, base + b, Vec3::ZERO];
-                        push_sides(
-                            &mut sides,
+                        t.add_patch(
+                            reach,
                             lower,
                             3,
                             a,
@@ -166,8 +195,8 @@ pub fn tessellate(scene: &Scene, cell_size_m: f64) -> Tessellation {
                         );
                         if i + j + 1 < n {
                             let upper = [base + a, base + a + b, base + b, Vec3::ZERO];
-                            push_sides(
-                                &mut sides,
+                            t.add_patch(
+                                reach,
                                 upper,
                                 3,
                                 a,
@@ -181,43 +210,57 @@ pub fn tessellate(scene: &Scene, cell_size_m: f64) -> Tessellation {
                     }
                 }
             }
-            Shape::Sphere { .. } => cuts.push(Cut::None),
+            Shape::Sphere { .. } => t.cuts.push(Cut::None),
         }
     }
-    Tessellation { sides, cuts }
+    t
 }
 
-#[allow(clippy::too_many_arguments)]
-fn push_sides(
-    sides: &mut Vec<Side>,
-    polygon: [Vec3; 4],
-    count: usize,
-    a: Vec3,
-    b: Vec3,
-    normal: Vec3,
-    albedo: f64,
-    radiance: f64,
-    primitive: u32,
-) {
-    let center = polygon[..count].iter().copied().sum::<Vec3>() / count as f64;
-    let area = if count == 4 {
-        a.cross(b).length()
-    } else {
-        0.5 * a.cross(b).length()
-    };
-    for (facing, emitted) in [(normal, radiance), (-normal, 0.0)] {
-        sides.push(Side {
-            center,
-            normal: facing,
-            area,
-            polygon,
-            vertex_count: count,
-            edge_a: a,
-            edge_b: b,
-            albedo,
-            emitted_radiance: emitted,
-            primitive,
-        });
+impl Tessellation {
+    #[allow(clippy::too_many_arguments)]
+    fn add_patch(
+        &mut self,
+        reach: &Reach,
+        polygon: [Vec3; 4],
+        count: usize,
+        a: Vec3,
+        b: Vec3,
+        normal: Vec3,
+        albedo: f64,
+        radiance: f64,
+        primitive: u32,
+    ) {
+        let center = polygon[..count].iter().copied().sum::<Vec3>() / count as f64;
+        let area = if count == 4 {
+            a.cross(b).length()
+        } else {
+            0.5 * a.cross(b).length()
+        };
+        let radius = polygon[..count]
+            .iter()
+            .map(|p| (*p - center).length())
+            .fold(0.0, f64::max);
+        // Emitters stay: their own light may reach the eye directly.
+        if radiance <= 0.0 && !reach.admits(center, radius) {
+            self.patch_sides.push(CULLED);
+            self.culled_patches += 1;
+            return;
+        }
+        self.patch_sides.push(self.sides.len() as u32);
+        for (facing, emitted) in [(normal, radiance), (-normal, 0.0)] {
+            self.sides.push(Side {
+                center,
+                normal: facing,
+                area,
+                polygon,
+                vertex_count: count,
+                edge_a: a,
+                edge_b: b,
+                albedo,
+                emitted_radiance: emitted,
+                primitive,
+            });
+        }
     }
 }
 
@@ -226,6 +269,8 @@ impl Tessellation {
         Tessellation {
             sides: Vec::new(),
             cuts: Vec::new(),
+            patch_sides: Vec::new(),
+            culled_patches: 0,
         }
     }
 
@@ -240,21 +285,29 @@ impl Tessellation {
     ) -> Option<usize> {
         let shape = scene.primitives[primitive as usize].shape;
         let cut = self.cuts[primitive as usize];
-        let patch_first = match (cut, shape) {
+        let patch_first: usize = match (cut, shape) {
             (Cut::Grid { first, n_u, n_v }, Shape::Parallelogram { corner, u, v }) => {
                 let (s, t) = plane_coordinates(point - corner, u, v);
                 let a = ((s * n_u as f64).floor().max(0.0) as usize).min(n_u - 1);
                 let b = ((t * n_v as f64).floor().max(0.0) as usize).min(n_v - 1);
-                first + 2 * (a * n_v + b)
+                first + a * n_v + b
             }
             (Cut::Triangles { first, n }, Shape::Triangle { p0, e1, e2 }) => {
                 let (s, t) = plane_coordinates(point - p0, e1, e2);
-                first + 2 * triangle_index(s * n as f64, t * n as f64, n)
+                first + triangle_index(s * n as f64, t * n as f64, n)
             }
             _ => return None,
         };
-        let front = self.sides[patch_first].normal.dot(towards) >= 0.0;
-        Some(if front { patch_first } else { patch_first + 1 })
+        let side = *self.patch_sides.get(patch_first)?;
+        if side == CULLED {
+            return None;
+        }
+        let front = side as usize;
+        Some(if self.sides[front].normal.dot(towards) >= 0.0 {
+            front
+        } else {
+            front + 1
+        })
     }
 }
 
