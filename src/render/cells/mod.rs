@@ -197,6 +197,8 @@ pub fn render(
     let mut bound;
     let iterations;
     let mut window_exhausted = false;
+    let mut bound_estimated = false;
+    let mut previous_live_flux = 0.0f64;
     let mut k = 1;
     loop {
         // R_k = S I_k: Lambertian scattering, no delay.
@@ -211,18 +213,15 @@ pub fn render(
         // What the eye sees of R_k. Bounce 1 was done exactly above; bounce 2 is gathered at each
         // eye sample's own point from the patches' R_1 (a final gather: no averaging over the
         // visible patch); later bounces use the visible patch's R_k.
-        if k == 1 {
+        let area_lit = scene.lights.iter().any(|l| matches!(l, Light::Area { .. }));
+        if k == 1 && !area_lit {
             let layer = &mut eye_grid_layers[layer_of(2)];
-            if scene.lights.iter().any(|l| matches!(l, Light::Area { .. })) {
-                final_gather(
-                    scene, sides, &samples, &radiosity, grid_len, w, layer, &mut stats,
-                );
-            } else {
-                second_bounce_from_point_lights(
-                    scene, sides, &samples, origin_m, grid_len, w, layer, &mut stats,
-                );
-            }
-        } else if k >= 3 {
+            second_bounce_from_point_lights(
+                scene, sides, &samples, origin_m, grid_len, w, layer, &mut stats,
+            );
+        } else if k >= 3 || (k == 2 && area_lit) {
+            // Area-lit scenes gather bounce 2 from the visible patch too: a per-sample final
+            // gather over the emitters' whole time spread costs samples x patches x bins.
             let layer = &mut eye_grid_layers[layer_of(k)];
             for s in &samples {
                 let r = &radiosity[s.side * grid_len..(s.side + 1) * grid_len];
@@ -255,6 +254,24 @@ pub fn render(
         } else {
             f64::INFINITY
         };
+        // Where the discrete transfer does not provably contract (coarse patches can make its
+        // column sums exceed 1), estimate the rest from the observed decay of the live flux
+        // instead; the result then says its bound is an estimate.
+        let decay = if previous_live_flux > 0.0 {
+            live_flux / previous_live_flux
+        } else {
+            1.0
+        };
+        previous_live_flux = live_flux;
+        let estimate = if decay < 1.0 {
+            eye_per_flux * live_flux * decay / (1.0 - decay)
+        } else {
+            f64::INFINITY
+        };
+        if !bound.is_finite() && k >= 3 && estimate <= settings.tolerance * seen_so_far {
+            bound = estimate;
+            bound_estimated = true;
+        }
         if live_flux == 0.0 || bound <= settings.tolerance * seen_so_far || k >= MAX_ITERATIONS {
             if live_flux == 0.0 {
                 bound = 0.0;
@@ -296,7 +313,18 @@ pub fn render(
         tprf.total[i] = tprf.layers.iter().map(|l| l[i]).sum();
     }
     tprf.left_out.energy_bound = bound.is_finite().then_some(bound);
-    tprf.left_out.note = if window_exhausted {
+    tprf.left_out.note = if bound_estimated {
+        format!(
+            "deterministic: {} patch sides of at most {} m ({} patches culled), {} bounces computed; the transfer does not provably \
+             contract here (factor {:.4} >= 1), so the {:.3e} left out is an estimate from the observed decay of the flux, not a bound",
+            sides.len(),
+            settings.cell_size_m,
+            tess.culled_patches,
+            iterations,
+            contraction,
+            bound
+        )
+    } else if window_exhausted {
         format!(
             "deterministic: {} patch sides of at most {} m ({} patches culled: no light path through them arrives in the window), {} bounces computed, until no radiosity was left that could reach the eye before the window ends: nothing inside the window was left out; tessellation error is not bounded, compare a finer --cell-size",
             sides.len(),
@@ -810,84 +838,6 @@ fn subsample_points(side: &Side, m: usize) -> Vec<Vec3> {
         }
     }
     points
-}
-
-/// Radiance at each eye sample's point from every patch side's radiosity `radiosity` (one bounce
-/// further), through the exact point-to-polygon form factor, added to the pixels of `layer`.
-#[allow(clippy::too_many_arguments)]
-fn final_gather(
-    scene: &Scene,
-    sides: &[Side],
-    samples: &[EyeSample],
-    radiosity: &[f64],
-    grid_len: usize,
-    w: f64,
-    layer: &mut [f64],
-    stats: &mut RenderStats,
-) {
-    let active: Vec<std::ops::Range<usize>> = (0..sides.len())
-        .map(|i| active_range(&radiosity[i * grid_len..(i + 1) * grid_len]))
-        .collect();
-    let senders: Vec<usize> = (0..sides.len())
-        .filter(|&i| !active[i].is_empty())
-        .collect();
-    let eye = scene.eye.position;
-    let rays = std::sync::atomic::AtomicU64::new(0);
-    // Batches keep the per-sample histograms bounded; they are added in sample order.
-    for batch in samples.chunks(1024) {
-        let results: Vec<Vec<f64>> = batch
-            .par_iter()
-            .map(|s| {
-                let mut h = vec![0.0; grid_len];
-                let receiver = &sides[s.side];
-                let scale = s.weight * receiver.albedo * FRAC_1_PI;
-                if scale <= 0.0 {
-                    return h;
-                }
-                let x = s.point;
-                let n = receiver.normal;
-                let origin = x + n * surface_offset(x);
-                for &i in &senders {
-                    let si = &sides[i];
-                    let d = si.center - x;
-                    if si.normal.dot(-d) <= 0.0 || n.dot(d) <= 0.0 {
-                        continue;
-                    }
-                    let ff = point_to_polygon(x, n, si.polygon());
-                    if ff <= 0.0 {
-                        continue;
-                    }
-                    rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let target = si.center + si.normal * surface_offset(si.center);
-                    let to = target - origin;
-                    if scene.occluded(
-                        &Ray::new(origin, to.normalize()),
-                        to.length() * (1.0 - 1e-9),
-                    ) {
-                        continue;
-                    }
-                    let dist = d.length();
-                    let r_hat = d / dist;
-                    // Path eye -> x -> sender: its change across the eye cell, plus the sender's extent.
-                    let (ea, eb, _) = s.change(eye, |p| (si.center - p).length());
-                    let spread = (ea * ea
-                        + eb * eb
-                        + r_hat.dot(si.edge_a).powi(2)
-                        + r_hat.dot(si.edge_b).powi(2))
-                    .sqrt();
-                    let kernel = DelayKernel::new(s.distance_m + dist, spread, w);
-                    let source = &radiosity[i * grid_len..(i + 1) * grid_len];
-                    kernel.apply(source, active[i].clone(), scale * ff, &mut h);
-                }
-                h
-            })
-            .collect();
-        for (s, h) in batch.iter().zip(results) {
-            let out = &mut layer[s.pixel * grid_len..(s.pixel + 1) * grid_len];
-            out.iter_mut().zip(h).for_each(|(o, v)| *o += v);
-        }
-    }
-    stats.shadow_rays += rays.into_inner();
 }
 
 /// Centre-to-centre visibility between two sides (virtual interfaces are transparent).
