@@ -45,6 +45,8 @@ struct EyeSample {
     /// along the first edge (minus, plus), then the second. Differences of a path length between
     /// them give its change across the cell exactly, not by linearising it.
     edge_points: [Vec3; 4],
+    /// The same for the directions through the cell's four corners.
+    corner_points: [Vec3; 4],
 }
 
 impl EyeSample {
@@ -56,11 +58,21 @@ impl EyeSample {
         let [am, ap, bm, bp] = self.edge_points;
         let (tam, tap, tbm, tbp) = (total(am), total(ap), total(bm), total(bp));
         let centre = total(self.point);
-        (
-            tap - tam,
-            tbp - tbm,
-            0.5 * (tam + tap) + 0.5 * (tbm + tbp) - 2.0 * centre,
-        )
+        let (a, b) = (tap - tam, tbp - tbm);
+        let shift = 0.5 * (tam + tap) + 0.5 * (tbm + tbp) - 2.0 * centre;
+        // The trapezoid reaches (|a| + |b|) / 2 below its centre; no point of the cell is that
+        // early where the path has its minimum inside the cell, so shrink it to the earliest
+        // path seen at the cell's centre, edges and corners.
+        let earliest = self
+            .corner_points
+            .iter()
+            .chain(&self.edge_points)
+            .map(|&p| total(p))
+            .fold(centre, f64::min);
+        let half = 0.5 * (a.abs() + b.abs());
+        let room = (centre + shift - earliest).max(0.0);
+        let scale = if half > room { room / half } else { 1.0 };
+        (a * scale, b * scale, shift)
     }
 }
 
@@ -448,6 +460,12 @@ fn eye_samples(
                     on_plane(u1, u2 - 0.5 * cell),
                     on_plane(u1, u2 + 0.5 * cell),
                 ];
+                let corner_points = [
+                    on_plane(u1 - 0.5 * cell, u2 - 0.5 * cell),
+                    on_plane(u1 + 0.5 * cell, u2 - 0.5 * cell),
+                    on_plane(u1 - 0.5 * cell, u2 + 0.5 * cell),
+                    on_plane(u1 + 0.5 * cell, u2 + 0.5 * cell),
+                ];
                 let dist = |p: Vec3| (p - eye.position).length();
                 let da = dist(on_plane(u1 + 0.5 * cell, u2)) - dist(on_plane(u1 - 0.5 * cell, u2));
                 let db = dist(on_plane(u1, u2 + 0.5 * cell)) - dist(on_plane(u1, u2 - 0.5 * cell));
@@ -460,6 +478,7 @@ fn eye_samples(
                     distance_change_a: da,
                     distance_change_b: db,
                     edge_points,
+                    corner_points,
                 });
             }
         }
@@ -893,6 +912,10 @@ fn build_links(
                     + r_hat.dot(rj.edge_a).powi(2)
                     + r_hat.dot(rj.edge_b).powi(2))
                 .sqrt();
+                // Keep the spread inside the delays the pair can have: never shorter than the
+                // closest the two patches come (adjacent patches at a corner: zero).
+                let closest = (dist - si.radius() - rj.radius()).max(0.0);
+                let spread = spread.min(2.0 * (dist - closest));
                 list.push(Link {
                     sender: i as u32,
                     form_factor,
