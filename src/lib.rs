@@ -9,5 +9,6 @@ pub mod output;
 pub mod render;
 pub mod report;
 pub mod scene;
+pub mod stability;
 pub mod tprf;
 pub mod units;

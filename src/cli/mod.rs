@@ -3,6 +3,7 @@
 mod check;
 mod convergence;
 mod render;
+mod stability;
 mod summary;
 
 use clap::{Parser, Subcommand};
@@ -28,6 +29,9 @@ enum Command {
     /// Error against run time: render with each method at increasing effort, measure against a
     /// reference, write a CSV table and an SVG plot.
     Convergence(convergence::ConvergenceArgs),
+    /// Run the numerical stability suite: stiff and extreme cases with the invariant each must
+    /// keep, printed as a table.
+    Stability(stability::StabilityArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -36,6 +40,7 @@ pub fn main() -> ExitCode {
         Command::Render(args) => render::run(args),
         Command::Check(args) => check::run(args),
         Command::Convergence(args) => convergence::run(args),
+        Command::Stability(args) => stability::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
