@@ -219,3 +219,24 @@ fn regions_and_ray_casting_see_the_same_two_rooms() {
         );
     }
 }
+
+/// The cells method's time grid runs from the first emission to the window end; a fine window
+/// far from time zero must be refused with the memory it would need, not abort the process.
+#[test]
+fn a_cells_grid_too_large_for_memory_is_refused_with_its_size() {
+    let text = std::fs::read_to_string(repo_path("scenes/corner.json"))
+        .unwrap()
+        .replace(
+            r#""bins": { "start_m": 0.0, "width_m": 0.01, "count": 600 }"#,
+            r#""bins": { "start_m": 0.9999, "width_m": 1e-9, "count": 100 }"#,
+        );
+    assert!(text.contains("1e-9"));
+    let scene = parse(&text);
+    let err = render(&scene, Method::Cells, &RenderSettings::default(), &|_| {}).unwrap_err();
+    assert!(matches!(err, RenderError::TooLarge(_)), "{err}");
+    let message = err.to_string();
+    assert!(
+        message.contains("time bins from the first emission") && message.contains("GiB"),
+        "{message}"
+    );
+}

@@ -92,6 +92,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         cell_size_m: args.cell_size,
         eye_grid: args.eye_grid,
         tolerance: args.tol,
+        memory_limit_bytes: memory_limit,
     };
     tprf::scene::check_memory(
         &scene,

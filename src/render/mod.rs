@@ -51,6 +51,8 @@ pub struct RenderSettings {
     /// Cells method: stop when the bound on the bounces still to come is below this fraction
     /// of what the eye has seen.
     pub tolerance: f64,
+    /// Cells method: refuse when its working histograms would need more than this.
+    pub memory_limit_bytes: u64,
 }
 
 impl Default for RenderSettings {
@@ -63,6 +65,7 @@ impl Default for RenderSettings {
             cell_size_m: 0.125,
             eye_grid: 64,
             tolerance: 1e-4,
+            memory_limit_bytes: crate::scene::DEFAULT_MEMORY_LIMIT_BYTES,
         }
     }
 }
@@ -93,6 +96,8 @@ pub enum RenderError {
     Unsupported(String),
     #[error("the cells method needs a positive cell size and eye grid")]
     BadCells,
+    #[error("{0}")]
+    TooLarge(String),
 }
 
 /// Whether the cells method can solve `scene`, and if not, why.

@@ -16,13 +16,18 @@ pub struct DelayKernel {
 }
 
 impl DelayKernel {
-    /// Kernel for mean delay `delay` (same units as `w`) and spread width `spread` (>= 0).
-    pub fn new(delay: f64, spread: f64, w: f64) -> Self {
+    /// Kernel for mean delay `delay` (same units as `w`) and spread width `spread` (>= 0), on a
+    /// grid of `bins` bins: shifts of `bins` or more can land nowhere and are not stored.
+    pub fn new(delay: f64, spread: f64, w: f64, bins: usize) -> Self {
         // Arrival relative to the source bin's start: U[0, w) + U[delay - spread/2, delay + spread/2).
         let lo = delay - 0.5 * spread;
         let hi = delay + w + 0.5 * spread;
-        let first = (lo / w).floor() as i64;
-        let last = ((hi / w).ceil() as i64 - 1).max(first);
+        let (first, last) = clip(
+            (lo / w).floor() as i64,
+            (hi / w).ceil() as i64 - 1,
+            -(bins as i64),
+            bins as i64,
+        );
         let cdf = |x: f64| sum_of_uniforms_cdf(x - lo, w, spread);
         let mut weights = Vec::with_capacity((last - first + 1) as usize);
         let mut below = cdf(first as f64 * w);
@@ -31,11 +36,7 @@ impl DelayKernel {
             weights.push((above - below).max(0.0));
             below = above;
         }
-        // Rounding in the CDF differences: renormalise so the transfer conserves energy exactly.
-        let total: f64 = weights.iter().sum();
-        if total > 0.0 {
-            weights.iter_mut().for_each(|x| *x /= total);
-        }
+        normalise(&mut weights, clipped(lo, hi, first, last, w));
         DelayKernel {
             offset: first,
             weights,
@@ -47,22 +48,25 @@ impl DelayKernel {
     /// Kernel for an impulse (not a bin) arriving at `arrival` after the grid origin, spread
     /// uniformly over a width `spread` (>= 0): the mass of [arrival - spread/2, arrival + spread/2)
     /// in each bin `offset + q`.
-    pub fn for_impulse(arrival: f64, spread: f64, w: f64) -> Self {
-        let lo = arrival - 0.5 * spread;
-        let first = (lo / w).floor() as i64;
+    pub fn for_impulse(arrival: f64, spread: f64, w: f64, bins: usize) -> Self {
         if spread <= 1e-12 * w {
             return DelayKernel {
                 offset: (arrival / w).floor() as i64,
                 weights: vec![1.0],
             };
         }
+        let lo = arrival - 0.5 * spread;
         let hi = lo + spread;
-        let last = ((hi / w).ceil() as i64 - 1).max(first);
+        let (first, last) = clip(
+            (lo / w).floor() as i64,
+            (hi / w).ceil() as i64 - 1,
+            0,
+            bins as i64,
+        );
         let mut weights: Vec<f64> = (first..=last)
             .map(|m| (((m + 1) as f64 * w).min(hi) - (m as f64 * w).max(lo)).max(0.0) / spread)
             .collect();
-        let total: f64 = weights.iter().sum();
-        weights.iter_mut().for_each(|x| *x /= total);
+        normalise(&mut weights, clipped(lo, hi, first, last, w));
         DelayKernel {
             offset: first,
             weights,
@@ -72,7 +76,7 @@ impl DelayKernel {
     /// Kernel for an impulse arriving at `arrival` plus a delay that varies linearly over a cell,
     /// by `a` along one edge and `b` along the other: the sum of two uniforms of widths |a| and
     /// |b|, a trapezoid, put on the bins through its exact CDF.
-    pub fn for_cell(arrival: f64, a: f64, b: f64, w: f64) -> Self {
+    pub fn for_cell(arrival: f64, a: f64, b: f64, w: f64, bins: usize) -> Self {
         let (a, b) = (a.abs(), b.abs());
         if a + b <= 1e-12 * w {
             return DelayKernel {
@@ -82,8 +86,12 @@ impl DelayKernel {
         }
         let lo = arrival - 0.5 * (a + b);
         let hi = arrival + 0.5 * (a + b);
-        let first = (lo / w).floor() as i64;
-        let last = ((hi / w).ceil() as i64 - 1).max(first);
+        let (first, last) = clip(
+            (lo / w).floor() as i64,
+            (hi / w).ceil() as i64 - 1,
+            0,
+            bins as i64,
+        );
         let (wide, narrow) = if a >= b { (a, b) } else { (b, a) };
         let cdf = |x: f64| sum_of_uniforms_cdf(x - lo, wide, narrow);
         let mut weights = Vec::with_capacity((last - first + 1) as usize);
@@ -93,8 +101,7 @@ impl DelayKernel {
             weights.push((above - below).max(0.0));
             below = above;
         }
-        let total: f64 = weights.iter().sum();
-        weights.iter_mut().for_each(|x| *x /= total);
+        normalise(&mut weights, clipped(lo, hi, first, last, w));
         DelayKernel {
             offset: first,
             weights,
@@ -125,6 +132,30 @@ impl DelayKernel {
     }
 }
 
+/// The bin range [first, last] cut to [lo_bin, hi_bin): bins outside the grid receive nothing,
+/// so a spread far wider than the grid does not allocate weights for them. An empty range comes
+/// back as (lo_bin, lo_bin - 1).
+fn clip(first: i64, last: i64, lo_bin: i64, hi_bin: i64) -> (i64, i64) {
+    let last = last.max(first);
+    let (a, b) = (first.max(lo_bin), last.min(hi_bin - 1));
+    if a > b { (lo_bin, lo_bin - 1) } else { (a, b) }
+}
+
+/// Whether clipping cut off part of the support [lo, hi).
+fn clipped(lo: f64, hi: f64, first: i64, last: i64, w: f64) -> bool {
+    lo < first as f64 * w || hi > (last + 1) as f64 * w
+}
+
+/// Rounding in the CDF differences: renormalise so a transfer conserves energy exactly, unless
+/// the kernel was clipped to the grid (then the mass outside is rightly gone: it lands outside
+/// the window).
+fn normalise(weights: &mut [f64], was_clipped: bool) {
+    let total: f64 = weights.iter().sum();
+    if !was_clipped && total > 0.0 {
+        weights.iter_mut().for_each(|x| *x /= total);
+    }
+}
+
 /// CDF at `x` of U[0, a) + U[0, b) (a + b > 0): a trapezoid on [0, a + b].
 fn sum_of_uniforms_cdf(x: f64, a: f64, b: f64) -> f64 {
     let (small, large) = if a <= b { (a, b) } else { (b, a) };
@@ -150,13 +181,26 @@ mod tests {
     use super::*;
 
     #[test]
+    fn kernels_wider_than_the_grid_keep_only_the_grid() {
+        // A spread of 1e9 bins on a grid of 10: ten weights of 1e-9 each, nothing else stored.
+        let k = DelayKernel::for_impulse(5.0, 1e9, 1.0, 10);
+        assert_eq!(k.offset, 0);
+        assert_eq!(k.weights.len(), 10);
+        assert!(k.weights.iter().all(|&x| (x - 1e-9).abs() < 1e-18));
+        let k = DelayKernel::for_cell(-50.0, 1.0, 1.0, 1.0, 10);
+        assert!(k.weights.is_empty());
+        let k = DelayKernel::new(0.0, 1e9, 1.0, 10);
+        assert_eq!((k.offset, k.weights.len()), (-10, 20));
+    }
+
+    #[test]
     fn a_cell_kernel_is_the_trapezoid_of_its_two_edges() {
         // Widths 1 and 1 centred on 2.0: a triangle on [1, 3], half in each of bins 1 and 2.
-        let k = DelayKernel::for_cell(2.0, 1.0, -1.0, 1.0);
+        let k = DelayKernel::for_cell(2.0, 1.0, -1.0, 1.0, 100);
         assert_eq!(k.offset, 1);
         assert!((k.weights[0] - 0.5).abs() < 1e-15 && (k.weights[1] - 0.5).abs() < 1e-15);
         // Triangle on [1, 3] over bins of 0.5: masses 1/8, 3/8, 3/8, 1/8.
-        let k = DelayKernel::for_cell(2.0, 1.0, 1.0, 0.5);
+        let k = DelayKernel::for_cell(2.0, 1.0, 1.0, 0.5, 100);
         assert_eq!(k.offset, 2);
         for (got, want) in k.weights.iter().zip([0.125, 0.375, 0.375, 0.125]) {
             assert!((got - want).abs() < 1e-12, "{:?}", k.weights);
@@ -165,10 +209,10 @@ mod tests {
 
     #[test]
     fn an_impulse_kernel_splits_by_overlap() {
-        let k = DelayKernel::for_impulse(2.5, 1.0, 1.0);
+        let k = DelayKernel::for_impulse(2.5, 1.0, 1.0, 100);
         assert_eq!(k.offset, 2);
         assert_eq!(k.weights, vec![1.0]);
-        let k = DelayKernel::for_impulse(2.0, 1.0, 1.0);
+        let k = DelayKernel::for_impulse(2.0, 1.0, 1.0, 100);
         assert_eq!(k.offset, 1);
         assert!((k.weights[0] - 0.5).abs() < 1e-15 && (k.weights[1] - 0.5).abs() < 1e-15);
         let mut target = vec![0.0; 4];
@@ -179,17 +223,17 @@ mod tests {
 
     #[test]
     fn a_whole_bin_delay_without_spread_moves_energy_intact() {
-        let k = DelayKernel::new(3.0, 0.0, 1.0);
+        let k = DelayKernel::new(3.0, 0.0, 1.0, 100);
         assert_eq!(k.offset, 3);
         assert_eq!(k.weights, vec![1.0]);
     }
 
     #[test]
     fn a_fractional_delay_splits_linearly_and_conserves_energy() {
-        let k = DelayKernel::new(2.25, 0.0, 1.0);
+        let k = DelayKernel::new(2.25, 0.0, 1.0, 100);
         assert_eq!(k.offset, 2);
         assert!((k.weights[0] - 0.75).abs() < 1e-12 && (k.weights[1] - 0.25).abs() < 1e-12);
-        let spread = DelayKernel::new(10.3, 3.7, 0.5);
+        let spread = DelayKernel::new(10.3, 3.7, 0.5, 100);
         assert!((spread.weights.iter().sum::<f64>() - 1.0).abs() < 1e-15);
         // Mean delay is preserved: bin m's mass sits at its centre on average, so the mean
         // arrival bin centre minus the source bin centre equals the delay.

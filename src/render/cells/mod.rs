@@ -117,6 +117,22 @@ pub fn render(
     let origin_m = axis.start_m - lead as f64 * w;
     let grid_len = lead + axis.count;
 
+    // The histograms: irradiance and radiosity per side, and the eye's layers, all on the grid,
+    // which starts at the earliest emission (light can bounce for a while before the window).
+    let histogram_bytes = (2 * sides.len() as u128
+        + (settings.max_bounces as u128 + 2) * eye.layout.count() as u128)
+        * grid_len as u128
+        * 8;
+    if histogram_bytes > settings.memory_limit_bytes as u128 {
+        return Err(RenderError::TooLarge(format!(
+            "the cells method would need {} for its histograms ({} patch sides x {} time bins from the first emission to the \
+             window end), more than the limit of {}; use larger --cell-size or wider bins, or --method path",
+            crate::units::format_bytes(histogram_bytes.min(u64::MAX as u128) as u64),
+            sides.len(),
+            grid_len,
+            crate::units::format_bytes(settings.memory_limit_bytes)
+        )));
+    }
     let samples = eye_samples(scene, &tess, settings.eye_grid, &mut stats);
     let layers = settings.max_bounces + 2;
     let pixels = eye.layout.count();
@@ -143,6 +159,7 @@ pub fn render(
                 s.distance_change_a,
                 s.distance_change_b,
                 w,
+                grid_len,
             )
             .apply(&[1.0], 0..1, s.weight * side.emitted_radiance, out);
         }
@@ -238,7 +255,7 @@ pub fn render(
             for s in &samples {
                 let r = &radiosity[s.side * grid_len..(s.side + 1) * grid_len];
                 let spread = s.distance_change_a.hypot(s.distance_change_b);
-                let kernel = DelayKernel::new(s.distance_m, spread, w);
+                let kernel = DelayKernel::new(s.distance_m, spread, w, grid_len);
                 kernel.apply(
                     r,
                     active_range(r),
@@ -539,7 +556,7 @@ fn direct_at_point(
         }
         let (a, b, shift) = sample.change(eye, |p| (position - p).length());
         let arrival = eye_distance_m + r + shift + path_m_from_s(delay_s) - origin_m;
-        DelayKernel::for_cell(arrival, a, b, w).apply(
+        DelayKernel::for_cell(arrival, a, b, w, out.len()).apply(
             &[1.0],
             0..1,
             scale * intensity * cos / (r * r),
@@ -570,7 +587,7 @@ fn direct_at_point(
         let spread =
             (ea * ea + eb * eb + r_hat.dot(s.edge_a).powi(2) + r_hat.dot(s.edge_b).powi(2)).sqrt();
         let arrival = eye_distance_m + d + emitter_delay_m(scene) - origin_m;
-        DelayKernel::for_impulse(arrival, spread, w).apply(
+        DelayKernel::for_impulse(arrival, spread, w, out.len()).apply(
             &[1.0],
             0..1,
             scale * ff * PI * s.emitted_radiance,
@@ -638,7 +655,7 @@ fn direct_on_side(
             let r_hat = to / r;
             let spread = (r_hat.dot(a).powi(2) + r_hat.dot(b).powi(2)).sqrt();
             let arrival = r + path_m_from_s(delay_s) - origin_m;
-            DelayKernel::for_impulse(arrival, spread, w).apply(
+            DelayKernel::for_impulse(arrival, spread, w, out.len()).apply(
                 &[1.0],
                 0..1,
                 share * intensity * cos / (r * r),
@@ -666,7 +683,7 @@ fn direct_on_side(
             + r_hat.dot(side.edge_b).powi(2))
         .sqrt();
         let arrival = d + emitter_delay_m(scene) - origin_m;
-        DelayKernel::for_impulse(arrival, spread, w).apply(
+        DelayKernel::for_impulse(arrival, spread, w, out.len()).apply(
             &[1.0],
             0..1,
             ff * PI * s.emitted_radiance,
@@ -770,7 +787,7 @@ fn second_bounce_from_point_lights(
                         let a = patch_grad.dot(si.edge_a).hypot(ea);
                         let b = patch_grad.dot(si.edge_b).hypot(eb);
                         let arrival = s.distance_m + dist + leg_len + delay_m - origin_m;
-                        let k = DelayKernel::for_cell(arrival, a, b, w);
+                        let k = DelayKernel::for_cell(arrival, a, b, w, grid_len);
                         let value = scale * ff * si.albedo * e_avg;
                         kernels.push((k.offset, k.weights.iter().map(|q| q * value).collect()));
                     }
@@ -875,7 +892,7 @@ fn visible(scene: &Scene, a: &Side, b: &Side) -> bool {
 fn build_links(
     scene: &Scene,
     sides: &[Side],
-    _grid_len: usize,
+    grid_len: usize,
     w: f64,
     stats: &mut RenderStats,
 ) -> Vec<Vec<Link>> {
@@ -920,7 +937,7 @@ fn build_links(
                     sender: i as u32,
                     form_factor,
                     delay_m: dist,
-                    kernel: DelayKernel::new(dist, spread, w),
+                    kernel: DelayKernel::new(dist, spread, w, grid_len),
                 });
             }
             list
