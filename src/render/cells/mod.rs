@@ -192,15 +192,30 @@ pub fn render(
             }
         });
 
-    let links = build_links(scene, sides, grid_len, w, &mut stats);
+    let mut links = build_links(scene, sides, grid_len, w, &mut stats);
     let rho_max = sides.iter().map(|s| s.albedo).fold(0.0, f64::max);
-    // Flux reaching all receivers per unit flux leaving sender i, at most.
-    let mut outflow = vec![0.0; sides.len()];
-    for (j, list) in links.iter().enumerate() {
-        for l in list {
-            outflow[l.sender as usize] += sides[j].area * l.form_factor;
+    // Flux reaching all receivers per unit flux leaving sender i. Centre-point form factors can
+    // add up to more than 1 for a sender (no patch can pass on more than it emits): scale such a
+    // sender's links down to exactly 1, which also makes the transfer contract.
+    let outflow_of = |links: &[Vec<Link>]| {
+        let mut outflow = vec![0.0; sides.len()];
+        for (j, list) in links.iter().enumerate() {
+            for l in list {
+                outflow[l.sender as usize] += sides[j].area * l.form_factor;
+            }
         }
-    }
+        outflow
+    };
+    let excess: Vec<f64> = outflow_of(&links)
+        .iter()
+        .zip(sides)
+        .map(|(o, s)| (o / s.area).max(1.0))
+        .collect();
+    links.par_iter_mut().for_each(|list| {
+        list.iter_mut()
+            .for_each(|l| l.form_factor /= excess[l.sender as usize])
+    });
+    let outflow = outflow_of(&links);
     let spread_max = outflow
         .iter()
         .zip(sides)
@@ -914,7 +929,12 @@ fn build_links(
                 if si.normal.dot(-d) <= 0.0 || rj.normal.dot(d) <= 0.0 {
                     continue;
                 }
-                let form_factor = point_to_polygon(rj.center, rj.normal, si.polygon());
+                // Reciprocal by construction: average the flux estimate made at j's centre with
+                // the one made at i's centre (A_j F(j <- i) = A_i F(i <- j) for exact factors);
+                // this halves the excess of centre-point factors between touching patches.
+                let at_j = point_to_polygon(rj.center, rj.normal, si.polygon());
+                let at_i = point_to_polygon(si.center, si.normal, rj.polygon());
+                let form_factor = 0.5 * (at_j + at_i * si.area / rj.area);
                 if form_factor <= 0.0 {
                     continue;
                 }
