@@ -193,3 +193,23 @@ fn bad_invocations_fail_with_a_message_not_a_panic() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("would need"));
 }
+
+#[test]
+fn absurd_thread_counts_are_refused_by_the_parser() {
+    for bad in ["0", "100000", "-1"] {
+        let o = tprf()
+            .args([
+                "render",
+                repo_path("scenes/plane.json").to_str().unwrap(),
+                "--threads",
+                bad,
+            ])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "--threads {bad}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("--threads"),
+            "--threads {bad}"
+        );
+    }
+}

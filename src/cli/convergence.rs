@@ -74,9 +74,9 @@ pub struct ConvergenceArgs {
     /// reference, so the runs do not reuse the reference's samples).
     #[arg(long)]
     seed: Option<u64>,
-    /// Worker threads (default: one per core).
-    #[arg(long)]
-    threads: Option<usize>,
+    /// Worker threads (default: one per core; at most 1024).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    threads: Option<u16>,
     /// Bounce layers rendered separately (default: the scene's, at least 4 for the per-bounce errors).
     #[arg(long)]
     max_bounces: Option<usize>,
@@ -121,7 +121,7 @@ pub fn run(args: ConvergenceArgs) -> Result<()> {
         bail!("--methods: name at least one of path, cells");
     }
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
+        .num_threads(args.threads.map_or(0, usize::from))
         .build()
         .context("cannot start the worker threads")?;
 

@@ -33,9 +33,9 @@ pub struct RenderArgs {
     /// Random seed; the same seed gives the same bits for any thread count.
     #[arg(long)]
     seed: Option<u64>,
-    /// Worker threads (default: one per core).
-    #[arg(long)]
-    threads: Option<usize>,
+    /// Worker threads (default: one per core; at most 1024).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    threads: Option<u16>,
     /// Bounce layers reported separately; more-scattered light goes to the `beyond` layer.
     #[arg(long)]
     max_bounces: Option<usize>,
@@ -122,7 +122,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
+        .num_threads(args.threads.map_or(0, usize::from))
         .build()
         .context("cannot start the worker threads")?;
     let started = Instant::now();
