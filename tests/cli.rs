@@ -196,7 +196,7 @@ fn bad_invocations_fail_with_a_message_not_a_panic() {
 
 #[test]
 fn absurd_thread_counts_are_refused_by_the_parser() {
-    for bad in ["0", "100000", "-1"] {
+    for bad in ["0", "100000", "1e3", "many"] {
         let o = tprf()
             .args([
                 "render",
