@@ -213,3 +213,61 @@ fn absurd_thread_counts_are_refused_by_the_parser() {
         );
     }
 }
+
+#[test]
+fn a_render_that_misses_caustics_says_so_and_bad_outputs_fail_before_rendering() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo_path("scenes/corner.json"))
+        .unwrap()
+        .replace(r#""white": { "type": "lambertian", "albedo": 0.8 }"#, r#""white": { "type": "lambertian", "albedo": 0.8 }, "steel": { "type": "mirror", "reflectance": 0.9 }"#)
+        .replace(r#""edge_v": [0, 0, 2], "material": "white""#, r#""edge_v": [0, 0, 2], "material": "steel""#);
+    assert!(text.contains("\"steel\"") && text.matches("steel").count() == 2);
+    let scene = dir.path().join("mirror-corner.json");
+    std::fs::write(&scene, text).unwrap();
+    let o = tprf()
+        .args([
+            "render",
+            scene.to_str().unwrap(),
+            "--samples",
+            "2000",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        doc["left_out"]["energy_bound"].is_null(),
+        "a caustic-missing render cannot claim a zero bound"
+    );
+    assert!(
+        doc["left_out"]["note"]
+            .as_str()
+            .unwrap()
+            .contains("caustic")
+    );
+    assert!(
+        doc["notes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|n| n.as_str().unwrap().contains("caustic"))
+    );
+    // An output that cannot be created fails at once and leaves nothing behind.
+    let bad = dir.path().join("no-such-folder").join("out.csv");
+    let o = tprf()
+        .args(["render", scene.to_str().unwrap(), "-o"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot create the output file"));
+    let good = dir.path().join("out.csv");
+    let o = tprf()
+        .args(["render", scene.to_str().unwrap(), "--samples", "100", "-o"])
+        .arg(&good)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert!(good.exists() && !dir.path().join("out.csv.partial").exists());
+}

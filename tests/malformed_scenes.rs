@@ -69,6 +69,7 @@ const CASES: &[Case] = &[
     ("image-exceeds-memory-limit.json", None, None, &["would need 40.7 TiB", "100000 bins x 4000000 pixels x 6 layers", "limit of 4.0 GiB"]),
     // --- Render defaults ---
     ("render-samples-zero.json", Some("render.samples"), Some(20), &["at least 1 sample"]),
+    ("shape-overflows-after-transform.json", Some("shapes[1]"), Some(8), &["overflow to infinity after its transform"]),
 
     // --- Errors inside internally tagged objects (serde reads those whole before their fields):
     // the loader must still name the field and its line, not the object or the token after it.

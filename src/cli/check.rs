@@ -13,20 +13,19 @@ pub struct CheckArgs {
     /// Bounce layers to plan for (default: the scene's, else 8).
     #[arg(long)]
     max_bounces: Option<usize>,
+    /// Refuse scenes whose result needs more memory than this, MiB.
+    #[arg(long, default_value_t = tprf::scene::DEFAULT_MEMORY_LIMIT_BYTES >> 20)]
+    memory_limit_mib: u64,
     /// Print the plan as JSON.
     #[arg(long)]
     json: bool,
 }
 
 pub fn run(args: CheckArgs) -> Result<()> {
-    let scene = tprf::scene::load(&args.scene)?;
+    let memory_limit = args.memory_limit_mib.saturating_mul(1 << 20);
+    let scene = tprf::scene::load_with_limit(&args.scene, memory_limit)?;
     let max_bounces = args.max_bounces.unwrap_or(scene.defaults.max_bounces);
-    tprf::scene::check_memory(
-        &scene,
-        &args.scene,
-        max_bounces,
-        tprf::scene::DEFAULT_MEMORY_LIMIT_BYTES,
-    )?;
+    tprf::scene::check_memory(&scene, &args.scene, max_bounces, memory_limit)?;
     let plan = describe_scene(&scene, &args.scene, max_bounces, scene.defaults.samples);
     let mut out = std::io::stdout().lock();
     if args.json {

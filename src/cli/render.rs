@@ -104,12 +104,23 @@ pub fn run(args: RenderArgs) -> Result<()> {
         MethodArg::Path => Method::Path,
         MethodArg::Cells => Method::Cells,
     };
+    let plan = describe_scene(&scene, &args.scene, settings.max_bounces, settings.samples);
     if !args.json {
-        eprint!(
-            "{}",
-            describe_scene(&scene, &args.scene, settings.max_bounces, settings.samples).text
-        );
+        eprint!("{}", plan.text);
     }
+    // Open the output before rendering, under a temporary name renamed into place once it is
+    // complete: a bad path fails at once, and a failed write never leaves a file that looks whole.
+    let partial = match &args.output {
+        Some(path) => {
+            let mut name = path.as_os_str().to_owned();
+            name.push(".partial");
+            let partial = PathBuf::from(name);
+            let file = std::fs::File::create(&partial)
+                .with_context(|| format!("{}: cannot create the output file", path.display()))?;
+            Some((partial, file))
+        }
+        None => None,
+    };
 
     let total_samples = settings
         .samples
@@ -130,9 +141,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let wall = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
 
-    if let (Some(path), Some(format)) = (&args.output, format) {
-        let file = std::fs::File::create(path)
-            .with_context(|| format!("{}: cannot create the output file", path.display()))?;
+    if let (Some(path), Some(format), Some((partial, file))) = (&args.output, format, partial) {
         let mut w = BufWriter::new(file);
         let provenance = Provenance {
             scene_file: args.scene.display().to_string(),
@@ -153,6 +162,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
         w.flush()
             .with_context(|| format!("{}: writing", path.display()))?;
+        drop(w);
+        std::fs::rename(&partial, path).with_context(|| {
+            format!(
+                "{}: cannot move the finished output into place",
+                path.display()
+            )
+        })?;
     }
 
     let summary = describe_result(&tprf, wall, stats.paths);
@@ -162,6 +178,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
         doc["output"] = serde_json::json!(args.output.as_ref().map(|p| p.display().to_string()));
         doc["seed"] = serde_json::json!(settings.seed);
         doc["samples_per_pixel"] = serde_json::json!(settings.samples);
+        // The plan's notes (warnings, what is left out) go with the numbers.
+        doc["notes"] = plan.json["notes"].clone();
         writeln!(out, "{}", serde_json::to_string_pretty(&doc)?)?;
     } else {
         write!(out, "{}", summary.text)?;

@@ -84,18 +84,19 @@ pub fn render(
     );
     tprf.samples_per_pixel = settings.samples;
 
-    let items: Vec<Item> = (0..pixels)
-        .flat_map(|pixel| {
-            (0..settings.samples.div_ceil(SAMPLES_PER_ITEM)).map(move |k| {
-                let first_sample = k * SAMPLES_PER_ITEM;
-                Item {
-                    pixel,
-                    first_sample,
-                    samples: SAMPLES_PER_ITEM.min(settings.samples - first_sample),
-                }
-            })
-        })
-        .collect();
+    // Items are made batch by batch from their index, so a huge sample count costs time, not an
+    // item list of that size up front.
+    let items_per_pixel = settings.samples.div_ceil(SAMPLES_PER_ITEM);
+    let item_count = (pixels as u64).saturating_mul(items_per_pixel);
+    let item_at = |index: u64| {
+        let (pixel, k) = ((index / items_per_pixel) as usize, index % items_per_pixel);
+        let first_sample = k * SAMPLES_PER_ITEM;
+        Item {
+            pixel,
+            first_sample,
+            samples: SAMPLES_PER_ITEM.min(settings.samples - first_sample),
+        }
+    };
     let item_bytes = (2 * layers + 2) * axis.count * 8;
     let batch = (BATCH_MEMORY_BYTES / item_bytes.max(1))
         .clamp(1, 1024)
@@ -106,7 +107,11 @@ pub fn render(
     let bins = axis.count;
     let mut window_sums = vec![0.0; pixels];
     let mut window_sq_sums = vec![0.0; pixels];
-    for chunk in items.chunks(batch) {
+    let mut next_item = 0u64;
+    while next_item < item_count {
+        let end = next_item.saturating_add(batch as u64).min(item_count);
+        let chunk: Vec<Item> = (next_item..end).map(item_at).collect();
+        next_item = end;
         let results: Vec<ItemResult> = chunk
             .par_iter()
             .map_init(
@@ -161,8 +166,14 @@ pub fn render(
     finish(&mut window_sums, &mut window_sq_sums);
     tprf.pixel_sum_variance = window_sq_sums;
     tprf.left_out.depth_cap_throughput /= n;
-    tprf.left_out.energy_bound = (tprf.left_out.paths_at_depth_cap == 0).then_some(0.0);
-    tprf.left_out.note = if tprf.left_out.paths_at_depth_cap == 0 {
+    let caustics_missed = misses_caustics(scene);
+    tprf.left_out.energy_bound =
+        (tprf.left_out.paths_at_depth_cap == 0 && !caustics_missed).then_some(0.0);
+    tprf.left_out.note = if caustics_missed {
+        "left out, unbounded: light from a point light or laser reflected by a mirror onto a scattering surface (a caustic), \
+         which tracing from the eye cannot find; everything else inside the window is estimated without bias"
+            .to_string()
+    } else if tprf.left_out.paths_at_depth_cap == 0 {
         "nothing inside the window was left out: the estimate is unbiased, its error is statistical (see the variance); \
          paths cut past the window end could not have arrived inside it"
             .to_string()
@@ -173,6 +184,22 @@ pub fn render(
         )
     };
     (tprf, stats)
+}
+
+/// A mirror and a point light or laser: light -> mirror -> diffuse -> eye has probability zero
+/// of being sampled from the eye, so the estimate misses it.
+fn misses_caustics(scene: &Scene) -> bool {
+    let mirrors = scene.primitives.iter().any(|p| {
+        matches!(
+            scene.materials[p.material as usize],
+            Material::Mirror { .. }
+        )
+    });
+    mirrors
+        && scene
+            .lights
+            .iter()
+            .any(|l| !matches!(l, Light::Area { .. }))
 }
 
 struct Tracer<'a> {

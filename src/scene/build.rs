@@ -72,7 +72,11 @@ pub(super) fn build(
             &index_of,
             &material_names,
         )?;
-        for s in shapes_of(src, &path, shape, &base_dir, &mut hasher, &mut warnings)? {
+        let made = shapes_of(src, &path, shape, &base_dir, &mut hasher, &mut warnings)?;
+        if !made.iter().all(shape_is_finite) {
+            return Err(src.error(&path, "the shape's coordinates overflow to infinity after its transform: use smaller numbers"));
+        }
+        for s in made {
             primitives.push(Primitive {
                 shape: s,
                 material,
@@ -121,6 +125,13 @@ pub(super) fn build(
                 let half = divergence_deg.0.to_radians();
                 // 1 - cos(d) = 2 sin^2(d / 2) keeps precision for micro-radian beams.
                 let one_minus_cos = 2.0 * (0.5 * half).sin().powi(2);
+                let intensity = energy_j.0 / (2.0 * PI * one_minus_cos);
+                if !intensity.is_finite() {
+                    return Err(src.error(
+                        &path.key("divergence_deg"),
+                        format!("a divergence of {} degrees is too narrow: the beam's intensity overflows f64", divergence_deg.0),
+                    ));
+                }
                 Light::Laser {
                     position: vec3(*position),
                     direction,
@@ -335,6 +346,15 @@ fn regions_of(
     Ok((regions, primitive_regions))
 }
 
+fn shape_is_finite(shape: &Shape) -> bool {
+    let finite = |v: Vec3| v.is_finite() && v.abs().max_element() < 1e150;
+    match *shape {
+        Shape::Triangle { p0, e1, e2 } => finite(p0) && finite(e1) && finite(e2),
+        Shape::Parallelogram { corner, u, v } => finite(corner) && finite(u) && finite(v),
+        Shape::Sphere { center, radius } => finite(center) && radius.is_finite() && radius < 1e150,
+    }
+}
+
 fn shape_vertices(shape: &Shape) -> Vec<Vec3> {
     match *shape {
         Shape::Triangle { p0, e1, e2 } => vec![p0, p0 + e1, p0 + e2],
@@ -379,7 +399,14 @@ fn memory_fits(
 ) -> Result<(), SceneError> {
     let layers = max_bounces.min(MAX_BOUNCE_LAYERS + 1) + 2;
     let needed = Tprf::bytes_needed(bins, pixels, layers - 2);
-    if needed > limit_bytes as u128 || max_bounces > MAX_BOUNCE_LAYERS {
+    if max_bounces > MAX_BOUNCE_LAYERS {
+        return Err(SceneError::TooManyLayers {
+            file: file.to_path_buf(),
+            requested: max_bounces,
+            max: MAX_BOUNCE_LAYERS,
+        });
+    }
+    if needed > limit_bytes as u128 {
         return Err(SceneError::TooLarge {
             file: file.to_path_buf(),
             needed: format_bytes(needed.min(u64::MAX as u128) as u64),
@@ -677,6 +704,17 @@ fn eye(
         memory_limit_bytes,
     )?;
     let position = vec3(e.position);
+    for (name, v) in [
+        ("position", Some(e.position)),
+        ("look_at", e.look_at),
+        ("direction", e.direction),
+    ] {
+        if let Some(v) = v {
+            if v.iter().any(|x| x.abs() > 1e150) {
+                return Err(src.error(&path.key(name), "coordinates beyond 1e150 m overflow the eye's geometry in f64: use smaller numbers"));
+            }
+        }
+    }
     let forward = match (e.look_at, e.direction) {
         (Some(target), None) => {
             let d = vec3(target) - position;

@@ -51,4 +51,13 @@ pub enum SceneError {
         pixels: String,
         layers: usize,
     },
+
+    #[error(
+        "{file}: {requested} bounce layers requested; at most {max} can be reported separately (light scattered more often is still counted, in the last layer)"
+    )]
+    TooManyLayers {
+        file: PathBuf,
+        requested: usize,
+        max: usize,
+    },
 }
