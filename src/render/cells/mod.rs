@@ -518,6 +518,58 @@ fn eye_samples(
     out
 }
 
+/// Light from a point light or laser arriving at `y` on a surface facing `normal`: the
+/// irradiance (J m^-2), the distance and the light's emission delay (metres), or `None` when the
+/// light is an area light, the point is outside a laser's beam, behind the surface or in shadow.
+fn point_light_at(scene: &Scene, light: &Light, y: Vec3, normal: Vec3) -> Option<(f64, f64, f64)> {
+    let (position, intensity, emission) = match *light {
+        Light::Point {
+            position,
+            intensity_j_per_sr,
+            emission,
+        } => (position, intensity_j_per_sr, emission),
+        Light::Laser {
+            position,
+            direction,
+            cos_divergence,
+            intensity_j_per_sr,
+            emission,
+        } => {
+            if (y - position).normalize().dot(direction) < cos_divergence {
+                return None;
+            }
+            (position, intensity_j_per_sr, emission)
+        }
+        Light::Area { .. } => return None,
+    };
+    let to = position - y;
+    let r = to.length();
+    let cos = normal.dot(to) / r;
+    if cos <= 0.0 {
+        return None;
+    }
+    let origin = y + normal * surface_offset(y);
+    if scene.occluded(
+        &Ray::new(origin, (position - origin).normalize()),
+        (position - origin).length() * (1.0 - 1e-9),
+    ) {
+        return None;
+    }
+    Some((
+        intensity * cos / (r * r),
+        r,
+        path_m_from_s(emission.support_s().0),
+    ))
+}
+
+/// Position of a point light or laser.
+fn light_position(light: &Light) -> Option<Vec3> {
+    match *light {
+        Light::Point { position, .. } | Light::Laser { position, .. } => Some(position),
+        Light::Area { .. } => None,
+    }
+}
+
 /// Irradiance straight from the lights at one point (an eye sample), times `scale`, added to
 /// `out` at the delay `eye_distance_m` + light path; the spread over the sample's footprint
 /// (edges `foot_a`, `foot_b`) follows the gradient of the total path.
@@ -536,45 +588,19 @@ fn direct_at_point(
     let (x, eye_distance_m, eye) = (sample.point, sample.distance_m, scene.eye.position);
     let origin = x + normal * surface_offset(x);
     for light in &scene.lights {
-        let (position, intensity, delay_s) = match *light {
-            Light::Point {
-                position,
-                intensity_j_per_sr,
-                emission,
-            } => (position, intensity_j_per_sr, emission.support_s().0),
-            Light::Laser {
-                position,
-                direction,
-                cos_divergence,
-                intensity_j_per_sr,
-                emission,
-            } => {
-                if (x - position).normalize().dot(direction) < cos_divergence {
-                    continue;
-                }
-                (position, intensity_j_per_sr, emission.support_s().0)
-            }
-            Light::Area { .. } => continue,
+        let Some(position) = light_position(light) else {
+            continue;
         };
-        let to = position - x;
-        let r = to.length();
-        let cos = normal.dot(to) / r;
-        if cos <= 0.0 {
-            continue;
-        }
         stats.shadow_rays += 1;
-        if scene.occluded(
-            &Ray::new(origin, (position - origin).normalize()),
-            (position - origin).length() * (1.0 - 1e-9),
-        ) {
+        let Some((irradiance, r, delay_m)) = point_light_at(scene, light, x, normal) else {
             continue;
-        }
+        };
         let (a, b, shift) = sample.change(eye, |p| (position - p).length());
-        let arrival = eye_distance_m + r + shift + path_m_from_s(delay_s) - origin_m;
+        let arrival = eye_distance_m + r + shift + delay_m - origin_m;
         DelayKernel::for_cell(arrival, a, b, w, out.len()).apply(
             &[1.0],
             0..1,
-            scale * intensity * cos / (r * r),
+            scale * irradiance,
             out,
         );
     }
@@ -629,51 +655,20 @@ fn direct_on_side(
     let points = subsample_points(side, m);
     let share = 1.0 / points.len() as f64;
     for light in &scene.lights {
-        let (position, intensity, delay_s) = match *light {
-            Light::Point {
-                position,
-                intensity_j_per_sr,
-                emission,
-            } => (position, intensity_j_per_sr, emission.support_s().0),
-            Light::Laser {
-                position,
-                intensity_j_per_sr,
-                emission,
-                ..
-            } => (position, intensity_j_per_sr, emission.support_s().0),
-            Light::Area { .. } => continue,
+        let Some(position) = light_position(light) else {
+            continue;
         };
         for &y in &points {
-            if let Light::Laser {
-                direction,
-                cos_divergence,
-                ..
-            } = *light
-            {
-                if (y - position).normalize().dot(direction) < cos_divergence {
-                    continue;
-                }
-            }
-            let to = position - y;
-            let r = to.length();
-            let cos = side.normal.dot(to) / r;
-            if cos <= 0.0 {
+            let Some((irradiance, r, delay_m)) = point_light_at(scene, light, y, side.normal)
+            else {
                 continue;
-            }
-            let origin = y + side.normal * surface_offset(y);
-            if scene.occluded(
-                &Ray::new(origin, (position - origin).normalize()),
-                (position - origin).length() * (1.0 - 1e-9),
-            ) {
-                continue;
-            }
-            let r_hat = to / r;
+            };
+            let r_hat = (position - y) / r;
             let spread = (r_hat.dot(a).powi(2) + r_hat.dot(b).powi(2)).sqrt();
-            let arrival = r + path_m_from_s(delay_s) - origin_m;
-            DelayKernel::for_impulse(arrival, spread, w, out.len()).apply(
+            DelayKernel::for_impulse(r + delay_m - origin_m, spread, w, out.len()).apply(
                 &[1.0],
                 0..1,
-                share * intensity * cos / (r * r),
+                share * irradiance,
                 out,
             );
         }
@@ -828,47 +823,12 @@ fn second_bounce_from_point_lights(
 /// Direct irradiance from one point light or laser averaged over a side (subsampled, with
 /// visibility), J m^-2.
 fn average_direct(scene: &Scene, side: &Side, light: &Light) -> f64 {
-    let (position, intensity) = match *light {
-        Light::Point {
-            position,
-            intensity_j_per_sr,
-            ..
-        }
-        | Light::Laser {
-            position,
-            intensity_j_per_sr,
-            ..
-        } => (position, intensity_j_per_sr),
-        Light::Area { .. } => return 0.0,
-    };
     let m = DIRECT_SUBSAMPLES;
-    let mut sum = 0.0;
-    for y in subsample_points(side, m) {
-        if let Light::Laser {
-            direction,
-            cos_divergence,
-            ..
-        } = *light
-        {
-            if (y - position).normalize().dot(direction) < cos_divergence {
-                continue;
-            }
-        }
-        let to = position - y;
-        let r = to.length();
-        let cos = side.normal.dot(to) / r;
-        if cos <= 0.0 {
-            continue;
-        }
-        let origin = y + side.normal * surface_offset(y);
-        if scene.occluded(
-            &Ray::new(origin, (position - origin).normalize()),
-            (position - origin).length() * (1.0 - 1e-9),
-        ) {
-            continue;
-        }
-        sum += intensity * cos / (r * r);
-    }
+    let sum: f64 = subsample_points(side, m)
+        .into_iter()
+        .filter_map(|y| point_light_at(scene, light, y, side.normal))
+        .map(|(irradiance, ..)| irradiance)
+        .sum();
     sum / (m * m) as f64
 }
 
