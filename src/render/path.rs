@@ -9,7 +9,6 @@ use crate::geometry::surface_offset;
 use crate::geometry::{Frame, Ray, Vec3};
 use crate::scene::{Light, Material, Scene};
 use crate::tprf::Tprf;
-use crate::units::path_m_from_s;
 use rayon::prelude::*;
 use std::f64::consts::FRAC_1_PI;
 
@@ -211,20 +210,10 @@ struct Tracer<'a> {
 
 impl<'a> Tracer<'a> {
     fn new(scene: &'a Scene, settings: &'a RenderSettings) -> Self {
-        let earliest_emission_s = scene
-            .lights
-            .iter()
-            .map(|l| l.emission().support_s().0)
-            .fold(f64::INFINITY, f64::min);
-        let earliest = if earliest_emission_s.is_finite() {
-            path_m_from_s(earliest_emission_s)
-        } else {
-            0.0
-        };
         Tracer {
             scene,
             settings,
-            budget_m: scene.eye.axis.end_m() - earliest,
+            budget_m: scene.eye.axis.end_m() - scene.earliest_emission_m(),
         }
     }
 

@@ -196,6 +196,21 @@ impl Scene {
             .fold(0.0, f64::max)
     }
 
+    /// Earliest moment any light emits, as optical path length (metres); 0 without lights.
+    /// A path longer than the window's end minus this cannot arrive inside the window.
+    pub fn earliest_emission_m(&self) -> f64 {
+        let earliest_s = self
+            .lights
+            .iter()
+            .map(|l| l.emission().support_s().0)
+            .fold(f64::INFINITY, f64::min);
+        if earliest_s.is_finite() {
+            crate::units::path_m_from_s(earliest_s)
+        } else {
+            0.0
+        }
+    }
+
     pub fn total_emitted_j(&self) -> f64 {
         self.lights.iter().map(Light::energy_j).sum()
     }

@@ -29,13 +29,7 @@ impl DelayKernel {
             bins as i64,
         );
         let cdf = |x: f64| sum_of_uniforms_cdf(x - lo, w, spread);
-        let mut weights = Vec::with_capacity((last - first + 1) as usize);
-        let mut below = cdf(first as f64 * w);
-        for m in first..=last {
-            let above = cdf((m + 1) as f64 * w);
-            weights.push((above - below).max(0.0));
-            below = above;
-        }
+        let mut weights = bin_masses(first, last, w, cdf);
         normalise(&mut weights, clipped(lo, hi, first, last, w));
         DelayKernel {
             offset: first,
@@ -94,13 +88,7 @@ impl DelayKernel {
         );
         let (wide, narrow) = if a >= b { (a, b) } else { (b, a) };
         let cdf = |x: f64| sum_of_uniforms_cdf(x - lo, wide, narrow);
-        let mut weights = Vec::with_capacity((last - first + 1) as usize);
-        let mut below = cdf(first as f64 * w);
-        for m in first..=last {
-            let above = cdf((m + 1) as f64 * w);
-            weights.push((above - below).max(0.0));
-            below = above;
-        }
+        let mut weights = bin_masses(first, last, w, cdf);
         normalise(&mut weights, clipped(lo, hi, first, last, w));
         DelayKernel {
             offset: first,
@@ -130,6 +118,18 @@ impl DelayKernel {
             }
         }
     }
+}
+
+/// Mass of each bin `first..=last` (width `w`) under a distribution given by its CDF.
+fn bin_masses(first: i64, last: i64, w: f64, cdf: impl Fn(f64) -> f64) -> Vec<f64> {
+    let mut weights = Vec::with_capacity((last - first + 1).max(0) as usize);
+    let mut below = cdf(first as f64 * w);
+    for m in first..=last {
+        let above = cdf((m + 1) as f64 * w);
+        weights.push((above - below).max(0.0));
+        below = above;
+    }
+    weights
 }
 
 /// The bin range [first, last] cut to [lo_bin, hi_bin): bins outside the grid receive nothing,

@@ -105,14 +105,8 @@ pub fn render(
     let mut stats = RenderStats::default();
 
     // The grid: eye bins extended back to the earliest emission, aligned with the eye's bins.
-    let earliest_m = scene
-        .lights
-        .iter()
-        .map(|l| match l.emission() {
-            crate::scene::Emission::Impulse { delay_s } => path_m_from_s(delay_s),
-            _ => 0.0,
-        })
-        .fold(0.0f64, f64::min);
+    // (Only impulses reach this solver, so the earliest emission is the smallest delay.)
+    let earliest_m = scene.earliest_emission_m().min(0.0);
     let lead = (((axis.start_m - earliest_m) / w).ceil().max(0.0)) as usize;
     let origin_m = axis.start_m - lead as f64 * w;
     let grid_len = lead + axis.count;
@@ -153,7 +147,7 @@ pub fn render(
         let side = &sides[s.side];
         let out = &mut eye_grid_layers[0][s.pixel * grid_len..(s.pixel + 1) * grid_len];
         if side.emitted_radiance > 0.0 {
-            let delay = light_delay_m(scene, s.side, &tess);
+            let delay = area_light_delay_m(scene);
             DelayKernel::for_cell(
                 s.distance_m + delay - origin_m,
                 s.distance_change_a,
@@ -399,16 +393,6 @@ pub fn render(
 /// The lights and the window's budget of path length, for culling patches no light path through
 /// which can arrive before the window ends.
 fn reach_of(scene: &Scene) -> patches::Reach {
-    let earliest_s = scene
-        .lights
-        .iter()
-        .map(|l| l.emission().support_s().0)
-        .fold(f64::INFINITY, f64::min);
-    let earliest_m = if earliest_s.is_finite() {
-        path_m_from_s(earliest_s)
-    } else {
-        0.0
-    };
     let sources = scene
         .lights
         .iter()
@@ -423,7 +407,7 @@ fn reach_of(scene: &Scene) -> patches::Reach {
     patches::Reach {
         sources,
         eye: scene.eye.position,
-        budget_m: scene.eye.axis.end_m() - earliest_m,
+        budget_m: scene.eye.axis.end_m() - scene.earliest_emission_m(),
     }
 }
 
@@ -434,21 +418,14 @@ fn active_range(h: &[f64]) -> std::ops::Range<usize> {
     first..last
 }
 
-/// Emission delay of the light whose emitter side is `side`, metres.
-fn light_delay_m(scene: &Scene, _side: usize, _tess: &patches::Tessellation) -> f64 {
-    // Every area light's side carries radiance; impulses may be delayed per light, but the
-    // tessellation does not keep which light a side belongs to, so delays must agree.
+/// Emission delay of the area lights, metres (`check_supported` makes sure they share one: a
+/// patch side does not record which light it belongs to).
+fn area_light_delay_m(scene: &Scene) -> f64 {
     scene
         .lights
         .iter()
-        .filter_map(|l| match (l, l.emission()) {
-            (Light::Area { .. }, crate::scene::Emission::Impulse { delay_s }) => {
-                Some(path_m_from_s(delay_s))
-            }
-            _ => None,
-        })
-        .next()
-        .unwrap_or(0.0)
+        .find(|l| matches!(l, Light::Area { .. }))
+        .map_or(0.0, |l| path_m_from_s(l.emission().support_s().0))
 }
 
 /// A regular `n x n` grid of directions per pixel, each traced to the first surface.
@@ -605,11 +582,10 @@ fn direct_at_point(
         );
     }
     // Area emitters: exact point-to-polygon form factor from this point to each emitting side.
-    for (i, s) in sides.iter().enumerate() {
+    for s in sides {
         if s.emitted_radiance <= 0.0 || s.normal.dot(x - s.center) <= 0.0 {
             continue;
         }
-        let _ = i;
         let ff = point_to_polygon(x, normal, s.polygon());
         if ff <= 0.0 {
             continue;
@@ -627,7 +603,7 @@ fn direct_at_point(
         let (ea, eb, _) = sample.change(eye, |p| (s.center - p).length());
         let spread =
             (ea * ea + eb * eb + r_hat.dot(s.edge_a).powi(2) + r_hat.dot(s.edge_b).powi(2)).sqrt();
-        let arrival = eye_distance_m + d + emitter_delay_m(scene) - origin_m;
+        let arrival = eye_distance_m + d + area_light_delay_m(scene) - origin_m;
         DelayKernel::for_impulse(arrival, spread, w, out.len()).apply(
             &[1.0],
             0..1,
@@ -635,10 +611,6 @@ fn direct_at_point(
             out,
         );
     }
-}
-
-fn emitter_delay_m(scene: &Scene) -> f64 {
-    light_delay_m(scene, 0, &patches::Tessellation::empty())
 }
 
 /// Patch-averaged irradiance straight from the lights on one side, as a histogram.
@@ -692,7 +664,7 @@ fn direct_on_side(
             + r_hat.dot(side.edge_a).powi(2)
             + r_hat.dot(side.edge_b).powi(2))
         .sqrt();
-        let arrival = d + emitter_delay_m(scene) - origin_m;
+        let arrival = d + area_light_delay_m(scene) - origin_m;
         DelayKernel::for_impulse(arrival, spread, w, out.len()).apply(
             &[1.0],
             0..1,

@@ -108,6 +108,19 @@ pub fn check_supported(scene: &Scene) -> Result<(), RenderError> {
             }
         }
     }
+    let mut area_delays = scene
+        .lights
+        .iter()
+        .filter(|l| matches!(l, Light::Area { .. }))
+        .map(|l| l.emission().support_s().0);
+    if let Some(first) = area_delays.next() {
+        if area_delays.any(|d| d != first) {
+            return Err(RenderError::Unsupported(
+                "the cells method needs every area light to emit at the same time; use --method path for staggered area lights"
+                    .to_string(),
+            ));
+        }
+    }
     Ok(())
 }
 
@@ -265,15 +278,6 @@ impl Tessellation {
 }
 
 impl Tessellation {
-    pub fn empty() -> Self {
-        Tessellation {
-            sides: Vec::new(),
-            cuts: Vec::new(),
-            patch_sides: Vec::new(),
-            culled_patches: 0,
-        }
-    }
-
     /// The side of primitive `primitive` containing `point` and facing `towards` (a direction
     /// from the point back to the viewer).
     pub fn side_at(
