@@ -1,0 +1,42 @@
+//! The one trait every byte pipe to an instrument implements (serial, USBTMC, TCP, in-memory).
+//!
+//! A transport moves bytes and nothing else: it knows nothing of SCPI. Reads honour the timeout
+//! set with [`Transport::set_timeout`] and fail with `io::ErrorKind::TimedOut` when it passes, so
+//! a silent instrument never hangs the caller. Message-based transports (USBTMC) end a read at a
+//! message boundary; stream transports (TCP, serial) return what has arrived.
+
+use std::io::{self, Read, Write};
+use std::time::Duration;
+
+/// A bidirectional byte pipe to one instrument.
+pub trait Transport: Read + Write + Send {
+    /// Limit how long a single read or write may wait before failing with `TimedOut`.
+    fn set_timeout(&mut self, timeout: Duration) -> io::Result<()>;
+
+    /// The timeout currently in force.
+    fn timeout(&self) -> Duration;
+
+    /// Bring the device's I/O back to a known state after a fault (USBTMC INITIATE_CLEAR, a
+    /// serial buffer flush); stream transports without such a control return `Ok(())`.
+    fn clear(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+
+    /// What the user would call this connection, for messages (`TCPIP0::10.0.0.2::5025::SOCKET`).
+    fn describe(&self) -> String;
+}
+
+impl<T: Transport + ?Sized> Transport for Box<T> {
+    fn set_timeout(&mut self, timeout: Duration) -> io::Result<()> {
+        (**self).set_timeout(timeout)
+    }
+    fn timeout(&self) -> Duration {
+        (**self).timeout()
+    }
+    fn clear(&mut self) -> io::Result<()> {
+        (**self).clear()
+    }
+    fn describe(&self) -> String {
+        (**self).describe()
+    }
+}
