@@ -5,6 +5,8 @@
 //! a silent instrument never hangs the caller. Message-based transports (USBTMC) end a read at a
 //! message boundary; stream transports (TCP, serial) return what has arrived.
 
+pub mod memory;
+
 use std::io::{self, Read, Write};
 use std::time::Duration;
 
