@@ -10,7 +10,7 @@ pub(super) fn cases() -> Vec<Case> {
     vec![
         Case {
             name: "touching-corner",
-            invariant: "two quads sharing an edge (scenes/corner.json), cells at 0.125 m: nothing before the earliest arrival (1 m), total within 1% of the path tracer's, no bin above 10 x its bin + 5 sigma, halving the patches moves the total < 0.5%",
+            invariant: "two quads sharing an edge (scenes/corner.json), cells at 0.125 m: nothing before the earliest arrival (1 m) beyond rounding (1e-12 of the brightest bin), total within 1% of the path tracer's, no bin above 10 x its bin + 5 sigma, halving the patches moves the total < 0.5%",
             run: corner,
         },
         Case {
@@ -94,8 +94,13 @@ fn corner(r: &mut Report) -> Result<(), String> {
     };
     // Causality: the shortest path is 0.5 m out and 0.5 m back.
     let earliest_m = 1.0;
+    // Rounding in a delay kernel's CDF can leave ~1e-16 of a bin's neighbour in the bin before
+    // the onset; anything above 1e-12 of the brightest bin would be light arriving too early.
+    let brightest = det.total.iter().copied().fold(0.0, f64::max);
     let early: Vec<usize> = (0..det.total.len())
-        .filter(|&b| det.axis.bin_start_m(b + 1) <= earliest_m && det.total[b] != 0.0)
+        .filter(|&b| {
+            det.axis.bin_start_m(b + 1) <= earliest_m && det.total[b] > 1e-12 * brightest
+        })
         .collect();
     r.check(early.is_empty(), || {
         format!(

@@ -8,9 +8,13 @@
 //! lands on that grid through exact bin-overlap weights (see `kernel`), so energy is conserved.
 
 mod form_factor;
+mod gather;
 mod kernel;
+mod lattice;
+mod leaves;
 mod patches;
 mod regions;
+mod second_bounce;
 
 use super::eye::eye_direction;
 use super::{RenderError, RenderSettings, RenderStats};
@@ -22,15 +26,22 @@ use form_factor::point_to_polygon;
 use kernel::DelayKernel;
 use patches::{Side, check_supported, tessellate};
 use rayon::prelude::*;
+use second_bounce::second_bounce_from_point_lights;
 use std::f64::consts::{FRAC_1_PI, PI};
 
 /// Points per patch edge used to integrate the direct light over a patch.
 const DIRECT_SUBSAMPLES: usize = 4;
+/// How much finer than `--eye-grid` the grid for bounces 0 and 1 is, at most.
+const DIRECT_REFINE: usize = 4;
+/// Eye samples for bounces 0 and 1 at most, over all pixels.
+const DIRECT_SAMPLES_MAX: usize = 1 << 20;
+/// Points per patch edge that gather the second bounce's irradiance on each patch.
+const PATCH_RECEIVERS: usize = 2;
 /// Iterations of R_{k+1} = S P R_k at most, whatever the bound says.
 const MAX_ITERATIONS: usize = 100_000;
 
 /// A direction from the eye, the surface it hits and what the eye's pixel makes of it.
-struct EyeSample {
+pub(super) struct EyeSample {
     pixel: usize,
     weight: f64,
     point: Vec3,
@@ -47,6 +58,51 @@ struct EyeSample {
     edge_points: [Vec3; 4],
     /// The same for the directions through the cell's four corners.
     corner_points: [Vec3; 4],
+    /// Whether paths through this sample go on to the eye (an eye sample) or end here (a point
+    /// of a patch, gathering irradiance for the patch).
+    to_eye: bool,
+}
+
+/// `q x q` points on each side, each standing for its share of the side, as receivers that
+/// gather irradiance (weight 1 / q^2 each, so they sum to the side's mean; `pixel` is the side).
+fn patch_receivers(sides: &[Side], q: usize) -> Vec<EyeSample> {
+    let mut out = Vec::new();
+    for (j, side) in sides.iter().enumerate() {
+        if side.albedo <= 0.0 {
+            continue;
+        }
+        let root = second_bounce::side_leaf(side);
+        let (a, b) = (root.edge_a / q as f64, root.edge_b / q as f64);
+        for u in 0..q {
+            for v in 0..q {
+                let base = root.base + a * u as f64 + b * v as f64;
+                let mut point = base + 0.5 * (a + b);
+                if root.triangle && (u + v + 1) > q {
+                    // Folded back into the triangle (its far half mirrors the near one).
+                    point = root.base + root.edge_a + root.edge_b - (point - root.base);
+                }
+                let (ha, hb) = (0.5 * a, 0.5 * b);
+                out.push(EyeSample {
+                    pixel: j,
+                    weight: 1.0 / (q * q) as f64,
+                    point,
+                    side: j,
+                    distance_m: 0.0,
+                    distance_change_a: 0.0,
+                    distance_change_b: 0.0,
+                    edge_points: [point - ha, point + ha, point - hb, point + hb],
+                    corner_points: [
+                        point - ha - hb,
+                        point + ha - hb,
+                        point - ha + hb,
+                        point + ha + hb,
+                    ],
+                    to_eye: false,
+                });
+            }
+        }
+    }
+    out
 }
 
 impl EyeSample {
@@ -54,7 +110,8 @@ impl EyeSample {
     /// middle of its range lies from its value at the centre (the path is not linear over the
     /// cell: centring the spread on the centre value would reach outside the true range).
     fn change(&self, eye: Vec3, leg: impl Fn(Vec3) -> f64) -> (f64, f64, f64) {
-        let total = |p: Vec3| (p - eye).length() + leg(p);
+        let eye_leg = |p: Vec3| if self.to_eye { (p - eye).length() } else { 0.0 };
+        let total = |p: Vec3| eye_leg(p) + leg(p);
         let [am, ap, bm, bp] = self.edge_points;
         let (tam, tap, tbm, tbp) = (total(am), total(ap), total(bm), total(bp));
         let centre = total(self.point);
@@ -128,6 +185,22 @@ pub fn render(
         )));
     }
     let samples = eye_samples(scene, &tess, settings.eye_grid, &mut stats);
+    // Bounces 0 and 1 cost one shadow ray per sample and carry most of the energy: they get a
+    // grid DIRECT_REFINE times finer, while it stays within DIRECT_SAMPLES_MAX samples in all.
+    let refine = (1..=DIRECT_REFINE)
+        .rev()
+        .find(|r| pixels_of(scene) * (settings.eye_grid * r).pow(2) <= DIRECT_SAMPLES_MAX)
+        .unwrap_or(1);
+    let direct_samples = if refine > 1 {
+        eye_samples(scene, &tess, settings.eye_grid * refine, &mut stats)
+    } else {
+        Vec::new()
+    };
+    let direct_samples = if refine > 1 {
+        &direct_samples
+    } else {
+        &samples
+    };
     let layers = settings.max_bounces + 2;
     let pixels = eye.layout.count();
     let mut tprf = Tprf::zeros(
@@ -143,7 +216,7 @@ pub fn render(
 
     // Bounce 0 (emitters seen directly) and bounce 1 (direct light at the visible point), exact
     // at each eye sample rather than averaged over its patch.
-    for s in &samples {
+    for s in direct_samples {
         let side = &sides[s.side];
         let out = &mut eye_grid_layers[0][s.pixel * grid_len..(s.pixel + 1) * grid_len];
         if side.emitted_radiance > 0.0 {
@@ -231,6 +304,15 @@ pub fn render(
         .map(|s| ((s.center - eye.position).length() - s.radius()).max(0.0))
         .collect();
 
+    let area_lit = scene.lights.iter().any(|l| matches!(l, Light::Area { .. }));
+    // Gather samples for bounces 3 and up: a quarter of the eye grid per side (at least one per
+    // pixel), when their kernels fit in a quarter of the memory limit.
+    let gather_grid = (settings.eye_grid / 4).max(1);
+    let gather_bytes = (pixels * gather_grid * gather_grid) as u128 * sides.len() as u128 * 24 * 8;
+    let gather_points = (gather_bytes <= settings.memory_limit_bytes as u128 / 4).then(|| {
+        let coarse = eye_samples(scene, &tess, gather_grid, &mut stats);
+        gather::gather_points(scene, sides, &coarse, grid_len, w)
+    });
     let mut radiosity = vec![0.0; sides.len() * grid_len];
     let mut bound;
     let iterations;
@@ -248,18 +330,29 @@ pub fn render(
                 let albedo = sides[j].albedo;
                 r.iter_mut().zip(e).for_each(|(r, e)| *r = albedo * e);
             });
-        // What the eye sees of R_k. Bounce 1 was done exactly above; bounce 2 is gathered at each
-        // eye sample's own point from the patches' R_1 (a final gather: no averaging over the
-        // visible patch); later bounces use the visible patch's R_k.
-        let area_lit = scene.lights.iter().any(|l| matches!(l, Light::Area { .. }));
+        // What the eye sees of R_k. Bounce 1 was done exactly above and bounce 2 is gathered at
+        // each eye sample's own point straight from the lights; bounce k + 1 is gathered from
+        // the patches' R_k at the gather samples (or, where those would not fit in memory, read
+        // off the radiosity of the patch each eye sample lands on).
         if k == 1 && !area_lit {
             let layer = &mut eye_grid_layers[layer_of(2)];
             second_bounce_from_point_lights(
                 scene, sides, &samples, origin_m, grid_len, w, layer, &mut stats,
             );
+        }
+        if let Some(points) = &gather_points {
+            if k >= 2 || area_lit {
+                let active: Vec<std::ops::Range<usize>> =
+                    radiosity.par_chunks(grid_len).map(active_range).collect();
+                gather::gather(
+                    points,
+                    &radiosity,
+                    &active,
+                    grid_len,
+                    &mut eye_grid_layers[layer_of(k + 1)],
+                );
+            }
         } else if k >= 3 || (k == 2 && area_lit) {
-            // Area-lit scenes gather bounce 2 from the visible patch too: a per-sample final
-            // gather over the emitters' whole time spread costs samples x patches x bins.
             let layer = &mut eye_grid_layers[layer_of(k)];
             for s in &samples {
                 let r = &radiosity[s.side * grid_len..(s.side + 1) * grid_len];
@@ -320,6 +413,25 @@ pub fn render(
         }
         // I_{k+1} = P R_k, over the bins that hold radiosity and whose light can still reach the
         // eye inside the window after the transfer (later bins are left out: they cannot).
+        if k == 1 && !area_lit {
+            // I_2 from the lights through one bounce, gathered at points of each patch the way
+            // the eye samples gather bounce 2: the patch-to-patch links would give the patch
+            // beside a corner the timing and irradiance of its centre.
+            irradiance.fill(0.0);
+            let receivers = patch_receivers(sides, PATCH_RECEIVERS);
+            second_bounce_from_point_lights(
+                scene,
+                sides,
+                &receivers,
+                origin_m,
+                grid_len,
+                w,
+                &mut irradiance,
+                &mut stats,
+            );
+            k += 1;
+            continue;
+        }
         let active: Vec<std::ops::Range<usize>> =
             radiosity.par_chunks(grid_len).map(active_range).collect();
         irradiance
@@ -411,6 +523,10 @@ fn reach_of(scene: &Scene) -> patches::Reach {
     }
 }
 
+fn pixels_of(scene: &Scene) -> usize {
+    scene.eye.layout.count()
+}
+
 /// Bins of `h` that hold anything: transfers skip the empty head and tail.
 fn active_range(h: &[f64]) -> std::ops::Range<usize> {
     let first = h.iter().position(|&x| x != 0.0).unwrap_or(h.len());
@@ -488,6 +604,7 @@ fn eye_samples(
                     distance_change_b: db,
                     edge_points,
                     corner_points,
+                    to_eye: true,
                 });
             }
         }
@@ -498,7 +615,12 @@ fn eye_samples(
 /// Light from a point light or laser arriving at `y` on a surface facing `normal`: the
 /// irradiance (J m^-2), the distance and the light's emission delay (metres), or `None` when the
 /// light is an area light, the point is outside a laser's beam, behind the surface or in shadow.
-fn point_light_at(scene: &Scene, light: &Light, y: Vec3, normal: Vec3) -> Option<(f64, f64, f64)> {
+pub(super) fn point_light_at(
+    scene: &Scene,
+    light: &Light,
+    y: Vec3,
+    normal: Vec3,
+) -> Option<(f64, f64, f64)> {
     let (position, intensity, emission) = match *light {
         Light::Point {
             position,
@@ -672,136 +794,6 @@ fn direct_on_side(
             out,
         );
     }
-}
-
-/// Bounce 2 at each eye sample for scenes lit by point lights and lasers: light -> patch ->
-/// eye point -> eye, with the delay taken at the patch centre and its spread over the patch
-/// from the gradient of the whole path (the light and eye legs vary together over the patch, so
-/// spreading them one after the other would count the patch's extent twice).
-#[allow(clippy::too_many_arguments)]
-fn second_bounce_from_point_lights(
-    scene: &Scene,
-    sides: &[Side],
-    samples: &[EyeSample],
-    origin_m: f64,
-    grid_len: usize,
-    w: f64,
-    layer: &mut [f64],
-    stats: &mut RenderStats,
-) {
-    // Per side and point light: patch-averaged direct irradiance (with visibility).
-    let lights: Vec<(Vec3, f64)> = scene
-        .lights
-        .iter()
-        .filter_map(|l| match *l {
-            Light::Point {
-                position, emission, ..
-            }
-            | Light::Laser {
-                position, emission, ..
-            } => Some((position, path_m_from_s(emission.support_s().0))),
-            Light::Area { .. } => None,
-        })
-        .collect();
-    let direct: Vec<Vec<f64>> = sides
-        .par_iter()
-        .map(|side| {
-            scene
-                .lights
-                .iter()
-                .filter(|l| !matches!(l, Light::Area { .. }))
-                .map(|light| {
-                    if side.albedo > 0.0 {
-                        average_direct(scene, side, light)
-                    } else {
-                        0.0
-                    }
-                })
-                .collect()
-        })
-        .collect();
-    let eye = scene.eye.position;
-    let rays = std::sync::atomic::AtomicU64::new(0);
-    for batch in samples.chunks(1024) {
-        let results: Vec<Vec<(i64, Vec<f64>)>> = batch
-            .par_iter()
-            .map(|s| {
-                let mut kernels = Vec::new();
-                let receiver = &sides[s.side];
-                let scale = s.weight * receiver.albedo * FRAC_1_PI;
-                if scale <= 0.0 {
-                    return kernels;
-                }
-                let (x, n) = (s.point, receiver.normal);
-                let origin = x + n * surface_offset(x);
-                for (i, si) in sides.iter().enumerate() {
-                    if direct[i].iter().all(|&e| e == 0.0) {
-                        continue;
-                    }
-                    let d = si.center - x;
-                    if si.normal.dot(-d) <= 0.0 || n.dot(d) <= 0.0 {
-                        continue;
-                    }
-                    let ff = point_to_polygon(x, n, si.polygon());
-                    if ff <= 0.0 {
-                        continue;
-                    }
-                    rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let target = si.center + si.normal * surface_offset(si.center);
-                    let to = target - origin;
-                    if scene.occluded(
-                        &Ray::new(origin, to.normalize()),
-                        to.length() * (1.0 - 1e-9),
-                    ) {
-                        continue;
-                    }
-                    let dist = d.length();
-                    let from_x = d / dist;
-                    for (&(light, delay_m), &e_avg) in lights.iter().zip(&direct[i]) {
-                        if e_avg == 0.0 {
-                            continue;
-                        }
-                        let leg = si.center - light;
-                        let leg_len = leg.length();
-                        // d(|y - L| + |y - x|)/dy at the patch centre.
-                        let patch_grad = leg / leg_len + from_x;
-                        let (ea, eb, _) = s.change(eye, |p| (si.center - p).length());
-                        let a = patch_grad.dot(si.edge_a).hypot(ea);
-                        let b = patch_grad.dot(si.edge_b).hypot(eb);
-                        let arrival = s.distance_m + dist + leg_len + delay_m - origin_m;
-                        let k = DelayKernel::for_cell(arrival, a, b, w, grid_len);
-                        let value = scale * ff * si.albedo * e_avg;
-                        kernels.push((k.offset, k.weights.iter().map(|q| q * value).collect()));
-                    }
-                }
-                kernels
-            })
-            .collect();
-        for (s, list) in batch.iter().zip(results) {
-            let out = &mut layer[s.pixel * grid_len..(s.pixel + 1) * grid_len];
-            for (offset, weights) in list {
-                for (q, v) in weights.into_iter().enumerate() {
-                    let bin = offset + q as i64;
-                    if (0..grid_len as i64).contains(&bin) {
-                        out[bin as usize] += v;
-                    }
-                }
-            }
-        }
-    }
-    stats.shadow_rays += rays.into_inner();
-}
-
-/// Direct irradiance from one point light or laser averaged over a side (subsampled, with
-/// visibility), J m^-2.
-fn average_direct(scene: &Scene, side: &Side, light: &Light) -> f64 {
-    let m = DIRECT_SUBSAMPLES;
-    let sum: f64 = subsample_points(side, m)
-        .into_iter()
-        .filter_map(|y| point_light_at(scene, light, y, side.normal))
-        .map(|(irradiance, ..)| irradiance)
-        .sum();
-    sum / (m * m) as f64
 }
 
 /// `m x m` points spread evenly over a side (folded into the triangle for triangular patches).

@@ -1,0 +1,159 @@
+//! Adaptive subdivision of a patch into leaves where one patch-sized element is too coarse: near
+//! the point that gathers from it, or near the light that lights it.
+//!
+//! A patch far from both is integrated well by its centre (the errors are second order in its
+//! size over the distance); a patch beside the gathering point (the corner of two walls) or under
+//! the light is not: there the form factor, the irradiance and the path length all vary across
+//! it, and their product's weighting of early against late arrivals is a first-order error in
+//! the time profile. Splitting such a patch into a quadtree of leaves, each small against its
+//! own distance, brings it back to second order at a cost that grows only with the log of the
+//! patch size over the distance.
+
+use crate::geometry::Vec3;
+
+/// A piece of a patch: a parallelogram (`base`, `base + edge_a`, `base + edge_a + edge_b`,
+/// `base + edge_b`) or a triangle (`base`, `base + edge_a`, `base + edge_b`).
+#[derive(Debug, Clone, Copy)]
+pub struct Leaf {
+    pub base: Vec3,
+    pub edge_a: Vec3,
+    pub edge_b: Vec3,
+    pub triangle: bool,
+}
+
+impl Leaf {
+    pub fn center(&self) -> Vec3 {
+        if self.triangle {
+            self.base + (self.edge_a + self.edge_b) / 3.0
+        } else {
+            self.base + 0.5 * (self.edge_a + self.edge_b)
+        }
+    }
+
+    #[cfg(test)]
+    pub fn area(&self) -> f64 {
+        let parallelogram = self.edge_a.cross(self.edge_b).length();
+        if self.triangle {
+            0.5 * parallelogram
+        } else {
+            parallelogram
+        }
+    }
+
+    /// The longest of its edges (a triangle's third edge included).
+    pub fn size(&self) -> f64 {
+        let longest = self.edge_a.length().max(self.edge_b.length());
+        if self.triangle {
+            longest.max((self.edge_a - self.edge_b).length())
+        } else {
+            longest.max((self.edge_a + self.edge_b).length())
+        }
+    }
+
+    /// Its vertices, in order around it, and how many there are.
+    pub fn polygon(&self) -> ([Vec3; 4], usize) {
+        let b = self.base;
+        if self.triangle {
+            ([b, b + self.edge_a, b + self.edge_b, Vec3::ZERO], 3)
+        } else {
+            (
+                [
+                    b,
+                    b + self.edge_a,
+                    b + self.edge_a + self.edge_b,
+                    b + self.edge_b,
+                ],
+                4,
+            )
+        }
+    }
+
+    /// The four leaves of one split: quarters of a parallelogram; for a triangle, the three
+    /// corner triangles and the inverted middle one.
+    fn split(&self) -> [Leaf; 4] {
+        let (a, b) = (0.5 * self.edge_a, 0.5 * self.edge_b);
+        let leaf = |base: Vec3, edge_a: Vec3, edge_b: Vec3| Leaf {
+            base,
+            edge_a,
+            edge_b,
+            triangle: self.triangle,
+        };
+        if self.triangle {
+            [
+                leaf(self.base, a, b),
+                leaf(self.base + a, a, b),
+                leaf(self.base + b, a, b),
+                leaf(self.base + a + b, -a, -b),
+            ]
+        } else {
+            [
+                leaf(self.base, a, b),
+                leaf(self.base + a, a, b),
+                leaf(self.base + b, a, b),
+                leaf(self.base + a + b, a, b),
+            ]
+        }
+    }
+}
+
+/// Visit the leaves of `root`: a leaf is split in four while `too_coarse(leaf)` says so and it
+/// is fewer than `max_depth` splits from the root. The leaves tile the root exactly.
+pub fn for_each_leaf(
+    root: Leaf,
+    max_depth: u32,
+    too_coarse: &impl Fn(&Leaf) -> bool,
+    visit: &mut impl FnMut(&Leaf),
+) {
+    if max_depth > 0 && too_coarse(&root) {
+        for child in root.split() {
+            for_each_leaf(child, max_depth - 1, too_coarse, visit);
+        }
+    } else {
+        visit(&root);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tiles(root: Leaf) {
+        let target = Vec3::new(0.05, 0.02, 0.0);
+        let mut area = 0.0;
+        let mut moment = Vec3::ZERO;
+        let mut count = 0;
+        for_each_leaf(
+            root,
+            6,
+            &|l: &Leaf| l.size() > 0.5 * (l.center() - target).length(),
+            &mut |l| {
+                area += l.area();
+                moment += l.center() * l.area();
+                count += 1;
+            },
+        );
+        // The leaves cover the root once: same area and same centroid, to rounding.
+        assert!((area - root.area()).abs() <= 1e-12 * root.area(), "{area}");
+        assert!((moment / area - root.center()).length() < 1e-12);
+        // Refined toward the target only: far fewer leaves than a uniform 4^6 split.
+        assert!(count > 4 && count < 200, "{count}");
+    }
+
+    #[test]
+    fn quadtrees_of_parallelograms_and_triangles_tile_their_root() {
+        let base = Vec3::new(0.0, 0.0, 0.0);
+        let (a, b) = (Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.3, 0.8, 0.0));
+        tiles(Leaf {
+            base,
+            edge_a: a,
+            edge_b: b,
+            triangle: false,
+        });
+        tiles(Leaf {
+            base,
+            edge_a: a,
+            edge_b: b,
+            triangle: true,
+        });
+    }
+}
