@@ -87,17 +87,26 @@ fn cells_and_path_tracer_agree_on_the_corner() {
         sum(&det, 1),
         sum(&mc, 1)
     );
-    // Bounces 2-4 carry discretisation error of the 0.125 m patches (measured at most 1.6% of
-    // each bounce's energy against a 16M-sample reference): allow 3%, plus 4.5 path-tracer sigma.
+    // Bounces 2-4 carry the discretisation error of the patches. The solver's own estimate of
+    // it is the change from the next coarser solve (0.25 m, eye grid 32): the error falls about
+    // 3-4 times per halving (measured against a 2^31-sample reference: bounce 3 -1.7% at 0.25 m,
+    // -0.44% at 0.125 m), so the change bounds the finer solve's error. Agreement means: within
+    // that estimate plus 4.5 path-tracer sigma.
+    let coarse = cells(&scene, 0.25, 32, 1e-6);
     for k in 2..=4 {
         let var: f64 = mc.layer_variance[k].iter().sum();
+        let estimate = (sum(&det, k) - sum(&coarse, k)).abs();
         let diff = (sum(&det, k) - sum(&mc, k)).abs();
         assert!(
-            diff < 0.03 * sum(&mc, k) + 4.5 * var.sqrt(),
-            "bounce {k}: cells {} path {}",
+            diff < estimate + 4.5 * var.sqrt(),
+            "bounce {k}: cells {} (estimated error {estimate:e}) path {} (sigma {:e})",
             sum(&det, k),
-            sum(&mc, k)
+            sum(&mc, k),
+            var.sqrt()
         );
+        // The estimate must be informative, not a blanket (measured 0.04%, 1.2% and 3.4% of
+        // bounces 2, 3 and 4).
+        assert!(estimate < 0.05 * sum(&det, k), "bounce {k}: estimate {estimate:e}");
     }
     // The whole window: within 0.5% (measured 0.05%) plus noise.
     let z = (det.total_sum() - mc.total_sum()) / mc.total_sum_variance().sqrt();
