@@ -11,7 +11,7 @@ use tprf::output::{Provenance, to_json};
 use tprf::render::{DEFAULT_MAX_DEPTH, Method, RenderSettings, render};
 use tprf::report::{
     ConvergenceRow, REPORTED_BOUNCES, Reference, Series, convergence_csv, error_time_svg, measure,
-    plane_reference,
+    plane_reference, time_to_error,
 };
 use tprf::scene::Scene;
 
@@ -92,6 +92,9 @@ struct Run {
     effort: f64,
     effort_unit: &'static str,
 }
+
+/// Relative L1 errors whose time to reach is printed for each method.
+const TIME_TO_ERROR_TARGETS: [f64; 2] = [1e-2, 1e-3];
 
 pub fn run(args: ConvergenceArgs) -> Result<()> {
     let memory_limit = args.memory_limit_mib.saturating_mul(1 << 20);
@@ -231,6 +234,19 @@ pub fn run(args: ConvergenceArgs) -> Result<()> {
     std::fs::write(&svg_path, svg)
         .with_context(|| format!("{}: cannot write the plot", svg_path.display()))?;
     let mut out = std::io::stdout().lock();
+    // The figure BENCHMARKS.md asks for: how long each method takes to reach 1% and 0.1%.
+    for target in TIME_TO_ERROR_TARGETS {
+        for s in &series {
+            if let Some(t) = time_to_error(&s.points, target) {
+                writeln!(
+                    out,
+                    "time to {:<5} {:<6} {t}",
+                    format!("{}%", target * 100.0),
+                    s.name
+                )?;
+            }
+        }
+    }
     writeln!(out, "written    {}", csv_path.display())?;
     writeln!(out, "written    {}", svg_path.display())?;
     Ok(())

@@ -7,9 +7,11 @@ mod plane;
 mod plot;
 mod reference;
 mod table;
+mod time_to_error;
 
 pub use error::{ErrorFigures, REPORTED_BOUNCES, measure, relative_l1, relative_l2};
 pub use plane::plane_reference;
 pub use plot::{PlotError, SERIES_STROKE_WIDTH, Series, error_time_svg};
 pub use reference::{Reference, ReferenceError};
 pub use table::{ConvergenceRow, convergence_csv, convergence_header};
+pub use time_to_error::{TimeToError, time_to_error};
