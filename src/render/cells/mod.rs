@@ -35,6 +35,11 @@ const DIRECT_SUBSAMPLES: usize = 4;
 const DIRECT_REFINE: usize = 4;
 /// Eye samples for bounces 0 and 1 at most, over all pixels.
 const DIRECT_SAMPLES_MAX: usize = 1 << 20;
+/// Bounce 2's sender patches are this many times the size of the solver's.
+const BOUNCE2_ROOT_FACTOR: f64 = 4.0;
+/// Gather samples per pixel edge at least (the full eye grid where it is smaller): one point
+/// cannot stand for a wide field of view.
+const GATHER_GRID_MIN: usize = 8;
 /// Points per patch edge that gather the second bounce's irradiance on each patch.
 const PATCH_RECEIVERS: usize = 2;
 /// Iterations of R_{k+1} = S P R_k at most, whatever the bound says.
@@ -155,6 +160,10 @@ pub fn render(
     check_supported(scene)?;
     let reach = reach_of(scene);
     let tess = tessellate(scene, settings.cell_size_m, &reach);
+    // Bounce 2 refines its senders where it needs to (see `second_bounce`), so it starts from
+    // patches BOUNCE2_ROOT_FACTOR times larger: its cost then does not grow with the patch count.
+    let bounce2_roots = tessellate(scene, BOUNCE2_ROOT_FACTOR * settings.cell_size_m, &reach);
+    let senders = &bounce2_roots.sides;
     let sides = &tess.sides;
     let eye = &scene.eye;
     let axis = eye.axis;
@@ -305,9 +314,9 @@ pub fn render(
         .collect();
 
     let area_lit = scene.lights.iter().any(|l| matches!(l, Light::Area { .. }));
-    // Gather samples for bounces 3 and up: a quarter of the eye grid per side (at least one per
-    // pixel), when their kernels fit in a quarter of the memory limit.
-    let gather_grid = (settings.eye_grid / 4).max(1);
+    // Gather samples for bounces 3 and up: a quarter of the eye grid per side (see
+    // GATHER_GRID_MIN), when their kernels fit in a quarter of the memory limit.
+    let gather_grid = (settings.eye_grid / 4).max(settings.eye_grid.min(GATHER_GRID_MIN));
     let gather_bytes = (pixels * gather_grid * gather_grid) as u128 * sides.len() as u128 * 24 * 8;
     let gather_points = (gather_bytes <= settings.memory_limit_bytes as u128 / 4).then(|| {
         let coarse = eye_samples(scene, &tess, gather_grid, &mut stats);
@@ -337,7 +346,7 @@ pub fn render(
         if k == 1 && !area_lit {
             let layer = &mut eye_grid_layers[layer_of(2)];
             second_bounce_from_point_lights(
-                scene, sides, &samples, origin_m, grid_len, w, layer, &mut stats,
+                scene, sides, senders, &samples, origin_m, grid_len, w, layer, &mut stats,
             );
         }
         if let Some(points) = &gather_points {
@@ -422,6 +431,7 @@ pub fn render(
             second_bounce_from_point_lights(
                 scene,
                 sides,
+                senders,
                 &receivers,
                 origin_m,
                 grid_len,

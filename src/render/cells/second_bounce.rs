@@ -32,7 +32,7 @@ const NEAR_LIGHT_RATIO: f64 = 0.2;
 /// Splits of a patch at most (leaves down to 1/64 of the patch where it touches the point).
 const MAX_SPLITS: u32 = 6;
 /// Lattice intervals per patch edge for the tabulated irradiance.
-const LATTICE_INTERVALS: usize = 8;
+const LATTICE_INTERVALS: usize = 32;
 
 /// Gauss points of a leaf in its own (edge_a, edge_b) coordinates, with weights summing to 1:
 /// the 2 x 2 product rule on a parallelogram, the 3-point interior rule on a triangle.
@@ -80,6 +80,7 @@ struct PointLight {
 pub fn second_bounce_from_point_lights(
     scene: &Scene,
     sides: &[Side],
+    senders: &[Side],
     samples: &[EyeSample],
     origin_m: f64,
     grid_len: usize,
@@ -107,7 +108,7 @@ pub fn second_bounce_from_point_lights(
         })
         .collect();
     // Per side, the lattice of each point light that reaches it.
-    let lattices: Vec<Vec<(usize, IrradianceLattice)>> = sides
+    let lattices: Vec<Vec<(usize, IrradianceLattice)>> = senders
         .par_iter()
         .map(|side| {
             if side.albedo <= 0.0 {
@@ -148,7 +149,7 @@ pub fn second_bounce_from_point_lights(
                 }
                 let (x, n) = (s.point, receiver.normal);
                 let origin = x + n * surface_offset(x);
-                for (i, si) in sides.iter().enumerate() {
+                for (i, si) in senders.iter().enumerate() {
                     if lattices[i].is_empty() {
                         continue;
                     }
