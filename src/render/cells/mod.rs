@@ -142,6 +142,10 @@ impl EyeSample {
 struct Link {
     sender: u32,
     form_factor: f64,
+    /// The exact form factor from the sender's centre to this receiver: over all of a sender's
+    /// links these tile what its centre sees, so their sum is the share of its flux that can
+    /// land anywhere (1 in a closed room).
+    sender_view: f64,
     /// Centre-to-centre distance, metres.
     delay_m: f64,
     kernel: DelayKernel,
@@ -270,28 +274,42 @@ pub fn render(
 
     let mut links = build_links(scene, sides, grid_len, w, &mut stats);
     let rho_max = sides.iter().map(|s| s.albedo).fold(0.0, f64::max);
-    // Flux reaching all receivers per unit flux leaving sender i. Centre-point form factors can
-    // add up to more than 1 for a sender (no patch can pass on more than it emits): scale such a
-    // sender's links down to exactly 1, which also makes the transfer contract.
+    // Flux reaching all receivers per unit flux leaving sender i. The reciprocal form factors
+    // of the links do not add up to the share of a sender's hemisphere that other patches fill
+    // (in a closed box about 0.5% short per bounce, which compounds over a stiff Neumann series),
+    // while the factors seen from the sender's centre do by construction: scale each sender's
+    // links to that share, and never above 1 (no patch passes on more than it emits), which
+    // also makes the transfer contract.
     let outflow_of = |links: &[Vec<Link>]| {
         let mut outflow = vec![0.0; sides.len()];
+        let mut view = vec![0.0; sides.len()];
         for (j, list) in links.iter().enumerate() {
             for l in list {
                 outflow[l.sender as usize] += sides[j].area * l.form_factor;
+                view[l.sender as usize] += l.sender_view;
             }
         }
-        outflow
+        (outflow, view)
     };
-    let excess: Vec<f64> = outflow_of(&links)
+    let (outflow, view) = outflow_of(&links);
+    let scale: Vec<f64> = outflow
         .iter()
+        .zip(&view)
         .zip(sides)
-        .map(|(o, s)| (o / s.area).max(1.0))
+        .map(|((o, v), s)| {
+            let current = o / s.area;
+            if current > 0.0 {
+                v.min(1.0) / current
+            } else {
+                1.0
+            }
+        })
         .collect();
     links.par_iter_mut().for_each(|list| {
         list.iter_mut()
-            .for_each(|l| l.form_factor /= excess[l.sender as usize])
+            .for_each(|l| l.form_factor *= scale[l.sender as usize])
     });
-    let outflow = outflow_of(&links);
+    let (outflow, _) = outflow_of(&links);
     let spread_max = outflow
         .iter()
         .zip(sides)
@@ -890,6 +908,7 @@ fn build_links(
                 list.push(Link {
                     sender: i as u32,
                     form_factor,
+                    sender_view: at_i,
                     delay_m: dist,
                     kernel: DelayKernel::new(dist, spread, w, grid_len),
                 });
