@@ -10,6 +10,7 @@ pub mod output;
 pub mod render;
 pub mod report;
 pub mod scene;
+pub mod sensor;
 pub mod stability;
 pub mod tprf;
 pub mod units;

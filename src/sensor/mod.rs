@@ -1,0 +1,49 @@
+//! The seed's sensor model: Measurement_i = Noise + Integral (TPRF * Light)(t) Sensitivity_i(t) dt.
+//!
+//! Pure parts (no I/O): [`light`] envelopes and their exact [`convolve`]ution with the
+//! piecewise-constant TPRF, [`sensitivity`] envelopes integrated exactly, [`cw`] demodulation,
+//! [`photons`], [`random`] variates keyed like the renderer's, [`spad`] pile-up and Coates,
+//! [`analog`] filter and ADC, and [`pipeline`] that chains them into a [`Measurement`].
+//! [`preset`] reads sensor files (and the embedded presets); it is the one part that reads files.
+
+pub mod analog;
+pub mod convolve;
+pub mod cw;
+pub mod grid;
+pub mod light;
+pub mod measurement;
+pub mod photons;
+pub mod pipeline;
+pub mod preset;
+pub mod random;
+pub mod sensitivity;
+pub mod spad;
+pub mod special;
+
+pub use grid::BinGrid;
+pub use light::LightEnvelope;
+pub use measurement::Measurement;
+pub use pipeline::{NoiseSettings, Readout, Sensor};
+pub use preset::{PresetError, load_sensor, preset_names};
+
+/// A sensor setting that cannot be used, named by the field it came from.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SensorError {
+    #[error("{what}: {reason}")]
+    Invalid { what: String, reason: String },
+    #[error("the TPRF has {got} pixels but the sensor expects {expected} ({what})")]
+    PixelCount {
+        got: usize,
+        expected: usize,
+        what: String,
+    },
+}
+
+impl SensorError {
+    pub fn invalid(what: &str, reason: String) -> Self {
+        SensorError::Invalid {
+            what: what.to_string(),
+            reason,
+        }
+    }
+}
