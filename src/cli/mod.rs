@@ -1,5 +1,6 @@
 //! Command-line parsing and dispatch; one file per subcommand.
 
+mod calibrate;
 mod check;
 mod convergence;
 mod render;
@@ -32,6 +33,8 @@ enum Command {
     /// Run the numerical stability suite: stiff and extreme cases with the invariant each must
     /// keep, printed as a table.
     Stability(stability::StabilityArgs),
+    /// Fit a sensor's calibration to a real capture and score the forward model against it.
+    Calibrate(calibrate::CalibrateArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -41,6 +44,7 @@ pub fn main() -> ExitCode {
         Command::Check(args) => check::run(args),
         Command::Convergence(args) => convergence::run(args),
         Command::Stability(args) => stability::run(args),
+        Command::Calibrate(args) => calibrate::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,308 @@
+//! Fitting the TMF8820 forward model to the sweep and scoring it.
+//!
+//! Per record and zone only a gain and an ambient floor are fitted (weighted linear least squares,
+//! Poisson weights 1 / max(counts, 1)). Once for the whole sweep: the bin width and one zero
+//! offset per zone, chosen to minimise the summed squared sub-bin peak-position error over the
+//! calibration records. Scores: the sub-bin peak position error (model minus measurement, bins),
+//! Pearson r over the bins from 3 before to 6 after the measured peak, and the same r after the
+//! best extra shift of the model within half a bin (timing removed).
+
+use super::dataset::{BINS, Record, Sweep, ZONES};
+use super::plane::zone_tprf;
+use crate::sensor::convolve::convolve;
+use crate::sensor::light::{LightEnvelope, SampledEnvelope};
+use crate::sensor::spad::coates;
+use crate::sensor::BinGrid;
+
+/// Fine TPRF bins per sensor bin in the forward model.
+pub const FINE_PER_BIN: usize = 16;
+/// The Pearson window: bins before and after the measured peak bin.
+pub const WINDOW_BEFORE: usize = 3;
+pub const WINDOW_AFTER: usize = 6;
+
+/// The sensor's timing calibration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibration {
+    pub bin_width_s: f64,
+    /// Where a zero-length path puts the start of the reference envelope, bins, per zone.
+    pub zero_offset_bins: [f64; ZONES],
+}
+
+/// One record's and zone's comparison.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Score {
+    pub distance_m: f64,
+    pub zone: usize,
+    pub measured_peak_bins: f64,
+    pub model_peak_bins: f64,
+    pub peak_error_bins: f64,
+    pub pearson_r: f64,
+    pub pearson_r_shifted: f64,
+    pub gain: f64,
+    pub ambient: f64,
+}
+
+/// The reference channel as an envelope: floor (median of bins 0-9) removed, bins 0-9 zeroed,
+/// negative values clipped, on sensor bins from t = 0.
+pub fn reference_envelope(reference: &[f64], bin_width_s: f64) -> Option<LightEnvelope> {
+    let mut head: Vec<f64> = reference.iter().take(10).copied().collect();
+    head.sort_by(|a, b| a.total_cmp(b));
+    let floor = head.get(head.len() / 2).copied().unwrap_or(0.0);
+    let values: Vec<f64> = reference
+        .iter()
+        .enumerate()
+        .map(|(i, v)| if i < 10 { 0.0 } else { (v - floor).max(0.0) })
+        .collect();
+    SampledEnvelope::new(0.0, bin_width_s, &values)
+        .ok()
+        .map(LightEnvelope::Sampled)
+}
+
+/// The model histogram (before gain and ambient) of one zone at one distance.
+pub fn model_histogram(
+    sweep: &Sweep,
+    record: &Record,
+    zone: usize,
+    bin_width_s: f64,
+    zero_offset_bins: f64,
+    envelope: &LightEnvelope,
+) -> Vec<f64> {
+    let (tprf, grid) = zone_tprf(
+        &sweep.zones[zone],
+        record.distance_m,
+        bin_width_s / FINE_PER_BIN as f64,
+    );
+    let out = BinGrid::new(-zero_offset_bins * bin_width_s, bin_width_s, BINS);
+    convolve(&tprf, &grid, envelope, &out)
+}
+
+/// Gain and ambient minimising sum (h - g m - a)^2 / max(h, 1).
+pub fn fit_gain_ambient(model: &[f64], measured: &[f64]) -> (f64, f64) {
+    let (mut smm, mut sm, mut s1, mut smh, mut sh) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (m, h) in model.iter().zip(measured) {
+        let w = 1.0 / h.max(1.0);
+        smm += w * m * m;
+        sm += w * m;
+        s1 += w;
+        smh += w * m * h;
+        sh += w * h;
+    }
+    let det = smm * s1 - sm * sm;
+    if det.abs() < 1e-300 {
+        return (0.0, sh / s1.max(1e-300));
+    }
+    ((smh * s1 - sm * sh) / det, (smm * sh - sm * smh) / det)
+}
+
+/// Sub-bin peak: the vertex of the parabola through the logs of the largest bin and its two
+/// neighbours (exact for a Gaussian peak), in bins from the histogram's start.
+pub fn sub_bin_peak(h: &[f64]) -> f64 {
+    let k = h
+        .iter()
+        .enumerate()
+        .fold((0, f64::NEG_INFINITY), |b, (i, &v)| if v > b.1 { (i, v) } else { b })
+        .0;
+    if k == 0 || k + 1 >= h.len() {
+        return k as f64;
+    }
+    let l = |v: f64| v.max(1e-12).ln();
+    let (a, b, c) = (l(h[k - 1]), l(h[k]), l(h[k + 1]));
+    let den = a - 2.0 * b + c;
+    if den < 0.0 {
+        k as f64 + 0.5 * (a - c) / den
+    } else {
+        k as f64
+    }
+}
+
+pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len()) as f64;
+    let ma = a.iter().sum::<f64>() / n;
+    let mb = b.iter().sum::<f64>() / n;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma) * (x - ma);
+        sbb += (y - mb) * (y - mb);
+    }
+    sab / (saa * sbb).sqrt()
+}
+
+fn window(h: &[f64]) -> std::ops::Range<usize> {
+    let k = sub_bin_peak(h).round() as usize;
+    k.saturating_sub(WINDOW_BEFORE)..(k + WINDOW_AFTER + 1).min(h.len())
+}
+
+/// How measured histograms are prepared before comparison.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Preparation {
+    /// As recorded.
+    Raw,
+    /// Coates-corrected for first-photon pile-up over this many cycles (an assumed figure).
+    Coates { cycles: f64 },
+}
+
+fn prepared(h: &[f64], prep: Preparation) -> Vec<f64> {
+    match prep {
+        Preparation::Raw => h.to_vec(),
+        Preparation::Coates { cycles } => coates(h, cycles)
+            .into_iter()
+            .map(|v| if v.is_finite() { v } else { cycles })
+            .collect(),
+    }
+}
+
+/// Score one record and zone under a calibration.
+pub fn score(
+    sweep: &Sweep,
+    record: &Record,
+    zone: usize,
+    cal: &Calibration,
+    prep: Preparation,
+) -> Option<Score> {
+    let envelope = reference_envelope(&record.reference, cal.bin_width_s)?;
+    let measured = prepared(&record.hists[zone], prep);
+    let offset = cal.zero_offset_bins[zone];
+    let fitted = |shift: f64| {
+        let m = model_histogram(sweep, record, zone, cal.bin_width_s, offset + shift, &envelope);
+        let (g, a) = fit_gain_ambient(&m, &measured);
+        (m.iter().map(|v| g * v + a).collect::<Vec<f64>>(), g, a)
+    };
+    let (model, gain, ambient) = fitted(0.0);
+    let win = window(&measured);
+    let r = pearson(&measured[win.clone()], &model[win.clone()]);
+    let mut r_best = r;
+    for step in -25..=25 {
+        let (m, _, _) = fitted(step as f64 * 0.02);
+        r_best = r_best.max(pearson(&measured[win.clone()], &m[win.clone()]));
+    }
+    let measured_peak = sub_bin_peak(&measured);
+    let model_peak = sub_bin_peak(&model);
+    Some(Score {
+        distance_m: record.distance_m,
+        zone,
+        measured_peak_bins: measured_peak,
+        model_peak_bins: model_peak,
+        peak_error_bins: model_peak - measured_peak,
+        pearson_r: r,
+        pearson_r_shifted: r_best,
+        gain,
+        ambient,
+    })
+}
+
+/// Peak error of one record and zone (model minus measurement, bins) without the shape scores.
+fn peak_error(sweep: &Sweep, record: &Record, zone: usize, width: f64, offset: f64) -> Option<f64> {
+    let envelope = reference_envelope(&record.reference, width)?;
+    let measured = &record.hists[zone];
+    let m = model_histogram(sweep, record, zone, width, offset, &envelope);
+    let (g, a) = fit_gain_ambient(&m, measured);
+    let model: Vec<f64> = m.iter().map(|v| g * v + a).collect();
+    Some(sub_bin_peak(&model) - sub_bin_peak(measured))
+}
+
+/// For a bin width, each zone's offset by fixed-point iteration (the model's peak moves one bin
+/// per bin of offset), and the summed squared peak error over the records.
+fn offsets_for_width(sweep: &Sweep, records: &[&Record], width: f64) -> ([f64; ZONES], f64) {
+    let mut offsets = [-1.5; ZONES];
+    let mut total = 0.0;
+    for (zone, offset) in offsets.iter_mut().enumerate() {
+        let mut sum_sq = 0.0;
+        for _ in 0..4 {
+            let errors: Vec<f64> = records
+                .iter()
+                .filter_map(|r| peak_error(sweep, r, zone, width, *offset))
+                .collect();
+            let n = errors.len().max(1) as f64;
+            let mean = errors.iter().sum::<f64>() / n;
+            sum_sq = errors.iter().map(|e| e * e).sum::<f64>();
+            *offset -= mean;
+            if mean.abs() < 1e-4 {
+                break;
+            }
+        }
+        total += sum_sq;
+    }
+    (offsets, total)
+}
+
+/// Fit the bin width (golden-section search in [lo, hi] seconds) and per-zone offsets on the
+/// records with distances in `[min_m, max_m]`.
+pub fn calibrate(sweep: &Sweep, min_m: f64, max_m: f64, (lo, hi): (f64, f64)) -> Calibration {
+    let records: Vec<&Record> = sweep
+        .records
+        .iter()
+        .filter(|r| r.distance_m >= min_m - 1e-9 && r.distance_m <= max_m + 1e-9)
+        .collect();
+    let cost = |w: f64| offsets_for_width(sweep, &records, w).1;
+    let ratio = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (lo, hi);
+    let mut c = b - ratio * (b - a);
+    let mut d = a + ratio * (b - a);
+    let (mut fc, mut fd) = (cost(c), cost(d));
+    // 0.05 ps is far below what the peak errors can resolve.
+    while b - a > 0.05e-12 {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - ratio * (b - a);
+            fc = cost(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + ratio * (b - a);
+            fd = cost(d);
+        }
+    }
+    let width = 0.5 * (a + b);
+    let (offsets, _) = offsets_for_width(sweep, &records, width);
+    Calibration {
+        bin_width_s: width,
+        zero_offset_bins: offsets,
+    }
+}
+
+/// Median and 90th percentile (nearest rank) of `values`.
+pub fn median_p90(values: &mut [f64]) -> (f64, f64) {
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    values.sort_by(|a, b| a.total_cmp(b));
+    let n = values.len();
+    let median = if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    };
+    let rank = ((0.9 * n as f64).ceil() as usize).clamp(1, n) - 1;
+    (median, values[rank])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sub_bin_peak_is_exact_for_a_sampled_gaussian() {
+        let h: Vec<f64> = (0..20)
+            .map(|i| (-(i as f64 - 7.3).powi(2) / (2.0 * 1.5f64.powi(2))).exp())
+            .collect();
+        assert!((sub_bin_peak(&h) - 7.3).abs() < 1e-9);
+    }
+
+    #[test]
+    fn gain_and_ambient_are_recovered() {
+        let m: Vec<f64> = (0..50).map(|i| (-(i as f64 - 20.0).powi(2) / 8.0).exp()).collect();
+        let h: Vec<f64> = m.iter().map(|v| 1000.0 * v + 30.0).collect();
+        let (g, a) = fit_gain_ambient(&m, &h);
+        assert!((g - 1000.0).abs() < 1e-6 && (a - 30.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn median_and_p90_by_nearest_rank() {
+        let mut v: Vec<f64> = (1..=10).map(f64::from).collect();
+        assert_eq!(median_p90(&mut v), (5.5, 9.0));
+    }
+}

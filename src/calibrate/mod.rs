@@ -1,0 +1,8 @@
+//! Sensor calibration against real captures: the TMF8820 plane-distance sweep (read in
+//! [`dataset`]), its closed-form forward model ([`plane`]), the fit of the sensor's timing
+//! calibration and the per-record scores ([`fit`]), and the table and plot ([`report`]).
+
+pub mod dataset;
+pub mod fit;
+pub mod plane;
+pub mod report;
