@@ -8,7 +8,7 @@
 //! best extra shift of the model within half a bin (timing removed).
 
 use super::dataset::{BINS, Record, Sweep, ZONES};
-use super::plane::zone_tprf;
+use super::plane::ZoneDirections;
 use crate::sensor::convolve::convolve;
 use crate::sensor::light::{LightEnvelope, SampledEnvelope};
 use crate::sensor::spad::coates;
@@ -58,22 +58,35 @@ pub fn reference_envelope(reference: &[f64], bin_width_s: f64) -> Option<LightEn
         .map(LightEnvelope::Sampled)
 }
 
-/// The model histogram (before gain and ambient) of one zone at one distance.
+/// The forward model's per-zone direction tables, built once per sweep.
+pub struct Model<'a> {
+    pub sweep: &'a Sweep,
+    zones: Vec<ZoneDirections>,
+}
+
+impl<'a> Model<'a> {
+    pub fn new(sweep: &'a Sweep) -> Self {
+        Model {
+            sweep,
+            zones: sweep.zones.iter().map(ZoneDirections::new).collect(),
+        }
+    }
+
+    /// The zone's TPRF at the record's distance, on fine bins of the sensor's bin width / 16.
+    pub fn tprf(&self, record: &Record, zone: usize, bin_width_s: f64) -> (Vec<f64>, BinGrid) {
+        self.zones[zone].tprf(record.distance_m, bin_width_s / FINE_PER_BIN as f64)
+    }
+}
+
+/// The model histogram (before gain and ambient) from a zone TPRF.
 pub fn model_histogram(
-    sweep: &Sweep,
-    record: &Record,
-    zone: usize,
+    tprf: &(Vec<f64>, BinGrid),
     bin_width_s: f64,
     zero_offset_bins: f64,
     envelope: &LightEnvelope,
 ) -> Vec<f64> {
-    let (tprf, grid) = zone_tprf(
-        &sweep.zones[zone],
-        record.distance_m,
-        bin_width_s / FINE_PER_BIN as f64,
-    );
     let out = BinGrid::new(-zero_offset_bins * bin_width_s, bin_width_s, BINS);
-    convolve(&tprf, &grid, envelope, &out)
+    convolve(&tprf.0, &tprf.1, envelope, &out)
 }
 
 /// Gain and ambient minimising sum (h - g m - a)^2 / max(h, 1).
@@ -154,7 +167,7 @@ fn prepared(h: &[f64], prep: Preparation) -> Vec<f64> {
 
 /// Score one record and zone under a calibration.
 pub fn score(
-    sweep: &Sweep,
+    model: &Model,
     record: &Record,
     zone: usize,
     cal: &Calibration,
@@ -163,21 +176,45 @@ pub fn score(
     let envelope = reference_envelope(&record.reference, cal.bin_width_s)?;
     let measured = prepared(&record.hists[zone], prep);
     let offset = cal.zero_offset_bins[zone];
+    let tprf = model.tprf(record, zone, cal.bin_width_s);
     let fitted = |shift: f64| {
-        let m = model_histogram(sweep, record, zone, cal.bin_width_s, offset + shift, &envelope);
+        let m = model_histogram(&tprf, cal.bin_width_s, offset + shift, &envelope);
         let (g, a) = fit_gain_ambient(&m, &measured);
         (m.iter().map(|v| g * v + a).collect::<Vec<f64>>(), g, a)
     };
-    let (model, gain, ambient) = fitted(0.0);
+    let (fit, gain, ambient) = fitted(0.0);
     let win = window(&measured);
-    let r = pearson(&measured[win.clone()], &model[win.clone()]);
-    let mut r_best = r;
-    for step in -25..=25 {
-        let (m, _, _) = fitted(step as f64 * 0.02);
-        r_best = r_best.max(pearson(&measured[win.clone()], &m[win.clone()]));
+    let r_of = |m: &[f64]| pearson(&measured[win.clone()], &m[win.clone()]);
+    let r = r_of(&fit);
+    // Timing removed: the best r over extra shifts in [-0.5, 0.5] bins, a coarse scan in steps of
+    // 0.1 then a golden-section refinement around the best step (r is smooth in the shift).
+    let r_at = |s: f64| r_of(&fitted(s).0);
+    let best_step = (-5..=5)
+        .map(|k| k as f64 * 0.1)
+        .map(|s| (s, r_at(s)))
+        .fold((0.0, f64::NEG_INFINITY), |b, x| if x.1 > b.1 { x } else { b });
+    let ratio = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = ((best_step.0 - 0.1).max(-0.5), (best_step.0 + 0.1).min(0.5));
+    let (mut c, mut d) = (b - ratio * (b - a), a + ratio * (b - a));
+    let (mut fc, mut fd) = (r_at(c), r_at(d));
+    while b - a > 1e-3 {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - ratio * (b - a);
+            fc = r_at(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + ratio * (b - a);
+            fd = r_at(d);
+        }
     }
+    let r_best = r.max(best_step.1).max(fc).max(fd);
     let measured_peak = sub_bin_peak(&measured);
-    let model_peak = sub_bin_peak(&model);
+    let model_peak = sub_bin_peak(&fit);
     Some(Score {
         distance_m: record.distance_m,
         zone,
@@ -192,26 +229,39 @@ pub fn score(
 }
 
 /// Peak error of one record and zone (model minus measurement, bins) without the shape scores.
-fn peak_error(sweep: &Sweep, record: &Record, zone: usize, width: f64, offset: f64) -> Option<f64> {
-    let envelope = reference_envelope(&record.reference, width)?;
-    let measured = &record.hists[zone];
-    let m = model_histogram(sweep, record, zone, width, offset, &envelope);
+fn peak_error(
+    tprf: &(Vec<f64>, BinGrid),
+    envelope: &LightEnvelope,
+    measured: &[f64],
+    width: f64,
+    offset: f64,
+) -> f64 {
+    let m = model_histogram(tprf, width, offset, envelope);
     let (g, a) = fit_gain_ambient(&m, measured);
     let model: Vec<f64> = m.iter().map(|v| g * v + a).collect();
-    Some(sub_bin_peak(&model) - sub_bin_peak(measured))
+    sub_bin_peak(&model) - sub_bin_peak(measured)
 }
 
 /// For a bin width, each zone's offset by fixed-point iteration (the model's peak moves one bin
 /// per bin of offset), and the summed squared peak error over the records.
-fn offsets_for_width(sweep: &Sweep, records: &[&Record], width: f64) -> ([f64; ZONES], f64) {
+fn offsets_for_width(model: &Model, records: &[&Record], width: f64) -> ([f64; ZONES], f64) {
     let mut offsets = [-1.5; ZONES];
     let mut total = 0.0;
+    let envelopes: Vec<Option<LightEnvelope>> = records
+        .iter()
+        .map(|r| reference_envelope(&r.reference, width))
+        .collect();
     for (zone, offset) in offsets.iter_mut().enumerate() {
+        let tprfs: Vec<_> = records.iter().map(|r| model.tprf(r, zone, width)).collect();
         let mut sum_sq = 0.0;
         for _ in 0..4 {
             let errors: Vec<f64> = records
                 .iter()
-                .filter_map(|r| peak_error(sweep, r, zone, width, *offset))
+                .zip(&tprfs)
+                .zip(&envelopes)
+                .filter_map(|((r, t), e)| {
+                    e.as_ref().map(|e| peak_error(t, e, &r.hists[zone], width, *offset))
+                })
                 .collect();
             let n = errors.len().max(1) as f64;
             let mean = errors.iter().sum::<f64>() / n;
@@ -228,13 +278,14 @@ fn offsets_for_width(sweep: &Sweep, records: &[&Record], width: f64) -> ([f64; Z
 
 /// Fit the bin width (golden-section search in [lo, hi] seconds) and per-zone offsets on the
 /// records with distances in `[min_m, max_m]`.
-pub fn calibrate(sweep: &Sweep, min_m: f64, max_m: f64, (lo, hi): (f64, f64)) -> Calibration {
-    let records: Vec<&Record> = sweep
+pub fn calibrate(model: &Model, min_m: f64, max_m: f64, (lo, hi): (f64, f64)) -> Calibration {
+    let records: Vec<&Record> = model
+        .sweep
         .records
         .iter()
         .filter(|r| r.distance_m >= min_m - 1e-9 && r.distance_m <= max_m + 1e-9)
         .collect();
-    let cost = |w: f64| offsets_for_width(sweep, &records, w).1;
+    let cost = |w: f64| offsets_for_width(model, &records, w).1;
     let ratio = 0.5 * (5f64.sqrt() - 1.0);
     let (mut a, mut b) = (lo, hi);
     let mut c = b - ratio * (b - a);
@@ -257,7 +308,7 @@ pub fn calibrate(sweep: &Sweep, min_m: f64, max_m: f64, (lo, hi): (f64, f64)) ->
         }
     }
     let width = 0.5 * (a + b);
-    let (offsets, _) = offsets_for_width(sweep, &records, width);
+    let (offsets, _) = offsets_for_width(model, &records, width);
     Calibration {
         bin_width_s: width,
         zero_offset_bins: offsets,

@@ -17,37 +17,55 @@ use crate::units::s_from_path_m;
 /// few bins, so 64 x 64 directions put hundreds in every fine bin.
 pub const DIRECTIONS_PER_SIDE: usize = 64;
 
-/// The zone's TPRF on bins of `fine_width_s` starting at the shortest path's arrival; energy per
-/// bin, relative.
-pub fn zone_tprf(zone: &ZoneFov, distance_m: f64, fine_width_s: f64) -> (Vec<f64>, BinGrid) {
-    let n = DIRECTIONS_PER_SIDE;
-    let dx = (zone.x_rad[1] - zone.x_rad[0]) / n as f64;
-    let dy = (zone.y_rad[1] - zone.y_rad[0]) / n as f64;
-    let mut samples = Vec::with_capacity(n * n);
-    let mut min_t = f64::INFINITY;
-    for i in 0..n {
-        let ax = zone.x_rad[0] + (i as f64 + 0.5) * dx;
-        for j in 0..n {
-            let ay = zone.y_rad[0] + (j as f64 + 0.5) * dy;
-            let (tx, ty) = (ax.tan(), ay.tan());
-            let norm2 = 1.0 + tx * tx + ty * ty;
-            let cos = 1.0 / norm2.sqrt();
-            let d_omega = dx * dy / (ax.cos().powi(2) * ay.cos().powi(2) * norm2.powf(1.5));
-            let weight = cos.powi(4) * d_omega / (distance_m * distance_m);
-            let t = s_from_path_m(2.0 * distance_m / cos);
-            min_t = min_t.min(t);
-            samples.push((t, weight));
+/// A zone's directions for the midpoint rule: for each, 1 / cos(theta) and its weight
+/// cos^4(theta) d omega (the distance only scales paths and weights, so this is built once).
+#[derive(Debug, Clone)]
+pub struct ZoneDirections {
+    pub directions: Vec<(f64, f64)>,
+}
+
+impl ZoneDirections {
+    pub fn new(zone: &ZoneFov) -> Self {
+        let n = DIRECTIONS_PER_SIDE;
+        let dx = (zone.x_rad[1] - zone.x_rad[0]) / n as f64;
+        let dy = (zone.y_rad[1] - zone.y_rad[0]) / n as f64;
+        let mut directions = Vec::with_capacity(n * n);
+        for i in 0..n {
+            let ax = zone.x_rad[0] + (i as f64 + 0.5) * dx;
+            for j in 0..n {
+                let ay = zone.y_rad[0] + (j as f64 + 0.5) * dy;
+                let (tx, ty) = (ax.tan(), ay.tan());
+                let norm2 = 1.0 + tx * tx + ty * ty;
+                let cos = 1.0 / norm2.sqrt();
+                let d_omega = dx * dy / (ax.cos().powi(2) * ay.cos().powi(2) * norm2.powf(1.5));
+                directions.push((1.0 / cos, cos.powi(4) * d_omega));
+            }
         }
+        ZoneDirections { directions }
     }
-    let max_t = samples.iter().map(|s| s.0).fold(min_t, f64::max);
-    let count = (((max_t - min_t) / fine_width_s).floor() as usize + 1).max(1);
-    let grid = BinGrid::new(min_t, fine_width_s, count);
-    let mut bins = vec![0.0; count];
-    for (t, w) in samples {
-        let k = (((t - min_t) / fine_width_s) as usize).min(count - 1);
-        bins[k] += w;
+
+    /// The zone's TPRF on bins of `fine_width_s` from the shortest path's arrival; energy per
+    /// bin, relative (falls as 1 / d^2).
+    pub fn tprf(&self, distance_m: f64, fine_width_s: f64) -> (Vec<f64>, BinGrid) {
+        let time_per_sec = s_from_path_m(2.0 * distance_m);
+        let min_sec = self.directions.iter().map(|d| d.0).fold(f64::INFINITY, f64::min);
+        let max_sec = self.directions.iter().map(|d| d.0).fold(min_sec, f64::max);
+        let min_t = time_per_sec * min_sec;
+        let count = ((((max_sec - min_sec) * time_per_sec) / fine_width_s).floor() as usize + 1).max(1);
+        let grid = BinGrid::new(min_t, fine_width_s, count);
+        let mut bins = vec![0.0; count];
+        let scale = 1.0 / (distance_m * distance_m);
+        for &(sec, w) in &self.directions {
+            let k = ((((sec - min_sec) * time_per_sec) / fine_width_s) as usize).min(count - 1);
+            bins[k] += w * scale;
+        }
+        (bins, grid)
     }
-    (bins, grid)
+}
+
+/// The zone's TPRF at one distance (see [`ZoneDirections::tprf`]).
+pub fn zone_tprf(zone: &ZoneFov, distance_m: f64, fine_width_s: f64) -> (Vec<f64>, BinGrid) {
+    ZoneDirections::new(zone).tprf(distance_m, fine_width_s)
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@ use clap::Args;
 use std::io::Write;
 use std::path::PathBuf;
 use tprf::calibrate::dataset;
-use tprf::calibrate::fit::{Preparation, Score, calibrate, median_p90, score};
+use tprf::calibrate::fit::{Model, Preparation, Score, calibrate, median_p90, score};
 use tprf::calibrate::report::{plot_svg, write_csv};
 
 #[derive(Args)]
@@ -68,7 +68,8 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         args.min_m,
         args.max_m
     );
-    let cal = calibrate(&sweep, args.min_m, args.max_m, (85e-12, 100e-12));
+    let model = Model::new(&sweep);
+    let cal = calibrate(&model, args.min_m, args.max_m, (85e-12, 100e-12));
     let score_all = |prep: Preparation, near: bool| -> Vec<Score> {
         sweep
             .records
@@ -77,7 +78,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
                 let inside = r.distance_m >= args.min_m - 1e-9 && r.distance_m <= args.max_m + 1e-9;
                 if near { r.distance_m < args.min_m - 1e-9 } else { inside }
             })
-            .flat_map(|r| (0..dataset::ZONES).filter_map(|z| score(&sweep, r, z, &cal, prep)).collect::<Vec<_>>())
+            .flat_map(|r| (0..dataset::ZONES).filter_map(|z| score(&model, r, z, &cal, prep)).collect::<Vec<_>>())
             .collect()
     };
     let scores = score_all(Preparation::Raw, false);

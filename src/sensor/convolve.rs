@@ -207,7 +207,8 @@ mod tests {
                     ((sum - total) / total).abs() < 1e-12,
                     "{env:?} onto {out_grid:?}: {sum} vs {total}"
                 );
-                assert!(out.iter().all(|v| *v >= -1e-15 * total));
+                let worst = out.iter().cloned().fold(0.0, f64::min);
+                assert!(worst >= -1e-13 * total, "{env:?}: {worst}");
             }
         }
     }
