@@ -4,6 +4,7 @@ mod calibrate;
 mod check;
 mod convergence;
 mod render;
+mod sense;
 mod stability;
 mod summary;
 
@@ -35,6 +36,8 @@ enum Command {
     Stability(stability::StabilityArgs),
     /// Fit a sensor's calibration to a real capture and score the forward model against it.
     Calibrate(calibrate::CalibrateArgs),
+    /// Run a rendered TPRF (JSON) through a sensor model and write what the sensor reports.
+    Sense(sense::SenseArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -45,6 +48,7 @@ pub fn main() -> ExitCode {
         Command::Convergence(args) => convergence::run(args),
         Command::Stability(args) => stability::run(args),
         Command::Calibrate(args) => calibrate::run(args),
+        Command::Sense(args) => sense::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -55,6 +55,12 @@ pub struct RenderArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Also run the result through this sensor (preset name or file) and write the measurement.
+    #[arg(long)]
+    sensor: Option<String>,
+    /// Where the sensor's measurement goes (CSV plus a `.sensor.json` sidecar).
+    #[arg(long, default_value = "measurement.csv", requires = "sensor")]
+    measurement: PathBuf,
 }
 
 enum Format {
@@ -82,6 +88,12 @@ fn format_of(path: &Path) -> Result<Format> {
 
 pub fn run(args: RenderArgs) -> Result<()> {
     let format = args.output.as_deref().map(format_of).transpose()?;
+    // Load the sensor first: a bad sensor file fails before a long render, not after.
+    let sensor = args
+        .sensor
+        .as_deref()
+        .map(|s| super::sense::load(s, None, None))
+        .transpose()?;
     let memory_limit = args.memory_limit_mib.saturating_mul(1 << 20);
     let scene = tprf::scene::load_with_limit(&args.scene, memory_limit)?;
     let settings = RenderSettings {
@@ -169,6 +181,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
                 path.display()
             )
         })?;
+    }
+
+    if let Some(loaded) = &sensor {
+        let m = loaded.sensor.sense(&tprf)?;
+        super::sense::write_outputs(&m, loaded, &args.scene.display().to_string(), &args.measurement)?;
     }
 
     let summary = describe_result(&tprf, wall, stats.paths);
