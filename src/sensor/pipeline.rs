@@ -98,15 +98,37 @@ impl Sensor {
         self.ambient_electrons_per_s + self.dark_counts_per_s
     }
 
+    /// `grid` extended by whole bins to hold everything `env` can delay into it (at most 10^8 bins).
+    fn extended(grid: &BinGrid, env: &LightEnvelope) -> BinGrid {
+        let (lo, hi) = env.support_s();
+        let before = (-(lo.min(0.0)) / grid.width_s).ceil().min(1e8);
+        let after = (hi.max(0.0) / grid.width_s).ceil().min(1e8);
+        BinGrid::new(
+            grid.start_s - before * grid.width_s,
+            grid.width_s,
+            grid.count + before as usize + after as usize + 1,
+        )
+    }
+
     /// The pulse (and jitter) applied to one pixel's bins, onto `out` grid.
     fn arriving(&self, bins: &[f64], grid: &BinGrid, out: &BinGrid) -> Vec<f64> {
         match &self.jitter {
             None => convolve(bins, grid, &self.light, out),
             Some(jitter) => {
-                let on_input = convolve(bins, grid, &self.light, grid);
-                convolve(&on_input, grid, jitter, out)
+                let middle = Self::extended(grid, &self.light);
+                let on_middle = convolve(bins, grid, &self.light, &middle);
+                convolve(&on_middle, &middle, jitter, out)
             }
         }
+    }
+
+    /// The pulse (and jitter) on the input's bins, extended so no delayed light is cut off.
+    fn arriving_extended(&self, bins: &[f64], grid: &BinGrid) -> (Vec<f64>, BinGrid) {
+        let mut out = Self::extended(grid, &self.light);
+        if let Some(jitter) = &self.jitter {
+            out = Self::extended(&out, jitter);
+        }
+        (self.arriving(bins, grid, &out), out)
     }
 
     /// Sense the total of every pixel of `tprf`.
@@ -229,10 +251,10 @@ impl Sensor {
                 (mean, noisy)
             }
             Readout::Envelopes { envelopes, .. } => {
-                let arrived = self.arriving(electrons, grid, grid);
+                let (arrived, on) = self.arriving_extended(electrons, grid);
                 let mean: Vec<f64> = envelopes
                     .iter()
-                    .map(|s| self.envelope_value(s, &arrived, grid, background))
+                    .map(|s| self.envelope_value(s, &arrived, &on, background))
                     .collect();
                 let noisy = self.average_noisy(pixel, &mean, shots, |v, rng| {
                     let counted = if self.noise.shot { poisson(rng, v) } else { v };
@@ -241,9 +263,9 @@ impl Sensor {
                 (mean, noisy)
             }
             Readout::Cw(cw) => {
-                let arrived = self.arriving(electrons, grid, grid);
+                let (arrived, on) = self.arriving_extended(electrons, grid);
                 let mean: Vec<f64> = (0..cw.phase_steps)
-                    .map(|k| self.envelope_value(&cw.step(k), &arrived, grid, background))
+                    .map(|k| self.envelope_value(&cw.step(k), &arrived, &on, background))
                     .collect();
                 let noisy = self.average_noisy(pixel, &mean, shots, |v, rng| {
                     let counted = if self.noise.shot { poisson(rng, v) } else { v };
@@ -307,7 +329,8 @@ impl Sensor {
         adc: &Adc,
     ) -> (Vec<f64>, Vec<f64>) {
         let shots = self.noise.shots.max(1);
-        let arrived = self.arriving(electrons, grid, grid);
+        let (arrived, extended) = self.arriving_extended(electrons, grid);
+        let grid = &extended;
         let w = grid.width_s;
         // Bin-average photocurrent times the load gives volts; ambient light is a DC offset.
         let volts_per_electron_bin = ELEMENTARY_CHARGE_C / w * transimpedance_ohm;
