@@ -59,25 +59,41 @@ fn cw_tof_recovers_the_depth_of_a_plane_within_its_precision() {
     let h = 1.5;
     let a = 2f64.to_radians();
     let (bins, grid) = plane_tprf(h, a, 64);
-    let exact = cw_sensor(0, false).sense_bins(&[&bins], &grid, "pixel").unwrap();
+    let exact = cw_sensor(0, false)
+        .sense_bins(&[&bins], &grid, "pixel")
+        .unwrap();
     let est = exact.cw.as_ref().unwrap()[0];
     let spread = h * (1.0 / a.cos() - 1.0);
-    assert!(est.depth_m >= h - 1e-9 && est.depth_m <= h + spread, "{}", est.depth_m);
+    assert!(
+        est.depth_m >= h - 1e-9 && est.depth_m <= h + spread,
+        "{}",
+        est.depth_m
+    );
 
-    let Readout::Cw(cw) = cw_sensor(0, false).readout else { unreachable!() };
+    let Readout::Cw(cw) = cw_sensor(0, false).readout else {
+        unreachable!()
+    };
     let precision = cw.depth_precision_m(est.offset, est.amplitude);
     assert!(precision > 0.0 && precision < 0.01, "{precision}");
     let n = 200;
     let errors: Vec<f64> = (0..n)
         .map(|seed| {
-            let m = cw_sensor(seed, true).sense_bins(&[&bins], &grid, "pixel").unwrap();
+            let m = cw_sensor(seed, true)
+                .sense_bins(&[&bins], &grid, "pixel")
+                .unwrap();
             m.cw.unwrap()[0].depth_m - est.depth_m
         })
         .collect();
     let mean = errors.iter().sum::<f64>() / n as f64;
     let sd = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
-    assert!((sd / precision - 1.0).abs() < 0.2, "scatter {sd} vs stated {precision}");
-    assert!(mean.abs() < 5.0 * precision / (n as f64).sqrt(), "bias {mean}");
+    assert!(
+        (sd / precision - 1.0).abs() < 0.2,
+        "scatter {sd} vs stated {precision}"
+    );
+    assert!(
+        mean.abs() < 5.0 * precision / (n as f64).sqrt(),
+        "bias {mean}"
+    );
 }
 
 fn histogram_sensor(level_scale: f64, seed: u64, pile_up: bool, cycles: f64) -> Sensor {
@@ -147,7 +163,10 @@ fn histogram_counts_are_poisson_about_the_conserved_mean() {
     let var = s2 / n as f64 - mean * mean;
     let z_mean = (mean - mu) / (mu / n as f64).sqrt();
     let z_var = (var - mu) / ((mu + 2.0 * mu * mu) / n as f64).sqrt();
-    assert!(z_mean.abs() < 5.0 && z_var.abs() < 5.0, "mean {mean} var {var} for {mu}");
+    assert!(
+        z_mean.abs() < 5.0 && z_var.abs() < 5.0,
+        "mean {mean} var {var} for {mu}"
+    );
 }
 
 /// 1e-3 and 1e6 expected photons per bin: finite results, the mean conserved, pile-up bounded by
@@ -161,12 +180,22 @@ fn extreme_photon_levels_stay_finite_and_correct() {
             .sense_bins(&[&input], &grid, "pixel")
             .unwrap();
         let total: f64 = m.expected[0].iter().sum();
-        assert!(((total - 10.0 * level) / (10.0 * level)).abs() < 1e-9, "{level}: {total}");
-        assert!(m.values[0].iter().all(|v| v.is_finite() && *v >= 0.0 && v.fract() == 0.0));
+        assert!(
+            ((total - 10.0 * level) / (10.0 * level)).abs() < 1e-9,
+            "{level}: {total}"
+        );
+        assert!(
+            m.values[0]
+                .iter()
+                .all(|v| v.is_finite() && *v >= 0.0 && v.fract() == 0.0)
+        );
         let piled = histogram_sensor(level, 3, true, 1e3)
             .sense_bins(&[&input], &grid, "pixel")
             .unwrap();
         let piled_total: f64 = piled.expected[0].iter().sum();
-        assert!(piled_total.is_finite() && piled_total <= 1e3 * (1.0 + 1e-12), "{piled_total}");
+        assert!(
+            piled_total.is_finite() && piled_total <= 1e3 * (1.0 + 1e-12),
+            "{piled_total}"
+        );
     }
 }

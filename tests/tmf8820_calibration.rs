@@ -6,7 +6,8 @@ use tprf::calibrate::fit::{Model, Preparation, calibrate, median_p90, score};
 
 #[test]
 fn the_forward_model_meets_the_issue_targets_on_the_real_sweep() {
-    let folder = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("captures/tmf8820-plane-distance");
+    let folder =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("captures/tmf8820-plane-distance");
     let sweep = dataset::load(&folder).expect("the shipped capture loads");
     let model = Model::new(&sweep);
     let cal = calibrate(&model, 0.10, 0.40, (85e-12, 100e-12));
@@ -14,15 +15,34 @@ fn the_forward_model_meets_the_issue_targets_on_the_real_sweep() {
         .records
         .iter()
         .filter(|r| r.distance_m >= 0.10 - 1e-9 && r.distance_m <= 0.40 + 1e-9)
-        .flat_map(|r| (0..9).filter_map(|z| score(&model, r, z, &cal, Preparation::Raw)).collect::<Vec<_>>())
+        .flat_map(|r| {
+            (0..9)
+                .filter_map(|z| score(&model, r, z, &cal, Preparation::Raw))
+                .collect::<Vec<_>>()
+        })
         .collect();
     assert_eq!(scores.len(), 121 * 9);
     let centre: Vec<_> = scores.iter().filter(|s| s.zone == 4).collect();
-    let (pe_med, pe_p90) = median_p90(&mut centre.iter().map(|s| s.peak_error_bins.abs()).collect::<Vec<_>>());
+    let (pe_med, pe_p90) = median_p90(
+        &mut centre
+            .iter()
+            .map(|s| s.peak_error_bins.abs())
+            .collect::<Vec<_>>(),
+    );
     let (r_med, _) = median_p90(&mut centre.iter().map(|s| s.pearson_r).collect::<Vec<_>>());
-    let (all_pe_med, _) = median_p90(&mut scores.iter().map(|s| s.peak_error_bins.abs()).collect::<Vec<_>>());
+    let (all_pe_med, _) = median_p90(
+        &mut scores
+            .iter()
+            .map(|s| s.peak_error_bins.abs())
+            .collect::<Vec<_>>(),
+    );
     let (all_r_med, _) = median_p90(&mut scores.iter().map(|s| s.pearson_r).collect::<Vec<_>>());
-    let (all_rs_med, _) = median_p90(&mut scores.iter().map(|s| s.pearson_r_shifted).collect::<Vec<_>>());
+    let (all_rs_med, _) = median_p90(
+        &mut scores
+            .iter()
+            .map(|s| s.pearson_r_shifted)
+            .collect::<Vec<_>>(),
+    );
     let report = format!(
         "width {:.2} ps; centre |peak err| median {pe_med:.3} p90 {pe_p90:.3}, r median {r_med:.4}; \
          all zones |peak err| median {all_pe_med:.3}, r median {all_r_med:.4}, shifted {all_rs_med:.4}",

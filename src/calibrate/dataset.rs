@@ -119,7 +119,10 @@ pub fn load(folder: &Path) -> Result<Sweep, DatasetError> {
             message,
         };
         if !(r.dist_to_plane.is_finite() && r.dist_to_plane > 0.0) {
-            return Err(bad(format!("dist_to_plane {} is not a positive distance", r.dist_to_plane)));
+            return Err(bad(format!(
+                "dist_to_plane {} is not a positive distance",
+                r.dist_to_plane
+            )));
         }
         if r.hists.len() != ZONES || r.hists.iter().any(|h| h.len() != BINS) {
             return Err(bad(format!("hists must be {ZONES} x {BINS} counts")));

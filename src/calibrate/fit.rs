@@ -9,10 +9,10 @@
 
 use super::dataset::{BINS, Record, Sweep, ZONES};
 use super::plane::ZoneDirections;
+use crate::sensor::BinGrid;
 use crate::sensor::convolve::convolve;
 use crate::sensor::light::{LightEnvelope, SampledEnvelope};
 use crate::sensor::spad::coates;
-use crate::sensor::BinGrid;
 
 /// Fine TPRF bins per sensor bin in the forward model.
 pub const FINE_PER_BIN: usize = 16;
@@ -113,7 +113,10 @@ pub fn sub_bin_peak(h: &[f64]) -> f64 {
     let k = h
         .iter()
         .enumerate()
-        .fold((0, f64::NEG_INFINITY), |b, (i, &v)| if v > b.1 { (i, v) } else { b })
+        .fold(
+            (0, f64::NEG_INFINITY),
+            |b, (i, &v)| if v > b.1 { (i, v) } else { b },
+        )
         .0;
     if k == 0 || k + 1 >= h.len() {
         return k as f64;
@@ -189,10 +192,10 @@ pub fn score(
     // Timing removed: the best r over extra shifts in [-0.5, 0.5] bins, a coarse scan in steps of
     // 0.1 then a golden-section refinement around the best step (r is smooth in the shift).
     let r_at = |s: f64| r_of(&fitted(s).0);
-    let best_step = (-5..=5)
-        .map(|k| k as f64 * 0.1)
-        .map(|s| (s, r_at(s)))
-        .fold((0.0, f64::NEG_INFINITY), |b, x| if x.1 > b.1 { x } else { b });
+    let best_step = (-5..=5).map(|k| k as f64 * 0.1).map(|s| (s, r_at(s))).fold(
+        (0.0, f64::NEG_INFINITY),
+        |b, x| if x.1 > b.1 { x } else { b },
+    );
     let ratio = 0.5 * (5f64.sqrt() - 1.0);
     let (mut a, mut b) = ((best_step.0 - 0.1).max(-0.5), (best_step.0 + 0.1).min(0.5));
     let (mut c, mut d) = (b - ratio * (b - a), a + ratio * (b - a));
@@ -260,7 +263,8 @@ fn offsets_for_width(model: &Model, records: &[&Record], width: f64) -> ([f64; Z
                 .zip(&tprfs)
                 .zip(&envelopes)
                 .filter_map(|((r, t), e)| {
-                    e.as_ref().map(|e| peak_error(t, e, &r.hists[zone], width, *offset))
+                    e.as_ref()
+                        .map(|e| peak_error(t, e, &r.hists[zone], width, *offset))
                 })
                 .collect();
             let n = errors.len().max(1) as f64;
@@ -345,7 +349,9 @@ mod tests {
 
     #[test]
     fn gain_and_ambient_are_recovered() {
-        let m: Vec<f64> = (0..50).map(|i| (-(i as f64 - 20.0).powi(2) / 8.0).exp()).collect();
+        let m: Vec<f64> = (0..50)
+            .map(|i| (-(i as f64 - 20.0).powi(2) / 8.0).exp())
+            .collect();
         let h: Vec<f64> = m.iter().map(|v| 1000.0 * v + 30.0).collect();
         let (g, a) = fit_gain_ambient(&m, &h);
         assert!((g - 1000.0).abs() < 1e-6 && (a - 30.0).abs() < 1e-6);

@@ -48,10 +48,15 @@ impl ZoneDirections {
     /// bin, relative (falls as 1 / d^2).
     pub fn tprf(&self, distance_m: f64, fine_width_s: f64) -> (Vec<f64>, BinGrid) {
         let time_per_sec = s_from_path_m(2.0 * distance_m);
-        let min_sec = self.directions.iter().map(|d| d.0).fold(f64::INFINITY, f64::min);
+        let min_sec = self
+            .directions
+            .iter()
+            .map(|d| d.0)
+            .fold(f64::INFINITY, f64::min);
         let max_sec = self.directions.iter().map(|d| d.0).fold(min_sec, f64::max);
         let min_t = time_per_sec * min_sec;
-        let count = ((((max_sec - min_sec) * time_per_sec) / fine_width_s).floor() as usize + 1).max(1);
+        let count =
+            ((((max_sec - min_sec) * time_per_sec) / fine_width_s).floor() as usize + 1).max(1);
         let grid = BinGrid::new(min_t, fine_width_s, count);
         let mut bins = vec![0.0; count];
         let scale = 1.0 / (distance_m * distance_m);
@@ -81,7 +86,10 @@ mod tests {
         };
         let (bins, grid) = zone_tprf(&zone, 0.25, 1e-12);
         let total: f64 = bins.iter().sum();
-        assert!(((total - 4e-6 / 0.0625) / (4e-6 / 0.0625)).abs() < 1e-5, "{total}");
+        assert!(
+            ((total - 4e-6 / 0.0625) / (4e-6 / 0.0625)).abs() < 1e-5,
+            "{total}"
+        );
         assert!((grid.start_s - s_from_path_m(0.5)).abs() < 1e-18);
         assert_eq!(bins.len(), 1);
     }

@@ -43,14 +43,28 @@ pub fn plot_svg(scores: &[Score], title: &str) -> Result<String, PlotError> {
             .titled(title, ("sans-serif", 18))
             .map_err(|e| err(&e))?;
         let panels = root.split_evenly((2, 1));
-        let max_d = scores.iter().map(|s| s.distance_m).fold(0.0, f64::max).max(0.01);
+        let max_d = scores
+            .iter()
+            .map(|s| s.distance_m)
+            .fold(0.0, f64::max)
+            .max(0.01);
         let blue = RGBColor(0, 114, 178);
         let grey = RGBColor(170, 170, 170);
         let orange = RGBColor(213, 94, 0);
         type Pick = fn(&Score) -> f64;
         let specs: [(&str, Pick, (f64, f64), f64); 2] = [
-            ("peak error, model - measured (bins)", |s| s.peak_error_bins, (-1.0, 1.0), 0.1),
-            ("Pearson r around the peak", |s| s.pearson_r, (0.9, 1.0), 0.99),
+            (
+                "peak error, model - measured (bins)",
+                |s| s.peak_error_bins,
+                (-1.0, 1.0),
+                0.1,
+            ),
+            (
+                "Pearson r around the peak",
+                |s| s.pearson_r,
+                (0.9, 1.0),
+                0.99,
+            ),
         ];
         for (panel, (label, pick, (y0, y1), target)) in panels.iter().zip(specs) {
             let mut chart = ChartBuilder::on(panel)
@@ -86,8 +100,14 @@ pub fn plot_svg(scores: &[Score], title: &str) -> Result<String, PlotError> {
                 .draw_series(LineSeries::new(centre, blue.stroke_width(2)))
                 .map_err(|e| err(&e))?
                 .label("centre zone")
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], blue.stroke_width(2)));
-            let lines: Vec<f64> = if y0 < 0.0 { vec![-target, target] } else { vec![target] };
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 15, y)], blue.stroke_width(2))
+                });
+            let lines: Vec<f64> = if y0 < 0.0 {
+                vec![-target, target]
+            } else {
+                vec![target]
+            };
             for t in lines {
                 chart
                     .draw_series(DashedLineSeries::new(

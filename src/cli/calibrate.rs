@@ -31,7 +31,11 @@ pub struct CalibrateArgs {
 /// The summary figures of one set of scores.
 pub fn summarise(scores: &[Score]) -> serde_json::Value {
     let pick = |zone_filter: &dyn Fn(usize) -> bool, f: &dyn Fn(&Score) -> f64| -> Vec<f64> {
-        scores.iter().filter(|s| zone_filter(s.zone)).map(f).collect()
+        scores
+            .iter()
+            .filter(|s| zone_filter(s.zone))
+            .map(f)
+            .collect()
     };
     let centre = |z: usize| z == 4;
     let all = |_: usize| true;
@@ -76,14 +80,27 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
             .iter()
             .filter(|r| {
                 let inside = r.distance_m >= args.min_m - 1e-9 && r.distance_m <= args.max_m + 1e-9;
-                if near { r.distance_m < args.min_m - 1e-9 } else { inside }
+                if near {
+                    r.distance_m < args.min_m - 1e-9
+                } else {
+                    inside
+                }
             })
-            .flat_map(|r| (0..dataset::ZONES).filter_map(|z| score(&model, r, z, &cal, prep)).collect::<Vec<_>>())
+            .flat_map(|r| {
+                (0..dataset::ZONES)
+                    .filter_map(|z| score(&model, r, z, &cal, prep))
+                    .collect::<Vec<_>>()
+            })
             .collect()
     };
     let scores = score_all(Preparation::Raw, false);
     let near_raw = score_all(Preparation::Raw, true);
-    let near_coates = score_all(Preparation::Coates { cycles: args.cycles }, true);
+    let near_coates = score_all(
+        Preparation::Coates {
+            cycles: args.cycles,
+        },
+        true,
+    );
 
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("{}: cannot create the output folder", args.output.display()))?;
@@ -91,9 +108,11 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     everything.extend(scores.iter().cloned());
     let csv_path = args.output.join("scores.csv");
     let mut file = std::io::BufWriter::new(
-        std::fs::File::create(&csv_path).with_context(|| format!("{}: cannot create", csv_path.display()))?,
+        std::fs::File::create(&csv_path)
+            .with_context(|| format!("{}: cannot create", csv_path.display()))?,
     );
-    write_csv(&everything, &mut file).with_context(|| format!("{}: writing", csv_path.display()))?;
+    write_csv(&everything, &mut file)
+        .with_context(|| format!("{}: writing", csv_path.display()))?;
     file.flush()?;
     let svg = plot_svg(
         &everything,
@@ -110,8 +129,11 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         "scores_csv": "scores.csv (distance_m, zone, peaks in bins from the histogram start, errors in bins, r)",
     });
     let summary_path = args.output.join("summary.json");
-    std::fs::write(&summary_path, serde_json::to_string_pretty(&summary)? + "\n")
-        .with_context(|| format!("{}: writing", summary_path.display()))?;
+    std::fs::write(
+        &summary_path,
+        serde_json::to_string_pretty(&summary)? + "\n",
+    )
+    .with_context(|| format!("{}: writing", summary_path.display()))?;
     println!("{}", serde_json::to_string_pretty(&summary)?);
     Ok(())
 }

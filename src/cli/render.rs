@@ -185,7 +185,12 @@ pub fn run(args: RenderArgs) -> Result<()> {
 
     if let Some(loaded) = &sensor {
         let m = loaded.sensor.sense(&tprf)?;
-        super::sense::write_outputs(&m, loaded, &args.scene.display().to_string(), &args.measurement)?;
+        super::sense::write_outputs(
+            &m,
+            loaded,
+            &args.scene.display().to_string(),
+            &args.measurement,
+        )?;
     }
 
     let summary = describe_result(&tprf, wall, stats.paths);

@@ -52,7 +52,11 @@ pub fn write_measurement_csv(m: &Measurement, mut out: impl Write) -> std::io::R
             writeln!(out, "{kind},channel,t_start_s,value_{unit},expected_{unit}")?;
             for (p, (vals, exp)) in m.values.iter().zip(&m.expected).enumerate() {
                 for (i, (v, e)) in vals.iter().zip(exp).enumerate() {
-                    writeln!(out, "{p},{i},{:.6e},{v:.9e},{e:.9e}", start_s + width_s * i as f64)?;
+                    writeln!(
+                        out,
+                        "{p},{i},{:.6e},{v:.9e},{e:.9e}",
+                        start_s + width_s * i as f64
+                    )?;
                 }
             }
         }
@@ -74,8 +78,10 @@ pub fn sidecar(m: &Measurement, loaded: &LoadedSensor, input: &str) -> serde_jso
         serde_json::from_str(&loaded.text).unwrap_or(serde_json::Value::Null);
     let cw = m.cw.as_ref().map(|v| {
         v.iter()
-            .map(|e| serde_json::json!({ "phase_rad": e.phase_rad, "amplitude": e.amplitude,
-                                          "offset": e.offset, "depth_m": e.depth_m }))
+            .map(|e| {
+                serde_json::json!({ "phase_rad": e.phase_rad, "amplitude": e.amplitude,
+                                          "offset": e.offset, "depth_m": e.depth_m })
+            })
             .collect::<Vec<_>>()
     });
     serde_json::json!({
@@ -95,7 +101,12 @@ pub fn sidecar(m: &Measurement, loaded: &LoadedSensor, input: &str) -> serde_jso
 }
 
 /// Write the CSV (or stdout for `-`) and the sidecar beside it.
-pub fn write_outputs(m: &Measurement, loaded: &LoadedSensor, input: &str, output: &Path) -> Result<()> {
+pub fn write_outputs(
+    m: &Measurement,
+    loaded: &LoadedSensor,
+    input: &str,
+    output: &Path,
+) -> Result<()> {
     let meta = sidecar(m, loaded, input);
     if output == Path::new("-") {
         let mut out = std::io::stdout().lock();
@@ -103,10 +114,13 @@ pub fn write_outputs(m: &Measurement, loaded: &LoadedSensor, input: &str, output
         return Ok(());
     }
     let mut file = std::io::BufWriter::new(
-        std::fs::File::create(output).with_context(|| format!("{}: cannot create", output.display()))?,
+        std::fs::File::create(output)
+            .with_context(|| format!("{}: cannot create", output.display()))?,
     );
-    write_measurement_csv(m, &mut file).with_context(|| format!("{}: writing", output.display()))?;
-    file.flush().with_context(|| format!("{}: writing", output.display()))?;
+    write_measurement_csv(m, &mut file)
+        .with_context(|| format!("{}: writing", output.display()))?;
+    file.flush()
+        .with_context(|| format!("{}: writing", output.display()))?;
     let side = output.with_extension("sensor.json");
     std::fs::write(&side, serde_json::to_string_pretty(&meta)? + "\n")
         .with_context(|| format!("{}: writing", side.display()))?;

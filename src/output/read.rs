@@ -93,7 +93,10 @@ pub fn parse_tprf_json(file: &Path, text: &str) -> Result<Tprf, ReadError> {
     };
     let a = &doc.time_axis;
     if !(a.start_m.is_finite() && a.width_m.is_finite() && a.width_m > 0.0) {
-        return Err(shape("time_axis", "start_m must be finite and width_m positive".into()));
+        return Err(shape(
+            "time_axis",
+            "start_m must be finite and width_m positive".into(),
+        ));
     }
     let quantity = match doc.quantity.as_str() {
         q if q == Quantity::RadiantExposure.name() => Quantity::RadiantExposure,
@@ -101,19 +104,32 @@ pub fn parse_tprf_json(file: &Path, text: &str) -> Result<Tprf, ReadError> {
         q if q == Quantity::Radiance.name() => Quantity::Radiance,
         other => return Err(shape("quantity", format!("unknown quantity `{other}`"))),
     };
-    let kind: &'static str = if doc.pixels.kind == "zone" { "zone" } else { "pixel" };
+    let kind: &'static str = if doc.pixels.kind == "zone" {
+        "zone"
+    } else {
+        "pixel"
+    };
     let layout = PixelLayout {
         width: doc.pixels.width,
         height: doc.pixels.height,
         kind,
     };
-    let pixel_count = layout.width.checked_mul(layout.height).unwrap_or(usize::MAX);
+    let pixel_count = layout
+        .width
+        .checked_mul(layout.height)
+        .unwrap_or(usize::MAX);
     if doc.max_bounce > 100_000 {
-        return Err(shape("max_bounce", format!("{} is not plausible", doc.max_bounce)));
+        return Err(shape(
+            "max_bounce",
+            format!("{} is not plausible", doc.max_bounce),
+        ));
     }
     let flatten = |path: &str, rows: &[Vec<f64>]| -> Result<Vec<f64>, ReadError> {
         if rows.len() != pixel_count {
-            return Err(shape(path, format!("{} pixels, the layout says {pixel_count}", rows.len())));
+            return Err(shape(
+                path,
+                format!("{} pixels, the layout says {pixel_count}", rows.len()),
+            ));
         }
         let mut flat = Vec::with_capacity(pixel_count * a.count);
         for (p, row) in rows.iter().enumerate() {
@@ -124,7 +140,10 @@ pub fn parse_tprf_json(file: &Path, text: &str) -> Result<Tprf, ReadError> {
                 ));
             }
             if let Some(v) = row.iter().find(|v| !v.is_finite()) {
-                return Err(shape(&format!("{path}[{p}]"), format!("value {v} is not finite")));
+                return Err(shape(
+                    &format!("{path}[{p}]"),
+                    format!("value {v} is not finite"),
+                ));
             }
             flat.extend_from_slice(row);
         }
@@ -198,7 +217,9 @@ mod tests {
     fn a_wrong_shape_is_named() {
         let text = r#"{"quantity":"fluence (isotropic)","max_bounce":0,"time_axis":{"start_m":0,"width_m":0.1,"count":3},
                       "pixels":{"kind":"pixel","width":1,"height":1},"total":[[1,2]]}"#;
-        let err = parse_tprf_json(Path::new("x.json"), text).unwrap_err().to_string();
+        let err = parse_tprf_json(Path::new("x.json"), text)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("total[0]") && err.contains("2 bins"), "{err}");
         assert!(parse_tprf_json(Path::new("x.json"), "{").is_err());
     }

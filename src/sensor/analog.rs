@@ -87,7 +87,10 @@ impl Adc {
             ));
         }
         if !self.offset_v.is_finite() {
-            return Err(SensorError::invalid("adc offset_v", "must be finite".into()));
+            return Err(SensorError::invalid(
+                "adc offset_v",
+                "must be finite".into(),
+            ));
         }
         Ok(self)
     }
@@ -103,7 +106,11 @@ impl Adc {
     /// The code for `volts`, rounded to nearest and clipped; NaN gives code 0.
     pub fn code(&self, volts: f64) -> f64 {
         let c = ((volts - self.offset_v) / self.volts_per_code()).round();
-        if c.is_nan() { 0.0 } else { c.clamp(0.0, self.max_code()) }
+        if c.is_nan() {
+            0.0
+        } else {
+            c.clamp(0.0, self.max_code())
+        }
     }
 
     /// The voltage a code stands for (the middle of its step).

@@ -167,7 +167,9 @@ mod tests {
 
     fn envelopes(bin_s: f64) -> Vec<LightEnvelope> {
         vec![
-            LightEnvelope::Impulse { delay_s: 0.3 * bin_s },
+            LightEnvelope::Impulse {
+                delay_s: 0.3 * bin_s,
+            },
             LightEnvelope::Gaussian {
                 center_s: 5.0 * bin_s,
                 fwhm_s: 2.0 * bin_s,
@@ -195,7 +197,13 @@ mod tests {
         let bin = 1e-10;
         let grid = BinGrid::new(0.0, bin, 50);
         let input: Vec<f64> = (0..50)
-            .map(|i| if (10..20).contains(&i) { 1.0 + i as f64 } else { 0.0 })
+            .map(|i| {
+                if (10..20).contains(&i) {
+                    1.0 + i as f64
+                } else {
+                    0.0
+                }
+            })
             .collect();
         let total: f64 = input.iter().sum();
         let coarse = BinGrid::new(-3.3e-10, 0.37 * bin, 400);

@@ -53,7 +53,10 @@ fn check_finite(what: &str, v: f64) -> Result<f64, SensorError> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(SensorError::invalid(what, format!("must be a finite number, got {v}")))
+        Err(SensorError::invalid(
+            what,
+            format!("must be a finite number, got {v}"),
+        ))
     }
 }
 
@@ -61,7 +64,10 @@ fn check_positive(what: &str, v: f64) -> Result<f64, SensorError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(SensorError::invalid(what, format!("must be a positive finite number, got {v}")))
+        Err(SensorError::invalid(
+            what,
+            format!("must be a positive finite number, got {v}"),
+        ))
     }
 }
 
@@ -185,7 +191,8 @@ impl LightEnvelope {
                 // s = sigma / tau; A is evaluated in logs because its two factors over- and
                 // underflow together far before the pulse.
                 let s = sigma / tau_s;
-                let ln_a = -u * s + 0.5 * s * s + ln_erfc((s - u) / SQRT_2) - std::f64::consts::LN_2;
+                let ln_a =
+                    -u * s + 0.5 * s * s + ln_erfc((s - u) / SQRT_2) - std::f64::consts::LN_2;
                 let a = ln_a.exp();
                 (gauss_ramp - tau_s * (normal_cdf(u) - a)).max(0.0)
             }
@@ -255,7 +262,8 @@ impl LightEnvelope {
                 let sigma = fwhm_s / FWHM_PER_SIGMA;
                 let u = (t - center_s) / sigma;
                 let s = sigma / tau_s;
-                let ln_a = -u * s + 0.5 * s * s + ln_erfc((s - u) / SQRT_2) - std::f64::consts::LN_2;
+                let ln_a =
+                    -u * s + 0.5 * s * s + ln_erfc((s - u) / SQRT_2) - std::f64::consts::LN_2;
                 (normal_cdf(u) - ln_a.exp()).clamp(0.0, 1.0)
             }
             LightEnvelope::Sampled(env) => {

@@ -243,7 +243,11 @@ impl Sensor {
                 if *piles {
                     mean = pile_up(&mean, self.cycles);
                 }
-                mean = add_afterpulses(&mean, *afterpulse_probability, afterpulse_tau_s / bin_width_s);
+                mean = add_afterpulses(
+                    &mean,
+                    *afterpulse_probability,
+                    afterpulse_tau_s / bin_width_s,
+                );
                 let noisy = self.average_noisy(pixel, &mean, shots, |v, rng| {
                     let counted = if self.noise.shot { poisson(rng, v) } else { v };
                     counted + self.noise.awgn * standard_normal(rng)
@@ -293,7 +297,13 @@ impl Sensor {
     }
 
     /// Signal through one envelope plus the background it collects over the window.
-    fn envelope_value(&self, s: &Sensitivity, arrived: &[f64], grid: &BinGrid, background: f64) -> f64 {
+    fn envelope_value(
+        &self,
+        s: &Sensitivity,
+        arrived: &[f64],
+        grid: &BinGrid,
+        background: f64,
+    ) -> f64 {
         let open_s = s.antiderivative(grid.end_s()) - s.antiderivative(grid.start_s);
         s.integrate(arrived, grid) + background * open_s
     }
@@ -342,11 +352,18 @@ impl Sensor {
                     // Filtered values are exact at bin ends; interpolate linearly between them.
                     let x = (t - grid.start_s) / w - 1.0;
                     let v = if !(x >= 0.0) {
-                        if x >= -1.0 { filtered.first().copied().unwrap_or(0.0) * (x + 1.0) } else { 0.0 }
+                        if x >= -1.0 {
+                            filtered.first().copied().unwrap_or(0.0) * (x + 1.0)
+                        } else {
+                            0.0
+                        }
                     } else {
                         let i = x.floor() as usize;
                         let f = x - i as f64;
-                        let a = filtered.get(i).copied().unwrap_or_else(|| filtered.last().copied().unwrap_or(0.0));
+                        let a = filtered
+                            .get(i)
+                            .copied()
+                            .unwrap_or_else(|| filtered.last().copied().unwrap_or(0.0));
                         let b = filtered.get(i + 1).copied().unwrap_or(a);
                         a + f * (b - a)
                     };
@@ -363,7 +380,8 @@ impl Sensor {
                     .iter()
                     .enumerate()
                     .map(|(i, e)| {
-                        let mut rng = SampleRng::new(self.noise.seed, pixel as u64, (shot << 40) | i as u64);
+                        let mut rng =
+                            SampleRng::new(self.noise.seed, pixel as u64, (shot << 40) | i as u64);
                         poisson(&mut rng, *e) * volts_per_electron_bin
                     })
                     .collect()
@@ -372,8 +390,11 @@ impl Sensor {
             };
             let volts = sample_at(&lowpass.filter_bin_ends(&input, w));
             for (k, (v, s)) in volts.iter().zip(&mut sum).enumerate() {
-                let mut rng =
-                    SampleRng::new(self.noise.seed ^ 0x5c09e, pixel as u64, (shot << 40) | k as u64);
+                let mut rng = SampleRng::new(
+                    self.noise.seed ^ 0x5c09e,
+                    pixel as u64,
+                    (shot << 40) | k as u64,
+                );
                 let noisy = v + self.noise.awgn * standard_normal(&mut rng);
                 *s += adc.volts(adc.code(noisy));
             }

@@ -39,9 +39,7 @@ pub enum PresetError {
         file: PathBuf,
         source: std::io::Error,
     },
-    #[error(
-        "`{name}` is neither a sensor file nor a preset; presets: {known}"
-    )]
+    #[error("`{name}` is neither a sensor file nor a preset; presets: {known}")]
     Unknown { name: String, known: String },
     #[error("{file}:{line}:{column}: at `{path}`: {message}")]
     Field {
@@ -288,7 +286,12 @@ pub fn parse_sensor(
 ) -> Result<LoadedSensor, PresetError> {
     let mut de = serde_json::Deserializer::from_str(text);
     let parsed = serde_path_to_error::deserialize::<_, SensorFile>(&mut de)
-        .map_err(|err| (JsonPath::from_serde(err.path()).to_string(), err.into_inner()))
+        .map_err(|err| {
+            (
+                JsonPath::from_serde(err.path()).to_string(),
+                err.into_inner(),
+            )
+        })
         .and_then(|f| de.end().map(|()| f).map_err(|e| (String::new(), e)));
     let sensor_file = parsed.map_err(|(path, inner)| {
         let message = inner.to_string();
@@ -299,7 +302,11 @@ pub fn parse_sensor(
         };
         PresetError::Field {
             file: file.to_path_buf(),
-            path: if path.is_empty() { "(document)".into() } else { path },
+            path: if path.is_empty() {
+                "(document)".into()
+            } else {
+                path
+            },
             line: inner.line(),
             column: inner.column(),
             message,
@@ -328,7 +335,10 @@ fn positive(value: f64, what: &str) -> Result<f64, SensorError> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(SensorError::invalid(what, format!("must be a positive finite number, got {value}")))
+        Err(SensorError::invalid(
+            what,
+            format!("must be a positive finite number, got {value}"),
+        ))
     }
 }
 
@@ -336,7 +346,10 @@ fn non_negative(value: f64, what: &str) -> Result<f64, SensorError> {
     if value.is_finite() && value >= 0.0 {
         Ok(value)
     } else {
-        Err(SensorError::invalid(what, format!("must be finite and not negative, got {value}")))
+        Err(SensorError::invalid(
+            what,
+            format!("must be finite and not negative, got {value}"),
+        ))
     }
 }
 
@@ -451,7 +464,11 @@ fn build(f: &SensorFile, file: &Path, base: Option<&Path>) -> Result<Sensor, Pre
             afterpulse_tau_s,
         } => {
             check(*bin_width_s, "readout.bin_width_s", false)?;
-            check(*afterpulse_probability, "readout.afterpulse_probability", true)?;
+            check(
+                *afterpulse_probability,
+                "readout.afterpulse_probability",
+                true,
+            )?;
             check(*afterpulse_tau_s, "readout.afterpulse_tau_s", true)?;
             if *bins == 0 || *bins > 100_000_000 {
                 return Err(invalid(file, "readout.bins")(SensorError::invalid(
@@ -613,15 +630,21 @@ mod tests {
     #[test]
     fn an_unknown_field_is_reported_with_its_place() {
         let text = r#"{ "description": "x", "light": { "type": "impulse", "dleay_s": 0 } }"#;
-        let err = parse_sensor(Path::new("s.json"), text, None).unwrap_err().to_string();
+        let err = parse_sensor(Path::new("s.json"), text, None)
+            .unwrap_err()
+            .to_string();
         assert!(err.starts_with("s.json:1:"), "{err}");
         assert!(err.contains("light") && err.contains("dleay_s"), "{err}");
     }
 
     #[test]
     fn a_bad_value_names_its_field() {
-        let text = preset_text("gated").unwrap().replace("\"quantum_efficiency\": 0.3", "\"quantum_efficiency\": -1");
-        let err = parse_sensor(Path::new("g.json"), &text, None).unwrap_err().to_string();
+        let text = preset_text("gated")
+            .unwrap()
+            .replace("\"quantum_efficiency\": 0.3", "\"quantum_efficiency\": -1");
+        let err = parse_sensor(Path::new("g.json"), &text, None)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("quantum_efficiency"), "{err}");
     }
 

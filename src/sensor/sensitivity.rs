@@ -58,14 +58,20 @@ impl Sensitivity {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err(SensorError::invalid(what, format!("must be finite, got {v}")))
+                Err(SensorError::invalid(
+                    what,
+                    format!("must be finite, got {v}"),
+                ))
             }
         };
         let non_negative = |what: &str, v: f64| {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err(SensorError::invalid(what, format!("must be >= 0 and finite, got {v}")))
+                Err(SensorError::invalid(
+                    what,
+                    format!("must be >= 0 and finite, got {v}"),
+                ))
             }
         };
         match &self {
@@ -137,8 +143,9 @@ impl Sensitivity {
                 let f = *frequency_hz;
                 match waveform {
                     Waveform::Sine => {
-                        0.5 * t + ((2.0 * PI * f * t - phase_rad).sin() + phase_rad.sin())
-                            / (4.0 * PI * f)
+                        0.5 * t
+                            + ((2.0 * PI * f * t - phase_rad).sin() + phase_rad.sin())
+                                / (4.0 * PI * f)
                     }
                     Waveform::Square => {
                         // High while the cycle position u (in periods) has fractional part < 1/2.

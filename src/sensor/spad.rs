@@ -51,7 +51,13 @@ pub fn add_afterpulses(counts: &[f64], probability: f64, tau_bins: f64) -> Vec<f
     // Fraction of afterpulses k bins later, exact for an exponential starting at the bin's middle
     // on average: the mass of Exp(tau) in [k - 1/2, k + 1/2) with the first half-bin folded in.
     let reach = ((40.0 * tau_bins).ceil() as usize).min(counts.len());
-    let cdf = |x: f64| if x <= 0.0 { 0.0 } else { -(-x / tau_bins).exp_m1() };
+    let cdf = |x: f64| {
+        if x <= 0.0 {
+            0.0
+        } else {
+            -(-x / tau_bins).exp_m1()
+        }
+    };
     let kernel: Vec<f64> = (0..=reach)
         .map(|k| cdf(k as f64 + 0.5) - cdf(k as f64 - 0.5))
         .collect();
@@ -91,7 +97,10 @@ mod tests {
             assert!(piled.iter().all(|v| v.is_finite() && *v >= 0.0));
             let back = coates(&piled, cycles);
             for (t, b) in truth.iter().zip(&back) {
-                assert!(((b - t) / t).abs() < 1e-9, "level {level}: {t} came back as {b}");
+                assert!(
+                    ((b - t) / t).abs() < 1e-9,
+                    "level {level}: {t} came back as {b}"
+                );
             }
         }
     }
