@@ -114,10 +114,7 @@ pub fn parse_tprf_json(file: &Path, text: &str) -> Result<Tprf, ReadError> {
         height: doc.pixels.height,
         kind,
     };
-    let pixel_count = layout
-        .width
-        .checked_mul(layout.height)
-        .unwrap_or(usize::MAX);
+    let pixel_count = layout.width.saturating_mul(layout.height);
     if doc.max_bounce > 100_000 {
         return Err(shape(
             "max_bounce",

@@ -1,0 +1,77 @@
+//! `tprf sense` and `tprf render --sensor` run as a user would: files in, CSV and sidecar out,
+//! and bad sensor input answered with a located message and exit code 1, not a panic.
+
+use std::process::Command;
+
+fn tprf() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tprf"))
+}
+
+#[test]
+fn render_then_sense_writes_a_measurement_with_its_settings() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/plane.json");
+    let tprf_json = dir.path().join("plane.json");
+    let m_csv = dir.path().join("m.csv");
+    let status = tprf()
+        .args(["render", scene.to_str().unwrap(), "--samples", "64", "-o"])
+        .arg(&tprf_json)
+        .args(["--sensor", "gated", "--measurement"])
+        .arg(&m_csv)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let csv = std::fs::read_to_string(&m_csv).unwrap();
+    assert!(
+        csv.starts_with("pixel,channel,name,value_electrons,expected_electrons"),
+        "{csv}"
+    );
+    assert_eq!(csv.lines().count(), 4);
+
+    let cw_csv = dir.path().join("cw.csv");
+    let out = tprf()
+        .arg("sense")
+        .arg(&tprf_json)
+        .args(["--sensor", "cw-tof", "-o"])
+        .arg(&cw_csv)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let side: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("cw.sensor.json")).unwrap())
+            .unwrap();
+    assert_eq!(side["units"]["value"], "electrons");
+    assert_eq!(side["sensor_settings"]["readout"]["type"], "cw");
+    let depth = side["cw_estimates"][0]["depth_m"].as_f64().unwrap();
+    // The plane is 1 m below the eye; a 60-degree cone sees paths up to the window end (4.1 m).
+    assert!(depth > 1.0 && depth < 2.05, "{depth}");
+}
+
+#[test]
+fn a_bad_sensor_file_is_refused_with_its_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, "{\n  \"description\": \"x\",\n  \"lihgt\": {}\n}\n").unwrap();
+    let out = tprf()
+        .args(["sense", "nothing.json", "--sensor"])
+        .arg(&bad)
+        .args(["-o", "x.csv"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.json:3:") && err.contains("lihgt"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"));
+}
