@@ -319,6 +319,51 @@ pub fn calibrate(model: &Model, min_m: f64, max_m: f64, (lo, hi): (f64, f64)) ->
     }
 }
 
+/// The laser cycles per frame that make the Coates-corrected near records agree best: the value
+/// on a log grid from `lo` to `hi` (`steps` points) minimising the summed squared peak error over
+/// all zones of the records closer than `below_m`. This is one extra global parameter, fitted only
+/// to say how far the first-photon pile-up model reaches; the main check does not use it.
+pub fn fit_cycles(
+    model: &Model,
+    cal: &Calibration,
+    below_m: f64,
+    (lo, hi): (f64, f64),
+    steps: usize,
+) -> (f64, f64) {
+    let near: Vec<&Record> = model
+        .sweep
+        .records
+        .iter()
+        .filter(|r| r.distance_m < below_m - 1e-9)
+        .collect();
+    let mut best = (lo, f64::INFINITY);
+    for k in 0..steps.max(2) {
+        let cycles = lo * (hi / lo).powf(k as f64 / (steps.max(2) - 1) as f64);
+        let mut cost = 0.0;
+        for r in &near {
+            let Some(envelope) = reference_envelope(&r.reference, cal.bin_width_s) else {
+                continue;
+            };
+            for zone in 0..ZONES {
+                let measured = prepared(&r.hists[zone], Preparation::Coates { cycles });
+                let tprf = model.tprf(r, zone, cal.bin_width_s);
+                let e = peak_error(
+                    &tprf,
+                    &envelope,
+                    &measured,
+                    cal.bin_width_s,
+                    cal.zero_offset_bins[zone],
+                );
+                cost += e * e;
+            }
+        }
+        if cost < best.1 {
+            best = (cycles, cost);
+        }
+    }
+    best
+}
+
 /// Median and 90th percentile (nearest rank) of `values`.
 pub fn median_p90(values: &mut [f64]) -> (f64, f64) {
     if values.is_empty() {

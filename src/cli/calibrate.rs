@@ -6,7 +6,7 @@ use clap::Args;
 use std::io::Write;
 use std::path::PathBuf;
 use tprf::calibrate::dataset;
-use tprf::calibrate::fit::{Model, Preparation, Score, calibrate, median_p90, score};
+use tprf::calibrate::fit::{Model, Preparation, Score, calibrate, fit_cycles, median_p90, score};
 use tprf::calibrate::report::{plot_svg, write_csv};
 
 #[derive(Args)]
@@ -101,6 +101,14 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         },
         true,
     );
+    // How far one global cycle count, fitted on the near records, takes the pile-up model.
+    let (best_cycles, _) = fit_cycles(&model, &cal, args.min_m, (1e6, 3e7), 41);
+    let near_fitted = score_all(
+        Preparation::Coates {
+            cycles: best_cycles,
+        },
+        true,
+    );
 
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("{}: cannot create the output folder", args.output.display()))?;
@@ -126,6 +134,9 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         "calibration_range": summarise(&scores),
         "below_range_raw": summarise(&near_raw),
         "below_range_coates": { "assumed_cycles": args.cycles, "scores": summarise(&near_coates) },
+        "below_range_coates_fitted_cycles": { "cycles": best_cycles,
+            "note": "one extra global parameter fitted on the near records only (not part of the main check)",
+            "scores": summarise(&near_fitted) },
         "scores_csv": "scores.csv (distance_m, zone, peaks in bins from the histogram start, errors in bins, r)",
     });
     let summary_path = args.output.join("summary.json");
