@@ -199,3 +199,38 @@ fn extreme_photon_levels_stay_finite_and_correct() {
         );
     }
 }
+
+/// The scope chain keeps charge: the low-pass has unit DC gain, so the area under the expected
+/// voltage (sum of samples x interval) equals electrons x e x transimpedance. The samples are
+/// point values of a waveform smoother than their spacing, so the sum is a quadrature; 0.5 %
+/// covers its error for a ~3 ns wide response sampled every 1 ns.
+#[test]
+fn the_scope_preset_conserves_charge() {
+    let loaded = tprf::sensor::load_sensor("scope-photodiode").unwrap();
+    let sensor = loaded.sensor;
+    let grid = BinGrid::new(5e-9, 1e-11, 1);
+    let value = 1e-2; // J m^-2 per J emitted
+    let m = sensor.sense_bins(&[&[value]], &grid, "pixel").unwrap();
+    let electrons = value * sensor.electrons_per_value() * sensor.cycles;
+    let Readout::Scope {
+        sample_interval_s,
+        transimpedance_ohm,
+        ..
+    } = sensor.readout
+    else {
+        panic!("scope-photodiode is a scope readout");
+    };
+    let area: f64 = m.expected[0].iter().sum::<f64>() * sample_interval_s;
+    let expect = electrons * tprf::sensor::pipeline::ELEMENTARY_CHARGE_C * transimpedance_ohm;
+    assert!(
+        ((area - expect) / expect).abs() < 5e-3,
+        "{area} V s vs {expect} V s"
+    );
+    // The noisy values are ADC levels: whole codes of the 8-bit range.
+    let lsb = 0.16 / 256.0;
+    assert!(
+        m.values[0]
+            .iter()
+            .all(|v| (((v + 0.02) / lsb) - ((v + 0.02) / lsb).round()).abs() < 1e-6)
+    );
+}

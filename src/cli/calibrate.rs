@@ -58,7 +58,8 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     if args.sensor != "tmf8820" {
         bail!("`{}`: only `tmf8820` can be calibrated so far", args.sensor);
     }
-    if !(args.min_m < args.max_m) || !(args.cycles > 0.0) {
+    if args.min_m.is_nan() || args.min_m >= args.max_m || args.cycles.is_nan() || args.cycles <= 0.0
+    {
         bail!("need --min-m below --max-m and positive --cycles");
     }
     let sweep = dataset::load(&args.capture)?;

@@ -116,7 +116,7 @@ impl SampledEnvelope {
 
     fn ramp(&self, z: f64) -> f64 {
         let x = (z - self.start_s) / self.width_s;
-        if !(x > 0.0) {
+        if x.is_nan() || x <= 0.0 {
             return 0.0;
         }
         let n = self.mass.len();
@@ -268,7 +268,7 @@ impl LightEnvelope {
             }
             LightEnvelope::Sampled(env) => {
                 let x = (t - env.start_s) / env.width_s;
-                if !(x > 0.0) {
+                if x.is_nan() || x <= 0.0 {
                     return 0.0;
                 }
                 let k = (x.floor() as usize).min(env.mass.len());

@@ -351,7 +351,7 @@ impl Sensor {
                     let t = start_s + interval_s * k as f64;
                     // Filtered values are exact at bin ends; interpolate linearly between them.
                     let x = (t - grid.start_s) / w - 1.0;
-                    let v = if !(x >= 0.0) {
+                    let v = if x.is_nan() || x < 0.0 {
                         if x >= -1.0 {
                             filtered.first().copied().unwrap_or(0.0) * (x + 1.0)
                         } else {

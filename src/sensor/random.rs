@@ -16,7 +16,7 @@ pub fn standard_normal(rng: &mut SampleRng) -> f64 {
 /// transformed rejection ("The transformed rejection method for generating Poisson random
 /// variables", 1993), exact and O(1) for any mean.
 pub fn poisson(rng: &mut SampleRng, mean: f64) -> f64 {
-    if !(mean > 0.0) || !mean.is_finite() {
+    if !mean.is_finite() || mean <= 0.0 {
         return 0.0;
     }
     if mean < 10.0 {

@@ -157,7 +157,7 @@ impl Sensitivity {
             }
             Sensitivity::Sampled { grid, weights } => {
                 let x = (t - grid.start_s) / grid.width_s;
-                if !(x > 0.0) {
+                if x.is_nan() || x <= 0.0 {
                     return 0.0;
                 }
                 let k = (x.floor() as usize).min(weights.len());
