@@ -23,7 +23,7 @@ fn arrived_fraction(env: &LightEnvelope, lo: f64, hi: f64, w: f64, x: f64) -> f6
     } else if x >= hi + w {
         1.0
     } else {
-        ((env.ramp(x) - env.ramp(x - w)) / w).clamp(0.0, 1.0)
+        env.mean_cdf(x - w, x).clamp(0.0, 1.0)
     }
 }
 
@@ -87,8 +87,13 @@ fn convolve_same_width(
     // Output edge j sits at delta + j w after input bin 0's start (and after bin i's start at
     // delta + (j - i) w): the kernel index is m = j - i.
     let delta = output.start_s - input_grid.start_s;
-    let m_first = ((lo - delta) / w).floor() as i64 - 1;
-    let m_last = ((hi + w - delta) / w).ceil() as i64 + 1;
+    // Only m in (-inputs, outputs) can map an input bin into the window: clamping there keeps
+    // the kernel no longer than the two grids together, however long the pulse.
+    let m_first = (((lo - delta) / w).floor() - 1.0).max(-(input.len() as f64) - 1.0) as i64;
+    let m_last = (((hi + w - delta) / w).ceil() + 1.0).min(output.count as f64 + 1.0) as i64;
+    if m_last < m_first {
+        return vec![0.0; output.count];
+    }
     let kernel: Vec<f64> = (m_first..=m_last)
         .map(|m| {
             let a = arrived_fraction(env, lo, hi, w, delta + m as f64 * w);
@@ -241,6 +246,25 @@ mod tests {
             let expect = normal_cdf((b - t0) / sigma) - normal_cdf((a - t0) / sigma);
             // A box of width 1e-15 instead of a point shifts the CDF by at most w^2/(24 sigma^2).
             assert!((v - expect).abs() < 1e-9, "bin {j}: {v} vs {expect}");
+        }
+    }
+
+    /// A pulse 10^9 bins long on a short grid neither allocates 10^9 weights nor loses the flat
+    /// top's exact value.
+    #[test]
+    fn a_pulse_far_longer_than_the_window_is_cheap_and_exact() {
+        let grid = BinGrid::new(0.0, 1e-12, 4);
+        let env = LightEnvelope::Rect {
+            start_s: -0.5e-3,
+            width_s: 1e-3,
+        };
+        let out = convolve(&[1.0, 1.0, 1.0, 1.0], &grid, &env, &grid);
+        // Every output bin sees the rectangle's density 1/(1e-3 s) times 1e-12 s per input bin,
+        // summed over the input bins that overlap it in time (all 4 land with weight 1e-9 each).
+        // Kernel weights are differences of CDF means near 0.5, each good to about 1e-16
+        // absolute, so 1e-9 comes back to about 1e-7 relative.
+        for v in &out {
+            assert!((v - 4e-9).abs() < 4e-15, "{v}");
         }
     }
 

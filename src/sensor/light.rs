@@ -239,6 +239,78 @@ impl LightEnvelope {
         }
     }
 
+    /// Mean of the CDF over `[a, b]`: `(H(b) - H(a)) / (b - a)` computed without the cancellation
+    /// of that difference when `b - a` is far below the pulse's own scale (a pulse 10^9 bins wide
+    /// keeps about 1e-16 absolute precision here instead of none). Piecewise-linear CDFs are
+    /// integrated piece by piece (exact), smooth ones by 4-point Gauss-Legendre when the interval
+    /// is under a tenth of their scale (error below 1e-15 there), else by the ramp difference.
+    pub fn mean_cdf(&self, a: f64, b: f64) -> f64 {
+        let span = b - a;
+        if span.is_nan() || span <= 0.0 {
+            return self.cdf(a);
+        }
+        let ramp_difference = || (self.ramp(b) - self.ramp(a)) / span;
+        let linear_pieces = |knots: &mut dyn Iterator<Item = f64>| {
+            let mut cuts: Vec<f64> = vec![a];
+            cuts.extend(knots.filter(|k| *k > a && *k < b));
+            cuts.push(b);
+            let mut sum = 0.0;
+            for pair in cuts.windows(2) {
+                // The CDF is linear on each piece: the trapezoid is exact.
+                let (x0, x1) = (pair[0], pair[1]);
+                let mid = 0.5 * (x0 + x1);
+                sum += (x1 - x0) * self.cdf(mid);
+            }
+            sum / span
+        };
+        match self {
+            LightEnvelope::Impulse { delay_s } => ((b - delay_s) / span).clamp(0.0, 1.0),
+            LightEnvelope::Rect { start_s, width_s } => {
+                linear_pieces(&mut [*start_s, start_s + width_s].into_iter())
+            }
+            LightEnvelope::Sampled(env) => {
+                if span <= 4.0 * env.width_s {
+                    let first = ((a - env.start_s) / env.width_s).floor().max(0.0) as usize;
+                    let last = (((b - env.start_s) / env.width_s).ceil().max(0.0) as usize)
+                        .min(env.mass.len());
+                    linear_pieces(&mut (first..=last).map(|k| env.start_s + k as f64 * env.width_s))
+                } else {
+                    ramp_difference()
+                }
+            }
+            LightEnvelope::Gaussian { fwhm_s, .. } | LightEnvelope::ExpGaussian { fwhm_s, .. } => {
+                let sigma = fwhm_s / FWHM_PER_SIGMA;
+                let scale = match self {
+                    LightEnvelope::ExpGaussian { tau_s, .. } => sigma.min(*tau_s),
+                    _ => sigma,
+                };
+                if span < 0.1 * scale {
+                    const NODES: [f64; 4] = [
+                        -0.861_136_311_594_052_6,
+                        -0.339_981_043_584_856_3,
+                        0.339_981_043_584_856_3,
+                        0.861_136_311_594_052_6,
+                    ];
+                    const WEIGHTS: [f64; 4] = [
+                        0.347_854_845_137_453_9,
+                        0.652_145_154_862_546_1,
+                        0.652_145_154_862_546_1,
+                        0.347_854_845_137_453_9,
+                    ];
+                    let mid = 0.5 * (a + b);
+                    NODES
+                        .iter()
+                        .zip(WEIGHTS)
+                        .map(|(x, w)| w * self.cdf(mid + 0.5 * span * x))
+                        .sum::<f64>()
+                        * 0.5
+                } else {
+                    ramp_difference()
+                }
+            }
+        }
+    }
+
     /// Energy fraction emitted before time `t` (the CDF), as the slope of the ramp; used by tests
     /// and by users plotting the pulse.
     pub fn cdf(&self, t: f64) -> f64 {
@@ -358,6 +430,41 @@ mod tests {
             tau_s: 1e-15,
         };
         assert!(sharp.ramp(-5e-9).is_finite() && sharp.ramp(5e-9).is_finite());
+    }
+
+    /// The cancellation-free mean of the CDF agrees with the plain ramp difference where the
+    /// latter is still accurate (spans from 1/20 of the pulse scale up).
+    #[test]
+    fn mean_cdf_agrees_with_the_ramp_difference() {
+        let sampled = LightEnvelope::Sampled(
+            SampledEnvelope::new(0.2e-9, 0.1e-9, &[0.0, 1.0, 3.0, 2.0, 0.5]).unwrap(),
+        );
+        let envs = [
+            LightEnvelope::Gaussian {
+                center_s: 1e-9,
+                fwhm_s: 0.2e-9,
+            },
+            LightEnvelope::Rect {
+                start_s: 0.5e-9,
+                width_s: 1e-9,
+            },
+            emg(),
+            sampled,
+            LightEnvelope::Impulse { delay_s: 0.77e-9 },
+        ];
+        for env in &envs {
+            for span in [5e-12, 2e-11, 1e-10, 4e-10] {
+                for i in 0..30 {
+                    let a = 0.06e-9 * i as f64;
+                    let plain = (env.ramp(a + span) - env.ramp(a)) / span;
+                    let careful = env.mean_cdf(a, a + span);
+                    assert!(
+                        (plain - careful).abs() < 1e-9,
+                        "{env:?} [{a}, +{span}]: {plain} vs {careful}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -18,6 +18,9 @@ use crate::tprf::Tprf;
 /// Elementary charge, coulombs (exact by the SI definition).
 pub const ELEMENTARY_CHARGE_C: f64 = 1.602_176_634e-19;
 
+/// Most bins the pulse-lengthened signal of one pixel may span (8 bytes each, a few copies).
+pub const MAX_SIGNAL_BINS: usize = 20_000_000;
+
 /// How the light reaching the sensor becomes numbers.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Readout {
@@ -147,6 +150,21 @@ impl Sensor {
         grid: &BinGrid,
         pixel_kind: &str,
     ) -> Result<Measurement, SensorError> {
+        // The pulse and jitter lengthen the signal; refuse what would not fit in memory rather
+        // than abort on allocation (a 1 s pulse on 1 ps bins).
+        let mut reach = Self::extended(grid, &self.light);
+        if let Some(jitter) = &self.jitter {
+            reach = Self::extended(&reach, jitter);
+        }
+        if reach.count > MAX_SIGNAL_BINS {
+            return Err(SensorError::invalid(
+                "light",
+                format!(
+                    "the pulse (and jitter) spread the signal over {} bins of {:.3e} s, more than {MAX_SIGNAL_BINS}; use coarser TPRF bins or a shorter pulse",
+                    reach.count, grid.width_s
+                ),
+            ));
+        }
         let scale = self.electrons_per_value() * self.cycles;
         let mut values = Vec::with_capacity(pixels.len());
         let mut expected = Vec::with_capacity(pixels.len());
