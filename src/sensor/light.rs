@@ -250,16 +250,26 @@ impl LightEnvelope {
             return self.cdf(a);
         }
         let ramp_difference = || (self.ramp(b) - self.ramp(a)) / span;
+        // At most 6 knots fall inside (see the Sampled case), so the cuts live on the stack: this
+        // runs for every (input bin, output edge) pair of a convolution.
         let linear_pieces = |knots: &mut dyn Iterator<Item = f64>| {
-            let mut cuts: Vec<f64> = vec![a];
-            cuts.extend(knots.filter(|k| *k > a && *k < b));
-            cuts.push(b);
+            let mut cuts = [0.0f64; 10];
+            let mut n = 0;
+            cuts[n] = a;
+            n += 1;
+            for k in knots.filter(|k| *k > a && *k < b) {
+                if n < cuts.len() - 1 {
+                    cuts[n] = k;
+                    n += 1;
+                }
+            }
+            cuts[n] = b;
+            n += 1;
             let mut sum = 0.0;
-            for pair in cuts.windows(2) {
-                // The CDF is linear on each piece: the trapezoid is exact.
+            for pair in cuts[..n].windows(2) {
+                // The CDF is linear on each piece: its midpoint value times the length is exact.
                 let (x0, x1) = (pair[0], pair[1]);
-                let mid = 0.5 * (x0 + x1);
-                sum += (x1 - x0) * self.cdf(mid);
+                sum += (x1 - x0) * self.cdf(0.5 * (x0 + x1));
             }
             sum / span
         };
