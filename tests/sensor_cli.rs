@@ -75,3 +75,29 @@ fn a_bad_sensor_file_is_refused_with_its_place() {
     );
     assert!(!err.contains("panicked"));
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(300))]
+    /// No byte sequence makes the sensor-file parser or the TPRF reader panic.
+    #[test]
+    fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..400)) {
+        let text = String::from_utf8_lossy(&bytes);
+        let _ = tprf::sensor::preset::parse_sensor(std::path::Path::new("fuzz.json"), &text, None);
+        let _ = tprf::output::parse_tprf_json(std::path::Path::new("fuzz.json"), &text);
+    }
+
+    /// Mutations of a real preset (one character replaced) give a sensor or an error, never a
+    /// panic, and a sensor that loads also senses a small TPRF without panicking.
+    #[test]
+    fn mutated_presets_never_panic(pos in 0usize..4000, c in proptest::prelude::any::<char>()) {
+        let base = tprf::sensor::preset::preset_text("gated").unwrap();
+        let mut chars: Vec<char> = base.chars().collect();
+        let i = pos % chars.len();
+        chars[i] = c;
+        let text: String = chars.into_iter().collect();
+        if let Ok(loaded) = tprf::sensor::preset::parse_sensor(std::path::Path::new("m.json"), &text, None) {
+            let grid = tprf::sensor::BinGrid::new(1e-9, 1e-10, 8);
+            let _ = loaded.sensor.sense_bins(&[&[1e-3; 8]], &grid, "pixel");
+        }
+    }
+}

@@ -470,10 +470,10 @@ fn build(f: &SensorFile, file: &Path, base: Option<&Path>) -> Result<Sensor, Pre
                 true,
             )?;
             check(*afterpulse_tau_s, "readout.afterpulse_tau_s", true)?;
-            if *bins == 0 || *bins > 100_000_000 {
+            if *bins == 0 || *bins > 10_000_000 {
                 return Err(invalid(file, "readout.bins")(SensorError::invalid(
                     "bins",
-                    format!("must be 1 to 10^8, got {bins}"),
+                    format!("must be 1 to 10^7, got {bins}"),
                 )));
             }
             if !start_s.is_finite() || zero_offset_bins.iter().any(|z| !z.is_finite()) {
@@ -569,10 +569,10 @@ fn build(f: &SensorFile, file: &Path, base: Option<&Path>) -> Result<Sensor, Pre
                     format!("must be 1 to 16, got {filter_order}"),
                 )));
             }
-            if *samples == 0 || *samples > 100_000_000 || !start_s.is_finite() {
+            if *samples == 0 || *samples > 10_000_000 || !start_s.is_finite() {
                 return Err(invalid(file, "readout.samples")(SensorError::invalid(
                     "samples",
-                    format!("must be 1 to 10^8 (and start_s finite), got {samples}"),
+                    format!("must be 1 to 10^7 (and start_s finite), got {samples}"),
                 )));
             }
             Readout::Scope {
