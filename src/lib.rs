@@ -2,7 +2,9 @@
 //!
 //! Data flows one way: [`scene`] (typed, validated input) feeds [`render`] (the light-transport
 //! solvers, pure computation), which produces a [`tprf::Tprf`]; [`output`] writes it to files.
-//! The physics core (`geometry`, `render`, `tprf`) does no I/O.
+//! [`sensor`] turns a TPRF into what a real sensor reports; [`calibrate`] fits sensor models to
+//! real captures. The physics core (`geometry`, `render`, `tprf`, the pure parts of `sensor`)
+//! does no I/O.
 
 pub mod calibrate;
 pub mod device;
