@@ -1,8 +1,10 @@
 //! Command-line parsing and dispatch; one file per subcommand.
 
+mod calibrate;
 mod check;
 mod convergence;
 mod render;
+mod sense;
 mod stability;
 mod summary;
 
@@ -32,6 +34,10 @@ enum Command {
     /// Run the numerical stability suite: stiff and extreme cases with the invariant each must
     /// keep, printed as a table.
     Stability(stability::StabilityArgs),
+    /// Fit a sensor's calibration to a real capture and score the forward model against it.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Run a rendered TPRF (JSON) through a sensor model and write what the sensor reports.
+    Sense(sense::SenseArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -41,6 +47,8 @@ pub fn main() -> ExitCode {
         Command::Check(args) => check::run(args),
         Command::Convergence(args) => convergence::run(args),
         Command::Stability(args) => stability::run(args),
+        Command::Calibrate(args) => calibrate::run(args),
+        Command::Sense(args) => sense::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
