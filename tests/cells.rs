@@ -106,7 +106,10 @@ fn cells_and_path_tracer_agree_on_the_corner() {
         );
         // The estimate must be informative, not a blanket (measured 0.04%, 1.2% and 3.4% of
         // bounces 2, 3 and 4).
-        assert!(estimate < 0.05 * sum(&det, k), "bounce {k}: estimate {estimate:e}");
+        assert!(
+            estimate < 0.05 * sum(&det, k),
+            "bounce {k}: estimate {estimate:e}"
+        );
     }
     // The whole window: within 0.5% (measured 0.05%) plus noise.
     let z = (det.total_sum() - mc.total_sum()) / mc.total_sum_variance().sqrt();

@@ -98,9 +98,7 @@ fn corner(r: &mut Report) -> Result<(), String> {
     // the onset; anything above 1e-12 of the brightest bin would be light arriving too early.
     let brightest = det.total.iter().copied().fold(0.0, f64::max);
     let early: Vec<usize> = (0..det.total.len())
-        .filter(|&b| {
-            det.axis.bin_start_m(b + 1) <= earliest_m && det.total[b] > 1e-12 * brightest
-        })
+        .filter(|&b| det.axis.bin_start_m(b + 1) <= earliest_m && det.total[b] > 1e-12 * brightest)
         .collect();
     r.check(early.is_empty(), || {
         format!(
