@@ -6,6 +6,7 @@
 //! message boundary; stream transports (TCP, serial) return what has arrived.
 
 pub mod memory;
+pub mod serial;
 pub mod tcp;
 
 use std::io::{self, Read, Write};
