@@ -8,6 +8,7 @@
 pub mod memory;
 pub mod serial;
 pub mod tcp;
+pub mod usbtmc;
 
 use std::io::{self, Read, Write};
 use std::time::Duration;
