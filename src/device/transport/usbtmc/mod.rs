@@ -371,12 +371,14 @@ impl<B: UsbBulk> UsbtmcTransport<B> {
         let packet = self.bulk.max_packet_size();
         let mut received = Vec::with_capacity(packet);
         let mut empty = 0;
+        let mut last_was_short = false;
         // The header: one packet at a time until 12 bytes are here.
         while received.len() < HEADER_LEN {
             let start = received.len();
             received.resize(start + packet, 0);
             let n = self.bulk.bulk_in(&mut received[start..], self.timeout)?;
             received.truncate(start + n);
+            last_was_short = n < packet;
             if n == 0 {
                 empty += 1;
                 if empty > EMPTY_TRANSFERS_TOLERATED {
@@ -387,8 +389,18 @@ impl<B: UsbBulk> UsbtmcTransport<B> {
         let header = Header::decode_reply(&received, tag, requested)?;
         let announced = header.transfer_size as usize;
         let mut payload = received.split_off(HEADER_LEN);
+        // A short packet that carried payload ended the transfer; a header alone in a short
+        // packet (the split-header quirk) did not.
+        let mut ended = last_was_short && !payload.is_empty();
         // The rest, in exactly as many whole packets as it needs.
         while payload.len() < announced {
+            if ended {
+                return Err(UsbtmcError::ShortReply {
+                    announced: header.transfer_size,
+                    received: payload.len(),
+                }
+                .into());
+            }
             let missing = announced - payload.len();
             let ask = missing.div_ceil(packet) * packet;
             let start = payload.len();
@@ -396,13 +408,7 @@ impl<B: UsbBulk> UsbtmcTransport<B> {
             let n = self.bulk.bulk_in(&mut payload[start..], self.timeout)?;
             payload.truncate(start + n);
             // Fewer bytes than asked means the transfer ended on a short packet.
-            if n < ask && payload.len() < announced {
-                return Err(UsbtmcError::ShortReply {
-                    announced: header.transfer_size,
-                    received: payload.len(),
-                }
-                .into());
-            }
+            ended = n < ask;
         }
         // Bytes past TransferSize are alignment padding (up to a packet's worth from devices
         // that never send a short packet); anything but zeros there is a length lie.
