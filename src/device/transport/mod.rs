@@ -7,6 +7,7 @@
 
 pub mod fault;
 pub mod memory;
+pub mod open;
 pub mod serial;
 pub mod tcp;
 pub mod usbtmc;

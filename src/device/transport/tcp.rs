@@ -128,6 +128,12 @@ impl TcpTransport {
         Ok(transport)
     }
 
+    /// Name the connection as the user wrote it (`TCPIP1::scope::5025::SOCKET`), for messages.
+    pub fn renamed(mut self, name: impl Into<String>) -> Self {
+        self.name = name.into();
+        self
+    }
+
     /// The socket underneath, for callers that need its addresses or options.
     pub fn stream(&self) -> &TcpStream {
         &self.stream
