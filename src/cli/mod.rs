@@ -2,6 +2,7 @@
 
 mod check;
 mod convergence;
+mod devices;
 mod render;
 mod stability;
 mod summary;
@@ -32,6 +33,9 @@ enum Command {
     /// Run the numerical stability suite: stiff and extreme cases with the invariant each must
     /// keep, printed as a table.
     Stability(stability::StabilityArgs),
+    /// List the instruments this machine can reach (USB, serial, simulated) with the resource
+    /// strings that open them.
+    Devices(devices::DevicesArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -41,6 +45,7 @@ pub fn main() -> ExitCode {
         Command::Check(args) => check::run(args),
         Command::Convergence(args) => convergence::run(args),
         Command::Stability(args) => stability::run(args),
+        Command::Devices(args) => devices::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,119 @@
+//! `tprf devices`: list the instruments this machine can reach (USB test instruments, serial
+//! ports, the built-in simulated scopes) with the resource strings that open them.
+
+use anyhow::Result;
+use clap::Args;
+use std::io::Write;
+use tprf::device::discovery::{self, MOCK_DEVICES};
+use tprf::device::transport::usbtmc::nusb_backend::known_vendor;
+
+#[derive(Args)]
+pub struct DevicesArgs {
+    /// Print the list as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: DevicesArgs) -> Result<()> {
+    let found = discovery::discover();
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&as_json(&found))?)?;
+        return Ok(());
+    }
+
+    writeln!(out, "USB instruments:")?;
+    match &found.usb {
+        Err(why) => writeln!(
+            out,
+            "  no USB instruments found (USB cannot be listed here: {why})"
+        )?,
+        Ok(list) if list.is_empty() => writeln!(out, "  no USB instruments found")?,
+        Ok(list) => {
+            for device in list {
+                let maker = known_vendor(device.vendor_id)
+                    .map(str::to_string)
+                    .or(device.manufacturer.clone())
+                    .unwrap_or_else(|| "unknown maker".into());
+                let model = device.product.clone().unwrap_or_default();
+                match device.resource() {
+                    Some(resource) => writeln!(out, "  {resource}  {maker} {model}")?,
+                    None => writeln!(
+                        out,
+                        "  {:04x}:{:04x}  {maker} {model}",
+                        device.vendor_id, device.product_id
+                    )?,
+                }
+                if let Err(advice) = &device.access {
+                    writeln!(out, "      present but not accessible: {advice}")?;
+                } else if device.usbtmc_interfaces.is_empty() {
+                    writeln!(
+                        out,
+                        "      no USBTMC interface: switch the instrument's USB mode to USBTMC (not MTP, storage or printer) in its utility menu"
+                    )?;
+                } else if device.serial.is_none() {
+                    writeln!(
+                        out,
+                        "      the device reports no serial number, which its resource string needs"
+                    )?;
+                }
+            }
+        }
+    }
+
+    writeln!(out, "Serial ports:")?;
+    match &found.serial {
+        Err(why) => writeln!(out, "  no serial ports found ({why})")?,
+        Ok(list) if list.is_empty() => writeln!(out, "  no serial ports found")?,
+        Ok(list) => {
+            for port in list {
+                let resource = port.resource();
+                if port.kind.is_empty() {
+                    writeln!(out, "  {resource}")?;
+                } else {
+                    writeln!(out, "  {resource}  {}", port.kind)?;
+                }
+            }
+        }
+    }
+
+    writeln!(out, "Simulated instruments:")?;
+    for (name, what) in MOCK_DEVICES {
+        writeln!(out, "  mock::{name}  {what}")?;
+    }
+    Ok(())
+}
+
+fn as_json(found: &discovery::Discovery) -> serde_json::Value {
+    let usb = match &found.usb {
+        Ok(list) => serde_json::json!(
+            list.iter()
+                .map(|d| serde_json::json!({
+                    "resource": d.resource().map(|r| r.to_string()),
+                    "vendor_id": format!("0x{:04X}", d.vendor_id),
+                    "product_id": format!("0x{:04X}", d.product_id),
+                    "serial": d.serial,
+                    "manufacturer": d.manufacturer,
+                    "product": d.product,
+                    "usbtmc_interfaces": d.usbtmc_interfaces,
+                    "accessible": d.access.is_ok(),
+                    "advice": d.access.as_ref().err(),
+                }))
+                .collect::<Vec<_>>()
+        ),
+        Err(why) => serde_json::json!({ "error": why }),
+    };
+    let serial =
+        match &found.serial {
+            Ok(list) => serde_json::json!(list
+            .iter()
+            .map(|p| serde_json::json!({ "resource": p.resource().to_string(), "kind": p.kind }))
+            .collect::<Vec<_>>()),
+            Err(why) => serde_json::json!({ "error": why }),
+        };
+    let mocks: Vec<_> = MOCK_DEVICES
+        .iter()
+        .map(|(name, what)| serde_json::json!({ "resource": format!("mock::{name}"), "description": what }))
+        .collect();
+    serde_json::json!({ "usb": usb, "serial": serial, "mock": mocks })
+}

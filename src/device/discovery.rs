@@ -1,0 +1,110 @@
+//! What instruments this machine can reach: USB test instruments (through nusb), serial ports
+//! (through serialport), and the simulated instruments built into tprf, each with the resource
+//! string that opens it. `tprf devices` prints this.
+
+use crate::device::resource::Resource;
+use crate::device::transport::usbtmc::nusb_backend::{self, UsbInstrumentInfo};
+
+/// The simulated oscilloscopes, one per supported dialect: the names `mock::NAME` accepts.
+pub const MOCK_DEVICES: &[(&str, &str)] = &[
+    ("rigol-ds1000z", "Rigol DS1000Z dialect"),
+    ("siglent-sds", "Siglent SDS (X-E generation) dialect"),
+    ("keysight-infiniivision", "Keysight InfiniiVision dialect"),
+    ("tektronix", "Tektronix dialect"),
+];
+
+/// A serial port and, for USB-serial adapters, who made it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SerialPortEntry {
+    pub port: String,
+    /// "USB 2341:0043 Arduino Uno (serial 75830)", "PCI", "Bluetooth", or empty.
+    pub kind: String,
+}
+
+impl SerialPortEntry {
+    pub fn resource(&self) -> Resource {
+        Resource::Serial {
+            port: self.port.clone(),
+            settings: None,
+        }
+    }
+}
+
+/// Everything found; a part that could not be listed holds the reason instead.
+#[derive(Debug)]
+pub struct Discovery {
+    pub usb: Result<Vec<UsbInstrumentInfo>, String>,
+    pub serial: Result<Vec<SerialPortEntry>, String>,
+}
+
+pub fn discover() -> Discovery {
+    Discovery {
+        usb: nusb_backend::list_instruments().map_err(|e| e.to_string()),
+        serial: list_serial_ports(),
+    }
+}
+
+pub fn list_serial_ports() -> Result<Vec<SerialPortEntry>, String> {
+    // serialport's sysfs scan (the build without libudev) panics when /sys/class/tty is
+    // missing, as in some containers; ask first.
+    #[cfg(target_os = "linux")]
+    if !std::path::Path::new("/sys/class/tty").is_dir() {
+        return Err("/sys/class/tty is missing, so serial ports cannot be listed".into());
+    }
+    let ports = serialport::available_ports().map_err(|e| e.to_string())?;
+    let mut entries: Vec<SerialPortEntry> = ports
+        .into_iter()
+        .map(|info| SerialPortEntry {
+            port: info.port_name,
+            kind: match info.port_type {
+                serialport::SerialPortType::UsbPort(usb) => {
+                    let mut kind = format!("USB {:04x}:{:04x}", usb.vid, usb.pid);
+                    for text in [usb.manufacturer, usb.product].into_iter().flatten() {
+                        kind.push(' ');
+                        kind.push_str(&text);
+                    }
+                    if let Some(serial) = usb.serial_number {
+                        kind.push_str(&format!(" (serial {serial})"));
+                    }
+                    kind
+                }
+                serialport::SerialPortType::PciPort => "PCI".into(),
+                serialport::SerialPortType::BluetoothPort => "Bluetooth".into(),
+                serialport::SerialPortType::Unknown => String::new(),
+            },
+        })
+        .collect();
+    entries.sort_by(|a, b| a.port.cmp(&b.port));
+    Ok(entries)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_mock_name_is_a_valid_resource() {
+        for (name, _) in MOCK_DEVICES {
+            let text = format!("mock::{name}");
+            assert_eq!(
+                crate::device::resource::parse(&text),
+                Ok(Resource::Mock {
+                    name: (*name).to_string()
+                })
+            );
+        }
+    }
+
+    #[test]
+    fn discovery_on_a_machine_without_instruments_does_not_fail() {
+        let found = discover();
+        // Either list may be an error here (no USB in a container); what matters is that
+        // each is a value, and that a listed serial port yields an openable resource string.
+        if let Ok(ports) = &found.serial {
+            for port in ports {
+                let text = port.resource().to_string();
+                assert!(crate::device::resource::parse(&text).is_ok(), "{text}");
+            }
+        }
+    }
+}
