@@ -1092,15 +1092,18 @@ mod tests {
 
         #[test]
         fn any_text_parses_or_errors_without_panic(text in "\\PC{0,60}") {
-            let _ = parse(&text);
+            if let Ok(resource) = parse(&text) {
+                prop_assert_eq!(parse(&resource.to_string()), Ok(resource));
+            }
         }
 
         #[test]
         fn resource_like_text_never_panics(
             text in "(USB|TCPIP|ASRL|mock|replay)[0-9]{0,3}(::[\\[\\]0-9a-fA-Fx:./ ]{0,12}){0,6}"
         ) {
-            if let Err(err) = parse(&text) {
-                prop_assert!(!err.to_string().is_empty());
+            match parse(&text) {
+                Ok(resource) => prop_assert_eq!(parse(&resource.to_string()), Ok(resource)),
+                Err(err) => prop_assert!(err.to_string().starts_with("resource `")),
             }
         }
     }
