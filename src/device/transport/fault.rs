@@ -77,10 +77,30 @@ pub struct FaultyTransport<T> {
     ready: VecDeque<u8>,
     writes: usize,
     dropped: Option<String>,
+    /// The link's name for messages.
+    name: String,
 }
 
+/// The device-side variant: the same faults wrapped around an instrument's `Read + Write`
+/// (positions count the bytes the instrument produces), so they happen behind USBTMC
+/// framing or a mock server's socket.
+pub type FaultyInstrument<D> = FaultyTransport<D>;
+
 impl<T: Transport> FaultyTransport<T> {
+    /// Wrap the host side of a link.
     pub fn new(inner: T, plan: impl IntoIterator<Item = Fault>) -> Self {
+        let name = inner.describe();
+        Self::with_name(inner, name, plan)
+    }
+}
+
+impl<T: Read + Write> FaultyTransport<T> {
+    /// Wrap any byte pipe, an instrument's side included; `name` appears in messages.
+    pub fn with_name(
+        inner: T,
+        name: impl Into<String>,
+        plan: impl IntoIterator<Item = Fault>,
+    ) -> Self {
         FaultyTransport {
             inner,
             plan: plan.into_iter().map(|fault| (fault, false)).collect(),
@@ -88,6 +108,7 @@ impl<T: Transport> FaultyTransport<T> {
             ready: VecDeque::new(),
             writes: 0,
             dropped: None,
+            name: name.into(),
         }
     }
 
@@ -104,7 +125,7 @@ impl<T: Transport> FaultyTransport<T> {
             io::ErrorKind::ConnectionAborted,
             format!(
                 "{}: the connection dropped ({why}, injected fault)",
-                self.inner.describe()
+                self.name
             ),
         )
     }
@@ -146,9 +167,8 @@ impl<T: Transport> FaultyTransport<T> {
                     return Err(io::Error::new(
                         io::ErrorKind::TimedOut,
                         format!(
-                            "{}: read timed out after {} s (the device stalled, injected fault)",
-                            self.inner.describe(),
-                            self.inner.timeout().as_secs_f64()
+                            "{}: read timed out (the device stalled, injected fault)",
+                            self.name
                         ),
                     ));
                 }
@@ -195,7 +215,7 @@ impl<T: Transport> FaultyTransport<T> {
     }
 }
 
-impl<T: Transport> Read for FaultyTransport<T> {
+impl<T: Read + Write> Read for FaultyTransport<T> {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
         if let Some(why) = &self.dropped {
             return Err(self.dropped_error(&why.clone()));
@@ -227,7 +247,7 @@ impl<T: Transport> Read for FaultyTransport<T> {
     }
 }
 
-impl<T: Transport> Write for FaultyTransport<T> {
+impl<T: Read + Write> Write for FaultyTransport<T> {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
         if let Some(why) = &self.dropped {
             return Err(self.dropped_error(&why.clone()));
@@ -740,6 +760,76 @@ mod tests {
         assert!(err.to_string().contains("disconnected"), "{err}");
         assert!(usb_query(&mut link, &block()).is_err());
         assert!(link.clear().is_err());
+    }
+
+    #[test]
+    fn device_side_faults_happen_behind_usbtmc_framing() {
+        let mut instrument = ScriptedInstrument::new();
+        instrument.queue_reply(block());
+        let faulty = FaultyInstrument::with_name(
+            instrument,
+            "emulated scope",
+            vec![Fault::Stall { at_byte: 0 }],
+        );
+        let device = EmulatedUsbtmc::new(faulty, EmulatedConfig::default());
+        let mut link = UsbtmcTransport::open(
+            device,
+            "USB0::0x1AB1::0x04CE::STALL::INSTR",
+            Duration::from_millis(50),
+        )
+        .unwrap();
+        link.write_all(b":WAV:DATA?\n").unwrap();
+        let err = link.read(&mut [0u8; 64]).unwrap_err();
+        assert_eq!(err.kind(), io::ErrorKind::TimedOut, "{err}");
+        assert!(
+            err.to_string().contains("aborted and the device cleared"),
+            "{err}"
+        );
+
+        let mut instrument = ScriptedInstrument::new();
+        instrument.queue_reply(block());
+        let faulty =
+            FaultyInstrument::with_name(instrument, "emulated scope", vec![Fault::DropAtByte(0)]);
+        let device = EmulatedUsbtmc::new(faulty, EmulatedConfig::default());
+        let mut link = UsbtmcTransport::open(
+            device,
+            "USB0::0x1AB1::0x04CE::DROP::INSTR",
+            Duration::from_millis(50),
+        )
+        .unwrap();
+        link.write_all(b":WAV:DATA?\n").unwrap();
+        let err = link.read(&mut [0u8; 64]).unwrap_err();
+        assert_eq!(err.kind(), io::ErrorKind::ConnectionAborted, "{err}");
+        assert!(
+            err.to_string()
+                .contains("emulated scope: the connection dropped"),
+            "{err}"
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn faults_act_the_same_over_a_serial_pseudo_terminal() {
+        use crate::device::resource::SerialSettings;
+        use crate::device::transport::serial::SerialTransport;
+        use serialport::SerialPort;
+        let (mut instrument, terminal) = serialport::TTYPort::pair().unwrap();
+        let path = terminal.name().unwrap();
+        let serial =
+            SerialTransport::open(&path, SerialSettings::default(), Duration::from_millis(100))
+                .unwrap();
+        drop(terminal);
+        instrument.write_all(&block()).unwrap();
+        let mut link = FaultyTransport::new(
+            serial,
+            vec![Fault::Repeat { at_byte: 0, len: 5 }, Fault::DropAtByte(50)],
+        );
+        let (got, err) = read_all(&mut link);
+        let mut expected = block()[..5].to_vec();
+        expected.extend_from_slice(&block()[..50]);
+        assert_eq!(got, expected);
+        assert_eq!(err.kind(), io::ErrorKind::ConnectionAborted);
+        assert!(err.to_string().contains("ASRL/dev/"), "{err}");
     }
 
     #[test]
