@@ -5,8 +5,8 @@
 use super::Transport;
 use super::serial::{SerialOpenError, SerialTransport};
 use super::tcp::{TcpConnectError, TcpTransport};
-use super::usbtmc::UsbtmcTransport;
 use super::usbtmc::nusb_backend::{NusbBulk, UsbOpenError};
+use super::usbtmc::{UsbBulk, UsbtmcTransport};
 use crate::device::resource::Resource;
 use std::io;
 use std::path::PathBuf;
@@ -56,7 +56,7 @@ pub fn open(resource: &Resource, timeout: Duration) -> Result<Box<dyn Transport>
             interface,
             ..
         } => {
-            let bulk = NusbBulk::open(&name, *vendor_id, *product_id, serial, *interface)?;
+            let bulk = open_usb(&name, *vendor_id, *product_id, serial, *interface)?;
             let transport =
                 UsbtmcTransport::open(bulk, name.clone(), timeout).map_err(|source| {
                     OpenError::UsbtmcSetup {
@@ -74,6 +74,36 @@ pub fn open(resource: &Resource, timeout: Duration) -> Result<Box<dyn Transport>
             resource: name,
             path: path.clone(),
         }),
+    }
+}
+
+/// The nusb backend; with the `libusb` feature, libusb when nusb fails for a reason other
+/// than the device being absent or forbidden.
+fn open_usb(
+    name: &str,
+    vendor_id: u16,
+    product_id: u16,
+    serial: &str,
+    interface: Option<u8>,
+) -> Result<Box<dyn UsbBulk>, UsbOpenError> {
+    match NusbBulk::open(name, vendor_id, product_id, serial, interface) {
+        Ok(bulk) => Ok(Box::new(bulk)),
+        #[cfg(feature = "libusb")]
+        Err(
+            nusb_error @ (UsbOpenError::Enumerate { .. }
+            | UsbOpenError::Open { .. }
+            | UsbOpenError::Busy { .. }),
+        ) => {
+            use super::usbtmc::rusb_backend::RusbBulk;
+            match RusbBulk::open(name, vendor_id, product_id, serial, interface) {
+                Ok(bulk) => {
+                    eprintln!("tprf: nusb could not open the device ({nusb_error}); using libusb");
+                    Ok(Box::new(bulk))
+                }
+                Err(_) => Err(nusb_error),
+            }
+        }
+        Err(error) => Err(error),
     }
 }
 

@@ -21,6 +21,8 @@ pub mod control;
 pub mod emulated;
 pub mod header;
 pub mod nusb_backend;
+#[cfg(feature = "libusb")]
+pub mod rusb_backend;
 #[cfg(test)]
 mod tests;
 
