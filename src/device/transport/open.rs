@@ -46,7 +46,8 @@ pub fn open(resource: &Resource, timeout: Duration) -> Result<Box<dyn Transport>
             Ok(Box::new(transport))
         }
         Resource::Serial { port, settings } => {
-            let transport = SerialTransport::open(port, settings.unwrap_or_default(), timeout)?;
+            let transport =
+                SerialTransport::open(port, settings.unwrap_or_default(), timeout)?.renamed(name);
             Ok(Box::new(transport))
         }
         Resource::Usb {
@@ -145,9 +146,10 @@ mod tests {
         use serialport::SerialPort;
         let (mut instrument, terminal) = serialport::TTYPort::pair().unwrap();
         let path = terminal.name().unwrap();
-        let mut link = open_text(&format!("ASRL{path}::115200,8N1::INSTR")).unwrap();
+        let text = format!("ASRL{path}::115200,8N1::INSTR");
+        let mut link = open_text(&text).unwrap();
         drop(terminal);
-        assert_eq!(link.describe(), format!("ASRL{path}::INSTR"));
+        assert_eq!(link.describe(), text);
         instrument.set_timeout(Duration::from_secs(2)).unwrap();
         link.write_all(b"*IDN?\n").unwrap();
         let mut command = [0u8; 6];

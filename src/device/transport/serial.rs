@@ -136,6 +136,12 @@ impl SerialTransport {
         })
     }
 
+    /// Name the connection as the user wrote it, for messages.
+    pub fn renamed(mut self, name: impl Into<String>) -> Self {
+        self.name = name.into();
+        self
+    }
+
     /// The port's current line settings as the driver reports them.
     pub fn baud_rate(&self) -> io::Result<u32> {
         Ok(self.port.baud_rate()?)
