@@ -77,6 +77,34 @@ pub struct EmulatedLog {
     pub tags: Vec<u8>,
 }
 
+/// Reply bytes queued on bulk-IN, kept in one buffer with the length of each packet, so a
+/// megabyte reply is not two thousand allocations.
+#[derive(Debug, Default)]
+struct PacketQueue {
+    bytes: Vec<u8>,
+    position: usize,
+    lengths: VecDeque<usize>,
+}
+
+impl PacketQueue {
+    fn is_empty(&self) -> bool {
+        self.lengths.is_empty()
+    }
+
+    fn clear(&mut self) {
+        self.bytes.clear();
+        self.position = 0;
+        self.lengths.clear();
+    }
+
+    fn pop(&mut self) -> Option<&[u8]> {
+        let len = self.lengths.pop_front()?;
+        let start = self.position;
+        self.position += len;
+        self.bytes.get(start..start + len)
+    }
+}
+
 /// The device end of an emulated USBTMC link around `instrument`.
 pub struct EmulatedUsbtmc<D> {
     instrument: D,
@@ -86,7 +114,7 @@ pub struct EmulatedUsbtmc<D> {
     /// The outstanding REQUEST_DEV_DEP_MSG_IN: bTag and the most bytes the host accepts.
     request: Option<(u8, u32)>,
     /// Reply packets queued on bulk-IN, and the bTag they answer.
-    to_host: VecDeque<Vec<u8>>,
+    to_host: PacketQueue,
     to_host_tag: Option<u8>,
     /// What the instrument has produced and no reply has carried yet.
     outbox: Vec<u8>,
@@ -95,13 +123,16 @@ pub struct EmulatedUsbtmc<D> {
 }
 
 impl<D: Read + Write + Send> EmulatedUsbtmc<D> {
-    pub fn new(instrument: D, config: EmulatedConfig) -> Self {
+    /// A zero maximum packet size is taken as 1, which no real endpoint has but which cannot
+    /// divide by zero.
+    pub fn new(instrument: D, mut config: EmulatedConfig) -> Self {
+        config.max_packet_size = config.max_packet_size.max(1);
         EmulatedUsbtmc {
             instrument,
             config,
             from_host: Vec::new(),
             request: None,
-            to_host: VecDeque::new(),
+            to_host: PacketQueue::default(),
             to_host_tag: None,
             outbox: Vec::new(),
             outbox_position: 0,
@@ -177,14 +208,14 @@ impl<D: Read + Write + Send> EmulatedUsbtmc<D> {
         Ok(())
     }
 
-    /// Move everything the instrument has ready into the device's output buffer (bounded).
-    fn collect_instrument_output(&mut self) -> io::Result<()> {
-        if self.outbox_position == self.outbox.len() {
-            self.outbox.clear();
-            self.outbox_position = 0;
-        }
+    /// Move what the instrument has ready into the device's output buffer: more than `want`
+    /// bytes if it has them (so the reply knows whether it ends the message), within a bound.
+    fn collect_instrument_output(&mut self, want: usize) -> io::Result<()> {
+        // Keep only what no reply has carried yet, at the front.
+        self.outbox.drain(..self.outbox_position);
+        self.outbox_position = 0;
         let mut chunk = [0u8; 64 * 1024];
-        while self.outbox.len() - self.outbox_position < MAX_OUTPUT_BYTES {
+        while self.outbox.len() <= want && self.outbox.len() < MAX_OUTPUT_BYTES {
             match self.instrument.read(&mut chunk) {
                 Ok(0) => break,
                 Ok(n) => self.outbox.extend_from_slice(&chunk[..n]),
@@ -208,42 +239,45 @@ impl<D: Read + Write + Send> EmulatedUsbtmc<D> {
         let Some((tag, max_len)) = self.request else {
             return Ok(());
         };
-        self.collect_instrument_output()?;
+        self.collect_instrument_output(max_len as usize)?;
         let available = self.outbox.len() - self.outbox_position;
         let take = available.min(max_len as usize);
-        let payload = self.outbox[self.outbox_position..self.outbox_position + take].to_vec();
-        self.outbox_position += take;
-        let ran_dry = self.outbox_position == self.outbox.len();
-        if payload.is_empty() {
+        if take == 0 {
             // Nothing to say yet: the request stays outstanding and bulk-IN NAKs.
             return Ok(());
         }
+        let payload = self.outbox_position..self.outbox_position + take;
+        self.outbox_position += take;
+        let ran_dry = self.outbox_position == self.outbox.len();
         self.request = None;
-        let header = Header::dev_dep_msg_in(tag, payload.len() as u32, ran_dry).encode();
+        let header = Header::dev_dep_msg_in(tag, take as u32, ran_dry).encode();
         let packet = self.config.max_packet_size;
-        let mut body = Vec::with_capacity(HEADER_LEN + payload.len() + 3);
-        if !self.config.split_header {
-            body.extend_from_slice(&header);
-        } else {
+        // The whole reply goes into the queue's buffer in place; only packet lengths are
+        // listed, so a megabyte is copied once here.
+        let queue = &mut self.to_host;
+        queue.clear();
+        queue.bytes.extend_from_slice(&header);
+        queue.bytes.extend_from_slice(&self.outbox[payload]);
+        let framed = queue.bytes.len() + padding_len(queue.bytes.len());
+        queue.bytes.resize(framed, 0);
+        let mut body_len = framed;
+        if self.config.split_header {
             for piece in header.chunks(packet) {
-                self.to_host.push_back(piece.to_vec());
+                queue.lengths.push_back(piece.len());
             }
+            body_len -= HEADER_LEN;
         }
-        body.extend_from_slice(&payload);
-        let total = if self.config.split_header {
-            HEADER_LEN + body.len()
-        } else {
-            body.len()
-        };
-        body.resize(body.len() + padding_len(total), 0);
-        if self.config.no_short_packet && body.len() % packet != 0 {
-            body.resize(body.len().div_ceil(packet) * packet, 0);
+        if self.config.no_short_packet && body_len % packet != 0 {
+            let padded = body_len.div_ceil(packet) * packet;
+            queue.bytes.resize(queue.bytes.len() + padded - body_len, 0);
+            body_len = padded;
         }
-        for piece in body.chunks(packet) {
-            self.to_host.push_back(piece.to_vec());
-        }
-        if !self.config.no_short_packet && body.len() % packet == 0 {
-            self.to_host.push_back(Vec::new());
+        queue.lengths.extend(
+            std::iter::repeat_n(packet, body_len / packet)
+                .chain((body_len % packet != 0).then_some(body_len % packet)),
+        );
+        if !self.config.no_short_packet && body_len % packet == 0 {
+            queue.lengths.push_back(0);
         }
         self.to_host_tag = Some(tag);
         Ok(())
@@ -284,7 +318,7 @@ impl<D: Read + Write + Send> UsbBulk for EmulatedUsbtmc<D> {
         }
         let mut filled = 0;
         while filled < buf.len() {
-            let Some(next) = self.to_host.pop_front() else {
+            let Some(next) = self.to_host.pop() else {
                 // Whole packets ran out before a short one: a real transfer would wait.
                 return Err(io::Error::new(
                     io::ErrorKind::TimedOut,

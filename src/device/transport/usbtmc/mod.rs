@@ -371,15 +371,19 @@ impl<B: UsbBulk> UsbtmcTransport<B> {
 
     fn receive_reply(&mut self, tag: u8, requested: u32) -> Result<(), Receive> {
         let packet = self.bulk.max_packet_size();
-        let mut received = Vec::with_capacity(packet);
+        // The reply buffer is reused from transfer to transfer (fresh megabytes cost page
+        // faults); it holds the header too, and reading starts after it.
+        let mut buffer = std::mem::take(&mut self.reply);
+        buffer.clear();
+        self.reply_position = 0;
         let mut empty = 0;
         let mut last_was_short = false;
         // The header: one packet at a time until 12 bytes are here.
-        while received.len() < HEADER_LEN {
-            let start = received.len();
-            received.resize(start + packet, 0);
-            let n = self.bulk.bulk_in(&mut received[start..], self.timeout)?;
-            received.truncate(start + n);
+        while buffer.len() < HEADER_LEN {
+            let start = buffer.len();
+            buffer.resize(start + packet, 0);
+            let n = self.bulk.bulk_in(&mut buffer[start..], self.timeout)?;
+            buffer.truncate(start + n);
             last_was_short = n < packet;
             if n == 0 {
                 empty += 1;
@@ -388,42 +392,41 @@ impl<B: UsbBulk> UsbtmcTransport<B> {
                 }
             }
         }
-        let header = Header::decode_reply(&received, tag, requested)?;
+        let header = Header::decode_reply(&buffer, tag, requested)?;
         let announced = header.transfer_size as usize;
-        let mut payload = received.split_off(HEADER_LEN);
+        let end = HEADER_LEN + announced;
         // A short packet that carried payload ended the transfer; a header alone in a short
         // packet (the split-header quirk) did not.
-        let mut ended = last_was_short && !payload.is_empty();
+        let mut ended = last_was_short && buffer.len() > HEADER_LEN;
         // The rest, in exactly as many whole packets as it needs.
-        while payload.len() < announced {
+        while buffer.len() < end {
             if ended {
                 return Err(UsbtmcError::ShortReply {
                     announced: header.transfer_size,
-                    received: payload.len(),
+                    received: buffer.len() - HEADER_LEN,
                 }
                 .into());
             }
-            let missing = announced - payload.len();
-            let ask = missing.div_ceil(packet) * packet;
-            let start = payload.len();
-            payload.resize(start + ask, 0);
-            let n = self.bulk.bulk_in(&mut payload[start..], self.timeout)?;
-            payload.truncate(start + n);
+            let ask = (end - buffer.len()).div_ceil(packet) * packet;
+            let start = buffer.len();
+            buffer.resize(start + ask, 0);
+            let n = self.bulk.bulk_in(&mut buffer[start..], self.timeout)?;
+            buffer.truncate(start + n);
             // Fewer bytes than asked means the transfer ended on a short packet.
             ended = n < ask;
         }
         // Bytes past TransferSize are alignment padding (up to a packet's worth from devices
         // that never send a short packet); anything but zeros there is a length lie.
-        let extra = payload.split_off(announced);
-        if extra.iter().any(|&b| b != 0) {
+        if buffer[end..].iter().any(|&b| b != 0) {
             return Err(UsbtmcError::ExtraData {
                 announced: header.transfer_size,
-                extra: extra.len(),
+                extra: buffer.len() - end,
             }
             .into());
         }
-        self.reply = payload;
-        self.reply_position = 0;
+        buffer.truncate(end);
+        self.reply = buffer;
+        self.reply_position = HEADER_LEN;
         self.reply_ended_message = header.end_of_message();
         Ok(())
     }
@@ -594,7 +597,7 @@ impl<B: UsbBulk> Read for UsbtmcTransport<B> {
         let mut empty_replies = 0;
         while self.reply_position == self.reply.len() {
             self.fetch_reply()?;
-            if self.reply.is_empty() {
+            if self.reply_position == self.reply.len() {
                 empty_replies += 1;
                 if empty_replies > EMPTY_TRANSFERS_TOLERATED {
                     return Err(io::Error::new(
