@@ -185,7 +185,17 @@ impl NusbBulk {
                 );
                 device.detach_and_claim_interface(usbtmc).wait()
             }
-            None => device.claim_interface(usbtmc).wait(),
+            // sysfs may not say (unreadable, or not Linux); a busy interface then most likely
+            // has a kernel driver on it.
+            None => match device.claim_interface(usbtmc).wait() {
+                Err(e) if e.kind() == nusb::ErrorKind::Busy && cfg!(target_os = "linux") => {
+                    eprintln!(
+                        "tprf: interface {usbtmc} of {resource} is busy; detaching its kernel driver to talk to the instrument directly (re-plug it to give it back to the kernel)"
+                    );
+                    device.detach_and_claim_interface(usbtmc).wait()
+                }
+                other => other,
+            },
         }
         .map_err(open_error)?;
         let descriptor = interface.descriptor();
