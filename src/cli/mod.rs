@@ -3,6 +3,7 @@
 mod calibrate;
 mod check;
 mod convergence;
+mod devices;
 mod render;
 mod sense;
 mod stability;
@@ -38,6 +39,9 @@ enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Run a rendered TPRF (JSON) through a sensor model and write what the sensor reports.
     Sense(sense::SenseArgs),
+    /// List the instruments this machine can reach (USB, serial, simulated) with the resource
+    /// strings that open them.
+    Devices(devices::DevicesArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -49,6 +53,7 @@ pub fn main() -> ExitCode {
         Command::Stability(args) => stability::run(args),
         Command::Calibrate(args) => calibrate::run(args),
         Command::Sense(args) => sense::run(args),
+        Command::Devices(args) => devices::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
