@@ -14,7 +14,7 @@ use super::kernel::DelayKernel;
 use super::leaves::for_each_leaf;
 use super::patches::Side;
 use super::second_bounce::side_leaf;
-use crate::geometry::{Ray, surface_offset};
+use crate::geometry::surface_offset;
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::f64::consts::FRAC_1_PI;
@@ -72,12 +72,7 @@ pub fn gather_points(
                         return;
                     }
                     let c = leaf.center();
-                    let target = c + si.normal * surface_offset(c);
-                    let to = target - origin;
-                    if scene.occluded(
-                        &Ray::new(origin, to.normalize()),
-                        to.length() * (1.0 - 1e-9),
-                    ) {
+                    if !super::sees(scene, origin, c, si.normal) {
                         return;
                     }
                     let dist = (c - x).length();

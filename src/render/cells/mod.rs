@@ -843,6 +843,16 @@ fn subsample_points(side: &Side, m: usize) -> Vec<Vec3> {
     points
 }
 
+/// Whether the point `origin` (already lifted off its surface) sees the point `target` of a
+/// surface facing `normal`, which is lifted the same way.
+fn sees(scene: &Scene, origin: Vec3, target: Vec3, normal: Vec3) -> bool {
+    let to = target + normal * surface_offset(target) - origin;
+    !scene.occluded(
+        &Ray::new(origin, to.normalize()),
+        to.length() * (1.0 - 1e-9),
+    )
+}
+
 /// Centre-to-centre visibility between two sides (virtual interfaces are transparent).
 fn visible(scene: &Scene, a: &Side, b: &Side) -> bool {
     if let Some(answer) = regions::visible(scene, a, b) {

@@ -14,7 +14,7 @@ use super::kernel::DelayKernel;
 use super::lattice::IrradianceLattice;
 use super::leaves::{Leaf, for_each_leaf};
 use super::patches::Side;
-use crate::geometry::{Ray, Vec3, surface_offset};
+use crate::geometry::{Vec3, surface_offset};
 use crate::render::RenderStats;
 use crate::render::cells::form_factor::point_to_polygon;
 use crate::scene::{Light, Scene};
@@ -177,12 +177,7 @@ pub fn second_bounce_from_point_lights(
                         }
                         rays.fetch_add(1, Ordering::Relaxed);
                         let c = leaf.center();
-                        let target = c + si.normal * surface_offset(c);
-                        let to = target - origin;
-                        if scene.occluded(
-                            &Ray::new(origin, to.normalize()),
-                            to.length() * (1.0 - 1e-9),
-                        ) {
+                        if !super::sees(scene, origin, c, si.normal) {
                             return;
                         }
                         let points = gauss_points(leaf.triangle);
