@@ -4,4 +4,5 @@
 //! Drivers never import the renderer; the mock instruments are the one place where simulation
 //! feeds a device, and they do it through the same bytes a real instrument sends.
 
+pub mod scpi;
 pub mod transport;
