@@ -4,5 +4,6 @@
 //! Drivers never import the renderer; the mock instruments are the one place where simulation
 //! feeds a device, and they do it through the same bytes a real instrument sends.
 
+pub mod scope;
 pub mod scpi;
 pub mod transport;
