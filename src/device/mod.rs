@@ -4,6 +4,7 @@
 //! Drivers never import the renderer; the mock instruments are the one place where simulation
 //! feeds a device, and they do it through the same bytes a real instrument sends.
 
+pub mod mock;
 pub mod scope;
 pub mod scpi;
 pub mod transport;

@@ -373,3 +373,16 @@ pub(crate) fn decode<T: crate::device::transport::Transport>(
 pub(crate) fn nr3(value: f64) -> String {
     format!("{value:e}")
 }
+
+/// The driver for `dialect` over `transport`, behind the common interface.
+pub fn driver_for<T: crate::device::transport::Transport + 'static>(
+    dialect: Dialect,
+    transport: T,
+) -> Box<dyn Oscilloscope> {
+    match dialect {
+        Dialect::Rigol => Box::new(rigol::Rigol::new(transport)),
+        Dialect::Siglent => Box::new(siglent::Siglent::new(transport)),
+        Dialect::Keysight => Box::new(keysight::Keysight::new(transport)),
+        Dialect::Tektronix => Box::new(tektronix::Tektronix::new(transport)),
+    }
+}

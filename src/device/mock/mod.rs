@@ -1,0 +1,259 @@
+//! Mock oscilloscopes: simulated instruments that speak each dialect's SCPI over plain bytes, with
+//! waveforms computed from a rendered scene ([`source`]) through a small photodiode and scope
+//! front-end model ([`signal`]).
+//!
+//! A [`MockScope`] is the instrument side of a connection: write command bytes to it and read
+//! its replies, an empty read being `TimedOut` as a silent instrument is. Put it behind a
+//! `MemoryTransport`, a framed pipe, or the TCP [`server`]. Every byte written to it is untrusted:
+//! lines, queued replies and records are bounded, and nothing a client sends can make it panic.
+
+mod header;
+mod keysight;
+mod rigol;
+pub mod server;
+mod siglent;
+pub mod signal;
+pub mod source;
+mod state;
+mod tektronix;
+
+pub use source::{MockSource, Provenance};
+
+use crate::device::scope::Dialect;
+use header::Command;
+use state::State;
+use std::collections::VecDeque;
+use std::io::{self, Read, Write};
+use std::sync::Arc;
+
+/// Bounds on what a client can make a mock hold.
+#[derive(Debug, Clone, Copy)]
+pub struct MockLimits {
+    /// A command line longer than this is dropped (with an error in the error queue).
+    pub max_line_bytes: usize,
+    /// Replies waiting to be read; queries beyond it are dropped until the client reads.
+    pub max_pending_reply_bytes: usize,
+    /// Points per record; the record size the `points` option may ask for.
+    pub max_record_points: usize,
+}
+
+impl Default for MockLimits {
+    fn default() -> Self {
+        MockLimits {
+            max_line_bytes: 4096,
+            max_pending_reply_bytes: 64 << 20,
+            max_record_points: 24_000_000,
+        }
+    }
+}
+
+/// Errors kept for `SYSTem:ERRor?`, oldest first; older ones are dropped beyond this.
+const ERROR_QUEUE: usize = 16;
+
+/// A simulated oscilloscope of one dialect.
+pub struct MockScope {
+    state: State,
+    limits: MockLimits,
+    input: Vec<u8>,
+    /// Dropping the rest of an over-long line until its newline.
+    discarding: bool,
+    output: VecDeque<u8>,
+    errors: VecDeque<String>,
+}
+
+impl MockScope {
+    pub fn new(dialect: Dialect, source: Arc<MockSource>, record_points: usize) -> MockScope {
+        Self::with_limits(dialect, source, record_points, MockLimits::default())
+    }
+
+    pub fn with_limits(
+        dialect: Dialect,
+        source: Arc<MockSource>,
+        record_points: usize,
+        limits: MockLimits,
+    ) -> MockScope {
+        let points = record_points.clamp(1, limits.max_record_points.max(1));
+        MockScope {
+            state: State::new(dialect, source, points),
+            limits,
+            input: Vec::new(),
+            discarding: false,
+            output: VecDeque::new(),
+            errors: VecDeque::new(),
+        }
+    }
+
+    pub fn dialect(&self) -> Dialect {
+        self.state.dialect
+    }
+
+    /// What the scope says to `*IDN?`; the serial number says it is simulated.
+    pub fn identity(&self) -> &'static str {
+        match self.state.dialect {
+            Dialect::Rigol => "RIGOL TECHNOLOGIES,DS1054Z,MOCK-TPRF-0001,00.04.05.SP2",
+            Dialect::Siglent => "Siglent Technologies,SDS1202X-E,MOCK-TPRF-0002,8.2.6.1.37R9",
+            Dialect::Keysight => "KEYSIGHT TECHNOLOGIES,DSOX3024T,MOCK-TPRF-0003,07.50.2021102830",
+            Dialect::Tektronix => "TEKTRONIX,MSO44,MOCK-TPRF-0004,CF:91.1CT FV:1.34.3",
+        }
+    }
+
+    /// Bytes of replies not yet read.
+    pub fn pending_reply_bytes(&self) -> usize {
+        self.output.len()
+    }
+
+    fn push_error(&mut self, message: String) {
+        if self.errors.len() == ERROR_QUEUE {
+            self.errors.pop_front();
+        }
+        self.errors.push_back(message);
+    }
+
+    /// Queue a reply line.
+    pub(crate) fn reply(&mut self, text: &str) {
+        if self.room_for(text.len() + 1) {
+            self.output.extend(text.as_bytes());
+            self.output.push_back(b'\n');
+        }
+    }
+
+    /// Queue `prefix`, a definite-length block of `payload`, and `terminator`.
+    pub(crate) fn reply_block(&mut self, prefix: &str, payload: &[u8], terminator: &[u8]) {
+        let count = payload.len().to_string();
+        let header = format!("{prefix}#{}{count}", count.len());
+        if self.room_for(header.len() + payload.len() + terminator.len()) {
+            self.output.extend(header.as_bytes());
+            self.output.extend(payload);
+            self.output.extend(terminator);
+        }
+    }
+
+    fn room_for(&mut self, bytes: usize) -> bool {
+        if self.output.len() + bytes > self.limits.max_pending_reply_bytes {
+            self.push_error("-350,\"Queue overflow: read the replies already asked for\"".into());
+            false
+        } else {
+            true
+        }
+    }
+
+    fn execute_line(&mut self, line: &[u8]) {
+        let Ok(text) = std::str::from_utf8(line) else {
+            self.push_error("-101,\"Invalid character\"".into());
+            return;
+        };
+        // Several units may share a line, separated by ';' (outside quotes: none we accept).
+        for unit in text.split(';') {
+            if let Some(command) = Command::parse(unit) {
+                self.execute(&command);
+            }
+        }
+    }
+
+    fn execute(&mut self, c: &Command) {
+        if self.common(c) {
+            return;
+        }
+        let handled = match self.state.dialect {
+            Dialect::Rigol => rigol::handle(self, c),
+            Dialect::Siglent => siglent::handle(self, c),
+            Dialect::Keysight => keysight::handle(self, c),
+            Dialect::Tektronix => tektronix::handle(self, c),
+        };
+        if !handled {
+            // A real scope answers an unknown query with silence and an error in its queue.
+            let name: String = c.header.chars().take(40).collect();
+            self.push_error(format!("-113,\"Undefined header; {name}\""));
+        }
+    }
+
+    /// IEEE 488.2 common commands and the error queue, the same in every dialect.
+    fn common(&mut self, c: &Command) -> bool {
+        if c.matches("*IDN").is_some() && c.query {
+            let id = self.identity();
+            self.reply(id);
+        } else if c.matches("*OPC").is_some() {
+            self.state.finish();
+            if c.query {
+                self.reply("1");
+            }
+        } else if c.matches("*RST").is_some() {
+            let (dialect, source, points) = (
+                self.state.dialect,
+                self.state.source.clone(),
+                self.state.record_points,
+            );
+            self.state = State::new(dialect, source, points);
+        } else if c.matches("*CLS").is_some() {
+            self.errors.clear();
+        } else if c.matches("*WAI").is_some() {
+            self.state.finish();
+        } else if c.matches("SYSTem:ERRor").is_some() && c.query {
+            let next = self
+                .errors
+                .pop_front()
+                .unwrap_or_else(|| "0,\"No error\"".to_string());
+            self.reply(&next);
+        } else {
+            return false;
+        }
+        true
+    }
+}
+
+/// Parse a number argument, tolerating a unit suffix (`0.5V`, `5E-9S`).
+pub(crate) fn number_arg(args: &str) -> Option<f64> {
+    let text = args
+        .trim()
+        .trim_end_matches(|c: char| c.is_ascii_alphabetic() || c == '/');
+    text.parse::<f64>().ok().filter(|v| v.is_finite())
+}
+
+impl Write for MockScope {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        for &byte in buf {
+            if byte == b'\n' {
+                if self.discarding {
+                    self.discarding = false;
+                } else {
+                    let line = std::mem::take(&mut self.input);
+                    self.execute_line(&line);
+                }
+                continue;
+            }
+            if self.discarding {
+                continue;
+            }
+            if self.input.len() >= self.limits.max_line_bytes {
+                self.input.clear();
+                self.discarding = true;
+                self.push_error("-223,\"Too much data: command line too long\"".into());
+                continue;
+            }
+            self.input.push(byte);
+        }
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Read for MockScope {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        if self.output.is_empty() {
+            return Err(io::Error::new(
+                io::ErrorKind::TimedOut,
+                "the mock scope has nothing to send",
+            ));
+        }
+        let (front, back) = self.output.as_slices();
+        let n = buf.len().min(front.len());
+        buf[..n].copy_from_slice(&front[..n]);
+        let m = (buf.len() - n).min(back.len());
+        buf[n..n + m].copy_from_slice(&back[..m]);
+        self.output.drain(..n + m);
+        Ok(n + m)
+    }
+}

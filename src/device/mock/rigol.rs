@@ -1,0 +1,158 @@
+//! The Rigol DS1000Z dialect of the mock scope: the commands the driver sends, plus the
+//! setting queries a person tries first.
+
+use super::header::Command;
+use super::state::Acquisition;
+use super::{MockScope, number_arg};
+use crate::device::scope::VoltsFormula;
+use crate::device::scope::rigol::BYTE_CHUNK_POINTS;
+
+/// Accepts nothing: a mode or a format the mock does not model is simply taken.
+fn accept(_: &Command) -> bool {
+    true
+}
+
+pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
+    let value = number_arg(&c.args);
+    if let Some(n) = c.matches("CHANnel#:SCALe") {
+        return match (c.query, scope.state.channel(n)) {
+            (true, Some(ch)) => {
+                let v = ch.volts_per_div;
+                scope.reply(&format!("{v:e}"));
+                true
+            }
+            (false, Some(ch)) => {
+                if let Some(v) = value.filter(|v| *v > 0.0) {
+                    ch.volts_per_div = v;
+                }
+                true
+            }
+            _ => false,
+        };
+    }
+    if let Some(n) = c.matches("CHANnel#:OFFSet") {
+        return match (c.query, scope.state.channel(n)) {
+            (true, Some(ch)) => {
+                let v = ch.offset_v;
+                scope.reply(&format!("{v:e}"));
+                true
+            }
+            (false, Some(ch)) => {
+                if let Some(v) = value {
+                    ch.offset_v = v;
+                }
+                true
+            }
+            _ => false,
+        };
+    }
+    if c.matches("CHANnel#:DISPlay").is_some() {
+        return accept(c);
+    }
+    if c.matches("TIMebase:MAIN:SCALe").is_some() {
+        if c.query {
+            let v = scope.state.seconds_per_div;
+            scope.reply(&format!("{v:e}"));
+        } else if let Some(v) = value.filter(|v| *v > 0.0) {
+            scope.state.seconds_per_div = v;
+        }
+        return true;
+    }
+    if c.matches("TIMebase:MAIN:OFFSet").is_some() {
+        if c.query {
+            let v = scope.state.delay_s;
+            scope.reply(&format!("{v:e}"));
+        } else if let Some(v) = value {
+            scope.state.delay_s = v;
+        }
+        return true;
+    }
+    if c.matches("TRIGger:MODE").is_some()
+        || c.matches("TRIGger:EDGe:SOURce").is_some()
+        || c.matches("TRIGger:EDGe:SLOPe").is_some()
+        || c.matches("TRIGger:EDGe:LEVel").is_some()
+        || c.matches("ACQuire:TYPE").is_some()
+        || c.matches("WAVeform:MODE").is_some()
+        || c.matches("WAVeform:FORMat").is_some()
+    {
+        if c.matches("ACQuire:TYPE").is_some() && c.args.to_ascii_uppercase().starts_with("NORM") {
+            scope.state.averages = 1;
+        }
+        return accept(c);
+    }
+    if c.matches("ACQuire:AVERages").is_some() {
+        if let Some(v) = value.filter(|v| (1.0..=1024.0).contains(v)) {
+            scope.state.averages = v as u32;
+        }
+        return true;
+    }
+    if c.matches("SINGle").is_some() {
+        scope.state.arm();
+        return true;
+    }
+    if c.matches("STOP").is_some() || c.matches("RUN").is_some() {
+        return true;
+    }
+    if c.matches("TRIGger:STATus").is_some() && c.query {
+        let status = match scope.state.poll() {
+            Acquisition::Armed => "WAIT",
+            Acquisition::Stopped => "STOP",
+            Acquisition::Idle => "AUTO",
+        };
+        scope.reply(status);
+        return true;
+    }
+    if c.matches("WAVeform:SOURce").is_some() {
+        let arg = c.args.to_ascii_uppercase();
+        if let Some(n) = arg
+            .strip_prefix("CHANNEL")
+            .or_else(|| arg.strip_prefix("CHAN"))
+            .and_then(|d| d.parse::<u8>().ok())
+            .filter(|n| (1..=4).contains(n))
+        {
+            scope.state.wave_source = n;
+        }
+        return true;
+    }
+    if c.matches("WAVeform:STARt").is_some() {
+        if let Some(v) = value.filter(|v| *v >= 1.0) {
+            scope.state.wave_start = v as usize - 1;
+        }
+        return true;
+    }
+    if c.matches("WAVeform:STOP").is_some() {
+        if let Some(v) = value.filter(|v| *v >= 1.0) {
+            scope.state.wave_stop = v as usize;
+        }
+        return true;
+    }
+    if c.matches("WAVeform:PREamble").is_some() && c.query {
+        let s = &scope.state;
+        let VoltsFormula::Rigol {
+            y_increment,
+            y_origin,
+            y_reference,
+        } = s.formula(s.wave_source)
+        else {
+            return false;
+        };
+        let text = format!(
+            "0,2,{},1,{:e},{:e},0,{y_increment:e},{y_origin:e},{y_reference}",
+            s.record_points,
+            s.dt_s(),
+            s.t0_s()
+        );
+        scope.reply(&text);
+        return true;
+    }
+    if c.matches("WAVeform:DATA").is_some() && c.query {
+        let s = &mut scope.state;
+        let stop = s.wave_stop.min(s.record_points);
+        // The DS1000Z sends at most 250 000 BYTE points per read, whatever the window asks.
+        let count = stop.saturating_sub(s.wave_start).min(BYTE_CHUNK_POINTS);
+        let codes = s.codes(s.wave_source, s.wave_start, count);
+        scope.reply_block("", &codes, b"\n");
+        return true;
+    }
+    false
+}

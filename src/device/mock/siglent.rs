@@ -1,0 +1,123 @@
+//! The Siglent SDS X-E dialect of the mock scope; replies carry short headers, as the X-E's do.
+
+use super::header::Command;
+use super::state::Acquisition;
+use super::{MockScope, number_arg};
+
+/// `Cn:WF? DAT2`-style arguments and `WFSU SP,0,NP,n,FP,f`: the value after `key`.
+fn field(args: &str, key: &str) -> Option<usize> {
+    let parts: Vec<&str> = args.split(',').map(str::trim).collect();
+    let at = parts.iter().position(|p| p.eq_ignore_ascii_case(key))?;
+    parts.get(at + 1)?.parse().ok()
+}
+
+pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
+    let value = number_arg(&c.args);
+    if let Some(n) = c.matches("C#:VDIV") {
+        let Some(ch) = scope.state.channel(n) else {
+            return false;
+        };
+        if c.query {
+            let v = ch.volts_per_div;
+            scope.reply(&format!("C{n}:VDIV {v:E}V"));
+        } else if let Some(v) = value.filter(|v| *v > 0.0) {
+            ch.volts_per_div = v;
+        }
+        return true;
+    }
+    if let Some(n) = c.matches("C#:OFST") {
+        let Some(ch) = scope.state.channel(n) else {
+            return false;
+        };
+        if c.query {
+            let v = ch.offset_v;
+            scope.reply(&format!("C{n}:OFST {v:E}V"));
+        } else if let Some(v) = value {
+            ch.offset_v = v;
+        }
+        return true;
+    }
+    if c.matches("TDIV").is_some() {
+        if c.query {
+            let v = scope.state.seconds_per_div;
+            scope.reply(&format!("TDIV {v:E}S"));
+        } else if let Some(v) = value.filter(|v| *v > 0.0) {
+            scope.state.seconds_per_div = v;
+        }
+        return true;
+    }
+    if c.matches("TRDL").is_some() {
+        if c.query {
+            let v = scope.state.delay_s;
+            scope.reply(&format!("TRDL {v:E}S"));
+        } else if let Some(v) = value {
+            scope.state.delay_s = v;
+        }
+        return true;
+    }
+    if c.matches("SARA").is_some() && c.query {
+        let rate = 1.0 / scope.state.dt_s();
+        scope.reply(&format!("SARA {rate:E}Sa/s"));
+        return true;
+    }
+    if c.matches("SANU").is_some() && c.query {
+        let points = scope.state.record_points;
+        scope.reply(&format!("SANU {points}pts"));
+        return true;
+    }
+    if c.matches("ACQW").is_some() {
+        let upper = c.args.to_ascii_uppercase();
+        scope.state.averages = match upper.strip_prefix("AVERAGE,") {
+            Some(n) => n.trim().parse().unwrap_or(1).clamp(1, 1024),
+            None => 1,
+        };
+        return true;
+    }
+    if c.matches("C#:TRA").is_some()
+        || c.matches("C#:TRSL").is_some()
+        || c.matches("C#:TRLV").is_some()
+        || c.matches("TRSE").is_some()
+    {
+        return !c.query;
+    }
+    if c.matches("TRMD").is_some() || c.matches("ARM").is_some() {
+        if c.args.eq_ignore_ascii_case("SINGLE") || c.matches("ARM").is_some() {
+            scope.state.arm();
+        }
+        return true;
+    }
+    if c.matches("SAST").is_some() && c.query {
+        let status = match scope.state.poll() {
+            Acquisition::Armed => "SAST Trig'd",
+            Acquisition::Stopped => "SAST Stop",
+            Acquisition::Idle => "SAST Auto",
+        };
+        scope.reply(status);
+        return true;
+    }
+    if c.matches("WFSU").is_some() {
+        let points = field(&c.args, "NP").unwrap_or(0);
+        let first = field(&c.args, "FP").unwrap_or(0);
+        scope.state.wave_start = first;
+        // NP 0 means every point from FP on.
+        scope.state.wave_stop = if points == 0 {
+            usize::MAX
+        } else {
+            first.saturating_add(points)
+        };
+        return true;
+    }
+    if let Some(n) = c.matches("C#:WF")
+        && c.query
+    {
+        if !c.args.eq_ignore_ascii_case("DAT2") {
+            return false;
+        }
+        let s = &mut scope.state;
+        let stop = s.wave_stop.min(s.record_points);
+        let codes = s.codes(n, s.wave_start, stop.saturating_sub(s.wave_start));
+        scope.reply_block(&format!("C{n}:WF DAT2,"), &codes, b"\n\n");
+        return true;
+    }
+    false
+}

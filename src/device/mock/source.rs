@@ -1,0 +1,75 @@
+//! Where a mock scope's light comes from: a scene rendered once into an [`AnalogSignal`].
+
+use super::signal::{AnalogSignal, SignalModel};
+use crate::render::{Method, RenderSettings, render};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// `scenes/plane.json`, built in so the mock runs from any directory.
+pub const DEFAULT_SCENE_JSON: &str = include_str!("../../../scenes/plane.json");
+pub const DEFAULT_SCENE_NAME: &str = "scenes/plane.json (built in)";
+
+/// Eye paths per pixel for the mock's render: enough for a smooth pulse shape, fast to compute.
+pub const MOCK_SAMPLES_PER_PIXEL: u64 = 16_384;
+
+#[derive(Debug, thiserror::Error)]
+pub enum SourceError {
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
+    #[error("rendering the mock's scene: {0}")]
+    Render(#[from] crate::render::RenderError),
+}
+
+/// What a simulated capture records about where its light came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    pub scene: String,
+    pub scene_sha256: String,
+    pub samples_per_pixel: u64,
+    pub render_seed: u64,
+    pub signal_model: SignalModel,
+}
+
+/// A rendered scene and the signal it makes at the scope input.
+#[derive(Debug, Clone)]
+pub struct MockSource {
+    pub signal: AnalogSignal,
+    pub provenance: Provenance,
+}
+
+impl MockSource {
+    /// Render the scene in `file`, or the built-in plane when `None`.
+    pub fn from_scene(file: Option<&Path>, model: SignalModel) -> Result<MockSource, SourceError> {
+        let (scene, name) = match file {
+            Some(path) => (crate::scene::load(path)?, path.display().to_string()),
+            None => (
+                crate::scene::parse(Path::new(DEFAULT_SCENE_NAME), DEFAULT_SCENE_JSON)?,
+                DEFAULT_SCENE_NAME.to_string(),
+            ),
+        };
+        let settings = RenderSettings {
+            samples: MOCK_SAMPLES_PER_PIXEL,
+            seed: model.seed,
+            ..RenderSettings::default()
+        };
+        let (tprf, _) = render(&scene, Method::Path, &settings, &|_| {})?;
+        // A photodiode sums its pixels; the mean over pixels keeps the value per unit area.
+        let pixels = tprf.pixels.count().max(1);
+        let bins = tprf.axis.count;
+        let mean: Vec<f64> = (0..bins)
+            .map(|b| (0..pixels).map(|p| tprf.total[p * bins + b]).sum::<f64>() / pixels as f64)
+            .collect();
+        let signal =
+            AnalogSignal::from_tprf(tprf.axis.start_s(), tprf.axis.width_s(), &mean, model);
+        Ok(MockSource {
+            signal,
+            provenance: Provenance {
+                scene: name,
+                scene_sha256: scene.sha256.clone(),
+                samples_per_pixel: MOCK_SAMPLES_PER_PIXEL,
+                render_seed: model.seed,
+                signal_model: model,
+            },
+        })
+    }
+}

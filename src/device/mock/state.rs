@@ -1,0 +1,184 @@
+//! The simulated scope's front panel and memory: settings as the commands left them, the
+//! acquisition state, and the record of the last shot turned into each dialect's codes.
+
+use super::source::MockSource;
+use crate::device::scope::{Dialect, SampleEncoding, VoltsFormula};
+use std::sync::Arc;
+
+pub(crate) const CHANNELS: usize = 4;
+
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Channel {
+    pub volts_per_div: f64,
+    pub offset_v: f64,
+}
+
+/// Where an acquisition stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Acquisition {
+    /// Free running, no single shot armed (a record may exist from before).
+    Idle,
+    /// Armed by a single-shot command; the next status poll sees the trigger.
+    Armed,
+    /// The record is complete and the scope stopped.
+    Stopped,
+}
+
+pub(crate) struct State {
+    pub dialect: Dialect,
+    pub source: Arc<MockSource>,
+    pub record_points: usize,
+    pub channels: [Channel; CHANNELS],
+    pub seconds_per_div: f64,
+    pub delay_s: f64,
+    pub averages: u32,
+    pub acquisition: Acquisition,
+    pub shot: u64,
+    /// Volts of the current shot per channel, made when first read.
+    records: [Option<Vec<f64>>; CHANNELS],
+    /// Readout window and options, as each dialect's data commands set them.
+    pub wave_source: u8,
+    pub wave_start: usize,
+    pub wave_stop: usize,
+    pub long_headers: bool,
+}
+
+impl State {
+    pub fn new(dialect: Dialect, source: Arc<MockSource>, record_points: usize) -> State {
+        State {
+            dialect,
+            source,
+            record_points: record_points.max(1),
+            channels: [Channel {
+                volts_per_div: 0.05,
+                offset_v: 0.0,
+            }; CHANNELS],
+            seconds_per_div: 5e-9,
+            delay_s: 20e-9,
+            averages: 1,
+            acquisition: Acquisition::Idle,
+            shot: 0,
+            records: Default::default(),
+            wave_source: 1,
+            wave_start: 0,
+            wave_stop: usize::MAX,
+            long_headers: false,
+        }
+    }
+
+    pub fn channel(&mut self, n: u8) -> Option<&mut Channel> {
+        self.channels.get_mut(usize::from(n).checked_sub(1)?)
+    }
+
+    /// Horizontal divisions the record spans.
+    fn divisions(&self) -> f64 {
+        match self.dialect {
+            Dialect::Rigol => 12.0,
+            Dialect::Siglent => 14.0,
+            Dialect::Keysight | Dialect::Tektronix => 10.0,
+        }
+    }
+
+    pub fn dt_s(&self) -> f64 {
+        self.seconds_per_div * self.divisions() / self.record_points as f64
+    }
+
+    /// Time of the first point: the record spans the screen, whose centre is `delay` after the trigger.
+    pub fn t0_s(&self) -> f64 {
+        self.delay_s - self.seconds_per_div * self.divisions() / 2.0
+    }
+
+    /// Arm a single shot: a new record replaces the old one.
+    pub fn arm(&mut self) {
+        self.shot += 1;
+        self.records = Default::default();
+        self.acquisition = Acquisition::Armed;
+    }
+
+    /// A status poll: an armed scope triggers between two polls, so the driver polls at least twice.
+    pub fn poll(&mut self) -> Acquisition {
+        let seen = self.acquisition;
+        if seen == Acquisition::Armed {
+            self.acquisition = Acquisition::Stopped;
+        }
+        seen
+    }
+
+    /// Complete an armed acquisition at once (for `*OPC?`-style waits).
+    pub fn finish(&mut self) {
+        if self.acquisition == Acquisition::Armed {
+            self.acquisition = Acquisition::Stopped;
+        }
+    }
+
+    /// The dialect's code-to-volts formula for channel `n`'s settings, as its preamble tells it.
+    pub fn formula(&self, n: u8) -> VoltsFormula {
+        let c = self.channels[usize::from(n.clamp(1, CHANNELS as u8)) - 1];
+        match self.dialect {
+            // Code 127 is the screen centre, which shows -offset; 25 codes per division.
+            Dialect::Rigol => {
+                let y_increment = c.volts_per_div / 25.0;
+                VoltsFormula::Rigol {
+                    y_increment,
+                    y_origin: c.offset_v / y_increment,
+                    y_reference: 127.0,
+                }
+            }
+            Dialect::Keysight => VoltsFormula::Keysight {
+                y_increment: c.volts_per_div * 8.0 / 256.0,
+                y_origin: c.offset_v,
+                y_reference: 128.0,
+            },
+            Dialect::Siglent => VoltsFormula::Siglent {
+                volts_per_div: c.volts_per_div,
+                offset_v: c.offset_v,
+            },
+            Dialect::Tektronix => VoltsFormula::Tektronix {
+                y_mult: c.volts_per_div / 25.0,
+                y_off: 0.0,
+                y_zero: c.offset_v,
+            },
+        }
+    }
+
+    pub fn encoding(&self) -> SampleEncoding {
+        match self.dialect {
+            Dialect::Rigol | Dialect::Keysight => SampleEncoding::U8,
+            Dialect::Siglent | Dialect::Tektronix => SampleEncoding::I8,
+        }
+    }
+
+    /// Codes of points `start..start + count` of channel `n`'s current record. The light falls
+    /// on channel 1; the others see only noise.
+    pub fn codes(&mut self, n: u8, start: usize, count: usize) -> Vec<u8> {
+        let index = usize::from(n.clamp(1, CHANNELS as u8)) - 1;
+        if self.records[index].is_none() {
+            let volts = self.source.signal.acquire(
+                self.t0_s(),
+                self.dt_s(),
+                self.record_points,
+                self.shot * CHANNELS as u64 + index as u64,
+                self.averages,
+                index == 0,
+            );
+            self.records[index] = Some(volts);
+        }
+        let formula = self.formula(n);
+        let encoding = self.encoding();
+        let Some(volts) = self.records[index].as_deref() else {
+            return Vec::new();
+        };
+        let end = start.saturating_add(count).min(volts.len());
+        let start = start.min(end);
+        volts[start..end]
+            .iter()
+            .map(|&v| {
+                let code = formula.code_for(v).round();
+                match encoding {
+                    SampleEncoding::U8 => code.clamp(0.0, 255.0) as u8,
+                    _ => code.clamp(-128.0, 127.0) as i8 as u8,
+                }
+            })
+            .collect()
+    }
+}
