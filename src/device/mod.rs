@@ -5,6 +5,7 @@
 //! feeds a device, and they do it through the same bytes a real instrument sends.
 
 pub mod mock;
+pub mod resource;
 pub mod scope;
 pub mod scpi;
 pub mod transport;
