@@ -4,6 +4,7 @@
 //! solvers, pure computation), which produces a [`tprf::Tprf`]; [`output`] writes it to files.
 //! The physics core (`geometry`, `render`, `tprf`) does no I/O.
 
+pub mod capture;
 pub mod device;
 pub mod geometry;
 pub mod output;

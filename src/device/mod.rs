@@ -4,7 +4,9 @@
 //! Drivers never import the renderer; the mock instruments are the one place where simulation
 //! feeds a device, and they do it through the same bytes a real instrument sends.
 
+pub mod connect;
 pub mod mock;
+pub mod replay;
 pub mod resource;
 pub mod scope;
 pub mod scpi;

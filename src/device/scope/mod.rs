@@ -204,6 +204,8 @@ pub enum ScopeError {
     AcquisitionFailed { device: String, status: String },
     #[error("bad setting: {0}")]
     BadSetting(String),
+    #[error("{device}: all {shots} recorded shots have been served")]
+    ReplayExhausted { device: String, shots: usize },
     #[error("{device}: the waveform has {got} bytes, the preamble announced {expected}")]
     WaveformLength {
         device: String,

@@ -1,0 +1,143 @@
+//! Recording a capture shot by shot: data files first, then `capture.json` naming them, each
+//! written atomically, so the bundle on disk is valid after every step.
+
+use super::atomic::write_file;
+use super::manifest::{FORMAT_NAME, FORMAT_VERSION, Manifest, ShotRecord, shot_file_names};
+use super::{CaptureError, MANIFEST_FILE, sha256_hex, utc_now_rfc3339};
+use crate::device::mock::Provenance;
+use crate::device::scope::{Dialect, ScopeSettings, Waveform};
+use crate::device::scpi::Identity;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+pub struct CaptureWriter {
+    dir: PathBuf,
+    manifest: Manifest,
+}
+
+impl CaptureWriter {
+    /// Start a bundle in `dir` (created if needed; refused if it already holds a capture) and
+    /// write its `capture.json` with no shots, `complete: false`.
+    pub fn create(
+        dir: &Path,
+        resource: &str,
+        instrument: Identity,
+        dialect: Dialect,
+        settings: ScopeSettings,
+        shots_requested: u32,
+        simulated: Option<Provenance>,
+    ) -> Result<CaptureWriter, CaptureError> {
+        if dir.join(MANIFEST_FILE).exists() {
+            return Err(CaptureError::Exists {
+                path: dir.to_path_buf(),
+            });
+        }
+        std::fs::create_dir_all(dir).map_err(|source| CaptureError::Io {
+            path: dir.to_path_buf(),
+            action: "creating the capture folder",
+            source,
+        })?;
+        let manifest = Manifest {
+            format: FORMAT_NAME.to_string(),
+            format_version: FORMAT_VERSION,
+            tool_version: env!("CARGO_PKG_VERSION").to_string(),
+            complete: false,
+            interruption: None,
+            shots_requested,
+            started_utc: utc_now_rfc3339(),
+            ended_utc: None,
+            resource: resource.to_string(),
+            instrument,
+            dialect,
+            settings,
+            simulated,
+            shots: Vec::new(),
+        };
+        let writer = CaptureWriter {
+            dir: dir.to_path_buf(),
+            manifest,
+        };
+        writer.write_manifest()?;
+        Ok(writer)
+    }
+
+    pub fn manifest(&self) -> &Manifest {
+        &self.manifest
+    }
+
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Add one shot: its CSV and raw bytes, then the manifest that lists them.
+    pub fn add_shot(&mut self, waveform: &Waveform) -> Result<(), CaptureError> {
+        let index = self.manifest.shots.len() as u32 + 1;
+        let (csv_name, bin_name) = shot_file_names(index);
+        let csv = waveform_csv(waveform);
+        write_file(&self.dir, &csv_name, csv.as_bytes())?;
+        write_file(&self.dir, &bin_name, &waveform.raw)?;
+        self.manifest.shots.push(ShotRecord {
+            index,
+            acquired_utc: utc_now_rfc3339(),
+            channel: waveform.channel,
+            points: waveform.len(),
+            t0_s: waveform.t0_s,
+            dt_s: waveform.dt_s,
+            sample_rate_hz: waveform.sample_rate_hz(),
+            units: waveform.units.clone(),
+            encoding: waveform.encoding,
+            formula: waveform.formula,
+            preamble: waveform.preamble_text.clone(),
+            csv_sha256: sha256_hex(csv.as_bytes()),
+            csv: csv_name,
+            bin_sha256: sha256_hex(&waveform.raw),
+            bin: bin_name,
+        });
+        self.write_manifest()
+    }
+
+    /// Mark the capture complete (every requested shot taken) and close it.
+    pub fn finish(mut self) -> Result<Manifest, CaptureError> {
+        self.manifest.complete = self.manifest.shots.len() as u32 == self.manifest.shots_requested;
+        if !self.manifest.complete {
+            self.manifest.interruption = Some(format!(
+                "{} of {} shots taken",
+                self.manifest.shots.len(),
+                self.manifest.shots_requested
+            ));
+        }
+        self.manifest.ended_utc = Some(utc_now_rfc3339());
+        self.write_manifest()?;
+        Ok(self.manifest)
+    }
+
+    /// Close an interrupted capture: every shot so far kept, `complete: false`, and why.
+    pub fn abandon(mut self, why: &str) -> Result<Manifest, CaptureError> {
+        self.manifest.complete = false;
+        self.manifest.interruption = Some(why.to_string());
+        self.manifest.ended_utc = Some(utc_now_rfc3339());
+        self.write_manifest()?;
+        Ok(self.manifest)
+    }
+
+    fn write_manifest(&self) -> Result<(), CaptureError> {
+        let mut text =
+            serde_json::to_string_pretty(&self.manifest).map_err(|e| CaptureError::Corrupt {
+                path: self.dir.join(MANIFEST_FILE),
+                problem: format!("cannot encode the manifest: {e}"),
+            })?;
+        text.push('\n');
+        write_file(&self.dir, MANIFEST_FILE, text.as_bytes())
+    }
+}
+
+/// `t_s,value_v` rows; both columns in Rust's shortest round-trip form, so a reader gets back
+/// exactly the numbers written.
+pub(crate) fn waveform_csv(waveform: &Waveform) -> String {
+    let mut csv = String::with_capacity(waveform.len() * 24 + 16);
+    csv.push_str("t_s,value_v\n");
+    for (i, v) in waveform.volts.iter().enumerate() {
+        let _ = writeln!(csv, "{:e},{v}", waveform.time_s(i));
+    }
+    csv
+}

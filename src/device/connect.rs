@@ -1,0 +1,169 @@
+//! `device::connect`: from a resource string to a ready [`Oscilloscope`].
+//!
+//! `mock::DIALECT` builds a simulated scope in this process (rendering its scene first);
+//! `replay::PATH` opens a recorded capture; a TCP socket or a serial port is opened, asked
+//! `*IDN?`, and given the driver of the dialect its maker speaks.
+
+use crate::capture::CaptureError;
+use crate::device::mock::signal::SignalModel;
+use crate::device::mock::source::SourceError;
+use crate::device::mock::{MockScope, MockSource, Provenance};
+use crate::device::replay::ReplayScope;
+use crate::device::resource::{self, Resource, ResourceError};
+use crate::device::scope::{Dialect, Oscilloscope, ScopeError, driver_for};
+use crate::device::scpi::{Identity, ScpiPort};
+use crate::device::transport::Transport;
+use crate::device::transport::memory::MemoryTransport;
+use crate::device::transport::serial::SerialTransport;
+use crate::device::transport::tcp::TcpTransport;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// What `connect` needs beyond the resource string.
+#[derive(Debug, Clone)]
+pub struct ConnectOptions {
+    /// Timeout of each read and write.
+    pub io_timeout: Duration,
+    /// Mock scopes: the scene to render (default: the built-in plane) and the record length.
+    pub mock_scene: Option<PathBuf>,
+    pub mock_record_points: usize,
+    pub mock_signal: SignalModel,
+}
+
+impl Default for ConnectOptions {
+    fn default() -> Self {
+        ConnectOptions {
+            io_timeout: Duration::from_secs(5),
+            mock_scene: None,
+            mock_record_points: 10_000,
+            mock_signal: SignalModel::default(),
+        }
+    }
+}
+
+/// A connected scope and what it is.
+pub struct Connection {
+    pub scope: Box<dyn Oscilloscope>,
+    pub identity: Identity,
+    /// The resource in canonical form.
+    pub resource: String,
+    /// Scene and sensor model when the scope is simulated in this process.
+    pub simulated: Option<Provenance>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConnectError {
+    #[error(transparent)]
+    Resource(#[from] ResourceError),
+    #[error(
+        "mock::{name}: no such mock scope; use mock::rigol, mock::siglent, mock::keysight or mock::tektronix"
+    )]
+    UnknownMock { name: String },
+    #[error(transparent)]
+    MockScene(#[from] SourceError),
+    #[error(transparent)]
+    Replay(#[from] CaptureError),
+    #[error("{resource}: cannot open: {message}")]
+    Open { resource: String, message: String },
+    #[error(
+        "{resource}: USB instruments are opened by the USBTMC transport, which this build does not have yet; use the scope's LAN socket (TCPIP0::HOST::5025::SOCKET) meanwhile"
+    )]
+    UsbUnavailable { resource: String },
+    #[error(transparent)]
+    Scope(#[from] ScopeError),
+    #[error(
+        "{resource}: {identity} is not a scope dialect this tool speaks (Rigol, Siglent, Keysight/Agilent, Tektronix)"
+    )]
+    UnknownMaker {
+        resource: String,
+        identity: Identity,
+    },
+}
+
+/// Open `resource` and identify the scope behind it.
+pub fn connect(text: &str, options: &ConnectOptions) -> Result<Connection, ConnectError> {
+    let parsed = resource::parse(text)?;
+    let canonical = parsed.to_string();
+    match parsed {
+        Resource::Mock { name } => {
+            // `mock::rigol` or a model-flavoured name such as `mock::rigol-ds1000z`.
+            let lower = name.to_ascii_lowercase();
+            let dialect = Dialect::ALL
+                .into_iter()
+                .find(|d| lower.starts_with(d.name()))
+                .ok_or(ConnectError::UnknownMock { name })?;
+            let source = Arc::new(MockSource::from_scene(
+                options.mock_scene.as_deref(),
+                options.mock_signal,
+            )?);
+            let provenance = source.provenance.clone();
+            let scope = MockScope::new(dialect, source, options.mock_record_points);
+            let mut transport = MemoryTransport::new(scope, canonical.clone());
+            let _ = transport.set_timeout(options.io_timeout);
+            let mut scope = driver_for(dialect, transport);
+            let identity = scope.identify()?;
+            Ok(Connection {
+                scope,
+                identity,
+                resource: canonical,
+                simulated: Some(provenance),
+            })
+        }
+        Resource::Replay { path } => {
+            let mut scope = ReplayScope::open(&path)?;
+            let identity = scope.identify()?;
+            Ok(Connection {
+                scope: Box::new(scope),
+                identity,
+                resource: canonical,
+                simulated: None,
+            })
+        }
+        Resource::Tcp { host, port, .. } => {
+            let transport =
+                TcpTransport::connect(&host, port, options.io_timeout).map_err(|e| {
+                    ConnectError::Open {
+                        resource: canonical.clone(),
+                        message: e.to_string(),
+                    }
+                })?;
+            identify_and_drive(transport, canonical)
+        }
+        Resource::Serial { port, settings } => {
+            let transport =
+                SerialTransport::open(&port, settings.unwrap_or_default(), options.io_timeout)
+                    .map_err(|e| ConnectError::Open {
+                        resource: canonical.clone(),
+                        message: e.to_string(),
+                    })?;
+            identify_and_drive(transport, canonical)
+        }
+        Resource::Usb { .. } => Err(ConnectError::UsbUnavailable {
+            resource: canonical,
+        }),
+    }
+}
+
+/// Ask `*IDN?` over a plain SCPI port, then hand the transport to the maker's driver.
+fn identify_and_drive<T: Transport + 'static>(
+    transport: T,
+    resource: String,
+) -> Result<Connection, ConnectError> {
+    let mut port = ScpiPort::new(transport);
+    let reply = port.query("*IDN?").map_err(ScopeError::from)?;
+    let identity = Identity::parse(&reply).map_err(|source| ScopeError::Identity {
+        device: resource.clone(),
+        source,
+    })?;
+    let dialect = Dialect::from_identity(&identity).ok_or_else(|| ConnectError::UnknownMaker {
+        resource: resource.clone(),
+        identity: identity.clone(),
+    })?;
+    Ok(Connection {
+        scope: driver_for(dialect, port.into_transport()),
+        identity,
+        resource,
+        simulated: None,
+    })
+}

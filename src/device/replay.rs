@@ -1,0 +1,101 @@
+//! `replay::PATH`: a recorded capture served through the [`Oscilloscope`] interface, so every
+//! consumer of a scope works offline on recorded data, bit for bit.
+//!
+//! The capture is read and verified (checksums, rows) when the replay device is opened. Settings
+//! commands are accepted and ignored: the data are what was recorded with the settings in
+//! `capture.json`. Each `single` moves on to the next recorded shot.
+
+use crate::capture::{Capture, CaptureError, read_capture};
+use crate::device::scope::{
+    ChannelSetup, Dialect, Oscilloscope, Preamble, ScopeError, Timebase, Trigger, Waveform,
+};
+use crate::device::scpi::Identity;
+use std::path::Path;
+use std::time::Duration;
+
+pub struct ReplayScope {
+    capture: Capture,
+    /// Shots armed so far; shot `armed - 1` is the one being read.
+    armed: usize,
+    name: String,
+}
+
+impl ReplayScope {
+    pub fn open(path: &Path) -> Result<ReplayScope, CaptureError> {
+        let capture = read_capture(path)?;
+        Ok(ReplayScope {
+            name: format!("replay::{}", path.display()),
+            capture,
+            armed: 0,
+        })
+    }
+
+    pub fn capture(&self) -> &Capture {
+        &self.capture
+    }
+
+    fn current(&self) -> Result<&Waveform, ScopeError> {
+        // Reading before any single shot gives the first record, as a scope shows its last.
+        let index = self.armed.max(1) - 1;
+        self.capture
+            .shots
+            .get(index)
+            .map(|s| &s.waveform)
+            .ok_or_else(|| ScopeError::ReplayExhausted {
+                device: self.name.clone(),
+                shots: self.capture.shots.len(),
+            })
+    }
+}
+
+impl Oscilloscope for ReplayScope {
+    fn dialect(&self) -> Dialect {
+        self.capture.manifest.dialect
+    }
+    fn describe(&self) -> String {
+        self.name.clone()
+    }
+    fn identify(&mut self) -> Result<Identity, ScopeError> {
+        Ok(self.capture.manifest.instrument.clone())
+    }
+    fn set_channel(&mut self, _: u8, _: &ChannelSetup) -> Result<(), ScopeError> {
+        Ok(())
+    }
+    fn set_timebase(&mut self, _: &Timebase) -> Result<(), ScopeError> {
+        Ok(())
+    }
+    fn set_trigger(&mut self, _: &Trigger) -> Result<(), ScopeError> {
+        Ok(())
+    }
+    fn set_averaging(&mut self, _: u32) -> Result<(), ScopeError> {
+        Ok(())
+    }
+    fn single(&mut self) -> Result<(), ScopeError> {
+        if self.armed >= self.capture.shots.len() {
+            return Err(ScopeError::ReplayExhausted {
+                device: self.name.clone(),
+                shots: self.capture.shots.len(),
+            });
+        }
+        self.armed += 1;
+        Ok(())
+    }
+    fn wait_for_trigger(&mut self, _: Duration) -> Result<(), ScopeError> {
+        self.current().map(|_| ())
+    }
+    fn read_preamble(&mut self, _: u8) -> Result<Preamble, ScopeError> {
+        let w = self.current()?;
+        Ok(Preamble {
+            points: w.len(),
+            encoding: w.encoding,
+            t0_s: w.t0_s,
+            dt_s: w.dt_s,
+            formula: w.formula,
+            units: w.units.clone(),
+            text: w.preamble_text.clone(),
+        })
+    }
+    fn read_waveform(&mut self, _: u8) -> Result<Waveform, ScopeError> {
+        self.current().cloned()
+    }
+}
