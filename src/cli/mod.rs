@@ -1,8 +1,11 @@
 //! Command-line parsing and dispatch; one file per subcommand.
 
+mod capture;
 mod check;
 mod convergence;
+mod mock_scope;
 mod render;
+mod replay;
 mod stability;
 mod summary;
 
@@ -32,6 +35,13 @@ enum Command {
     /// Run the numerical stability suite: stiff and extreme cases with the invariant each must
     /// keep, printed as a table.
     Stability(stability::StabilityArgs),
+    /// Serve a simulated oscilloscope on a TCP port (raw SCPI, like port 5025), its waveform
+    /// rendered from a scene.
+    MockScope(mock_scope::MockScopeArgs),
+    /// Record shots from a scope into a capture bundle (capture.json, CSV and raw bytes per shot).
+    Capture(capture::CaptureArgs),
+    /// Verify a recorded capture and summarise it, or re-export it through the replay device.
+    Replay(replay::ReplayArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -41,6 +51,9 @@ pub fn main() -> ExitCode {
         Command::Check(args) => check::run(args),
         Command::Convergence(args) => convergence::run(args),
         Command::Stability(args) => stability::run(args),
+        Command::MockScope(args) => mock_scope::run(args),
+        Command::Capture(args) => capture::run(args),
+        Command::Replay(args) => replay::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

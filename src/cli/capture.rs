@@ -1,0 +1,142 @@
+//! `tprf capture`: record shots from a scope into a capture bundle, shot by shot.
+
+use anyhow::{Context, Result, anyhow};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+use tprf::capture::CaptureWriter;
+use tprf::device::connect::{ConnectOptions, connect};
+use tprf::device::scope::ScopeSettings;
+
+#[derive(Args)]
+pub struct CaptureArgs {
+    /// The scope: TCPIP0::HOST::5025::SOCKET, ASRL/dev/ttyACM0::INSTR, mock::rigol, replay::PATH.
+    #[arg(long)]
+    device: String,
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=8))]
+    channel: u8,
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    shots: u32,
+    /// Acquisitions the scope averages per shot.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    average: u32,
+    /// The capture folder to create.
+    #[arg(short, long)]
+    output: PathBuf,
+    #[arg(long, default_value_t = 0.05)]
+    volts_per_div: f64,
+    #[arg(long, default_value_t = 0.0)]
+    offset_v: f64,
+    #[arg(long, default_value_t = 5e-9)]
+    seconds_per_div: f64,
+    /// Time of the screen centre after the trigger.
+    #[arg(long, default_value_t = 20e-9)]
+    delay_s: f64,
+    #[arg(long, default_value_t = 0.0)]
+    trigger_level_v: f64,
+    /// How long to wait for each trigger, seconds.
+    #[arg(long, default_value_t = 10.0)]
+    trigger_timeout_s: f64,
+    /// mock:: devices only: the scene (default: the built-in plane) and the record length.
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..=24_000_000))]
+    points: u64,
+}
+
+pub fn run(args: CaptureArgs) -> Result<()> {
+    let mut settings = ScopeSettings::time_of_flight(args.channel, args.average);
+    settings.vertical.volts_per_div = args.volts_per_div;
+    settings.vertical.offset_v = args.offset_v;
+    settings.timebase.seconds_per_div = args.seconds_per_div;
+    settings.timebase.delay_s = args.delay_s;
+    settings.trigger.level_v = args.trigger_level_v;
+    settings.validate()?;
+    if !(args.trigger_timeout_s.is_finite() && args.trigger_timeout_s > 0.0) {
+        return Err(anyhow!(
+            "--trigger-timeout-s must be a positive number of seconds"
+        ));
+    }
+    let trigger_timeout = Duration::from_secs_f64(args.trigger_timeout_s.min(86_400.0));
+
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupted.clone();
+        // A second handler cannot be installed in one process; that only matters to tests.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+
+    let options = ConnectOptions {
+        mock_scene: args.scene.clone(),
+        mock_record_points: args.points as usize,
+        ..ConnectOptions::default()
+    };
+    let mut connection = connect(&args.device, &options)?;
+    eprintln!(
+        "connected: {} ({})",
+        connection.identity, connection.resource
+    );
+    connection
+        .scope
+        .configure(&settings)
+        .context("applying the settings")?;
+    let mut writer = CaptureWriter::create(
+        &args.output,
+        &connection.resource,
+        connection.identity.clone(),
+        connection.scope.dialect(),
+        settings,
+        args.shots,
+        connection.simulated.clone(),
+    )?;
+
+    let bar = ProgressBar::new(u64::from(args.shots));
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} shots")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    for shot in 1..=args.shots {
+        if interrupted.load(Ordering::SeqCst) {
+            bar.abandon();
+            let kept = shot - 1;
+            writer.abandon(&format!("interrupted (Ctrl-C) after {kept} shots"))?;
+            return Err(anyhow!(
+                "interrupted: {kept} of {} shots kept in {} (complete: false)",
+                args.shots,
+                args.output.display()
+            ));
+        }
+        let result = connection.scope.acquire(args.channel, trigger_timeout);
+        match result {
+            Ok(waveform) => writer.add_shot(&waveform)?,
+            Err(err) => {
+                bar.abandon();
+                let kept = shot - 1;
+                writer.abandon(&format!("device fault at shot {shot}: {err}"))?;
+                return Err(anyhow!(err).context(format!(
+                    "shot {shot}: {kept} earlier shots kept in {} (complete: false)",
+                    args.output.display()
+                )));
+            }
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let manifest = writer.finish()?;
+    let mut out = std::io::stdout().lock();
+    let first = manifest.shots.first();
+    writeln!(
+        out,
+        "captured {} shots of {} points at {:.4} GS/s from {} into {}",
+        manifest.shots.len(),
+        first.map_or(0, |s| s.points),
+        first.map_or(0.0, |s| s.sample_rate_hz / 1e9),
+        manifest.instrument,
+        args.output.display()
+    )?;
+    Ok(())
+}
