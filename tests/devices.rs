@@ -1,8 +1,13 @@
 //! Drivers against the mock scopes, end to end without hardware: every dialect over the in-memory
-//! transport, checked against the physics of the built-in plane scene.
+//! transport (checked against the physics of the built-in plane scene), over a serial
+//! pseudo-terminal pair, and under a catalogue of faults injected between driver and instrument.
 
+use std::collections::VecDeque;
+use std::io::{self, Read, Write};
+use std::path::Path;
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
+use tprf::capture::{CaptureWriter, read_capture};
 use tprf::device::mock::signal::SignalModel;
 use tprf::device::mock::{MockScope, MockSource};
 use tprf::device::scope::{Dialect, Oscilloscope, ScopeSettings, driver_for};
@@ -17,10 +22,7 @@ fn plane_source() -> Arc<MockSource> {
 
 fn mock_driver(dialect: Dialect, points: usize) -> Box<dyn Oscilloscope> {
     let scope = MockScope::new(dialect, plane_source(), points);
-    driver_for(
-        dialect,
-        MemoryTransport::new(scope, format!("mock::{dialect}")),
-    )
+    driver_for(dialect, MemoryTransport::new(scope, format!("mock::{dialect}")))
 }
 
 #[test]
@@ -67,13 +69,362 @@ fn every_dialect_reads_a_pulse_whose_area_matches_the_closed_form() {
 
 #[test]
 fn long_records_are_read_in_the_vendors_chunks() {
-    // 600 000 points: Rigol needs three :WAV:DATA? reads of at most 250 000.
-    let mut scope = mock_driver(Dialect::Rigol, 600_000);
-    scope
-        .configure(&ScopeSettings::time_of_flight(1, 1))
+    // 600 000 points: Rigol needs three :WAV:DATA? reads of at most 250 000, and the mock,
+    // like the scope, never sends more per read; the pulse sits in the first chunk.
+    for dialect in [Dialect::Rigol, Dialect::Tektronix, Dialect::Siglent] {
+        let mut scope = mock_driver(dialect, 600_000);
+        let mut settings = ScopeSettings::time_of_flight(1, 1);
+        settings.timebase.seconds_per_div = 50e-9;
+        settings.timebase.delay_s = 200e-9;
+        scope.configure(&settings).unwrap();
+        let w = scope.acquire(1, Duration::from_secs(1)).unwrap();
+        assert_eq!(w.len(), 600_000, "{dialect}");
+        // The same shot read through a fresh driver in one go would equal it: check instead that
+        // the time axis and the chunk joins are seamless (noise only past the pulse, no repeat).
+        assert_ne!(w.raw[260_000..270_000], w.raw[510_000..520_000]);
+        let late_mean: f64 =
+            w.volts[300_000..].iter().map(|&v| f64::from(v)).sum::<f64>() / 300_000.0;
+        assert!(late_mean.abs() < 1e-3, "{dialect}: {late_mean}");
+    }
+}
+
+/// Serves a mock scope on the controlling side of a pseudo-terminal until the test ends.
+#[cfg(unix)]
+fn serve_on_pty(
+    mut instrument: serialport::TTYPort,
+    mut scope: MockScope,
+    stop: Arc<std::sync::atomic::AtomicBool>,
+) {
+    use serialport::SerialPort;
+    use std::sync::atomic::Ordering;
+    let _ = instrument.set_timeout(Duration::from_millis(20));
+    let mut buf = vec![0u8; 4096];
+    let mut out = vec![0u8; 65536];
+    while !stop.load(Ordering::Relaxed) {
+        match instrument.read(&mut buf) {
+            Ok(0) => return,
+            Ok(n) => {
+                let _ = scope.write_all(&buf[..n]);
+                while scope.pending_reply_bytes() > 0 {
+                    let Ok(m) = scope.read(&mut out) else { break };
+                    if instrument.write_all(&out[..m]).is_err() {
+                        return;
+                    }
+                }
+            }
+            Err(e) if e.kind() == io::ErrorKind::TimedOut => continue,
+            Err(_) => return,
+        }
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn a_capture_through_a_serial_pseudo_terminal_replays_bit_exact() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use tprf::device::connect::{ConnectOptions, connect};
+    let (instrument, terminal) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
+    let path = serialport::SerialPort::name(&terminal).expect("the terminal's path");
+    let stop = Arc::new(AtomicBool::new(false));
+    let scope = MockScope::new(Dialect::Keysight, plane_source(), 5_000);
+    let server = {
+        let stop = stop.clone();
+        std::thread::spawn(move || serve_on_pty(instrument, scope, stop))
+    };
+    let resource = format!("ASRL{path}::INSTR");
+    let mut connection = connect(&resource, &ConnectOptions::default()).unwrap();
+    drop(terminal);
+    assert_eq!(connection.scope.dialect(), Dialect::Keysight);
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = dir.path().join("serial");
+    let settings = ScopeSettings::time_of_flight(1, 4);
+    connection.scope.configure(&settings).unwrap();
+    let mut writer = CaptureWriter::create(
+        &bundle,
+        &connection.resource,
+        connection.identity.clone(),
+        Dialect::Keysight,
+        settings,
+        2,
+        None,
+    )
+    .unwrap();
+    let mut taken = Vec::new();
+    for _ in 0..2 {
+        let w = connection
+            .scope
+            .acquire(1, Duration::from_secs(2))
+            .unwrap();
+        writer.add_shot(&w).unwrap();
+        taken.push(w);
+    }
+    writer.finish().unwrap();
+    stop.store(true, Ordering::Relaxed);
+    server.join().unwrap();
+    let capture = read_capture(&bundle).unwrap();
+    assert!(capture.manifest.complete);
+    for (shot, w) in capture.shots.iter().zip(&taken) {
+        assert_eq!(shot.waveform.raw, w.raw);
+        assert_eq!(shot.waveform.volts, w.volts);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The fault catalogue: a wrapper between driver and mock that misbehaves at one command.
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fault {
+    /// The connection drops when command n arrives: reads see end of file, writes fail.
+    Drop(usize),
+    /// Command n is never answered (and nothing after it).
+    Stall(usize),
+    /// The reply to command n is replaced by bytes of garbage.
+    Garbage(usize),
+    /// The reply to command n is sent twice.
+    Repeat(usize),
+    /// The reply to command n is cut in half, then silence.
+    Truncate(usize),
+    /// The block header of the reply to command n claims `delta` more bytes than follow.
+    WrongLength(usize, i64),
+    /// Every reply trickles out three bytes per read.
+    Slow,
+}
+
+struct Faulty {
+    inner: MockScope,
+    fault: Fault,
+    commands: usize,
+    line: Vec<u8>,
+    out: VecDeque<u8>,
+    dead: bool,
+    silent: bool,
+}
+
+impl Faulty {
+    fn new(inner: MockScope, fault: Fault) -> Faulty {
+        Faulty {
+            inner,
+            fault,
+            commands: 0,
+            line: Vec::new(),
+            out: VecDeque::new(),
+            dead: false,
+            silent: false,
+        }
+    }
+
+    fn reply_of_command(&mut self) {
+        self.commands += 1;
+        let n = self.commands;
+        let line = std::mem::take(&mut self.line);
+        if self.fault == Fault::Drop(n) {
+            self.dead = true;
+            return;
+        }
+        self.inner.write_all(&line).unwrap();
+        let mut reply = Vec::new();
+        let mut buf = [0u8; 65536];
+        while let Ok(k) = self.inner.read(&mut buf) {
+            reply.extend_from_slice(&buf[..k]);
+        }
+        if self.silent {
+            return;
+        }
+        let reply = match self.fault {
+            Fault::Stall(m) if m == n => {
+                self.silent = true;
+                return;
+            }
+            Fault::Garbage(m) if m == n && !reply.is_empty() => {
+                let mut g = vec![0xfe; reply.len().min(64)];
+                g.push(b'\n');
+                g
+            }
+            Fault::Repeat(m) if m == n => [reply.clone(), reply].concat(),
+            Fault::Truncate(m) if m == n && !reply.is_empty() => {
+                self.silent = true;
+                reply[..reply.len() / 2].to_vec()
+            }
+            Fault::WrongLength(m, delta) if m == n => rewrite_block_length(&reply, delta),
+            _ => reply,
+        };
+        self.out.extend(reply);
+    }
+}
+
+/// Rewrite the count of the first `#N...` block header in `reply` by `delta`, same width.
+fn rewrite_block_length(reply: &[u8], delta: i64) -> Vec<u8> {
+    let Some(at) = reply.iter().position(|&b| b == b'#') else {
+        return reply.to_vec();
+    };
+    let digits = usize::from(reply[at + 1] - b'0');
+    let field = std::str::from_utf8(&reply[at + 2..at + 2 + digits]).unwrap();
+    let claimed = (field.parse::<i64>().unwrap() + delta).max(0);
+    let mut out = reply[..at + 2].to_vec();
+    out.extend(format!("{claimed:0digits$}").bytes());
+    out.extend_from_slice(&reply[at + 2 + digits..]);
+    out
+}
+
+impl Write for Faulty {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        if self.dead {
+            return Err(io::Error::new(io::ErrorKind::BrokenPipe, "connection dropped"));
+        }
+        for &b in buf {
+            self.line.push(b);
+            if b == b'\n' {
+                self.reply_of_command();
+                if self.dead {
+                    return Err(io::Error::new(io::ErrorKind::BrokenPipe, "connection dropped"));
+                }
+            }
+        }
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Read for Faulty {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        if self.dead {
+            return Ok(0);
+        }
+        if self.out.is_empty() {
+            return Err(io::Error::new(io::ErrorKind::TimedOut, "nothing to send"));
+        }
+        let limit = if self.fault == Fault::Slow { 3 } else { buf.len() };
+        let n = limit.min(buf.len()).min(self.out.len());
+        for (slot, byte) in buf.iter_mut().zip(self.out.drain(..n)) {
+            *slot = byte;
+        }
+        Ok(n)
+    }
+}
+
+const FAULT_SHOTS: u32 = 3;
+const FAULT_POINTS: usize = 3_000;
+
+/// Capture three shots through `fault`; returns the error (if any) and the bundle's shots' raw
+/// bytes as read back and verified.
+fn capture_through(dialect: Dialect, fault: Fault, dir: &Path) -> (Option<String>, Vec<Vec<u8>>) {
+    let scope = MockScope::new(dialect, plane_source(), FAULT_POINTS);
+    let link = MemoryTransport::new(Faulty::new(scope, fault), "mock::faulty");
+    let mut driver = driver_for(dialect, link);
+    let settings = ScopeSettings::time_of_flight(1, 2);
+    let mut run = || -> Result<(), String> {
+        let id = driver.identify().map_err(|e| e.to_string())?;
+        driver.configure(&settings).map_err(|e| e.to_string())?;
+        let mut writer =
+            CaptureWriter::create(dir, "mock::faulty", id, dialect, settings, FAULT_SHOTS, None)
+                .unwrap();
+        for _ in 0..FAULT_SHOTS {
+            match driver.acquire(1, Duration::from_millis(50)) {
+                Ok(w) => writer.add_shot(&w).unwrap(),
+                Err(e) => {
+                    writer.abandon(&e.to_string()).unwrap();
+                    return Err(e.to_string());
+                }
+            }
+        }
+        writer.finish().unwrap();
+        Ok(())
+    };
+    let error = run().err();
+    drop(run);
+    let shots = if dir.join("capture.json").exists() {
+        let capture = read_capture(dir).unwrap_or_else(|e| panic!("{fault:?}: {e}"));
+        assert_eq!(capture.manifest.complete, error.is_none(), "{fault:?}");
+        capture.shots.into_iter().map(|s| s.waveform.raw).collect()
+    } else {
+        Vec::new()
+    };
+    (error, shots)
+}
+
+#[test]
+fn every_fault_gives_a_clear_error_and_keeps_every_shot_already_taken() {
+    let root = tempfile::tempdir().unwrap();
+    let mut runs = 0;
+    for dialect in Dialect::ALL {
+        let (error, reference) =
+            capture_through(dialect, Fault::Slow, &root.path().join(format!("{dialect}-slow")));
+        assert_eq!(error, None, "{dialect}: a slow instrument is not a fault");
+        assert_eq!(reference.len(), FAULT_SHOTS as usize);
+        // Every phase: each command of a clean run, from *IDN? to the last data read.
+        let total = commands_of_clean_run(dialect);
+        for n in 1..=total {
+            for fault in [
+                Fault::Drop(n),
+                Fault::Stall(n),
+                Fault::Garbage(n),
+                Fault::Repeat(n),
+                Fault::Truncate(n),
+                Fault::WrongLength(n, 7),
+                Fault::WrongLength(n, -7),
+            ] {
+                runs += 1;
+                let dir = root.path().join(format!("{dialect}-{runs}"));
+                let (error, kept) = capture_through(dialect, fault, &dir);
+                // Every shot in the bundle is bit-identical to the same shot of the clean run.
+                for (i, raw) in kept.iter().enumerate() {
+                    assert_eq!(raw, &reference[i], "{dialect} {fault:?}: shot {} changed", i + 1);
+                }
+                match error {
+                    Some(message) => assert!(
+                        message.contains("mock::faulty") && message.len() > 30,
+                        "{dialect} {fault:?}: unclear error {message:?}"
+                    ),
+                    // A fault the protocol absorbs (a repeated status reply, an unanswered
+                    // command with no reply) must still give every shot, unchanged.
+                    None => assert_eq!(kept.len(), FAULT_SHOTS as usize, "{dialect} {fault:?}"),
+                }
+            }
+        }
+    }
+    assert!(runs > 500, "only {runs} fault runs");
+}
+
+/// Commands a clean three-shot capture sends, counted by a pass-through wrapper.
+fn commands_of_clean_run(dialect: Dialect) -> usize {
+    struct Counting {
+        inner: MockScope,
+        newlines: Arc<std::sync::atomic::AtomicUsize>,
+    }
+    impl Write for Counting {
+        fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+            let n = buf.iter().filter(|&&b| b == b'\n').count();
+            self.newlines
+                .fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+            self.inner.write(buf)
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+    impl Read for Counting {
+        fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+            self.inner.read(buf)
+        }
+    }
+    let newlines = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let inner = MockScope::new(dialect, plane_source(), FAULT_POINTS);
+    let link = MemoryTransport::new(
+        Counting {
+            inner,
+            newlines: newlines.clone(),
+        },
+        "count",
+    );
+    let mut driver = driver_for(dialect, link);
+    driver.identify().unwrap();
+    driver
+        .configure(&ScopeSettings::time_of_flight(1, 2))
         .unwrap();
-    let w = scope.acquire(1, Duration::from_secs(1)).unwrap();
-    assert_eq!(w.len(), 600_000);
-    // Each chunk continues the last: noise only far from the pulse, and no repeated block.
-    assert_ne!(w.raw[..250_000], w.raw[250_000..500_000]);
+    for _ in 0..FAULT_SHOTS {
+        driver.acquire(1, Duration::from_millis(50)).unwrap();
+    }
+    newlines.load(std::sync::atomic::Ordering::Relaxed)
 }
