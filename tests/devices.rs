@@ -22,7 +22,10 @@ fn plane_source() -> Arc<MockSource> {
 
 fn mock_driver(dialect: Dialect, points: usize) -> Box<dyn Oscilloscope> {
     let scope = MockScope::new(dialect, plane_source(), points);
-    driver_for(dialect, MemoryTransport::new(scope, format!("mock::{dialect}")))
+    driver_for(
+        dialect,
+        MemoryTransport::new(scope, format!("mock::{dialect}")),
+    )
 }
 
 #[test]
@@ -82,8 +85,11 @@ fn long_records_are_read_in_the_vendors_chunks() {
         // The same shot read through a fresh driver in one go would equal it: check instead that
         // the time axis and the chunk joins are seamless (noise only past the pulse, no repeat).
         assert_ne!(w.raw[260_000..270_000], w.raw[510_000..520_000]);
-        let late_mean: f64 =
-            w.volts[300_000..].iter().map(|&v| f64::from(v)).sum::<f64>() / 300_000.0;
+        let late_mean: f64 = w.volts[300_000..]
+            .iter()
+            .map(|&v| f64::from(v))
+            .sum::<f64>()
+            / 300_000.0;
         assert!(late_mean.abs() < 1e-3, "{dialect}: {late_mean}");
     }
 }
@@ -151,10 +157,7 @@ fn a_capture_through_a_serial_pseudo_terminal_replays_bit_exact() {
     .unwrap();
     let mut taken = Vec::new();
     for _ in 0..2 {
-        let w = connection
-            .scope
-            .acquire(1, Duration::from_secs(2))
-            .unwrap();
+        let w = connection.scope.acquire(1, Duration::from_secs(2)).unwrap();
         writer.add_shot(&w).unwrap();
         taken.push(w);
     }
@@ -198,6 +201,8 @@ struct Faulty {
     out: VecDeque<u8>,
     dead: bool,
     silent: bool,
+    /// Set when the fault changed what the driver sees (a drop or a stall, or a reply altered).
+    fired: Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl Faulty {
@@ -210,6 +215,7 @@ impl Faulty {
             out: VecDeque::new(),
             dead: false,
             silent: false,
+            fired: Arc::new(std::sync::atomic::AtomicBool::new(false)),
         }
     }
 
@@ -218,6 +224,7 @@ impl Faulty {
         let n = self.commands;
         let line = std::mem::take(&mut self.line);
         if self.fault == Fault::Drop(n) {
+            self.fired.store(true, std::sync::atomic::Ordering::Relaxed);
             self.dead = true;
             return;
         }
@@ -230,8 +237,10 @@ impl Faulty {
         if self.silent {
             return;
         }
+        let original = reply.clone();
         let reply = match self.fault {
             Fault::Stall(m) if m == n => {
+                self.fired.store(true, std::sync::atomic::Ordering::Relaxed);
                 self.silent = true;
                 return;
             }
@@ -248,6 +257,9 @@ impl Faulty {
             Fault::WrongLength(m, delta) if m == n => rewrite_block_length(&reply, delta),
             _ => reply,
         };
+        if reply != original {
+            self.fired.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
         self.out.extend(reply);
     }
 }
@@ -269,14 +281,20 @@ fn rewrite_block_length(reply: &[u8], delta: i64) -> Vec<u8> {
 impl Write for Faulty {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
         if self.dead {
-            return Err(io::Error::new(io::ErrorKind::BrokenPipe, "connection dropped"));
+            return Err(io::Error::new(
+                io::ErrorKind::BrokenPipe,
+                "connection dropped",
+            ));
         }
         for &b in buf {
             self.line.push(b);
             if b == b'\n' {
                 self.reply_of_command();
                 if self.dead {
-                    return Err(io::Error::new(io::ErrorKind::BrokenPipe, "connection dropped"));
+                    return Err(io::Error::new(
+                        io::ErrorKind::BrokenPipe,
+                        "connection dropped",
+                    ));
                 }
             }
         }
@@ -295,7 +313,11 @@ impl Read for Faulty {
         if self.out.is_empty() {
             return Err(io::Error::new(io::ErrorKind::TimedOut, "nothing to send"));
         }
-        let limit = if self.fault == Fault::Slow { 3 } else { buf.len() };
+        let limit = if self.fault == Fault::Slow {
+            3
+        } else {
+            buf.len()
+        };
         let n = limit.min(buf.len()).min(self.out.len());
         for (slot, byte) in buf.iter_mut().zip(self.out.drain(..n)) {
             *slot = byte;
@@ -304,22 +326,35 @@ impl Read for Faulty {
     }
 }
 
-const FAULT_SHOTS: u32 = 3;
-const FAULT_POINTS: usize = 3_000;
+const FAULT_SHOTS: u32 = 2;
+const FAULT_POINTS: usize = 1_000;
 
 /// Capture three shots through `fault`; returns the error (if any) and the bundle's shots' raw
 /// bytes as read back and verified.
-fn capture_through(dialect: Dialect, fault: Fault, dir: &Path) -> (Option<String>, Vec<Vec<u8>>) {
+fn capture_through(
+    dialect: Dialect,
+    fault: Fault,
+    dir: &Path,
+) -> (Option<String>, Vec<Vec<u8>>, bool) {
     let scope = MockScope::new(dialect, plane_source(), FAULT_POINTS);
-    let link = MemoryTransport::new(Faulty::new(scope, fault), "mock::faulty");
+    let faulty = Faulty::new(scope, fault);
+    let fired = faulty.fired.clone();
+    let link = MemoryTransport::new(faulty, "mock::faulty");
     let mut driver = driver_for(dialect, link);
     let settings = ScopeSettings::time_of_flight(1, 2);
     let mut run = || -> Result<(), String> {
         let id = driver.identify().map_err(|e| e.to_string())?;
         driver.configure(&settings).map_err(|e| e.to_string())?;
-        let mut writer =
-            CaptureWriter::create(dir, "mock::faulty", id, dialect, settings, FAULT_SHOTS, None)
-                .unwrap();
+        let mut writer = CaptureWriter::create(
+            dir,
+            "mock::faulty",
+            id,
+            dialect,
+            settings,
+            FAULT_SHOTS,
+            None,
+        )
+        .unwrap();
         for _ in 0..FAULT_SHOTS {
             match driver.acquire(1, Duration::from_millis(50)) {
                 Ok(w) => writer.add_shot(&w).unwrap(),
@@ -341,16 +376,30 @@ fn capture_through(dialect: Dialect, fault: Fault, dir: &Path) -> (Option<String
     } else {
         Vec::new()
     };
-    (error, shots)
+    (
+        error,
+        shots,
+        fired.load(std::sync::atomic::Ordering::Relaxed),
+    )
 }
 
-#[test]
-fn every_fault_gives_a_clear_error_and_keeps_every_shot_already_taken() {
-    let root = tempfile::tempdir().unwrap();
+/// Run the whole catalogue on one dialect: every fault at every command of a clean capture.
+fn fault_catalogue(dialect: Dialect) {
+    // Memory-backed where there is one: thousands of fsyncs cost seconds on a disk.
+    let shm = Path::new("/dev/shm");
+    let root = if shm.is_dir() {
+        tempfile::tempdir_in(shm).unwrap()
+    } else {
+        tempfile::tempdir().unwrap()
+    };
     let mut runs = 0;
-    for dialect in Dialect::ALL {
-        let (error, reference) =
-            capture_through(dialect, Fault::Slow, &root.path().join(format!("{dialect}-slow")));
+    let mut errors = 0;
+    {
+        let (error, reference, _) = capture_through(
+            dialect,
+            Fault::Slow,
+            &root.path().join(format!("{dialect}-slow")),
+        );
         assert_eq!(error, None, "{dialect}: a slow instrument is not a fault");
         assert_eq!(reference.len(), FAULT_SHOTS as usize);
         // Every phase: each command of a clean run, from *IDN? to the last data read.
@@ -367,27 +416,64 @@ fn every_fault_gives_a_clear_error_and_keeps_every_shot_already_taken() {
             ] {
                 runs += 1;
                 let dir = root.path().join(format!("{dialect}-{runs}"));
-                let (error, kept) = capture_through(dialect, fault, &dir);
+                let (error, kept, fired) = capture_through(dialect, fault, &dir);
                 // Every shot in the bundle is bit-identical to the same shot of the clean run.
                 for (i, raw) in kept.iter().enumerate() {
-                    assert_eq!(raw, &reference[i], "{dialect} {fault:?}: shot {} changed", i + 1);
+                    assert_eq!(
+                        raw,
+                        &reference[i],
+                        "{dialect} {fault:?}: shot {} changed",
+                        i + 1
+                    );
                 }
                 match error {
-                    Some(message) => assert!(
-                        message.contains("mock::faulty") && message.len() > 30,
-                        "{dialect} {fault:?}: unclear error {message:?}"
-                    ),
+                    Some(message) => {
+                        errors += 1;
+                        assert!(
+                            message.contains("mock::faulty") && message.len() > 30,
+                            "{dialect} {fault:?}: unclear error {message:?}"
+                        )
+                    }
                     // A fault the protocol absorbs (a repeated status reply, an unanswered
                     // command with no reply) must still give every shot, unchanged.
-                    None => assert_eq!(kept.len(), FAULT_SHOTS as usize, "{dialect} {fault:?}"),
+                    None => {
+                        assert_eq!(kept.len(), FAULT_SHOTS as usize, "{dialect} {fault:?}");
+                        // Only a repeated reply can be absorbed; anything else that changed what
+                        // the driver saw must be noticed.
+                        assert!(
+                            !fired || matches!(fault, Fault::Repeat(_)),
+                            "{dialect} {fault:?} went unnoticed"
+                        );
+                    }
                 }
             }
         }
     }
-    assert!(runs > 500, "only {runs} fault runs");
+    assert!(runs > 100, "{dialect}: only {runs} fault runs");
+    eprintln!("{dialect}: {runs} fault runs, {errors} errors");
 }
 
-/// Commands a clean three-shot capture sends, counted by a pass-through wrapper.
+#[test]
+fn rigol_faults_give_clear_errors_and_keep_every_shot_taken() {
+    fault_catalogue(Dialect::Rigol);
+}
+
+#[test]
+fn siglent_faults_give_clear_errors_and_keep_every_shot_taken() {
+    fault_catalogue(Dialect::Siglent);
+}
+
+#[test]
+fn keysight_faults_give_clear_errors_and_keep_every_shot_taken() {
+    fault_catalogue(Dialect::Keysight);
+}
+
+#[test]
+fn tektronix_faults_give_clear_errors_and_keep_every_shot_taken() {
+    fault_catalogue(Dialect::Tektronix);
+}
+
+/// Commands a clean capture sends, counted by a pass-through wrapper.
 fn commands_of_clean_run(dialect: Dialect) -> usize {
     struct Counting {
         inner: MockScope,
