@@ -1,6 +1,6 @@
 //! `tprf capture`: record shots from a scope into a capture bundle, shot by shot.
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Result, anyhow};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::Write;
@@ -75,7 +75,7 @@ pub fn run(args: CaptureArgs) -> Result<()> {
         mock_record_points: args.points as usize,
         ..ConnectOptions::default()
     };
-    let mut connection = connect(&args.device, &options)?;
+    let mut connection = connect(&args.device, &options).map_err(|e| anyhow!("{e}"))?;
     eprintln!(
         "connected: {} ({})",
         connection.identity, connection.resource
@@ -83,7 +83,7 @@ pub fn run(args: CaptureArgs) -> Result<()> {
     connection
         .scope
         .configure(&settings)
-        .context("applying the settings")?;
+        .map_err(|e| anyhow!("applying the settings: {e}"))?;
     let mut writer = CaptureWriter::create(
         &args.output,
         &connection.resource,
@@ -117,10 +117,12 @@ pub fn run(args: CaptureArgs) -> Result<()> {
                 bar.abandon();
                 let kept = shot - 1;
                 writer.abandon(&format!("device fault at shot {shot}: {err}"))?;
-                return Err(anyhow!(err).context(format!(
-                    "shot {shot}: {kept} earlier shots kept in {} (complete: false)",
+                // As text: a socket's BrokenPipe in the chain would read as a closed stdout,
+                // which the binary's edge treats as success.
+                return Err(anyhow!(
+                    "shot {shot}: {err}; {kept} earlier shots kept in {} (complete: false)",
                     args.output.display()
-                )));
+                ));
             }
         }
         bar.inc(1);

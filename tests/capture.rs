@@ -1,0 +1,383 @@
+//! The capture bundle end to end through the real binary: `tprf mock-scope` on loopback (port 0),
+//! `tprf capture` over TCP, `tprf replay` giving back the same bytes, corruption reported
+//! precisely, Ctrl-C and a vanished instrument keeping every shot, and pyvisa-py as a client.
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use tprf::capture::read_capture;
+
+fn tprf() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tprf"))
+}
+
+/// A `tprf mock-scope` child on a free loopback port, killed when dropped.
+struct MockServer {
+    child: Child,
+    port: u16,
+}
+
+impl MockServer {
+    fn start(dialect: &str, points: u32) -> MockServer {
+        let mut child = tprf()
+            .args([
+                "mock-scope",
+                "--listen",
+                "127.0.0.1:0",
+                "--dialect",
+                dialect,
+            ])
+            .args(["--points", &points.to_string()])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start tprf mock-scope");
+        let stdout = child.stdout.take().expect("piped stdout");
+        let mut line = String::new();
+        BufReader::new(stdout)
+            .read_line(&mut line)
+            .expect("the bound port");
+        let port = line.trim().parse().expect("a port number on stdout");
+        MockServer { child, port }
+    }
+
+    fn resource(&self) -> String {
+        format!("TCPIP0::127.0.0.1::{}::SOCKET", self.port)
+    }
+}
+
+impl Drop for MockServer {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn files_equal(a: &Path, b: &Path, name: &str) {
+    let x = std::fs::read(a.join(name)).unwrap();
+    let y = std::fs::read(b.join(name)).unwrap();
+    assert!(
+        x == y,
+        "{name} differs between {} and {}",
+        a.display(),
+        b.display()
+    );
+}
+
+#[test]
+fn capture_over_tcp_then_replay_gives_back_the_same_bytes() {
+    let server = MockServer::start("tektronix", 4_000);
+    let dir = tempfile::tempdir().unwrap();
+    let first = dir.path().join("first");
+    let out = tprf()
+        .args(["capture", "--device", &server.resource(), "--channel", "1"])
+        .args(["--shots", "3", "--average", "2", "-o"])
+        .arg(&first)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("captured 3 shots of 4000 points"));
+    let capture = read_capture(&first).unwrap();
+    assert!(capture.manifest.complete);
+    assert_eq!(capture.manifest.instrument.manufacturer, "TEKTRONIX");
+    assert_eq!(capture.manifest.settings.averages, 2);
+    assert_eq!(capture.shots.len(), 3);
+
+    // Re-export through the replay device, and capture from `replay::` like from any scope.
+    let exported = dir.path().join("exported");
+    let out = tprf()
+        .args(["replay"])
+        .arg(&first)
+        .arg("--export")
+        .arg(&exported)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let recaptured = dir.path().join("recaptured");
+    let out = tprf()
+        .args(["capture", "--shots", "3", "--device"])
+        .arg(format!("replay::{}", first.display()))
+        .arg("-o")
+        .arg(&recaptured)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for i in 1..=3 {
+        for name in [
+            format!("waveform-{i:04}.bin"),
+            format!("waveform-{i:04}.csv"),
+        ] {
+            files_equal(&first, &exported, &name);
+            files_equal(&first, &recaptured, &name);
+        }
+    }
+    let out = tprf().arg("replay").arg(&first).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("3 of 3 requested, every checksum verified"),
+        "{text}"
+    );
+}
+
+#[test]
+fn corruption_is_reported_with_the_file_and_what_is_wrong() {
+    let server = MockServer::start("rigol", 1_000);
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good");
+    let status = tprf()
+        .args([
+            "capture",
+            "--device",
+            &server.resource(),
+            "--shots",
+            "2",
+            "-o",
+        ])
+        .arg(&good)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let copy = |name: &str| {
+        let target = dir.path().join(name);
+        std::fs::create_dir(&target).unwrap();
+        for entry in std::fs::read_dir(&good).unwrap() {
+            let entry = entry.unwrap();
+            std::fs::copy(entry.path(), target.join(entry.file_name())).unwrap();
+        }
+        target
+    };
+    let replay_error = |bundle: &Path| {
+        let out = tprf().arg("replay").arg(bundle).output().unwrap();
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+
+    let flipped = copy("flipped");
+    let mut bytes = std::fs::read(flipped.join("waveform-0002.bin")).unwrap();
+    bytes[500] ^= 0x01;
+    std::fs::write(flipped.join("waveform-0002.bin"), bytes).unwrap();
+    let err = replay_error(&flipped);
+    assert!(
+        err.contains("waveform-0002.bin") && err.contains("SHA-256"),
+        "{err}"
+    );
+
+    let cut = copy("cut");
+    let csv = std::fs::read(cut.join("waveform-0001.csv")).unwrap();
+    std::fs::write(cut.join("waveform-0001.csv"), &csv[..csv.len() / 2]).unwrap();
+    let err = replay_error(&cut);
+    assert!(
+        err.contains("waveform-0001.csv") && err.contains("SHA-256"),
+        "{err}"
+    );
+
+    let missing = copy("missing");
+    std::fs::remove_file(missing.join("waveform-0001.bin")).unwrap();
+    let err = replay_error(&missing);
+    assert!(err.contains("waveform-0001.bin"), "{err}");
+
+    let manifest = copy("manifest");
+    let text = std::fs::read_to_string(manifest.join("capture.json")).unwrap();
+    std::fs::write(
+        manifest.join("capture.json"),
+        text.replacen("\"points\": 1000", "\"points\": \"many\"", 1),
+    )
+    .unwrap();
+    let err = replay_error(&manifest);
+    assert!(
+        err.contains("capture.json") && err.contains("line") && err.contains("points"),
+        "{err}"
+    );
+
+    // A manifest cannot point outside its folder.
+    let escape = copy("escape");
+    let text = std::fs::read_to_string(escape.join("capture.json")).unwrap();
+    std::fs::write(
+        escape.join("capture.json"),
+        text.replacen("\"waveform-0001.bin\"", "\"../../etc/passwd\"", 1),
+    )
+    .unwrap();
+    let err = replay_error(&escape);
+    assert!(
+        err.contains("expected waveform-0001.csv and waveform-0001.bin"),
+        "{err}"
+    );
+
+    // A capture already there is never overwritten.
+    let out = tprf()
+        .args(["capture", "--device", &server.resource(), "-o"])
+        .arg(&good)
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a capture"));
+}
+
+/// Wait until the capture in `dir` lists at least one shot.
+fn wait_for_first_shot(dir: &Path) {
+    let started = Instant::now();
+    while started.elapsed() < Duration::from_secs(60) {
+        if let Ok(c) = read_capture(dir)
+            && !c.shots.is_empty()
+        {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    panic!("no shot recorded in {} within 60 s", dir.display());
+}
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_and_a_vanished_instrument_keep_every_shot_taken() {
+    let dir = tempfile::tempdir().unwrap();
+    // Ctrl-C (SIGINT) in the middle of a long capture.
+    let server = MockServer::start("keysight", 400_000);
+    let bundle = dir.path().join("interrupted");
+    let mut capture = tprf()
+        .args([
+            "capture",
+            "--device",
+            &server.resource(),
+            "--shots",
+            "100000",
+            "-o",
+        ])
+        .arg(&bundle)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_first_shot(&bundle);
+    let sent = Command::new("kill")
+        .args(["-INT", &capture.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let out = capture.wait_with_output().unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    let kept = read_capture(&bundle).unwrap();
+    assert!(!kept.manifest.complete);
+    assert!(
+        kept.manifest
+            .interruption
+            .as_deref()
+            .unwrap_or("")
+            .contains("Ctrl-C")
+    );
+    assert!(!kept.shots.is_empty() && kept.shots.len() < 100_000);
+    drop(server);
+
+    // The instrument goes away mid-capture.
+    let mut server = MockServer::start("siglent", 400_000);
+    let bundle = dir.path().join("vanished");
+    let capture = tprf()
+        .args([
+            "capture",
+            "--device",
+            &server.resource(),
+            "--shots",
+            "100000",
+            "-o",
+        ])
+        .arg(&bundle)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_first_shot(&bundle);
+    let _ = server.child.kill();
+    let out = capture.wait_with_output().unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("complete: false") && stderr.contains("127.0.0.1"),
+        "{stderr}"
+    );
+    let kept = read_capture(&bundle).unwrap();
+    assert!(!kept.manifest.complete);
+    assert!(!kept.shots.is_empty());
+    // No temporary file is left that could pass for data.
+    for entry in std::fs::read_dir(&bundle).unwrap() {
+        let name = entry.unwrap().file_name().to_string_lossy().to_string();
+        assert!(
+            name == "capture.json" || name.starts_with("waveform-") || name.starts_with('.'),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn the_mock_listens_beyond_loopback_only_when_told() {
+    let out = tprf()
+        .args(["mock-scope", "--listen", "0.0.0.0:0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--allow-remote"));
+}
+
+#[test]
+fn pyvisa_reads_the_identity_and_the_same_waveform_bytes() {
+    let server = MockServer::start("rigol", 300_000);
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/pyvisa_client.py");
+    let out = match Command::new("python3")
+        .arg(&script)
+        .arg(server.port.to_string())
+        .output()
+    {
+        Ok(out) => out,
+        Err(e) => {
+            println!("skipped: cannot run python3 ({e})");
+            return;
+        }
+    };
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    if out.status.code() == Some(77) {
+        println!("skipped: {}", stdout.trim());
+        return;
+    }
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert!(
+        report["identity"]
+            .as_str()
+            .unwrap()
+            .starts_with("RIGOL TECHNOLOGIES,DS1054Z")
+    );
+    assert_eq!(report["points"], 300_000);
+    assert_eq!(report["received"], 300_000);
+    // Each connection gets a fresh scope whose first shot is the same: tprf's own driver on a
+    // second connection must read exactly the bytes pyvisa read, and the same peak.
+    let options = tprf::device::connect::ConnectOptions::default();
+    let mut c = tprf::device::connect::connect(&server.resource(), &options).unwrap();
+    let w = c.scope.acquire(1, Duration::from_secs(5)).unwrap();
+    use sha2::Digest;
+    let digest: String = sha2::Sha256::digest(&w.raw)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    assert_eq!(report["sha256"].as_str().unwrap(), digest);
+    let peak = w.volts.iter().cloned().fold(f32::MIN, f32::max);
+    assert!((report["peak_v"].as_f64().unwrap() - f64::from(peak)).abs() < 1e-6);
+}
