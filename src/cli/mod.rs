@@ -3,6 +3,7 @@
 mod capture;
 mod check;
 mod convergence;
+mod devices;
 mod mock_scope;
 mod render;
 mod replay;
@@ -42,6 +43,9 @@ enum Command {
     Capture(capture::CaptureArgs),
     /// Verify a recorded capture and summarise it, or re-export it through the replay device.
     Replay(replay::ReplayArgs),
+    /// List the instruments this machine can reach (USB, serial, simulated) with the resource
+    /// strings that open them.
+    Devices(devices::DevicesArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -54,6 +58,7 @@ pub fn main() -> ExitCode {
         Command::MockScope(args) => mock_scope::run(args),
         Command::Capture(args) => capture::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Devices(args) => devices::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,8 +1,8 @@
 //! `device::connect`: from a resource string to a ready [`Oscilloscope`].
 //!
 //! `mock::DIALECT` builds a simulated scope in this process (rendering its scene first);
-//! `replay::PATH` opens a recorded capture; a TCP socket or a serial port is opened, asked
-//! `*IDN?`, and given the driver of the dialect its maker speaks.
+//! `replay::PATH` opens a recorded capture; anything else is opened by `transport::open` (TCP,
+//! serial, USBTMC), asked `*IDN?`, and given the driver of the dialect its maker speaks.
 
 use crate::capture::CaptureError;
 use crate::device::mock::signal::SignalModel;
@@ -14,8 +14,7 @@ use crate::device::scope::{Dialect, Oscilloscope, ScopeError, driver_for};
 use crate::device::scpi::{Identity, ScpiPort};
 use crate::device::transport::Transport;
 use crate::device::transport::memory::MemoryTransport;
-use crate::device::transport::serial::SerialTransport;
-use crate::device::transport::tcp::TcpTransport;
+use crate::device::transport::open::open;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
@@ -64,7 +63,7 @@ pub enum ConnectError {
     MockScene(#[from] SourceError),
     #[error(transparent)]
     Replay(#[from] CaptureError),
-    #[error("{resource}: cannot open: {message}")]
+    #[error("{message}")]
     Open { resource: String, message: String },
     #[error(
         "{resource}: USB instruments are opened by the USBTMC transport, which this build does not have yet; use the scope's LAN socket (TCPIP0::HOST::5025::SOCKET) meanwhile"
@@ -120,28 +119,14 @@ pub fn connect(text: &str, options: &ConnectOptions) -> Result<Connection, Conne
                 simulated: None,
             })
         }
-        Resource::Tcp { host, port, .. } => {
-            let transport =
-                TcpTransport::connect(&host, port, options.io_timeout).map_err(|e| {
-                    ConnectError::Open {
-                        resource: canonical.clone(),
-                        message: e.to_string(),
-                    }
-                })?;
+        other => {
+            // Everything with bytes behind it (TCP, serial, USBTMC) is the transport layer's.
+            let transport = open(&other, options.io_timeout).map_err(|e| ConnectError::Open {
+                resource: canonical.clone(),
+                message: e.to_string(),
+            })?;
             identify_and_drive(transport, canonical)
         }
-        Resource::Serial { port, settings } => {
-            let transport =
-                SerialTransport::open(&port, settings.unwrap_or_default(), options.io_timeout)
-                    .map_err(|e| ConnectError::Open {
-                        resource: canonical.clone(),
-                        message: e.to_string(),
-                    })?;
-            identify_and_drive(transport, canonical)
-        }
-        Resource::Usb { .. } => Err(ConnectError::UsbUnavailable {
-            resource: canonical,
-        }),
     }
 }
 

@@ -5,6 +5,7 @@
 //! feeds a device, and they do it through the same bytes a real instrument sends.
 
 pub mod connect;
+pub mod discovery;
 pub mod mock;
 pub mod replay;
 pub mod resource;
