@@ -514,3 +514,53 @@ fn commands_of_clean_run(dialect: Dialect) -> usize {
     }
     newlines.load(std::sync::atomic::Ordering::Relaxed)
 }
+
+#[test]
+fn a_capture_through_the_usbtmc_framed_mock_replays_bit_exact() {
+    use tprf::device::replay::ReplayScope;
+    use tprf::device::transport::usbtmc::UsbtmcTransport;
+    use tprf::device::transport::usbtmc::emulated::{EmulatedConfig, EmulatedUsbtmc};
+    // Plain framing, then Rigol's quirks: the header in a packet of its own, no short packet.
+    for (split_header, no_short_packet) in [(false, false), (true, true)] {
+        let config = EmulatedConfig {
+            max_packet_size: 64,
+            split_header,
+            no_short_packet,
+            ..EmulatedConfig::default()
+        };
+        let scope = MockScope::new(Dialect::Rigol, plane_source(), 300_000);
+        let usb = UsbtmcTransport::open(
+            EmulatedUsbtmc::new(scope, config),
+            "USB0::0x1AB1::0x04CE::MOCK-TPRF-0001::INSTR",
+            Duration::from_secs(2),
+        )
+        .unwrap();
+        let mut driver = driver_for(Dialect::Rigol, usb);
+        let id = driver.identify().unwrap();
+        assert_eq!(id.model, "DS1054Z");
+        let settings = ScopeSettings::time_of_flight(1, 1);
+        driver.configure(&settings).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let bundle = dir.path().join("usb");
+        let mut writer =
+            CaptureWriter::create(&bundle, "USB0::...", id, Dialect::Rigol, settings, 2, None)
+                .unwrap();
+        let mut taken = Vec::new();
+        for _ in 0..2 {
+            // 300 000 points: two :WAV:DATA? chunks, each many 64-byte packets.
+            let w = driver.acquire(1, Duration::from_secs(2)).unwrap();
+            assert_eq!(w.len(), 300_000);
+            writer.add_shot(&w).unwrap();
+            taken.push(w);
+        }
+        writer.finish().unwrap();
+        let mut replay = ReplayScope::open(&bundle).unwrap();
+        for w in &taken {
+            let again = replay.acquire(1, Duration::from_secs(1)).unwrap();
+            assert_eq!(again.raw, w.raw);
+            assert_eq!(again.volts, w.volts);
+            assert_eq!((again.t0_s, again.dt_s), (w.t0_s, w.dt_s));
+        }
+        assert!(replay.acquire(1, Duration::from_secs(1)).is_err());
+    }
+}
