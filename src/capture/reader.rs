@@ -215,3 +215,33 @@ pub fn read_capture(dir: &Path) -> Result<Capture, CaptureError> {
         shots,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn a_csv_error_names_the_line() {
+        let path = Path::new("w.csv");
+        let err = parse_waveform_csv(b"t_s,value_v\n1e-9,0.5\n2e-9,x\n", path).unwrap_err();
+        assert!(err.to_string().contains("line 3") && err.to_string().contains("value_v"));
+        let err = parse_waveform_csv(b"time,volts\n", path).unwrap_err();
+        assert!(err.to_string().contains("line 1"));
+        let err = parse_waveform_csv(b"t_s,value_v\n1\xff\n", path).unwrap_err();
+        assert!(err.to_string().contains("line 2"), "{err}");
+    }
+
+    proptest! {
+        #[test]
+        fn arbitrary_bytes_never_panic_the_parsers(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
+            let _ = parse_manifest(&bytes, Path::new("capture.json"));
+            let _ = parse_waveform_csv(&bytes, Path::new("w.csv"));
+        }
+
+        #[test]
+        fn arbitrary_csv_like_text_never_panics(text in "t_s,value_v\n([-0-9.e,]{0,20}\n){0,8}") {
+            let _ = parse_waveform_csv(text.as_bytes(), Path::new("w.csv"));
+        }
+    }
+}

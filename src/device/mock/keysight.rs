@@ -126,7 +126,7 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
     }
     if c.matches("WAVeform:DATA").is_some() && c.query {
         let s = &mut scope.state;
-        let codes = s.codes(s.wave_source, 0, s.record_points);
+        let codes = s.codes(s.wave_source, 0, s.record_points).to_vec();
         scope.reply_block("", &codes, b"\n");
         return true;
     }

@@ -150,7 +150,7 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
         let stop = s.wave_stop.min(s.record_points);
         // The DS1000Z sends at most 250 000 BYTE points per read, whatever the window asks.
         let count = stop.saturating_sub(s.wave_start).min(BYTE_CHUNK_POINTS);
-        let codes = s.codes(s.wave_source, s.wave_start, count);
+        let codes = s.codes(s.wave_source, s.wave_start, count).to_vec();
         scope.reply_block("", &codes, b"\n");
         return true;
     }

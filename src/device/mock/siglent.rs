@@ -115,7 +115,9 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
         }
         let s = &mut scope.state;
         let stop = s.wave_stop.min(s.record_points);
-        let codes = s.codes(n, s.wave_start, stop.saturating_sub(s.wave_start));
+        let codes = s
+            .codes(n, s.wave_start, stop.saturating_sub(s.wave_start))
+            .to_vec();
         scope.reply_block(&format!("C{n}:WF DAT2,"), &codes, b"\n\n");
         return true;
     }

@@ -34,8 +34,10 @@ pub(crate) struct State {
     pub averages: u32,
     pub acquisition: Acquisition,
     pub shot: u64,
-    /// Volts of the current shot per channel, made when first read.
-    records: [Option<Vec<f64>>; CHANNELS],
+    /// Volts of the current shot per channel, made when first read, and its codes under the
+    /// formula they were made with (a record is read many times, in chunks or again).
+    records: [Option<Vec<f32>>; CHANNELS],
+    codes: [Option<(VoltsFormula, Vec<u8>)>; CHANNELS],
     /// Readout window and options, as each dialect's data commands set them.
     pub wave_source: u8,
     pub wave_start: usize,
@@ -59,6 +61,7 @@ impl State {
             acquisition: Acquisition::Idle,
             shot: 0,
             records: Default::default(),
+            codes: Default::default(),
             wave_source: 1,
             wave_start: 0,
             wave_stop: usize::MAX,
@@ -70,13 +73,8 @@ impl State {
         self.channels.get_mut(usize::from(n).checked_sub(1)?)
     }
 
-    /// Horizontal divisions the record spans.
     fn divisions(&self) -> f64 {
-        match self.dialect {
-            Dialect::Rigol => 12.0,
-            Dialect::Siglent => 14.0,
-            Dialect::Keysight | Dialect::Tektronix => 10.0,
-        }
+        divisions(self.dialect)
     }
 
     pub fn dt_s(&self) -> f64 {
@@ -92,6 +90,7 @@ impl State {
     pub fn arm(&mut self) {
         self.shot += 1;
         self.records = Default::default();
+        self.codes = Default::default();
         self.acquisition = Acquisition::Armed;
     }
 
@@ -141,44 +140,57 @@ impl State {
         }
     }
 
-    pub fn encoding(&self) -> SampleEncoding {
-        match self.dialect {
-            Dialect::Rigol | Dialect::Keysight => SampleEncoding::U8,
-            Dialect::Siglent | Dialect::Tektronix => SampleEncoding::I8,
-        }
-    }
-
     /// Codes of points `start..start + count` of channel `n`'s current record. The light falls
     /// on channel 1; the others see only noise.
-    pub fn codes(&mut self, n: u8, start: usize, count: usize) -> Vec<u8> {
+    pub fn codes(&mut self, n: u8, start: usize, count: usize) -> &[u8] {
         let index = usize::from(n.clamp(1, CHANNELS as u8)) - 1;
-        if self.records[index].is_none() {
-            let volts = self.source.signal.acquire(
-                self.t0_s(),
-                self.dt_s(),
-                self.record_points,
-                self.shot * CHANNELS as u64 + index as u64,
-                self.averages,
-                index == 0,
-            );
-            self.records[index] = Some(volts);
-        }
         let formula = self.formula(n);
-        let encoding = self.encoding();
-        let Some(volts) = self.records[index].as_deref() else {
-            return Vec::new();
+        let fresh = matches!(&self.codes[index], Some((f, _)) if *f == formula);
+        if !fresh {
+            let volts = self.records[index].get_or_insert_with(|| {
+                self.source
+                    .signal
+                    .acquire(
+                        self.delay_s - self.seconds_per_div * divisions(self.dialect) / 2.0,
+                        self.seconds_per_div * divisions(self.dialect) / self.record_points as f64,
+                        self.record_points,
+                        self.shot * CHANNELS as u64 + index as u64,
+                        self.averages,
+                        index == 0,
+                    )
+                    .into_iter()
+                    .map(|v| v as f32)
+                    .collect()
+            });
+            let encoding = match self.dialect {
+                Dialect::Rigol | Dialect::Keysight => SampleEncoding::U8,
+                Dialect::Siglent | Dialect::Tektronix => SampleEncoding::I8,
+            };
+            let codes = volts
+                .iter()
+                .map(|&v| {
+                    let code = formula.code_for(f64::from(v)).round();
+                    match encoding {
+                        SampleEncoding::U8 => code.clamp(0.0, 255.0) as u8,
+                        _ => code.clamp(-128.0, 127.0) as i8 as u8,
+                    }
+                })
+                .collect();
+            self.codes[index] = Some((formula, codes));
+        }
+        let Some((_, codes)) = &self.codes[index] else {
+            return &[];
         };
-        let end = start.saturating_add(count).min(volts.len());
-        let start = start.min(end);
-        volts[start..end]
-            .iter()
-            .map(|&v| {
-                let code = formula.code_for(v).round();
-                match encoding {
-                    SampleEncoding::U8 => code.clamp(0.0, 255.0) as u8,
-                    _ => code.clamp(-128.0, 127.0) as i8 as u8,
-                }
-            })
-            .collect()
+        let end = start.saturating_add(count).min(codes.len());
+        &codes[start.min(end)..end]
+    }
+}
+
+/// Horizontal divisions a record spans.
+fn divisions(dialect: Dialect) -> f64 {
+    match dialect {
+        Dialect::Rigol => 12.0,
+        Dialect::Siglent => 14.0,
+        Dialect::Keysight | Dialect::Tektronix => 10.0,
     }
 }

@@ -188,11 +188,13 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
     if c.matches("CURVe").is_some() && c.query {
         let s = &mut scope.state;
         let stop = s.wave_stop.min(s.record_points);
-        let codes = s.codes(
-            s.wave_source,
-            s.wave_start,
-            stop.saturating_sub(s.wave_start),
-        );
+        let codes = s
+            .codes(
+                s.wave_source,
+                s.wave_start,
+                stop.saturating_sub(s.wave_start),
+            )
+            .to_vec();
         let prefix = if headers { ":CURVE " } else { "" };
         scope.reply_block(prefix, &codes, b"\n");
         return true;
