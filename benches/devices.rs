@@ -17,7 +17,8 @@ use tprf::device::mock::signal::SignalModel;
 use tprf::device::mock::{MockScope, MockSource};
 use tprf::device::resource::Host;
 use tprf::device::scope::{
-    Dialect, Oscilloscope, SampleEncoding, ScopeSettings, VoltsFormula, decode_volts, driver_for,
+    Dialect, Oscilloscope, SampleEncoding, ScopeSettings, VoltsFormula, decode_volts,
+    decode_volts_into, driver_for,
 };
 use tprf::device::transport::tcp::TcpTransport;
 use tprf::render::rng::SampleRng;

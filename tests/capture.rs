@@ -381,3 +381,39 @@ fn pyvisa_reads_the_identity_and_the_same_waveform_bytes() {
     let peak = w.volts.iter().cloned().fold(f32::MIN, f32::max);
     assert!((report["peak_v"].as_f64().unwrap() - f64::from(peak)).abs() < 1e-6);
 }
+
+#[test]
+fn a_simulated_capture_records_its_scene_and_sensor_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = dir.path().join("sim");
+    let out = tprf()
+        .args([
+            "capture",
+            "--device",
+            "mock::siglent",
+            "--points",
+            "2000",
+            "--shots",
+            "2",
+        ])
+        .arg("-o")
+        .arg(&bundle)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let capture = read_capture(&bundle).unwrap();
+    let simulated = capture
+        .manifest
+        .simulated
+        .expect("scene and sensor recorded");
+    assert!(simulated.scene.contains("plane.json"));
+    assert_eq!(simulated.scene_sha256.len(), 64);
+    assert_eq!(simulated.signal_model.pulse_fwhm_s, 1e-9);
+    assert_eq!(capture.manifest.resource, "mock::siglent");
+    // Two shots, two noise draws of the same light.
+    assert_ne!(capture.shots[0].waveform.raw, capture.shots[1].waveform.raw);
+}

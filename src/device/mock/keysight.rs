@@ -2,30 +2,31 @@
 
 use super::header::Command;
 use super::state::Acquisition;
-use super::{MockScope, number_arg};
+use super::state::State;
+use super::{Output, number_arg};
 use crate::device::scope::VoltsFormula;
 
-pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
+pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     let value = number_arg(&c.args);
     if let Some(n) = c.matches("CHANnel#:SCALe") {
-        let Some(ch) = scope.state.channel(n) else {
+        let Some(ch) = state.channel(n) else {
             return false;
         };
         if c.query {
             let v = ch.volts_per_div;
-            scope.reply(&format!("{v:+e}"));
+            out.reply(&format!("{v:+e}"));
         } else if let Some(v) = value.filter(|v| *v > 0.0) {
             ch.volts_per_div = v;
         }
         return true;
     }
     if let Some(n) = c.matches("CHANnel#:OFFSet") {
-        let Some(ch) = scope.state.channel(n) else {
+        let Some(ch) = state.channel(n) else {
             return false;
         };
         if c.query {
             let v = ch.offset_v;
-            scope.reply(&format!("{v:+e}"));
+            out.reply(&format!("{v:+e}"));
         } else if let Some(v) = value {
             ch.offset_v = v;
         }
@@ -33,19 +34,19 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
     }
     if c.matches("TIMebase:SCALe").is_some() {
         if c.query {
-            let v = scope.state.seconds_per_div;
-            scope.reply(&format!("{v:+e}"));
+            let v = state.seconds_per_div;
+            out.reply(&format!("{v:+e}"));
         } else if let Some(v) = value.filter(|v| *v > 0.0) {
-            scope.state.seconds_per_div = v;
+            state.seconds_per_div = v;
         }
         return true;
     }
     if c.matches("TIMebase:POSition").is_some() {
         if c.query {
-            let v = scope.state.delay_s;
-            scope.reply(&format!("{v:+e}"));
+            let v = state.delay_s;
+            out.reply(&format!("{v:+e}"));
         } else if let Some(v) = value {
-            scope.state.delay_s = v;
+            state.delay_s = v;
         }
         return true;
     }
@@ -68,29 +69,29 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
     }
     if c.matches("ACQuire:TYPE").is_some() {
         if c.args.to_ascii_uppercase().starts_with("NORM") {
-            scope.state.averages = 1;
+            state.averages = 1;
         }
         return true;
     }
     if c.matches("ACQuire:COUNt").is_some() {
         if let Some(v) = value.filter(|v| (1.0..=65536.0).contains(v)) {
-            scope.state.averages = v as u32;
+            state.averages = v as u32;
         }
         return true;
     }
     if c.matches("SINGle").is_some() || c.matches("DIGitize").is_some() {
-        scope.state.arm();
+        state.arm();
         if c.matches("DIGitize").is_some() {
-            scope.state.finish();
+            state.finish();
         }
         return true;
     }
     if c.matches("OPERegister:CONDition").is_some() && c.query {
-        let bits = match scope.state.poll() {
+        let bits = match state.poll() {
             Acquisition::Armed => 8,
             _ => 0,
         };
-        scope.reply(&format!("+{bits}"));
+        out.reply(&format!("+{bits}"));
         return true;
     }
     if c.matches("WAVeform:SOURce").is_some() {
@@ -101,12 +102,12 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
             .and_then(|d| d.parse::<u8>().ok())
             .filter(|n| (1..=4).contains(n))
         {
-            scope.state.wave_source = n;
+            state.wave_source = n;
         }
         return true;
     }
     if c.matches("WAVeform:PREamble").is_some() && c.query {
-        let s = &scope.state;
+        let s = &*state;
         let VoltsFormula::Keysight {
             y_increment,
             y_origin,
@@ -121,13 +122,13 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
             s.dt_s(),
             s.t0_s()
         );
-        scope.reply(&text);
+        out.reply(&text);
         return true;
     }
     if c.matches("WAVeform:DATA").is_some() && c.query {
-        let s = &mut scope.state;
-        let codes = s.codes(s.wave_source, 0, s.record_points).to_vec();
-        scope.reply_block("", &codes, b"\n");
+        let s = &mut *state;
+        let codes = s.codes(s.wave_source, 0, s.record_points);
+        out.reply_block("", &codes, b"\n");
         return true;
     }
     false

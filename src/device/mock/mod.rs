@@ -57,8 +57,57 @@ pub struct MockScope {
     input: Vec<u8>,
     /// Dropping the rest of an over-long line until its newline.
     discarding: bool,
-    output: VecDeque<u8>,
+    out: Output,
+}
+
+/// Replies queued for the client, and the error queue.
+pub(crate) struct Output {
+    bytes: Vec<u8>,
+    /// Bytes of `bytes` already read by the client.
+    read_at: usize,
+    max_pending: usize,
     errors: VecDeque<String>,
+}
+
+impl Output {
+    fn pending(&self) -> usize {
+        self.bytes.len() - self.read_at
+    }
+
+    fn push_error(&mut self, message: String) {
+        if self.errors.len() == ERROR_QUEUE {
+            self.errors.pop_front();
+        }
+        self.errors.push_back(message);
+    }
+
+    /// Queue a reply line.
+    pub(crate) fn reply(&mut self, text: &str) {
+        if self.room_for(text.len() + 1) {
+            self.bytes.extend_from_slice(text.as_bytes());
+            self.bytes.push(b'\n');
+        }
+    }
+
+    /// Queue `prefix`, a definite-length block of `payload`, and `terminator`.
+    pub(crate) fn reply_block(&mut self, prefix: &str, payload: &[u8], terminator: &[u8]) {
+        let count = payload.len().to_string();
+        let header = format!("{prefix}#{}{count}", count.len());
+        if self.room_for(header.len() + payload.len() + terminator.len()) {
+            self.bytes.extend_from_slice(header.as_bytes());
+            self.bytes.extend_from_slice(payload);
+            self.bytes.extend_from_slice(terminator);
+        }
+    }
+
+    fn room_for(&mut self, bytes: usize) -> bool {
+        if self.pending() + bytes > self.max_pending {
+            self.push_error("-350,\"Queue overflow: read the replies already asked for\"".into());
+            false
+        } else {
+            true
+        }
+    }
 }
 
 impl MockScope {
@@ -78,8 +127,12 @@ impl MockScope {
             limits,
             input: Vec::new(),
             discarding: false,
-            output: VecDeque::new(),
-            errors: VecDeque::new(),
+            out: Output {
+                bytes: Vec::new(),
+                read_at: 0,
+                max_pending: limits.max_pending_reply_bytes,
+                errors: VecDeque::new(),
+            },
         }
     }
 
@@ -99,42 +152,15 @@ impl MockScope {
 
     /// Bytes of replies not yet read.
     pub fn pending_reply_bytes(&self) -> usize {
-        self.output.len()
+        self.out.pending()
     }
 
     fn push_error(&mut self, message: String) {
-        if self.errors.len() == ERROR_QUEUE {
-            self.errors.pop_front();
-        }
-        self.errors.push_back(message);
+        self.out.push_error(message);
     }
 
-    /// Queue a reply line.
-    pub(crate) fn reply(&mut self, text: &str) {
-        if self.room_for(text.len() + 1) {
-            self.output.extend(text.as_bytes());
-            self.output.push_back(b'\n');
-        }
-    }
-
-    /// Queue `prefix`, a definite-length block of `payload`, and `terminator`.
-    pub(crate) fn reply_block(&mut self, prefix: &str, payload: &[u8], terminator: &[u8]) {
-        let count = payload.len().to_string();
-        let header = format!("{prefix}#{}{count}", count.len());
-        if self.room_for(header.len() + payload.len() + terminator.len()) {
-            self.output.extend(header.as_bytes());
-            self.output.extend(payload);
-            self.output.extend(terminator);
-        }
-    }
-
-    fn room_for(&mut self, bytes: usize) -> bool {
-        if self.output.len() + bytes > self.limits.max_pending_reply_bytes {
-            self.push_error("-350,\"Queue overflow: read the replies already asked for\"".into());
-            false
-        } else {
-            true
-        }
+    fn reply(&mut self, text: &str) {
+        self.out.reply(text);
     }
 
     fn execute_line(&mut self, line: &[u8]) {
@@ -155,10 +181,10 @@ impl MockScope {
             return;
         }
         let handled = match self.state.dialect {
-            Dialect::Rigol => rigol::handle(self, c),
-            Dialect::Siglent => siglent::handle(self, c),
-            Dialect::Keysight => keysight::handle(self, c),
-            Dialect::Tektronix => tektronix::handle(self, c),
+            Dialect::Rigol => rigol::handle(&mut self.state, &mut self.out, c),
+            Dialect::Siglent => siglent::handle(&mut self.state, &mut self.out, c),
+            Dialect::Keysight => keysight::handle(&mut self.state, &mut self.out, c),
+            Dialect::Tektronix => tektronix::handle(&mut self.state, &mut self.out, c),
         };
         if !handled {
             // A real scope answers an unknown query with silence and an error in its queue.
@@ -185,11 +211,12 @@ impl MockScope {
             );
             self.state = State::new(dialect, source, points);
         } else if c.matches("*CLS").is_some() {
-            self.errors.clear();
+            self.out.errors.clear();
         } else if c.matches("*WAI").is_some() {
             self.state.finish();
         } else if c.matches("SYSTem:ERRor").is_some() && c.query {
             let next = self
+                .out
                 .errors
                 .pop_front()
                 .unwrap_or_else(|| "0,\"No error\"".to_string());
@@ -242,18 +269,20 @@ impl Write for MockScope {
 
 impl Read for MockScope {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        if self.output.is_empty() {
+        let out = &mut self.out;
+        if out.pending() == 0 {
             return Err(io::Error::new(
                 io::ErrorKind::TimedOut,
                 "the mock scope has nothing to send",
             ));
         }
-        let (front, back) = self.output.as_slices();
-        let n = buf.len().min(front.len());
-        buf[..n].copy_from_slice(&front[..n]);
-        let m = (buf.len() - n).min(back.len());
-        buf[n..n + m].copy_from_slice(&back[..m]);
-        self.output.drain(..n + m);
-        Ok(n + m)
+        let n = buf.len().min(out.pending());
+        buf[..n].copy_from_slice(&out.bytes[out.read_at..out.read_at + n]);
+        out.read_at += n;
+        if out.read_at == out.bytes.len() {
+            out.bytes.clear();
+            out.read_at = 0;
+        }
+        Ok(n)
     }
 }

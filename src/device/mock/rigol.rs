@@ -3,7 +3,8 @@
 
 use super::header::Command;
 use super::state::Acquisition;
-use super::{MockScope, number_arg};
+use super::state::State;
+use super::{Output, number_arg};
 use crate::device::scope::VoltsFormula;
 use crate::device::scope::rigol::BYTE_CHUNK_POINTS;
 
@@ -12,13 +13,13 @@ fn accept(_: &Command) -> bool {
     true
 }
 
-pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
+pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     let value = number_arg(&c.args);
     if let Some(n) = c.matches("CHANnel#:SCALe") {
-        return match (c.query, scope.state.channel(n)) {
+        return match (c.query, state.channel(n)) {
             (true, Some(ch)) => {
                 let v = ch.volts_per_div;
-                scope.reply(&format!("{v:e}"));
+                out.reply(&format!("{v:e}"));
                 true
             }
             (false, Some(ch)) => {
@@ -31,10 +32,10 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
         };
     }
     if let Some(n) = c.matches("CHANnel#:OFFSet") {
-        return match (c.query, scope.state.channel(n)) {
+        return match (c.query, state.channel(n)) {
             (true, Some(ch)) => {
                 let v = ch.offset_v;
-                scope.reply(&format!("{v:e}"));
+                out.reply(&format!("{v:e}"));
                 true
             }
             (false, Some(ch)) => {
@@ -51,19 +52,19 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
     }
     if c.matches("TIMebase:MAIN:SCALe").is_some() {
         if c.query {
-            let v = scope.state.seconds_per_div;
-            scope.reply(&format!("{v:e}"));
+            let v = state.seconds_per_div;
+            out.reply(&format!("{v:e}"));
         } else if let Some(v) = value.filter(|v| *v > 0.0) {
-            scope.state.seconds_per_div = v;
+            state.seconds_per_div = v;
         }
         return true;
     }
     if c.matches("TIMebase:MAIN:OFFSet").is_some() {
         if c.query {
-            let v = scope.state.delay_s;
-            scope.reply(&format!("{v:e}"));
+            let v = state.delay_s;
+            out.reply(&format!("{v:e}"));
         } else if let Some(v) = value {
-            scope.state.delay_s = v;
+            state.delay_s = v;
         }
         return true;
     }
@@ -76,30 +77,30 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
         || c.matches("WAVeform:FORMat").is_some()
     {
         if c.matches("ACQuire:TYPE").is_some() && c.args.to_ascii_uppercase().starts_with("NORM") {
-            scope.state.averages = 1;
+            state.averages = 1;
         }
         return accept(c);
     }
     if c.matches("ACQuire:AVERages").is_some() {
         if let Some(v) = value.filter(|v| (1.0..=1024.0).contains(v)) {
-            scope.state.averages = v as u32;
+            state.averages = v as u32;
         }
         return true;
     }
     if c.matches("SINGle").is_some() {
-        scope.state.arm();
+        state.arm();
         return true;
     }
     if c.matches("STOP").is_some() || c.matches("RUN").is_some() {
         return true;
     }
     if c.matches("TRIGger:STATus").is_some() && c.query {
-        let status = match scope.state.poll() {
+        let status = match state.poll() {
             Acquisition::Armed => "WAIT",
             Acquisition::Stopped => "STOP",
             Acquisition::Idle => "AUTO",
         };
-        scope.reply(status);
+        out.reply(status);
         return true;
     }
     if c.matches("WAVeform:SOURce").is_some() {
@@ -110,24 +111,24 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
             .and_then(|d| d.parse::<u8>().ok())
             .filter(|n| (1..=4).contains(n))
         {
-            scope.state.wave_source = n;
+            state.wave_source = n;
         }
         return true;
     }
     if c.matches("WAVeform:STARt").is_some() {
         if let Some(v) = value.filter(|v| *v >= 1.0) {
-            scope.state.wave_start = v as usize - 1;
+            state.wave_start = v as usize - 1;
         }
         return true;
     }
     if c.matches("WAVeform:STOP").is_some() {
         if let Some(v) = value.filter(|v| *v >= 1.0) {
-            scope.state.wave_stop = v as usize;
+            state.wave_stop = v as usize;
         }
         return true;
     }
     if c.matches("WAVeform:PREamble").is_some() && c.query {
-        let s = &scope.state;
+        let s = &*state;
         let VoltsFormula::Rigol {
             y_increment,
             y_origin,
@@ -142,16 +143,16 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
             s.dt_s(),
             s.t0_s()
         );
-        scope.reply(&text);
+        out.reply(&text);
         return true;
     }
     if c.matches("WAVeform:DATA").is_some() && c.query {
-        let s = &mut scope.state;
+        let s = &mut *state;
         let stop = s.wave_stop.min(s.record_points);
         // The DS1000Z sends at most 250 000 BYTE points per read, whatever the window asks.
         let count = stop.saturating_sub(s.wave_start).min(BYTE_CHUNK_POINTS);
-        let codes = s.codes(s.wave_source, s.wave_start, count).to_vec();
-        scope.reply_block("", &codes, b"\n");
+        let codes = s.codes(s.wave_source, s.wave_start, count);
+        out.reply_block("", &codes, b"\n");
         return true;
     }
     false

@@ -2,7 +2,8 @@
 
 use super::header::Command;
 use super::state::Acquisition;
-use super::{MockScope, number_arg};
+use super::state::State;
+use super::{Output, number_arg};
 
 /// `Cn:WF? DAT2`-style arguments and `WFSU SP,0,NP,n,FP,f`: the value after `key`.
 fn field(args: &str, key: &str) -> Option<usize> {
@@ -11,27 +12,27 @@ fn field(args: &str, key: &str) -> Option<usize> {
     parts.get(at + 1)?.parse().ok()
 }
 
-pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
+pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     let value = number_arg(&c.args);
     if let Some(n) = c.matches("C#:VDIV") {
-        let Some(ch) = scope.state.channel(n) else {
+        let Some(ch) = state.channel(n) else {
             return false;
         };
         if c.query {
             let v = ch.volts_per_div;
-            scope.reply(&format!("C{n}:VDIV {v:E}V"));
+            out.reply(&format!("C{n}:VDIV {v:E}V"));
         } else if let Some(v) = value.filter(|v| *v > 0.0) {
             ch.volts_per_div = v;
         }
         return true;
     }
     if let Some(n) = c.matches("C#:OFST") {
-        let Some(ch) = scope.state.channel(n) else {
+        let Some(ch) = state.channel(n) else {
             return false;
         };
         if c.query {
             let v = ch.offset_v;
-            scope.reply(&format!("C{n}:OFST {v:E}V"));
+            out.reply(&format!("C{n}:OFST {v:E}V"));
         } else if let Some(v) = value {
             ch.offset_v = v;
         }
@@ -39,35 +40,35 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
     }
     if c.matches("TDIV").is_some() {
         if c.query {
-            let v = scope.state.seconds_per_div;
-            scope.reply(&format!("TDIV {v:E}S"));
+            let v = state.seconds_per_div;
+            out.reply(&format!("TDIV {v:E}S"));
         } else if let Some(v) = value.filter(|v| *v > 0.0) {
-            scope.state.seconds_per_div = v;
+            state.seconds_per_div = v;
         }
         return true;
     }
     if c.matches("TRDL").is_some() {
         if c.query {
-            let v = scope.state.delay_s;
-            scope.reply(&format!("TRDL {v:E}S"));
+            let v = state.delay_s;
+            out.reply(&format!("TRDL {v:E}S"));
         } else if let Some(v) = value {
-            scope.state.delay_s = v;
+            state.delay_s = v;
         }
         return true;
     }
     if c.matches("SARA").is_some() && c.query {
-        let rate = 1.0 / scope.state.dt_s();
-        scope.reply(&format!("SARA {rate:E}Sa/s"));
+        let rate = 1.0 / state.dt_s();
+        out.reply(&format!("SARA {rate:E}Sa/s"));
         return true;
     }
     if c.matches("SANU").is_some() && c.query {
-        let points = scope.state.record_points;
-        scope.reply(&format!("SANU {points}pts"));
+        let points = state.record_points;
+        out.reply(&format!("SANU {points}pts"));
         return true;
     }
     if c.matches("ACQW").is_some() {
         let upper = c.args.to_ascii_uppercase();
-        scope.state.averages = match upper.strip_prefix("AVERAGE,") {
+        state.averages = match upper.strip_prefix("AVERAGE,") {
             Some(n) => n.trim().parse().unwrap_or(1).clamp(1, 1024),
             None => 1,
         };
@@ -82,25 +83,25 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
     }
     if c.matches("TRMD").is_some() || c.matches("ARM").is_some() {
         if c.args.eq_ignore_ascii_case("SINGLE") || c.matches("ARM").is_some() {
-            scope.state.arm();
+            state.arm();
         }
         return true;
     }
     if c.matches("SAST").is_some() && c.query {
-        let status = match scope.state.poll() {
+        let status = match state.poll() {
             Acquisition::Armed => "SAST Trig'd",
             Acquisition::Stopped => "SAST Stop",
             Acquisition::Idle => "SAST Auto",
         };
-        scope.reply(status);
+        out.reply(status);
         return true;
     }
     if c.matches("WFSU").is_some() {
         let points = field(&c.args, "NP").unwrap_or(0);
         let first = field(&c.args, "FP").unwrap_or(0);
-        scope.state.wave_start = first;
+        state.wave_start = first;
         // NP 0 means every point from FP on.
-        scope.state.wave_stop = if points == 0 {
+        state.wave_stop = if points == 0 {
             usize::MAX
         } else {
             first.saturating_add(points)
@@ -113,12 +114,10 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
         if !c.args.eq_ignore_ascii_case("DAT2") {
             return false;
         }
-        let s = &mut scope.state;
+        let s = &mut *state;
         let stop = s.wave_stop.min(s.record_points);
-        let codes = s
-            .codes(n, s.wave_start, stop.saturating_sub(s.wave_start))
-            .to_vec();
-        scope.reply_block(&format!("C{n}:WF DAT2,"), &codes, b"\n\n");
+        let codes = s.codes(n, s.wave_start, stop.saturating_sub(s.wave_start));
+        out.reply_block(&format!("C{n}:WF DAT2,"), &codes, b"\n\n");
         return true;
     }
     false

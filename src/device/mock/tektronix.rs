@@ -1,42 +1,43 @@
 //! The Tektronix dialect of the mock scope, with `HEADer` on or off as the client chooses.
 
 use super::header::Command;
-use super::{MockScope, number_arg};
+use super::state::State;
+use super::{Output, number_arg};
 use crate::device::scope::VoltsFormula;
 
 fn on(args: &str) -> bool {
     matches!(args.trim().to_ascii_uppercase().as_str(), "1" | "ON")
 }
 
-pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
+pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     let value = number_arg(&c.args);
-    let headers = scope.state.long_headers;
-    let answer = |scope: &mut MockScope, header: &str, text: String| {
+    let headers = state.long_headers;
+    let answer = |out: &mut Output, header: &str, text: String| {
         if headers {
-            scope.reply(&format!(":{header} {text}"));
+            out.reply(&format!(":{header} {text}"));
         } else {
-            scope.reply(&text);
+            out.reply(&text);
         }
     };
     if let Some(n) = c.matches("CH#:SCAle") {
-        let Some(ch) = scope.state.channel(n) else {
+        let Some(ch) = state.channel(n) else {
             return false;
         };
         if c.query {
             let v = ch.volts_per_div;
-            answer(scope, &format!("CH{n}:SCALE"), format!("{v:E}"));
+            answer(out, &format!("CH{n}:SCALE"), format!("{v:E}"));
         } else if let Some(v) = value.filter(|v| *v > 0.0) {
             ch.volts_per_div = v;
         }
         return true;
     }
     if let Some(n) = c.matches("CH#:OFFSet") {
-        let Some(ch) = scope.state.channel(n) else {
+        let Some(ch) = state.channel(n) else {
             return false;
         };
         if c.query {
             let v = ch.offset_v;
-            answer(scope, &format!("CH{n}:OFFSET"), format!("{v:E}"));
+            answer(out, &format!("CH{n}:OFFSET"), format!("{v:E}"));
         } else if let Some(v) = value {
             ch.offset_v = v;
         }
@@ -44,29 +45,29 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
     }
     if c.matches("HORizontal:SCAle").is_some() {
         if c.query {
-            let v = scope.state.seconds_per_div;
-            answer(scope, "HORIZONTAL:SCALE", format!("{v:E}"));
+            let v = state.seconds_per_div;
+            answer(out, "HORIZONTAL:SCALE", format!("{v:E}"));
         } else if let Some(v) = value.filter(|v| *v > 0.0) {
-            scope.state.seconds_per_div = v;
+            state.seconds_per_div = v;
         }
         return true;
     }
     if c.matches("HORizontal:DELay:TIMe").is_some() {
         if c.query {
-            let v = scope.state.delay_s;
-            answer(scope, "HORIZONTAL:DELAY:TIME", format!("{v:E}"));
+            let v = state.delay_s;
+            answer(out, "HORIZONTAL:DELAY:TIME", format!("{v:E}"));
         } else if let Some(v) = value {
-            scope.state.delay_s = v;
+            state.delay_s = v;
         }
         return true;
     }
     if c.matches("HORizontal:RECOrdlength").is_some() && c.query {
-        let n = scope.state.record_points;
-        answer(scope, "HORIZONTAL:RECORDLENGTH", n.to_string());
+        let n = state.record_points;
+        answer(out, "HORIZONTAL:RECORDLENGTH", n.to_string());
         return true;
     }
     if c.matches("HEADer").is_some() && !c.query {
-        scope.state.long_headers = on(&c.args);
+        state.long_headers = on(&c.args);
         return true;
     }
     for accepted in [
@@ -87,22 +88,22 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
     }
     if c.matches("ACQuire:MODe").is_some() {
         if c.args.to_ascii_uppercase().starts_with("SAM") {
-            scope.state.averages = 1;
+            state.averages = 1;
         }
         return true;
     }
     if c.matches("ACQuire:NUMAVg").is_some() {
         if let Some(v) = value.filter(|v| (1.0..=10240.0).contains(v)) {
-            scope.state.averages = v as u32;
+            state.averages = v as u32;
         }
         return true;
     }
     if c.matches("ACQuire:STATE").is_some() {
         if c.query {
             let running = u8::from(false);
-            answer(scope, "ACQUIRE:STATE", running.to_string());
+            answer(out, "ACQUIRE:STATE", running.to_string());
         } else if on(&c.args) || c.args.eq_ignore_ascii_case("RUN") {
-            scope.state.arm();
+            state.arm();
         }
         return true;
     }
@@ -114,24 +115,24 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
             .and_then(|d| d.parse::<u8>().ok())
             .filter(|n| (1..=4).contains(n))
         {
-            scope.state.wave_source = n;
+            state.wave_source = n;
         }
         return true;
     }
     if c.matches("DATa:STARt").is_some() {
         if let Some(v) = value.filter(|v| *v >= 1.0) {
-            scope.state.wave_start = v as usize - 1;
+            state.wave_start = v as usize - 1;
         }
         return true;
     }
     if c.matches("DATa:STOP").is_some() {
         if let Some(v) = value.filter(|v| *v >= 1.0) {
-            scope.state.wave_stop = v.min(usize::MAX as f64) as usize;
+            state.wave_stop = v.min(usize::MAX as f64) as usize;
         }
         return true;
     }
     if c.matches("WFMOutpre").is_some() && c.query {
-        let s = &scope.state;
+        let s = &*state;
         let VoltsFormula::Tektronix {
             y_mult,
             y_off,
@@ -179,24 +180,22 @@ pub(super) fn handle(scope: &mut MockScope, c: &Command) -> bool {
             .collect();
         let text = body.join(";");
         if headers {
-            scope.reply(&format!(":WFMOUTPRE:{text}"));
+            out.reply(&format!(":WFMOUTPRE:{text}"));
         } else {
-            scope.reply(&text);
+            out.reply(&text);
         }
         return true;
     }
     if c.matches("CURVe").is_some() && c.query {
-        let s = &mut scope.state;
+        let s = &mut *state;
         let stop = s.wave_stop.min(s.record_points);
-        let codes = s
-            .codes(
-                s.wave_source,
-                s.wave_start,
-                stop.saturating_sub(s.wave_start),
-            )
-            .to_vec();
+        let codes = s.codes(
+            s.wave_source,
+            s.wave_start,
+            stop.saturating_sub(s.wave_start),
+        );
         let prefix = if headers { ":CURVE " } else { "" };
-        scope.reply_block(prefix, &codes, b"\n");
+        out.reply_block(prefix, &codes, b"\n");
         return true;
     }
     false

@@ -16,7 +16,7 @@ mod waveform;
 pub use fields::PreambleError;
 pub use waveform::{
     MAX_POINTS, Preamble, SIGLENT_CODES_PER_DIV, SampleEncoding, VoltsFormula, Waveform,
-    decode_volts,
+    decode_volts, decode_volts_into,
 };
 
 use crate::device::scpi::{Identity, IdentityError, ScpiError};
@@ -353,6 +353,19 @@ pub(crate) fn read_chunks<T: crate::device::transport::Transport>(
             });
         }
         start += count;
+    }
+    // A stale reply (a repeated frame, a late answer) would shift every later chunk by one
+    // and go unnoticed, since chunks have equal lengths; the shifted-out reply is then still
+    // queued at the end, so `*OPC?` must be the next answer.
+    let sync = port.query("*OPC?")?;
+    if sync.trim().rsplit(' ').next() != Some("1") {
+        return Err(ScpiError::BadReply {
+            device: port.describe(),
+            command: "*OPC? after a waveform chunk".to_string(),
+            reply: crate::device::scpi::preview(sync.as_bytes()),
+            expected: "1; the replies are out of step with the commands".to_string(),
+        }
+        .into());
     }
     Ok(raw)
 }

@@ -201,6 +201,19 @@ pub fn decode_volts(
     encoding: SampleEncoding,
     formula: &VoltsFormula,
 ) -> Result<Vec<f32>, String> {
+    let mut volts = Vec::new();
+    decode_volts_into(raw, encoding, formula, &mut volts)?;
+    Ok(volts)
+}
+
+/// [`decode_volts`] into a buffer the caller keeps (cleared first), so a stream of records
+/// reuses one allocation.
+pub fn decode_volts_into(
+    raw: &[u8],
+    encoding: SampleEncoding,
+    formula: &VoltsFormula,
+    volts: &mut Vec<f32>,
+) -> Result<(), String> {
     let width = encoding.bytes_per_sample();
     if raw.len() % width != 0 {
         return Err(format!(
@@ -208,19 +221,20 @@ pub fn decode_volts(
             raw.len()
         ));
     }
-    let volts = match encoding {
+    volts.clear();
+    match encoding {
         SampleEncoding::U8 | SampleEncoding::I8 => {
             let mut table = [0f32; 256];
             for (byte, entry) in table.iter_mut().enumerate() {
                 *entry = formula.volts(f64::from(encoding.code(&[byte as u8], 0))) as f32;
             }
-            raw.iter().map(|&b| table[usize::from(b)]).collect()
+            volts.extend(raw.iter().map(|&b| table[usize::from(b)]));
         }
-        SampleEncoding::I16Be | SampleEncoding::U16Le => (0..raw.len() / 2)
-            .map(|i| formula.volts(f64::from(encoding.code(raw, i))) as f32)
-            .collect(),
-    };
-    Ok(volts)
+        SampleEncoding::I16Be | SampleEncoding::U16Le => volts.extend(
+            (0..raw.len() / 2).map(|i| formula.volts(f64::from(encoding.code(raw, i))) as f32),
+        ),
+    }
+    Ok(())
 }
 
 #[cfg(test)]

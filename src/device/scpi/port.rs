@@ -6,7 +6,7 @@
 use super::block::{BlockError, parse_block_header};
 use super::{ScpiError, preview};
 use crate::device::transport::Transport;
-use std::io::{self, ErrorKind};
+use std::io::{self, ErrorKind, Read};
 
 /// Longest reply line accepted by default: preambles and identities are a few hundred bytes.
 pub const DEFAULT_MAX_LINE_BYTES: usize = 64 * 1024;
@@ -180,19 +180,15 @@ impl<T: Transport> ScpiPort<T> {
         out.extend_from_slice(&self.buffer[self.consumed..self.consumed + buffered]);
         self.consumed += buffered;
         while out.len() - start < wanted {
-            let missing = wanted - (out.len() - start);
-            let before = out.len();
-            let step = missing.min(READ_CHUNK_BYTES);
-            out.resize(before + step, 0);
-            match self.transport.read(&mut out[before..]) {
+            let missing = (wanted - (out.len() - start)) as u64;
+            // `take` + `read_to_end` fills spare capacity without zeroing it first.
+            match (&mut self.transport).take(missing).read_to_end(out) {
                 Ok(0) => {
-                    out.truncate(before);
                     return Err(self.truncated(out.len() - start, wanted, waiting_for, None));
                 }
-                Ok(n) => out.truncate(before + n),
-                Err(e) if e.kind() == ErrorKind::Interrupted => out.truncate(before),
+                Ok(_) => {}
+                Err(e) if e.kind() == ErrorKind::Interrupted => {}
                 Err(e) => {
-                    out.truncate(before);
                     return Err(self.truncated(out.len() - start, wanted, waiting_for, Some(e)));
                 }
             }
