@@ -37,17 +37,25 @@ fn decode(c: &mut Criterion) {
     let mut group = c.benchmark_group("decode-24M-byte");
     group.sample_size(20);
     group.throughput(Throughput::Bytes(DECODE_POINTS as u64));
-    group.bench_function("volts (vendor formula, 256-entry table)", |b| {
+    // Into a buffer kept between records (what a stream of shots can do), and into a fresh
+    // allocation each time (what `Waveform::from_raw` does: the first touch of 96 MB of new
+    // pages is part of its cost).
+    let mut volts = Vec::with_capacity(DECODE_POINTS);
+    group.bench_function("volts into a kept buffer", |b| {
+        b.iter(|| {
+            decode_volts_into(black_box(&raw), SampleEncoding::U8, &formula, &mut volts).unwrap();
+            black_box(&volts);
+        })
+    });
+    group.bench_function("volts into a new allocation", |b| {
         b.iter(|| black_box(decode_volts(black_box(&raw), SampleEncoding::U8, &formula).unwrap()))
     });
-    group.bench_function("baseline: cast bytes to f32", |b| {
+    let mut cast = Vec::with_capacity(DECODE_POINTS);
+    group.bench_function("baseline: cast bytes to f32 into a kept buffer", |b| {
         b.iter(|| {
-            black_box(
-                black_box(&raw)
-                    .iter()
-                    .map(|&x| f32::from(x))
-                    .collect::<Vec<f32>>(),
-            )
+            cast.clear();
+            cast.extend(black_box(&raw).iter().map(|&x| f32::from(x)));
+            black_box(&cast);
         })
     });
     group.finish();

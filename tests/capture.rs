@@ -248,7 +248,7 @@ fn ctrl_c_and_a_vanished_instrument_keep_every_shot_taken() {
     // Ctrl-C (SIGINT) in the middle of a long capture.
     let server = MockServer::start("keysight", 400_000);
     let bundle = dir.path().join("interrupted");
-    let mut capture = tprf()
+    let capture = tprf()
         .args([
             "capture",
             "--device",

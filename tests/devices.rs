@@ -368,7 +368,6 @@ fn capture_through(
         Ok(())
     };
     let error = run().err();
-    drop(run);
     let shots = if dir.join("capture.json").exists() {
         let capture = read_capture(dir).unwrap_or_else(|e| panic!("{fault:?}: {e}"));
         assert_eq!(capture.manifest.complete, error.is_none(), "{fault:?}");

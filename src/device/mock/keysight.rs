@@ -128,7 +128,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     if c.matches("WAVeform:DATA").is_some() && c.query {
         let s = &mut *state;
         let codes = s.codes(s.wave_source, 0, s.record_points);
-        out.reply_block("", &codes, b"\n");
+        out.reply_block("", codes, b"\n");
         return true;
     }
     false

@@ -152,7 +152,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         // The DS1000Z sends at most 250 000 BYTE points per read, whatever the window asks.
         let count = stop.saturating_sub(s.wave_start).min(BYTE_CHUNK_POINTS);
         let codes = s.codes(s.wave_source, s.wave_start, count);
-        out.reply_block("", &codes, b"\n");
+        out.reply_block("", codes, b"\n");
         return true;
     }
     false

@@ -117,7 +117,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         let s = &mut *state;
         let stop = s.wave_stop.min(s.record_points);
         let codes = s.codes(n, s.wave_start, stop.saturating_sub(s.wave_start));
-        out.reply_block(&format!("C{n}:WF DAT2,"), &codes, b"\n\n");
+        out.reply_block(&format!("C{n}:WF DAT2,"), codes, b"\n\n");
         return true;
     }
     false

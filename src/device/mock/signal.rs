@@ -107,7 +107,8 @@ impl AnalogSignal {
     /// The noiseless voltage at `t_s`, linearly interpolated.
     pub fn at(&self, t_s: f64) -> f64 {
         let x = (t_s - self.start_s) / self.step_s;
-        if !(x >= 0.0) {
+        // Before the grid, or not a number at all.
+        if x.is_nan() || x < 0.0 {
             return 0.0;
         }
         let i = x.floor() as usize;

@@ -15,9 +15,15 @@ pub const MOCK_SAMPLES_PER_PIXEL: u64 = 16_384;
 #[derive(Debug, thiserror::Error)]
 pub enum SourceError {
     #[error(transparent)]
-    Scene(#[from] crate::scene::SceneError),
+    Scene(Box<crate::scene::SceneError>),
     #[error("rendering the mock's scene: {0}")]
     Render(#[from] crate::render::RenderError),
+}
+
+impl From<crate::scene::SceneError> for SourceError {
+    fn from(e: crate::scene::SceneError) -> Self {
+        SourceError::Scene(Box::new(e))
+    }
 }
 
 /// What a simulated capture records about where its light came from.

@@ -195,7 +195,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
             stop.saturating_sub(s.wave_start),
         );
         let prefix = if headers { ":CURVE " } else { "" };
-        out.reply_block(prefix, &codes, b"\n");
+        out.reply_block(prefix, codes, b"\n");
         return true;
     }
     false
