@@ -118,6 +118,9 @@ fn tcp_capture(c: &mut Criterion) {
         // again: what is measured is the readout a capture does per shot.
         let first = scope.acquire(1, Duration::from_secs(5)).unwrap();
         assert_eq!(first.len(), RECORD_POINTS);
+        group.bench_function(format!("{dialect}: preamble + data, raw"), |b| {
+            b.iter(|| black_box(scope.read_raw(1).unwrap()))
+        });
         group.bench_function(format!("{dialect}: preamble + data + decode"), |b| {
             b.iter(|| black_box(scope.read_waveform(1).unwrap()))
         });

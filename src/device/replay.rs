@@ -95,6 +95,10 @@ impl Oscilloscope for ReplayScope {
             text: w.preamble_text.clone(),
         })
     }
+    fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError> {
+        let preamble = self.read_preamble(channel)?;
+        Ok((preamble, self.current()?.raw.clone()))
+    }
     fn read_waveform(&mut self, _: u8) -> Result<Waveform, ScopeError> {
         self.current().cloned()
     }

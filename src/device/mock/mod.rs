@@ -286,3 +286,97 @@ impl Read for MockScope {
         Ok(n)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::signal::{AnalogSignal, SignalModel};
+    use super::*;
+    use proptest::prelude::*;
+
+    fn tiny_source() -> Arc<MockSource> {
+        let model = SignalModel::default();
+        Arc::new(MockSource {
+            signal: AnalogSignal::from_tprf(6e-9, 3e-11, &[1e-3; 20], model),
+            provenance: Provenance {
+                scene: "test".into(),
+                scene_sha256: String::new(),
+                samples_per_pixel: 0,
+                render_seed: 0,
+                signal_model: model,
+            },
+        })
+    }
+
+    fn drain(scope: &mut MockScope) -> Vec<u8> {
+        let mut all = Vec::new();
+        let mut buf = [0u8; 4096];
+        while let Ok(n) = scope.read(&mut buf) {
+            all.extend_from_slice(&buf[..n]);
+        }
+        all
+    }
+
+    #[test]
+    fn an_over_long_line_is_dropped_and_the_next_command_still_works() {
+        let limits = MockLimits {
+            max_line_bytes: 64,
+            ..MockLimits::default()
+        };
+        let mut scope = MockScope::with_limits(Dialect::Rigol, tiny_source(), 100, limits);
+        scope.write_all(&[b'A'; 10_000]).unwrap();
+        scope.write_all(b"*IDN?\n*IDN?\nSYST:ERR?\n").unwrap();
+        let reply = String::from_utf8(drain(&mut scope)).unwrap();
+        let lines: Vec<&str> = reply.lines().collect();
+        // The long line swallowed the first *IDN? (same line); the second is answered.
+        assert_eq!(lines.len(), 2, "{reply}");
+        assert!(lines[0].starts_with("RIGOL TECHNOLOGIES"));
+        assert!(lines[1].starts_with("-223"), "{reply}");
+    }
+
+    #[test]
+    fn unanswered_replies_are_bounded() {
+        let limits = MockLimits {
+            max_pending_reply_bytes: 1000,
+            ..MockLimits::default()
+        };
+        let mut scope = MockScope::with_limits(Dialect::Keysight, tiny_source(), 400, limits);
+        for _ in 0..100 {
+            scope.write_all(b":WAV:DATA?\n").unwrap();
+        }
+        assert!(scope.pending_reply_bytes() <= 1000);
+    }
+
+    proptest! {
+        #[test]
+        fn arbitrary_client_bytes_never_panic_and_stay_bounded(
+            chunks in proptest::collection::vec(proptest::collection::vec(any::<u8>(), 0..200), 0..20),
+            dialect in 0usize..4,
+        ) {
+            let limits = MockLimits {
+                max_line_bytes: 128,
+                max_pending_reply_bytes: 4096,
+                max_record_points: 1000,
+            };
+            let mut scope = MockScope::with_limits(Dialect::ALL[dialect], tiny_source(), 5000, limits);
+            for chunk in &chunks {
+                scope.write_all(chunk).unwrap();
+                prop_assert!(scope.pending_reply_bytes() <= 4096);
+                prop_assert!(scope.input.len() <= 128);
+            }
+            drain(&mut scope);
+        }
+
+        #[test]
+        fn command_shaped_noise_never_panics(
+            lines in proptest::collection::vec("[:*A-Za-z0-9?, .;#-]{0,40}", 0..30),
+            dialect in 0usize..4,
+        ) {
+            let mut scope = MockScope::new(Dialect::ALL[dialect], tiny_source(), 500);
+            for line in &lines {
+                scope.write_all(line.as_bytes()).unwrap();
+                scope.write_all(b"\n").unwrap();
+            }
+            drain(&mut scope);
+        }
+    }
+}

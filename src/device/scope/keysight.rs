@@ -9,7 +9,7 @@ use super::fields::{PreambleError, nth, number, points, positive};
 use super::poll::{Status, poll_until_done};
 use super::{
     ChannelSetup, Dialect, Oscilloscope, Preamble, SampleEncoding, ScopeError, Slope, Timebase,
-    Trigger, VoltsFormula, Waveform, nr3, read_chunks, send_all,
+    Trigger, VoltsFormula, nr3, read_chunks, send_all,
 };
 use crate::device::scpi::{Identity, ScpiPort};
 use crate::device::transport::Transport;
@@ -172,7 +172,7 @@ impl<T: Transport> Oscilloscope for Keysight<T> {
             source,
         })
     }
-    fn read_waveform(&mut self, channel: u8) -> Result<Waveform, ScopeError> {
+    fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError> {
         let preamble = self.read_preamble(channel)?;
         // One block for the whole record; its cap is the record the preamble announced.
         let raw = read_chunks(
@@ -182,7 +182,7 @@ impl<T: Transport> Oscilloscope for Keysight<T> {
             false,
             |port, _, _| Ok(port.send(":WAVeform:DATA?")?),
         )?;
-        super::decode(&self.port, channel, &preamble, raw)
+        Ok((preamble, raw))
     }
 }
 

@@ -240,8 +240,20 @@ pub trait Oscilloscope: Send {
 
     fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError>;
 
-    /// Read the last acquisition of `channel`, in the vendor's chunks, decoded and with its raw bytes.
-    fn read_waveform(&mut self, channel: u8) -> Result<Waveform, ScopeError>;
+    /// Read the last acquisition of `channel` in the vendor's chunks: its preamble and the
+    /// sample bytes exactly as sent, not yet decoded.
+    fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError>;
+
+    /// Read the last acquisition of `channel`, decoded with the vendor's formula, raw bytes kept.
+    fn read_waveform(&mut self, channel: u8) -> Result<Waveform, ScopeError> {
+        let (preamble, raw) = self.read_raw(channel)?;
+        let got = raw.len();
+        Waveform::from_raw(channel, &preamble, raw).map_err(|_| ScopeError::WaveformLength {
+            device: self.describe(),
+            expected: preamble.points * preamble.encoding.bytes_per_sample(),
+            got,
+        })
+    }
 
     /// Apply every setting in `settings`, in the order scopes expect.
     fn configure(&mut self, settings: &ScopeSettings) -> Result<(), ScopeError> {
@@ -290,6 +302,9 @@ impl<S: Oscilloscope + ?Sized> Oscilloscope for Box<S> {
     }
     fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
         (**self).read_preamble(channel)
+    }
+    fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError> {
+        (**self).read_raw(channel)
     }
     fn read_waveform(&mut self, channel: u8) -> Result<Waveform, ScopeError> {
         (**self).read_waveform(channel)
@@ -368,20 +383,6 @@ pub(crate) fn read_chunks<T: crate::device::transport::Transport>(
         .into());
     }
     Ok(raw)
-}
-
-pub(crate) fn decode<T: crate::device::transport::Transport>(
-    port: &crate::device::scpi::ScpiPort<T>,
-    channel: u8,
-    preamble: &Preamble,
-    raw: Vec<u8>,
-) -> Result<Waveform, ScopeError> {
-    let got = raw.len();
-    Waveform::from_raw(channel, preamble, raw).map_err(|_| ScopeError::WaveformLength {
-        device: port.describe(),
-        expected: preamble.points * preamble.encoding.bytes_per_sample(),
-        got,
-    })
 }
 
 /// Format a number the way SCPI's NR3 accepts it.

@@ -9,7 +9,7 @@ use super::fields::{PreambleError, nth, number, points, positive};
 use super::poll::{Status, poll_until_done};
 use super::{
     ChannelSetup, Dialect, Oscilloscope, Preamble, SampleEncoding, ScopeError, Slope, Timebase,
-    Trigger, VoltsFormula, Waveform, nr3, read_chunks, send_all,
+    Trigger, VoltsFormula, nr3, read_chunks, send_all,
 };
 use crate::device::scpi::{Identity, ScpiPort};
 use crate::device::transport::Transport;
@@ -178,7 +178,7 @@ impl<T: Transport> Oscilloscope for Rigol<T> {
             source,
         })
     }
-    fn read_waveform(&mut self, channel: u8) -> Result<Waveform, ScopeError> {
+    fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError> {
         let preamble = self.read_preamble(channel)?;
         let chunk = match preamble.encoding {
             SampleEncoding::U16Le => BYTE_CHUNK_POINTS / 2,
@@ -191,7 +191,7 @@ impl<T: Transport> Oscilloscope for Rigol<T> {
             false,
             |port, start, count| send_all(port, &chunk_commands(start, count)),
         )?;
-        super::decode(&self.port, channel, &preamble, raw)
+        Ok((preamble, raw))
     }
 }
 

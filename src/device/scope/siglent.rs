@@ -11,7 +11,7 @@ use super::fields::{PreambleError, number, points, positive};
 use super::poll::{Status, poll_until_done};
 use super::{
     ChannelSetup, Dialect, Oscilloscope, Preamble, SampleEncoding, ScopeError, Slope, Timebase,
-    Trigger, VoltsFormula, Waveform, nr3, read_chunks, send_all,
+    Trigger, VoltsFormula, nr3, read_chunks, send_all,
 };
 use crate::device::scpi::{Identity, ScpiPort};
 use crate::device::transport::Transport;
@@ -211,7 +211,7 @@ impl<T: Transport> Oscilloscope for Siglent<T> {
             source,
         })
     }
-    fn read_waveform(&mut self, channel: u8) -> Result<Waveform, ScopeError> {
+    fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError> {
         let preamble = self.read_preamble(channel)?;
         let raw = read_chunks(
             &mut self.port,
@@ -220,7 +220,7 @@ impl<T: Transport> Oscilloscope for Siglent<T> {
             true,
             |port, start, count| send_all(port, &chunk_commands(channel, start, count)),
         )?;
-        super::decode(&self.port, channel, &preamble, raw)
+        Ok((preamble, raw))
     }
 }
 

@@ -9,7 +9,7 @@
 use super::fields::{PreambleError, number, points, positive};
 use super::{
     ChannelSetup, Dialect, Oscilloscope, Preamble, SampleEncoding, ScopeError, Slope, Timebase,
-    Trigger, VoltsFormula, Waveform, nr3, read_chunks, send_all,
+    Trigger, VoltsFormula, nr3, read_chunks, send_all,
 };
 use crate::device::scpi::{Identity, ScpiError, ScpiPort};
 use crate::device::transport::Transport;
@@ -271,7 +271,7 @@ impl<T: Transport> Oscilloscope for Tektronix<T> {
             source,
         })
     }
-    fn read_waveform(&mut self, channel: u8) -> Result<Waveform, ScopeError> {
+    fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError> {
         let preamble = self.read_preamble(channel)?;
         // With long headers on, CURVe? answers `:CURVE #...`: skip to the block.
         let raw = read_chunks(
@@ -281,7 +281,7 @@ impl<T: Transport> Oscilloscope for Tektronix<T> {
             true,
             |port, s, n| send_all(port, &chunk_commands(s, n)),
         )?;
-        super::decode(&self.port, channel, &preamble, raw)
+        Ok((preamble, raw))
     }
 }
 
