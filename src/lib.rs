@@ -7,6 +7,7 @@
 //! does no I/O.
 
 pub mod calibrate;
+pub mod capture;
 pub mod device;
 pub mod geometry;
 pub mod output;

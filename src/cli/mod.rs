@@ -1,10 +1,13 @@
 //! Command-line parsing and dispatch; one file per subcommand.
 
 mod calibrate;
+mod capture;
 mod check;
 mod convergence;
 mod devices;
+mod mock_scope;
 mod render;
+mod replay;
 mod sense;
 mod stability;
 mod summary;
@@ -39,6 +42,13 @@ enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Run a rendered TPRF (JSON) through a sensor model and write what the sensor reports.
     Sense(sense::SenseArgs),
+    /// Serve a simulated oscilloscope on a TCP port (raw SCPI, like port 5025), its waveform
+    /// rendered from a scene.
+    MockScope(mock_scope::MockScopeArgs),
+    /// Record shots from a scope into a capture bundle (capture.json, CSV and raw bytes per shot).
+    Capture(capture::CaptureArgs),
+    /// Verify a recorded capture and summarise it, or re-export it through the replay device.
+    Replay(replay::ReplayArgs),
     /// List the instruments this machine can reach (USB, serial, simulated) with the resource
     /// strings that open them.
     Devices(devices::DevicesArgs),
@@ -53,6 +63,9 @@ pub fn main() -> ExitCode {
         Command::Stability(args) => stability::run(args),
         Command::Calibrate(args) => calibrate::run(args),
         Command::Sense(args) => sense::run(args),
+        Command::MockScope(args) => mock_scope::run(args),
+        Command::Capture(args) => capture::run(args),
+        Command::Replay(args) => replay::run(args),
         Command::Devices(args) => devices::run(args),
     };
     match result {

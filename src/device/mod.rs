@@ -4,6 +4,11 @@
 //! Drivers never import the renderer; the mock instruments are the one place where simulation
 //! feeds a device, and they do it through the same bytes a real instrument sends.
 
+pub mod connect;
 pub mod discovery;
+pub mod mock;
+pub mod replay;
 pub mod resource;
+pub mod scope;
+pub mod scpi;
 pub mod transport;

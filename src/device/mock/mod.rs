@@ -1,0 +1,382 @@
+//! Mock oscilloscopes: simulated instruments that speak each dialect's SCPI over plain bytes, with
+//! waveforms computed from a rendered scene ([`source`]) through a small photodiode and scope
+//! front-end model ([`signal`]).
+//!
+//! A [`MockScope`] is the instrument side of a connection: write command bytes to it and read
+//! its replies, an empty read being `TimedOut` as a silent instrument is. Put it behind a
+//! `MemoryTransport`, a framed pipe, or the TCP [`server`]. Every byte written to it is untrusted:
+//! lines, queued replies and records are bounded, and nothing a client sends can make it panic.
+
+mod header;
+mod keysight;
+mod rigol;
+pub mod server;
+mod siglent;
+pub mod signal;
+pub mod source;
+mod state;
+mod tektronix;
+
+pub use source::{MockSource, Provenance};
+
+use crate::device::scope::Dialect;
+use header::Command;
+use state::State;
+use std::collections::VecDeque;
+use std::io::{self, Read, Write};
+use std::sync::Arc;
+
+/// Bounds on what a client can make a mock hold.
+#[derive(Debug, Clone, Copy)]
+pub struct MockLimits {
+    /// A command line longer than this is dropped (with an error in the error queue).
+    pub max_line_bytes: usize,
+    /// Replies waiting to be read; queries beyond it are dropped until the client reads.
+    pub max_pending_reply_bytes: usize,
+    /// Points per record; the record size the `points` option may ask for.
+    pub max_record_points: usize,
+}
+
+impl Default for MockLimits {
+    fn default() -> Self {
+        MockLimits {
+            max_line_bytes: 4096,
+            max_pending_reply_bytes: 64 << 20,
+            max_record_points: 24_000_000,
+        }
+    }
+}
+
+/// Errors kept for `SYSTem:ERRor?`, oldest first; older ones are dropped beyond this.
+const ERROR_QUEUE: usize = 16;
+
+/// A simulated oscilloscope of one dialect.
+pub struct MockScope {
+    state: State,
+    limits: MockLimits,
+    input: Vec<u8>,
+    /// Dropping the rest of an over-long line until its newline.
+    discarding: bool,
+    out: Output,
+}
+
+/// Replies queued for the client, and the error queue.
+pub(crate) struct Output {
+    bytes: Vec<u8>,
+    /// Bytes of `bytes` already read by the client.
+    read_at: usize,
+    max_pending: usize,
+    errors: VecDeque<String>,
+}
+
+impl Output {
+    fn pending(&self) -> usize {
+        self.bytes.len() - self.read_at
+    }
+
+    fn push_error(&mut self, message: String) {
+        if self.errors.len() == ERROR_QUEUE {
+            self.errors.pop_front();
+        }
+        self.errors.push_back(message);
+    }
+
+    /// Queue a reply line.
+    pub(crate) fn reply(&mut self, text: &str) {
+        if self.room_for(text.len() + 1) {
+            self.bytes.extend_from_slice(text.as_bytes());
+            self.bytes.push(b'\n');
+        }
+    }
+
+    /// Queue `prefix`, a definite-length block of `payload`, and `terminator`.
+    pub(crate) fn reply_block(&mut self, prefix: &str, payload: &[u8], terminator: &[u8]) {
+        let count = payload.len().to_string();
+        let header = format!("{prefix}#{}{count}", count.len());
+        if self.room_for(header.len() + payload.len() + terminator.len()) {
+            self.bytes.extend_from_slice(header.as_bytes());
+            self.bytes.extend_from_slice(payload);
+            self.bytes.extend_from_slice(terminator);
+        }
+    }
+
+    fn room_for(&mut self, bytes: usize) -> bool {
+        if self.pending() + bytes > self.max_pending {
+            self.push_error("-350,\"Queue overflow: read the replies already asked for\"".into());
+            false
+        } else {
+            true
+        }
+    }
+}
+
+impl MockScope {
+    pub fn new(dialect: Dialect, source: Arc<MockSource>, record_points: usize) -> MockScope {
+        Self::with_limits(dialect, source, record_points, MockLimits::default())
+    }
+
+    pub fn with_limits(
+        dialect: Dialect,
+        source: Arc<MockSource>,
+        record_points: usize,
+        limits: MockLimits,
+    ) -> MockScope {
+        let points = record_points.clamp(1, limits.max_record_points.max(1));
+        MockScope {
+            state: State::new(dialect, source, points),
+            limits,
+            input: Vec::new(),
+            discarding: false,
+            out: Output {
+                bytes: Vec::new(),
+                read_at: 0,
+                max_pending: limits.max_pending_reply_bytes,
+                errors: VecDeque::new(),
+            },
+        }
+    }
+
+    pub fn dialect(&self) -> Dialect {
+        self.state.dialect
+    }
+
+    /// What the scope says to `*IDN?`; the serial number says it is simulated.
+    pub fn identity(&self) -> &'static str {
+        match self.state.dialect {
+            Dialect::Rigol => "RIGOL TECHNOLOGIES,DS1054Z,MOCK-TPRF-0001,00.04.05.SP2",
+            Dialect::Siglent => "Siglent Technologies,SDS1202X-E,MOCK-TPRF-0002,8.2.6.1.37R9",
+            Dialect::Keysight => "KEYSIGHT TECHNOLOGIES,DSOX3024T,MOCK-TPRF-0003,07.50.2021102830",
+            Dialect::Tektronix => "TEKTRONIX,MSO44,MOCK-TPRF-0004,CF:91.1CT FV:1.34.3",
+        }
+    }
+
+    /// Bytes of replies not yet read.
+    pub fn pending_reply_bytes(&self) -> usize {
+        self.out.pending()
+    }
+
+    fn push_error(&mut self, message: String) {
+        self.out.push_error(message);
+    }
+
+    fn reply(&mut self, text: &str) {
+        self.out.reply(text);
+    }
+
+    fn execute_line(&mut self, line: &[u8]) {
+        let Ok(text) = std::str::from_utf8(line) else {
+            self.push_error("-101,\"Invalid character\"".into());
+            return;
+        };
+        // Several units may share a line, separated by ';' (outside quotes: none we accept).
+        for unit in text.split(';') {
+            if let Some(command) = Command::parse(unit) {
+                self.execute(&command);
+            }
+        }
+    }
+
+    fn execute(&mut self, c: &Command) {
+        if self.common(c) {
+            return;
+        }
+        let handled = match self.state.dialect {
+            Dialect::Rigol => rigol::handle(&mut self.state, &mut self.out, c),
+            Dialect::Siglent => siglent::handle(&mut self.state, &mut self.out, c),
+            Dialect::Keysight => keysight::handle(&mut self.state, &mut self.out, c),
+            Dialect::Tektronix => tektronix::handle(&mut self.state, &mut self.out, c),
+        };
+        if !handled {
+            // A real scope answers an unknown query with silence and an error in its queue.
+            let name: String = c.header.chars().take(40).collect();
+            self.push_error(format!("-113,\"Undefined header; {name}\""));
+        }
+    }
+
+    /// IEEE 488.2 common commands and the error queue, the same in every dialect.
+    fn common(&mut self, c: &Command) -> bool {
+        if c.matches("*IDN").is_some() && c.query {
+            let id = self.identity();
+            self.reply(id);
+        } else if c.matches("*OPC").is_some() {
+            self.state.finish();
+            if c.query {
+                self.reply("1");
+            }
+        } else if c.matches("*RST").is_some() {
+            let (dialect, source, points) = (
+                self.state.dialect,
+                self.state.source.clone(),
+                self.state.record_points,
+            );
+            self.state = State::new(dialect, source, points);
+        } else if c.matches("*CLS").is_some() {
+            self.out.errors.clear();
+        } else if c.matches("*WAI").is_some() {
+            self.state.finish();
+        } else if c.matches("SYSTem:ERRor").is_some() && c.query {
+            let next = self
+                .out
+                .errors
+                .pop_front()
+                .unwrap_or_else(|| "0,\"No error\"".to_string());
+            self.reply(&next);
+        } else {
+            return false;
+        }
+        true
+    }
+}
+
+/// Parse a number argument, tolerating a unit suffix (`0.5V`, `5E-9S`).
+pub(crate) fn number_arg(args: &str) -> Option<f64> {
+    let text = args
+        .trim()
+        .trim_end_matches(|c: char| c.is_ascii_alphabetic() || c == '/');
+    text.parse::<f64>().ok().filter(|v| v.is_finite())
+}
+
+impl Write for MockScope {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        for &byte in buf {
+            if byte == b'\n' {
+                if self.discarding {
+                    self.discarding = false;
+                } else {
+                    let line = std::mem::take(&mut self.input);
+                    self.execute_line(&line);
+                }
+                continue;
+            }
+            if self.discarding {
+                continue;
+            }
+            if self.input.len() >= self.limits.max_line_bytes {
+                self.input.clear();
+                self.discarding = true;
+                self.push_error("-223,\"Too much data: command line too long\"".into());
+                continue;
+            }
+            self.input.push(byte);
+        }
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Read for MockScope {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let out = &mut self.out;
+        if out.pending() == 0 {
+            return Err(io::Error::new(
+                io::ErrorKind::TimedOut,
+                "the mock scope has nothing to send",
+            ));
+        }
+        let n = buf.len().min(out.pending());
+        buf[..n].copy_from_slice(&out.bytes[out.read_at..out.read_at + n]);
+        out.read_at += n;
+        if out.read_at == out.bytes.len() {
+            out.bytes.clear();
+            out.read_at = 0;
+        }
+        Ok(n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::signal::{AnalogSignal, SignalModel};
+    use super::*;
+    use proptest::prelude::*;
+
+    fn tiny_source() -> Arc<MockSource> {
+        let model = SignalModel::default();
+        Arc::new(MockSource {
+            signal: AnalogSignal::from_tprf(6e-9, 3e-11, &[1e-3; 20], model),
+            provenance: Provenance {
+                scene: "test".into(),
+                scene_sha256: String::new(),
+                samples_per_pixel: 0,
+                render_seed: 0,
+                signal_model: model,
+            },
+        })
+    }
+
+    fn drain(scope: &mut MockScope) -> Vec<u8> {
+        let mut all = Vec::new();
+        let mut buf = [0u8; 4096];
+        while let Ok(n) = scope.read(&mut buf) {
+            all.extend_from_slice(&buf[..n]);
+        }
+        all
+    }
+
+    #[test]
+    fn an_over_long_line_is_dropped_and_the_next_command_still_works() {
+        let limits = MockLimits {
+            max_line_bytes: 64,
+            ..MockLimits::default()
+        };
+        let mut scope = MockScope::with_limits(Dialect::Rigol, tiny_source(), 100, limits);
+        scope.write_all(&[b'A'; 10_000]).unwrap();
+        scope.write_all(b"*IDN?\n*IDN?\nSYST:ERR?\n").unwrap();
+        let reply = String::from_utf8(drain(&mut scope)).unwrap();
+        let lines: Vec<&str> = reply.lines().collect();
+        // The long line swallowed the first *IDN? (same line); the second is answered.
+        assert_eq!(lines.len(), 2, "{reply}");
+        assert!(lines[0].starts_with("RIGOL TECHNOLOGIES"));
+        assert!(lines[1].starts_with("-223"), "{reply}");
+    }
+
+    #[test]
+    fn unanswered_replies_are_bounded() {
+        let limits = MockLimits {
+            max_pending_reply_bytes: 1000,
+            ..MockLimits::default()
+        };
+        let mut scope = MockScope::with_limits(Dialect::Keysight, tiny_source(), 400, limits);
+        for _ in 0..100 {
+            scope.write_all(b":WAV:DATA?\n").unwrap();
+        }
+        assert!(scope.pending_reply_bytes() <= 1000);
+    }
+
+    proptest! {
+        #[test]
+        fn arbitrary_client_bytes_never_panic_and_stay_bounded(
+            chunks in proptest::collection::vec(proptest::collection::vec(any::<u8>(), 0..200), 0..20),
+            dialect in 0usize..4,
+        ) {
+            let limits = MockLimits {
+                max_line_bytes: 128,
+                max_pending_reply_bytes: 4096,
+                max_record_points: 1000,
+            };
+            let mut scope = MockScope::with_limits(Dialect::ALL[dialect], tiny_source(), 5000, limits);
+            for chunk in &chunks {
+                scope.write_all(chunk).unwrap();
+                prop_assert!(scope.pending_reply_bytes() <= 4096);
+                prop_assert!(scope.input.len() <= 128);
+            }
+            drain(&mut scope);
+        }
+
+        #[test]
+        fn command_shaped_noise_never_panics(
+            lines in proptest::collection::vec("[:*A-Za-z0-9?, .;#-]{0,40}", 0..30),
+            dialect in 0usize..4,
+        ) {
+            let mut scope = MockScope::new(Dialect::ALL[dialect], tiny_source(), 500);
+            for line in &lines {
+                scope.write_all(line.as_bytes()).unwrap();
+                scope.write_all(b"\n").unwrap();
+            }
+            drain(&mut scope);
+        }
+    }
+}

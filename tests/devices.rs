@@ -1,0 +1,596 @@
+//! Drivers against the mock scopes, end to end without hardware: every dialect over the in-memory
+//! transport (checked against the physics of the built-in plane scene), over a serial
+//! pseudo-terminal pair, and under a catalogue of faults injected between driver and instrument.
+
+use std::collections::VecDeque;
+use std::io::{self, Read, Write};
+use std::path::Path;
+use std::sync::{Arc, OnceLock};
+use std::time::Duration;
+use tprf::capture::{CaptureWriter, read_capture};
+use tprf::device::mock::signal::SignalModel;
+use tprf::device::mock::{MockScope, MockSource};
+use tprf::device::scope::{Dialect, Oscilloscope, ScopeSettings, driver_for};
+use tprf::device::transport::memory::MemoryTransport;
+
+fn plane_source() -> Arc<MockSource> {
+    static SOURCE: OnceLock<Arc<MockSource>> = OnceLock::new();
+    SOURCE
+        .get_or_init(|| Arc::new(MockSource::from_scene(None, SignalModel::default()).unwrap()))
+        .clone()
+}
+
+fn mock_driver(dialect: Dialect, points: usize) -> Box<dyn Oscilloscope> {
+    let scope = MockScope::new(dialect, plane_source(), points);
+    driver_for(
+        dialect,
+        MemoryTransport::new(scope, format!("mock::{dialect}")),
+    )
+}
+
+#[test]
+fn every_dialect_reads_a_pulse_whose_area_matches_the_closed_form() {
+    // REFERENCE.md 1: flat detector 1 m over the plane, 60 degree cone, albedo 0.5, 1 J:
+    // (64/5) rho I h^3 ((2h)^-5 - (4h)^-5) J m^-2 per joule emitted.
+    let intensity = 1.0 / (4.0 * std::f64::consts::PI);
+    let exposure = 64.0 / 5.0 * 0.5 * intensity * (2f64.powi(-5) - 4f64.powi(-5));
+    let m = SignalModel::default();
+    let area_v_s = exposure
+        * m.pulse_energy_j
+        * m.detector_area_m2
+        * m.responsivity_a_per_w
+        * m.transimpedance_ohm;
+    for dialect in Dialect::ALL {
+        let mut scope = mock_driver(dialect, 20_000);
+        let id = scope.identify().unwrap();
+        assert_eq!(Dialect::from_identity(&id), Some(dialect), "{id}");
+        let settings = ScopeSettings::time_of_flight(1, 64);
+        scope.configure(&settings).unwrap();
+        let w = scope.acquire(1, Duration::from_secs(1)).unwrap();
+        assert_eq!(w.len(), 20_000, "{dialect}");
+        assert_eq!(w.raw.len(), 20_000);
+        let area: f64 = w.volts.iter().map(|&v| f64::from(v)).sum::<f64>() * w.dt_s;
+        assert!(
+            (area / area_v_s - 1.0).abs() < 0.03,
+            "{dialect}: pulse area {area:e} V s, closed form {area_v_s:e}"
+        );
+        // The light arrives after 2 m of travel (6.67 ns), spread by the pulse and the filter.
+        let peak = (0..w.len())
+            .max_by(|&a, &b| w.volts[a].total_cmp(&w.volts[b]))
+            .unwrap();
+        let peak_s = w.time_s(peak);
+        assert!(
+            (6.5e-9..9e-9).contains(&peak_s),
+            "{dialect}: peak at {peak_s:e} s"
+        );
+        // Codes decode with the vendor's formula: the raw bytes and the volts agree.
+        for (code, &v) in w.codes().zip(&w.volts).step_by(997) {
+            assert_eq!(w.formula.volts(f64::from(code)) as f32, v);
+        }
+    }
+}
+
+#[test]
+fn long_records_are_read_in_the_vendors_chunks() {
+    // 600 000 points: Rigol needs three :WAV:DATA? reads of at most 250 000, and the mock,
+    // like the scope, never sends more per read; the pulse sits in the first chunk.
+    for dialect in [Dialect::Rigol, Dialect::Tektronix, Dialect::Siglent] {
+        let mut scope = mock_driver(dialect, 600_000);
+        let mut settings = ScopeSettings::time_of_flight(1, 1);
+        settings.timebase.seconds_per_div = 50e-9;
+        settings.timebase.delay_s = 200e-9;
+        scope.configure(&settings).unwrap();
+        let w = scope.acquire(1, Duration::from_secs(1)).unwrap();
+        assert_eq!(w.len(), 600_000, "{dialect}");
+        // The same shot read through a fresh driver in one go would equal it: check instead that
+        // the time axis and the chunk joins are seamless (noise only past the pulse, no repeat).
+        assert_ne!(w.raw[260_000..270_000], w.raw[510_000..520_000]);
+        let late_mean: f64 = w.volts[300_000..]
+            .iter()
+            .map(|&v| f64::from(v))
+            .sum::<f64>()
+            / 300_000.0;
+        assert!(late_mean.abs() < 1e-3, "{dialect}: {late_mean}");
+    }
+}
+
+/// Serves a mock scope on the controlling side of a pseudo-terminal until the test ends.
+#[cfg(unix)]
+fn serve_on_pty(
+    mut instrument: serialport::TTYPort,
+    mut scope: MockScope,
+    stop: Arc<std::sync::atomic::AtomicBool>,
+) {
+    use serialport::SerialPort;
+    use std::sync::atomic::Ordering;
+    let _ = instrument.set_timeout(Duration::from_millis(20));
+    let mut buf = vec![0u8; 4096];
+    let mut out = vec![0u8; 65536];
+    while !stop.load(Ordering::Relaxed) {
+        match instrument.read(&mut buf) {
+            Ok(0) => return,
+            Ok(n) => {
+                let _ = scope.write_all(&buf[..n]);
+                while scope.pending_reply_bytes() > 0 {
+                    let Ok(m) = scope.read(&mut out) else { break };
+                    if instrument.write_all(&out[..m]).is_err() {
+                        return;
+                    }
+                }
+            }
+            Err(e) if e.kind() == io::ErrorKind::TimedOut => continue,
+            Err(_) => return,
+        }
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn a_capture_through_a_serial_pseudo_terminal_replays_bit_exact() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use tprf::device::connect::{ConnectOptions, connect};
+    let (instrument, terminal) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
+    let path = serialport::SerialPort::name(&terminal).expect("the terminal's path");
+    let stop = Arc::new(AtomicBool::new(false));
+    let scope = MockScope::new(Dialect::Keysight, plane_source(), 5_000);
+    let server = {
+        let stop = stop.clone();
+        std::thread::spawn(move || serve_on_pty(instrument, scope, stop))
+    };
+    let resource = format!("ASRL{path}::INSTR");
+    let mut connection = connect(&resource, &ConnectOptions::default()).unwrap();
+    drop(terminal);
+    assert_eq!(connection.scope.dialect(), Dialect::Keysight);
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = dir.path().join("serial");
+    let settings = ScopeSettings::time_of_flight(1, 4);
+    connection.scope.configure(&settings).unwrap();
+    let mut writer = CaptureWriter::create(
+        &bundle,
+        &connection.resource,
+        connection.identity.clone(),
+        Dialect::Keysight,
+        settings,
+        2,
+        None,
+    )
+    .unwrap();
+    let mut taken = Vec::new();
+    for _ in 0..2 {
+        let w = connection.scope.acquire(1, Duration::from_secs(2)).unwrap();
+        writer.add_shot(&w).unwrap();
+        taken.push(w);
+    }
+    writer.finish().unwrap();
+    stop.store(true, Ordering::Relaxed);
+    server.join().unwrap();
+    let capture = read_capture(&bundle).unwrap();
+    assert!(capture.manifest.complete);
+    for (shot, w) in capture.shots.iter().zip(&taken) {
+        assert_eq!(shot.waveform.raw, w.raw);
+        assert_eq!(shot.waveform.volts, w.volts);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The fault catalogue: a wrapper between driver and mock that misbehaves at one command.
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fault {
+    /// The connection drops when command n arrives: reads see end of file, writes fail.
+    Drop(usize),
+    /// Command n is never answered (and nothing after it).
+    Stall(usize),
+    /// The reply to command n is replaced by bytes of garbage.
+    Garbage(usize),
+    /// The reply to command n is sent twice.
+    Repeat(usize),
+    /// The reply to command n is cut in half, then silence.
+    Truncate(usize),
+    /// The block header of the reply to command n claims `delta` more bytes than follow.
+    WrongLength(usize, i64),
+    /// Every reply trickles out three bytes per read.
+    Slow,
+}
+
+struct Faulty {
+    inner: MockScope,
+    fault: Fault,
+    commands: usize,
+    line: Vec<u8>,
+    out: VecDeque<u8>,
+    dead: bool,
+    silent: bool,
+    /// Set when the fault changed what the driver sees (a drop or a stall, or a reply altered).
+    fired: Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl Faulty {
+    fn new(inner: MockScope, fault: Fault) -> Faulty {
+        Faulty {
+            inner,
+            fault,
+            commands: 0,
+            line: Vec::new(),
+            out: VecDeque::new(),
+            dead: false,
+            silent: false,
+            fired: Arc::new(std::sync::atomic::AtomicBool::new(false)),
+        }
+    }
+
+    fn reply_of_command(&mut self) {
+        self.commands += 1;
+        let n = self.commands;
+        let line = std::mem::take(&mut self.line);
+        if self.fault == Fault::Drop(n) {
+            self.fired.store(true, std::sync::atomic::Ordering::Relaxed);
+            self.dead = true;
+            return;
+        }
+        self.inner.write_all(&line).unwrap();
+        let mut reply = Vec::new();
+        let mut buf = [0u8; 65536];
+        while let Ok(k) = self.inner.read(&mut buf) {
+            reply.extend_from_slice(&buf[..k]);
+        }
+        if self.silent {
+            return;
+        }
+        let original = reply.clone();
+        let reply = match self.fault {
+            Fault::Stall(m) if m == n => {
+                self.fired.store(true, std::sync::atomic::Ordering::Relaxed);
+                self.silent = true;
+                return;
+            }
+            Fault::Garbage(m) if m == n && !reply.is_empty() => {
+                let mut g = vec![0xfe; reply.len().min(64)];
+                g.push(b'\n');
+                g
+            }
+            Fault::Repeat(m) if m == n => [reply.clone(), reply].concat(),
+            Fault::Truncate(m) if m == n && !reply.is_empty() => {
+                self.silent = true;
+                reply[..reply.len() / 2].to_vec()
+            }
+            Fault::WrongLength(m, delta) if m == n => rewrite_block_length(&reply, delta),
+            _ => reply,
+        };
+        if reply != original {
+            self.fired.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        self.out.extend(reply);
+    }
+}
+
+/// Rewrite the count of the first `#N...` block header in `reply` by `delta`, same width.
+fn rewrite_block_length(reply: &[u8], delta: i64) -> Vec<u8> {
+    let Some(at) = reply.iter().position(|&b| b == b'#') else {
+        return reply.to_vec();
+    };
+    let digits = usize::from(reply[at + 1] - b'0');
+    let field = std::str::from_utf8(&reply[at + 2..at + 2 + digits]).unwrap();
+    let claimed = (field.parse::<i64>().unwrap() + delta).max(0);
+    let mut out = reply[..at + 2].to_vec();
+    out.extend(format!("{claimed:0digits$}").bytes());
+    out.extend_from_slice(&reply[at + 2 + digits..]);
+    out
+}
+
+impl Write for Faulty {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        if self.dead {
+            return Err(io::Error::new(
+                io::ErrorKind::BrokenPipe,
+                "connection dropped",
+            ));
+        }
+        for &b in buf {
+            self.line.push(b);
+            if b == b'\n' {
+                self.reply_of_command();
+                if self.dead {
+                    return Err(io::Error::new(
+                        io::ErrorKind::BrokenPipe,
+                        "connection dropped",
+                    ));
+                }
+            }
+        }
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Read for Faulty {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        if self.dead {
+            return Ok(0);
+        }
+        if self.out.is_empty() {
+            return Err(io::Error::new(io::ErrorKind::TimedOut, "nothing to send"));
+        }
+        let limit = if self.fault == Fault::Slow {
+            3
+        } else {
+            buf.len()
+        };
+        let n = limit.min(buf.len()).min(self.out.len());
+        for (slot, byte) in buf.iter_mut().zip(self.out.drain(..n)) {
+            *slot = byte;
+        }
+        Ok(n)
+    }
+}
+
+const FAULT_SHOTS: u32 = 2;
+const FAULT_POINTS: usize = 1_000;
+
+/// Capture three shots through `fault`; returns the error (if any) and the bundle's shots' raw
+/// bytes as read back and verified.
+fn capture_through(
+    dialect: Dialect,
+    fault: Fault,
+    dir: &Path,
+) -> (Option<String>, Vec<Vec<u8>>, bool) {
+    let scope = MockScope::new(dialect, plane_source(), FAULT_POINTS);
+    let faulty = Faulty::new(scope, fault);
+    let fired = faulty.fired.clone();
+    let link = MemoryTransport::new(faulty, "mock::faulty");
+    let mut driver = driver_for(dialect, link);
+    let settings = ScopeSettings::time_of_flight(1, 2);
+    let mut run = || -> Result<(), String> {
+        let id = driver.identify().map_err(|e| e.to_string())?;
+        driver.configure(&settings).map_err(|e| e.to_string())?;
+        let mut writer = CaptureWriter::create(
+            dir,
+            "mock::faulty",
+            id,
+            dialect,
+            settings,
+            FAULT_SHOTS,
+            None,
+        )
+        .unwrap();
+        for _ in 0..FAULT_SHOTS {
+            match driver.acquire(1, Duration::from_millis(50)) {
+                Ok(w) => writer.add_shot(&w).unwrap(),
+                Err(e) => {
+                    writer.abandon(&e.to_string()).unwrap();
+                    return Err(e.to_string());
+                }
+            }
+        }
+        writer.finish().unwrap();
+        Ok(())
+    };
+    let error = run().err();
+    let shots = if dir.join("capture.json").exists() {
+        let capture = read_capture(dir).unwrap_or_else(|e| panic!("{fault:?}: {e}"));
+        assert_eq!(capture.manifest.complete, error.is_none(), "{fault:?}");
+        capture.shots.into_iter().map(|s| s.waveform.raw).collect()
+    } else {
+        Vec::new()
+    };
+    (
+        error,
+        shots,
+        fired.load(std::sync::atomic::Ordering::Relaxed),
+    )
+}
+
+/// Run the whole catalogue on one dialect: every fault at every command of a clean capture.
+fn fault_catalogue(dialect: Dialect) {
+    // Memory-backed where there is one: thousands of fsyncs cost seconds on a disk.
+    let shm = Path::new("/dev/shm");
+    let root = if shm.is_dir() {
+        tempfile::tempdir_in(shm).unwrap()
+    } else {
+        tempfile::tempdir().unwrap()
+    };
+    let mut runs = 0;
+    let mut errors = 0;
+    {
+        let (error, reference, _) = capture_through(
+            dialect,
+            Fault::Slow,
+            &root.path().join(format!("{dialect}-slow")),
+        );
+        assert_eq!(error, None, "{dialect}: a slow instrument is not a fault");
+        assert_eq!(reference.len(), FAULT_SHOTS as usize);
+        // Every phase: each command of a clean run, from *IDN? to the last data read.
+        let total = commands_of_clean_run(dialect);
+        for n in 1..=total {
+            for fault in [
+                Fault::Drop(n),
+                Fault::Stall(n),
+                Fault::Garbage(n),
+                Fault::Repeat(n),
+                Fault::Truncate(n),
+                Fault::WrongLength(n, 7),
+                Fault::WrongLength(n, -7),
+            ] {
+                runs += 1;
+                let dir = root.path().join(format!("{dialect}-{runs}"));
+                let (error, kept, fired) = capture_through(dialect, fault, &dir);
+                // Every shot in the bundle is bit-identical to the same shot of the clean run.
+                for (i, raw) in kept.iter().enumerate() {
+                    assert_eq!(
+                        raw,
+                        &reference[i],
+                        "{dialect} {fault:?}: shot {} changed",
+                        i + 1
+                    );
+                }
+                match error {
+                    Some(message) => {
+                        errors += 1;
+                        assert!(
+                            message.contains("mock::faulty") && message.len() > 30,
+                            "{dialect} {fault:?}: unclear error {message:?}"
+                        )
+                    }
+                    // A fault the protocol absorbs (a repeated status reply, an unanswered
+                    // command with no reply) must still give every shot, unchanged.
+                    None => {
+                        assert_eq!(kept.len(), FAULT_SHOTS as usize, "{dialect} {fault:?}");
+                        // Only a repeated reply can be absorbed; anything else that changed what
+                        // the driver saw must be noticed.
+                        assert!(
+                            !fired || matches!(fault, Fault::Repeat(_)),
+                            "{dialect} {fault:?} went unnoticed"
+                        );
+                    }
+                }
+            }
+        }
+    }
+    assert!(runs > 100, "{dialect}: only {runs} fault runs");
+    eprintln!("{dialect}: {runs} fault runs, {errors} errors");
+}
+
+#[test]
+fn rigol_faults_give_clear_errors_and_keep_every_shot_taken() {
+    fault_catalogue(Dialect::Rigol);
+}
+
+#[test]
+fn siglent_faults_give_clear_errors_and_keep_every_shot_taken() {
+    fault_catalogue(Dialect::Siglent);
+}
+
+#[test]
+fn keysight_faults_give_clear_errors_and_keep_every_shot_taken() {
+    fault_catalogue(Dialect::Keysight);
+}
+
+#[test]
+fn tektronix_faults_give_clear_errors_and_keep_every_shot_taken() {
+    fault_catalogue(Dialect::Tektronix);
+}
+
+/// Commands a clean capture sends, counted by a pass-through wrapper.
+fn commands_of_clean_run(dialect: Dialect) -> usize {
+    struct Counting {
+        inner: MockScope,
+        newlines: Arc<std::sync::atomic::AtomicUsize>,
+    }
+    impl Write for Counting {
+        fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+            let n = buf.iter().filter(|&&b| b == b'\n').count();
+            self.newlines
+                .fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+            self.inner.write(buf)
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+    impl Read for Counting {
+        fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+            self.inner.read(buf)
+        }
+    }
+    let newlines = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let inner = MockScope::new(dialect, plane_source(), FAULT_POINTS);
+    let link = MemoryTransport::new(
+        Counting {
+            inner,
+            newlines: newlines.clone(),
+        },
+        "count",
+    );
+    let mut driver = driver_for(dialect, link);
+    driver.identify().unwrap();
+    driver
+        .configure(&ScopeSettings::time_of_flight(1, 2))
+        .unwrap();
+    for _ in 0..FAULT_SHOTS {
+        driver.acquire(1, Duration::from_millis(50)).unwrap();
+    }
+    newlines.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+#[test]
+fn a_capture_through_the_usbtmc_framed_mock_replays_bit_exact() {
+    use tprf::device::replay::ReplayScope;
+    use tprf::device::transport::usbtmc::UsbtmcTransport;
+    use tprf::device::transport::usbtmc::emulated::{EmulatedConfig, EmulatedUsbtmc};
+    // Plain framing, then Rigol's quirks: the header in a packet of its own, no short packet.
+    for (split_header, no_short_packet) in [(false, false), (true, true)] {
+        let config = EmulatedConfig {
+            max_packet_size: 64,
+            split_header,
+            no_short_packet,
+            ..EmulatedConfig::default()
+        };
+        let scope = MockScope::new(Dialect::Rigol, plane_source(), 300_000);
+        let usb = UsbtmcTransport::open(
+            EmulatedUsbtmc::new(scope, config),
+            "USB0::0x1AB1::0x04CE::MOCK-TPRF-0001::INSTR",
+            Duration::from_secs(2),
+        )
+        .unwrap();
+        let mut driver = driver_for(Dialect::Rigol, usb);
+        let id = driver.identify().unwrap();
+        assert_eq!(id.model, "DS1054Z");
+        let settings = ScopeSettings::time_of_flight(1, 1);
+        driver.configure(&settings).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let bundle = dir.path().join("usb");
+        let mut writer =
+            CaptureWriter::create(&bundle, "USB0::...", id, Dialect::Rigol, settings, 2, None)
+                .unwrap();
+        let mut taken = Vec::new();
+        for _ in 0..2 {
+            // 300 000 points: two :WAV:DATA? chunks, each many 64-byte packets.
+            let w = driver.acquire(1, Duration::from_secs(2)).unwrap();
+            assert_eq!(w.len(), 300_000);
+            writer.add_shot(&w).unwrap();
+            taken.push(w);
+        }
+        writer.finish().unwrap();
+        let mut replay = ReplayScope::open(&bundle).unwrap();
+        for w in &taken {
+            let again = replay.acquire(1, Duration::from_secs(1)).unwrap();
+            assert_eq!(again.raw, w.raw);
+            assert_eq!(again.volts, w.volts);
+            assert_eq!((again.t0_s, again.dt_s), (w.t0_s, w.dt_s));
+        }
+        assert!(replay.acquire(1, Duration::from_secs(1)).is_err());
+    }
+}
+
+#[test]
+fn a_repeated_chunk_of_a_long_record_never_shifts_the_data_silently() {
+    // 260 000 points: two Rigol chunks of equal framing; a repeated reply anywhere must give an
+    // error or the very same bytes, never the first chunk twice.
+    let read = |fault: Fault| {
+        let scope = MockScope::new(Dialect::Rigol, plane_source(), 260_000);
+        let link = MemoryTransport::new(Faulty::new(scope, fault), "mock::faulty");
+        let mut driver = driver_for(Dialect::Rigol, link);
+        driver.identify().map_err(|e| e.to_string())?;
+        driver
+            .configure(&ScopeSettings::time_of_flight(1, 1))
+            .map_err(|e| e.to_string())?;
+        driver
+            .acquire(1, Duration::from_millis(50))
+            .map(|w| w.raw)
+            .map_err(|e| e.to_string())
+    };
+    let reference = read(Fault::Slow).unwrap();
+    let mut errors = 0;
+    for n in 1..40 {
+        match read(Fault::Repeat(n)) {
+            Ok(raw) => assert!(raw == reference, "Repeat({n}) changed the data"),
+            Err(message) => {
+                errors += 1;
+                assert!(message.contains("mock::faulty"), "{message}");
+            }
+        }
+    }
+    assert!(errors > 0);
+}
