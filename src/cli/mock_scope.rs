@@ -21,6 +21,12 @@ pub struct MockScopeArgs {
     /// Scene whose light the scope sees (default: the built-in scenes/plane.json).
     #[arg(long)]
     scene: Option<PathBuf>,
+    /// Sensor whose photodiode front end (pulse, quantum efficiency, aperture, transimpedance,
+    /// low-pass) makes the scope's input, a preset name (scope-photodiode) or a sensor file with
+    /// a scope readout (default: the mock's own small model). The scope's sampling, quantisation
+    /// and noise stay the mock's.
+    #[arg(long)]
+    sensor: Option<String>,
     /// Command dialect: rigol, siglent, keysight or tektronix.
     #[arg(long, default_value = "rigol", value_parser = parse_dialect)]
     dialect: Dialect,
@@ -64,8 +70,14 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
         seed: args.seed,
         ..SignalModel::default()
     };
+    let sensor = args
+        .sensor
+        .as_deref()
+        .map(tprf::sensor::load_sensor)
+        .transpose()
+        .context("loading the mock scope's sensor")?;
     let source = Arc::new(
-        MockSource::from_scene(args.scene.as_deref(), model)
+        MockSource::from_scene_with_sensor(args.scene.as_deref(), model, sensor.as_ref())
             .context("preparing the mock scope's signal")?,
     );
     let listener = TcpListener::bind(args.listen)

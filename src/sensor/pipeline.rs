@@ -134,6 +134,50 @@ impl Sensor {
         (self.arriving(bins, grid, &out), out)
     }
 
+    /// The noiseless voltage a scope readout's photodiode, load and low-pass make from one
+    /// pixel's bins on `grid` (J m^-2 per J emitted), before sampling, ADC and noise: the values
+    /// at the end of each bin of the returned grid (the input grid extended by the pulse). A mock
+    /// oscilloscope samples this on its own settings. Only for `Readout::Scope`.
+    pub fn scope_input_volts(
+        &self,
+        bins: &[f64],
+        grid: &BinGrid,
+    ) -> Result<(BinGrid, Vec<f64>), SensorError> {
+        let Readout::Scope {
+            transimpedance_ohm,
+            lowpass,
+            ..
+        } = &self.readout
+        else {
+            return Err(SensorError::invalid(
+                "readout",
+                "an analog voltage exists only for a scope readout".to_string(),
+            ));
+        };
+        let scale = self.electrons_per_value() * self.cycles;
+        let electrons: Vec<f64> = bins.iter().map(|v| v * scale).collect();
+        let (arrived, extended) = self.arriving_extended(&electrons, grid);
+        if extended.count > MAX_SIGNAL_BINS {
+            return Err(SensorError::invalid(
+                "light",
+                format!(
+                    "the signal would span {} bins, more than {MAX_SIGNAL_BINS}",
+                    extended.count
+                ),
+            ));
+        }
+        let w = extended.width_s;
+        let volts_per_electron_bin = ELEMENTARY_CHARGE_C / w * transimpedance_ohm;
+        let dc_v = self.background_per_s() * ELEMENTARY_CHARGE_C * transimpedance_ohm;
+        let input: Vec<f64> = arrived.iter().map(|e| e * volts_per_electron_bin).collect();
+        let volts = lowpass
+            .filter_bin_ends(&input, w)
+            .into_iter()
+            .map(|v| v + dc_v)
+            .collect();
+        Ok((extended, volts))
+    }
+
     /// Sense the total of every pixel of `tprf`.
     pub fn sense(&self, tprf: &Tprf) -> Result<Measurement, SensorError> {
         let grid = BinGrid::of_axis(&tprf.axis);

@@ -303,6 +303,7 @@ mod tests {
                 samples_per_pixel: 0,
                 render_seed: 0,
                 signal_model: model,
+                sensor: None,
             },
         })
     }

@@ -4,9 +4,11 @@
 //! Deliberately small: the TPRF (energy per bin per joule emitted) times the pulse energy, spread
 //! by a Gaussian laser pulse, seen by a photodiode of given area and responsivity behind a
 //! transimpedance amplifier, low-passed by a one-pole filter at the scope's bandwidth, plus seeded
-//! Gaussian noise; the dialect's 8-bit quantisation happens where the codes are made. The full
-//! sensor model (`src/sensor`, preset `scope-photodiode`) is being built on another branch: at
-//! merge the lead swaps this file for that preset, keeping [`AnalogSignal`]'s interface.
+//! Gaussian noise; the dialect's 8-bit quantisation happens where the codes are made. With a
+//! sensor (`tprf mock-scope --sensor scope-photodiode`), the front end is the sensor model's
+//! instead ([`AnalogSignal::from_sensor`]: its pulse envelope, quantum efficiency, aperture,
+//! transimpedance and low-pass); sampling, quantisation and noise stay the mock scope's, since
+//! they follow the settings a client sends it.
 
 use crate::render::rng::SampleRng;
 use serde::{Deserialize, Serialize};
@@ -104,6 +106,37 @@ impl AnalogSignal {
         }
     }
 
+    /// Build the signal through a sensor's scope front end (see
+    /// [`Sensor::scope_input_volts`](crate::sensor::Sensor::scope_input_volts)); `model` keeps
+    /// the noise level and seed the mock adds.
+    pub fn from_sensor(
+        start_s: f64,
+        width_s: f64,
+        energy_per_bin: &[f64],
+        sensor: &crate::sensor::Sensor,
+        model: SignalModel,
+    ) -> Result<Self, crate::sensor::SensorError> {
+        // Room after the light for the filter's decay (a few time constants per section).
+        let tail = match &sensor.readout {
+            crate::sensor::Readout::Scope { lowpass, .. } => {
+                10.0 * lowpass.section_tau_s() * lowpass.order.max(1) as f64
+            }
+            _ => 0.0,
+        };
+        let pad = ((tail / width_s).ceil() as usize).min(crate::sensor::pipeline::MAX_SIGNAL_BINS);
+        let mut bins = energy_per_bin.to_vec();
+        bins.resize(energy_per_bin.len() + pad, 0.0);
+        let grid = crate::sensor::BinGrid::new(start_s, width_s, bins.len());
+        let (extended, volts) = sensor.scope_input_volts(&bins, &grid)?;
+        Ok(AnalogSignal {
+            // Values are at bin ends: the first one belongs to the end of the first bin.
+            start_s: extended.start_s + extended.width_s,
+            step_s: extended.width_s,
+            volts,
+            model,
+        })
+    }
+
     /// The noiseless voltage at `t_s`, linearly interpolated.
     pub fn at(&self, t_s: f64) -> f64 {
         let x = (t_s - self.start_s) / self.step_s;
@@ -178,6 +211,40 @@ mod tests {
         assert!(s.start_s + peak as f64 * s.step_s >= 50.0 * 1e-11);
         assert_eq!(s.at(-1.0), 0.0);
         assert_eq!(s.at(1.0), 0.0);
+    }
+
+    #[test]
+    fn through_the_scope_photodiode_preset_a_bin_keeps_its_charge() {
+        let loaded = crate::sensor::load_sensor("scope-photodiode").expect("built-in preset");
+        let sensor = &loaded.sensor;
+        let mut bins = vec![0.0; 200];
+        bins[50] = 1e-2;
+        let model = SignalModel {
+            noise_v_rms: 0.0,
+            ..SignalModel::default()
+        };
+        let s = AnalogSignal::from_sensor(0.0, 1e-10, &bins, sensor, model).expect("scope readout");
+        // Area under volts = charge x load: energy x electrons per value x cycles x e x R. The
+        // pulse and the low-pass keep area; the padding holds the tails.
+        let crate::sensor::Readout::Scope {
+            transimpedance_ohm, ..
+        } = sensor.readout
+        else {
+            panic!("scope-photodiode has a scope readout")
+        };
+        let expected = 1e-2
+            * sensor.electrons_per_value()
+            * sensor.cycles
+            * crate::sensor::pipeline::ELEMENTARY_CHARGE_C
+            * transimpedance_ohm;
+        let area: f64 = s.volts.iter().sum::<f64>() * s.step_s;
+        assert!((area / expected - 1.0).abs() < 1e-3, "{area} vs {expected}");
+        // The pulse is centred 2 ns after the bin (5 ns): nothing long before it, next to
+        // nothing (its Gaussian flank) just before it, the peak after it.
+        let peak = s.volts.iter().copied().fold(0.0, f64::max);
+        assert_eq!(s.at(1e-9), 0.0);
+        assert!(s.at(4.5e-9) < 1e-9 * peak);
+        assert!(s.at(7.5e-9) > 0.1 * peak);
     }
 
     #[test]

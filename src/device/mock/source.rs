@@ -18,6 +18,8 @@ pub enum SourceError {
     Scene(Box<crate::scene::SceneError>),
     #[error("rendering the mock's scene: {0}")]
     Render(#[from] crate::render::RenderError),
+    #[error("the mock's sensor: {0}")]
+    Sensor(#[from] crate::sensor::SensorError),
 }
 
 impl From<crate::scene::SceneError> for SourceError {
@@ -34,6 +36,10 @@ pub struct Provenance {
     pub samples_per_pixel: u64,
     pub render_seed: u64,
     pub signal_model: SignalModel,
+    /// The sensor whose scope front end made the signal (its preset name or file), when one
+    /// did; then `signal_model` gives only the mock's noise and seed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<String>,
 }
 
 /// A rendered scene and the signal it makes at the scope input.
@@ -46,6 +52,15 @@ pub struct MockSource {
 impl MockSource {
     /// Render the scene in `file`, or the built-in plane when `None`.
     pub fn from_scene(file: Option<&Path>, model: SignalModel) -> Result<MockSource, SourceError> {
+        Self::from_scene_with_sensor(file, model, None)
+    }
+
+    /// The same, with the front end of `sensor` (a scope readout) when given.
+    pub fn from_scene_with_sensor(
+        file: Option<&Path>,
+        model: SignalModel,
+        sensor: Option<&crate::sensor::preset::LoadedSensor>,
+    ) -> Result<MockSource, SourceError> {
         let (scene, name) = match file {
             Some(path) => (crate::scene::load(path)?, path.display().to_string()),
             None => (
@@ -65,8 +80,13 @@ impl MockSource {
         let mean: Vec<f64> = (0..bins)
             .map(|b| (0..pixels).map(|p| tprf.total[p * bins + b]).sum::<f64>() / pixels as f64)
             .collect();
-        let signal =
-            AnalogSignal::from_tprf(tprf.axis.start_s(), tprf.axis.width_s(), &mean, model);
+        let (start_s, width_s) = (tprf.axis.start_s(), tprf.axis.width_s());
+        let signal = match sensor {
+            Some(loaded) => {
+                AnalogSignal::from_sensor(start_s, width_s, &mean, &loaded.sensor, model)?
+            }
+            None => AnalogSignal::from_tprf(start_s, width_s, &mean, model),
+        };
         Ok(MockSource {
             signal,
             provenance: Provenance {
@@ -75,6 +95,7 @@ impl MockSource {
                 samples_per_pixel: MOCK_SAMPLES_PER_PIXEL,
                 render_seed: model.seed,
                 signal_model: model,
+                sensor: sensor.map(|l| l.source.clone()),
             },
         })
     }
