@@ -11,7 +11,7 @@ use tprf::output::{Provenance, to_json};
 use tprf::render::{DEFAULT_MAX_DEPTH, Method, RenderSettings, render};
 use tprf::report::{
     ConvergenceRow, REPORTED_BOUNCES, Reference, Series, convergence_csv, error_time_svg, measure,
-    plane_reference, time_to_error,
+    measure_image_sum, plane_reference, time_to_error,
 };
 use tprf::scene::Scene;
 
@@ -21,6 +21,16 @@ enum MethodArg {
     Path,
     /// The deterministic patch solver; effort is the cell size (the eye grid grows with it).
     Cells,
+}
+
+/// What the errors are measured over.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MeasureArg {
+    /// Every pixel's every bin (the default).
+    Pixels,
+    /// The whole image's time profile: the pixels summed bin by bin, in the run and in the
+    /// reference (whose per-pixel noise the sum averages away).
+    ImageSum,
 }
 
 #[derive(Args)]
@@ -83,6 +93,9 @@ pub struct ConvergenceArgs {
     /// Refuse renders whose result needs more memory than this, MiB.
     #[arg(long, default_value_t = tprf::scene::DEFAULT_MEMORY_LIMIT_BYTES >> 20)]
     memory_limit_mib: u64,
+    /// Measure errors over every pixel and bin, or over the image's summed time profile.
+    #[arg(long, value_enum, default_value = "pixels")]
+    measure: MeasureArg,
 }
 
 /// One render to do: the method, its settings and how its effort is written in the table.
@@ -139,6 +152,10 @@ pub fn run(args: ConvergenceArgs) -> Result<()> {
     // Check the efforts before a reference render that may take minutes.
     let mut runs = plan(&args, &methods, base)?;
     let (reference, reference_name) = load_reference(&args, &scene, &base, &pool)?;
+    let reference = match args.measure {
+        MeasureArg::Pixels => reference,
+        MeasureArg::ImageSum => reference.summed_over_pixels(scene.eye.axis.count),
+    };
     let seed = run_seed(&args, &scene, &reference, &methods)?;
     for r in &mut runs {
         r.settings.seed = seed;
@@ -179,7 +196,10 @@ pub fn run(args: ConvergenceArgs) -> Result<()> {
                 r.effort_unit
             )
         })?;
-        let errors = measure(&tprf, &reference);
+        let errors = match args.measure {
+            MeasureArg::Pixels => measure(&tprf, &reference),
+            MeasureArg::ImageSum => measure_image_sum(&tprf, &reference),
+        };
         eprintln!(
             "{:<6} {:>10} {:<18} {:>9.4} s   rel L1 {:.3e}   rel L2 {:.3e}",
             r.method.name(),

@@ -62,6 +62,30 @@ pub fn measure(run: &Tprf, reference: &Reference) -> ErrorFigures {
     }
 }
 
+/// Error figures of the whole image's response: `run`'s pixels summed bin by bin, against a
+/// reference already summed the same way ([`Reference::summed_over_pixels`]).
+pub fn measure_image_sum(run: &Tprf, summed_reference: &Reference) -> ErrorFigures {
+    let bins = run.axis.count;
+    let sum = |v: &[f64]| super::reference::sum_over_pixels(v, bins);
+    let mut bounce_rel_l1 = [None; REPORTED_BOUNCES];
+    for (k, slot) in (1..=REPORTED_BOUNCES).zip(bounce_rel_l1.iter_mut()) {
+        if k > run.max_bounce {
+            continue;
+        }
+        if let Some(Some(r)) = summed_reference.layers.get(k) {
+            if r.iter().any(|&v| v != 0.0) {
+                *slot = Some(relative_l1(&sum(&run.layers[k]), r));
+            }
+        }
+    }
+    let total = sum(&run.total);
+    ErrorFigures {
+        rel_l1: relative_l1(&total, &summed_reference.total),
+        rel_l2: relative_l2(&total, &summed_reference.total),
+        bounce_rel_l1,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -9,7 +9,9 @@ mod reference;
 mod table;
 mod time_to_error;
 
-pub use error::{ErrorFigures, REPORTED_BOUNCES, measure, relative_l1, relative_l2};
+pub use error::{
+    ErrorFigures, REPORTED_BOUNCES, measure, measure_image_sum, relative_l1, relative_l2,
+};
 pub use plane::plane_reference;
 pub use plot::{PlotError, SERIES_STROKE_WIDTH, Series, error_time_svg};
 pub use reference::{Reference, ReferenceError};

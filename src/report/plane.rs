@@ -126,6 +126,7 @@ pub fn plane_reference(scene: &Scene) -> Result<Reference, ReferenceError> {
         method: None,
         seed: None,
         noise_rel_l1: None,
+        total_std_error: None,
         warnings: Vec::new(),
     })
 }

@@ -23,6 +23,8 @@ pub struct Reference {
     /// below this. For Gaussian bins E|x - truth| = sqrt(2 / pi) sigma, so it is
     /// sqrt(2 / pi) sum sigma / sum |ref|.
     pub noise_rel_l1: Option<f64>,
+    /// Standard error of each value of `total` (`None` for a closed form).
+    pub total_std_error: Option<Vec<f64>>,
     /// Things a user should know, e.g. that the reference came from a different scene file.
     pub warnings: Vec<String>,
 }
@@ -60,6 +62,12 @@ impl Reference {
             noise_rel_l1: expected_rel_l1(
                 &tprf.total,
                 tprf.total_variance.iter().map(|v| v.max(0.0).sqrt()),
+            ),
+            total_std_error: Some(
+                tprf.total_variance
+                    .iter()
+                    .map(|v| v.max(0.0).sqrt())
+                    .collect(),
             ),
             warnings: Vec::new(),
         }
@@ -118,13 +126,13 @@ impl Reference {
             Ok(rows.concat())
         };
         let total = flatten("total", doc.total)?;
-        let noise_rel_l1 = match doc.total_std_error {
-            Some(rows) => {
-                let sigma = flatten("total_std_error", rows)?;
-                expected_rel_l1(&total, sigma.into_iter())
-            }
+        let total_std_error = match doc.total_std_error {
+            Some(rows) => Some(flatten("total_std_error", rows)?),
             None => None,
         };
+        let noise_rel_l1 = total_std_error
+            .as_ref()
+            .and_then(|sigma| expected_rel_l1(&total, sigma.iter().copied()));
         let mut layers: Vec<Option<Vec<f64>>> = Vec::new();
         for (key, rows) in doc.layers {
             let Some(k) = key
@@ -161,9 +169,48 @@ impl Reference {
             method: Some(method),
             seed: doc.seed,
             noise_rel_l1,
+            total_std_error,
             warnings,
         })
     }
+
+    /// The reference for the whole image's response: every pixel's bins (`bins` per pixel)
+    /// summed, standard errors added in quadrature. Summing averages the per-pixel noise away,
+    /// so a reference too noisy to judge pixels by can still judge the image's time profile.
+    pub fn summed_over_pixels(&self, bins: usize) -> Reference {
+        let sigma = self.total_std_error.as_ref().map(|s| {
+            sum_over_pixels(&s.iter().map(|x| x * x).collect::<Vec<_>>(), bins)
+                .into_iter()
+                .map(f64::sqrt)
+                .collect::<Vec<_>>()
+        });
+        let total = sum_over_pixels(&self.total, bins);
+        Reference {
+            description: format!("{}, summed over the image's pixels", self.description),
+            noise_rel_l1: sigma
+                .as_ref()
+                .and_then(|s| expected_rel_l1(&total, s.iter().copied())),
+            total,
+            layers: self
+                .layers
+                .iter()
+                .map(|l| l.as_ref().map(|v| sum_over_pixels(v, bins)))
+                .collect(),
+            method: self.method.clone(),
+            seed: self.seed,
+            total_std_error: sigma,
+            warnings: self.warnings.clone(),
+        }
+    }
+}
+
+/// Per-pixel histograms of `bins` bins each, laid end to end, summed bin by bin.
+pub fn sum_over_pixels(values: &[f64], bins: usize) -> Vec<f64> {
+    let mut out = vec![0.0; bins];
+    for pixel in values.chunks(bins.max(1)) {
+        out.iter_mut().zip(pixel).for_each(|(o, v)| *o += v);
+    }
+    out
 }
 
 /// The parts of `output::to_json`'s document a reference needs; other fields are ignored.
@@ -249,5 +296,27 @@ mod tests {
         let other = crate::scene::parse(Path::new("other.json"), &other).unwrap();
         let err = Reference::from_json(&json, "plane-ref.json", &other).unwrap_err();
         assert!(err.to_string().contains("time axis"), "{err}");
+    }
+
+    #[test]
+    fn summing_over_pixels_adds_values_and_their_errors_in_quadrature() {
+        let r = Reference {
+            description: "test".into(),
+            total: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+            layers: vec![None, Some(vec![1.0, 1.0, 1.0, 2.0, 2.0, 2.0])],
+            method: Some("path".into()),
+            seed: Some(0),
+            noise_rel_l1: None,
+            total_std_error: Some(vec![0.3, 0.0, 0.0, 0.4, 0.0, 0.0]),
+            warnings: Vec::new(),
+        };
+        let s = r.summed_over_pixels(3);
+        assert_eq!(s.total, vec![5.0, 7.0, 9.0]);
+        assert_eq!(s.layers[1], Some(vec![3.0, 3.0, 3.0]));
+        let sigma = s.total_std_error.unwrap();
+        assert!((sigma[0] - 0.5).abs() < 1e-15 && sigma[1] == 0.0);
+        // sqrt(2 / pi) * 0.5 / 21.
+        let expected = (2.0 / std::f64::consts::PI).sqrt() * 0.5 / 21.0;
+        assert!((s.noise_rel_l1.unwrap() - expected).abs() < 1e-15);
     }
 }
