@@ -11,9 +11,8 @@
 use super::EyeSample;
 use super::form_factor::point_to_polygon;
 use super::kernel::DelayKernel;
-use super::leaves::for_each_leaf;
+use super::leaves::{Leaf, for_each_leaf};
 use super::patches::Side;
-use super::second_bounce::side_leaf;
 use crate::geometry::surface_offset;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -63,9 +62,8 @@ pub fn gather_points(
                     continue;
                 }
                 let mut combined: Option<(i64, Vec<f64>)> = None;
-                let near =
-                    |l: &super::leaves::Leaf| l.size() > SPLIT_RATIO * (l.center() - x).length();
-                for_each_leaf(side_leaf(si), MAX_SPLITS, &near, &mut |leaf| {
+                let near = |l: &Leaf| l.size() > SPLIT_RATIO * (l.center() - x).length();
+                for_each_leaf(Leaf::of_side(si), MAX_SPLITS, &near, &mut |leaf| {
                     let (polygon, count) = leaf.polygon();
                     let ff = point_to_polygon(x, n, &polygon[..count]);
                     if ff <= 0.0 {

@@ -9,6 +9,7 @@
 //! own distance, brings it back to second order at a cost that grows only with the log of the
 //! patch size over the distance.
 
+use super::patches::Side;
 use crate::geometry::Vec3;
 
 /// A piece of a patch: a parallelogram (`base`, `base + edge_a`, `base + edge_a + edge_b`,
@@ -22,6 +23,21 @@ pub struct Leaf {
 }
 
 impl Leaf {
+    /// The leaf that is the whole side.
+    pub fn of_side(side: &Side) -> Leaf {
+        let p = side.polygon();
+        Leaf {
+            base: p[0],
+            edge_a: p[1] - p[0],
+            edge_b: if side.vertex_count == 3 {
+                p[2] - p[0]
+            } else {
+                p[3] - p[0]
+            },
+            triangle: side.vertex_count == 3,
+        }
+    }
+
     pub fn center(&self) -> Vec3 {
         if self.triangle {
             self.base + (self.edge_a + self.edge_b) / 3.0

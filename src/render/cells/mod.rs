@@ -76,7 +76,7 @@ fn patch_receivers(sides: &[Side], q: usize) -> Vec<EyeSample> {
         if side.albedo <= 0.0 {
             continue;
         }
-        let root = second_bounce::side_leaf(side);
+        let root = leaves::Leaf::of_side(side);
         let (a, b) = (root.edge_a / q as f64, root.edge_b / q as f64);
         for u in 0..q {
             for v in 0..q {
@@ -167,12 +167,12 @@ pub fn render(
     // Bounce 2 refines its senders where it needs to (see `second_bounce`), so it starts from
     // patches BOUNCE2_ROOT_FACTOR times larger: its cost then does not grow with the patch count.
     let bounce2_roots = tessellate(scene, BOUNCE2_ROOT_FACTOR * settings.cell_size_m, &reach);
-    let senders = &bounce2_roots.sides;
     let sides = &tess.sides;
     let eye = &scene.eye;
     let axis = eye.axis;
     let w = axis.width_m;
     let mut stats = RenderStats::default();
+    let lit_senders = second_bounce::LitSenders::new(scene, &bounce2_roots.sides, &mut stats);
 
     // The grid: eye bins extended back to the earliest emission, aligned with the eye's bins.
     // (Only impulses reach this solver, so the earliest emission is the smallest delay.)
@@ -202,7 +202,7 @@ pub fn render(
     // grid DIRECT_REFINE times finer, while it stays within DIRECT_SAMPLES_MAX samples in all.
     let refine = (1..=DIRECT_REFINE)
         .rev()
-        .find(|r| pixels_of(scene) * (settings.eye_grid * r).pow(2) <= DIRECT_SAMPLES_MAX)
+        .find(|r| eye.layout.count() * (settings.eye_grid * r).pow(2) <= DIRECT_SAMPLES_MAX)
         .unwrap_or(1);
     let direct_samples = if refine > 1 {
         eye_samples(scene, &tess, settings.eye_grid * refine, &mut stats)
@@ -364,7 +364,15 @@ pub fn render(
         if k == 1 && !area_lit {
             let layer = &mut eye_grid_layers[layer_of(2)];
             second_bounce_from_point_lights(
-                scene, sides, senders, &samples, origin_m, grid_len, w, layer, &mut stats,
+                scene,
+                sides,
+                &lit_senders,
+                &samples,
+                origin_m,
+                grid_len,
+                w,
+                layer,
+                &mut stats,
             );
         }
         if let Some(points) = &gather_points {
@@ -449,7 +457,7 @@ pub fn render(
             second_bounce_from_point_lights(
                 scene,
                 sides,
-                senders,
+                &lit_senders,
                 &receivers,
                 origin_m,
                 grid_len,
@@ -549,10 +557,6 @@ fn reach_of(scene: &Scene) -> patches::Reach {
         eye: scene.eye.position,
         budget_m: scene.eye.axis.end_m() - scene.earliest_emission_m(),
     }
-}
-
-fn pixels_of(scene: &Scene) -> usize {
-    scene.eye.layout.count()
 }
 
 /// Bins of `h` that hold anything: transfers skip the empty head and tail.

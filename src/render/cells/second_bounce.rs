@@ -54,21 +54,6 @@ fn gauss_points(triangle: bool) -> &'static [(f64, f64, f64)] {
     if triangle { &TRIANGLE } else { &PARALLELOGRAM }
 }
 
-/// The leaf that is the whole side.
-pub fn side_leaf(side: &Side) -> Leaf {
-    let p = side.polygon();
-    Leaf {
-        base: p[0],
-        edge_a: p[1] - p[0],
-        edge_b: if side.vertex_count == 3 {
-            p[2] - p[0]
-        } else {
-            p[3] - p[0]
-        },
-        triangle: side.vertex_count == 3,
-    }
-}
-
 /// A point light as bounce 2 sees it.
 struct PointLight {
     position: Vec3,
@@ -76,11 +61,70 @@ struct PointLight {
     delay_m: f64,
 }
 
+/// The senders of bounce 2 with the irradiance of each point light tabulated on them: built
+/// once per render and shared by the gathers at the eye samples and at the patches.
+pub struct LitSenders<'a> {
+    senders: &'a [Side],
+    point_lights: Vec<PointLight>,
+    /// Per sender, (index into `point_lights`, its lattice) for each light that reaches it.
+    lattices: Vec<Vec<(usize, IrradianceLattice)>>,
+}
+
+impl<'a> LitSenders<'a> {
+    pub fn new(scene: &Scene, senders: &'a [Side], stats: &mut RenderStats) -> Self {
+        let lights: Vec<(&Light, PointLight)> = scene
+            .lights
+            .iter()
+            .filter_map(|l| match *l {
+                Light::Point {
+                    position, emission, ..
+                }
+                | Light::Laser {
+                    position, emission, ..
+                } => Some((
+                    l,
+                    PointLight {
+                        position,
+                        delay_m: path_m_from_s(emission.support_s().0),
+                    },
+                )),
+                Light::Area { .. } => None,
+            })
+            .collect();
+        let lattices: Vec<Vec<(usize, IrradianceLattice)>> = senders
+            .par_iter()
+            .map(|side| {
+                if side.albedo <= 0.0 {
+                    return Vec::new();
+                }
+                let root = Leaf::of_side(side);
+                lights
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(k, (light, _))| {
+                        IrradianceLattice::new(scene, light, &root, side.normal, LATTICE_INTERVALS)
+                            .map(|l| (k, l))
+                    })
+                    .collect()
+            })
+            .collect();
+        stats.shadow_rays += lattices
+            .iter()
+            .map(|l| (l.len() * (LATTICE_INTERVALS + 1).pow(2)) as u64)
+            .sum::<u64>();
+        LitSenders {
+            senders,
+            point_lights: lights.into_iter().map(|(_, p)| p).collect(),
+            lattices,
+        }
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 pub fn second_bounce_from_point_lights(
     scene: &Scene,
     sides: &[Side],
-    senders: &[Side],
+    lit: &LitSenders,
     samples: &[EyeSample],
     origin_m: f64,
     grid_len: usize,
@@ -88,47 +132,7 @@ pub fn second_bounce_from_point_lights(
     layer: &mut [f64],
     stats: &mut RenderStats,
 ) {
-    let point_lights: Vec<(&Light, PointLight)> = scene
-        .lights
-        .iter()
-        .filter_map(|l| match *l {
-            Light::Point {
-                position, emission, ..
-            }
-            | Light::Laser {
-                position, emission, ..
-            } => Some((
-                l,
-                PointLight {
-                    position,
-                    delay_m: path_m_from_s(emission.support_s().0),
-                },
-            )),
-            Light::Area { .. } => None,
-        })
-        .collect();
-    // Per side, the lattice of each point light that reaches it.
-    let lattices: Vec<Vec<(usize, IrradianceLattice)>> = senders
-        .par_iter()
-        .map(|side| {
-            if side.albedo <= 0.0 {
-                return Vec::new();
-            }
-            let root = side_leaf(side);
-            point_lights
-                .iter()
-                .enumerate()
-                .filter_map(|(k, (light, _))| {
-                    IrradianceLattice::new(scene, light, &root, side.normal, LATTICE_INTERVALS)
-                        .map(|l| (k, l))
-                })
-                .collect()
-        })
-        .collect();
-    stats.shadow_rays += lattices
-        .iter()
-        .map(|l| (l.len() * (LATTICE_INTERVALS + 1).pow(2)) as u64)
-        .sum::<u64>();
+    let (senders, point_lights, lattices) = (lit.senders, &lit.point_lights, &lit.lattices);
     let eye = scene.eye.position;
     let rays = AtomicU64::new(0);
     for batch in samples.chunks(256) {
@@ -164,12 +168,12 @@ pub fn second_bounce_from_point_lights(
                         let c = l.center();
                         let to_light = point_lights
                             .iter()
-                            .map(|(_, pl)| (pl.position - c).length())
+                            .map(|pl| (pl.position - c).length())
                             .fold(f64::INFINITY, f64::min);
                         l.size() > NEAR_POINT_RATIO * (c - x).length()
                             || l.size() > NEAR_LIGHT_RATIO * to_light
                     };
-                    for_each_leaf(side_leaf(si), MAX_SPLITS, &near_point, &mut |leaf| {
+                    for_each_leaf(Leaf::of_side(si), MAX_SPLITS, &near_point, &mut |leaf| {
                         let (polygon, count) = leaf.polygon();
                         let ff = point_to_polygon(x, n, &polygon[..count]);
                         if ff <= 0.0 {
@@ -184,7 +188,7 @@ pub fn second_bounce_from_point_lights(
                         // The eye leg's change over the sample's footprint, toward this leaf.
                         let (ea, eb, _) = s.change(eye, |p| (c - p).length());
                         for (k, lattice) in &lattices[i] {
-                            let light = &point_lights[*k].1;
+                            let light = &point_lights[*k];
                             // The leaf's share, split between its Gauss points by the
                             // point-to-point kernel times the irradiance there; each point
                             // spreads its part over its quarter of the leaf.
