@@ -31,10 +31,12 @@ pub struct GatherPoint {
     senders: Vec<(u32, DelayKernel)>,
 }
 
-/// The kernels from every sender to every gather sample.
+/// The kernels from every sender to every gather sample (`sides` are the patch sides the samples
+/// lie on; `senders_of` the sides that send, the same or their quarters).
 pub fn gather_points(
     scene: &Scene,
     sides: &[Side],
+    senders_of: &[Side],
     samples: &[EyeSample],
     grid_len: usize,
     w: f64,
@@ -54,7 +56,7 @@ pub fn gather_points(
             }
             let (x, n) = (s.point, receiver.normal);
             let origin = x + n * surface_offset(x);
-            for (i, si) in sides.iter().enumerate() {
+            for (i, si) in senders_of.iter().enumerate() {
                 if si.albedo <= 0.0
                     || si.normal.dot(x - si.center) <= 0.0
                     || !si.polygon().iter().any(|&p| n.dot(p - x) > 0.0)

@@ -71,12 +71,26 @@ impl DelayKernel {
     /// by `a` along one edge and `b` along the other: the sum of two uniforms of widths |a| and
     /// |b|, a trapezoid, put on the bins through its exact CDF.
     pub fn for_cell(arrival: f64, a: f64, b: f64, w: f64, bins: usize) -> Self {
+        let mut weights = Vec::new();
+        let offset = Self::cell_weights_into(arrival, a, b, w, bins, &mut weights);
+        DelayKernel { offset, weights }
+    }
+
+    /// The weights `for_cell` gives, written into `weights` (cleared first, so a caller that
+    /// builds millions of kernels can reuse one buffer), and their offset.
+    pub fn cell_weights_into(
+        arrival: f64,
+        a: f64,
+        b: f64,
+        w: f64,
+        bins: usize,
+        weights: &mut Vec<f64>,
+    ) -> i64 {
+        weights.clear();
         let (a, b) = (a.abs(), b.abs());
         if a + b <= 1e-12 * w {
-            return DelayKernel {
-                offset: (arrival / w).floor() as i64,
-                weights: vec![1.0],
-            };
+            weights.push(1.0);
+            return (arrival / w).floor() as i64;
         }
         let lo = arrival - 0.5 * (a + b);
         let hi = arrival + 0.5 * (a + b);
@@ -88,12 +102,14 @@ impl DelayKernel {
         );
         let (wide, narrow) = if a >= b { (a, b) } else { (b, a) };
         let cdf = |x: f64| sum_of_uniforms_cdf(x - lo, wide, narrow);
-        let mut weights = bin_masses(first, last, w, cdf);
-        normalise(&mut weights, clipped(lo, hi, first, last, w));
-        DelayKernel {
-            offset: first,
-            weights,
+        let mut below = cdf(first as f64 * w);
+        for m in first..=last {
+            let above = cdf((m + 1) as f64 * w);
+            weights.push((above - below).max(0.0));
+            below = above;
         }
+        normalise(weights, clipped(lo, hi, first, last, w));
+        first
     }
 
     /// Add `scale x source[n]` to `target[n + offset + q] x weights[q]` for `n` in `active`,

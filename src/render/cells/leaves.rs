@@ -46,7 +46,6 @@ impl Leaf {
         }
     }
 
-    #[cfg(test)]
     pub fn area(&self) -> f64 {
         let parallelogram = self.edge_a.cross(self.edge_b).length();
         if self.triangle {
@@ -86,7 +85,7 @@ impl Leaf {
 
     /// The four leaves of one split: quarters of a parallelogram; for a triangle, the three
     /// corner triangles and the inverted middle one.
-    fn split(&self) -> [Leaf; 4] {
+    pub fn split(&self) -> [Leaf; 4] {
         let (a, b) = (0.5 * self.edge_a, 0.5 * self.edge_b);
         let leaf = |base: Vec3, edge_a: Vec3, edge_b: Vec3| Leaf {
             base,
@@ -112,7 +111,41 @@ impl Leaf {
     }
 }
 
-/// Visit the leaves of `root`: a leaf is split in four while `too_coarse(leaf)` says so and it
+impl Leaf {
+    /// The leaves of one refinement step: a parallelogram more than twice as long as it is wide
+    /// is halved across its long edge (quartering a sliver would make slivers of slivers: a
+    /// strip beside a corner would become thousands of leaves), anything else is split in four.
+    /// Returns the children and how many there are.
+    pub fn children(&self) -> ([Leaf; 4], usize) {
+        let (la, lb) = (self.edge_a.length(), self.edge_b.length());
+        if !self.triangle && (la > 2.0 * lb || lb > 2.0 * la) {
+            let half = |edge_a: Vec3, edge_b: Vec3, base: Vec3| Leaf {
+                base,
+                edge_a,
+                edge_b,
+                triangle: false,
+            };
+            let pair = if la > lb {
+                let a = 0.5 * self.edge_a;
+                [
+                    half(a, self.edge_b, self.base),
+                    half(a, self.edge_b, self.base + a),
+                ]
+            } else {
+                let b = 0.5 * self.edge_b;
+                [
+                    half(self.edge_a, b, self.base),
+                    half(self.edge_a, b, self.base + b),
+                ]
+            };
+            return ([pair[0], pair[1], pair[0], pair[1]], 2);
+        }
+        (self.split(), 4)
+    }
+}
+
+/// Visit the leaves of `root`: a leaf is refined (see `children`; halvings of slivers do not
+/// count as splits) while `too_coarse(leaf)` says so and it
 /// is fewer than `max_depth` splits from the root. The leaves tile the root exactly.
 pub fn for_each_leaf(
     root: Leaf,
@@ -121,8 +154,10 @@ pub fn for_each_leaf(
     visit: &mut impl FnMut(&Leaf),
 ) {
     if max_depth > 0 && too_coarse(&root) {
-        for child in root.split() {
-            for_each_leaf(child, max_depth - 1, too_coarse, visit);
+        let (children, count) = root.children();
+        let depth = if count == 4 { max_depth - 1 } else { max_depth };
+        for child in &children[..count] {
+            for_each_leaf(*child, depth, too_coarse, visit);
         }
     } else {
         visit(&root);
@@ -153,6 +188,51 @@ mod tests {
         assert!((moment / area - root.center()).length() < 1e-12);
         // Refined toward the target only: far fewer leaves than a uniform 4^6 split.
         assert!(count > 4 && count < 200, "{count}");
+    }
+
+    #[test]
+    fn slivers_are_halved_across_their_length_not_quartered() {
+        let sliver = Leaf {
+            base: Vec3::ZERO,
+            edge_a: Vec3::new(2.0, 0.0, 0.0),
+            edge_b: Vec3::new(0.0, 0.05, 0.0),
+            triangle: false,
+        };
+        let (children, count) = sliver.children();
+        assert_eq!(count, 2);
+        assert!((children[0].area() + children[1].area() - sliver.area()).abs() < 1e-15);
+        assert!((children[1].base - Vec3::new(1.0, 0.0, 0.0)).length() < 1e-15);
+        // Refining a sliver toward a point on it stays cheap: halvings are not counted as
+        // splits, and each leaf ends small against its distance only near the point.
+        let target = Vec3::new(0.3, 0.0, 0.0);
+        let mut count = 0;
+        let mut area = 0.0;
+        for_each_leaf(
+            sliver,
+            6,
+            &|l: &Leaf| l.size() > 0.5 * (l.center() - target).length(),
+            &mut |l| {
+                count += 1;
+                area += l.area();
+            },
+        );
+        assert!((area - sliver.area()).abs() < 1e-12 * sliver.area());
+        // Quartering every time, as for squares, cuts the sliver into far more leaves.
+        fn quartered(l: Leaf, depth: u32, target: Vec3) -> usize {
+            if depth > 0 && l.size() > 0.5 * (l.center() - target).length() {
+                l.split()
+                    .into_iter()
+                    .map(|c| quartered(c, depth - 1, target))
+                    .sum()
+            } else {
+                1
+            }
+        }
+        let by_quarters = quartered(sliver, 6, target);
+        assert!(
+            2 * count < by_quarters,
+            "{count} leaves, {by_quarters} by quarters"
+        );
     }
 
     #[test]

@@ -6,22 +6,31 @@
 //!
 //! Radiosity and irradiance are histograms on one time grid aligned with the eye's bins; a delay
 //! lands on that grid through exact bin-overlap weights (see `kernel`), so energy is conserved.
+//!
+//! Where the patch-constant approximation is weakest it is refined: patches are graded down
+//! toward lines where two surfaces meet (`patches`); eye and gather samples are split where
+//! another surface is near what they see (`eye_samples`, `nearby`); bounce 2 is gathered at
+//! each sample from the lights through refined leaves (`second_bounce`); and R_2 and R_3 are
+//! kept per quarter patch for the gathers of bounces 3 and 4, since a patch's mean radiosity
+//! misses the peaks beside a corner and under the light by the square of its size.
 
+mod eye_samples;
 mod form_factor;
 mod gather;
 mod kernel;
 mod lattice;
 mod leaves;
+mod nearby;
 mod patches;
 mod regions;
 mod second_bounce;
 
-use super::eye::eye_direction;
 use super::{RenderError, RenderSettings, RenderStats};
 use crate::geometry::{Ray, Vec3, surface_offset};
 use crate::scene::{Light, Scene};
 use crate::tprf::Tprf;
 use crate::units::path_m_from_s;
+use eye_samples::eye_samples;
 use form_factor::point_to_polygon;
 use kernel::DelayKernel;
 use patches::{Side, check_supported, tessellate};
@@ -37,11 +46,20 @@ const DIRECT_REFINE: usize = 4;
 const DIRECT_SAMPLES_MAX: usize = 1 << 20;
 /// Bounce 2's sender patches are this many times the size of the solver's.
 const BOUNCE2_ROOT_FACTOR: f64 = 4.0;
+/// Splits of an eye sample's cell (for bounce 2) where another surface is near what it sees
+/// (see `eye_samples`) ...
+const EYE_SPLITS: u32 = 1;
+/// ... and of a gather sample's (bounces 3 and up).
+const GATHER_SPLITS: u32 = 2;
+/// Bounces up to this one are gathered at the refined gather samples, later ones at the
+/// unsplit grid.
+const REFINED_GATHER_BOUNCES: usize = 5;
 /// Gather samples per pixel edge at least (the full eye grid where it is smaller): one point
 /// cannot stand for a wide field of view.
 const GATHER_GRID_MIN: usize = 8;
-/// Points per patch edge that gather the second bounce's irradiance on each patch.
-const PATCH_RECEIVERS: usize = 2;
+/// Quarter receivers times sender sides at most for the quarter links of I_3 (their kernels
+/// are stored for the one transfer: about 200 bytes a pair).
+const QUARTER_LINK_PAIRS_MAX: usize = 4 << 20;
 /// Iterations of R_{k+1} = S P R_k at most, whatever the bound says.
 const MAX_ITERATIONS: usize = 100_000;
 
@@ -68,46 +86,35 @@ pub(super) struct EyeSample {
     to_eye: bool,
 }
 
-/// `q x q` points on each side, each standing for its share of the side, as receivers that
-/// gather irradiance (weight 1 / q^2 each, so they sum to the side's mean; `pixel` is the side).
-fn patch_receivers(sides: &[Side], q: usize) -> Vec<EyeSample> {
-    let mut out = Vec::new();
-    for (j, side) in sides.iter().enumerate() {
-        if side.albedo <= 0.0 {
-            continue;
-        }
-        let root = leaves::Leaf::of_side(side);
-        let (a, b) = (root.edge_a / q as f64, root.edge_b / q as f64);
-        for u in 0..q {
-            for v in 0..q {
-                let base = root.base + a * u as f64 + b * v as f64;
-                let mut point = base + 0.5 * (a + b);
-                if root.triangle && (u + v + 1) > q {
-                    // Folded back into the triangle (its far half mirrors the near one).
-                    point = root.base + root.edge_a + root.edge_b - (point - root.base);
-                }
-                let (ha, hb) = (0.5 * a, 0.5 * b);
-                out.push(EyeSample {
-                    pixel: j,
-                    weight: 1.0 / (q * q) as f64,
-                    point,
-                    side: j,
-                    distance_m: 0.0,
-                    distance_change_a: 0.0,
-                    distance_change_b: 0.0,
-                    edge_points: [point - ha, point + ha, point - hb, point + hb],
-                    corner_points: [
-                        point - ha - hb,
-                        point + ha - hb,
-                        point - ha + hb,
-                        point + ha + hb,
-                    ],
-                    to_eye: false,
-                });
+/// One receiver at the centre of each of `quarters` (the patch sides' quarters, four per side in
+/// order), gathering irradiance for its quarter alone (weight 1; `pixel` is the quarter's index).
+fn quarter_receivers(quarters: &[Side]) -> Vec<EyeSample> {
+    quarters
+        .iter()
+        .enumerate()
+        .filter(|(_, q)| q.albedo > 0.0)
+        .map(|(i, q)| {
+            let point = q.center;
+            let (ha, hb) = (0.5 * q.edge_a, 0.5 * q.edge_b);
+            EyeSample {
+                pixel: i,
+                weight: 1.0,
+                point,
+                side: i / 4,
+                distance_m: 0.0,
+                distance_change_a: 0.0,
+                distance_change_b: 0.0,
+                edge_points: [point - ha, point + ha, point - hb, point + hb],
+                corner_points: [
+                    point - ha - hb,
+                    point + ha - hb,
+                    point - ha + hb,
+                    point + ha + hb,
+                ],
+                to_eye: false,
             }
-        }
-    }
-    out
+        })
+        .collect()
 }
 
 impl EyeSample {
@@ -197,7 +204,7 @@ pub fn render(
             crate::units::format_bytes(settings.memory_limit_bytes)
         )));
     }
-    let samples = eye_samples(scene, &tess, settings.eye_grid, &mut stats);
+    let samples = eye_samples(scene, &tess, settings.eye_grid, EYE_SPLITS, &mut stats);
     // Bounces 0 and 1 cost one shadow ray per sample and carry most of the energy: they get a
     // grid DIRECT_REFINE times finer, while it stays within DIRECT_SAMPLES_MAX samples in all.
     let refine = (1..=DIRECT_REFINE)
@@ -205,7 +212,7 @@ pub fn render(
         .find(|r| eye.layout.count() * (settings.eye_grid * r).pow(2) <= DIRECT_SAMPLES_MAX)
         .unwrap_or(1);
     let direct_samples = if refine > 1 {
-        eye_samples(scene, &tess, settings.eye_grid * refine, &mut stats)
+        eye_samples(scene, &tess, settings.eye_grid * refine, 0, &mut stats)
     } else {
         Vec::new()
     };
@@ -272,7 +279,15 @@ pub fn render(
             }
         });
 
-    let mut links = build_links(scene, sides, grid_len, w, &mut stats);
+    let mut links = build_links(
+        scene,
+        sides,
+        sides,
+        |j, i| i / 2 == j / 2,
+        grid_len,
+        w,
+        &mut stats,
+    );
     let rho_max = sides.iter().map(|s| s.albedo).fold(0.0, f64::max);
     // Flux reaching all receivers per unit flux leaving sender i. The reciprocal form factors
     // of the links do not add up to the share of a sender's hemisphere that other patches fill
@@ -335,11 +350,29 @@ pub fn render(
     // Gather samples for bounces 3 and up: a quarter of the eye grid per side (see
     // GATHER_GRID_MIN), when their kernels fit in a quarter of the memory limit.
     let gather_grid = (settings.eye_grid / 4).max(settings.eye_grid.min(GATHER_GRID_MIN));
-    let gather_bytes = (pixels * gather_grid * gather_grid) as u128 * sides.len() as u128 * 24 * 8;
-    let gather_points = (gather_bytes <= settings.memory_limit_bytes as u128 / 4).then(|| {
-        let coarse = eye_samples(scene, &tess, gather_grid, &mut stats);
-        gather::gather_points(scene, sides, &coarse, grid_len, w)
+    // The kernels' memory is counted from the samples actually taken (refinement near other
+    // surfaces can multiply them), at 24 weights per (sample, sender) pair.
+    let coarse = eye_samples(scene, &tess, gather_grid, GATHER_SPLITS, &mut stats);
+    let gather_bytes = coarse.len() as u128 * sides.len() as u128 * 24 * 8;
+    let gather_points = (gather_bytes <= settings.memory_limit_bytes as u128 / 4)
+        .then(|| gather::gather_points(scene, sides, sides, &coarse, grid_len, w));
+    // Later bounces are smooth in space and time: they are gathered at the unsplit samples, so
+    // a stiff scene's hundred bounces do not each pay for the refinement.
+    let smooth_gather_points = gather_points.as_ref().map(|_| {
+        let unsplit = eye_samples(scene, &tess, gather_grid, 0, &mut stats);
+        gather::gather_points(scene, sides, sides, &unsplit, grid_len, w)
     });
+    // The patches' quarters, for bounces 3 and 4 (see below), and their gather kernels when
+    // they fit too.
+    let quarters: Vec<Side> = if area_lit || gather_points.is_none() {
+        Vec::new()
+    } else {
+        sides.iter().flat_map(|s| s.quarters()).collect()
+    };
+    let quarter_gather_points = (!quarters.is_empty()
+        && 5 * gather_bytes <= settings.memory_limit_bytes as u128 / 4)
+        .then(|| gather::gather_points(scene, sides, &quarters, &coarse, grid_len, w));
+    let mut quarter_radiosity: Option<Vec<f64>> = None;
     let mut radiosity = vec![0.0; sides.len() * grid_len];
     let mut bound;
     let iterations;
@@ -375,8 +408,28 @@ pub fn render(
                 &mut stats,
             );
         }
-        if let Some(points) = &gather_points {
+        if let (Some(points), Some(mut r)) = (&quarter_gather_points, quarter_radiosity.take()) {
+            // Bounces 3 and 4 from the quarters' own R_2 and R_3.
+            r.par_chunks_mut(grid_len).enumerate().for_each(|(i, h)| {
+                let albedo = quarters[i].albedo;
+                h.iter_mut().for_each(|x| *x *= albedo);
+            });
+            let active: Vec<std::ops::Range<usize>> =
+                r.par_chunks(grid_len).map(active_range).collect();
+            gather::gather(
+                points,
+                &r,
+                &active,
+                grid_len,
+                &mut eye_grid_layers[layer_of(k + 1)],
+            );
+        } else if let (Some(refined), Some(smooth)) = (&gather_points, &smooth_gather_points) {
             if k >= 2 || area_lit {
+                let points = if k < REFINED_GATHER_BOUNCES {
+                    refined
+                } else {
+                    smooth
+                };
                 let active: Vec<std::ops::Range<usize>> =
                     radiosity.par_chunks(grid_len).map(active_range).collect();
                 gather::gather(
@@ -452,8 +505,11 @@ pub fn render(
             // I_2 from the lights through one bounce, gathered at points of each patch the way
             // the eye samples gather bounce 2: the patch-to-patch links would give the patch
             // beside a corner the timing and irradiance of its centre.
-            irradiance.fill(0.0);
-            let receivers = patch_receivers(sides, PATCH_RECEIVERS);
+            // Each quarter keeps its own I_2, so the gather of bounce 3 can read R_2 at half the
+            // patch size (the radiosity peaks beside a corner and under the light, and a patch's
+            // mean misses a peak by the square of its size); the patch gets their mean.
+            let receivers = quarter_receivers(&quarters);
+            let mut quarter_irradiance = vec![0.0; quarters.len() * grid_len];
             second_bounce_from_point_lights(
                 scene,
                 sides,
@@ -462,14 +518,72 @@ pub fn render(
                 origin_m,
                 grid_len,
                 w,
-                &mut irradiance,
+                &mut quarter_irradiance,
                 &mut stats,
             );
+            mean_of_quarters(&quarter_irradiance, grid_len, &mut irradiance);
+            quarter_radiosity = Some(quarter_irradiance);
             k += 1;
             continue;
         }
         let active: Vec<std::ops::Range<usize>> =
             radiosity.par_chunks(grid_len).map(active_range).collect();
+        if k == 2
+            && quarter_gather_points.is_some()
+            && quarters.len() * sides.len() <= QUARTER_LINK_PAIRS_MAX
+        {
+            // I_3 on each quarter, so bounce 4 too is gathered from radiosity at half the patch
+            // size; each sender's quarter links carry the same flux as its patch links.
+            let mut quarter_links = build_links(
+                scene,
+                &quarters,
+                sides,
+                |q, i| i / 2 == (q / 4) / 2,
+                grid_len,
+                w,
+                &mut stats,
+            );
+            let mut patch_flux = vec![0.0; sides.len()];
+            for (j, list) in links.iter().enumerate() {
+                for l in list {
+                    patch_flux[l.sender as usize] += sides[j].area * l.form_factor;
+                }
+            }
+            let mut quarter_flux = vec![0.0; sides.len()];
+            for (q, list) in quarter_links.iter().enumerate() {
+                for l in list {
+                    quarter_flux[l.sender as usize] += quarters[q].area * l.form_factor;
+                }
+            }
+            quarter_links.par_iter_mut().for_each(|list| {
+                for l in list.iter_mut() {
+                    let i = l.sender as usize;
+                    if quarter_flux[i] > 0.0 {
+                        l.form_factor *= patch_flux[i] / quarter_flux[i];
+                    }
+                }
+            });
+            let mut quarter_irradiance = vec![0.0; quarters.len() * grid_len];
+            quarter_irradiance
+                .par_chunks_mut(grid_len)
+                .enumerate()
+                .for_each(|(q, e)| {
+                    let reach_m = axis.end_m() - origin_m - shortest_to_eye[q / 4];
+                    for link in &quarter_links[q] {
+                        let i = link.sender as usize;
+                        let source = &radiosity[i * grid_len..(i + 1) * grid_len];
+                        let useful = (((reach_m - link.delay_m) / w).ceil() + 2.0)
+                            .clamp(0.0, grid_len as f64)
+                            as usize;
+                        let range = active[i].start..active[i].end.min(useful);
+                        link.kernel.apply(source, range, link.form_factor, e);
+                    }
+                });
+            mean_of_quarters(&quarter_irradiance, grid_len, &mut irradiance);
+            quarter_radiosity = Some(quarter_irradiance);
+            k += 1;
+            continue;
+        }
         irradiance
             .par_chunks_mut(grid_len)
             .enumerate()
@@ -559,6 +673,20 @@ fn reach_of(scene: &Scene) -> patches::Reach {
     }
 }
 
+/// Each side's histogram in `sides` set to the mean of its four quarters' in `quarters` (the
+/// quarters have equal areas).
+fn mean_of_quarters(quarters: &[f64], grid_len: usize, sides: &mut [f64]) {
+    sides
+        .par_chunks_mut(grid_len)
+        .zip(quarters.par_chunks(4 * grid_len))
+        .for_each(|(e, four)| {
+            e.fill(0.0);
+            for part in four.chunks(grid_len) {
+                e.iter_mut().zip(part).for_each(|(e, p)| *e += 0.25 * p);
+            }
+        });
+}
+
 /// Bins of `h` that hold anything: transfers skip the empty head and tail.
 fn active_range(h: &[f64]) -> std::ops::Range<usize> {
     let first = h.iter().position(|&x| x != 0.0).unwrap_or(h.len());
@@ -574,74 +702,6 @@ fn area_light_delay_m(scene: &Scene) -> f64 {
         .iter()
         .find(|l| matches!(l, Light::Area { .. }))
         .map_or(0.0, |l| path_m_from_s(l.emission().support_s().0))
-}
-
-/// A regular `n x n` grid of directions per pixel, each traced to the first surface.
-fn eye_samples(
-    scene: &Scene,
-    tess: &patches::Tessellation,
-    n: usize,
-    stats: &mut RenderStats,
-) -> Vec<EyeSample> {
-    let eye = &scene.eye;
-    let cell = 1.0 / n as f64;
-    let mut out = Vec::new();
-    for (pixel, region) in eye.regions.iter().enumerate() {
-        for a in 0..n {
-            for b in 0..n {
-                let (u1, u2) = ((a as f64 + 0.5) * cell, (b as f64 + 0.5) * cell);
-                let dir = eye_direction(eye, region, u1, u2);
-                stats.rays += 1;
-                let ray = Ray::new(eye.position, dir.direction);
-                let Some(hit) = scene.closest_hit(&ray, f64::INFINITY) else {
-                    continue;
-                };
-                let point = ray.at(hit.t);
-                let Some(side) = tess.side_at(scene, hit.primitive, point, -dir.direction) else {
-                    continue;
-                };
-                // Footprint of the cell on the hit plane, from the directions at its edge midpoints.
-                let on_plane = |u: f64, v: f64| {
-                    let d =
-                        eye_direction(eye, region, u.clamp(0.0, 1.0), v.clamp(0.0, 1.0)).direction;
-                    let denom = hit.normal.dot(d);
-                    if denom.abs() < 1e-12 {
-                        point
-                    } else {
-                        eye.position + d * (hit.normal.dot(point - eye.position) / denom)
-                    }
-                };
-                let edge_points = [
-                    on_plane(u1 - 0.5 * cell, u2),
-                    on_plane(u1 + 0.5 * cell, u2),
-                    on_plane(u1, u2 - 0.5 * cell),
-                    on_plane(u1, u2 + 0.5 * cell),
-                ];
-                let corner_points = [
-                    on_plane(u1 - 0.5 * cell, u2 - 0.5 * cell),
-                    on_plane(u1 + 0.5 * cell, u2 - 0.5 * cell),
-                    on_plane(u1 - 0.5 * cell, u2 + 0.5 * cell),
-                    on_plane(u1 + 0.5 * cell, u2 + 0.5 * cell),
-                ];
-                let dist = |p: Vec3| (p - eye.position).length();
-                let da = dist(on_plane(u1 + 0.5 * cell, u2)) - dist(on_plane(u1 - 0.5 * cell, u2));
-                let db = dist(on_plane(u1, u2 + 0.5 * cell)) - dist(on_plane(u1, u2 - 0.5 * cell));
-                out.push(EyeSample {
-                    pixel,
-                    weight: dir.weight * cell * cell,
-                    point,
-                    side,
-                    distance_m: hit.t,
-                    distance_change_a: da,
-                    distance_change_b: db,
-                    edge_points,
-                    corner_points,
-                    to_eye: true,
-                });
-            }
-        }
-    }
-    out
 }
 
 /// Light from a point light or laser arriving at `y` on a surface facing `normal`: the
@@ -870,25 +930,29 @@ fn visible(scene: &Scene, a: &Side, b: &Side) -> bool {
 }
 
 /// For every receiving side, the sides it sees with their form factors and delay kernels.
+/// `same_patch(j, i)`: whether receiver j and sender i are (parts of) one patch, which cannot
+/// send to itself.
 fn build_links(
     scene: &Scene,
-    sides: &[Side],
+    receivers: &[Side],
+    senders: &[Side],
+    same_patch: impl Fn(usize, usize) -> bool + Sync,
     grid_len: usize,
     w: f64,
     stats: &mut RenderStats,
 ) -> Vec<Vec<Link>> {
     let rays = std::sync::atomic::AtomicU64::new(0);
-    let links: Vec<Vec<Link>> = (0..sides.len())
+    let links: Vec<Vec<Link>> = (0..receivers.len())
         .into_par_iter()
         .map(|j| {
-            let rj = &sides[j];
+            let rj = &receivers[j];
             let mut list = Vec::new();
             if rj.albedo <= 0.0 {
                 return list;
             }
-            for (i, si) in sides.iter().enumerate() {
+            for (i, si) in senders.iter().enumerate() {
                 // Senders with radiosity to give, other patches only, facing each other.
-                if si.albedo <= 0.0 || i / 2 == j / 2 {
+                if si.albedo <= 0.0 || same_patch(j, i) {
                     continue;
                 }
                 let d = si.center - rj.center;

@@ -28,6 +28,23 @@ impl Side {
         &self.polygon[..self.vertex_count]
     }
 
+    /// The side cut in four equal quarters (a parallelogram's four, a triangle's three corners
+    /// and its inverted middle), each facing the same way.
+    pub fn quarters(&self) -> [Side; 4] {
+        super::leaves::Leaf::of_side(self).split().map(|leaf| {
+            let (polygon, vertex_count) = leaf.polygon();
+            Side {
+                center: leaf.center(),
+                area: 0.25 * self.area,
+                polygon,
+                vertex_count,
+                edge_a: leaf.edge_a,
+                edge_b: leaf.edge_b,
+                ..self.clone()
+            }
+        })
+    }
+
     /// Half the largest extent: every point of the patch is within this of the centre.
     pub fn radius(&self) -> f64 {
         self.polygon()
@@ -38,13 +55,14 @@ impl Side {
 }
 
 /// How one primitive was cut, to find the side an eye ray hits.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 enum Cut {
-    /// `n_u x n_v` patches; patch (a, b) is patch number `first + a n_v + b`.
+    /// A tensor grid of patches between the breaks (fractions of the edges, from 0 to 1) along
+    /// u and along v; patch (a, b) is patch number `first + a n_v + b`, `n_u = breaks_u.len() - 1`.
     Grid {
         first: usize,
-        n_u: usize,
-        n_v: usize,
+        breaks_u: Vec<f64>,
+        breaks_v: Vec<f64>,
     },
     /// `n^2` sub-triangles in the order `triangle_index` gives.
     Triangles { first: usize, n: usize },
@@ -155,18 +173,16 @@ pub fn tessellate(scene: &Scene, cell_size_m: f64, reach: &Reach) -> Tessellatio
             .unwrap_or(0.0);
         match p.shape {
             Shape::Parallelogram { corner, u, v } => {
-                let n_u = ((u.length() / cell_size_m).ceil() as usize).max(1);
-                let n_v = ((v.length() / cell_size_m).ceil() as usize).max(1);
-                t.cuts.push(Cut::Grid {
-                    first: t.patch_sides.len(),
-                    n_u,
-                    n_v,
-                });
-                let (du, dv) = (u / n_u as f64, v / n_v as f64);
+                let (contact_u, contact_v) = contact_lines(scene, index, corner, u, v);
+                let (breaks_u, breaks_v) =
+                    graded_grid(u.length(), v.length(), cell_size_m, &contact_u, &contact_v);
                 let normal = u.cross(v).normalize();
-                for a in 0..n_u {
-                    for b in 0..n_v {
-                        let c0 = corner + du * a as f64 + dv * b as f64;
+                let first = t.patch_sides.len();
+                for a in 0..breaks_u.len() - 1 {
+                    for b in 0..breaks_v.len() - 1 {
+                        let du = u * (breaks_u[a + 1] - breaks_u[a]);
+                        let dv = v * (breaks_v[b + 1] - breaks_v[b]);
+                        let c0 = corner + u * breaks_u[a] + v * breaks_v[b];
                         let polygon = [c0, c0 + du, c0 + du + dv, c0 + dv];
                         t.add_patch(
                             reach,
@@ -181,6 +197,11 @@ pub fn tessellate(scene: &Scene, cell_size_m: f64, reach: &Reach) -> Tessellatio
                         );
                     }
                 }
+                t.cuts.push(Cut::Grid {
+                    first,
+                    breaks_u,
+                    breaks_v,
+                });
             }
             Shape::Triangle { p0, e1, e2 } => {
                 let longest = e1.length().max(e2.length()).max((e2 - e1).length());
@@ -288,15 +309,20 @@ impl Tessellation {
         towards: Vec3,
     ) -> Option<usize> {
         let shape = scene.primitives[primitive as usize].shape;
-        let cut = self.cuts[primitive as usize];
+        let cut = &self.cuts[primitive as usize];
         let patch_first: usize = match (cut, shape) {
-            (Cut::Grid { first, n_u, n_v }, Shape::Parallelogram { corner, u, v }) => {
+            (
+                Cut::Grid {
+                    first,
+                    breaks_u,
+                    breaks_v,
+                },
+                Shape::Parallelogram { corner, u, v },
+            ) => {
                 let (s, t) = plane_coordinates(point - corner, u, v);
-                let a = ((s * n_u as f64).floor().max(0.0) as usize).min(n_u - 1);
-                let b = ((t * n_v as f64).floor().max(0.0) as usize).min(n_v - 1);
-                first + a * n_v + b
+                first + interval_of(breaks_u, s) * (breaks_v.len() - 1) + interval_of(breaks_v, t)
             }
-            (Cut::Triangles { first, n }, Shape::Triangle { p0, e1, e2 }) => {
+            (&Cut::Triangles { first, n }, Shape::Triangle { p0, e1, e2 }) => {
                 let (s, t) = plane_coordinates(point - p0, e1, e2);
                 first + triangle_index(s * n as f64, t * n as f64, n)
             }
@@ -313,6 +339,173 @@ impl Tessellation {
             front + 1
         })
     }
+}
+
+/// How much finer than the cell size patches get where another surface meets this one.
+const CONTACT_REFINE: f64 = 8.0;
+/// Graded patches of a primitive at most, as a multiple of its uniform grid's.
+const GRADING_BUDGET: f64 = 2.0;
+/// Beside a contact line a patch is at most this times its distance from the line (the strip
+/// touching the line excepted): sizes double away from the line up to the cell size.
+const CONTACT_GRADING: f64 = 1.0;
+
+/// Breaks (fractions from 0 to 1) along an edge of `length` metres: steps of at most
+/// `cell_size_m`, graded down toward each contact fraction in `contacts` to `cell_size_m /
+/// refine`. Where two surfaces meet, light passes between points arbitrarily close to the
+/// line in arbitrarily short paths, and a patch's single histogram dates all of them from its
+/// centre: the first arrivals of every bounce through the corner come late by about the size of
+/// the patches beside it, whatever the patches elsewhere. Grading there costs a few strips.
+fn graded_breaks(length: f64, cell_size_m: f64, refine: f64, contacts: &[f64]) -> Vec<f64> {
+    let uniform = ((length / cell_size_m).ceil() as usize).max(1);
+    if contacts.is_empty() || !(length > 0.0) {
+        return (0..=uniform).map(|i| i as f64 / uniform as f64).collect();
+    }
+    let finest = cell_size_m / refine;
+    // Largest step allowed at fraction x, in metres.
+    let size_at = |x: f64| {
+        let d = contacts
+            .iter()
+            .map(|&c| (x - c).abs() * length)
+            .fold(f64::INFINITY, f64::min);
+        (CONTACT_GRADING * d).clamp(finest, cell_size_m)
+    };
+    let mut breaks = vec![0.0];
+    let mut x = 0.0;
+    while x < 1.0 {
+        // The step must not exceed the allowed size anywhere along it; the allowed size falls
+        // at most as fast as the distance to a contact, so it is enough that the step fits the
+        // size allowed at its far end: the largest such step, by bisection.
+        let (mut lo, mut hi) = (finest / length, size_at(x) / length);
+        if hi * length > finest && hi > size_at((x + hi).min(1.0)) / length {
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if mid <= size_at((x + mid).min(1.0)) / length {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            hi = lo;
+        }
+        let mut step = hi;
+        // Land on a contact exactly rather than straddle it.
+        if let Some(&c) = contacts
+            .iter()
+            .find(|&&c| c > x + 1e-9 && c < x + step - 1e-9)
+        {
+            step = c - x;
+        }
+        x = if x + step > 1.0 - 0.25 * finest / length {
+            1.0
+        } else {
+            x + step
+        };
+        breaks.push(x);
+    }
+    breaks
+}
+
+/// Breaks along u and v for a parallelogram with these edge lengths: graded toward its contact
+/// lines as finely as `CONTACT_REFINE` allows while the patches stay within
+/// `GRADING_BUDGET` times the uniform grid's count, coarser grading otherwise (a closed box at a
+/// coarse cell size would otherwise grow several times over at its edges alone).
+fn graded_grid(
+    length_u: f64,
+    length_v: f64,
+    cell_size_m: f64,
+    contact_u: &[f64],
+    contact_v: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
+    let uniform = |l: f64| ((l / cell_size_m).ceil() as usize).max(1);
+    let budget = GRADING_BUDGET * (uniform(length_u) * uniform(length_v)) as f64;
+    let mut refine = CONTACT_REFINE;
+    loop {
+        let u = graded_breaks(length_u, cell_size_m, refine, contact_u);
+        let v = graded_breaks(length_v, cell_size_m, refine, contact_v);
+        if refine <= 1.0 || ((u.len() - 1) * (v.len() - 1)) as f64 <= budget {
+            return (u, v);
+        }
+        refine *= 0.5;
+    }
+}
+
+/// Index of the interval of `breaks` holding `x` (clamped into the first and last).
+fn interval_of(breaks: &[f64], x: f64) -> usize {
+    let n = breaks.len() - 1;
+    breaks[1..n].partition_point(|&b| b <= x).min(n - 1)
+}
+
+/// Lines of parallelogram `index` (corner, u, v) where an edge of another primitive lies in its
+/// plane along one of its axes: fractions along u (lines of constant u) and along v.
+fn contact_lines(
+    scene: &Scene,
+    index: usize,
+    corner: Vec3,
+    u: Vec3,
+    v: Vec3,
+) -> (Vec<f64>, Vec<f64>) {
+    let normal = u.cross(v).normalize();
+    let size = u.length().max(v.length());
+    let tolerance = 1e-6 * size;
+    let (mut along_u, mut along_v) = (Vec::new(), Vec::new());
+    for (other, p) in scene.primitives.iter().enumerate() {
+        if other == index {
+            continue;
+        }
+        let edges: Vec<(Vec3, Vec3)> = match p.shape {
+            Shape::Parallelogram {
+                corner: c,
+                u: a,
+                v: b,
+            } => {
+                vec![
+                    (c, c + a),
+                    (c + a, c + a + b),
+                    (c + a + b, c + b),
+                    (c + b, c),
+                ]
+            }
+            Shape::Triangle { p0, e1, e2 } => {
+                vec![(p0, p0 + e1), (p0 + e1, p0 + e2), (p0 + e2, p0)]
+            }
+            Shape::Sphere { .. } => continue,
+        };
+        // A coplanar neighbour continues the surface: no corner there.
+        let other_normal = match p.shape {
+            Shape::Parallelogram { u: a, v: b, .. } => a.cross(b),
+            Shape::Triangle { e1, e2, .. } => e1.cross(e2),
+            Shape::Sphere { .. } => continue,
+        };
+        if other_normal.normalize().cross(normal).length() < 1e-6 {
+            continue;
+        }
+        for (a, b) in edges {
+            if normal.dot(a - corner).abs() > tolerance || normal.dot(b - corner).abs() > tolerance
+            {
+                continue;
+            }
+            let (sa, ta) = plane_coordinates(a - corner, u, v);
+            let (sb, tb) = plane_coordinates(b - corner, u, v);
+            // The edge must overlap the parallelogram, not just its plane.
+            let overlaps = |lo: f64, hi: f64| lo.min(hi) < 1.0 && lo.max(hi) > 0.0;
+            if (sa - sb).abs() * u.length() <= tolerance
+                && (-1e-9..=1.0 + 1e-9).contains(&sa)
+                && overlaps(ta, tb)
+            {
+                along_u.push(sa.clamp(0.0, 1.0));
+            } else if (ta - tb).abs() * v.length() <= tolerance
+                && (-1e-9..=1.0 + 1e-9).contains(&ta)
+                && overlaps(sa, sb)
+            {
+                along_v.push(ta.clamp(0.0, 1.0));
+            }
+        }
+    }
+    for list in [&mut along_u, &mut along_v] {
+        list.sort_by(f64::total_cmp);
+        list.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    }
+    (along_u, along_v)
 }
 
 /// Coordinates (s, t) of `d` in the (possibly non-orthogonal) basis u, v of its plane.
@@ -338,6 +531,62 @@ fn triangle_index(x: f64, y: f64, n: usize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn graded_breaks_refine_toward_a_contact_and_nowhere_else() {
+        // A 2 m edge, 0.25 m cells, another surface meeting it at its far end.
+        let breaks = graded_breaks(2.0, 0.25, CONTACT_REFINE, &[1.0]);
+        assert_eq!((breaks[0], *breaks.last().unwrap()), (0.0, 1.0));
+        let steps: Vec<f64> = breaks.windows(2).map(|w| (w[1] - w[0]) * 2.0).collect();
+        assert!(
+            steps.iter().all(|&s| s > 0.0 && s <= 0.25 + 1e-12),
+            "{steps:?}"
+        );
+        // The strip at the contact is the finest allowed, and each step is at most its
+        // distance from the contact (sizes double away from it).
+        let last = *steps.last().unwrap();
+        assert!((last - 0.25 / CONTACT_REFINE).abs() < 1e-12, "{steps:?}");
+        for (k, w) in breaks.windows(2).enumerate() {
+            let distance = (1.0 - w[1]) * 2.0;
+            if distance > 0.0 {
+                assert!(steps[k] <= CONTACT_GRADING * distance.max(0.25 / CONTACT_REFINE) + 1e-12);
+            }
+        }
+        // Far from the contact the cells are the uniform size, and few strips were added.
+        assert!((steps[0] - 0.25).abs() < 1e-12);
+        assert!(steps.len() <= 8 + 4, "{}", steps.len());
+        // Without a contact: the uniform grid.
+        assert_eq!(graded_breaks(2.0, 0.25, CONTACT_REFINE, &[]).len(), 9);
+        // A contact inside the edge lands on a break.
+        let inner = graded_breaks(2.0, 0.25, CONTACT_REFINE, &[0.3]);
+        assert!(inner.iter().any(|&b| (b - 0.3).abs() < 1e-12), "{inner:?}");
+        assert!(inner.windows(2).all(|w| w[1] > w[0]));
+    }
+
+    #[test]
+    fn grading_stays_within_its_budget() {
+        // A 2 m wall with contacts on all four edges at 0.5 m cells: full grading would be
+        // 10 x 10 patches against 4 x 4; the budget keeps it within twice the uniform count.
+        let (u, v) = graded_grid(2.0, 2.0, 0.5, &[0.0, 1.0], &[0.0, 1.0]);
+        let count = (u.len() - 1) * (v.len() - 1);
+        assert!(count as f64 <= GRADING_BUDGET * 16.0, "{count}");
+        // One contact edge (a floor against a wall): the full grading fits, 7 x 4.
+        let (u, v) = graded_grid(2.0, 2.0, 0.5, &[1.0], &[]);
+        assert_eq!(((u.len() - 1), (v.len() - 1)), (7, 4), "{u:?}");
+        // At a fine cell size the full grading fits.
+        let (u, _) = graded_grid(2.0, 2.0, 0.125, &[0.0, 1.0], &[0.0, 1.0]);
+        assert!((u[1] - 0.125 / CONTACT_REFINE / 2.0).abs() < 1e-12, "{u:?}");
+    }
+
+    #[test]
+    fn interval_lookup_matches_the_breaks() {
+        let breaks = [0.0, 0.1, 0.5, 1.0];
+        assert_eq!(interval_of(&breaks, -0.1), 0);
+        assert_eq!(interval_of(&breaks, 0.05), 0);
+        assert_eq!(interval_of(&breaks, 0.1), 1);
+        assert_eq!(interval_of(&breaks, 0.7), 2);
+        assert_eq!(interval_of(&breaks, 1.2), 2);
+    }
 
     #[test]
     fn triangle_indices_cover_every_sub_triangle_once() {

@@ -1,18 +1,20 @@
 //! Bounce 2 gathered at each eye sample for scenes lit by point lights and lasers: light -> a
 //! piece of a patch -> the eye sample's own point -> eye, with no patch averaging at the receiver.
 //!
-//! Each sender patch is cut into leaves where it is coarse against its distance to the gathering
-//! point (see `leaves`), and each leaf is integrated by a small Gauss rule: the exact
-//! point-to-polygon form factor gives the leaf's share, and the Gauss points, weighted by the
-//! point-to-point kernel and the tabulated irradiance (see `lattice`), give the irradiance that
-//! share carries and the point its path length is measured from. Taking the patch's mean
-//! irradiance and its centre's delay instead is a first-order error: the form factor and the
-//! irradiance both peak toward the corner and under the light, and so do the short paths.
+//! Each sender patch is cut into leaves where it is coarse against its distance to the light
+//! (once per render: that split is the same for every receiver) and further where it is coarse
+//! against its distance to the gathering point (see `leaves`). Each leaf is integrated over its
+//! four quarters: the form factor gives the leaf's share (exact point-to-polygon where the leaf
+//! is near, the point-to-point kernel at the quarters' centres where it is far), and each quarter
+//! carries its part of that share, weighted by the kernel times the tabulated irradiance (see
+//! `lattice`), at its own path length. Taking the patch's mean irradiance and its centre's delay
+//! instead is a first-order error: the form factor and the irradiance both peak toward the corner
+//! and under the light, and so do the short paths.
 
 use super::EyeSample;
 use super::kernel::DelayKernel;
 use super::lattice::IrradianceLattice;
-use super::leaves::{Leaf, for_each_leaf};
+use super::leaves::Leaf;
 use super::patches::Side;
 use crate::geometry::{Vec3, surface_offset};
 use crate::render::RenderStats;
@@ -26,30 +28,32 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// A leaf is split while its size exceeds this fraction of its distance to the gathering point
 /// (where the form factor varies across it) ...
 const NEAR_POINT_RATIO: f64 = 0.5;
-/// ... or this fraction of its distance to a light (where the path length curves across it:
-/// the time profile needs this finer split more than the energy does).
+/// ... or this fraction of its distance to a light (where the irradiance and the path length
+/// vary across it).
 const NEAR_LIGHT_RATIO: f64 = 0.2;
+/// A leaf smaller than this fraction of its distance to the gathering point takes its form factor
+/// from the point-to-point kernel at its quarters' centres (a midpoint rule whose relative error
+/// is of the order of the square of this ratio over 16) instead of the exact polygon formula.
+const FAR_RATIO: f64 = 0.2;
 /// Splits of a patch at most (leaves down to 1/64 of the patch where it touches the point).
 const MAX_SPLITS: u32 = 6;
 /// Lattice intervals per patch edge for the tabulated irradiance.
 const LATTICE_INTERVALS: usize = 32;
 
-/// Gauss points of a leaf in its own (edge_a, edge_b) coordinates, with weights summing to 1:
-/// the 2 x 2 product rule on a parallelogram, the 3-point interior rule on a triangle.
-fn gauss_points(triangle: bool) -> &'static [(f64, f64, f64)] {
-    const G0: f64 = 0.211_324_865_405_187_1; // (1 - 1/sqrt 3) / 2
-    const G1: f64 = 0.788_675_134_594_812_9;
-    const PARALLELOGRAM: [(f64, f64, f64); 4] = [
-        (G0, G0, 0.25),
-        (G0, G1, 0.25),
-        (G1, G0, 0.25),
-        (G1, G1, 0.25),
-    ];
+/// Quadrature points of a leaf in its own (edge_a, edge_b) coordinates, each standing for a
+/// quarter of it (the leaf split once): a parallelogram's four quarter centres, a triangle's three
+/// corner triangles' and its middle one's centroids. They carry the leaf's energy and its time
+/// profile: each point's share arrives at the point's own path length spread over its quarter,
+/// and the quarters tile the leaf, so the spreads tile its range of delays without gaps.
+fn quarter_points(triangle: bool) -> &'static [(f64, f64); 4] {
+    const PARALLELOGRAM: [(f64, f64); 4] = [(0.25, 0.25), (0.25, 0.75), (0.75, 0.25), (0.75, 0.75)];
+    const SIXTH: f64 = 1.0 / 6.0;
     const THIRD: f64 = 1.0 / 3.0;
-    const TRIANGLE: [(f64, f64, f64); 3] = [
-        (1.0 / 6.0, 1.0 / 6.0, THIRD),
-        (2.0 / 3.0, 1.0 / 6.0, THIRD),
-        (1.0 / 6.0, 2.0 / 3.0, THIRD),
+    const TRIANGLE: [(f64, f64); 4] = [
+        (SIXTH, SIXTH),
+        (4.0 * SIXTH, SIXTH),
+        (SIXTH, 4.0 * SIXTH),
+        (THIRD, THIRD),
     ];
     if triangle { &TRIANGLE } else { &PARALLELOGRAM }
 }
@@ -61,13 +65,32 @@ struct PointLight {
     delay_m: f64,
 }
 
-/// The senders of bounce 2 with the irradiance of each point light tabulated on them: built
-/// once per render and shared by the gathers at the eye samples and at the patches.
+/// What one light gives a leaf's quarters: irradiance and the length of the light's leg.
+#[derive(Clone, Copy)]
+struct QuarterLight {
+    light: usize,
+    irradiance: [f64; 4],
+    leg_m: [f64; 4],
+}
+
+/// A leaf of a sender as the light alone splits it, with what each light gives its quarters.
+struct LitLeaf {
+    leaf: Leaf,
+    /// Splits from the sender's root.
+    depth: u32,
+    lights: Vec<QuarterLight>,
+}
+
+/// The senders of bounce 2 with the irradiance of each point light tabulated on them and their
+/// light-driven leaves: built once per render and shared by the gathers at the eye samples and
+/// at the patches.
 pub struct LitSenders<'a> {
     senders: &'a [Side],
     point_lights: Vec<PointLight>,
     /// Per sender, (index into `point_lights`, its lattice) for each light that reaches it.
     lattices: Vec<Vec<(usize, IrradianceLattice)>>,
+    /// Per sender, its leaves split against the distance to the lights.
+    leaves: Vec<Vec<LitLeaf>>,
 }
 
 impl<'a> LitSenders<'a> {
@@ -112,11 +135,222 @@ impl<'a> LitSenders<'a> {
             .iter()
             .map(|l| (l.len() * (LATTICE_INTERVALS + 1).pow(2)) as u64)
             .sum::<u64>();
+        let point_lights: Vec<PointLight> = lights.into_iter().map(|(_, p)| p).collect();
+        let leaves = senders
+            .par_iter()
+            .zip(&lattices)
+            .map(|(side, lattices)| {
+                let mut out = Vec::new();
+                if lattices.is_empty() {
+                    return out;
+                }
+                split_leaves(
+                    Leaf::of_side(side),
+                    0,
+                    &|l| near_light(&point_lights, l),
+                    &mut |leaf, depth| {
+                        out.push(LitLeaf {
+                            leaf: *leaf,
+                            depth,
+                            lights: quarter_lights(leaf, lattices, &point_lights),
+                        })
+                    },
+                );
+                out
+            })
+            .collect();
         LitSenders {
             senders,
-            point_lights: lights.into_iter().map(|(_, p)| p).collect(),
+            point_lights,
             lattices,
+            leaves,
         }
+    }
+}
+
+/// Whether a leaf is coarse against its distance to the nearest light.
+fn near_light(lights: &[PointLight], l: &Leaf) -> bool {
+    let c = l.center();
+    let to_light = lights
+        .iter()
+        .map(|pl| (pl.position - c).length())
+        .fold(f64::INFINITY, f64::min);
+    l.size() > NEAR_LIGHT_RATIO * to_light
+}
+
+/// Visit the leaves of `root` (at `depth` splits from its patch) with their depth: split in four
+/// while `too_coarse` says so, at most MAX_SPLITS from the patch.
+fn split_leaves(
+    root: Leaf,
+    depth: u32,
+    too_coarse: &impl Fn(&Leaf) -> bool,
+    visit: &mut impl FnMut(&Leaf, u32),
+) {
+    if depth < MAX_SPLITS && too_coarse(&root) {
+        let (children, count) = root.children();
+        // Halvings of slivers do not count as splits (see `Leaf::children`).
+        let depth = if count == 4 { depth + 1 } else { depth };
+        for child in &children[..count] {
+            split_leaves(*child, depth, too_coarse, visit);
+        }
+    } else {
+        visit(&root, depth);
+    }
+}
+
+/// What each light that reaches the sender gives the leaf's quarter centres.
+fn quarter_lights(
+    leaf: &Leaf,
+    lattices: &[(usize, IrradianceLattice)],
+    lights: &[PointLight],
+) -> Vec<QuarterLight> {
+    let points = quarter_points(leaf.triangle);
+    lattices
+        .iter()
+        .map(|(k, lattice)| {
+            let mut q = QuarterLight {
+                light: *k,
+                irradiance: [0.0; 4],
+                leg_m: [0.0; 4],
+            };
+            for (j, &(u, v)) in points.iter().enumerate() {
+                let y = leaf.base + leaf.edge_a * u + leaf.edge_b * v;
+                q.irradiance[j] = lattice.at(y);
+                q.leg_m[j] = (lights[*k].position - y).length();
+            }
+            q
+        })
+        .collect()
+}
+
+/// One receiving point's gather: everything that does not change from leaf to leaf.
+struct Receiver<'s> {
+    sample: &'s EyeSample,
+    x: Vec3,
+    normal: Vec3,
+    /// x lifted off its surface, where its visibility rays start.
+    origin: Vec3,
+    eye: Vec3,
+    scale: f64,
+    origin_m: f64,
+    w: f64,
+    grid_len: usize,
+}
+
+impl Receiver<'_> {
+    /// Add what `leaf` of `sender` gives this receiver through each light in `lights`.
+    #[allow(clippy::too_many_arguments)]
+    fn gather_leaf(
+        &self,
+        scene: &Scene,
+        sender: &Side,
+        leaf: &Leaf,
+        lights: &[QuarterLight],
+        point_lights: &[PointLight],
+        hist: &mut SparseHistogram,
+        rays: &AtomicU64,
+    ) {
+        let (x, n) = (self.x, self.normal);
+        let c = leaf.center();
+        let dist = (c - x).length();
+        let points = quarter_points(leaf.triangle);
+        // The point-to-point kernel cos cos / r^2 at each quarter centre.
+        let mut kernel = [0.0; 4];
+        let mut at = [Vec3::ZERO; 4];
+        for (q, &(u, v)) in points.iter().enumerate() {
+            let y = leaf.base + leaf.edge_a * u + leaf.edge_b * v;
+            let d = y - x;
+            let r2 = d.length_squared();
+            kernel[q] = n.dot(d).max(0.0) * sender.normal.dot(-d).max(0.0) / (r2 * r2);
+            at[q] = y;
+        }
+        let kernel_sum: f64 = kernel.iter().sum();
+        if kernel_sum <= 0.0 {
+            return;
+        }
+        let (polygon, count) = leaf.polygon();
+        // Far and wholly in front of the receiver: the midpoint rule over the quarters is good
+        // to O(FAR_RATIO^2); otherwise (near, or cut by the receiver's tangent plane) exact.
+        let in_front = polygon[..count].iter().all(|&p| n.dot(p - x) > 0.0);
+        let ff = if in_front && leaf.size() < FAR_RATIO * dist {
+            leaf.area() * FRAC_1_PI * 0.25 * kernel_sum
+        } else {
+            point_to_polygon(x, n, &polygon[..count])
+        };
+        if ff <= 0.0 {
+            return;
+        }
+        rays.fetch_add(1, Ordering::Relaxed);
+        if !super::sees(scene, self.origin, c, sender.normal) {
+            return;
+        }
+        // The eye leg's change over the sample's footprint, toward this leaf.
+        let (ea, eb, _) = self.sample.change(self.eye, |p| (c - p).length());
+        // Change of the receiver's leg across a quarter, along each edge: half the leaf's.
+        let (ha, hb) = (0.5 * leaf.edge_a, 0.5 * leaf.edge_b);
+        let leg = |y: Vec3| (y - x).length();
+        let (ra, rb) = (
+            0.5 * (leg(c + ha) - leg(c - ha)),
+            0.5 * (leg(c + hb) - leg(c - hb)),
+        );
+        for ql in lights {
+            let light = &point_lights[ql.light];
+            let light_leg = |y: Vec3| (y - light.position).length();
+            // The path length's change across a quarter (its curvature is kept small by the
+            // split near the light), with the eye leg's over the footprint.
+            let a = (ra + 0.5 * (light_leg(c + ha) - light_leg(c - ha))).hypot(ea);
+            let b = (rb + 0.5 * (light_leg(c + hb) - light_leg(c - hb))).hypot(eb);
+            for q in 0..4 {
+                let carried = kernel[q] * ql.irradiance[q];
+                if carried <= 0.0 {
+                    continue;
+                }
+                let arrival =
+                    self.sample.distance_m + (at[q] - x).length() + ql.leg_m[q] + light.delay_m
+                        - self.origin_m;
+                hist.add_cell(
+                    arrival,
+                    a,
+                    b,
+                    self.w,
+                    self.grid_len,
+                    self.scale * ff * sender.albedo * carried / kernel_sum,
+                );
+            }
+        }
+    }
+
+    /// Gather from `lit` (its precomputed light-driven split), splitting further where it is
+    /// coarse against the distance to this receiver.
+    #[allow(clippy::too_many_arguments)]
+    fn gather_lit_leaf(
+        &self,
+        scene: &Scene,
+        sender: &Side,
+        lit: &LitLeaf,
+        lattices: &[(usize, IrradianceLattice)],
+        point_lights: &[PointLight],
+        hist: &mut SparseHistogram,
+        rays: &AtomicU64,
+    ) {
+        let near_point = |l: &Leaf| l.size() > NEAR_POINT_RATIO * (l.center() - self.x).length();
+        if lit.depth >= MAX_SPLITS || !near_point(&lit.leaf) {
+            self.gather_leaf(
+                scene,
+                sender,
+                &lit.leaf,
+                &lit.lights,
+                point_lights,
+                hist,
+                rays,
+            );
+            return;
+        }
+        let coarse = |l: &Leaf| near_point(l) || near_light(point_lights, l);
+        split_leaves(lit.leaf, lit.depth, &coarse, &mut |leaf, _| {
+            let lights = quarter_lights(leaf, lattices, point_lights);
+            self.gather_leaf(scene, sender, leaf, &lights, point_lights, hist, rays);
+        });
     }
 }
 
@@ -132,8 +366,6 @@ pub fn second_bounce_from_point_lights(
     layer: &mut [f64],
     stats: &mut RenderStats,
 ) {
-    let (senders, point_lights, lattices) = (lit.senders, &lit.point_lights, &lit.lattices);
-    let eye = scene.eye.position;
     let rays = AtomicU64::new(0);
     for batch in samples.chunks(256) {
         let results: Vec<(usize, Vec<f64>)> = batch
@@ -152,9 +384,19 @@ pub fn second_bounce_from_point_lights(
                     return (0, Vec::new());
                 }
                 let (x, n) = (s.point, receiver.normal);
-                let origin = x + n * surface_offset(x);
-                for (i, si) in senders.iter().enumerate() {
-                    if lattices[i].is_empty() {
+                let r = Receiver {
+                    sample: s,
+                    x,
+                    normal: n,
+                    origin: x + n * surface_offset(x),
+                    eye: scene.eye.position,
+                    scale,
+                    origin_m,
+                    w,
+                    grid_len,
+                };
+                for (i, si) in lit.senders.iter().enumerate() {
+                    if lit.lattices[i].is_empty() {
                         continue;
                     }
                     // A plane is seen from one side only; the part of the patch behind the
@@ -164,62 +406,17 @@ pub fn second_bounce_from_point_lights(
                     {
                         continue;
                     }
-                    let near_point = |l: &Leaf| {
-                        let c = l.center();
-                        let to_light = point_lights
-                            .iter()
-                            .map(|pl| (pl.position - c).length())
-                            .fold(f64::INFINITY, f64::min);
-                        l.size() > NEAR_POINT_RATIO * (c - x).length()
-                            || l.size() > NEAR_LIGHT_RATIO * to_light
-                    };
-                    for_each_leaf(Leaf::of_side(si), MAX_SPLITS, &near_point, &mut |leaf| {
-                        let (polygon, count) = leaf.polygon();
-                        let ff = point_to_polygon(x, n, &polygon[..count]);
-                        if ff <= 0.0 {
-                            return;
-                        }
-                        rays.fetch_add(1, Ordering::Relaxed);
-                        let c = leaf.center();
-                        if !super::sees(scene, origin, c, si.normal) {
-                            return;
-                        }
-                        let points = gauss_points(leaf.triangle);
-                        // The eye leg's change over the sample's footprint, toward this leaf.
-                        let (ea, eb, _) = s.change(eye, |p| (c - p).length());
-                        for (k, lattice) in &lattices[i] {
-                            let light = &point_lights[*k];
-                            // The leaf's share, split between its Gauss points by the
-                            // point-to-point kernel times the irradiance there; each point
-                            // spreads its part over its quarter of the leaf.
-                            let (mut kernel_sum, mut carried) = (0.0, 0.0);
-                            for &(u, v, g) in points {
-                                let y = leaf.base + leaf.edge_a * u + leaf.edge_b * v;
-                                let d = y - x;
-                                let r2 = d.length_squared();
-                                let kernel = g * (n.dot(d).max(0.0) * si.normal.dot(-d).max(0.0))
-                                    / (r2 * r2);
-                                let e = kernel * lattice.at(y);
-                                kernel_sum += kernel;
-                                carried += e;
-                            }
-                            if carried <= 0.0 || kernel_sum <= 0.0 {
-                                continue;
-                            }
-                            let irradiance = carried / kernel_sum;
-                            // The change of the path length across the leaf along each edge,
-                            // measured between opposite edge midpoints, spread as a trapezoid
-                            // about the leaf's centre (its curvature is kept small by the split
-                            // near the light).
-                            let total = |y: Vec3| (y - x).length() + (y - light.position).length();
-                            let (ha, hb) = (0.5 * leaf.edge_a, 0.5 * leaf.edge_b);
-                            let a = (total(c + ha) - total(c - ha)).hypot(ea);
-                            let b = (total(c + hb) - total(c - hb)).hypot(eb);
-                            let arrival = s.distance_m + total(c) + light.delay_m - origin_m;
-                            let kernel = DelayKernel::for_cell(arrival, a, b, w, grid_len);
-                            hist.add(&kernel, scale * ff * si.albedo * irradiance);
-                        }
-                    });
+                    for leaf in &lit.leaves[i] {
+                        r.gather_lit_leaf(
+                            scene,
+                            si,
+                            leaf,
+                            &lit.lattices[i],
+                            &lit.point_lights,
+                            &mut hist,
+                            &rays,
+                        );
+                    }
                 }
                 hist.into_parts()
             })
@@ -239,6 +436,8 @@ struct SparseHistogram {
     grid_len: usize,
     first: usize,
     values: Vec<f64>,
+    /// Reused for each kernel's weights.
+    scratch: Vec<f64>,
 }
 
 impl SparseHistogram {
@@ -247,13 +446,23 @@ impl SparseHistogram {
             grid_len,
             first: 0,
             values: Vec::new(),
+            scratch: Vec::new(),
         }
     }
 
-    /// Add `value` spread by `kernel` (bins outside the grid are dropped).
-    fn add(&mut self, kernel: &DelayKernel, value: f64) {
-        let lo = kernel.offset.max(0) as usize;
-        let hi = ((kernel.offset + kernel.weights.len() as i64).max(0) as usize).min(self.grid_len);
+    /// Add `value` spread by the cell kernel `DelayKernel::for_cell` would build, without
+    /// allocating one.
+    fn add_cell(&mut self, arrival: f64, a: f64, b: f64, w: f64, bins: usize, value: f64) {
+        let mut weights = std::mem::take(&mut self.scratch);
+        let offset = DelayKernel::cell_weights_into(arrival, a, b, w, bins, &mut weights);
+        self.add_weights(offset, &weights, value);
+        self.scratch = weights;
+    }
+
+    /// Add `value` spread by `weights` from bin `offset` (bins outside the grid are dropped).
+    fn add_weights(&mut self, offset: i64, weights: &[f64], value: f64) {
+        let lo = offset.max(0) as usize;
+        let hi = ((offset + weights.len() as i64).max(0) as usize).min(self.grid_len);
         if lo >= hi {
             return;
         }
@@ -270,8 +479,8 @@ impl SparseHistogram {
             self.values.resize(hi - self.first, 0.0);
         }
         for bin in lo..hi {
-            let q = (bin as i64 - kernel.offset) as usize;
-            self.values[bin - self.first] += kernel.weights[q] * value;
+            let q = (bin as i64 - offset) as usize;
+            self.values[bin - self.first] += weights[q] * value;
         }
     }
 
