@@ -100,6 +100,11 @@ impl DelayKernel {
             0,
             bins as i64,
         );
+        if first == last && !clipped(lo, hi, first, last, w) {
+            // Inside one bin: all of it lands there.
+            weights.push(1.0);
+            return first;
+        }
         let (wide, narrow) = if a >= b { (a, b) } else { (b, a) };
         let cdf = |x: f64| sum_of_uniforms_cdf(x - lo, wide, narrow);
         let mut below = cdf(first as f64 * w);

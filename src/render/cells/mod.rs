@@ -60,6 +60,10 @@ const GATHER_GRID_MIN: usize = 8;
 /// Quarter receivers times sender sides at most for the quarter links of I_3 (their kernels
 /// are stored for the one transfer: about 200 bytes a pair).
 const QUARTER_LINK_PAIRS_MAX: usize = 4 << 20;
+/// I_k is computed per quarter patch for 2 < k <= this (I_2 always is, from the lights), so
+/// bounces up to QUARTER_BOUNCES + 1 are gathered from quarter radiosity (bounce 5 from quarters
+/// gained 1% of its error at twice the cost on the corner).
+const QUARTER_BOUNCES: usize = 3;
 /// Iterations of R_{k+1} = S P R_k at most, whatever the bound says.
 const MAX_ITERATIONS: usize = 100_000;
 
@@ -350,29 +354,24 @@ pub fn render(
     // Gather samples for bounces 3 and up: a quarter of the eye grid per side (see
     // GATHER_GRID_MIN), when their kernels fit in a quarter of the memory limit.
     let gather_grid = (settings.eye_grid / 4).max(settings.eye_grid.min(GATHER_GRID_MIN));
-    // The kernels' memory is counted from the samples actually taken (refinement near other
-    // surfaces can multiply them), at 24 weights per (sample, sender) pair.
-    let coarse = eye_samples(scene, &tess, gather_grid, GATHER_SPLITS, &mut stats);
-    let gather_bytes = coarse.len() as u128 * sides.len() as u128 * 24 * 8;
-    let gather_points = (gather_bytes <= settings.memory_limit_bytes as u128 / 4)
-        .then(|| gather::gather_points(scene, sides, sides, &coarse, grid_len, w));
-    // Later bounces are smooth in space and time: they are gathered at the unsplit samples, so
-    // a stiff scene's hundred bounces do not each pay for the refinement.
-    let smooth_gather_points = gather_points.as_ref().map(|_| {
-        let unsplit = eye_samples(scene, &tess, gather_grid, 0, &mut stats);
-        gather::gather_points(scene, sides, sides, &unsplit, grid_len, w)
-    });
-    // The patches' quarters, for bounces 3 and 4 (see below), and their gather kernels when
-    // they fit too.
-    let quarters: Vec<Side> = if area_lit || gather_points.is_none() {
+    // Early bounces are gathered at samples refined near other surfaces, their kernels built
+    // batch by batch as they are used (so they hold no memory between bounces); later bounces,
+    // smooth in space and time, at the unsplit samples, whose kernels are kept for every
+    // iteration (a stiff scene's hundred bounces do not each pay for the refinement) when they
+    // fit in a quarter of the memory limit, at 24 weights per (sample, sender) pair.
+    let refined_samples = eye_samples(scene, &tess, gather_grid, GATHER_SPLITS, &mut stats);
+    let unsplit_samples = eye_samples(scene, &tess, gather_grid, 0, &mut stats);
+    let gather_bytes = unsplit_samples.len() as u128 * sides.len() as u128 * 24 * 8;
+    let smooth_gather_points = (gather_bytes <= settings.memory_limit_bytes as u128 / 4)
+        .then(|| gather::gather_points(scene, sides, sides, &unsplit_samples, grid_len, w));
+    // The patches' quarters, whose own R_2 and R_3 bounces 3 and 4 are gathered from.
+    let quarters: Vec<Side> = if area_lit || smooth_gather_points.is_none() {
         Vec::new()
     } else {
         sides.iter().flat_map(|s| s.quarters()).collect()
     };
-    let quarter_gather_points = (!quarters.is_empty()
-        && 5 * gather_bytes <= settings.memory_limit_bytes as u128 / 4)
-        .then(|| gather::gather_points(scene, sides, &quarters, &coarse, grid_len, w));
     let mut quarter_radiosity: Option<Vec<f64>> = None;
+    let mut quarter_links: Option<Vec<Vec<Link>>> = None;
     let mut radiosity = vec![0.0; sides.len() * grid_len];
     let mut bound;
     let iterations;
@@ -408,7 +407,7 @@ pub fn render(
                 &mut stats,
             );
         }
-        if let (Some(points), Some(mut r)) = (&quarter_gather_points, quarter_radiosity.take()) {
+        if let Some(mut r) = quarter_radiosity.take() {
             // Bounces 3 and 4 from the quarters' own R_2 and R_3.
             r.par_chunks_mut(grid_len).enumerate().for_each(|(i, h)| {
                 let albedo = quarters[i].albedo;
@@ -416,29 +415,35 @@ pub fn render(
             });
             let active: Vec<std::ops::Range<usize>> =
                 r.par_chunks(grid_len).map(active_range).collect();
-            gather::gather(
-                points,
-                &r,
-                &active,
+            gather::gather_streamed(
+                scene,
+                sides,
+                &quarters,
+                &refined_samples,
+                (&r, &active),
                 grid_len,
+                w,
                 &mut eye_grid_layers[layer_of(k + 1)],
             );
-        } else if let (Some(refined), Some(smooth)) = (&gather_points, &smooth_gather_points) {
+        } else if let Some(smooth) = &smooth_gather_points {
             if k >= 2 || area_lit {
-                let points = if k < REFINED_GATHER_BOUNCES {
-                    refined
-                } else {
-                    smooth
-                };
                 let active: Vec<std::ops::Range<usize>> =
                     radiosity.par_chunks(grid_len).map(active_range).collect();
-                gather::gather(
-                    points,
-                    &radiosity,
-                    &active,
-                    grid_len,
-                    &mut eye_grid_layers[layer_of(k + 1)],
-                );
+                let layer = &mut eye_grid_layers[layer_of(k + 1)];
+                if k < REFINED_GATHER_BOUNCES {
+                    gather::gather_streamed(
+                        scene,
+                        sides,
+                        sides,
+                        &refined_samples,
+                        (&radiosity, &active),
+                        grid_len,
+                        w,
+                        layer,
+                    );
+                } else {
+                    gather::gather(smooth, &radiosity, &active, grid_len, layer);
+                }
             }
         } else if k >= 3 || (k == 2 && area_lit) {
             let layer = &mut eye_grid_layers[layer_of(k)];
@@ -528,40 +533,14 @@ pub fn render(
         }
         let active: Vec<std::ops::Range<usize>> =
             radiosity.par_chunks(grid_len).map(active_range).collect();
-        if k == 2
-            && quarter_gather_points.is_some()
+        if (2..QUARTER_BOUNCES).contains(&k)
+            && !quarters.is_empty()
             && quarters.len() * sides.len() <= QUARTER_LINK_PAIRS_MAX
         {
-            // I_3 on each quarter, so bounce 4 too is gathered from radiosity at half the patch
-            // size; each sender's quarter links carry the same flux as its patch links.
-            let mut quarter_links = build_links(
-                scene,
-                &quarters,
-                sides,
-                |q, i| i / 2 == (q / 4) / 2,
-                grid_len,
-                w,
-                &mut stats,
-            );
-            let mut patch_flux = vec![0.0; sides.len()];
-            for (j, list) in links.iter().enumerate() {
-                for l in list {
-                    patch_flux[l.sender as usize] += sides[j].area * l.form_factor;
-                }
-            }
-            let mut quarter_flux = vec![0.0; sides.len()];
-            for (q, list) in quarter_links.iter().enumerate() {
-                for l in list {
-                    quarter_flux[l.sender as usize] += quarters[q].area * l.form_factor;
-                }
-            }
-            quarter_links.par_iter_mut().for_each(|list| {
-                for l in list.iter_mut() {
-                    let i = l.sender as usize;
-                    if quarter_flux[i] > 0.0 {
-                        l.form_factor *= patch_flux[i] / quarter_flux[i];
-                    }
-                }
+            // I_{k+1} on each quarter, so the next bounce too is gathered from radiosity at
+            // half the patch size (see QUARTER_BOUNCES); the quarter links are built once.
+            let quarter_links = quarter_links.get_or_insert_with(|| {
+                quarter_links_scaled(scene, &quarters, sides, &links, grid_len, w, &mut stats)
             });
             let mut quarter_irradiance = vec![0.0; quarters.len() * grid_len];
             quarter_irradiance
@@ -671,6 +650,49 @@ fn reach_of(scene: &Scene) -> patches::Reach {
         eye: scene.eye.position,
         budget_m: scene.eye.axis.end_m() - scene.earliest_emission_m(),
     }
+}
+
+/// Links from every sender side to every quarter receiver, each sender's scaled to carry the same
+/// flux as its (already scaled) patch links.
+fn quarter_links_scaled(
+    scene: &Scene,
+    quarters: &[Side],
+    sides: &[Side],
+    links: &[Vec<Link>],
+    grid_len: usize,
+    w: f64,
+    stats: &mut RenderStats,
+) -> Vec<Vec<Link>> {
+    let mut quarter_links = build_links(
+        scene,
+        quarters,
+        sides,
+        |q, i| i / 2 == (q / 4) / 2,
+        grid_len,
+        w,
+        stats,
+    );
+    let mut patch_flux = vec![0.0; sides.len()];
+    for (j, list) in links.iter().enumerate() {
+        for l in list {
+            patch_flux[l.sender as usize] += sides[j].area * l.form_factor;
+        }
+    }
+    let mut quarter_flux = vec![0.0; sides.len()];
+    for (q, list) in quarter_links.iter().enumerate() {
+        for l in list {
+            quarter_flux[l.sender as usize] += quarters[q].area * l.form_factor;
+        }
+    }
+    quarter_links.par_iter_mut().for_each(|list| {
+        for l in list.iter_mut() {
+            let i = l.sender as usize;
+            if quarter_flux[i] > 0.0 {
+                l.form_factor *= patch_flux[i] / quarter_flux[i];
+            }
+        }
+    });
+    quarter_links
 }
 
 /// Each side's histogram in `sides` set to the mean of its four quarters' in `quarters` (the

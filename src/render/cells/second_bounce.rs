@@ -300,22 +300,42 @@ impl Receiver<'_> {
             // split near the light), with the eye leg's over the footprint.
             let a = (ra + 0.5 * (light_leg(c + ha) - light_leg(c - ha))).hypot(ea);
             let b = (rb + 0.5 * (light_leg(c + hb) - light_leg(c - hb))).hypot(eb);
+            let mut arrival = [0.0; 4];
+            let mut carried = [0.0; 4];
             for q in 0..4 {
-                let carried = kernel[q] * ql.irradiance[q];
-                if carried <= 0.0 {
-                    continue;
-                }
-                let arrival =
+                carried[q] = kernel[q] * ql.irradiance[q];
+                arrival[q] =
                     self.sample.distance_m + (at[q] - x).length() + ql.leg_m[q] + light.delay_m
                         - self.origin_m;
+            }
+            let carried_sum: f64 = carried.iter().sum();
+            if carried_sum <= 0.0 {
+                continue;
+            }
+            let value = self.scale * ff * sender.albedo / kernel_sum;
+            if a.abs() + b.abs() < 0.5 * self.w {
+                // The whole leaf spans under a bin: one kernel at its energy-weighted arrival
+                // with the leaf's spread keeps the quarters' lean at a quarter of the cost.
+                let mean = carried
+                    .iter()
+                    .zip(&arrival)
+                    .map(|(c, t)| c * t)
+                    .sum::<f64>()
+                    / carried_sum;
                 hist.add_cell(
-                    arrival,
-                    a,
-                    b,
+                    mean,
+                    2.0 * a,
+                    2.0 * b,
                     self.w,
                     self.grid_len,
-                    self.scale * ff * sender.albedo * carried / kernel_sum,
+                    value * carried_sum,
                 );
+                continue;
+            }
+            for q in 0..4 {
+                if carried[q] > 0.0 {
+                    hist.add_cell(arrival[q], a, b, self.w, self.grid_len, value * carried[q]);
+                }
             }
         }
     }
