@@ -89,9 +89,9 @@ fn cells_and_path_tracer_agree_on_the_corner() {
     );
     // Bounces 2-4 carry the discretisation error of the patches. The solver's own estimate of
     // it is the change from the next coarser solve (0.25 m, eye grid 32): the error falls about
-    // 3-4 times per halving (measured against a 2^31-sample reference: bounce 3 -1.7% at 0.25 m,
-    // -0.44% at 0.125 m), so the change bounds the finer solve's error. Agreement means: within
-    // that estimate plus 4.5 path-tracer sigma.
+    // 2-4 times per halving (measured against the 2^31-sample reference below: bounce 3's sum
+    // -0.37% at 0.25 m, -0.10% at 0.125 m; bounce 4's -2.2% and -1.1%), so the change bounds the
+    // finer solve's error. Agreement means: within that estimate plus 4.5 path-tracer sigma.
     let coarse = cells(&scene, 0.25, 32, 1e-6);
     for k in 2..=4 {
         let var: f64 = mc.layer_variance[k].iter().sum();
@@ -104,13 +104,20 @@ fn cells_and_path_tracer_agree_on_the_corner() {
             sum(&mc, k),
             var.sqrt()
         );
-        // The estimate must be informative, not a blanket (measured 0.04%, 1.2% and 3.4% of
+        // The estimate must be informative, not a blanket (measured 0.02%, 0.27% and 1.1% of
         // bounces 2, 3 and 4).
         assert!(
             estimate < 0.05 * sum(&det, k),
             "bounce {k}: estimate {estimate:e}"
         );
     }
+    // Against the converged reference (2^31 path samples, docs/convergence/corner-reference.json,
+    // whose own expected relative L1 error is 1.7e-4): the 0.1% relative L1 over every
+    // bin (measured 6.7e-4 at 0.125 m / eye grid 64; 1.15e-3 at 0.25 m / 32).
+    let text = std::fs::read_to_string(repo_path("docs/convergence/corner-reference.json")).unwrap();
+    let reference = tprf::report::Reference::from_json(&text, "corner-reference.json", &scene).unwrap();
+    let figures = tprf::report::measure(&det, &reference);
+    assert!(figures.rel_l1 < 1e-3, "relative L1 against the reference: {:e}", figures.rel_l1);
     // The whole window: within 0.5% (measured 0.05%) plus noise.
     let z = (det.total_sum() - mc.total_sum()) / mc.total_sum_variance().sqrt();
     let rel = det.total_sum() / mc.total_sum() - 1.0;
