@@ -19,9 +19,33 @@ use crate::scene::{Region, Scene};
 /// point seen to the nearest other surface.
 const SPLIT_RATIO: f64 = 0.5;
 
+/// Refined samples at most, as a multiple of the plain grid's.
+const SPLIT_BUDGET: usize = 8;
+
 /// An `n x n` grid of directions per pixel, each cell split in four, up to `max_splits` times,
 /// where its footprint is coarse against the gap to another surface.
 pub fn eye_samples(
+    scene: &Scene,
+    tess: &Tessellation,
+    n: usize,
+    max_splits: u32,
+    stats: &mut RenderStats,
+) -> Vec<EyeSample> {
+    // Where other surfaces are near almost everything seen (inside a closed box) the splits
+    // would multiply the samples everywhere: take fewer splits until the refined grid stays
+    // within SPLIT_BUDGET times the plain one.
+    let plain = n * n * scene.eye.regions.len();
+    let mut splits = max_splits;
+    loop {
+        let samples = refined_grid(scene, tess, n, splits, stats);
+        if splits == 0 || samples.len() <= SPLIT_BUDGET * plain {
+            return samples;
+        }
+        splits -= 1;
+    }
+}
+
+fn refined_grid(
     scene: &Scene,
     tess: &Tessellation,
     n: usize,

@@ -59,7 +59,7 @@ const REFINED_GATHER_BOUNCES: usize = 5;
 const GATHER_GRID_MIN: usize = 8;
 /// Quarter receivers times sender sides at most for the quarter links of I_3 (their kernels
 /// are stored for the one transfer: about 200 bytes a pair).
-const QUARTER_LINK_PAIRS_MAX: usize = 4 << 20;
+const QUARTER_LINK_PAIRS_MAX: usize = 1 << 20;
 /// I_k is computed per quarter patch for 2 < k <= this (I_2 always is, from the lights), so
 /// bounces up to QUARTER_BOUNCES + 1 are gathered from quarter radiosity (bounce 5 from quarters
 /// gained 1% of its error at twice the cost on the corner).
