@@ -1,17 +1,18 @@
 //! Device throughput: decoding a 24-million-point BYTE waveform to volts (beside a plain
 //! byte-to-f32 cast of the same bytes), and reading a 1-million-point record from the TCP mock
-//! scope through a driver (beside moving the same number of bytes over a loopback socket with no
-//! parsing, in the same run).
+//! scope through a driver (beside moving the same bytes over a loopback socket with no parsing,
+//! and beside the driver against a replay of the recorded bytes, in the same run).
 //!
 //! `cargo bench --bench devices`; the figures are written up in BENCHMARKS.md.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::collections::VecDeque;
+use std::io::{self, Read, Write};
 use std::net::{TcpListener, TcpStream};
-use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::time::Duration;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 use tprf::device::mock::server::{ServerLimits, serve};
 use tprf::device::mock::signal::SignalModel;
 use tprf::device::mock::{MockScope, MockSource};
@@ -20,6 +21,7 @@ use tprf::device::scope::{
     Dialect, Oscilloscope, SampleEncoding, ScopeSettings, VoltsFormula, decode_volts,
     decode_volts_into, driver_for,
 };
+use tprf::device::transport::memory::MemoryTransport;
 use tprf::device::transport::tcp::TcpTransport;
 use tprf::render::rng::SampleRng;
 
@@ -61,33 +63,142 @@ fn decode(c: &mut Criterion) {
     group.finish();
 }
 
-/// A server that answers every line with `bytes` raw bytes: the transfer with nothing around it.
-fn byte_pump(bytes: usize) -> u16 {
+/// What one readout exchanges: each command line the driver sends, in order, with the bytes
+/// the instrument answered to it (empty for a command with no reply).
+type Script = Vec<(Vec<u8>, Arc<[u8]>)>;
+
+/// A mock scope behind a recorder: the driver's lines and the mock's replies, line by line,
+/// kept in `log` once `recording` is set.
+struct Recorder {
+    scope: MockScope,
+    line: Vec<u8>,
+    queued: VecDeque<u8>,
+    log: Arc<Mutex<Option<Script>>>,
+}
+
+impl Write for Recorder {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        for &b in buf {
+            self.line.push(b);
+            if b == b'\n' {
+                let line = std::mem::take(&mut self.line);
+                self.scope.write_all(&line)?;
+                let mut reply = Vec::new();
+                self.scope.write_replies_to(&mut reply)?;
+                self.queued.extend(&reply);
+                if let Some(script) = self.log.lock().unwrap().as_mut() {
+                    script.push((line, reply.into()));
+                }
+            }
+        }
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Read for Recorder {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        if self.queued.is_empty() {
+            return Err(io::ErrorKind::TimedOut.into());
+        }
+        let n = buf.len().min(self.queued.len());
+        for (slot, b) in buf.iter_mut().zip(self.queued.drain(..n)) {
+            *slot = b;
+        }
+        Ok(n)
+    }
+}
+
+/// The exchange of one raw readout of `dialect` (after a shot), recorded against a mock in memory.
+fn record_readout(dialect: Dialect, source: Arc<MockSource>) -> Script {
+    let log = Arc::new(Mutex::new(None));
+    let recorder = Recorder {
+        scope: MockScope::new(dialect, source, RECORD_POINTS),
+        line: Vec::new(),
+        queued: VecDeque::new(),
+        log: log.clone(),
+    };
+    let mut scope = driver_for(dialect, MemoryTransport::new(recorder, "record"));
+    scope
+        .configure(&ScopeSettings::time_of_flight(1, 1))
+        .unwrap();
+    scope.acquire(1, Duration::from_secs(5)).unwrap();
+    *log.lock().unwrap() = Some(Vec::new());
+    let (_, raw) = scope.read_raw(1).unwrap();
+    assert_eq!(raw.len(), RECORD_POINTS);
+    log.lock().unwrap().take().unwrap()
+}
+
+/// Accept connections on a loopback port, each served on its own thread by `serve`, as the
+/// mock's server does: the baselines and the mock pay the same threads and sockets.
+fn serve_loopback(serve: impl Fn(TcpStream) + Send + Sync + 'static) -> u16 {
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let port = listener.local_addr().unwrap().port();
+    let serve = Arc::new(serve);
     std::thread::spawn(move || {
         for stream in listener.incoming() {
             let Ok(stream) = stream else { continue };
-            std::thread::spawn(move || {
-                let _ = stream.set_nodelay(true);
-                let payload = vec![0x5a; bytes];
-                let mut writer = stream.try_clone().unwrap();
-                let mut lines = BufReader::new(stream);
-                let mut line = String::new();
-                while lines.read_line(&mut line).map(|n| n > 0).unwrap_or(false) {
-                    if writer.write_all(&payload).is_err() {
-                        return;
-                    }
-                    line.clear();
-                }
-            });
+            stream.set_nodelay(true).unwrap();
+            let serve = serve.clone();
+            std::thread::spawn(move || serve(stream));
         }
     });
     port
 }
 
-fn mock_server(dialect: Dialect) -> u16 {
-    let source = Arc::new(MockSource::from_scene(None, SignalModel::default()).unwrap());
+/// A server that, once it has received `request` bytes, answers with `reply` bytes: the same
+/// bytes as a readout in one round trip, with no parsing on either side.
+fn byte_pump(request: usize, reply: usize) -> u16 {
+    serve_loopback(move |mut stream| {
+        let payload = vec![0x5a; reply];
+        let mut incoming = vec![0u8; 64 * 1024];
+        let mut received = 0;
+        loop {
+            match stream.read(&mut incoming) {
+                Ok(0) | Err(_) => return,
+                Ok(n) => received += n,
+            }
+            while received >= request {
+                received -= request;
+                if stream.write_all(&payload).is_err() {
+                    return;
+                }
+            }
+        }
+    })
+}
+
+/// A server that replays `script` (lines checked, replies prepared once), over and over: the
+/// driver's readout with the mock's work taken out.
+fn replay_server(script: Script) -> u16 {
+    serve_loopback(move |mut stream| {
+        let mut incoming = vec![0u8; 64 * 1024];
+        let mut line = Vec::new();
+        let mut next = 0;
+        loop {
+            let n = match stream.read(&mut incoming) {
+                Ok(0) | Err(_) => return,
+                Ok(n) => n,
+            };
+            for &b in &incoming[..n] {
+                line.push(b);
+                if b == b'\n' {
+                    let (expected, reply) = &script[next % script.len()];
+                    assert_eq!(&line, expected, "the driver left the recorded script");
+                    next += 1;
+                    line.clear();
+                    if !reply.is_empty() && stream.write_all(reply).is_err() {
+                        return;
+                    }
+                }
+            }
+        }
+    })
+}
+
+fn mock_server(dialect: Dialect, source: Arc<MockSource>) -> u16 {
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let port = listener.local_addr().unwrap().port();
     let make = Arc::new(move || MockScope::new(dialect, source.clone(), RECORD_POINTS));
@@ -102,41 +213,145 @@ fn mock_server(dialect: Dialect) -> u16 {
     port
 }
 
-fn tcp_capture(c: &mut Criterion) {
+fn connect_driver(dialect: Dialect, port: u16) -> Box<dyn Oscilloscope> {
     let host = Host::Ip("127.0.0.1".parse().unwrap());
-    let mut group = c.benchmark_group("tcp-1M-points");
-    group.sample_size(30);
-    group.throughput(Throughput::Bytes(RECORD_POINTS as u64));
-    for dialect in [Dialect::Rigol, Dialect::Keysight] {
-        let port = mock_server(dialect);
-        let link = TcpTransport::connect(&host, port, Duration::from_secs(5)).unwrap();
-        let mut scope = driver_for(dialect, link);
+    let link = TcpTransport::connect(&host, port, Duration::from_secs(5)).unwrap();
+    driver_for(dialect, link)
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values[values.len() / 2]
+}
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "unknown".into())
+}
+
+/// A 1 000 000-point readout over loopback TCP, four ways per dialect, timed in interleaved
+/// rounds so that the machine's load (2 cores shared with other work) falls alike on each:
+/// the baseline (the readout's bytes both ways, one round trip, no parsing), the driver
+/// against a server replaying the recorded exchange (driver cost without the mock's), the
+/// driver against the mock server (raw, and decoded to volts). Each variant's time per
+/// readout is the mean over `ITERS` readouts in a round; the table gives medians over rounds
+/// and the median of the per-round ratios to the baseline.
+fn tcp_capture(_: &mut Criterion) {
+    let filters: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
+    if !filters.is_empty() && !filters.iter().any(|f| "tcp-1M-points".contains(f.as_str())) {
+        return;
+    }
+    const ROUNDS: usize = 61;
+    const ITERS: usize = 10;
+    let source = Arc::new(MockSource::from_scene(None, SignalModel::default()).unwrap());
+    type Variant = (String, Box<dyn FnMut()>);
+    let mut variants: Vec<(Dialect, Vec<Variant>)> = Vec::new();
+    for dialect in Dialect::ALL {
+        let script = record_readout(dialect, source.clone());
+        let sent: usize = script.iter().map(|(l, _)| l.len()).sum();
+        let answered: usize = script.iter().map(|(_, r)| r.len()).sum();
+        let round_trips = script.iter().filter(|(_, r)| !r.is_empty()).count();
+        eprintln!(
+            "{dialect}: one readout sends {sent} bytes in {} lines and gets {answered} bytes in {round_trips} replies",
+            script.len()
+        );
+        let mut stream = TcpStream::connect(("127.0.0.1", byte_pump(sent, answered))).unwrap();
+        stream.set_nodelay(true).unwrap();
+        let request = vec![b'x'; sent];
+        let mut buffer = vec![0u8; answered];
+        let baseline: Box<dyn FnMut()> = Box::new(move || {
+            stream.write_all(&request).unwrap();
+            stream.read_exact(&mut buffer).unwrap();
+            black_box(&buffer);
+        });
+        let mut replayed = connect_driver(dialect, replay_server(script));
+        let replay: Box<dyn FnMut()> = Box::new(move || {
+            black_box(replayed.read_raw(1).unwrap());
+        });
+        let mut scope = connect_driver(dialect, mock_server(dialect, source.clone()));
         scope
             .configure(&ScopeSettings::time_of_flight(1, 1))
             .unwrap();
         // One acquisition (the simulation happens here), then the record is read again and
         // again: what is measured is the readout a capture does per shot.
-        let first = scope.acquire(1, Duration::from_secs(5)).unwrap();
-        assert_eq!(first.len(), RECORD_POINTS);
-        group.bench_function(format!("{dialect}: preamble + data, raw"), |b| {
-            b.iter(|| black_box(scope.read_raw(1).unwrap()))
+        assert_eq!(
+            scope.acquire(1, Duration::from_secs(5)).unwrap().len(),
+            RECORD_POINTS
+        );
+        let mut decoding = connect_driver(dialect, mock_server(dialect, source.clone()));
+        decoding
+            .configure(&ScopeSettings::time_of_flight(1, 1))
+            .unwrap();
+        decoding.acquire(1, Duration::from_secs(5)).unwrap();
+        let mock_raw: Box<dyn FnMut()> = Box::new(move || {
+            black_box(scope.read_raw(1).unwrap());
         });
-        group.bench_function(format!("{dialect}: preamble + data + decode"), |b| {
-            b.iter(|| black_box(scope.read_waveform(1).unwrap()))
+        let mock_decoded: Box<dyn FnMut()> = Box::new(move || {
+            black_box(decoding.read_waveform(1).unwrap());
         });
+        variants.push((
+            dialect,
+            vec![
+                ("baseline: the same bytes, one round trip, no parsing".into(), baseline),
+                ("driver against a replay of the recorded bytes, raw".into(), replay),
+                ("driver against the mock, raw".into(), mock_raw),
+                ("driver against the mock, decoded to volts".into(), mock_decoded),
+            ],
+        ));
     }
-    let port = byte_pump(RECORD_POINTS);
-    let mut stream = TcpStream::connect(("127.0.0.1", port)).unwrap();
-    stream.set_nodelay(true).unwrap();
-    let mut buffer = vec![0u8; RECORD_POINTS];
-    group.bench_function("baseline: the same bytes, no parsing", |b| {
-        b.iter(|| {
-            stream.write_all(b"go\n").unwrap();
-            stream.read_exact(&mut buffer).unwrap();
-            black_box(&buffer);
-        })
-    });
-    group.finish();
+    let started = std::time::SystemTime::now();
+    let load_before = load_average();
+    // times[dialect][variant][round], seconds per readout
+    let mut times: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); 4]; variants.len()];
+    for _ in 0..2 {
+        // Warm-up: connections, buffers, the mock's cached codes.
+        for (_, list) in &mut variants {
+            for (_, run) in list.iter_mut() {
+                run();
+            }
+        }
+    }
+    for round in 0..ROUNDS {
+        for (d, (_, list)) in variants.iter_mut().enumerate() {
+            // Rotate the order each round so no variant always runs first after a switch.
+            let n = list.len();
+            for k in 0..n {
+                let v = (k + round) % n;
+                let t = Instant::now();
+                for _ in 0..ITERS {
+                    (list[v].1)();
+                }
+                times[d][v].push(t.elapsed().as_secs_f64() / ITERS as f64);
+            }
+        }
+    }
+    let since_epoch = started
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    println!(
+        "tcp-1M-points: {ROUNDS} rounds x {ITERS} readouts per variant, started at unix time {since_epoch}, load average {load_before} before, {} after",
+        load_average()
+    );
+    println!("| dialect | measurement | median per readout | median ratio to baseline |");
+    println!("| --- | --- | --- | --- |");
+    for (d, (dialect, list)) in variants.iter().enumerate() {
+        for (v, (name, _)) in list.iter().enumerate() {
+            let mut ratios: Vec<f64> = (0..ROUNDS)
+                .map(|r| times[d][v][r] / times[d][0][r])
+                .collect();
+            let mut mine = times[d][v].clone();
+            println!(
+                "| {dialect} | {name} | {:.0} us | {:.2} |",
+                median(&mut mine) * 1e6,
+                median(&mut ratios)
+            );
+        }
+    }
 }
 
 criterion_group!(benches, decode, tcp_capture);

@@ -566,31 +566,34 @@ fn a_capture_through_the_usbtmc_framed_mock_replays_bit_exact() {
 
 #[test]
 fn a_repeated_chunk_of_a_long_record_never_shifts_the_data_silently() {
-    // 260 000 points: two Rigol chunks of equal framing; a repeated reply anywhere must give an
-    // error or the very same bytes, never the first chunk twice.
-    let read = |fault: Fault| {
-        let scope = MockScope::new(Dialect::Rigol, plane_source(), 260_000);
-        let link = MemoryTransport::new(Faulty::new(scope, fault), "mock::faulty");
-        let mut driver = driver_for(Dialect::Rigol, link);
-        driver.identify().map_err(|e| e.to_string())?;
-        driver
-            .configure(&ScopeSettings::time_of_flight(1, 1))
-            .map_err(|e| e.to_string())?;
-        driver
-            .acquire(1, Duration::from_millis(50))
-            .map(|w| w.raw)
-            .map_err(|e| e.to_string())
-    };
-    let reference = read(Fault::Slow).unwrap();
-    let mut errors = 0;
-    for n in 1..40 {
-        match read(Fault::Repeat(n)) {
-            Ok(raw) => assert!(raw == reference, "Repeat({n}) changed the data"),
-            Err(message) => {
-                errors += 1;
-                assert!(message.contains("mock::faulty"), "{message}");
+    // 260 000 points: two Rigol chunks of different lengths; 500 000: two of the same length,
+    // where only the driver's check of identical neighbours (then `*OPC?`) can see a shift. A
+    // repeated reply anywhere must give an error or the very same bytes, never a chunk twice.
+    for points in [260_000, 500_000] {
+        let read = |fault: Fault| {
+            let scope = MockScope::new(Dialect::Rigol, plane_source(), points);
+            let link = MemoryTransport::new(Faulty::new(scope, fault), "mock::faulty");
+            let mut driver = driver_for(Dialect::Rigol, link);
+            driver.identify().map_err(|e| e.to_string())?;
+            driver
+                .configure(&ScopeSettings::time_of_flight(1, 1))
+                .map_err(|e| e.to_string())?;
+            driver
+                .acquire(1, Duration::from_millis(50))
+                .map(|w| w.raw)
+                .map_err(|e| e.to_string())
+        };
+        let reference = read(Fault::Slow).unwrap();
+        let mut errors = 0;
+        for n in 1..40 {
+            match read(Fault::Repeat(n)) {
+                Ok(raw) => assert!(raw == reference, "{points}: Repeat({n}) changed the data"),
+                Err(message) => {
+                    errors += 1;
+                    assert!(message.contains("mock::faulty"), "{message}");
+                }
             }
         }
+        assert!(errors > 0, "{points}");
     }
-    assert!(errors > 0);
 }

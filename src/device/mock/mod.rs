@@ -9,6 +9,7 @@
 
 mod header;
 mod keysight;
+mod output;
 mod rigol;
 pub mod server;
 mod siglent;
@@ -21,8 +22,8 @@ pub use source::{MockSource, Provenance};
 
 use crate::device::scope::Dialect;
 use header::Command;
+use output::Output;
 use state::State;
-use std::collections::VecDeque;
 use std::io::{self, Read, Write};
 use std::sync::Arc;
 
@@ -47,9 +48,6 @@ impl Default for MockLimits {
     }
 }
 
-/// Errors kept for `SYSTem:ERRor?`, oldest first; older ones are dropped beyond this.
-const ERROR_QUEUE: usize = 16;
-
 /// A simulated oscilloscope of one dialect.
 pub struct MockScope {
     state: State,
@@ -58,56 +56,6 @@ pub struct MockScope {
     /// Dropping the rest of an over-long line until its newline.
     discarding: bool,
     out: Output,
-}
-
-/// Replies queued for the client, and the error queue.
-pub(crate) struct Output {
-    bytes: Vec<u8>,
-    /// Bytes of `bytes` already read by the client.
-    read_at: usize,
-    max_pending: usize,
-    errors: VecDeque<String>,
-}
-
-impl Output {
-    fn pending(&self) -> usize {
-        self.bytes.len() - self.read_at
-    }
-
-    fn push_error(&mut self, message: String) {
-        if self.errors.len() == ERROR_QUEUE {
-            self.errors.pop_front();
-        }
-        self.errors.push_back(message);
-    }
-
-    /// Queue a reply line.
-    pub(crate) fn reply(&mut self, text: &str) {
-        if self.room_for(text.len() + 1) {
-            self.bytes.extend_from_slice(text.as_bytes());
-            self.bytes.push(b'\n');
-        }
-    }
-
-    /// Queue `prefix`, a definite-length block of `payload`, and `terminator`.
-    pub(crate) fn reply_block(&mut self, prefix: &str, payload: &[u8], terminator: &[u8]) {
-        let count = payload.len().to_string();
-        let header = format!("{prefix}#{}{count}", count.len());
-        if self.room_for(header.len() + payload.len() + terminator.len()) {
-            self.bytes.extend_from_slice(header.as_bytes());
-            self.bytes.extend_from_slice(payload);
-            self.bytes.extend_from_slice(terminator);
-        }
-    }
-
-    fn room_for(&mut self, bytes: usize) -> bool {
-        if self.pending() + bytes > self.max_pending {
-            self.push_error("-350,\"Queue overflow: read the replies already asked for\"".into());
-            false
-        } else {
-            true
-        }
-    }
 }
 
 impl MockScope {
@@ -127,12 +75,7 @@ impl MockScope {
             limits,
             input: Vec::new(),
             discarding: false,
-            out: Output {
-                bytes: Vec::new(),
-                read_at: 0,
-                max_pending: limits.max_pending_reply_bytes,
-                errors: VecDeque::new(),
-            },
+            out: Output::new(limits.max_pending_reply_bytes),
         }
     }
 
@@ -153,6 +96,12 @@ impl MockScope {
     /// Bytes of replies not yet read.
     pub fn pending_reply_bytes(&self) -> usize {
         self.out.pending()
+    }
+
+    /// Send every queued reply to `sink` without copying it first: a waveform block goes from
+    /// the shot's codes to the socket in one vectored write.
+    pub fn write_replies_to(&mut self, sink: &mut impl Write) -> io::Result<()> {
+        self.out.write_to(sink)
     }
 
     fn push_error(&mut self, message: String) {
@@ -269,21 +218,13 @@ impl Write for MockScope {
 
 impl Read for MockScope {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        let out = &mut self.out;
-        if out.pending() == 0 {
+        if self.out.pending() == 0 {
             return Err(io::Error::new(
                 io::ErrorKind::TimedOut,
                 "the mock scope has nothing to send",
             ));
         }
-        let n = buf.len().min(out.pending());
-        buf[..n].copy_from_slice(&out.bytes[out.read_at..out.read_at + n]);
-        out.read_at += n;
-        if out.read_at == out.bytes.len() {
-            out.bytes.clear();
-            out.read_at = 0;
-        }
-        Ok(n)
+        Ok(self.out.read_into(buf))
     }
 }
 

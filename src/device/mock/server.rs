@@ -85,7 +85,6 @@ pub fn serve_one(
     stream.set_write_timeout(Some(limits.write_timeout))?;
     stream.set_nodelay(true)?;
     let mut incoming = vec![0u8; 64 * 1024];
-    let mut outgoing = vec![0u8; 256 * 1024];
     loop {
         let n = match stream.read(&mut incoming) {
             Ok(0) => return Ok(()),
@@ -94,9 +93,7 @@ pub fn serve_one(
             Err(e) => return Err(e),
         };
         scope.write_all(&incoming[..n])?;
-        while scope.pending_reply_bytes() > 0 {
-            let m = scope.read(&mut outgoing)?;
-            stream.write_all(&outgoing[..m])?;
-        }
+        // Straight from the scope's queue to the socket: no copy of a record into a buffer here.
+        scope.write_replies_to(&mut stream)?;
     }
 }

@@ -1,6 +1,7 @@
 //! The simulated scope's front panel and memory: settings as the commands left them, the
 //! acquisition state, and the record of the last shot turned into each dialect's codes.
 
+use super::output::SharedCodes;
 use super::source::MockSource;
 use crate::device::scope::{Dialect, SampleEncoding, VoltsFormula};
 use std::sync::Arc;
@@ -37,7 +38,7 @@ pub(crate) struct State {
     /// Volts of the current shot per channel, made when first read, and its codes under the
     /// formula they were made with (a record is read many times, in chunks or again).
     records: [Option<Vec<f32>>; CHANNELS],
-    codes: [Option<(VoltsFormula, Vec<u8>)>; CHANNELS],
+    codes: [Option<(VoltsFormula, Arc<[u8]>)>; CHANNELS],
     /// Readout window and options, as each dialect's data commands set them.
     pub wave_source: u8,
     pub wave_start: usize,
@@ -140,9 +141,10 @@ impl State {
         }
     }
 
-    /// Codes of points `start..start + count` of channel `n`'s current record. The light falls
-    /// on channel 1; the others see only noise.
-    pub fn codes(&mut self, n: u8, start: usize, count: usize) -> &[u8] {
+    /// Codes of points `start..start + count` of channel `n`'s current record, shared with the
+    /// record (a data query answers them without a copy). The light falls on channel 1; the
+    /// others see only noise.
+    pub fn codes(&mut self, n: u8, start: usize, count: usize) -> SharedCodes {
         let index = usize::from(n.clamp(1, CHANNELS as u8)) - 1;
         let formula = self.formula(n);
         let fresh = matches!(&self.codes[index], Some((f, _)) if *f == formula);
@@ -166,7 +168,7 @@ impl State {
                 Dialect::Rigol | Dialect::Keysight => SampleEncoding::U8,
                 Dialect::Siglent | Dialect::Tektronix => SampleEncoding::I8,
             };
-            let codes = volts
+            let codes: Arc<[u8]> = volts
                 .iter()
                 .map(|&v| {
                     let code = formula.code_for(f64::from(v)).round();
@@ -178,11 +180,15 @@ impl State {
                 .collect();
             self.codes[index] = Some((formula, codes));
         }
-        let Some((_, codes)) = &self.codes[index] else {
-            return &[];
+        let data = match &self.codes[index] {
+            Some((_, codes)) => codes.clone(),
+            None => Arc::from(&[][..]),
         };
-        let end = start.saturating_add(count).min(codes.len());
-        &codes[start.min(end)..end]
+        let end = start.saturating_add(count).min(data.len());
+        SharedCodes {
+            range: start.min(end)..end,
+            data,
+        }
     }
 }
 

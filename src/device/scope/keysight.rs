@@ -164,8 +164,9 @@ impl<T: Transport> Oscilloscope for Keysight<T> {
         )
     }
     fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
-        send_all(&mut self.port, &readout_commands(channel))?;
-        let text = self.port.query(":WAVeform:PREamble?")?;
+        let text = self
+            .port
+            .query_after(&readout_commands(channel), ":WAVeform:PREamble?")?;
         parse_preamble(&text).map_err(|source| ScopeError::Preamble {
             device: self.port.describe(),
             dialect: Dialect::Keysight,

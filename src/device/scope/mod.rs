@@ -327,15 +327,22 @@ pub(crate) fn send_all<T: crate::device::transport::Transport>(
     port: &mut crate::device::scpi::ScpiPort<T>,
     commands: &[String],
 ) -> Result<(), ScopeError> {
-    for command in commands {
-        port.send(command)?;
-    }
-    Ok(())
+    Ok(port.send_lines(commands)?)
 }
 
 /// Read `points` samples of `preamble`'s encoding in chunks of at most `chunk_points`, calling
 /// `request(start, count)` to send the commands for each chunk and then reading its block;
 /// `prefix_marker` skips a text prefix before each block (Siglent's `C1:WF DAT2,`).
+///
+/// Replies out of step with the commands (a repeated frame, a late answer) are caught without
+/// a round trip of their own, because every reply is checked for its kind and its length: a
+/// repeated preamble meets the block reader as text (`NotABlock`); a block of the wrong length
+/// is refused (the cap, then the count); a repeated last block is left queued where the next
+/// reply, always a line (a status poll, `*OPC?` or a preamble), is due, and no line parser
+/// takes a `#` block. The one shift those checks cannot see is a chunk repeated in place of
+/// the next one of the same length: so a chunk byte-identical to the one before it (which
+/// real data almost never gives, a flat record may) is followed by an `*OPC?` sync, whose
+/// answer must be `1` and not the chunk that should have come.
 pub(crate) fn read_chunks<T: crate::device::transport::Transport>(
     port: &mut crate::device::scpi::ScpiPort<T>,
     preamble: &Preamble,
@@ -351,6 +358,7 @@ pub(crate) fn read_chunks<T: crate::device::transport::Transport>(
     let total_bytes = preamble.points * width;
     let mut raw = Vec::with_capacity(total_bytes.min(64 << 20));
     let mut start = 0;
+    let mut previous: Option<std::ops::Range<usize>> = None;
     while start < preamble.points {
         let count = chunk_points.min(preamble.points - start);
         request(port, start, count)?;
@@ -367,22 +375,32 @@ pub(crate) fn read_chunks<T: crate::device::transport::Transport>(
                 got,
             });
         }
+        if let Some(last) = previous.take()
+            && raw[last.clone()] == raw[before..]
+        {
+            sync(port)?;
+        }
+        previous = Some(before..raw.len());
         start += count;
     }
-    // A stale reply (a repeated frame, a late answer) would shift every later chunk by one
-    // and go unnoticed, since chunks have equal lengths; the shifted-out reply is then still
-    // queued at the end, so `*OPC?` must be the next answer.
-    let sync = port.query("*OPC?")?;
-    if sync.trim().rsplit(' ').next() != Some("1") {
+    Ok(raw)
+}
+
+/// `*OPC?` must answer `1` next: anything else means the replies are out of step.
+fn sync<T: crate::device::transport::Transport>(
+    port: &mut crate::device::scpi::ScpiPort<T>,
+) -> Result<(), ScopeError> {
+    let reply = port.query("*OPC?")?;
+    if reply.trim().rsplit(' ').next() != Some("1") {
         return Err(ScpiError::BadReply {
             device: port.describe(),
-            command: "*OPC? after a waveform chunk".to_string(),
-            reply: crate::device::scpi::preview(sync.as_bytes()),
+            command: "*OPC? after two identical waveform chunks".to_string(),
+            reply: crate::device::scpi::preview(reply.as_bytes()),
             expected: "1; the replies are out of step with the commands".to_string(),
         }
         .into());
     }
-    Ok(raw)
+    Ok(())
 }
 
 /// Format a number the way SCPI's NR3 accepts it.

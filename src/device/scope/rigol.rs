@@ -170,8 +170,9 @@ impl<T: Transport> Oscilloscope for Rigol<T> {
         })
     }
     fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
-        send_all(&mut self.port, &readout_commands(channel))?;
-        let text = self.port.query(":WAV:PRE?")?;
+        let text = self
+            .port
+            .query_after(&readout_commands(channel), ":WAV:PRE?")?;
         parse_preamble(&text).map_err(|source| ScopeError::Preamble {
             device: self.port.describe(),
             dialect: Dialect::Rigol,

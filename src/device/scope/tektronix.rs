@@ -263,8 +263,9 @@ impl<T: Transport> Oscilloscope for Tektronix<T> {
         }
     }
     fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
-        send_all(&mut self.port, &readout_commands(channel))?;
-        let text = self.port.query("WFMOutpre?")?;
+        let text = self
+            .port
+            .query_after(&readout_commands(channel), "WFMOutpre?")?;
         parse_preamble(&text).map_err(|source| ScopeError::Preamble {
             device: self.port.describe(),
             dialect: Dialect::Tektronix,

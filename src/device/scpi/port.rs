@@ -68,10 +68,45 @@ impl<T: Transport> ScpiPort<T> {
         result.map_err(|source| self.io_error(source, &format!("sending {command:?}")))
     }
 
+    /// Write several commands, each newline-terminated: in one write where the transport
+    /// allows it (one segment, one wake-up of the instrument), else one write each.
+    pub fn send_lines<S: AsRef<str>>(&mut self, commands: &[S]) -> Result<(), ScpiError> {
+        if commands.len() < 2 || !self.transport.lines_may_share_a_write() {
+            return commands.iter().try_for_each(|c| self.send(c.as_ref()));
+        }
+        let mut batch = Vec::with_capacity(commands.iter().map(|c| c.as_ref().len() + 1).sum());
+        for command in commands {
+            batch.extend_from_slice(command.as_ref().as_bytes());
+            batch.push(b'\n');
+        }
+        let result = self
+            .transport
+            .write_all(&batch)
+            .and_then(|()| self.transport.flush());
+        result.map_err(|source| {
+            let first = commands[0].as_ref();
+            let n = commands.len();
+            self.io_error(source, &format!("sending {first:?} and {} more", n - 1))
+        })
+    }
+
     /// Send a query and read its one-line reply, without the line terminator.
     pub fn query(&mut self, command: &str) -> Result<String, ScpiError> {
         self.send(command)?;
         self.read_line(command)
+    }
+
+    /// Send `commands` (no replies), then `query`, together where the transport allows, and
+    /// read the query's one-line reply: one round trip for a setup and the question after it.
+    pub fn query_after<S: AsRef<str>>(
+        &mut self,
+        commands: &[S],
+        query: &str,
+    ) -> Result<String, ScpiError> {
+        let mut lines: Vec<&str> = commands.iter().map(|c| c.as_ref()).collect();
+        lines.push(query);
+        self.send_lines(&lines)?;
+        self.read_line(query)
     }
 
     /// Read one reply line (up to `\n`), without `\r\n`; `waiting_for` names it in errors.

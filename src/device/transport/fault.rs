@@ -278,6 +278,9 @@ impl<T: Transport> Transport for FaultyTransport<T> {
     fn set_timeout(&mut self, timeout: Duration) -> io::Result<()> {
         self.inner.set_timeout(timeout)
     }
+    fn lines_may_share_a_write(&self) -> bool {
+        self.inner.lines_may_share_a_write()
+    }
     fn timeout(&self) -> Duration {
         self.inner.timeout()
     }

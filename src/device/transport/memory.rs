@@ -66,6 +66,9 @@ impl<D: Read + Write + Send> Transport for MemoryTransport<D> {
     fn describe(&self) -> String {
         self.name.clone()
     }
+    fn lines_may_share_a_write(&self) -> bool {
+        true
+    }
 }
 
 /// A scripted instrument for tests: it records every byte written to it and answers reads

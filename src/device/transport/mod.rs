@@ -31,6 +31,14 @@ pub trait Transport: Read + Write + Send {
 
     /// What the user would call this connection, for messages (`TCPIP0::10.0.0.2::5025::SOCKET`).
     fn describe(&self) -> String;
+
+    /// Whether several newline-terminated commands may go in one write. On a byte stream (a
+    /// socket, a serial line) the instrument cannot tell one write from several, so batching
+    /// only saves system calls and wake-ups; a message transport (USBTMC) would put them in one
+    /// bulk message, which not every instrument parses, so it says no.
+    fn lines_may_share_a_write(&self) -> bool {
+        false
+    }
 }
 
 impl<T: Transport + ?Sized> Transport for Box<T> {
@@ -45,5 +53,8 @@ impl<T: Transport + ?Sized> Transport for Box<T> {
     }
     fn describe(&self) -> String {
         (**self).describe()
+    }
+    fn lines_may_share_a_write(&self) -> bool {
+        (**self).lines_may_share_a_write()
     }
 }

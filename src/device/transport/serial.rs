@@ -200,6 +200,9 @@ impl Write for SerialTransport {
 }
 
 impl Transport for SerialTransport {
+    fn lines_may_share_a_write(&self) -> bool {
+        true
+    }
     fn set_timeout(&mut self, timeout: Duration) -> io::Result<()> {
         if timeout.is_zero() {
             return Err(io::Error::new(

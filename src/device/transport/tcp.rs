@@ -195,6 +195,9 @@ impl Write for TcpTransport {
 }
 
 impl Transport for TcpTransport {
+    fn lines_may_share_a_write(&self) -> bool {
+        true
+    }
     fn set_timeout(&mut self, timeout: Duration) -> io::Result<()> {
         if timeout.is_zero() {
             // std refuses a zero socket timeout; say so in words.
