@@ -6,15 +6,14 @@
 //! `cargo bench --bench devices`; the figures are written up in BENCHMARKS.md.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use std::hint::black_box;
 use std::collections::VecDeque;
+use std::hint::black_box;
 use std::io::{self, Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tprf::device::mock::server::{ServerLimits, serve};
-use tprf::device::mock::signal::SignalModel;
 use tprf::device::mock::{MockScope, MockSource};
 use tprf::device::resource::Host;
 use tprf::device::scope::{
@@ -61,6 +60,14 @@ fn decode(c: &mut Criterion) {
         })
     });
     group.finish();
+}
+
+/// 100 us/div: a span of 1 ms or more, which every dialect's top rate fills with the 1 000 000
+/// points of memory (at a fast time base a scope records only the screen at its top rate).
+fn deep_memory() -> ScopeSettings {
+    let mut settings = ScopeSettings::time_of_flight(1, 1);
+    settings.timebase.seconds_per_div = 100e-6;
+    settings
 }
 
 /// What one readout exchanges: each command line the driver sends, in order, with the bytes
@@ -121,9 +128,7 @@ fn record_readout(dialect: Dialect, source: Arc<MockSource>) -> Script {
         log: log.clone(),
     };
     let mut scope = driver_for(dialect, MemoryTransport::new(recorder, "record"));
-    scope
-        .configure(&ScopeSettings::time_of_flight(1, 1))
-        .unwrap();
+    scope.configure(&deep_memory()).unwrap();
     scope.acquire(1, Duration::from_secs(5)).unwrap();
     *log.lock().unwrap() = Some(Vec::new());
     let (_, raw) = scope.read_raw(1).unwrap();
@@ -247,7 +252,7 @@ fn tcp_capture(_: &mut Criterion) {
     }
     const ROUNDS: usize = 61;
     const ITERS: usize = 10;
-    let source = Arc::new(MockSource::from_scene(None, SignalModel::default()).unwrap());
+    let source = Arc::new(MockSource::from_scene(None, 1).unwrap());
     type Variant = (String, Box<dyn FnMut()>);
     let mut variants: Vec<(Dialect, Vec<Variant>)> = Vec::new();
     for dialect in Dialect::ALL {
@@ -273,9 +278,7 @@ fn tcp_capture(_: &mut Criterion) {
             black_box(replayed.read_raw(1).unwrap());
         });
         let mut scope = connect_driver(dialect, mock_server(dialect, source.clone()));
-        scope
-            .configure(&ScopeSettings::time_of_flight(1, 1))
-            .unwrap();
+        scope.configure(&deep_memory()).unwrap();
         // One acquisition (the simulation happens here), then the record is read again and
         // again: what is measured is the readout a capture does per shot.
         assert_eq!(
@@ -283,9 +286,7 @@ fn tcp_capture(_: &mut Criterion) {
             RECORD_POINTS
         );
         let mut decoding = connect_driver(dialect, mock_server(dialect, source.clone()));
-        decoding
-            .configure(&ScopeSettings::time_of_flight(1, 1))
-            .unwrap();
+        decoding.configure(&deep_memory()).unwrap();
         decoding.acquire(1, Duration::from_secs(5)).unwrap();
         let mock_raw: Box<dyn FnMut()> = Box::new(move || {
             black_box(scope.read_raw(1).unwrap());
@@ -296,10 +297,19 @@ fn tcp_capture(_: &mut Criterion) {
         variants.push((
             dialect,
             vec![
-                ("baseline: the same bytes, one round trip, no parsing".into(), baseline),
-                ("driver against a replay of the recorded bytes, raw".into(), replay),
+                (
+                    "baseline: the same bytes, one round trip, no parsing".into(),
+                    baseline,
+                ),
+                (
+                    "driver against a replay of the recorded bytes, raw".into(),
+                    replay,
+                ),
                 ("driver against the mock, raw".into(), mock_raw),
-                ("driver against the mock, decoded to volts".into(), mock_decoded),
+                (
+                    "driver against the mock, decoded to volts".into(),
+                    mock_decoded,
+                ),
             ],
         ));
     }

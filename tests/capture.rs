@@ -72,6 +72,8 @@ fn capture_over_tcp_then_replay_gives_back_the_same_bytes() {
     let first = dir.path().join("first");
     let out = tprf()
         .args(["capture", "--device", &server.resource(), "--channel", "1"])
+        // 1 us/div: 10 us at the MSO44's 6.25 GSa/s holds the 4 000-point memory.
+        .args(["--seconds-per-div", "1e-6"])
         .args(["--shots", "3", "--average", "2", "-o"])
         .arg(&first)
         .output()
@@ -87,6 +89,15 @@ fn capture_over_tcp_then_replay_gives_back_the_same_bytes() {
     assert_eq!(capture.manifest.instrument.manufacturer, "TEKTRONIX");
     assert_eq!(capture.manifest.settings.averages, 2);
     assert_eq!(capture.shots.len(), 3);
+    // Over TCP the mock says what it simulated, and the capture's scale is the mock's autoscale.
+    let simulated = capture
+        .manifest
+        .simulated
+        .as_ref()
+        .expect("the mock's provenance");
+    assert_eq!(simulated.sensor.as_deref(), Some("scope-photodiode"));
+    assert!(simulated.scope_noise.is_some());
+    assert_eq!(capture.manifest.settings.vertical.volts_per_div, 5e-4);
 
     // Re-export through the replay device, and capture from `replay::` like from any scope.
     let exported = dir.path().join("exported");
@@ -142,6 +153,9 @@ fn corruption_is_reported_with_the_file_and_what_is_wrong() {
             "capture",
             "--device",
             &server.resource(),
+            // 1 us/div: 12 us at 1 GSa/s, so the 1 000-point memory is the record.
+            "--seconds-per-div",
+            "1e-6",
             "--shots",
             "2",
             "-o",
@@ -371,6 +385,13 @@ fn pyvisa_reads_the_identity_and_the_same_waveform_bytes() {
     // second connection must read exactly the bytes pyvisa read, and the same peak.
     let options = tprf::device::connect::ConnectOptions::default();
     let mut c = tprf::device::connect::connect(&server.resource(), &options).unwrap();
+    // The client set 0.5 ms/div (and left the delay at the mock's power-on 20 ns): the same here.
+    c.scope
+        .set_timebase(&tprf::device::scope::Timebase {
+            seconds_per_div: 5e-4,
+            delay_s: 20e-9,
+        })
+        .unwrap();
     let w = c.scope.acquire(1, Duration::from_secs(5)).unwrap();
     use sha2::Digest;
     let digest: String = sha2::Sha256::digest(&w.raw)
@@ -412,7 +433,10 @@ fn a_simulated_capture_records_its_scene_and_sensor_model() {
         .expect("scene and sensor recorded");
     assert!(simulated.scene.contains("plane.json"));
     assert_eq!(simulated.scene_sha256.len(), 64);
-    assert_eq!(simulated.signal_model.pulse_fwhm_s, 1e-9);
+    // The default front end is the sensor model's preset, not the mock's small model.
+    assert_eq!(simulated.sensor.as_deref(), Some("scope-photodiode"));
+    assert_eq!(simulated.signal_model, None);
+    assert!(simulated.scope_noise.is_some());
     assert_eq!(capture.manifest.resource, "mock::siglent");
     // Two shots, two noise draws of the same light.
     assert_ne!(capture.shots[0].waveform.raw, capture.shots[1].waveform.raw);

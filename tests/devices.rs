@@ -8,7 +8,7 @@ use std::path::Path;
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 use tprf::capture::{CaptureWriter, read_capture};
-use tprf::device::mock::signal::SignalModel;
+use tprf::device::mock::hardware::{SCOPE_NOISE, hardware};
 use tprf::device::mock::{MockScope, MockSource};
 use tprf::device::scope::{Dialect, Oscilloscope, ScopeSettings, driver_for};
 use tprf::device::transport::memory::MemoryTransport;
@@ -16,8 +16,15 @@ use tprf::device::transport::memory::MemoryTransport;
 fn plane_source() -> Arc<MockSource> {
     static SOURCE: OnceLock<Arc<MockSource>> = OnceLock::new();
     SOURCE
-        .get_or_init(|| Arc::new(MockSource::from_scene(None, SignalModel::default()).unwrap()))
+        .get_or_init(|| Arc::new(MockSource::from_scene(None, 1).unwrap()))
         .clone()
+}
+
+/// `settings` at 100 us/div: a span of 1 ms or more, long enough for every dialect's top rate to
+/// fill the memory depth (a fast time base gives only the screen's span at that rate).
+fn deep_memory(mut settings: ScopeSettings) -> ScopeSettings {
+    settings.timebase.seconds_per_div = 100e-6;
+    settings
 }
 
 fn mock_driver(dialect: Dialect, points: usize) -> Box<dyn Oscilloscope> {
@@ -31,40 +38,81 @@ fn mock_driver(dialect: Dialect, points: usize) -> Box<dyn Oscilloscope> {
 #[test]
 fn every_dialect_reads_a_pulse_whose_area_matches_the_closed_form() {
     // REFERENCE.md 1: flat detector 1 m over the plane, 60 degree cone, albedo 0.5, 1 J:
-    // (64/5) rho I h^3 ((2h)^-5 - (4h)^-5) J m^-2 per joule emitted.
+    // (64/5) rho I h^3 ((2h)^-5 - (4h)^-5) J m^-2 per joule emitted. Through the default front
+    // end, the scope-photodiode sensor, the pulse's area is that exposure times the charge per
+    // unit (electrons per value x cycles x e) times the transimpedance.
     let intensity = 1.0 / (4.0 * std::f64::consts::PI);
     let exposure = 64.0 / 5.0 * 0.5 * intensity * (2f64.powi(-5) - 4f64.powi(-5));
-    let m = SignalModel::default();
+    let sensor = tprf::sensor::load_sensor("scope-photodiode")
+        .unwrap()
+        .sensor;
+    let tprf::sensor::Readout::Scope {
+        transimpedance_ohm, ..
+    } = sensor.readout
+    else {
+        panic!("scope-photodiode has a scope readout")
+    };
     let area_v_s = exposure
-        * m.pulse_energy_j
-        * m.detector_area_m2
-        * m.responsivity_a_per_w
-        * m.transimpedance_ohm;
+        * sensor.electrons_per_value()
+        * sensor.cycles
+        * tprf::sensor::pipeline::ELEMENTARY_CHARGE_C
+        * transimpedance_ohm;
+    let averages = 256;
     for dialect in Dialect::ALL {
         let mut scope = mock_driver(dialect, 20_000);
         let id = scope.identify().unwrap();
         assert_eq!(Dialect::from_identity(&id), Some(dialect), "{id}");
-        let settings = ScopeSettings::time_of_flight(1, 64);
+        // Keep the mock's autoscale (the 1.3 mV pulse would be under one code at 50 mV/div).
+        let mut settings = ScopeSettings::time_of_flight(1, averages);
+        settings.vertical.volts_per_div = scope.read_volts_per_div(1).unwrap();
         scope.configure(&settings).unwrap();
         let w = scope.acquire(1, Duration::from_secs(1)).unwrap();
-        assert_eq!(w.len(), 20_000, "{dialect}");
-        assert_eq!(w.raw.len(), 20_000);
-        let area: f64 = w.volts.iter().map(|&v| f64::from(v)).sum::<f64>() * w.dt_s;
+        // 5 ns/div: the screen's span at the instrument's top rate, not the 20 000 asked for.
+        let h = hardware(dialect);
+        let points = h.record_points(settings.timebase.seconds_per_div, 20_000);
+        assert_eq!(w.len(), points, "{dialect}");
+        assert_eq!(w.raw.len(), points);
         assert!(
-            (area / area_v_s - 1.0).abs() < 0.03,
-            "{dialect}: pulse area {area:e} V s, closed form {area_v_s:e}"
+            (w.dt_s * h.max_sample_rate_hz - 1.0).abs() < 0.01,
+            "{dialect}: {}",
+            w.dt_s
         );
-        // The light arrives after 2 m of travel (6.67 ns), spread by the pulse and the filter.
+        let area: f64 = w.volts.iter().map(|&v| f64::from(v)).sum::<f64>() * w.dt_s;
+        // Tolerance: the render's Monte Carlo error (2%, as before the sensor front end) plus
+        // four standard deviations of the summed samples, each off by the averaged noise and
+        // by rounding to a code (a uniform error of one code's width, sd width / sqrt 12).
+        let code_v = w.formula.volts(1.0) - w.formula.volts(0.0);
+        let noise_v =
+            SCOPE_NOISE.v_rms(settings.vertical.volts_per_div) / f64::from(averages).sqrt();
+        let sample_sd = (noise_v.powi(2) + code_v.powi(2) / 12.0).sqrt();
+        let area_sd = (points as f64).sqrt() * w.dt_s * sample_sd;
+        let tolerance = 0.02 + 4.0 * area_sd / area_v_s;
+        eprintln!(
+            "{dialect}: {points} points at {:.3} GSa/s, {} V/div, area / closed form {:.4}, tolerance {tolerance:.4}",
+            1e-9 / w.dt_s,
+            settings.vertical.volts_per_div,
+            area / area_v_s
+        );
+        assert!(
+            (area / area_v_s - 1.0).abs() < tolerance,
+            "{dialect}: pulse area {area:e} V s, closed form {area_v_s:e}, tolerance {tolerance}"
+        );
+        // The light arrives after 2 m of travel (6.67 ns); the preset's pulse is centred 2 ns
+        // later, then its 0.5 ns tail and the two-pole 100 MHz filter (about 3.2 ns of group
+        // delay) move the peak later still, never earlier.
         let peak = (0..w.len())
             .max_by(|&a, &b| w.volts[a].total_cmp(&w.volts[b]))
             .unwrap();
         let peak_s = w.time_s(peak);
         assert!(
-            (6.5e-9..9e-9).contains(&peak_s),
+            (8.0e-9..14e-9).contains(&peak_s),
             "{dialect}: peak at {peak_s:e} s"
         );
+        // The autoscale kept the peak on screen and above a division.
+        let peak_div = f64::from(w.volts[peak]) / settings.vertical.volts_per_div;
+        assert!((1.0..=4.0).contains(&peak_div), "{dialect}: {peak_div} div");
         // Codes decode with the vendor's formula: the raw bytes and the volts agree.
-        for (code, &v) in w.codes().zip(&w.volts).step_by(997) {
+        for (code, &v) in w.codes().zip(&w.volts).step_by(7) {
             assert_eq!(w.formula.volts(f64::from(code)) as f32, v);
         }
     }
@@ -73,12 +121,14 @@ fn every_dialect_reads_a_pulse_whose_area_matches_the_closed_form() {
 #[test]
 fn long_records_are_read_in_the_vendors_chunks() {
     // 600 000 points: Rigol needs three :WAV:DATA? reads of at most 250 000, and the mock,
-    // like the scope, never sends more per read; the pulse sits in the first chunk.
+    // like the scope, never sends more per read; the pulse sits in the second chunk.
     for dialect in [Dialect::Rigol, Dialect::Tektronix, Dialect::Siglent] {
         let mut scope = mock_driver(dialect, 600_000);
         let mut settings = ScopeSettings::time_of_flight(1, 1);
-        settings.timebase.seconds_per_div = 50e-9;
-        settings.timebase.delay_s = 200e-9;
+        // 100 us/div: a span of 1 ms or more, which at 1 GSa/s or faster fills a 600 000-point
+        // memory; the trigger at the screen's centre, so the pulse sits near point 300 000.
+        settings.timebase.seconds_per_div = 100e-6;
+        settings.timebase.delay_s = 0.0;
         scope.configure(&settings).unwrap();
         let w = scope.acquire(1, Duration::from_secs(1)).unwrap();
         assert_eq!(w.len(), 600_000, "{dialect}");
@@ -537,7 +587,7 @@ fn a_capture_through_the_usbtmc_framed_mock_replays_bit_exact() {
         let mut driver = driver_for(Dialect::Rigol, usb);
         let id = driver.identify().unwrap();
         assert_eq!(id.model, "DS1054Z");
-        let settings = ScopeSettings::time_of_flight(1, 1);
+        let settings = deep_memory(ScopeSettings::time_of_flight(1, 1));
         driver.configure(&settings).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let bundle = dir.path().join("usb");
@@ -576,7 +626,7 @@ fn a_repeated_chunk_of_a_long_record_never_shifts_the_data_silently() {
             let mut driver = driver_for(Dialect::Rigol, link);
             driver.identify().map_err(|e| e.to_string())?;
             driver
-                .configure(&ScopeSettings::time_of_flight(1, 1))
+                .configure(&deep_memory(ScopeSettings::time_of_flight(1, 1)))
                 .map_err(|e| e.to_string())?;
             driver
                 .acquire(1, Duration::from_millis(50))

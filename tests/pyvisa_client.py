@@ -23,6 +23,9 @@ def main(port):
         timeout=10000,
     )
     identity = scope.query("*IDN?").strip()
+    # 0.5 ms/div: 6 ms at 1 GSa/s, more than the 300 000-point memory holds, so the record
+    # is the whole memory (at 5 ns/div a DS1054Z records 60 points).
+    scope.write(":TIM:MAIN:SCAL 0.0005")
     scope.write(":SING")
     for _ in range(1000):
         if scope.query(":TRIG:STAT?").strip() == "STOP":

@@ -27,8 +27,10 @@ pub struct CaptureArgs {
     /// The capture folder to create.
     #[arg(short, long)]
     output: PathBuf,
-    #[arg(long, default_value_t = 0.05)]
-    volts_per_div: f64,
+    /// Vertical scale; when not given, the scope's own (the front panel's, or a tprf mock's
+    /// autoscale of its pulse) is read and kept.
+    #[arg(long)]
+    volts_per_div: Option<f64>,
     #[arg(long, default_value_t = 0.0)]
     offset_v: f64,
     #[arg(long, default_value_t = 5e-9)]
@@ -41,7 +43,8 @@ pub struct CaptureArgs {
     /// How long to wait for each trigger, seconds.
     #[arg(long, default_value_t = 10.0)]
     trigger_timeout_s: f64,
-    /// mock:: devices only: the scene (default: the built-in plane) and the record length.
+    /// mock:: devices only: the scene (default: the built-in plane) and the memory depth (the
+    /// most points per record; fast time bases give fewer, at the instrument's top rate).
     #[arg(long)]
     scene: Option<PathBuf>,
     #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..=24_000_000))]
@@ -50,7 +53,9 @@ pub struct CaptureArgs {
 
 pub fn run(args: CaptureArgs) -> Result<()> {
     let mut settings = ScopeSettings::time_of_flight(args.channel, args.average);
-    settings.vertical.volts_per_div = args.volts_per_div;
+    if let Some(v) = args.volts_per_div {
+        settings.vertical.volts_per_div = v;
+    }
     settings.vertical.offset_v = args.offset_v;
     settings.timebase.seconds_per_div = args.seconds_per_div;
     settings.timebase.delay_s = args.delay_s;
@@ -80,6 +85,15 @@ pub fn run(args: CaptureArgs) -> Result<()> {
         "connected: {} ({})",
         connection.identity, connection.resource
     );
+    if args.volts_per_div.is_none() {
+        settings.vertical.volts_per_div = connection
+            .scope
+            .read_volts_per_div(args.channel)
+            .map_err(|e| {
+                anyhow!("reading the scope's vertical scale (or give --volts-per-div): {e}")
+            })?;
+        settings.validate()?;
+    }
     connection
         .scope
         .configure(&settings)

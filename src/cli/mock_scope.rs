@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 use tprf::device::mock::server::{ServerLimits, serve};
-use tprf::device::mock::signal::SignalModel;
+use tprf::device::mock::source::FrontEnd;
 use tprf::device::mock::{MockScope, MockSource};
 use tprf::device::scope::Dialect;
 
@@ -22,16 +22,21 @@ pub struct MockScopeArgs {
     #[arg(long)]
     scene: Option<PathBuf>,
     /// Sensor whose photodiode front end (pulse, quantum efficiency, aperture, transimpedance,
-    /// low-pass) makes the scope's input, a preset name (scope-photodiode) or a sensor file with
-    /// a scope readout (default: the mock's own small model). The scope's sampling, quantisation
-    /// and noise stay the mock's.
-    #[arg(long)]
-    sensor: Option<String>,
+    /// low-pass) makes the scope's input: a preset name or a sensor file with a scope readout.
+    /// The scope's sampling, quantisation and noise are the mock's: they follow its settings.
+    #[arg(long, default_value = tprf::device::mock::source::DEFAULT_SENSOR)]
+    sensor: String,
+    /// The scale channels start at, volts per division, or `auto`: the 1-2-5 step at which
+    /// the rendered pulse's peak spans at most 3 divisions (a client's scale command overrides it).
+    #[arg(long, default_value = "auto", value_parser = parse_scale)]
+    volts_per_div: Scale,
     /// Command dialect: rigol, siglent, keysight or tektronix.
     #[arg(long, default_value = "rigol", value_parser = parse_dialect)]
     dialect: Dialect,
-    /// Points per record.
-    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..=24_000_000))]
+    /// Memory depth: the most points per record (at most the instrument's: DS1054Z 24 M,
+    /// SDS1202X-E 14 M, DSOX3024T 4 M, MSO44 31.25 M). Fast time bases give fewer points, at
+    /// the instrument's top rate, as on the real scope.
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..=31_250_000))]
     points: u64,
     /// Seed of the simulated noise and of the render.
     #[arg(long, default_value_t = 1)]
@@ -45,6 +50,24 @@ pub struct MockScopeArgs {
     /// Also write the bound port to this file (written whole, then renamed into place).
     #[arg(long)]
     port_file: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Scale {
+    Auto,
+    VoltsPerDiv(f64),
+}
+
+fn parse_scale(text: &str) -> Result<Scale, String> {
+    if text.eq_ignore_ascii_case("auto") {
+        return Ok(Scale::Auto);
+    }
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(Scale::VoltsPerDiv(v)),
+        _ => Err(format!(
+            "{text:?}: give `auto` or a positive number of volts per division"
+        )),
+    }
 }
 
 fn parse_dialect(text: &str) -> Result<Dialect, String> {
@@ -66,19 +89,34 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
             args.listen
         );
     }
-    let model = SignalModel {
-        seed: args.seed,
-        ..SignalModel::default()
-    };
-    let sensor = args
-        .sensor
-        .as_deref()
-        .map(tprf::sensor::load_sensor)
-        .transpose()
-        .context("loading the mock scope's sensor")?;
+    let hardware = tprf::device::mock::hardware::hardware(args.dialect);
+    if args.points as usize > hardware.max_record_points {
+        bail!(
+            "--points {}: a {} holds at most {} points per record",
+            args.points,
+            hardware.model,
+            hardware.max_record_points
+        );
+    }
+    if let Scale::VoltsPerDiv(v) = args.volts_per_div
+        && !(hardware.min_volts_per_div..=hardware.max_volts_per_div).contains(&v)
+    {
+        bail!(
+            "--volts-per-div {v}: a {} offers {} to {} V/div",
+            hardware.model,
+            hardware.min_volts_per_div,
+            hardware.max_volts_per_div
+        );
+    }
+    let sensor = tprf::sensor::load_sensor(&args.sensor)
+        .with_context(|| format!("loading the mock scope's sensor {:?}", args.sensor))?;
     let source = Arc::new(
-        MockSource::from_scene_with_sensor(args.scene.as_deref(), model, sensor.as_ref())
-            .context("preparing the mock scope's signal")?,
+        MockSource::render(
+            args.scene.as_deref(),
+            &FrontEnd::Sensor(Box::new(sensor)),
+            args.seed,
+        )
+        .context("preparing the mock scope's signal")?,
     );
     let listener = TcpListener::bind(args.listen)
         .with_context(|| format!("{}: cannot listen", args.listen))?;
@@ -96,13 +134,27 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
         writeln!(out, "{}", bound.port())?;
         out.flush()?;
     }
-    eprintln!(
-        "mock {} scope ({} points, scene {}) listening on {bound}",
-        args.dialect, args.points, source.provenance.scene
-    );
     let dialect = args.dialect;
     let points = args.points as usize;
-    let make = Arc::new(move || MockScope::new(dialect, source.clone(), points));
+    let scale = args.volts_per_div;
+    let scene = source.provenance.scene.clone();
+    let make = Arc::new(move || {
+        let scope = MockScope::new(dialect, source.clone(), points);
+        match scale {
+            Scale::Auto => scope,
+            Scale::VoltsPerDiv(v) => scope.with_power_on_scale(v),
+        }
+    });
+    eprintln!(
+        "mock {} scope ({}: at most {} points at {} GSa/s, {} V/div, scene {}, sensor {}) listening on {bound}",
+        args.dialect,
+        hardware.model,
+        args.points,
+        hardware.max_sample_rate_hz / 1e9,
+        make().power_on_volts_per_div(),
+        scene,
+        args.sensor
+    );
     let limits = ServerLimits {
         max_connections: args.max_connections as usize,
         idle_timeout: Duration::from_secs(300),

@@ -5,7 +5,6 @@
 //! serial, USBTMC), asked `*IDN?`, and given the driver of the dialect its maker speaks.
 
 use crate::capture::CaptureError;
-use crate::device::mock::signal::SignalModel;
 use crate::device::mock::source::SourceError;
 use crate::device::mock::{MockScope, MockSource, Provenance};
 use crate::device::replay::ReplayScope;
@@ -24,10 +23,12 @@ use std::time::Duration;
 pub struct ConnectOptions {
     /// Timeout of each read and write.
     pub io_timeout: Duration,
-    /// Mock scopes: the scene to render (default: the built-in plane) and the record length.
+    /// Mock scopes: the scene to render (default: the built-in plane), the memory depth, the
+    /// seed of the render and the noise, and the scale channels start at (`None`: autoscale).
     pub mock_scene: Option<PathBuf>,
     pub mock_record_points: usize,
-    pub mock_signal: SignalModel,
+    pub mock_seed: u64,
+    pub mock_volts_per_div: Option<f64>,
 }
 
 impl Default for ConnectOptions {
@@ -36,7 +37,8 @@ impl Default for ConnectOptions {
             io_timeout: Duration::from_secs(5),
             mock_scene: None,
             mock_record_points: 10_000,
-            mock_signal: SignalModel::default(),
+            mock_seed: 1,
+            mock_volts_per_div: None,
         }
     }
 }
@@ -94,10 +96,13 @@ pub fn connect(text: &str, options: &ConnectOptions) -> Result<Connection, Conne
                 .ok_or(ConnectError::UnknownMock { name })?;
             let source = Arc::new(MockSource::from_scene(
                 options.mock_scene.as_deref(),
-                options.mock_signal,
+                options.mock_seed,
             )?);
             let provenance = source.provenance.clone();
-            let scope = MockScope::new(dialect, source, options.mock_record_points);
+            let mut scope = MockScope::new(dialect, source, options.mock_record_points);
+            if let Some(v) = options.mock_volts_per_div {
+                scope = scope.with_power_on_scale(v);
+            }
             let mut transport = MemoryTransport::new(scope, canonical.clone());
             let _ = transport.set_timeout(options.io_timeout);
             let mut scope = driver_for(dialect, transport);
@@ -130,6 +135,23 @@ pub fn connect(text: &str, options: &ConnectOptions) -> Result<Connection, Conne
     }
 }
 
+/// The serial number every `tprf` mock scope reports (`MOCK-TPRF-0001`, ...).
+const MOCK_SERIAL_PREFIX: &str = "MOCK-TPRF-";
+
+/// Ask a `tprf` mock (over TCP, say) what it simulates: one JSON line to `TPRF:PROVenance?`.
+fn ask_provenance<T: Transport>(port: &mut ScpiPort<T>) -> Result<Provenance, ConnectError> {
+    let reply = port.query("TPRF:PROVenance?").map_err(ScopeError::from)?;
+    serde_json::from_str(&reply).map_err(|e| {
+        ScopeError::Scpi(crate::device::scpi::ScpiError::BadReply {
+            device: port.describe(),
+            command: "TPRF:PROVenance?".to_string(),
+            reply: crate::device::scpi::preview(reply.as_bytes()),
+            expected: format!("the mock's provenance as JSON ({e})"),
+        })
+        .into()
+    })
+}
+
 /// Ask `*IDN?` over a plain SCPI port, then hand the transport to the maker's driver.
 fn identify_and_drive<T: Transport + 'static>(
     transport: T,
@@ -145,10 +167,15 @@ fn identify_and_drive<T: Transport + 'static>(
         resource: resource.clone(),
         identity: identity.clone(),
     })?;
+    let simulated = if identity.serial.starts_with(MOCK_SERIAL_PREFIX) {
+        Some(ask_provenance(&mut port)?)
+    } else {
+        None
+    };
     Ok(Connection {
         scope: driver_for(dialect, port.into_transport()),
         identity,
         resource,
-        simulated: None,
+        simulated,
     })
 }

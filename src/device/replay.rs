@@ -61,6 +61,10 @@ impl Oscilloscope for ReplayScope {
     fn set_channel(&mut self, _: u8, _: &ChannelSetup) -> Result<(), ScopeError> {
         Ok(())
     }
+    /// The scale the capture was recorded at.
+    fn read_volts_per_div(&mut self, _: u8) -> Result<f64, ScopeError> {
+        Ok(self.capture.manifest.settings.vertical.volts_per_div)
+    }
     fn set_timebase(&mut self, _: &Timebase) -> Result<(), ScopeError> {
         Ok(())
     }

@@ -118,7 +118,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         };
         let text = format!(
             "+0,+0,+{},+1,{:+e},{:+e},+0,{y_increment:+e},{y_origin:+e},+{y_reference}",
-            s.record_points,
+            s.record_points(),
             s.dt_s(),
             s.t0_s()
         );
@@ -127,7 +127,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     }
     if c.matches("WAVeform:DATA").is_some() && c.query {
         let s = &mut *state;
-        let codes = s.codes(s.wave_source, 0, s.record_points);
+        let codes = s.codes(s.wave_source, 0, s.record_points());
         out.reply_block("", codes, b"\n");
         return true;
     }

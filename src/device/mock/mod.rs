@@ -1,12 +1,18 @@
 //! Mock oscilloscopes: simulated instruments that speak each dialect's SCPI over plain bytes, with
-//! waveforms computed from a rendered scene ([`source`]) through a small photodiode and scope
-//! front-end model ([`signal`]).
+//! waveforms computed from a rendered scene through the `scope-photodiode` sensor's front end
+//! ([`source`]), sampled at the rates and record lengths the dialect's real instrument has, with
+//! noise that follows the vertical scale ([`hardware`]).
+//!
+//! Besides each dialect's commands, every mock answers `TPRF:PROVenance?` with one line of JSON
+//! (the [`Provenance`]: scene, its hash, render seed, front end, noise model), so a capture over
+//! TCP can record what the server simulated; real instruments answer it with an error.
 //!
 //! A [`MockScope`] is the instrument side of a connection: write command bytes to it and read
 //! its replies, an empty read being `TimedOut` as a silent instrument is. Put it behind a
 //! `MemoryTransport`, a framed pipe, or the TCP [`server`]. Every byte written to it is untrusted:
 //! lines, queued replies and records are bounded, and nothing a client sends can make it panic.
 
+pub mod hardware;
 mod header;
 mod keysight;
 mod output;
@@ -59,8 +65,33 @@ pub struct MockScope {
 }
 
 impl MockScope {
+    /// A mock whose memory depth is `record_points` (clamped to its instrument's), its
+    /// channels starting at the scale an autoscale would pick for the source's pulse.
     pub fn new(dialect: Dialect, source: Arc<MockSource>, record_points: usize) -> MockScope {
         Self::with_limits(dialect, source, record_points, MockLimits::default())
+    }
+
+    /// Start every channel at `volts_per_div` instead (clamped to the instrument's range), as
+    /// after `*RST`.
+    pub fn with_power_on_scale(mut self, volts_per_div: f64) -> MockScope {
+        let h = self.state.hardware;
+        let v = if volts_per_div.is_finite() && volts_per_div > 0.0 {
+            volts_per_div.clamp(h.min_volts_per_div, h.max_volts_per_div)
+        } else {
+            h.auto_volts_per_div(self.state.source.signal.peak_v())
+        };
+        let (dialect, source, depth) = (
+            self.state.dialect,
+            self.state.source.clone(),
+            self.state.memory_depth,
+        );
+        self.state = State::new(dialect, source, depth, v);
+        self
+    }
+
+    /// The scale channels start at.
+    pub fn power_on_volts_per_div(&self) -> f64 {
+        self.state.power_on_volts_per_div
     }
 
     pub fn with_limits(
@@ -70,8 +101,9 @@ impl MockScope {
         limits: MockLimits,
     ) -> MockScope {
         let points = record_points.clamp(1, limits.max_record_points.max(1));
+        let scale = hardware::hardware(dialect).auto_volts_per_div(source.signal.peak_v());
         MockScope {
-            state: State::new(dialect, source, points),
+            state: State::new(dialect, source, points, scale),
             limits,
             input: Vec::new(),
             discarding: false,
@@ -153,16 +185,23 @@ impl MockScope {
                 self.reply("1");
             }
         } else if c.matches("*RST").is_some() {
-            let (dialect, source, points) = (
+            let (dialect, source, depth, scale) = (
                 self.state.dialect,
                 self.state.source.clone(),
-                self.state.record_points,
+                self.state.memory_depth,
+                self.state.power_on_volts_per_div,
             );
-            self.state = State::new(dialect, source, points);
+            self.state = State::new(dialect, source, depth, scale);
         } else if c.matches("*CLS").is_some() {
             self.out.errors.clear();
         } else if c.matches("*WAI").is_some() {
             self.state.finish();
+        } else if c.matches("TPRF:PROVenance").is_some() && c.query {
+            // One line: serde_json escapes newlines inside strings.
+            match serde_json::to_string(&self.state.source.provenance) {
+                Ok(json) => self.reply(&json),
+                Err(e) => self.push_error(format!("-300,\"Device-specific error; {e}\"")),
+            }
         } else if c.matches("SYSTem:ERRor").is_some() && c.query {
             let next = self
                 .out
@@ -243,10 +282,41 @@ mod tests {
                 scene_sha256: String::new(),
                 samples_per_pixel: 0,
                 render_seed: 0,
-                signal_model: model,
+                signal_model: Some(model),
                 sensor: None,
+                scope_noise: None,
             },
+            seed: 0,
         })
+    }
+
+    #[test]
+    fn the_provenance_query_answers_one_line_of_json_that_reads_back() {
+        let mut scope = MockScope::new(Dialect::Keysight, tiny_source(), 100);
+        scope.write_all(b"TPRF:PROV?\n").unwrap();
+        let reply = String::from_utf8(drain(&mut scope)).unwrap();
+        assert_eq!(reply.lines().count(), 1, "{reply}");
+        let back: Provenance = serde_json::from_str(reply.trim()).unwrap();
+        assert_eq!(back, scope.state.source.provenance);
+    }
+
+    #[test]
+    fn channels_start_at_the_autoscale_of_the_pulse_and_rst_restores_it() {
+        let source = tiny_source();
+        let peak = source.signal.peak_v();
+        let mut scope = MockScope::new(Dialect::Rigol, source, 100);
+        let start = scope.power_on_volts_per_div();
+        assert_eq!(
+            start,
+            hardware::hardware(Dialect::Rigol).auto_volts_per_div(peak)
+        );
+        scope
+            .write_all(b":CHAN1:SCAL 0.5\n*RST\n:CHAN1:SCAL?\n")
+            .unwrap();
+        let reply = String::from_utf8(drain(&mut scope)).unwrap();
+        assert_eq!(reply.trim().parse::<f64>().unwrap(), start);
+        let fixed = MockScope::new(Dialect::Rigol, tiny_source(), 100).with_power_on_scale(0.2);
+        assert_eq!(fixed.power_on_volts_per_div(), 0.2);
     }
 
     fn drain(scope: &mut MockScope) -> Vec<u8> {

@@ -139,7 +139,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         };
         let text = format!(
             "0,2,{},1,{:e},{:e},0,{y_increment:e},{y_origin:e},{y_reference}",
-            s.record_points,
+            s.record_points(),
             s.dt_s(),
             s.t0_s()
         );
@@ -148,7 +148,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     }
     if c.matches("WAVeform:DATA").is_some() && c.query {
         let s = &mut *state;
-        let stop = s.wave_stop.min(s.record_points);
+        let stop = s.wave_stop.min(s.record_points());
         // The DS1000Z sends at most 250 000 BYTE points per read, whatever the window asks.
         let count = stop.saturating_sub(s.wave_start).min(BYTE_CHUNK_POINTS);
         let codes = s.codes(s.wave_source, s.wave_start, count);

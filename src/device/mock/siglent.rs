@@ -62,7 +62,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         return true;
     }
     if c.matches("SANU").is_some() && c.query {
-        let points = state.record_points;
+        let points = state.record_points();
         out.reply(&format!("SANU {points}pts"));
         return true;
     }
@@ -115,7 +115,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
             return false;
         }
         let s = &mut *state;
-        let stop = s.wave_stop.min(s.record_points);
+        let stop = s.wave_stop.min(s.record_points());
         let codes = s.codes(n, s.wave_start, stop.saturating_sub(s.wave_start));
         out.reply_block(&format!("C{n}:WF DAT2,"), codes, b"\n\n");
         return true;

@@ -1,14 +1,11 @@
-//! The photodiode and scope front end of the mock instruments: from a rendered TPRF to the volts
-//! a scope channel would see.
+//! The analog voltage at a mock scope's input, and how the mock's ADC samples it.
 //!
-//! Deliberately small: the TPRF (energy per bin per joule emitted) times the pulse energy, spread
-//! by a Gaussian laser pulse, seen by a photodiode of given area and responsivity behind a
-//! transimpedance amplifier, low-passed by a one-pole filter at the scope's bandwidth, plus seeded
-//! Gaussian noise; the dialect's 8-bit quantisation happens where the codes are made. With a
-//! sensor (`tprf mock-scope --sensor scope-photodiode`), the front end is the sensor model's
-//! instead ([`AnalogSignal::from_sensor`]: its pulse envelope, quantum efficiency, aperture,
-//! transimpedance and low-pass); sampling, quantisation and noise stay the mock scope's, since
-//! they follow the settings a client sends it.
+//! The voltage comes from a rendered TPRF through a front end: by default the sensor model's
+//! (`scope-photodiode`: [`AnalogSignal::from_sensor`], its pulse envelope, quantum
+//! efficiency, aperture, transimpedance and low-pass), or, where a test wants its one-line
+//! closed form, a deliberately small model ([`SignalModel`]: pulse energy, a Gaussian pulse, a
+//! photodiode's area and responsivity, a transimpedance, a one-pole low-pass). Sampling, noise
+//! and the dialect's 8-bit codes are the scope's: they follow the settings a client sends.
 
 use crate::render::rng::SampleRng;
 use serde::{Deserialize, Serialize};
@@ -25,9 +22,6 @@ pub struct SignalModel {
     pub transimpedance_ohm: f64,
     /// -3 dB bandwidth of the one-pole low-pass standing for amplifier and scope input.
     pub bandwidth_hz: f64,
-    /// Noise at the scope input per acquisition, volts RMS (averaging N divides it by sqrt N).
-    pub noise_v_rms: f64,
-    pub seed: u64,
 }
 
 impl Default for SignalModel {
@@ -39,19 +33,28 @@ impl Default for SignalModel {
             responsivity_a_per_w: 0.5,
             transimpedance_ohm: 1e4,
             bandwidth_hz: 350e6,
-            noise_v_rms: 2e-3,
-            seed: 1,
         }
     }
 }
 
-/// The noiseless voltage at the scope input on a fine uniform grid, zero outside it.
+/// The noiseless voltage at the scope input on a fine uniform grid: linear between the grid's
+/// values, zero before the first and falling linearly to zero one step after the last.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AnalogSignal {
     pub start_s: f64,
     pub step_s: f64,
     pub volts: Vec<f64>,
-    pub model: SignalModel,
+    /// `cumulative[k]`: the integral from the first value to value k, in volt-steps.
+    cumulative: Vec<f64>,
+}
+
+/// What one acquisition's noise is drawn from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Noise {
+    /// Volts rms of one acquisition; averaging N of them divides it by sqrt N.
+    pub v_rms: f64,
+    pub seed: u64,
+    pub shot: u64,
 }
 
 impl AnalogSignal {
@@ -98,23 +101,66 @@ impl AnalogSignal {
             y = a * y + (1.0 - a) * *v;
             *v = y;
         }
+        AnalogSignal::new(start_s - before as f64 * step_s, step_s, volts)
+    }
+
+    /// The signal with values `volts` every `step_s` from `start_s`.
+    pub fn new(start_s: f64, step_s: f64, volts: Vec<f64>) -> Self {
+        let mut cumulative = Vec::with_capacity(volts.len() + 1);
+        let mut sum = 0.0;
+        cumulative.push(0.0);
+        for (k, &v) in volts.iter().enumerate() {
+            let next = volts.get(k + 1).copied().unwrap_or(0.0);
+            sum += 0.5 * (v + next);
+            cumulative.push(sum);
+        }
         AnalogSignal {
-            start_s: start_s - before as f64 * step_s,
+            start_s,
             step_s,
             volts,
-            model,
+            cumulative,
         }
     }
 
+    /// The largest value, volts (what an autoscale looks at).
+    pub fn peak_v(&self) -> f64 {
+        self.volts.iter().copied().fold(0.0, |m, v| m.max(v.abs()))
+    }
+
+    /// The integral of the signal from its start to `t_s`, volt-seconds: exact for the
+    /// piecewise-linear signal.
+    fn integral_to(&self, t_s: f64) -> f64 {
+        let x = (t_s - self.start_s) / self.step_s;
+        if x.is_nan() || x <= 0.0 {
+            return 0.0;
+        }
+        let n = self.volts.len();
+        if x >= n as f64 {
+            return self.cumulative[n] * self.step_s;
+        }
+        let k = x.floor() as usize;
+        let f = x - k as f64;
+        let a = self.volts[k];
+        let b = self.volts.get(k + 1).copied().unwrap_or(0.0);
+        (self.cumulative[k] + a * f + 0.5 * (b - a) * f * f) * self.step_s
+    }
+
+    /// The mean of the signal over `from_s..to_s` (its value there when the span is empty).
+    pub fn mean_over(&self, from_s: f64, to_s: f64) -> f64 {
+        let span = to_s - from_s;
+        if span.is_nan() || span <= 0.0 {
+            return self.at(from_s);
+        }
+        (self.integral_to(to_s) - self.integral_to(from_s)) / span
+    }
+
     /// Build the signal through a sensor's scope front end (see
-    /// [`Sensor::scope_input_volts`](crate::sensor::Sensor::scope_input_volts)); `model` keeps
-    /// the noise level and seed the mock adds.
+    /// [`Sensor::scope_input_volts`](crate::sensor::Sensor::scope_input_volts)).
     pub fn from_sensor(
         start_s: f64,
         width_s: f64,
         energy_per_bin: &[f64],
         sensor: &crate::sensor::Sensor,
-        model: SignalModel,
     ) -> Result<Self, crate::sensor::SensorError> {
         // Room after the light for the filter's decay (a few time constants per section).
         let tail = match &sensor.readout {
@@ -128,13 +174,12 @@ impl AnalogSignal {
         bins.resize(energy_per_bin.len() + pad, 0.0);
         let grid = crate::sensor::BinGrid::new(start_s, width_s, bins.len());
         let (extended, volts) = sensor.scope_input_volts(&bins, &grid)?;
-        Ok(AnalogSignal {
-            // Values are at bin ends: the first one belongs to the end of the first bin.
-            start_s: extended.start_s + extended.width_s,
-            step_s: extended.width_s,
+        // Values are at bin ends: the first one belongs to the end of the first bin.
+        Ok(AnalogSignal::new(
+            extended.start_s + extended.width_s,
+            extended.width_s,
             volts,
-            model,
-        })
+        ))
     }
 
     /// The noiseless voltage at `t_s`, linearly interpolated.
@@ -153,26 +198,30 @@ impl AnalogSignal {
         }
     }
 
-    /// One acquisition of `points` samples from `t0_s` every `dt_s`: the signal (if `lit`, else
-    /// only noise) with noise for shot `shot`, averaged over `averages` acquisitions.
+    /// One acquisition of `points` samples, the first centred on `t0_s`, every `dt_s`: each
+    /// sample is the signal's mean over its own interval (an ADC's track-and-hold fed by a band-
+    /// limited input, decimated by averaging), so the record keeps the signal's area exactly at
+    /// any rate and equals the point values where the signal is smooth on the scale of `dt_s`.
+    /// Unlit channels see only noise; `averages` acquisitions are averaged.
     pub fn acquire(
         &self,
         t0_s: f64,
         dt_s: f64,
         points: usize,
-        shot: u64,
+        noise: Noise,
         averages: u32,
         lit: bool,
     ) -> Vec<f64> {
-        let sigma = self.model.noise_v_rms / f64::from(averages.max(1)).sqrt();
+        let sigma = noise.v_rms / f64::from(averages.max(1)).sqrt();
         (0..points)
             .map(|i| {
+                let t = t0_s + i as f64 * dt_s;
                 let clean = if lit {
-                    self.at(t0_s + i as f64 * dt_s)
+                    self.mean_over(t - 0.5 * dt_s, t + 0.5 * dt_s)
                 } else {
                     0.0
                 };
-                clean + sigma * gaussian(self.model.seed, shot, i as u64)
+                clean + sigma * gaussian(noise.seed, noise.shot, i as u64)
             })
             .collect()
     }
@@ -192,10 +241,7 @@ mod tests {
 
     #[test]
     fn a_single_bin_becomes_a_pulse_of_the_right_area() {
-        let model = SignalModel {
-            noise_v_rms: 0.0,
-            ..SignalModel::default()
-        };
+        let model = SignalModel::default();
         let mut bins = vec![0.0; 100];
         bins[50] = 1e-2;
         let s = AnalogSignal::from_tprf(0.0, 1e-11, &bins, model);
@@ -219,11 +265,7 @@ mod tests {
         let sensor = &loaded.sensor;
         let mut bins = vec![0.0; 200];
         bins[50] = 1e-2;
-        let model = SignalModel {
-            noise_v_rms: 0.0,
-            ..SignalModel::default()
-        };
-        let s = AnalogSignal::from_sensor(0.0, 1e-10, &bins, sensor, model).expect("scope readout");
+        let s = AnalogSignal::from_sensor(0.0, 1e-10, &bins, sensor).expect("scope readout");
         // Area under volts = charge x load: energy x electrons per value x cycles x e x R. The
         // pulse and the low-pass keep area; the padding holds the tails.
         let crate::sensor::Readout::Scope {
@@ -250,12 +292,51 @@ mod tests {
     #[test]
     fn noise_is_seeded_and_averaging_shrinks_it() {
         let s = AnalogSignal::from_tprf(0.0, 1e-11, &[0.0; 4], SignalModel::default());
-        let a = s.acquire(0.0, 1e-9, 20_000, 3, 1, true);
-        assert_eq!(a, s.acquire(0.0, 1e-9, 20_000, 3, 1, true));
-        assert_ne!(a, s.acquire(0.0, 1e-9, 20_000, 4, 1, true));
+        let noise = |shot| Noise {
+            v_rms: 2e-3,
+            seed: 1,
+            shot,
+        };
+        let a = s.acquire(0.0, 1e-9, 20_000, noise(3), 1, true);
+        assert_eq!(a, s.acquire(0.0, 1e-9, 20_000, noise(3), 1, true));
+        assert_ne!(a, s.acquire(0.0, 1e-9, 20_000, noise(4), 1, true));
         let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+        // 20 000 draws: the rms is within 3% (about 6 standard errors of 0.5%).
         assert!((rms(&a) / 2e-3 - 1.0).abs() < 0.03);
-        let b = s.acquire(0.0, 1e-9, 20_000, 3, 16, true);
+        let b = s.acquire(0.0, 1e-9, 20_000, noise(3), 16, true);
         assert!((rms(&b) / 0.5e-3 - 1.0).abs() < 0.03);
+    }
+
+    #[test]
+    fn sampling_at_any_rate_keeps_the_area_and_the_smooth_values() {
+        let model = SignalModel::default();
+        let mut bins = vec![0.0; 400];
+        bins[100] = 1e-2;
+        bins[101] = 5e-3;
+        let s = AnalogSignal::from_tprf(0.0, 1e-11, &bins, model);
+        // The integral of the piecewise-linear signal: trapezoids, the last falling to zero.
+        let area = (s.volts.iter().sum::<f64>() - 0.5 * s.volts[0]) * s.step_s;
+        let quiet = Noise {
+            v_rms: 0.0,
+            seed: 0,
+            shot: 0,
+        };
+        // From 10 ps (finer than the grid) to 2 ns (coarser than the pulse): the sum of the
+        // samples times the interval is the area to 1e-9, as the samples are exact means.
+        for dt in [1e-11, 7e-11, 2.5e-10, 1e-9, 2e-9] {
+            let points = (30e-9 / dt) as usize;
+            let record = s.acquire(-10e-9 + dt / 2.0, dt, points, quiet, 1, true);
+            let sampled: f64 = record.iter().sum::<f64>() * dt;
+            assert!(
+                (sampled / area - 1.0).abs() < 1e-9,
+                "{dt}: {sampled} vs {area}"
+            );
+        }
+        // On the grid's own scale, a mean over one step is within 1% of the peak of the value.
+        let fine = s.acquire(s.start_s, s.step_s, s.volts.len(), quiet, 1, true);
+        let peak = s.peak_v();
+        for (i, (&m, &v)) in fine.iter().zip(&s.volts).enumerate() {
+            assert!((m - v).abs() < 1e-2 * peak, "{i}: {m} vs {v}");
+        }
     }
 }

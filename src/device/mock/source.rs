@@ -1,13 +1,22 @@
-//! Where a mock scope's light comes from: a scene rendered once into an [`AnalogSignal`].
+//! Where a mock scope's light comes from: a scene rendered once, through a front end, into an
+//! [`AnalogSignal`], and the record of what was simulated.
+//!
+//! The default front end is the sensor model's `scope-photodiode` preset; the mock's small
+//! [`SignalModel`] stays for tests that check its one-line closed form.
 
+use super::hardware::{SCOPE_NOISE, ScopeNoise};
 use super::signal::{AnalogSignal, SignalModel};
 use crate::render::{Method, RenderSettings, render};
+use crate::sensor::preset::LoadedSensor;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// `scenes/plane.json`, built in so the mock runs from any directory.
 pub const DEFAULT_SCENE_JSON: &str = include_str!("../../../scenes/plane.json");
 pub const DEFAULT_SCENE_NAME: &str = "scenes/plane.json (built in)";
+
+/// The sensor whose scope front end the mock uses unless told otherwise.
+pub const DEFAULT_SENSOR: &str = "scope-photodiode";
 
 /// Eye paths per pixel for the mock's render: enough for a smooth pulse shape, fast to compute.
 pub const MOCK_SAMPLES_PER_PIXEL: u64 = 16_384;
@@ -20,11 +29,31 @@ pub enum SourceError {
     Render(#[from] crate::render::RenderError),
     #[error("the mock's sensor: {0}")]
     Sensor(#[from] crate::sensor::SensorError),
+    #[error("the mock's sensor: {0}")]
+    Preset(#[from] crate::sensor::preset::PresetError),
 }
 
 impl From<crate::scene::SceneError> for SourceError {
     fn from(e: crate::scene::SceneError) -> Self {
         SourceError::Scene(Box::new(e))
+    }
+}
+
+/// What turns the rendered light into volts at the scope input.
+#[derive(Debug, Clone)]
+pub enum FrontEnd {
+    /// A sensor with a scope readout (a preset such as `scope-photodiode`, or a file).
+    Sensor(Box<LoadedSensor>),
+    /// The mock's small model, for its closed form.
+    Small(SignalModel),
+}
+
+impl FrontEnd {
+    /// The `scope-photodiode` preset.
+    pub fn default_sensor() -> Result<FrontEnd, SourceError> {
+        Ok(FrontEnd::Sensor(Box::new(crate::sensor::load_sensor(
+            DEFAULT_SENSOR,
+        )?)))
     }
 }
 
@@ -34,12 +63,18 @@ pub struct Provenance {
     pub scene: String,
     pub scene_sha256: String,
     pub samples_per_pixel: u64,
+    /// Seed of the render and of the scope's noise.
     pub render_seed: u64,
-    pub signal_model: SignalModel,
-    /// The sensor whose scope front end made the signal (its preset name or file), when one
-    /// did; then `signal_model` gives only the mock's noise and seed.
+    /// The small model's numbers, when it made the signal (bundles before the sensor became
+    /// the default always have it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub signal_model: Option<SignalModel>,
+    /// The sensor whose scope front end made the signal (its preset name or file), when one did.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensor: Option<String>,
+    /// The scope's noise model (absent in bundles from before it followed the scale).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scope_noise: Option<ScopeNoise>,
 }
 
 /// A rendered scene and the signal it makes at the scope input.
@@ -47,19 +82,22 @@ pub struct Provenance {
 pub struct MockSource {
     pub signal: AnalogSignal,
     pub provenance: Provenance,
+    /// Seed of every shot's noise.
+    pub seed: u64,
 }
 
 impl MockSource {
-    /// Render the scene in `file`, or the built-in plane when `None`.
-    pub fn from_scene(file: Option<&Path>, model: SignalModel) -> Result<MockSource, SourceError> {
-        Self::from_scene_with_sensor(file, model, None)
+    /// Render the scene in `file` (the built-in plane when `None`) through the default
+    /// front end, the `scope-photodiode` sensor.
+    pub fn from_scene(file: Option<&Path>, seed: u64) -> Result<MockSource, SourceError> {
+        Self::render(file, &FrontEnd::default_sensor()?, seed)
     }
 
-    /// The same, with the front end of `sensor` (a scope readout) when given.
-    pub fn from_scene_with_sensor(
+    /// Render the scene in `file` (the built-in plane when `None`) through `front`.
+    pub fn render(
         file: Option<&Path>,
-        model: SignalModel,
-        sensor: Option<&crate::sensor::preset::LoadedSensor>,
+        front: &FrontEnd,
+        seed: u64,
     ) -> Result<MockSource, SourceError> {
         let (scene, name) = match file {
             Some(path) => (crate::scene::load(path)?, path.display().to_string()),
@@ -70,7 +108,7 @@ impl MockSource {
         };
         let settings = RenderSettings {
             samples: MOCK_SAMPLES_PER_PIXEL,
-            seed: model.seed,
+            seed,
             ..RenderSettings::default()
         };
         let (tprf, _) = render(&scene, Method::Path, &settings, &|_| {})?;
@@ -81,11 +119,17 @@ impl MockSource {
             .map(|b| (0..pixels).map(|p| tprf.total[p * bins + b]).sum::<f64>() / pixels as f64)
             .collect();
         let (start_s, width_s) = (tprf.axis.start_s(), tprf.axis.width_s());
-        let signal = match sensor {
-            Some(loaded) => {
-                AnalogSignal::from_sensor(start_s, width_s, &mean, &loaded.sensor, model)?
-            }
-            None => AnalogSignal::from_tprf(start_s, width_s, &mean, model),
+        let (signal, signal_model, sensor) = match front {
+            FrontEnd::Sensor(loaded) => (
+                AnalogSignal::from_sensor(start_s, width_s, &mean, &loaded.sensor)?,
+                None,
+                Some(loaded.source.clone()),
+            ),
+            FrontEnd::Small(model) => (
+                AnalogSignal::from_tprf(start_s, width_s, &mean, *model),
+                Some(*model),
+                None,
+            ),
         };
         Ok(MockSource {
             signal,
@@ -93,10 +137,12 @@ impl MockSource {
                 scene: name,
                 scene_sha256: scene.sha256.clone(),
                 samples_per_pixel: MOCK_SAMPLES_PER_PIXEL,
-                render_seed: model.seed,
-                signal_model: model,
-                sensor: sensor.map(|l| l.source.clone()),
+                render_seed: seed,
+                signal_model,
+                sensor,
+                scope_noise: Some(SCOPE_NOISE),
             },
+            seed,
         })
     }
 }

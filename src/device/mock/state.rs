@@ -1,7 +1,9 @@
 //! The simulated scope's front panel and memory: settings as the commands left them, the
 //! acquisition state, and the record of the last shot turned into each dialect's codes.
 
+use super::hardware::{Hardware, SCOPE_NOISE, hardware};
 use super::output::SharedCodes;
+use super::signal::Noise;
 use super::source::MockSource;
 use crate::device::scope::{Dialect, SampleEncoding, VoltsFormula};
 use std::sync::Arc;
@@ -27,8 +29,12 @@ pub(crate) enum Acquisition {
 
 pub(crate) struct State {
     pub dialect: Dialect,
+    pub hardware: Hardware,
     pub source: Arc<MockSource>,
-    pub record_points: usize,
+    /// The memory depth: the most points a record may have (fewer at fast time bases).
+    pub memory_depth: usize,
+    /// The scale every channel starts at (after power-on and `*RST`).
+    pub power_on_volts_per_div: f64,
     pub channels: [Channel; CHANNELS],
     pub seconds_per_div: f64,
     pub delay_s: f64,
@@ -47,13 +53,21 @@ pub(crate) struct State {
 }
 
 impl State {
-    pub fn new(dialect: Dialect, source: Arc<MockSource>, record_points: usize) -> State {
+    pub fn new(
+        dialect: Dialect,
+        source: Arc<MockSource>,
+        memory_depth: usize,
+        power_on_volts_per_div: f64,
+    ) -> State {
+        let hardware = hardware(dialect);
         State {
             dialect,
+            hardware,
             source,
-            record_points: record_points.max(1),
+            memory_depth: memory_depth.clamp(1, hardware.max_record_points),
+            power_on_volts_per_div,
             channels: [Channel {
-                volts_per_div: 0.05,
+                volts_per_div: power_on_volts_per_div,
                 offset_v: 0.0,
             }; CHANNELS],
             seconds_per_div: 5e-9,
@@ -74,17 +88,21 @@ impl State {
         self.channels.get_mut(usize::from(n).checked_sub(1)?)
     }
 
-    fn divisions(&self) -> f64 {
-        divisions(self.dialect)
+    /// Points in the current record: the screen's span at the fastest rate, or the depth.
+    pub fn record_points(&self) -> usize {
+        self.hardware
+            .record_points(self.seconds_per_div, self.memory_depth)
     }
 
+    /// The sample interval: the screen's span over the record's points (never shorter than
+    /// the ADC's period, as the point count says).
     pub fn dt_s(&self) -> f64 {
-        self.seconds_per_div * self.divisions() / self.record_points as f64
+        self.seconds_per_div * self.hardware.divisions / self.record_points() as f64
     }
 
     /// Time of the first point: the record spans the screen, whose centre is `delay` after the trigger.
     pub fn t0_s(&self) -> f64 {
-        self.delay_s - self.seconds_per_div * self.divisions() / 2.0
+        self.delay_s - self.seconds_per_div * self.hardware.divisions / 2.0
     }
 
     /// Arm a single shot: a new record replaces the old one.
@@ -149,17 +167,18 @@ impl State {
         let formula = self.formula(n);
         let fresh = matches!(&self.codes[index], Some((f, _)) if *f == formula);
         if !fresh {
+            let (t0_s, dt_s, points) = (self.t0_s(), self.dt_s(), self.record_points());
+            // The noise of this channel's scale; the noise keyed by shot and channel.
+            let noise = Noise {
+                v_rms: SCOPE_NOISE.v_rms(self.channels[index].volts_per_div),
+                seed: self.source.seed,
+                shot: self.shot * CHANNELS as u64 + index as u64,
+            };
             let volts = self.records[index].get_or_insert_with(|| {
                 self.source
                     .signal
-                    .acquire(
-                        self.delay_s - self.seconds_per_div * divisions(self.dialect) / 2.0,
-                        self.seconds_per_div * divisions(self.dialect) / self.record_points as f64,
-                        self.record_points,
-                        self.shot * CHANNELS as u64 + index as u64,
-                        self.averages,
-                        index == 0,
-                    )
+                    // Each sample is centred on its time, so the first one on t0.
+                    .acquire(t0_s, dt_s, points, noise, self.averages, index == 0)
                     .into_iter()
                     .map(|v| v as f32)
                     .collect()
@@ -189,14 +208,5 @@ impl State {
             range: start.min(end)..end,
             data,
         }
-    }
-}
-
-/// Horizontal divisions a record spans.
-fn divisions(dialect: Dialect) -> f64 {
-    match dialect {
-        Dialect::Rigol => 12.0,
-        Dialect::Siglent => 14.0,
-        Dialect::Keysight | Dialect::Tektronix => 10.0,
     }
 }

@@ -62,7 +62,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         return true;
     }
     if c.matches("HORizontal:RECOrdlength").is_some() && c.query {
-        let n = state.record_points;
+        let n = state.record_points();
         answer(out, "HORIZONTAL:RECORDLENGTH", n.to_string());
         return true;
     }
@@ -141,14 +141,17 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         else {
             return false;
         };
-        let stop = s.wave_stop.min(s.record_points);
+        let stop = s.wave_stop.min(s.record_points());
         let points = stop.saturating_sub(s.wave_start).max(1);
         let dt = s.dt_s();
         // XZERO is the time of the first point sent (DATa:STARt), as on the scope.
         let x_zero = s.t0_s() + s.wave_start as f64 * dt;
         let wfid = format!(
             "\"Ch{}, DC coupling, {:E}V/div, {:E}s/div, {} points, Sample mode\"",
-            s.wave_source, s.channels[0].volts_per_div, s.seconds_per_div, s.record_points
+            s.wave_source,
+            s.channels[0].volts_per_div,
+            s.seconds_per_div,
+            s.record_points()
         );
         let values = [
             ("BYT_NR", "1".to_string()),
@@ -188,7 +191,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     }
     if c.matches("CURVe").is_some() && c.query {
         let s = &mut *state;
-        let stop = s.wave_stop.min(s.record_points);
+        let stop = s.wave_stop.min(s.record_points());
         let codes = s.codes(
             s.wave_source,
             s.wave_start,

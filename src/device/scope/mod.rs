@@ -225,6 +225,10 @@ pub trait Oscilloscope: Send {
 
     fn set_channel(&mut self, channel: u8, setup: &ChannelSetup) -> Result<(), ScopeError>;
 
+    /// The vertical scale `channel` is at now (what the front panel, an autoscale or an
+    /// earlier session left), volts per division.
+    fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError>;
+
     fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError>;
 
     fn set_trigger(&mut self, trigger: &Trigger) -> Result<(), ScopeError>;
@@ -284,6 +288,9 @@ impl<S: Oscilloscope + ?Sized> Oscilloscope for Box<S> {
     }
     fn set_channel(&mut self, channel: u8, setup: &ChannelSetup) -> Result<(), ScopeError> {
         (**self).set_channel(channel, setup)
+    }
+    fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError> {
+        (**self).read_volts_per_div(channel)
     }
     fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError> {
         (**self).set_timebase(timebase)
@@ -401,6 +408,27 @@ fn sync<T: crate::device::transport::Transport>(
         .into());
     }
     Ok(())
+}
+
+/// Query a positive number such as a scale: the reply's last word, a unit suffix allowed
+/// (`1.000000e-03`, `+1.00E-03`, `C1:VDIV 1.00E-03V`, `:CH1:SCALE 1.0E-3`).
+pub(crate) fn query_positive<T: crate::device::transport::Transport>(
+    port: &mut crate::device::scpi::ScpiPort<T>,
+    query: &str,
+) -> Result<f64, ScopeError> {
+    let reply = port.query(query)?;
+    let word = reply.split_whitespace().last().unwrap_or("");
+    let number = word.trim_end_matches(|c: char| c.is_ascii_alphabetic() || c == '/');
+    match number.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(ScpiError::BadReply {
+            device: port.describe(),
+            command: query.to_string(),
+            reply: crate::device::scpi::preview(reply.as_bytes()),
+            expected: "a positive number".to_string(),
+        }
+        .into()),
+    }
 }
 
 /// Format a number the way SCPI's NR3 accepts it.

@@ -213,6 +213,9 @@ impl<T: Transport> Oscilloscope for Tektronix<T> {
     fn set_channel(&mut self, channel: u8, setup: &ChannelSetup) -> Result<(), ScopeError> {
         send_all(&mut self.port, &channel_commands(channel, setup))
     }
+    fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError> {
+        super::query_positive(&mut self.port, &format!("CH{channel}:SCAle?"))
+    }
     fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError> {
         send_all(&mut self.port, &timebase_commands(timebase))
     }
