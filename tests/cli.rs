@@ -271,3 +271,20 @@ fn a_render_that_misses_caustics_says_so_and_bad_outputs_fail_before_rendering()
     assert!(o.status.success());
     assert!(good.exists() && !dir.path().join("out.csv.partial").exists());
 }
+
+#[test]
+fn a_reader_closing_stdout_early_is_not_an_error() {
+    // `tprf check ... | head -0`: the pipe's read end is closed before anything is written, so
+    // the write fails with a broken pipe that the binary must treat as the reader's choice.
+    let mut child = tprf()
+        .args(["check", repo_path("scenes/plane.json").to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("error"), "{stderr}");
+}

@@ -131,8 +131,8 @@ pub fn run(args: CaptureArgs) -> Result<()> {
                 bar.abandon();
                 let kept = shot - 1;
                 writer.abandon(&format!("device fault at shot {shot}: {err}"))?;
-                // As text: a socket's BrokenPipe in the chain would read as a closed stdout,
-                // which the binary's edge treats as success.
+                // A device fault, whatever its io kind (a socket's BrokenPipe included: only
+                // standard output's own broken pipe, marked by `stdout::Marked`, ends quietly).
                 return Err(anyhow!(
                     "shot {shot}: {err}; {kept} earlier shots kept in {} (complete: false)",
                     args.output.display()
@@ -143,7 +143,7 @@ pub fn run(args: CaptureArgs) -> Result<()> {
     }
     bar.finish_and_clear();
     let manifest = writer.finish()?;
-    let mut out = std::io::stdout().lock();
+    let mut out = super::stdout::stdout();
     let first = manifest.shots.first();
     writeln!(
         out,

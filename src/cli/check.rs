@@ -27,7 +27,7 @@ pub fn run(args: CheckArgs) -> Result<()> {
     let max_bounces = args.max_bounces.unwrap_or(scene.defaults.max_bounces);
     tprf::scene::check_memory(&scene, &args.scene, max_bounces, memory_limit)?;
     let plan = describe_scene(&scene, &args.scene, max_bounces, scene.defaults.samples);
-    let mut out = std::io::stdout().lock();
+    let mut out = super::stdout::stdout();
     if args.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&plan.json)?)?;
     } else {

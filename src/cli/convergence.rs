@@ -253,7 +253,7 @@ pub fn run(args: ConvergenceArgs) -> Result<()> {
     )?;
     std::fs::write(&svg_path, svg)
         .with_context(|| format!("{}: cannot write the plot", svg_path.display()))?;
-    let mut out = std::io::stdout().lock();
+    let mut out = super::stdout::stdout();
     // The figure BENCHMARKS.md asks for: how long each method takes to reach 1% and 0.1%.
     for target in TIME_TO_ERROR_TARGETS {
         for s in &series {

@@ -16,7 +16,7 @@ pub struct DevicesArgs {
 
 pub fn run(args: DevicesArgs) -> Result<()> {
     let found = discovery::discover();
-    let mut out = std::io::stdout().lock();
+    let mut out = super::stdout::stdout();
     if args.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&as_json(&found))?)?;
         return Ok(());

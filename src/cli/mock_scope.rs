@@ -130,7 +130,7 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
             .with_context(|| format!("{}: cannot write the port file", path.display()))?;
     }
     {
-        let mut out = std::io::stdout().lock();
+        let mut out = super::stdout::stdout();
         writeln!(out, "{}", bound.port())?;
         out.flush()?;
     }

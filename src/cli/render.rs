@@ -194,7 +194,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     }
 
     let summary = describe_result(&tprf, wall, stats.paths);
-    let mut out = std::io::stdout().lock();
+    let mut out = super::stdout::stdout();
     if args.json {
         let mut doc = summary.json;
         doc["output"] = serde_json::json!(args.output.as_ref().map(|p| p.display().to_string()));

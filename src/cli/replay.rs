@@ -25,7 +25,7 @@ pub struct ReplayArgs {
 pub fn run(args: ReplayArgs) -> Result<()> {
     let mut scope = ReplayScope::open(&args.path)?;
     let manifest = scope.capture().manifest.clone();
-    let mut out = std::io::stdout().lock();
+    let mut out = super::stdout::stdout();
     if let Some(target) = &args.export {
         let channel = manifest.settings.channel;
         let mut writer = CaptureWriter::create(

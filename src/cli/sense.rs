@@ -109,7 +109,7 @@ pub fn write_outputs(
 ) -> Result<()> {
     let meta = sidecar(m, loaded, input);
     if output == Path::new("-") {
-        let mut out = std::io::stdout().lock();
+        let mut out = super::stdout::stdout();
         write_measurement_csv(m, &mut out)?;
         return Ok(());
     }

@@ -18,7 +18,7 @@ pub fn run(args: StabilityArgs) -> Result<()> {
     let results = tprf::stability::run_suite();
     let wall_s = started.elapsed().as_secs_f64();
     let failed = results.iter().filter(|c| !c.passed).count();
-    let mut out = std::io::stdout().lock();
+    let mut out = super::stdout::stdout();
     if args.json {
         let json = serde_json::json!({
             "cases": results,
