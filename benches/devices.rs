@@ -224,6 +224,48 @@ fn connect_driver(dialect: Dialect, port: u16) -> Box<dyn Oscilloscope> {
     driver_for(dialect, link)
 }
 
+/// One dialect's four ways of reading the record, each on connections of its own: the
+/// baseline, the driver against the replay server, against the mock (raw), and decoded.
+fn readout_variants(
+    dialect: Dialect,
+    script: &Script,
+    source: &Arc<MockSource>,
+) -> Vec<Box<dyn FnMut()>> {
+    let sent: usize = script.iter().map(|(l, _)| l.len()).sum();
+    let answered: usize = script.iter().map(|(_, r)| r.len()).sum();
+    let mut stream = TcpStream::connect(("127.0.0.1", byte_pump(sent, answered))).unwrap();
+    stream.set_nodelay(true).unwrap();
+    let request = vec![b'x'; sent];
+    let mut buffer = vec![0u8; answered];
+    let baseline: Box<dyn FnMut()> = Box::new(move || {
+        stream.write_all(&request).unwrap();
+        stream.read_exact(&mut buffer).unwrap();
+        black_box(&buffer);
+    });
+    let mut replayed = connect_driver(dialect, replay_server(script.clone()));
+    let replay: Box<dyn FnMut()> = Box::new(move || {
+        black_box(replayed.read_raw(1).unwrap());
+    });
+    // One acquisition each (the simulation happens here), then the record is read again and
+    // again: what is measured is the readout a capture does per shot.
+    let mut scope = connect_driver(dialect, mock_server(dialect, source.clone()));
+    scope.configure(&deep_memory()).unwrap();
+    assert_eq!(
+        scope.acquire(1, Duration::from_secs(5)).unwrap().len(),
+        RECORD_POINTS
+    );
+    let mut decoding = connect_driver(dialect, mock_server(dialect, source.clone()));
+    decoding.configure(&deep_memory()).unwrap();
+    decoding.acquire(1, Duration::from_secs(5)).unwrap();
+    let mock_raw: Box<dyn FnMut()> = Box::new(move || {
+        black_box(scope.read_raw(1).unwrap());
+    });
+    let mock_decoded: Box<dyn FnMut()> = Box::new(move || {
+        black_box(decoding.read_waveform(1).unwrap());
+    });
+    vec![baseline, replay, mock_raw, mock_decoded]
+}
+
 fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     values[values.len() / 2]
@@ -235,13 +277,14 @@ fn load_average() -> String {
         .unwrap_or_else(|_| "unknown".into())
 }
 
-/// A 1 000 000-point readout over loopback TCP, four ways per dialect, timed in interleaved
-/// rounds so that the machine's load (2 cores shared with other work) falls alike on each:
-/// the baseline (the readout's bytes both ways, one round trip, no parsing), the driver
-/// against a server replaying the recorded exchange (driver cost without the mock's), the
-/// driver against the mock server (raw, and decoded to volts). Each variant's time per
-/// readout is the mean over `ITERS` readouts in a round; the table gives medians over rounds
-/// and the median of the per-round ratios to the baseline.
+/// A 1 000 000-point readout over loopback TCP, four ways per dialect: the baseline (the
+/// readout's bytes both ways, one round trip, no parsing), the driver against a server
+/// replaying the recorded exchange (driver cost without the mock's), the driver against the
+/// mock server (raw, and decoded to volts). The machine is shared (2 cores, other builds), so
+/// each variant is timed in pairs with its baseline, back to back, in many rounds with the
+/// order of each pair alternating: a pair's ratio sees the same load on both sides. A time is
+/// the mean over `ITERS` readouts; the table gives medians over rounds of the times and of the
+/// pairs' ratios.
 fn tcp_capture(_: &mut Criterion) {
     let filters: Vec<String> = std::env::args()
         .skip(1)
@@ -250,92 +293,76 @@ fn tcp_capture(_: &mut Criterion) {
     if !filters.is_empty() && !filters.iter().any(|f| "tcp-1M-points".contains(f.as_str())) {
         return;
     }
-    const ROUNDS: usize = 61;
+    const SESSIONS: usize = 5;
+    const ROUNDS: usize = 9;
     const ITERS: usize = 10;
     let source = Arc::new(MockSource::from_scene(None, 1).unwrap());
-    type Variant = (String, Box<dyn FnMut()>);
-    let mut variants: Vec<(Dialect, Vec<Variant>)> = Vec::new();
-    for dialect in Dialect::ALL {
-        let script = record_readout(dialect, source.clone());
-        let sent: usize = script.iter().map(|(l, _)| l.len()).sum();
-        let answered: usize = script.iter().map(|(_, r)| r.len()).sum();
-        let round_trips = script.iter().filter(|(_, r)| !r.is_empty()).count();
-        eprintln!(
-            "{dialect}: one readout sends {sent} bytes in {} lines and gets {answered} bytes in {round_trips} replies",
-            script.len()
-        );
-        let mut stream = TcpStream::connect(("127.0.0.1", byte_pump(sent, answered))).unwrap();
-        stream.set_nodelay(true).unwrap();
-        let request = vec![b'x'; sent];
-        let mut buffer = vec![0u8; answered];
-        let baseline: Box<dyn FnMut()> = Box::new(move || {
-            stream.write_all(&request).unwrap();
-            stream.read_exact(&mut buffer).unwrap();
-            black_box(&buffer);
-        });
-        let mut replayed = connect_driver(dialect, replay_server(script));
-        let replay: Box<dyn FnMut()> = Box::new(move || {
-            black_box(replayed.read_raw(1).unwrap());
-        });
-        let mut scope = connect_driver(dialect, mock_server(dialect, source.clone()));
-        scope.configure(&deep_memory()).unwrap();
-        // One acquisition (the simulation happens here), then the record is read again and
-        // again: what is measured is the readout a capture does per shot.
-        assert_eq!(
-            scope.acquire(1, Duration::from_secs(5)).unwrap().len(),
-            RECORD_POINTS
-        );
-        let mut decoding = connect_driver(dialect, mock_server(dialect, source.clone()));
-        decoding.configure(&deep_memory()).unwrap();
-        decoding.acquire(1, Duration::from_secs(5)).unwrap();
-        let mock_raw: Box<dyn FnMut()> = Box::new(move || {
-            black_box(scope.read_raw(1).unwrap());
-        });
-        let mock_decoded: Box<dyn FnMut()> = Box::new(move || {
-            black_box(decoding.read_waveform(1).unwrap());
-        });
-        variants.push((
-            dialect,
-            vec![
-                (
-                    "baseline: the same bytes, one round trip, no parsing".into(),
-                    baseline,
-                ),
-                (
-                    "driver against a replay of the recorded bytes, raw".into(),
-                    replay,
-                ),
-                ("driver against the mock, raw".into(), mock_raw),
-                (
-                    "driver against the mock, decoded to volts".into(),
-                    mock_decoded,
-                ),
-            ],
-        ));
-    }
+    let scripts: Vec<(Dialect, Script)> = Dialect::ALL
+        .into_iter()
+        .map(|dialect| {
+            let script = record_readout(dialect, source.clone());
+            let sent: usize = script.iter().map(|(l, _)| l.len()).sum();
+            let answered: usize = script.iter().map(|(_, r)| r.len()).sum();
+            let round_trips = script.iter().filter(|(_, r)| !r.is_empty()).count();
+            eprintln!(
+                "{dialect}: one readout sends {sent} bytes in {} lines and gets {answered} bytes in {round_trips} replies",
+                script.len()
+            );
+            (dialect, script)
+        })
+        .collect();
+    let names = [
+        "baseline: the same bytes, one round trip, no parsing",
+        "driver against a replay of the recorded bytes, raw",
+        "driver against the mock, raw",
+        "driver against the mock, decoded to volts",
+    ];
     let started = std::time::SystemTime::now();
     let load_before = load_average();
-    // times[dialect][variant][round], seconds per readout
-    let mut times: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); 4]; variants.len()];
-    for _ in 0..2 {
-        // Warm-up: connections, buffers, the mock's cached codes.
-        for (_, list) in &mut variants {
-            for (_, run) in list.iter_mut() {
-                run();
+    // One untimed readout first: switching sockets and server threads costs the first readout
+    // after a switch cold caches and wake-ups, the same for both sides of a pair.
+    let time = |run: &mut Box<dyn FnMut()>| {
+        run();
+        let t = Instant::now();
+        for _ in 0..ITERS {
+            run();
+        }
+        t.elapsed().as_secs_f64() / ITERS as f64
+    };
+    // times[dialect][variant][round] (variant 0 the baseline, timed beside each other variant),
+    // ratios[dialect][variant][round] against the baseline timed beside it.
+    let mut times: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); 4]; scripts.len()];
+    let mut ratios = times.clone();
+    // Fresh connections each session: the kernel tunes each socket's buffers on its own, and a
+    // connection that happened to stay small should be one session of several, not the result.
+    for _ in 0..SESSIONS {
+        let mut variants: Vec<Vec<Box<dyn FnMut()>>> = scripts
+            .iter()
+            .map(|(dialect, script)| readout_variants(*dialect, script, &source))
+            .collect();
+        for _ in 0..2 {
+            // Warm-up: connections, buffers, the mock's cached codes.
+            for list in &mut variants {
+                for run in list.iter_mut() {
+                    run();
+                }
             }
         }
-    }
-    for round in 0..ROUNDS {
-        for (d, (_, list)) in variants.iter_mut().enumerate() {
-            // Rotate the order each round so no variant always runs first after a switch.
-            let n = list.len();
-            for k in 0..n {
-                let v = (k + round) % n;
-                let t = Instant::now();
-                for _ in 0..ITERS {
-                    (list[v].1)();
+        for round in 0..ROUNDS {
+            for (d, list) in variants.iter_mut().enumerate() {
+                for v in 1..list.len() {
+                    let (base, rest) = list.split_at_mut(1);
+                    let (b, t) = if round % 2 == 0 {
+                        let b = time(&mut base[0]);
+                        (b, time(&mut rest[v - 1]))
+                    } else {
+                        let t = time(&mut rest[v - 1]);
+                        (time(&mut base[0]), t)
+                    };
+                    times[d][0].push(b);
+                    times[d][v].push(t);
+                    ratios[d][v].push(t / b);
                 }
-                times[d][v].push(t.elapsed().as_secs_f64() / ITERS as f64);
             }
         }
     }
@@ -344,21 +371,21 @@ fn tcp_capture(_: &mut Criterion) {
         .map(|d| d.as_secs())
         .unwrap_or(0);
     println!(
-        "tcp-1M-points: {ROUNDS} rounds x {ITERS} readouts per variant, started at unix time {since_epoch}, load average {load_before} before, {} after",
+        "tcp-1M-points: {SESSIONS} sessions of {ROUNDS} rounds, each variant {ITERS} readouts beside {ITERS} of its baseline, started at unix time {since_epoch}, load average {load_before} before, {} after",
         load_average()
     );
     println!("| dialect | measurement | median per readout | median ratio to baseline |");
     println!("| --- | --- | --- | --- |");
-    for (d, (dialect, list)) in variants.iter().enumerate() {
-        for (v, (name, _)) in list.iter().enumerate() {
-            let mut ratios: Vec<f64> = (0..ROUNDS)
-                .map(|r| times[d][v][r] / times[d][0][r])
-                .collect();
-            let mut mine = times[d][v].clone();
+    for (d, (dialect, _)) in scripts.iter().enumerate() {
+        for (v, name) in names.iter().enumerate() {
+            let ratio = if v == 0 {
+                "1".to_string()
+            } else {
+                format!("{:.2}", median(&mut ratios[d][v]))
+            };
             println!(
-                "| {dialect} | {name} | {:.0} us | {:.2} |",
-                median(&mut mine) * 1e6,
-                median(&mut ratios)
+                "| {dialect} | {name} | {:.0} us | {ratio} |",
+                median(&mut times[d][v]) * 1e6
             );
         }
     }

@@ -56,12 +56,13 @@ impl Command {
             } else {
                 node
             };
-            let short: String = name_pattern
-                .chars()
-                .filter(|c| !c.is_ascii_lowercase())
-                .collect();
-            let long = name_pattern.to_ascii_uppercase();
-            if name != short && name != long {
+            // The short form is the pattern's capitals, the long form all of it; `name` is
+            // upper case already. Compared in place: every command is matched against dozens
+            // of patterns, and allocating the forms each time was most of the mock's parsing.
+            let mut capitals = name_pattern.bytes().filter(|b| !b.is_ascii_lowercase());
+            let short =
+                name.bytes().all(|b| capitals.next() == Some(b)) && capitals.next().is_none();
+            if !short && !name.eq_ignore_ascii_case(name_pattern) {
                 return None;
             }
         }

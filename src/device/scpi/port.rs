@@ -6,7 +6,7 @@
 use super::block::{BlockError, parse_block_header};
 use super::{ScpiError, preview};
 use crate::device::transport::Transport;
-use std::io::{self, ErrorKind, Read};
+use std::io::{self, ErrorKind};
 
 /// Longest reply line accepted by default: preambles and identities are a few hundred bytes.
 pub const DEFAULT_MAX_LINE_BYTES: usize = 64 * 1024;
@@ -16,7 +16,10 @@ const READ_CHUNK_BYTES: usize = 256 * 1024;
 
 pub struct ScpiPort<T> {
     transport: T,
+    /// Bytes read from the transport are `buffer[..filled]`; the rest is initialised room kept
+    /// between reads, so a read does not zero a fresh 64 KiB first.
     buffer: Vec<u8>,
+    filled: usize,
     /// Bytes of `buffer` already handed out.
     consumed: usize,
     max_line_bytes: usize,
@@ -29,6 +32,7 @@ impl<T: Transport> ScpiPort<T> {
         ScpiPort {
             transport,
             buffer: Vec::new(),
+            filled: 0,
             consumed: 0,
             max_line_bytes: DEFAULT_MAX_LINE_BYTES,
             after_block: false,
@@ -114,7 +118,7 @@ impl<T: Transport> ScpiPort<T> {
         self.skip_block_terminator(waiting_for)?;
         let mut searched = 0;
         loop {
-            let pending = &self.buffer[self.consumed..];
+            let pending = &self.buffer[self.consumed..self.filled];
             if let Some(at) = pending[searched..].iter().position(|&b| b == b'\n') {
                 let end = searched + at;
                 let mut line = &pending[..end];
@@ -139,7 +143,7 @@ impl<T: Transport> ScpiPort<T> {
             searched = pending.len();
             if searched > self.max_line_bytes {
                 // Drop what we have: the rest of this line is garbage to whoever reads next.
-                self.buffer.clear();
+                self.filled = 0;
                 self.consumed = 0;
                 return Err(ScpiError::LineTooLong {
                     device: self.describe(),
@@ -162,7 +166,7 @@ impl<T: Transport> ScpiPort<T> {
         self.skip_block_terminator(waiting_for)?;
         let mut searched = 0;
         loop {
-            let pending = &self.buffer[self.consumed..];
+            let pending = &self.buffer[self.consumed..self.filled];
             if let Some(at) = pending[searched..].iter().position(|&b| b == marker) {
                 let end = searched + at;
                 let prefix = pending[..end].to_vec();
@@ -192,7 +196,7 @@ impl<T: Transport> ScpiPort<T> {
     ) -> Result<usize, ScpiError> {
         self.skip_block_terminator(waiting_for)?;
         let header = loop {
-            match parse_block_header(&self.buffer[self.consumed..], cap) {
+            match parse_block_header(&self.buffer[self.consumed..self.filled], cap) {
                 Ok(Some(header)) => break header,
                 Ok(None) => self.fill(waiting_for)?,
                 Err(source) => {
@@ -208,23 +212,31 @@ impl<T: Transport> ScpiPort<T> {
         self.consumed += header.header_len;
         let wanted = header.payload_len;
         let start = out.len();
-        // Grow with the data, not with the claim: a device that claims a lot and sends little
-        // costs no more than what it sent.
-        out.reserve(wanted.min(READ_CHUNK_BYTES * 4));
-        let buffered = (self.buffer.len() - self.consumed).min(wanted);
+        let target = start + wanted;
+        let buffered = (self.filled - self.consumed).min(wanted);
         out.extend_from_slice(&self.buffer[self.consumed..self.consumed + buffered]);
         self.consumed += buffered;
-        while out.len() - start < wanted {
-            let missing = (wanted - (out.len() - start)) as u64;
-            // `take` + `read_to_end` fills spare capacity without zeroing it first.
-            match (&mut self.transport).take(missing).read_to_end(out) {
-                Ok(0) => {
-                    return Err(self.truncated(out.len() - start, wanted, waiting_for, None));
-                }
-                Ok(_) => {}
-                Err(e) if e.kind() == ErrorKind::Interrupted => {}
-                Err(e) => {
-                    return Err(self.truncated(out.len() - start, wanted, waiting_for, Some(e)));
+        // The rest straight into `out`, each read as large as what has arrived. Room is made
+        // with the data, not with the claim (at most a few MiB, or as much as already came,
+        // ahead of it): a device that claims a lot and sends little costs what it sent.
+        while out.len() < target {
+            let mut at = out.len();
+            let ahead = (READ_CHUNK_BYTES * 4).max(at - start);
+            let room = target.min(at + ahead);
+            out.resize(room, 0);
+            while at < room {
+                match self.transport.read(&mut out[at..room]) {
+                    // A cut block leaves `out` as it was: half a record is no record.
+                    Ok(0) => {
+                        out.truncate(start);
+                        return Err(self.truncated(at - start, wanted, waiting_for, None));
+                    }
+                    Ok(n) => at += n,
+                    Err(e) if e.kind() == ErrorKind::Interrupted => {}
+                    Err(e) => {
+                        out.truncate(start);
+                        return Err(self.truncated(at - start, wanted, waiting_for, Some(e)));
+                    }
                 }
             }
         }
@@ -234,7 +246,7 @@ impl<T: Transport> ScpiPort<T> {
 
     /// Forget every byte read but not yet used (after an error, before retrying).
     pub fn discard_buffered(&mut self) {
-        self.buffer.clear();
+        self.filled = 0;
         self.consumed = 0;
         self.after_block = false;
     }
@@ -272,19 +284,19 @@ impl<T: Transport> ScpiPort<T> {
         if !self.after_block {
             return Ok(());
         }
-        if self.consumed == self.buffer.len() {
+        if self.consumed == self.filled {
             self.fill(waiting_for)?;
         }
         let mut dropped = 0;
         while dropped < 3 {
-            match self.buffer.get(self.consumed) {
+            match self.buffer[..self.filled].get(self.consumed) {
                 Some(b'\n' | b'\r') => {
                     self.consumed += 1;
                     dropped += 1;
                 }
                 _ => break,
             }
-            if self.consumed == self.buffer.len() && dropped < 2 {
+            if self.consumed == self.filled && dropped < 2 {
                 break;
             }
         }
@@ -294,32 +306,34 @@ impl<T: Transport> ScpiPort<T> {
 
     /// Read whatever the transport has into the buffer.
     fn fill(&mut self, waiting_for: &str) -> Result<(), ScpiError> {
-        if self.consumed > 0 && self.consumed == self.buffer.len() {
-            self.buffer.clear();
+        if self.consumed == self.filled {
+            self.filled = 0;
             self.consumed = 0;
         } else if self.consumed > READ_CHUNK_BYTES {
-            self.buffer.drain(..self.consumed);
+            self.buffer.copy_within(self.consumed..self.filled, 0);
+            self.filled -= self.consumed;
             self.consumed = 0;
         }
-        let before = self.buffer.len();
-        self.buffer
-            .resize(before + READ_CHUNK_BYTES.min(64 * 1024), 0);
+        // Room for one read of up to 64 KiB; zeroed once, when the buffer grows.
+        let want = self.filled + READ_CHUNK_BYTES.min(64 * 1024);
+        if self.buffer.len() < want {
+            self.buffer.resize(want, 0);
+        }
+        let before = self.filled;
         loop {
-            match self.transport.read(&mut self.buffer[before..]) {
+            match self.transport.read(&mut self.buffer[before..want]) {
                 Ok(0) => {
-                    self.buffer.truncate(before);
                     return Err(ScpiError::Closed {
                         device: self.describe(),
                         waiting_for: waiting_for.to_string(),
                     });
                 }
                 Ok(n) => {
-                    self.buffer.truncate(before + n);
+                    self.filled = before + n;
                     return Ok(());
                 }
                 Err(e) if e.kind() == ErrorKind::Interrupted => continue,
                 Err(e) => {
-                    self.buffer.truncate(before);
                     if e.kind() == ErrorKind::TimedOut || e.kind() == ErrorKind::WouldBlock {
                         return Err(ScpiError::Timeout {
                             device: self.describe(),
@@ -399,11 +413,28 @@ mod tests {
         let mut out = b"kept".to_vec();
         let err = port.read_block_into(&mut out, 10, "data").unwrap_err();
         assert!(err.to_string().contains("3 of 10"), "{err}");
-        assert!(out.starts_with(b"kept"));
+        assert_eq!(out, b"kept");
         let err = port_with(&[b"#9999999999"])
             .read_block_into(&mut Vec::new(), 1000, "data")
             .unwrap_err();
         assert!(err.to_string().contains("more than the 1000"), "{err}");
+    }
+
+    #[test]
+    fn a_huge_claim_with_little_data_costs_what_came_not_what_was_claimed() {
+        let mut port = port_with(&[b"#9100000000abc"]);
+        let mut out = Vec::new();
+        let err = port
+            .read_block_into(&mut out, 100_000_000, "data")
+            .unwrap_err();
+        assert!(err.to_string().contains("3 of 100000000"), "{err}");
+        // Room is made a few MiB ahead of the data at most, never the claimed 100 MB.
+        assert!(
+            out.capacity() <= 4 * READ_CHUNK_BYTES + 64 * 1024,
+            "{}",
+            out.capacity()
+        );
+        assert!(out.is_empty());
     }
 
     #[test]
