@@ -49,7 +49,8 @@ impl Default for MockLimits {
         MockLimits {
             max_line_bytes: 4096,
             max_pending_reply_bytes: 64 << 20,
-            max_record_points: 24_000_000,
+            // The deepest of the four instruments (the MSO44's 31.25 M points).
+            max_record_points: 31_250_000,
         }
     }
 }

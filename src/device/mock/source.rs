@@ -146,3 +146,20 @@ impl MockSource {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_provenance_from_before_the_sensor_default_still_reads() {
+        // As bundles recorded it when the small model, with its fixed noise, was the default.
+        let old = r#"{"scene":"scenes/plane.json (built in)","scene_sha256":"ab","samples_per_pixel":16384,
+            "render_seed":1,"signal_model":{"pulse_energy_j":1e-6,"pulse_fwhm_s":1e-9,
+            "detector_area_m2":1e-6,"responsivity_a_per_w":0.5,"transimpedance_ohm":1e4,
+            "bandwidth_hz":3.5e8,"noise_v_rms":0.002,"seed":1}}"#;
+        let p: Provenance = serde_json::from_str(old).unwrap();
+        assert_eq!(p.signal_model.map(|m| m.pulse_fwhm_s), Some(1e-9));
+        assert_eq!((p.sensor, p.scope_noise), (None, None));
+    }
+}
