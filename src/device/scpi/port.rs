@@ -216,27 +216,22 @@ impl<T: Transport> ScpiPort<T> {
         let buffered = (self.filled - self.consumed).min(wanted);
         out.extend_from_slice(&self.buffer[self.consumed..self.consumed + buffered]);
         self.consumed += buffered;
-        // The rest straight into `out`, each read as large as what has arrived. Room is made
-        // with the data, not with the claim (at most a few MiB, or as much as already came,
-        // ahead of it): a device that claims a lot and sends little costs what it sent.
-        while out.len() < target {
-            let mut at = out.len();
-            let ahead = (READ_CHUNK_BYTES * 4).max(at - start);
-            let room = target.min(at + ahead);
-            out.resize(room, 0);
-            while at < room {
-                match self.transport.read(&mut out[at..room]) {
-                    // A cut block leaves `out` as it was: half a record is no record.
-                    Ok(0) => {
-                        out.truncate(start);
-                        return Err(self.truncated(at - start, wanted, waiting_for, None));
-                    }
-                    Ok(n) => at += n,
-                    Err(e) if e.kind() == ErrorKind::Interrupted => {}
-                    Err(e) => {
-                        out.truncate(start);
-                        return Err(self.truncated(at - start, wanted, waiting_for, Some(e)));
-                    }
+        // The rest straight into `out`, as it arrives; room is made with the data, not with
+        // the claim (see `Transport::read_append`). A cut block leaves `out` as it was: half a
+        // record is no record.
+        let missing = target - out.len();
+        if missing > 0 {
+            let result = self.transport.read_append(out, missing);
+            let got = out.len() - start;
+            match result {
+                Ok(n) if n == missing => {}
+                Ok(_) => {
+                    out.truncate(start);
+                    return Err(self.truncated(got, wanted, waiting_for, None));
+                }
+                Err(e) => {
+                    out.truncate(start);
+                    return Err(self.truncated(got, wanted, waiting_for, Some(e)));
                 }
             }
         }

@@ -39,6 +39,37 @@ pub trait Transport: Read + Write + Send {
     fn lines_may_share_a_write(&self) -> bool {
         false
     }
+
+    /// Append up to `n` bytes to `out`, fewer only if the stream ends first; returns how many
+    /// came. Room is made as the data arrives (a megabyte at a time, or as much as already
+    /// came), never all of `n` at once: a device that claims a lot and sends little costs what
+    /// it sent. A transport whose own reader can fill a vector without zeroing it first
+    /// (a socket) says so by overriding this.
+    fn read_append(&mut self, out: &mut Vec<u8>, n: usize) -> io::Result<usize> {
+        const AHEAD: usize = 1 << 20;
+        let start = out.len();
+        let target = start + n;
+        while out.len() < target {
+            let mut at = out.len();
+            let room = target.min(at + AHEAD.max(at - start));
+            out.resize(room, 0);
+            while at < room {
+                match self.read(&mut out[at..room]) {
+                    Ok(0) => {
+                        out.truncate(at);
+                        return Ok(at - start);
+                    }
+                    Ok(k) => at += k,
+                    Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                    Err(e) => {
+                        out.truncate(at);
+                        return Err(e);
+                    }
+                }
+            }
+        }
+        Ok(n)
+    }
 }
 
 impl<T: Transport + ?Sized> Transport for Box<T> {
@@ -56,5 +87,8 @@ impl<T: Transport + ?Sized> Transport for Box<T> {
     }
     fn lines_may_share_a_write(&self) -> bool {
         (**self).lines_may_share_a_write()
+    }
+    fn read_append(&mut self, out: &mut Vec<u8>, n: usize) -> io::Result<usize> {
+        (**self).read_append(out, n)
     }
 }

@@ -198,6 +198,15 @@ impl Transport for TcpTransport {
     fn lines_may_share_a_write(&self) -> bool {
         true
     }
+
+    /// Through std's own reader of a socket, which fills the vector's spare room as data
+    /// arrives without zeroing it first (a megabyte block otherwise costs a megabyte of memset).
+    fn read_append(&mut self, out: &mut Vec<u8>, n: usize) -> io::Result<usize> {
+        (&self.stream)
+            .take(n as u64)
+            .read_to_end(out)
+            .map_err(|error| self.map_error(error, "read"))
+    }
     fn set_timeout(&mut self, timeout: Duration) -> io::Result<()> {
         if timeout.is_zero() {
             // std refuses a zero socket timeout; say so in words.
@@ -327,6 +336,31 @@ mod tests {
         assert_eq!(read_line(&mut link).unwrap(), "42\n");
         drop(link);
         assert_eq!(server.join().unwrap(), vec!["*IDN?", "ECHO 42"]);
+    }
+
+    #[test]
+    fn read_append_takes_exactly_what_was_asked_and_says_when_the_peer_stopped_short() {
+        let listener = TcpListener::bind((Ipv4Addr::LOCALHOST, 0)).unwrap();
+        let port = listener.local_addr().unwrap().port();
+        let server = std::thread::spawn(move || {
+            let (mut stream, _) = listener.accept().unwrap();
+            let bytes: Vec<u8> = (0..300_000u32).map(|i| (i % 251) as u8).collect();
+            stream.write_all(&bytes).unwrap();
+        });
+        let mut link = TcpTransport::connect(&loopback(), port, Duration::from_secs(5)).unwrap();
+        let mut out = b"head".to_vec();
+        assert_eq!(link.read_append(&mut out, 200_000).unwrap(), 200_000);
+        assert_eq!(out.len(), 200_004);
+        assert!(
+            out[4..]
+                .iter()
+                .enumerate()
+                .all(|(i, &b)| b == (i % 251) as u8)
+        );
+        server.join().unwrap();
+        // 100 000 bytes are left, then the peer has closed: 100 000 of the 150 000 asked.
+        assert_eq!(link.read_append(&mut out, 150_000).unwrap(), 100_000);
+        assert_eq!(out.len(), 300_004);
     }
 
     #[test]
