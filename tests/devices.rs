@@ -647,3 +647,72 @@ fn a_repeated_chunk_of_a_long_record_never_shifts_the_data_silently() {
         assert!(errors > 0, "{points}");
     }
 }
+
+#[test]
+fn identical_chunks_of_a_clipped_record_are_read_after_one_sync_and_a_repeat_is_still_caught() {
+    // An offset of 1 V at 1 mV/div puts every sample far off screen: every code clips, so the
+    // two 250 000-point chunks are byte-identical and the driver confirms with `*OPC?` that
+    // the second one is not a repeat of the first.
+    let read = |fault: Fault| {
+        let scope = MockScope::new(Dialect::Rigol, plane_source(), 500_000);
+        let link = MemoryTransport::new(Faulty::new(scope, fault), "mock::faulty");
+        let mut driver = driver_for(Dialect::Rigol, link);
+        let mut settings = deep_memory(ScopeSettings::time_of_flight(1, 1));
+        settings.vertical.volts_per_div = 1e-3;
+        settings.vertical.offset_v = 1.0;
+        driver.configure(&settings).map_err(|e| e.to_string())?;
+        driver
+            .acquire(1, Duration::from_millis(50))
+            .map(|w| w.raw)
+            .map_err(|e| e.to_string())
+    };
+    let clean = read(Fault::Slow).unwrap();
+    assert_eq!(clean.len(), 500_000);
+    assert!(clean.iter().all(|&c| c == clean[0]), "every code clipped");
+    assert_eq!(clean[..250_000], clean[250_000..]);
+    // The sync is sent for the clipped record, and only for it.
+    let syncs = |offset_v: f64| {
+        struct Lines(MockScope, Arc<std::sync::Mutex<Vec<u8>>>);
+        impl Write for Lines {
+            fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+                self.1.lock().unwrap().extend_from_slice(buf);
+                self.0.write(buf)
+            }
+            fn flush(&mut self) -> io::Result<()> {
+                Ok(())
+            }
+        }
+        impl Read for Lines {
+            fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+                self.0.read(buf)
+            }
+        }
+        let sent = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let scope = MockScope::new(Dialect::Rigol, plane_source(), 500_000);
+        let link = MemoryTransport::new(Lines(scope, sent.clone()), "mock::lines");
+        let mut driver = driver_for(Dialect::Rigol, link);
+        let mut settings = deep_memory(ScopeSettings::time_of_flight(1, 1));
+        settings.vertical.volts_per_div = 1e-3;
+        settings.vertical.offset_v = offset_v;
+        driver.configure(&settings).unwrap();
+        driver.acquire(1, Duration::from_millis(50)).unwrap();
+        let text = String::from_utf8_lossy(&sent.lock().unwrap()).to_string();
+        text.lines().filter(|l| *l == "*OPC?").count()
+    };
+    assert_eq!(syncs(1.0), 1);
+    assert_eq!(syncs(0.0), 0);
+    // Commands: 3 channel + 2 timebase + 4 trigger + 1 averaging, :SING, polls, the readout;
+    // repeat each reply in turn: the same bytes or an error naming the device, never a shift
+    // that passes unseen (here a shift would give the same bytes, which is right).
+    let mut errors = 0;
+    for n in 1..30 {
+        match read(Fault::Repeat(n)) {
+            Ok(raw) => assert!(raw == clean, "Repeat({n}) changed the data"),
+            Err(message) => {
+                errors += 1;
+                assert!(message.contains("mock::faulty"), "{message}");
+            }
+        }
+    }
+    assert!(errors > 0);
+}
