@@ -72,7 +72,8 @@ impl Hardware {
     /// span at the fastest rate, if that is fewer than the depth (at least one point).
     pub fn record_points(&self, seconds_per_div: f64, depth: usize) -> usize {
         let span_s = seconds_per_div * self.divisions;
-        let at_max_rate = (span_s * self.max_sample_rate_hz).floor();
+        // A hair of slack: 1 us/div x 10 div x 5 GSa/s is 49 999.99999... in floating point.
+        let at_max_rate = (span_s * self.max_sample_rate_hz * (1.0 + 1e-9)).floor();
         let depth = depth.clamp(1, self.max_record_points);
         if at_max_rate.is_finite() && at_max_rate < depth as f64 {
             (at_max_rate as usize).max(1)
@@ -137,6 +138,10 @@ mod tests {
         assert_eq!(rigol.record_points(1e-3, 1_000_000), 1_000_000);
         assert_eq!(rigol.record_points(1e-3, 100_000_000), 12_000_000);
         assert_eq!(hardware(Dialect::Keysight).record_points(5e-9, 10_000), 250);
+        assert_eq!(
+            hardware(Dialect::Keysight).record_points(1e-6, 100_000),
+            50_000
+        );
         assert_eq!(rigol.record_points(1e-15, 100), 1);
     }
 

@@ -302,6 +302,31 @@ mod tests {
     }
 
     #[test]
+    fn a_record_read_again_after_a_new_time_base_matches_its_preamble() {
+        use crate::device::scope::{Oscilloscope, Timebase, driver_for};
+        use crate::device::transport::memory::MemoryTransport;
+        let scope = MockScope::new(Dialect::Keysight, tiny_source(), 100_000);
+        let mut driver = driver_for(Dialect::Keysight, MemoryTransport::new(scope, "mock::t"));
+        let at = |seconds_per_div| Timebase {
+            seconds_per_div,
+            delay_s: 0.0,
+        };
+        driver.set_timebase(&at(1e-6)).unwrap();
+        driver.single().unwrap();
+        driver
+            .wait_for_trigger(std::time::Duration::from_secs(1))
+            .unwrap();
+        let (slow, raw) = driver.read_raw(1).unwrap();
+        assert_eq!((slow.points, raw.len()), (50_000, 50_000));
+        // 5 ns/div without a new shot: the preamble says 250 points, and so do the data (the
+        // driver refuses a block of another length).
+        driver.set_timebase(&at(5e-9)).unwrap();
+        let (fast, raw) = driver.read_raw(1).unwrap();
+        assert_eq!((fast.points, raw.len()), (250, 250));
+        assert!((fast.dt_s - 2e-10).abs() < 1e-15);
+    }
+
+    #[test]
     fn channels_start_at_the_autoscale_of_the_pulse_and_rst_restores_it() {
         let source = tiny_source();
         let peak = source.signal.peak_v();

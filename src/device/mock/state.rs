@@ -27,6 +27,17 @@ pub(crate) enum Acquisition {
     Stopped,
 }
 
+/// The settings a record was sampled under: its time axis, its length, and (through the
+/// noise, which follows the scale) the channel's scale and the averaging.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RecordKey {
+    t0_s: f64,
+    dt_s: f64,
+    points: usize,
+    volts_per_div: f64,
+    averages: u32,
+}
+
 pub(crate) struct State {
     pub dialect: Dialect,
     pub hardware: Hardware,
@@ -41,9 +52,11 @@ pub(crate) struct State {
     pub averages: u32,
     pub acquisition: Acquisition,
     pub shot: u64,
-    /// Volts of the current shot per channel, made when first read, and its codes under the
-    /// formula they were made with (a record is read many times, in chunks or again).
-    records: [Option<Vec<f32>>; CHANNELS],
+    /// Volts of the current shot per channel, made when first read under the settings in its
+    /// key, and its codes under the formula they were made with (a record is read many times,
+    /// in chunks or again; settings changed since make it anew, so the preamble, which follows
+    /// the settings, always describes the data).
+    records: [Option<(RecordKey, Vec<f32>)>; CHANNELS],
     codes: [Option<(VoltsFormula, Arc<[u8]>)>; CHANNELS],
     /// Readout window and options, as each dialect's data commands set them.
     pub wave_source: u8,
@@ -165,24 +178,47 @@ impl State {
     pub fn codes(&mut self, n: u8, start: usize, count: usize) -> SharedCodes {
         let index = usize::from(n.clamp(1, CHANNELS as u8)) - 1;
         let formula = self.formula(n);
-        let fresh = matches!(&self.codes[index], Some((f, _)) if *f == formula);
-        if !fresh {
-            let (t0_s, dt_s, points) = (self.t0_s(), self.dt_s(), self.record_points());
+        let key = RecordKey {
+            t0_s: self.t0_s(),
+            dt_s: self.dt_s(),
+            points: self.record_points(),
+            volts_per_div: self.channels[index].volts_per_div,
+            averages: self.averages,
+        };
+        let record_fresh = matches!(&self.records[index], Some((k, _)) if *k == key);
+        if !record_fresh {
             // The noise of this channel's scale; the noise keyed by shot and channel.
             let noise = Noise {
-                v_rms: SCOPE_NOISE.v_rms(self.channels[index].volts_per_div),
+                v_rms: SCOPE_NOISE.v_rms(key.volts_per_div),
                 seed: self.source.seed,
                 shot: self.shot * CHANNELS as u64 + index as u64,
             };
-            let volts = self.records[index].get_or_insert_with(|| {
-                self.source
-                    .signal
-                    // Each sample is centred on its time, so the first one on t0.
-                    .acquire(t0_s, dt_s, points, noise, self.averages, index == 0)
-                    .into_iter()
-                    .map(|v| v as f32)
-                    .collect()
-            });
+            let volts = self
+                .source
+                .signal
+                // Each sample is centred on its time, so the first one on t0.
+                .acquire(
+                    key.t0_s,
+                    key.dt_s,
+                    key.points,
+                    noise,
+                    key.averages,
+                    index == 0,
+                )
+                .into_iter()
+                .map(|v| v as f32)
+                .collect();
+            self.records[index] = Some((key, volts));
+            self.codes[index] = None;
+        }
+        let fresh = matches!(&self.codes[index], Some((f, _)) if *f == formula);
+        if !fresh {
+            let Some((_, volts)) = &self.records[index] else {
+                return SharedCodes {
+                    data: Arc::from(&[][..]),
+                    range: 0..0,
+                };
+            };
             let encoding = match self.dialect {
                 Dialect::Rigol | Dialect::Keysight => SampleEncoding::U8,
                 Dialect::Siglent | Dialect::Tektronix => SampleEncoding::I8,
