@@ -8,7 +8,7 @@ use std::path::Path;
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 use tprf::capture::{CaptureWriter, read_capture};
-use tprf::device::mock::signal::SignalModel;
+use tprf::device::mock::hardware::{SCOPE_NOISE, hardware};
 use tprf::device::mock::{MockScope, MockSource};
 use tprf::device::scope::{Dialect, Oscilloscope, ScopeSettings, driver_for};
 use tprf::device::transport::memory::MemoryTransport;
@@ -16,8 +16,15 @@ use tprf::device::transport::memory::MemoryTransport;
 fn plane_source() -> Arc<MockSource> {
     static SOURCE: OnceLock<Arc<MockSource>> = OnceLock::new();
     SOURCE
-        .get_or_init(|| Arc::new(MockSource::from_scene(None, SignalModel::default()).unwrap()))
+        .get_or_init(|| Arc::new(MockSource::from_scene(None, 1).unwrap()))
         .clone()
+}
+
+/// `settings` at 100 us/div: a span of 1 ms or more, long enough for every dialect's top rate to
+/// fill the memory depth (a fast time base gives only the screen's span at that rate).
+fn deep_memory(mut settings: ScopeSettings) -> ScopeSettings {
+    settings.timebase.seconds_per_div = 100e-6;
+    settings
 }
 
 fn mock_driver(dialect: Dialect, points: usize) -> Box<dyn Oscilloscope> {
@@ -31,40 +38,81 @@ fn mock_driver(dialect: Dialect, points: usize) -> Box<dyn Oscilloscope> {
 #[test]
 fn every_dialect_reads_a_pulse_whose_area_matches_the_closed_form() {
     // REFERENCE.md 1: flat detector 1 m over the plane, 60 degree cone, albedo 0.5, 1 J:
-    // (64/5) rho I h^3 ((2h)^-5 - (4h)^-5) J m^-2 per joule emitted.
+    // (64/5) rho I h^3 ((2h)^-5 - (4h)^-5) J m^-2 per joule emitted. Through the default front
+    // end, the scope-photodiode sensor, the pulse's area is that exposure times the charge per
+    // unit (electrons per value x cycles x e) times the transimpedance.
     let intensity = 1.0 / (4.0 * std::f64::consts::PI);
     let exposure = 64.0 / 5.0 * 0.5 * intensity * (2f64.powi(-5) - 4f64.powi(-5));
-    let m = SignalModel::default();
+    let sensor = tprf::sensor::load_sensor("scope-photodiode")
+        .unwrap()
+        .sensor;
+    let tprf::sensor::Readout::Scope {
+        transimpedance_ohm, ..
+    } = sensor.readout
+    else {
+        panic!("scope-photodiode has a scope readout")
+    };
     let area_v_s = exposure
-        * m.pulse_energy_j
-        * m.detector_area_m2
-        * m.responsivity_a_per_w
-        * m.transimpedance_ohm;
+        * sensor.electrons_per_value()
+        * sensor.cycles
+        * tprf::sensor::pipeline::ELEMENTARY_CHARGE_C
+        * transimpedance_ohm;
+    let averages = 256;
     for dialect in Dialect::ALL {
         let mut scope = mock_driver(dialect, 20_000);
         let id = scope.identify().unwrap();
         assert_eq!(Dialect::from_identity(&id), Some(dialect), "{id}");
-        let settings = ScopeSettings::time_of_flight(1, 64);
+        // Keep the mock's autoscale (the 1.3 mV pulse would be under one code at 50 mV/div).
+        let mut settings = ScopeSettings::time_of_flight(1, averages);
+        settings.vertical.volts_per_div = scope.read_volts_per_div(1).unwrap();
         scope.configure(&settings).unwrap();
         let w = scope.acquire(1, Duration::from_secs(1)).unwrap();
-        assert_eq!(w.len(), 20_000, "{dialect}");
-        assert_eq!(w.raw.len(), 20_000);
-        let area: f64 = w.volts.iter().map(|&v| f64::from(v)).sum::<f64>() * w.dt_s;
+        // 5 ns/div: the screen's span at the instrument's top rate, not the 20 000 asked for.
+        let h = hardware(dialect);
+        let points = h.record_points(settings.timebase.seconds_per_div, 20_000);
+        assert_eq!(w.len(), points, "{dialect}");
+        assert_eq!(w.raw.len(), points);
         assert!(
-            (area / area_v_s - 1.0).abs() < 0.03,
-            "{dialect}: pulse area {area:e} V s, closed form {area_v_s:e}"
+            (w.dt_s * h.max_sample_rate_hz - 1.0).abs() < 0.01,
+            "{dialect}: {}",
+            w.dt_s
         );
-        // The light arrives after 2 m of travel (6.67 ns), spread by the pulse and the filter.
+        let area: f64 = w.volts.iter().map(|&v| f64::from(v)).sum::<f64>() * w.dt_s;
+        // Tolerance: the render's Monte Carlo error (2%, as before the sensor front end) plus
+        // four standard deviations of the summed samples, each off by the averaged noise and
+        // by rounding to a code (a uniform error of one code's width, sd width / sqrt 12).
+        let code_v = w.formula.volts(1.0) - w.formula.volts(0.0);
+        let noise_v =
+            SCOPE_NOISE.v_rms(settings.vertical.volts_per_div) / f64::from(averages).sqrt();
+        let sample_sd = (noise_v.powi(2) + code_v.powi(2) / 12.0).sqrt();
+        let area_sd = (points as f64).sqrt() * w.dt_s * sample_sd;
+        let tolerance = 0.02 + 4.0 * area_sd / area_v_s;
+        eprintln!(
+            "{dialect}: {points} points at {:.3} GSa/s, {} V/div, area / closed form {:.4}, tolerance {tolerance:.4}",
+            1e-9 / w.dt_s,
+            settings.vertical.volts_per_div,
+            area / area_v_s
+        );
+        assert!(
+            (area / area_v_s - 1.0).abs() < tolerance,
+            "{dialect}: pulse area {area:e} V s, closed form {area_v_s:e}, tolerance {tolerance}"
+        );
+        // The light arrives after 2 m of travel (6.67 ns); the preset's pulse is centred 2 ns
+        // later, then its 0.5 ns tail and the two-pole 100 MHz filter (about 3.2 ns of group
+        // delay) move the peak later still, never earlier.
         let peak = (0..w.len())
             .max_by(|&a, &b| w.volts[a].total_cmp(&w.volts[b]))
             .unwrap();
         let peak_s = w.time_s(peak);
         assert!(
-            (6.5e-9..9e-9).contains(&peak_s),
+            (8.0e-9..14e-9).contains(&peak_s),
             "{dialect}: peak at {peak_s:e} s"
         );
+        // The autoscale kept the peak on screen and above a division.
+        let peak_div = f64::from(w.volts[peak]) / settings.vertical.volts_per_div;
+        assert!((1.0..=4.0).contains(&peak_div), "{dialect}: {peak_div} div");
         // Codes decode with the vendor's formula: the raw bytes and the volts agree.
-        for (code, &v) in w.codes().zip(&w.volts).step_by(997) {
+        for (code, &v) in w.codes().zip(&w.volts).step_by(7) {
             assert_eq!(w.formula.volts(f64::from(code)) as f32, v);
         }
     }
@@ -73,12 +121,14 @@ fn every_dialect_reads_a_pulse_whose_area_matches_the_closed_form() {
 #[test]
 fn long_records_are_read_in_the_vendors_chunks() {
     // 600 000 points: Rigol needs three :WAV:DATA? reads of at most 250 000, and the mock,
-    // like the scope, never sends more per read; the pulse sits in the first chunk.
+    // like the scope, never sends more per read; the pulse sits in the second chunk.
     for dialect in [Dialect::Rigol, Dialect::Tektronix, Dialect::Siglent] {
         let mut scope = mock_driver(dialect, 600_000);
         let mut settings = ScopeSettings::time_of_flight(1, 1);
-        settings.timebase.seconds_per_div = 50e-9;
-        settings.timebase.delay_s = 200e-9;
+        // 100 us/div: a span of 1 ms or more, which at 1 GSa/s or faster fills a 600 000-point
+        // memory; the trigger at the screen's centre, so the pulse sits near point 300 000.
+        settings.timebase.seconds_per_div = 100e-6;
+        settings.timebase.delay_s = 0.0;
         scope.configure(&settings).unwrap();
         let w = scope.acquire(1, Duration::from_secs(1)).unwrap();
         assert_eq!(w.len(), 600_000, "{dialect}");
@@ -537,7 +587,7 @@ fn a_capture_through_the_usbtmc_framed_mock_replays_bit_exact() {
         let mut driver = driver_for(Dialect::Rigol, usb);
         let id = driver.identify().unwrap();
         assert_eq!(id.model, "DS1054Z");
-        let settings = ScopeSettings::time_of_flight(1, 1);
+        let settings = deep_memory(ScopeSettings::time_of_flight(1, 1));
         driver.configure(&settings).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let bundle = dir.path().join("usb");
@@ -566,26 +616,98 @@ fn a_capture_through_the_usbtmc_framed_mock_replays_bit_exact() {
 
 #[test]
 fn a_repeated_chunk_of_a_long_record_never_shifts_the_data_silently() {
-    // 260 000 points: two Rigol chunks of equal framing; a repeated reply anywhere must give an
-    // error or the very same bytes, never the first chunk twice.
+    // 260 000 points: two Rigol chunks of different lengths; 500 000: two of the same length,
+    // where only the driver's check of identical neighbours (then `*OPC?`) can see a shift. A
+    // repeated reply anywhere must give an error or the very same bytes, never a chunk twice.
+    for points in [260_000, 500_000] {
+        let read = |fault: Fault| {
+            let scope = MockScope::new(Dialect::Rigol, plane_source(), points);
+            let link = MemoryTransport::new(Faulty::new(scope, fault), "mock::faulty");
+            let mut driver = driver_for(Dialect::Rigol, link);
+            driver.identify().map_err(|e| e.to_string())?;
+            driver
+                .configure(&deep_memory(ScopeSettings::time_of_flight(1, 1)))
+                .map_err(|e| e.to_string())?;
+            driver
+                .acquire(1, Duration::from_millis(50))
+                .map(|w| w.raw)
+                .map_err(|e| e.to_string())
+        };
+        let reference = read(Fault::Slow).unwrap();
+        let mut errors = 0;
+        for n in 1..40 {
+            match read(Fault::Repeat(n)) {
+                Ok(raw) => assert!(raw == reference, "{points}: Repeat({n}) changed the data"),
+                Err(message) => {
+                    errors += 1;
+                    assert!(message.contains("mock::faulty"), "{message}");
+                }
+            }
+        }
+        assert!(errors > 0, "{points}");
+    }
+}
+
+#[test]
+fn identical_chunks_of_a_clipped_record_are_read_after_one_sync_and_a_repeat_is_still_caught() {
+    // An offset of 1 V at 1 mV/div puts every sample far off screen: every code clips, so the
+    // two 250 000-point chunks are byte-identical and the driver confirms with `*OPC?` that
+    // the second one is not a repeat of the first.
     let read = |fault: Fault| {
-        let scope = MockScope::new(Dialect::Rigol, plane_source(), 260_000);
+        let scope = MockScope::new(Dialect::Rigol, plane_source(), 500_000);
         let link = MemoryTransport::new(Faulty::new(scope, fault), "mock::faulty");
         let mut driver = driver_for(Dialect::Rigol, link);
-        driver.identify().map_err(|e| e.to_string())?;
-        driver
-            .configure(&ScopeSettings::time_of_flight(1, 1))
-            .map_err(|e| e.to_string())?;
+        let mut settings = deep_memory(ScopeSettings::time_of_flight(1, 1));
+        settings.vertical.volts_per_div = 1e-3;
+        settings.vertical.offset_v = 1.0;
+        driver.configure(&settings).map_err(|e| e.to_string())?;
         driver
             .acquire(1, Duration::from_millis(50))
             .map(|w| w.raw)
             .map_err(|e| e.to_string())
     };
-    let reference = read(Fault::Slow).unwrap();
+    let clean = read(Fault::Slow).unwrap();
+    assert_eq!(clean.len(), 500_000);
+    assert!(clean.iter().all(|&c| c == clean[0]), "every code clipped");
+    assert_eq!(clean[..250_000], clean[250_000..]);
+    // The sync is sent for the clipped record, and only for it.
+    let syncs = |offset_v: f64| {
+        struct Lines(MockScope, Arc<std::sync::Mutex<Vec<u8>>>);
+        impl Write for Lines {
+            fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+                self.1.lock().unwrap().extend_from_slice(buf);
+                self.0.write(buf)
+            }
+            fn flush(&mut self) -> io::Result<()> {
+                Ok(())
+            }
+        }
+        impl Read for Lines {
+            fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+                self.0.read(buf)
+            }
+        }
+        let sent = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let scope = MockScope::new(Dialect::Rigol, plane_source(), 500_000);
+        let link = MemoryTransport::new(Lines(scope, sent.clone()), "mock::lines");
+        let mut driver = driver_for(Dialect::Rigol, link);
+        let mut settings = deep_memory(ScopeSettings::time_of_flight(1, 1));
+        settings.vertical.volts_per_div = 1e-3;
+        settings.vertical.offset_v = offset_v;
+        driver.configure(&settings).unwrap();
+        driver.acquire(1, Duration::from_millis(50)).unwrap();
+        let text = String::from_utf8_lossy(&sent.lock().unwrap()).to_string();
+        text.lines().filter(|l| *l == "*OPC?").count()
+    };
+    assert_eq!(syncs(1.0), 1);
+    assert_eq!(syncs(0.0), 0);
+    // Commands: 3 channel + 2 timebase + 4 trigger + 1 averaging, :SING, polls, the readout;
+    // repeat each reply in turn: the same bytes or an error naming the device, never a shift
+    // that passes unseen (here a shift would give the same bytes, which is right).
     let mut errors = 0;
-    for n in 1..40 {
+    for n in 1..30 {
         match read(Fault::Repeat(n)) {
-            Ok(raw) => assert!(raw == reference, "Repeat({n}) changed the data"),
+            Ok(raw) => assert!(raw == clean, "Repeat({n}) changed the data"),
             Err(message) => {
                 errors += 1;
                 assert!(message.contains("mock::faulty"), "{message}");

@@ -1,14 +1,21 @@
 //! Mock oscilloscopes: simulated instruments that speak each dialect's SCPI over plain bytes, with
-//! waveforms computed from a rendered scene ([`source`]) through a small photodiode and scope
-//! front-end model ([`signal`]).
+//! waveforms computed from a rendered scene through the `scope-photodiode` sensor's front end
+//! ([`source`]), sampled at the rates and record lengths the dialect's real instrument has, with
+//! noise that follows the vertical scale ([`hardware`]).
+//!
+//! Besides each dialect's commands, every mock answers `TPRF:PROVenance?` with one line of JSON
+//! (the [`Provenance`]: scene, its hash, render seed, front end, noise model), so a capture over
+//! TCP can record what the server simulated; real instruments answer it with an error.
 //!
 //! A [`MockScope`] is the instrument side of a connection: write command bytes to it and read
 //! its replies, an empty read being `TimedOut` as a silent instrument is. Put it behind a
 //! `MemoryTransport`, a framed pipe, or the TCP [`server`]. Every byte written to it is untrusted:
 //! lines, queued replies and records are bounded, and nothing a client sends can make it panic.
 
+pub mod hardware;
 mod header;
 mod keysight;
+mod output;
 mod rigol;
 pub mod server;
 mod siglent;
@@ -21,8 +28,8 @@ pub use source::{MockSource, Provenance};
 
 use crate::device::scope::Dialect;
 use header::Command;
+use output::Output;
 use state::State;
-use std::collections::VecDeque;
 use std::io::{self, Read, Write};
 use std::sync::Arc;
 
@@ -42,13 +49,11 @@ impl Default for MockLimits {
         MockLimits {
             max_line_bytes: 4096,
             max_pending_reply_bytes: 64 << 20,
-            max_record_points: 24_000_000,
+            // The deepest of the four instruments (the MSO44's 31.25 M points).
+            max_record_points: 31_250_000,
         }
     }
 }
-
-/// Errors kept for `SYSTem:ERRor?`, oldest first; older ones are dropped beyond this.
-const ERROR_QUEUE: usize = 16;
 
 /// A simulated oscilloscope of one dialect.
 pub struct MockScope {
@@ -60,59 +65,34 @@ pub struct MockScope {
     out: Output,
 }
 
-/// Replies queued for the client, and the error queue.
-pub(crate) struct Output {
-    bytes: Vec<u8>,
-    /// Bytes of `bytes` already read by the client.
-    read_at: usize,
-    max_pending: usize,
-    errors: VecDeque<String>,
-}
-
-impl Output {
-    fn pending(&self) -> usize {
-        self.bytes.len() - self.read_at
-    }
-
-    fn push_error(&mut self, message: String) {
-        if self.errors.len() == ERROR_QUEUE {
-            self.errors.pop_front();
-        }
-        self.errors.push_back(message);
-    }
-
-    /// Queue a reply line.
-    pub(crate) fn reply(&mut self, text: &str) {
-        if self.room_for(text.len() + 1) {
-            self.bytes.extend_from_slice(text.as_bytes());
-            self.bytes.push(b'\n');
-        }
-    }
-
-    /// Queue `prefix`, a definite-length block of `payload`, and `terminator`.
-    pub(crate) fn reply_block(&mut self, prefix: &str, payload: &[u8], terminator: &[u8]) {
-        let count = payload.len().to_string();
-        let header = format!("{prefix}#{}{count}", count.len());
-        if self.room_for(header.len() + payload.len() + terminator.len()) {
-            self.bytes.extend_from_slice(header.as_bytes());
-            self.bytes.extend_from_slice(payload);
-            self.bytes.extend_from_slice(terminator);
-        }
-    }
-
-    fn room_for(&mut self, bytes: usize) -> bool {
-        if self.pending() + bytes > self.max_pending {
-            self.push_error("-350,\"Queue overflow: read the replies already asked for\"".into());
-            false
-        } else {
-            true
-        }
-    }
-}
-
 impl MockScope {
+    /// A mock whose memory depth is `record_points` (clamped to its instrument's), its
+    /// channels starting at the scale an autoscale would pick for the source's pulse.
     pub fn new(dialect: Dialect, source: Arc<MockSource>, record_points: usize) -> MockScope {
         Self::with_limits(dialect, source, record_points, MockLimits::default())
+    }
+
+    /// Start every channel at `volts_per_div` instead (clamped to the instrument's range), as
+    /// after `*RST`.
+    pub fn with_power_on_scale(mut self, volts_per_div: f64) -> MockScope {
+        let h = self.state.hardware;
+        let v = if volts_per_div.is_finite() && volts_per_div > 0.0 {
+            volts_per_div.clamp(h.min_volts_per_div, h.max_volts_per_div)
+        } else {
+            h.auto_volts_per_div(self.state.source.signal.peak_v())
+        };
+        let (dialect, source, depth) = (
+            self.state.dialect,
+            self.state.source.clone(),
+            self.state.memory_depth,
+        );
+        self.state = State::new(dialect, source, depth, v);
+        self
+    }
+
+    /// The scale channels start at.
+    pub fn power_on_volts_per_div(&self) -> f64 {
+        self.state.power_on_volts_per_div
     }
 
     pub fn with_limits(
@@ -122,17 +102,13 @@ impl MockScope {
         limits: MockLimits,
     ) -> MockScope {
         let points = record_points.clamp(1, limits.max_record_points.max(1));
+        let scale = hardware::hardware(dialect).auto_volts_per_div(source.signal.peak_v());
         MockScope {
-            state: State::new(dialect, source, points),
+            state: State::new(dialect, source, points, scale),
             limits,
             input: Vec::new(),
             discarding: false,
-            out: Output {
-                bytes: Vec::new(),
-                read_at: 0,
-                max_pending: limits.max_pending_reply_bytes,
-                errors: VecDeque::new(),
-            },
+            out: Output::new(limits.max_pending_reply_bytes),
         }
     }
 
@@ -153,6 +129,12 @@ impl MockScope {
     /// Bytes of replies not yet read.
     pub fn pending_reply_bytes(&self) -> usize {
         self.out.pending()
+    }
+
+    /// Send every queued reply to `sink` without copying it first: a waveform block goes from
+    /// the shot's codes to the socket in one vectored write.
+    pub fn write_replies_to(&mut self, sink: &mut impl Write) -> io::Result<()> {
+        self.out.write_to(sink)
     }
 
     fn push_error(&mut self, message: String) {
@@ -204,16 +186,23 @@ impl MockScope {
                 self.reply("1");
             }
         } else if c.matches("*RST").is_some() {
-            let (dialect, source, points) = (
+            let (dialect, source, depth, scale) = (
                 self.state.dialect,
                 self.state.source.clone(),
-                self.state.record_points,
+                self.state.memory_depth,
+                self.state.power_on_volts_per_div,
             );
-            self.state = State::new(dialect, source, points);
+            self.state = State::new(dialect, source, depth, scale);
         } else if c.matches("*CLS").is_some() {
             self.out.errors.clear();
         } else if c.matches("*WAI").is_some() {
             self.state.finish();
+        } else if c.matches("TPRF:PROVenance").is_some() && c.query {
+            // One line: serde_json escapes newlines inside strings.
+            match serde_json::to_string(&self.state.source.provenance) {
+                Ok(json) => self.reply(&json),
+                Err(e) => self.push_error(format!("-300,\"Device-specific error; {e}\"")),
+            }
         } else if c.matches("SYSTem:ERRor").is_some() && c.query {
             let next = self
                 .out
@@ -269,21 +258,13 @@ impl Write for MockScope {
 
 impl Read for MockScope {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        let out = &mut self.out;
-        if out.pending() == 0 {
+        if self.out.pending() == 0 {
             return Err(io::Error::new(
                 io::ErrorKind::TimedOut,
                 "the mock scope has nothing to send",
             ));
         }
-        let n = buf.len().min(out.pending());
-        buf[..n].copy_from_slice(&out.bytes[out.read_at..out.read_at + n]);
-        out.read_at += n;
-        if out.read_at == out.bytes.len() {
-            out.bytes.clear();
-            out.read_at = 0;
-        }
-        Ok(n)
+        Ok(self.out.read_into(buf))
     }
 }
 
@@ -302,10 +283,66 @@ mod tests {
                 scene_sha256: String::new(),
                 samples_per_pixel: 0,
                 render_seed: 0,
-                signal_model: model,
+                signal_model: Some(model),
                 sensor: None,
+                scope_noise: None,
             },
+            seed: 0,
         })
+    }
+
+    #[test]
+    fn the_provenance_query_answers_one_line_of_json_that_reads_back() {
+        let mut scope = MockScope::new(Dialect::Keysight, tiny_source(), 100);
+        scope.write_all(b"TPRF:PROV?\n").unwrap();
+        let reply = String::from_utf8(drain(&mut scope)).unwrap();
+        assert_eq!(reply.lines().count(), 1, "{reply}");
+        let back: Provenance = serde_json::from_str(reply.trim()).unwrap();
+        assert_eq!(back, scope.state.source.provenance);
+    }
+
+    #[test]
+    fn a_record_read_again_after_a_new_time_base_matches_its_preamble() {
+        use crate::device::scope::{Oscilloscope, Timebase, driver_for};
+        use crate::device::transport::memory::MemoryTransport;
+        let scope = MockScope::new(Dialect::Keysight, tiny_source(), 100_000);
+        let mut driver = driver_for(Dialect::Keysight, MemoryTransport::new(scope, "mock::t"));
+        let at = |seconds_per_div| Timebase {
+            seconds_per_div,
+            delay_s: 0.0,
+        };
+        driver.set_timebase(&at(1e-6)).unwrap();
+        driver.single().unwrap();
+        driver
+            .wait_for_trigger(std::time::Duration::from_secs(1))
+            .unwrap();
+        let (slow, raw) = driver.read_raw(1).unwrap();
+        assert_eq!((slow.points, raw.len()), (50_000, 50_000));
+        // 5 ns/div without a new shot: the preamble says 250 points, and so do the data (the
+        // driver refuses a block of another length).
+        driver.set_timebase(&at(5e-9)).unwrap();
+        let (fast, raw) = driver.read_raw(1).unwrap();
+        assert_eq!((fast.points, raw.len()), (250, 250));
+        assert!((fast.dt_s - 2e-10).abs() < 1e-15);
+    }
+
+    #[test]
+    fn channels_start_at_the_autoscale_of_the_pulse_and_rst_restores_it() {
+        let source = tiny_source();
+        let peak = source.signal.peak_v();
+        let mut scope = MockScope::new(Dialect::Rigol, source, 100);
+        let start = scope.power_on_volts_per_div();
+        assert_eq!(
+            start,
+            hardware::hardware(Dialect::Rigol).auto_volts_per_div(peak)
+        );
+        scope
+            .write_all(b":CHAN1:SCAL 0.5\n*RST\n:CHAN1:SCAL?\n")
+            .unwrap();
+        let reply = String::from_utf8(drain(&mut scope)).unwrap();
+        assert_eq!(reply.trim().parse::<f64>().unwrap(), start);
+        let fixed = MockScope::new(Dialect::Rigol, tiny_source(), 100).with_power_on_scale(0.2);
+        assert_eq!(fixed.power_on_volts_per_div(), 0.2);
     }
 
     fn drain(scope: &mut MockScope) -> Vec<u8> {

@@ -1,6 +1,9 @@
 //! The simulated scope's front panel and memory: settings as the commands left them, the
 //! acquisition state, and the record of the last shot turned into each dialect's codes.
 
+use super::hardware::{Hardware, SCOPE_NOISE, hardware};
+use super::output::SharedCodes;
+use super::signal::Noise;
 use super::source::MockSource;
 use crate::device::scope::{Dialect, SampleEncoding, VoltsFormula};
 use std::sync::Arc;
@@ -24,20 +27,37 @@ pub(crate) enum Acquisition {
     Stopped,
 }
 
+/// The settings a record was sampled under: its time axis, its length, and (through the
+/// noise, which follows the scale) the channel's scale and the averaging.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RecordKey {
+    t0_s: f64,
+    dt_s: f64,
+    points: usize,
+    volts_per_div: f64,
+    averages: u32,
+}
+
 pub(crate) struct State {
     pub dialect: Dialect,
+    pub hardware: Hardware,
     pub source: Arc<MockSource>,
-    pub record_points: usize,
+    /// The memory depth: the most points a record may have (fewer at fast time bases).
+    pub memory_depth: usize,
+    /// The scale every channel starts at (after power-on and `*RST`).
+    pub power_on_volts_per_div: f64,
     pub channels: [Channel; CHANNELS],
     pub seconds_per_div: f64,
     pub delay_s: f64,
     pub averages: u32,
     pub acquisition: Acquisition,
     pub shot: u64,
-    /// Volts of the current shot per channel, made when first read, and its codes under the
-    /// formula they were made with (a record is read many times, in chunks or again).
-    records: [Option<Vec<f32>>; CHANNELS],
-    codes: [Option<(VoltsFormula, Vec<u8>)>; CHANNELS],
+    /// Volts of the current shot per channel, made when first read under the settings in its
+    /// key, and its codes under the formula they were made with (a record is read many times,
+    /// in chunks or again; settings changed since make it anew, so the preamble, which follows
+    /// the settings, always describes the data).
+    records: [Option<(RecordKey, Vec<f32>)>; CHANNELS],
+    codes: [Option<(VoltsFormula, Arc<[u8]>)>; CHANNELS],
     /// Readout window and options, as each dialect's data commands set them.
     pub wave_source: u8,
     pub wave_start: usize,
@@ -46,13 +66,21 @@ pub(crate) struct State {
 }
 
 impl State {
-    pub fn new(dialect: Dialect, source: Arc<MockSource>, record_points: usize) -> State {
+    pub fn new(
+        dialect: Dialect,
+        source: Arc<MockSource>,
+        memory_depth: usize,
+        power_on_volts_per_div: f64,
+    ) -> State {
+        let hardware = hardware(dialect);
         State {
             dialect,
+            hardware,
             source,
-            record_points: record_points.max(1),
+            memory_depth: memory_depth.clamp(1, hardware.max_record_points),
+            power_on_volts_per_div,
             channels: [Channel {
-                volts_per_div: 0.05,
+                volts_per_div: power_on_volts_per_div,
                 offset_v: 0.0,
             }; CHANNELS],
             seconds_per_div: 5e-9,
@@ -73,17 +101,21 @@ impl State {
         self.channels.get_mut(usize::from(n).checked_sub(1)?)
     }
 
-    fn divisions(&self) -> f64 {
-        divisions(self.dialect)
+    /// Points in the current record: the screen's span at the fastest rate, or the depth.
+    pub fn record_points(&self) -> usize {
+        self.hardware
+            .record_points(self.seconds_per_div, self.memory_depth)
     }
 
+    /// The sample interval: the screen's span over the record's points (never shorter than
+    /// the ADC's period, as the point count says).
     pub fn dt_s(&self) -> f64 {
-        self.seconds_per_div * self.divisions() / self.record_points as f64
+        self.seconds_per_div * self.hardware.divisions / self.record_points() as f64
     }
 
     /// Time of the first point: the record spans the screen, whose centre is `delay` after the trigger.
     pub fn t0_s(&self) -> f64 {
-        self.delay_s - self.seconds_per_div * self.divisions() / 2.0
+        self.delay_s - self.seconds_per_div * self.hardware.divisions / 2.0
     }
 
     /// Arm a single shot: a new record replaces the old one.
@@ -140,33 +172,58 @@ impl State {
         }
     }
 
-    /// Codes of points `start..start + count` of channel `n`'s current record. The light falls
-    /// on channel 1; the others see only noise.
-    pub fn codes(&mut self, n: u8, start: usize, count: usize) -> &[u8] {
+    /// Codes of points `start..start + count` of channel `n`'s current record, shared with the
+    /// record (a data query answers them without a copy). The light falls on channel 1; the
+    /// others see only noise.
+    pub fn codes(&mut self, n: u8, start: usize, count: usize) -> SharedCodes {
         let index = usize::from(n.clamp(1, CHANNELS as u8)) - 1;
         let formula = self.formula(n);
+        let key = RecordKey {
+            t0_s: self.t0_s(),
+            dt_s: self.dt_s(),
+            points: self.record_points(),
+            volts_per_div: self.channels[index].volts_per_div,
+            averages: self.averages,
+        };
+        let record_fresh = matches!(&self.records[index], Some((k, _)) if *k == key);
+        if !record_fresh {
+            // The noise of this channel's scale; the noise keyed by shot and channel.
+            let noise = Noise {
+                v_rms: SCOPE_NOISE.v_rms(key.volts_per_div),
+                seed: self.source.seed,
+                shot: self.shot * CHANNELS as u64 + index as u64,
+            };
+            let volts = self
+                .source
+                .signal
+                // Each sample is centred on its time, so the first one on t0.
+                .acquire(
+                    key.t0_s,
+                    key.dt_s,
+                    key.points,
+                    noise,
+                    key.averages,
+                    index == 0,
+                )
+                .into_iter()
+                .map(|v| v as f32)
+                .collect();
+            self.records[index] = Some((key, volts));
+            self.codes[index] = None;
+        }
         let fresh = matches!(&self.codes[index], Some((f, _)) if *f == formula);
         if !fresh {
-            let volts = self.records[index].get_or_insert_with(|| {
-                self.source
-                    .signal
-                    .acquire(
-                        self.delay_s - self.seconds_per_div * divisions(self.dialect) / 2.0,
-                        self.seconds_per_div * divisions(self.dialect) / self.record_points as f64,
-                        self.record_points,
-                        self.shot * CHANNELS as u64 + index as u64,
-                        self.averages,
-                        index == 0,
-                    )
-                    .into_iter()
-                    .map(|v| v as f32)
-                    .collect()
-            });
+            let Some((_, volts)) = &self.records[index] else {
+                return SharedCodes {
+                    data: Arc::from(&[][..]),
+                    range: 0..0,
+                };
+            };
             let encoding = match self.dialect {
                 Dialect::Rigol | Dialect::Keysight => SampleEncoding::U8,
                 Dialect::Siglent | Dialect::Tektronix => SampleEncoding::I8,
             };
-            let codes = volts
+            let codes: Arc<[u8]> = volts
                 .iter()
                 .map(|&v| {
                     let code = formula.code_for(f64::from(v)).round();
@@ -178,19 +235,14 @@ impl State {
                 .collect();
             self.codes[index] = Some((formula, codes));
         }
-        let Some((_, codes)) = &self.codes[index] else {
-            return &[];
+        let data = match &self.codes[index] {
+            Some((_, codes)) => codes.clone(),
+            None => Arc::from(&[][..]),
         };
-        let end = start.saturating_add(count).min(codes.len());
-        &codes[start.min(end)..end]
-    }
-}
-
-/// Horizontal divisions a record spans.
-fn divisions(dialect: Dialect) -> f64 {
-    match dialect {
-        Dialect::Rigol => 12.0,
-        Dialect::Siglent => 14.0,
-        Dialect::Keysight | Dialect::Tektronix => 10.0,
+        let end = start.saturating_add(count).min(data.len());
+        SharedCodes {
+            range: start.min(end)..end,
+            data,
+        }
     }
 }

@@ -143,6 +143,9 @@ impl<T: Transport> Oscilloscope for Keysight<T> {
     fn set_channel(&mut self, channel: u8, setup: &ChannelSetup) -> Result<(), ScopeError> {
         send_all(&mut self.port, &channel_commands(channel, setup))
     }
+    fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError> {
+        super::query_positive(&mut self.port, &format!(":CHANnel{channel}:SCALe?"))
+    }
     fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError> {
         send_all(&mut self.port, &timebase_commands(timebase))
     }
@@ -164,8 +167,9 @@ impl<T: Transport> Oscilloscope for Keysight<T> {
         )
     }
     fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
-        send_all(&mut self.port, &readout_commands(channel))?;
-        let text = self.port.query(":WAVeform:PREamble?")?;
+        let text = self
+            .port
+            .query_after(&readout_commands(channel), ":WAVeform:PREamble?")?;
         parse_preamble(&text).map_err(|source| ScopeError::Preamble {
             device: self.port.describe(),
             dialect: Dialect::Keysight,

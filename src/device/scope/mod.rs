@@ -225,6 +225,10 @@ pub trait Oscilloscope: Send {
 
     fn set_channel(&mut self, channel: u8, setup: &ChannelSetup) -> Result<(), ScopeError>;
 
+    /// The vertical scale `channel` is at now (what the front panel, an autoscale or an
+    /// earlier session left), volts per division.
+    fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError>;
+
     fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError>;
 
     fn set_trigger(&mut self, trigger: &Trigger) -> Result<(), ScopeError>;
@@ -285,6 +289,9 @@ impl<S: Oscilloscope + ?Sized> Oscilloscope for Box<S> {
     fn set_channel(&mut self, channel: u8, setup: &ChannelSetup) -> Result<(), ScopeError> {
         (**self).set_channel(channel, setup)
     }
+    fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError> {
+        (**self).read_volts_per_div(channel)
+    }
     fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError> {
         (**self).set_timebase(timebase)
     }
@@ -327,15 +334,22 @@ pub(crate) fn send_all<T: crate::device::transport::Transport>(
     port: &mut crate::device::scpi::ScpiPort<T>,
     commands: &[String],
 ) -> Result<(), ScopeError> {
-    for command in commands {
-        port.send(command)?;
-    }
-    Ok(())
+    Ok(port.send_lines(commands)?)
 }
 
 /// Read `points` samples of `preamble`'s encoding in chunks of at most `chunk_points`, calling
 /// `request(start, count)` to send the commands for each chunk and then reading its block;
 /// `prefix_marker` skips a text prefix before each block (Siglent's `C1:WF DAT2,`).
+///
+/// Replies out of step with the commands (a repeated frame, a late answer) are caught without
+/// a round trip of their own, because every reply is checked for its kind and its length: a
+/// repeated preamble meets the block reader as text (`NotABlock`); a block of the wrong length
+/// is refused (the cap, then the count); a repeated last block is left queued where the next
+/// reply, always a line (a status poll, `*OPC?` or a preamble), is due, and no line parser
+/// takes a `#` block. The one shift those checks cannot see is a chunk repeated in place of
+/// the next one of the same length: so a chunk byte-identical to the one before it (which
+/// real data almost never gives, a flat record may) is followed by an `*OPC?` sync, whose
+/// answer must be `1` and not the chunk that should have come.
 pub(crate) fn read_chunks<T: crate::device::transport::Transport>(
     port: &mut crate::device::scpi::ScpiPort<T>,
     preamble: &Preamble,
@@ -351,6 +365,7 @@ pub(crate) fn read_chunks<T: crate::device::transport::Transport>(
     let total_bytes = preamble.points * width;
     let mut raw = Vec::with_capacity(total_bytes.min(64 << 20));
     let mut start = 0;
+    let mut previous: Option<std::ops::Range<usize>> = None;
     while start < preamble.points {
         let count = chunk_points.min(preamble.points - start);
         request(port, start, count)?;
@@ -367,22 +382,53 @@ pub(crate) fn read_chunks<T: crate::device::transport::Transport>(
                 got,
             });
         }
+        if let Some(last) = previous.take()
+            && raw[last.clone()] == raw[before..]
+        {
+            sync(port)?;
+        }
+        previous = Some(before..raw.len());
         start += count;
     }
-    // A stale reply (a repeated frame, a late answer) would shift every later chunk by one
-    // and go unnoticed, since chunks have equal lengths; the shifted-out reply is then still
-    // queued at the end, so `*OPC?` must be the next answer.
-    let sync = port.query("*OPC?")?;
-    if sync.trim().rsplit(' ').next() != Some("1") {
+    Ok(raw)
+}
+
+/// `*OPC?` must answer `1` next: anything else means the replies are out of step.
+fn sync<T: crate::device::transport::Transport>(
+    port: &mut crate::device::scpi::ScpiPort<T>,
+) -> Result<(), ScopeError> {
+    let reply = port.query("*OPC?")?;
+    if reply.trim().rsplit(' ').next() != Some("1") {
         return Err(ScpiError::BadReply {
             device: port.describe(),
-            command: "*OPC? after a waveform chunk".to_string(),
-            reply: crate::device::scpi::preview(sync.as_bytes()),
+            command: "*OPC? after two identical waveform chunks".to_string(),
+            reply: crate::device::scpi::preview(reply.as_bytes()),
             expected: "1; the replies are out of step with the commands".to_string(),
         }
         .into());
     }
-    Ok(raw)
+    Ok(())
+}
+
+/// Query a positive number such as a scale: the reply's last word, a unit suffix allowed
+/// (`1.000000e-03`, `+1.00E-03`, `C1:VDIV 1.00E-03V`, `:CH1:SCALE 1.0E-3`).
+pub(crate) fn query_positive<T: crate::device::transport::Transport>(
+    port: &mut crate::device::scpi::ScpiPort<T>,
+    query: &str,
+) -> Result<f64, ScopeError> {
+    let reply = port.query(query)?;
+    let word = reply.split_whitespace().last().unwrap_or("");
+    let number = word.trim_end_matches(|c: char| c.is_ascii_alphabetic() || c == '/');
+    match number.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(ScpiError::BadReply {
+            device: port.describe(),
+            command: query.to_string(),
+            reply: crate::device::scpi::preview(reply.as_bytes()),
+            expected: "a positive number".to_string(),
+        }
+        .into()),
+    }
 }
 
 /// Format a number the way SCPI's NR3 accepts it.

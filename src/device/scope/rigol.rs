@@ -149,6 +149,9 @@ impl<T: Transport> Oscilloscope for Rigol<T> {
     fn set_channel(&mut self, channel: u8, setup: &ChannelSetup) -> Result<(), ScopeError> {
         send_all(&mut self.port, &channel_commands(channel, setup))
     }
+    fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError> {
+        super::query_positive(&mut self.port, &format!(":CHAN{channel}:SCAL?"))
+    }
     fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError> {
         send_all(&mut self.port, &timebase_commands(timebase))
     }
@@ -170,8 +173,9 @@ impl<T: Transport> Oscilloscope for Rigol<T> {
         })
     }
     fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
-        send_all(&mut self.port, &readout_commands(channel))?;
-        let text = self.port.query(":WAV:PRE?")?;
+        let text = self
+            .port
+            .query_after(&readout_commands(channel), ":WAV:PRE?")?;
         parse_preamble(&text).map_err(|source| ScopeError::Preamble {
             device: self.port.describe(),
             dialect: Dialect::Rigol,
