@@ -98,25 +98,6 @@ pub fn gather_points(
         .collect()
 }
 
-/// `gather_points` and `gather` fused, batch by batch, for a gather done once: its kernels are
-/// not worth keeping. `radiosity` is (histograms per sender, each one's active bins).
-#[allow(clippy::too_many_arguments)]
-pub fn gather_streamed(
-    scene: &Scene,
-    sides: &[Side],
-    senders_of: &[Side],
-    samples: &[EyeSample],
-    radiosity: (&[f64], &[std::ops::Range<usize>]),
-    grid_len: usize,
-    w: f64,
-    layer: &mut [f64],
-) {
-    for batch in samples.chunks(256) {
-        let points = gather_points(scene, sides, senders_of, batch, grid_len, w);
-        gather(&points, radiosity.0, radiosity.1, grid_len, layer);
-    }
-}
-
 /// Add `scale x kernel` into the combined kernel `into`.
 fn accumulate(into: &mut Option<(i64, Vec<f64>)>, kernel: &DelayKernel, scale: f64) {
     let (lo, hi) = (kernel.offset, kernel.offset + kernel.weights.len() as i64);

@@ -354,8 +354,7 @@ pub fn render(
     // Gather samples for bounces 3 and up: a quarter of the eye grid per side (see
     // GATHER_GRID_MIN), when their kernels fit in a quarter of the memory limit.
     let gather_grid = (settings.eye_grid / 4).max(settings.eye_grid.min(GATHER_GRID_MIN));
-    // Early bounces are gathered at samples refined near other surfaces, their kernels built
-    // batch by batch as they are used (so they hold no memory between bounces); later bounces,
+    // Early bounces are gathered at samples refined near other surfaces; later bounces,
     // smooth in space and time, at the unsplit samples, whose kernels are kept for every
     // iteration (a stiff scene's hundred bounces do not each pay for the refinement) when they
     // fit in a quarter of the memory limit, at 24 weights per (sample, sender) pair.
@@ -370,6 +369,22 @@ pub fn render(
     } else {
         sides.iter().flat_map(|s| s.quarters()).collect()
     };
+    // The refined samples' kernels, and the quarters', each when they fit in an eighth of the
+    // memory limit (otherwise the unsplit samples gather every bounce from whole patches:
+    // rebuilding the kernels at each use costs more than the refinement gains).
+    let fits = |senders: usize| {
+        refined_samples.len() as u128 * senders as u128 * 24 * 8
+            <= settings.memory_limit_bytes as u128 / 8
+    };
+    let refined_points = (smooth_gather_points.is_some() && fits(sides.len()))
+        .then(|| gather::gather_points(scene, sides, sides, &refined_samples, grid_len, w));
+    let quarters = if refined_points.is_some() && fits(quarters.len()) {
+        quarters
+    } else {
+        Vec::new()
+    };
+    let quarter_points = (!quarters.is_empty())
+        .then(|| gather::gather_points(scene, sides, &quarters, &refined_samples, grid_len, w));
     let mut quarter_radiosity: Option<Vec<f64>> = None;
     let mut quarter_links: Option<Vec<Vec<Link>>> = None;
     let mut radiosity = vec![0.0; sides.len() * grid_len];
@@ -407,7 +422,7 @@ pub fn render(
                 &mut stats,
             );
         }
-        if let Some(mut r) = quarter_radiosity.take() {
+        if let (Some(mut r), Some(points)) = (quarter_radiosity.take(), &quarter_points) {
             // Bounces 3 and 4 from the quarters' own R_2 and R_3.
             r.par_chunks_mut(grid_len).enumerate().for_each(|(i, h)| {
                 let albedo = quarters[i].albedo;
@@ -415,14 +430,11 @@ pub fn render(
             });
             let active: Vec<std::ops::Range<usize>> =
                 r.par_chunks(grid_len).map(active_range).collect();
-            gather::gather_streamed(
-                scene,
-                sides,
-                &quarters,
-                &refined_samples,
-                (&r, &active),
+            gather::gather(
+                points,
+                &r,
+                &active,
                 grid_len,
-                w,
                 &mut eye_grid_layers[layer_of(k + 1)],
             );
         } else if let Some(smooth) = &smooth_gather_points {
@@ -430,20 +442,11 @@ pub fn render(
                 let active: Vec<std::ops::Range<usize>> =
                     radiosity.par_chunks(grid_len).map(active_range).collect();
                 let layer = &mut eye_grid_layers[layer_of(k + 1)];
-                if k < REFINED_GATHER_BOUNCES {
-                    gather::gather_streamed(
-                        scene,
-                        sides,
-                        sides,
-                        &refined_samples,
-                        (&radiosity, &active),
-                        grid_len,
-                        w,
-                        layer,
-                    );
-                } else {
-                    gather::gather(smooth, &radiosity, &active, grid_len, layer);
-                }
+                let points = match &refined_points {
+                    Some(refined) if k < REFINED_GATHER_BOUNCES => refined,
+                    _ => smooth,
+                };
+                gather::gather(points, &radiosity, &active, grid_len, layer);
             }
         } else if k >= 3 || (k == 2 && area_lit) {
             let layer = &mut eye_grid_layers[layer_of(k)];
