@@ -114,10 +114,16 @@ fn cells_and_path_tracer_agree_on_the_corner() {
     // Against the converged reference (2^31 path samples, docs/convergence/corner-reference.json,
     // whose own expected relative L1 error is 1.7e-4): the 0.1% relative L1 over every
     // bin (measured 6.7e-4 at 0.125 m / eye grid 64; 1.15e-3 at 0.25 m / 32).
-    let text = std::fs::read_to_string(repo_path("docs/convergence/corner-reference.json")).unwrap();
-    let reference = tprf::report::Reference::from_json(&text, "corner-reference.json", &scene).unwrap();
+    let text =
+        std::fs::read_to_string(repo_path("docs/convergence/corner-reference.json")).unwrap();
+    let reference =
+        tprf::report::Reference::from_json(&text, "corner-reference.json", &scene).unwrap();
     let figures = tprf::report::measure(&det, &reference);
-    assert!(figures.rel_l1 < 1e-3, "relative L1 against the reference: {:e}", figures.rel_l1);
+    assert!(
+        figures.rel_l1 < 1e-3,
+        "relative L1 against the reference: {:e}",
+        figures.rel_l1
+    );
     // The whole window: within 0.5% (measured 0.05%) plus noise.
     let z = (det.total_sum() - mc.total_sum()) / mc.total_sum_variance().sqrt();
     let rel = det.total_sum() / mc.total_sum() - 1.0;
@@ -258,4 +264,38 @@ fn a_cells_grid_too_large_for_memory_is_refused_with_its_size() {
         message.contains("time bins from the first emission") && message.contains("GiB"),
         "{message}"
     );
+}
+
+#[test]
+fn without_room_for_gather_kernels_later_bounces_still_arrive() {
+    // A memory limit that holds the histograms (about 4 MB here) but not the gather kernels
+    // (about 4 MB more, which may take a quarter of the limit): bounces 3 and up are then read
+    // off the patch each eye sample lands on, and I_2 must still come from the lights through
+    // the quarter receivers (a version that tied them to the gather lost bounce 3 entirely).
+    let scene = load("scenes/corner.json");
+    let settings = RenderSettings {
+        cell_size_m: 0.25,
+        eye_grid: 32,
+        tolerance: 1e-6,
+        max_bounces: 8,
+        memory_limit_bytes: 8 << 20,
+        ..Default::default()
+    };
+    let lean = render(&scene, Method::Cells, &settings, &|_| {})
+        .expect("cells render")
+        .0;
+    let text =
+        std::fs::read_to_string(repo_path("docs/convergence/corner-reference.json")).unwrap();
+    let reference =
+        tprf::output::parse_tprf_json(std::path::Path::new("corner-reference.json"), &text)
+            .unwrap();
+    // The fallback dates each sample's later bounces from its patch's centre, a first-order
+    // error, but their energy must be there: within 5% per bounce (measured in the comments).
+    for k in 3..=4 {
+        let ratio = lean.layer_sum(k) / reference.layer_sum(k);
+        assert!(
+            (ratio - 1.0).abs() < 0.05,
+            "bounce {k}: {ratio} of the reference's"
+        );
+    }
 }

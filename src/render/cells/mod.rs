@@ -363,8 +363,9 @@ pub fn render(
     let gather_bytes = unsplit_samples.len() as u128 * sides.len() as u128 * 24 * 8;
     let smooth_gather_points = (gather_bytes <= settings.memory_limit_bytes as u128 / 4)
         .then(|| gather::gather_points(scene, sides, sides, &unsplit_samples, grid_len, w));
-    // The patches' quarters, whose own R_2 and R_3 bounces 3 and 4 are gathered from.
-    let quarters: Vec<Side> = if area_lit || smooth_gather_points.is_none() {
+    // The patches' quarters: I_2 is gathered at their centres for point lights (whatever else
+    // fits), and bounces 3 and 4 are gathered from their own R_2 and R_3 where that fits.
+    let quarters: Vec<Side> = if area_lit {
         Vec::new()
     } else {
         sides.iter().flat_map(|s| s.quarters()).collect()
@@ -378,12 +379,7 @@ pub fn render(
     };
     let refined_points = (smooth_gather_points.is_some() && fits(sides.len()))
         .then(|| gather::gather_points(scene, sides, sides, &refined_samples, grid_len, w));
-    let quarters = if refined_points.is_some() && fits(quarters.len()) {
-        quarters
-    } else {
-        Vec::new()
-    };
-    let quarter_points = (!quarters.is_empty())
+    let quarter_points = (!quarters.is_empty() && refined_points.is_some() && fits(quarters.len()))
         .then(|| gather::gather_points(scene, sides, &quarters, &refined_samples, grid_len, w));
     let mut quarter_radiosity: Option<Vec<f64>> = None;
     let mut quarter_links: Option<Vec<Vec<Link>>> = None;
@@ -537,7 +533,7 @@ pub fn render(
         let active: Vec<std::ops::Range<usize>> =
             radiosity.par_chunks(grid_len).map(active_range).collect();
         if (2..QUARTER_BOUNCES).contains(&k)
-            && !quarters.is_empty()
+            && quarter_points.is_some()
             && quarters.len() * sides.len() <= QUARTER_LINK_PAIRS_MAX
         {
             // I_{k+1} on each quarter, so the next bounce too is gathered from radiosity at
