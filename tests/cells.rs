@@ -113,7 +113,7 @@ fn cells_and_path_tracer_agree_on_the_corner() {
     }
     // Against the converged reference (2^31 path samples, docs/convergence/corner-reference.json,
     // whose own expected relative L1 error is 1.7e-4): the 0.1% relative L1 over every
-    // bin (measured 8.9e-4 at 0.125 m / eye grid 64; 1.15e-3 at 0.25 m / 32).
+    // bin (measured 6.7e-4 at 0.125 m / eye grid 64; 1.15e-3 at 0.25 m / 32).
     let text =
         std::fs::read_to_string(repo_path("docs/convergence/corner-reference.json")).unwrap();
     let reference =

@@ -98,6 +98,28 @@ pub fn gather_points(
         .collect()
 }
 
+/// An upper bound on the bytes `gather_points` would keep for `samples` and `senders_of`: per
+/// sample and facing sender, the entry and its combined kernel's weights, which span at most the
+/// sender's extent twice over (the spread of distances to its leaves and the leaves' own spreads)
+/// plus the sample's footprint, in bins, and three bins of rounding.
+pub fn kernel_bytes_bound(senders_of: &[Side], samples: &[EyeSample], w: f64) -> u128 {
+    const ENTRY: u128 = 40;
+    let extent: Vec<f64> = senders_of.iter().map(|s| 4.0 * s.radius()).collect();
+    samples
+        .par_iter()
+        .map(|s| {
+            let [c0, c1, c2, c3] = s.corner_points;
+            let footprint = (c3 - c0).length().max((c2 - c1).length());
+            senders_of
+                .iter()
+                .zip(&extent)
+                .filter(|(si, _)| si.albedo > 0.0 && si.normal.dot(s.point - si.center) > 0.0)
+                .map(|(_, e)| ENTRY + 8 * (((e + footprint) / w).ceil() as u128 + 3))
+                .sum::<u128>()
+        })
+        .sum()
+}
+
 /// Add `scale x kernel` into the combined kernel `into`.
 fn accumulate(into: &mut Option<(i64, Vec<f64>)>, kernel: &DelayKernel, scale: f64) {
     let (lo, hi) = (kernel.offset, kernel.offset + kernel.weights.len() as i64);

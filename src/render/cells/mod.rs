@@ -370,16 +370,16 @@ pub fn render(
     } else {
         sides.iter().flat_map(|s| s.quarters()).collect()
     };
-    // The refined samples' kernels, and the quarters', each when they fit in an eighth of the
-    // memory limit (otherwise the unsplit samples gather every bounce from whole patches:
+    // The refined samples' kernels, and the quarters', each when a bound on their size fits in
+    // an eighth of the memory limit (otherwise the unsplit samples gather every bounce from whole patches:
     // rebuilding the kernels at each use costs more than the refinement gains).
-    let fits = |senders: usize| {
-        refined_samples.len() as u128 * senders as u128 * 24 * 8
+    let fits = |senders: &[Side]| {
+        gather::kernel_bytes_bound(senders, &refined_samples, w)
             <= settings.memory_limit_bytes as u128 / 8
     };
-    let refined_points = (smooth_gather_points.is_some() && fits(sides.len()))
+    let refined_points = (smooth_gather_points.is_some() && fits(sides))
         .then(|| gather::gather_points(scene, sides, sides, &refined_samples, grid_len, w));
-    let quarter_points = (!quarters.is_empty() && refined_points.is_some() && fits(quarters.len()))
+    let quarter_points = (!quarters.is_empty() && refined_points.is_some() && fits(&quarters))
         .then(|| gather::gather_points(scene, sides, &quarters, &refined_samples, grid_len, w));
     let mut quarter_radiosity: Option<Vec<f64>> = None;
     let mut quarter_links: Option<Vec<Vec<Link>>> = None;
