@@ -542,41 +542,33 @@ pub fn render(
                 quarter_links_scaled(scene, &quarters, sides, &links, grid_len, w, &mut stats)
             });
             let mut quarter_irradiance = vec![0.0; quarters.len() * grid_len];
-            quarter_irradiance
-                .par_chunks_mut(grid_len)
-                .enumerate()
-                .for_each(|(q, e)| {
-                    let reach_m = axis.end_m() - origin_m - shortest_to_eye[q / 4];
-                    for link in &quarter_links[q] {
-                        let i = link.sender as usize;
-                        let source = &radiosity[i * grid_len..(i + 1) * grid_len];
-                        let useful = (((reach_m - link.delay_m) / w).ceil() + 2.0)
-                            .clamp(0.0, grid_len as f64)
-                            as usize;
-                        let range = active[i].start..active[i].end.min(useful);
-                        link.kernel.apply(source, range, link.form_factor, e);
-                    }
-                });
+            let window = Window {
+                end_m: axis.end_m() - origin_m,
+                w,
+                grid_len,
+            };
+            window.transfer(
+                quarter_links,
+                (&radiosity, &active),
+                |q| shortest_to_eye[q / 4],
+                &mut quarter_irradiance,
+            );
             mean_of_quarters(&quarter_irradiance, grid_len, &mut irradiance);
             quarter_radiosity = Some(quarter_irradiance);
             k += 1;
             continue;
         }
-        irradiance
-            .par_chunks_mut(grid_len)
-            .enumerate()
-            .for_each(|(j, e)| {
-                e.fill(0.0);
-                let reach_m = axis.end_m() - origin_m - shortest_to_eye[j];
-                for link in &links[j] {
-                    let i = link.sender as usize;
-                    let source = &radiosity[i * grid_len..(i + 1) * grid_len];
-                    let useful = (((reach_m - link.delay_m) / w).ceil() + 2.0)
-                        .clamp(0.0, grid_len as f64) as usize;
-                    let range = active[i].start..active[i].end.min(useful);
-                    link.kernel.apply(source, range, link.form_factor, e);
-                }
-            });
+        let window = Window {
+            end_m: axis.end_m() - origin_m,
+            w,
+            grid_len,
+        };
+        window.transfer(
+            &links,
+            (&radiosity, &active),
+            |j| shortest_to_eye[j],
+            &mut irradiance,
+        );
         k += 1;
     }
 
@@ -648,6 +640,41 @@ fn reach_of(scene: &Scene) -> patches::Reach {
         sources,
         eye: scene.eye.position,
         budget_m: scene.eye.axis.end_m() - scene.earliest_emission_m(),
+    }
+}
+
+/// The time grid as transfers see it: where the window ends (metres of path from the grid's
+/// origin), the bin width and the bin count.
+struct Window {
+    end_m: f64,
+    w: f64,
+    grid_len: usize,
+}
+
+impl Window {
+    /// I = P R through `links` (per receiver) into `out` (per receiver, overwritten), over the
+    /// bins of each sender that hold radiosity (`radiosity.1`) and whose light can still reach
+    /// the eye inside the window after the transfer, given each receiver's shortest way to it.
+    fn transfer(
+        &self,
+        links: &[Vec<Link>],
+        radiosity: (&[f64], &[std::ops::Range<usize>]),
+        shortest_to_eye: impl Fn(usize) -> f64 + Sync,
+        out: &mut [f64],
+    ) {
+        let (grid_len, w) = (self.grid_len, self.w);
+        out.par_chunks_mut(grid_len).enumerate().for_each(|(j, e)| {
+            e.fill(0.0);
+            let reach_m = self.end_m - shortest_to_eye(j);
+            for link in &links[j] {
+                let i = link.sender as usize;
+                let source = &radiosity.0[i * grid_len..(i + 1) * grid_len];
+                let useful = (((reach_m - link.delay_m) / w).ceil() + 2.0)
+                    .clamp(0.0, grid_len as f64) as usize;
+                let range = radiosity.1[i].start..radiosity.1[i].end.min(useful);
+                link.kernel.apply(source, range, link.form_factor, e);
+            }
+        });
     }
 }
 
