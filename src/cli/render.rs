@@ -193,7 +193,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         )?;
     }
 
-    let summary = describe_result(&tprf, wall, stats.paths);
+    let summary = describe_result(&tprf, wall, &stats);
     let mut out = super::stdout::stdout();
     if args.json {
         let mut doc = summary.json;

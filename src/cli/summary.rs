@@ -3,6 +3,7 @@
 use serde_json::{Value, json};
 use std::fmt::Write;
 use std::path::Path;
+use tprf::render::RenderStats;
 use tprf::scene::{Light, Material, Region, Scene};
 use tprf::tprf::Tprf;
 use tprf::units::format_bytes;
@@ -135,7 +136,8 @@ pub fn describe_scene(scene: &Scene, file: &Path, max_bounces: usize, samples: u
 }
 
 /// Per-layer shares, peak and what was left out of a finished render.
-pub fn describe_result(tprf: &Tprf, wall_seconds: f64, paths: u64) -> Described {
+pub fn describe_result(tprf: &Tprf, wall_seconds: f64, stats: &RenderStats) -> Described {
+    let paths = stats.paths;
     let total = tprf.total_sum();
     let mut text = String::new();
     let _ = writeln!(
@@ -186,6 +188,19 @@ pub fn describe_result(tprf: &Tprf, wall_seconds: f64, paths: u64) -> Described 
     } else {
         let _ = writeln!(text, "time       {wall_seconds:.3} s wall");
     }
+    let phases: Vec<String> = stats
+        .phases
+        .iter()
+        .map(|(name, seconds)| format!("{name} {seconds:.3} s"))
+        .collect();
+    if !phases.is_empty() {
+        let _ = writeln!(text, "phases     {}", phases.join(", "));
+    }
+    let phase_seconds: serde_json::Map<String, serde_json::Value> = stats
+        .phases
+        .iter()
+        .map(|(name, seconds)| (name.to_string(), json!(seconds)))
+        .collect();
     let json = json!({
         "total": total,
         "unit": tprf.quantity.unit(),
@@ -194,6 +209,7 @@ pub fn describe_result(tprf: &Tprf, wall_seconds: f64, paths: u64) -> Described 
         "left_out": { "paths_cut_past_window": left.paths_cut_past_window, "paths_at_depth_cap": left.paths_at_depth_cap,
                       "energy_bound": left.energy_bound, "note": left.note },
         "wall_seconds": wall_seconds,
+        "phase_seconds": phase_seconds,
         "paths": paths,
     });
     Described { text, json }

@@ -71,13 +71,15 @@ impl Default for RenderSettings {
 }
 
 /// Work counters of one render, for throughput figures.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct RenderStats {
     pub paths: u64,
     /// Closest-hit ray casts.
     pub rays: u64,
     /// Visibility tests towards lights.
     pub shadow_rays: u64,
+    /// Where the wall time went, for methods that have phases.
+    pub phases: Phases,
 }
 
 impl RenderStats {
@@ -85,6 +87,57 @@ impl RenderStats {
         self.paths += other.paths;
         self.rays += other.rays;
         self.shadow_rays += other.shadow_rays;
+        for (name, seconds) in other.phases.iter() {
+            self.phases.add(name, seconds);
+        }
+    }
+}
+
+/// Wall seconds per named phase of a render, in the order the phases first ran (a fixed
+/// capacity keeps `RenderStats` a plain value; phases past it are added to the last one).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Phases {
+    entries: [(&'static str, f64); Phases::CAPACITY],
+    len: usize,
+}
+
+impl Phases {
+    const CAPACITY: usize = 8;
+
+    /// Add `seconds` to the phase `name`.
+    pub fn add(&mut self, name: &'static str, seconds: f64) {
+        if let Some(e) = self.entries[..self.len].iter_mut().find(|e| e.0 == name) {
+            e.1 += seconds;
+        } else if self.len < Self::CAPACITY {
+            self.entries[self.len] = (name, seconds);
+            self.len += 1;
+        } else {
+            self.entries[Self::CAPACITY - 1].1 += seconds;
+        }
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {
+        self.entries[..self.len].iter().copied()
+    }
+}
+
+/// Times consecutive phases of a render into `Phases`.
+pub(crate) struct PhaseClock {
+    started: std::time::Instant,
+}
+
+impl PhaseClock {
+    pub(crate) fn start() -> Self {
+        PhaseClock {
+            started: std::time::Instant::now(),
+        }
+    }
+
+    /// Book the time since the last lap (or the start) to `name`.
+    pub(crate) fn lap(&mut self, phases: &mut Phases, name: &'static str) {
+        let now = std::time::Instant::now();
+        phases.add(name, (now - self.started).as_secs_f64());
+        self.started = now;
     }
 }
 

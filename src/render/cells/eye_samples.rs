@@ -20,7 +20,7 @@ use crate::scene::{Region, Scene};
 const SPLIT_RATIO: f64 = 0.5;
 
 /// Refined samples at most, as a multiple of the plain grid's.
-const SPLIT_BUDGET: usize = 8;
+const SPLIT_BUDGET: usize = 16;
 
 /// An `n x n` grid of directions per pixel, each cell split in four, up to `max_splits` times,
 /// where its footprint is coarse against the gap to another surface.

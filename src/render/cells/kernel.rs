@@ -134,8 +134,16 @@ impl DelayKernel {
             // n + shift must lie in [0, len).
             let n_lo = (active.start as i64).max(-shift).max(0) as usize;
             let n_hi = (active.end as i64).min(len - shift).max(0) as usize;
-            for n in n_lo..n_hi {
-                target[(n as i64 + shift) as usize] += k * source[n];
+            if n_lo >= n_hi {
+                continue;
+            }
+            // Slices of equal length, so the loop has no bounds checks and vectorises: this is
+            // the inner loop of every transfer and gather.
+            let from = &source[n_lo..n_hi];
+            let to_start = (n_lo as i64 + shift) as usize;
+            let to = &mut target[to_start..to_start + from.len()];
+            for (t, s) in to.iter_mut().zip(from) {
+                *t += k * s;
             }
         }
     }

@@ -65,6 +65,30 @@ impl Leaf {
         }
     }
 
+    /// Quadrature points in its own (edge_a, edge_b) coordinates, each standing for a quarter of
+    /// it (the leaf split once): a parallelogram's four quarter centres, a triangle's three corner
+    /// triangles' and its middle one's centroids. Being the centres of a tiling, they can carry
+    /// the leaf's energy and its time profile each over its own quarter without gaps.
+    pub fn quarter_coordinates(&self) -> &'static [(f64, f64); 4] {
+        const PARALLELOGRAM: [(f64, f64); 4] =
+            [(0.25, 0.25), (0.25, 0.75), (0.75, 0.25), (0.75, 0.75)];
+        const SIXTH: f64 = 1.0 / 6.0;
+        const THIRD: f64 = 1.0 / 3.0;
+        const TRIANGLE: [(f64, f64); 4] = [
+            (SIXTH, SIXTH),
+            (4.0 * SIXTH, SIXTH),
+            (SIXTH, 4.0 * SIXTH),
+            (THIRD, THIRD),
+        ];
+        if self.triangle { &TRIANGLE } else { &PARALLELOGRAM }
+    }
+
+    /// The points of `quarter_coordinates` in space.
+    pub fn quarter_centres(&self) -> [Vec3; 4] {
+        self.quarter_coordinates()
+            .map(|(u, v)| self.base + self.edge_a * u + self.edge_b * v)
+    }
+
     /// Its vertices, in order around it, and how many there are.
     pub fn polygon(&self) -> ([Vec3; 4], usize) {
         let b = self.base;

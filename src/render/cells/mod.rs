@@ -25,7 +25,7 @@ mod patches;
 mod regions;
 mod second_bounce;
 
-use super::{RenderError, RenderSettings, RenderStats};
+use super::{PhaseClock, RenderError, RenderSettings, RenderStats};
 use crate::geometry::{Ray, Vec3, surface_offset};
 use crate::scene::{Light, Scene};
 use crate::tprf::Tprf;
@@ -50,10 +50,7 @@ const BOUNCE2_ROOT_FACTOR: f64 = 4.0;
 /// (see `eye_samples`) ...
 const EYE_SPLITS: u32 = 1;
 /// ... and of a gather sample's (bounces 3 and up).
-const GATHER_SPLITS: u32 = 2;
-/// Bounces up to this one are gathered at the refined gather samples, later ones at the
-/// unsplit grid.
-const REFINED_GATHER_BOUNCES: usize = 5;
+const GATHER_SPLITS: u32 = 3;
 /// Gather samples per pixel edge at least (the full eye grid where it is smaller): one point
 /// cannot stand for a wide field of view.
 const GATHER_GRID_MIN: usize = 8;
@@ -173,6 +170,7 @@ pub fn render(
     settings: &RenderSettings,
 ) -> Result<(Tprf, RenderStats), RenderError> {
     check_supported(scene)?;
+    let mut clock = PhaseClock::start();
     let reach = reach_of(scene);
     let tess = tessellate(scene, settings.cell_size_m, &reach);
     // Bounce 2 refines its senders where it needs to (see `second_bounce`), so it starts from
@@ -208,6 +206,7 @@ pub fn render(
             crate::units::format_bytes(settings.memory_limit_bytes)
         )));
     }
+    clock.lap(&mut stats.phases, "tessellation");
     let samples = eye_samples(scene, &tess, settings.eye_grid, EYE_SPLITS, &mut stats);
     // Bounces 0 and 1 cost one shadow ray per sample and carry most of the energy: they get a
     // grid DIRECT_REFINE times finer, while it stays within DIRECT_SAMPLES_MAX samples in all.
@@ -283,6 +282,7 @@ pub fn render(
             }
         });
 
+    clock.lap(&mut stats.phases, "direct light");
     let mut links = build_links(
         scene,
         sides,
@@ -292,6 +292,7 @@ pub fn render(
         w,
         &mut stats,
     );
+    clock.lap(&mut stats.phases, "links");
     let rho_max = sides.iter().map(|s| s.albedo).fold(0.0, f64::max);
     // Flux reaching all receivers per unit flux leaving sender i. The reciprocal form factors
     // of the links do not add up to the share of a sender's hemisphere that other patches fill
@@ -352,17 +353,12 @@ pub fn render(
 
     let area_lit = scene.lights.iter().any(|l| matches!(l, Light::Area { .. }));
     // Gather samples for bounces 3 and up: a quarter of the eye grid per side (see
-    // GATHER_GRID_MIN), when their kernels fit in a quarter of the memory limit.
+    // GATHER_GRID_MIN), refined near other surfaces. Their kernels are summed per pixel and kept
+    // for every iteration (a stiff scene's hundred bounces do not each pay for the refinement)
+    // when a bound on their size fits in an eighth of the memory limit; otherwise each eye
+    // sample reads the radiosity of the patch it lands on.
     let gather_grid = (settings.eye_grid / 4).max(settings.eye_grid.min(GATHER_GRID_MIN));
-    // Early bounces are gathered at samples refined near other surfaces; later bounces,
-    // smooth in space and time, at the unsplit samples, whose kernels are kept for every
-    // iteration (a stiff scene's hundred bounces do not each pay for the refinement) when they
-    // fit in a quarter of the memory limit, at 24 weights per (sample, sender) pair.
-    let refined_samples = eye_samples(scene, &tess, gather_grid, GATHER_SPLITS, &mut stats);
-    let unsplit_samples = eye_samples(scene, &tess, gather_grid, 0, &mut stats);
-    let gather_bytes = unsplit_samples.len() as u128 * sides.len() as u128 * 24 * 8;
-    let smooth_gather_points = (gather_bytes <= settings.memory_limit_bytes as u128 / 4)
-        .then(|| gather::gather_points(scene, sides, sides, &unsplit_samples, grid_len, w));
+    let gather_samples = eye_samples(scene, &tess, gather_grid, GATHER_SPLITS, &mut stats);
     // The patches' quarters: I_2 is gathered at their centres for point lights (whatever else
     // fits), and bounces 3 and 4 are gathered from their own R_2 and R_3 where that fits.
     let quarters: Vec<Side> = if area_lit {
@@ -370,17 +366,15 @@ pub fn render(
     } else {
         sides.iter().flat_map(|s| s.quarters()).collect()
     };
-    // The refined samples' kernels, and the quarters', each when a bound on their size fits in
-    // an eighth of the memory limit (otherwise the unsplit samples gather every bounce from whole patches:
-    // rebuilding the kernels at each use costs more than the refinement gains).
     let fits = |senders: &[Side]| {
-        gather::kernel_bytes_bound(senders, &refined_samples, w)
+        gather::kernel_bytes_bound(senders, &gather_samples, w)
             <= settings.memory_limit_bytes as u128 / 8
     };
-    let refined_points = (smooth_gather_points.is_some() && fits(sides))
-        .then(|| gather::gather_points(scene, sides, sides, &refined_samples, grid_len, w));
-    let quarter_points = (!quarters.is_empty() && refined_points.is_some() && fits(&quarters))
-        .then(|| gather::gather_points(scene, sides, &quarters, &refined_samples, grid_len, w));
+    let gather_points = fits(sides)
+        .then(|| gather::gather_points(scene, sides, sides, &gather_samples, grid_len, w));
+    let quarter_points = (!quarters.is_empty() && gather_points.is_some() && fits(&quarters))
+        .then(|| gather::gather_points(scene, sides, &quarters, &gather_samples, grid_len, w));
+    clock.lap(&mut stats.phases, "gather kernels");
     let mut quarter_radiosity: Option<Vec<f64>> = None;
     let mut quarter_links: Option<Vec<Vec<Link>>> = None;
     let mut radiosity = vec![0.0; sides.len() * grid_len];
@@ -417,6 +411,7 @@ pub fn render(
                 layer,
                 &mut stats,
             );
+            clock.lap(&mut stats.phases, "bounce 2 at the eye");
         }
         if let (Some(mut r), Some(points)) = (quarter_radiosity.take(), &quarter_points) {
             // Bounces 3 and 4 from the quarters' own R_2 and R_3.
@@ -433,15 +428,11 @@ pub fn render(
                 grid_len,
                 &mut eye_grid_layers[layer_of(k + 1)],
             );
-        } else if let Some(smooth) = &smooth_gather_points {
+        } else if let Some(points) = &gather_points {
             if k >= 2 || area_lit {
                 let active: Vec<std::ops::Range<usize>> =
                     radiosity.par_chunks(grid_len).map(active_range).collect();
                 let layer = &mut eye_grid_layers[layer_of(k + 1)];
-                let points = match &refined_points {
-                    Some(refined) if k < REFINED_GATHER_BOUNCES => refined,
-                    _ => smooth,
-                };
                 gather::gather(points, &radiosity, &active, grid_len, layer);
             }
         } else if k >= 3 || (k == 2 && area_lit) {
@@ -458,6 +449,7 @@ pub fn render(
                 );
             }
         }
+        clock.lap(&mut stats.phases, "gathers");
         // Flux of R_k that can still reach the eye before the window ends.
         let live_flux: f64 = (0..sides.len())
             .into_par_iter()
@@ -527,6 +519,7 @@ pub fn render(
             );
             mean_of_quarters(&quarter_irradiance, grid_len, &mut irradiance);
             quarter_radiosity = Some(quarter_irradiance);
+            clock.lap(&mut stats.phases, "bounce 2 on patches");
             k += 1;
             continue;
         }
@@ -555,6 +548,7 @@ pub fn render(
             );
             mean_of_quarters(&quarter_irradiance, grid_len, &mut irradiance);
             quarter_radiosity = Some(quarter_irradiance);
+            clock.lap(&mut stats.phases, "transfers");
             k += 1;
             continue;
         }
@@ -569,6 +563,7 @@ pub fn render(
             |j| shortest_to_eye[j],
             &mut irradiance,
         );
+        clock.lap(&mut stats.phases, "transfers");
         k += 1;
     }
 
@@ -977,6 +972,28 @@ fn visible(scene: &Scene, a: &Side, b: &Side) -> bool {
     !scene.occluded(&Ray::new(from, d / len), len * (1.0 - 1e-9))
 }
 
+/// The distance between two sides averaged with the weights light passes between them (the
+/// point-to-point kernel cos cos / r^2 over pairs of their quarters' centres), or `None` where no
+/// pair faces each other. The centres' distance dates the transfer late: between patches that
+/// meet at a corner the kernel is largest, and the paths shortest, along the shared edge.
+fn energy_weighted_distance(a: &Side, b: &Side) -> Option<f64> {
+    let (qa, qb) = (
+        leaves::Leaf::of_side(a).quarter_centres(),
+        leaves::Leaf::of_side(b).quarter_centres(),
+    );
+    let (mut weight, mut weighted) = (0.0, 0.0);
+    for &x in &qa {
+        for &y in &qb {
+            let d = y - x;
+            let r2 = d.length_squared();
+            let k = a.normal.dot(d).max(0.0) * b.normal.dot(-d).max(0.0) / (r2 * r2);
+            weight += k;
+            weighted += k * r2.sqrt();
+        }
+    }
+    (weight > 0.0).then(|| weighted / weight)
+}
+
 /// For every receiving side, the sides it sees with their form factors and delay kernels.
 /// `same_patch(j, i)`: whether receiver j and sender i are (parts of) one patch, which cannot
 /// send to itself.
@@ -1022,6 +1039,7 @@ fn build_links(
                 }
                 let dist = d.length();
                 let r_hat = d / dist;
+                let delay_m = energy_weighted_distance(rj, si).unwrap_or(dist);
                 let spread = (r_hat.dot(si.edge_a).powi(2)
                     + r_hat.dot(si.edge_b).powi(2)
                     + r_hat.dot(rj.edge_a).powi(2)
@@ -1030,13 +1048,13 @@ fn build_links(
                 // Keep the spread inside the delays the pair can have: never shorter than the
                 // closest the two patches come (adjacent patches at a corner: zero).
                 let closest = (dist - si.radius() - rj.radius()).max(0.0);
-                let spread = spread.min(2.0 * (dist - closest));
+                let spread = spread.min(2.0 * (delay_m - closest));
                 list.push(Link {
                     sender: i as u32,
                     form_factor,
                     sender_view: at_i,
-                    delay_m: dist,
-                    kernel: DelayKernel::new(dist, spread, w, grid_len),
+                    delay_m,
+                    kernel: DelayKernel::new(delay_m, spread, w, grid_len),
                 });
             }
             list

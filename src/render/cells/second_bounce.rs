@@ -40,24 +40,6 @@ const MAX_SPLITS: u32 = 6;
 /// Lattice intervals per patch edge for the tabulated irradiance.
 const LATTICE_INTERVALS: usize = 32;
 
-/// Quadrature points of a leaf in its own (edge_a, edge_b) coordinates, each standing for a
-/// quarter of it (the leaf split once): a parallelogram's four quarter centres, a triangle's three
-/// corner triangles' and its middle one's centroids. They carry the leaf's energy and its time
-/// profile: each point's share arrives at the point's own path length spread over its quarter,
-/// and the quarters tile the leaf, so the spreads tile its range of delays without gaps.
-fn quarter_points(triangle: bool) -> &'static [(f64, f64); 4] {
-    const PARALLELOGRAM: [(f64, f64); 4] = [(0.25, 0.25), (0.25, 0.75), (0.75, 0.25), (0.75, 0.75)];
-    const SIXTH: f64 = 1.0 / 6.0;
-    const THIRD: f64 = 1.0 / 3.0;
-    const TRIANGLE: [(f64, f64); 4] = [
-        (SIXTH, SIXTH),
-        (4.0 * SIXTH, SIXTH),
-        (SIXTH, 4.0 * SIXTH),
-        (THIRD, THIRD),
-    ];
-    if triangle { &TRIANGLE } else { &PARALLELOGRAM }
-}
-
 /// A point light as bounce 2 sees it.
 struct PointLight {
     position: Vec3,
@@ -204,7 +186,7 @@ fn quarter_lights(
     lattices: &[(usize, IrradianceLattice)],
     lights: &[PointLight],
 ) -> Vec<QuarterLight> {
-    let points = quarter_points(leaf.triangle);
+    let points = leaf.quarter_centres();
     lattices
         .iter()
         .map(|(k, lattice)| {
@@ -213,8 +195,7 @@ fn quarter_lights(
                 irradiance: [0.0; 4],
                 leg_m: [0.0; 4],
             };
-            for (j, &(u, v)) in points.iter().enumerate() {
-                let y = leaf.base + leaf.edge_a * u + leaf.edge_b * v;
+            for (j, &y) in points.iter().enumerate() {
                 q.irradiance[j] = lattice.at(y);
                 q.leg_m[j] = (lights[*k].position - y).length();
             }
@@ -253,16 +234,13 @@ impl Receiver<'_> {
         let (x, n) = (self.x, self.normal);
         let c = leaf.center();
         let dist = (c - x).length();
-        let points = quarter_points(leaf.triangle);
+        let at = leaf.quarter_centres();
         // The point-to-point kernel cos cos / r^2 at each quarter centre.
         let mut kernel = [0.0; 4];
-        let mut at = [Vec3::ZERO; 4];
-        for (q, &(u, v)) in points.iter().enumerate() {
-            let y = leaf.base + leaf.edge_a * u + leaf.edge_b * v;
+        for (q, &y) in at.iter().enumerate() {
             let d = y - x;
             let r2 = d.length_squared();
             kernel[q] = n.dot(d).max(0.0) * sender.normal.dot(-d).max(0.0) / (r2 * r2);
-            at[q] = y;
         }
         let kernel_sum: f64 = kernel.iter().sum();
         if kernel_sum <= 0.0 {
