@@ -72,15 +72,25 @@ fn deep_memory() -> ScopeSettings {
 
 /// What one readout exchanges: each command line the driver sends, in order, with the bytes
 /// the instrument answered to it (empty for a command with no reply).
-type Script = Vec<(Vec<u8>, Arc<[u8]>)>;
+type Exchange = Vec<(Vec<u8>, Arc<[u8]>)>;
+
+/// A connection's first readout (a driver may check something once per connection: the
+/// Siglent driver checks the wave descriptor against `VDIV?`/`OFST?`), then the readout every
+/// later one repeats, which is what the benchmark times.
+#[derive(Clone)]
+struct Script {
+    first: Exchange,
+    steady: Exchange,
+}
 
 /// A mock scope behind a recorder: the driver's lines and the mock's replies, line by line,
-/// kept in `log` once `recording` is set.
+/// kept in `log` once `recording` is set. The mock is shared, so a second driver can read the
+/// shot a first one took.
 struct Recorder {
-    scope: MockScope,
+    scope: Arc<Mutex<MockScope>>,
     line: Vec<u8>,
     queued: VecDeque<u8>,
-    log: Arc<Mutex<Option<Script>>>,
+    log: Arc<Mutex<Option<Exchange>>>,
 }
 
 impl Write for Recorder {
@@ -89,9 +99,12 @@ impl Write for Recorder {
             self.line.push(b);
             if b == b'\n' {
                 let line = std::mem::take(&mut self.line);
-                self.scope.write_all(&line)?;
                 let mut reply = Vec::new();
-                self.scope.write_replies_to(&mut reply)?;
+                {
+                    let mut scope = self.scope.lock().unwrap();
+                    scope.write_all(&line)?;
+                    scope.write_replies_to(&mut reply)?;
+                }
                 self.queued.extend(&reply);
                 if let Some(script) = self.log.lock().unwrap().as_mut() {
                     script.push((line, reply.into()));
@@ -118,22 +131,33 @@ impl Read for Recorder {
     }
 }
 
-/// The exchange of one raw readout of `dialect` (after a shot), recorded against a mock in memory.
+/// The exchanges of a raw readout of `dialect` (after a shot), recorded against a mock in
+/// memory: a fresh driver's first readout, and its second.
 fn record_readout(dialect: Dialect, source: Arc<MockSource>) -> Script {
+    let scope = Arc::new(Mutex::new(MockScope::new(dialect, source, RECORD_POINTS)));
     let log = Arc::new(Mutex::new(None));
-    let recorder = Recorder {
-        scope: MockScope::new(dialect, source, RECORD_POINTS),
-        line: Vec::new(),
-        queued: VecDeque::new(),
-        log: log.clone(),
+    let connect = || {
+        let recorder = Recorder {
+            scope: scope.clone(),
+            line: Vec::new(),
+            queued: VecDeque::new(),
+            log: log.clone(),
+        };
+        driver_for(dialect, MemoryTransport::new(recorder, "record"))
     };
-    let mut scope = driver_for(dialect, MemoryTransport::new(recorder, "record"));
-    scope.configure(&deep_memory()).unwrap();
-    scope.acquire(1, Duration::from_secs(5)).unwrap();
-    *log.lock().unwrap() = Some(Vec::new());
-    let (_, raw) = scope.read_raw(1).unwrap();
-    assert_eq!(raw.len(), RECORD_POINTS);
-    log.lock().unwrap().take().unwrap()
+    let mut setup = connect();
+    setup.configure(&deep_memory()).unwrap();
+    setup.acquire(1, Duration::from_secs(5)).unwrap();
+    let mut scope = connect();
+    let mut readout = || {
+        *log.lock().unwrap() = Some(Vec::new());
+        let (_, raw) = scope.read_raw(1).unwrap();
+        assert_eq!(raw.len(), RECORD_POINTS);
+        log.lock().unwrap().take().unwrap()
+    };
+    let first = readout();
+    let steady = readout();
+    Script { first, steady }
 }
 
 /// Accept connections on a loopback port, each served on its own thread by `serve`, as the
@@ -175,8 +199,8 @@ fn byte_pump(request: usize, reply: usize) -> u16 {
     })
 }
 
-/// A server that replays `script` (lines checked, replies prepared once), over and over: the
-/// driver's readout with the mock's work taken out.
+/// A server that replays `script` (lines checked, replies prepared once): the first readout
+/// once, then the steady one over and over: the driver's readout with the mock's work taken out.
 fn replay_server(script: Script) -> u16 {
     serve_loopback(move |mut stream| {
         let mut incoming = vec![0u8; 64 * 1024];
@@ -190,7 +214,13 @@ fn replay_server(script: Script) -> u16 {
             for &b in &incoming[..n] {
                 line.push(b);
                 if b == b'\n' {
-                    let (expected, reply) = &script[next % script.len()];
+                    let (expected, reply) = match script.first.get(next) {
+                        Some(step) => step,
+                        None => {
+                            let k = (next - script.first.len()) % script.steady.len();
+                            &script.steady[k]
+                        }
+                    };
                     assert_eq!(&line, expected, "the driver left the recorded script");
                     next += 1;
                     line.clear();
@@ -231,8 +261,8 @@ fn readout_variants(
     script: &Script,
     source: &Arc<MockSource>,
 ) -> Vec<Box<dyn FnMut()>> {
-    let sent: usize = script.iter().map(|(l, _)| l.len()).sum();
-    let answered: usize = script.iter().map(|(_, r)| r.len()).sum();
+    let sent: usize = script.steady.iter().map(|(l, _)| l.len()).sum();
+    let answered: usize = script.steady.iter().map(|(_, r)| r.len()).sum();
     let mut stream = TcpStream::connect(("127.0.0.1", byte_pump(sent, answered))).unwrap();
     stream.set_nodelay(true).unwrap();
     let request = vec![b'x'; sent];
@@ -301,12 +331,14 @@ fn tcp_capture(_: &mut Criterion) {
         .into_iter()
         .map(|dialect| {
             let script = record_readout(dialect, source.clone());
-            let sent: usize = script.iter().map(|(l, _)| l.len()).sum();
-            let answered: usize = script.iter().map(|(_, r)| r.len()).sum();
-            let round_trips = script.iter().filter(|(_, r)| !r.is_empty()).count();
+            let steady = &script.steady;
+            let sent: usize = steady.iter().map(|(l, _)| l.len()).sum();
+            let answered: usize = steady.iter().map(|(_, r)| r.len()).sum();
+            let round_trips = steady.iter().filter(|(_, r)| !r.is_empty()).count();
+            let first_trips = script.first.iter().filter(|(_, r)| !r.is_empty()).count();
             eprintln!(
-                "{dialect}: one readout sends {sent} bytes in {} lines and gets {answered} bytes in {round_trips} replies",
-                script.len()
+                "{dialect}: one readout sends {sent} bytes in {} lines and gets {answered} bytes in {round_trips} replies (a connection's first readout: {first_trips} replies)",
+                steady.len()
             );
             (dialect, script)
         })

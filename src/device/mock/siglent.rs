@@ -1,9 +1,19 @@
 //! The Siglent SDS X-E dialect of the mock scope; replies carry short headers, as the X-E's do.
+//! `Cn:WF? DESC` answers the 346-byte wave descriptor in the scope's layout (little endian,
+//! the template's meanings: volts per code, offset, interval, first point's time), describing
+//! the window the last `WFSU` chose, as the template says `WAVE_ARRAY_1` does.
 
 use super::header::Command;
+use super::output::SharedCodes;
 use super::state::Acquisition;
 use super::state::State;
 use super::{Output, number_arg};
+use crate::device::scope::wavedesc::{self, WaveDesc};
+use crate::device::scope::{SIGLENT_CODES_PER_DIV, VoltsFormula};
+use std::sync::Arc;
+
+/// The model this mock says it is in `*IDN?`, which the descriptor names too.
+const MODEL: &str = "SDS1202X-E";
 
 /// `Cn:WF? DAT2`-style arguments and `WFSU SP,0,NP,n,FP,f`: the value after `key`.
 fn field(args: &str, key: &str) -> Option<usize> {
@@ -111,6 +121,9 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     if let Some(n) = c.matches("C#:WF")
         && c.query
     {
+        if c.args.eq_ignore_ascii_case("DESC") {
+            return descriptor(state, out, n);
+        }
         if !c.args.eq_ignore_ascii_case("DAT2") {
             return false;
         }
@@ -121,4 +134,34 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         return true;
     }
     false
+}
+
+/// `Cn:WF? DESC`: the descriptor of the current `WFSU` window of channel `n`'s record, framed
+/// as `DAT2` is (`Cn:WF DESC,#9000000346`, the block, two newlines).
+fn descriptor(state: &mut State, out: &mut Output, n: u8) -> bool {
+    let Some(channel) = state.channel(n) else {
+        return false;
+    };
+    let (volts_per_div, offset_v) = (channel.volts_per_div, channel.offset_v);
+    // The formula the codes are made with: the descriptor must describe the same numbers.
+    debug_assert!(matches!(state.formula(n), VoltsFormula::Siglent { .. }));
+    let record = state.record_points();
+    let first = state.wave_start.min(record);
+    let points = state.wave_stop.min(record).saturating_sub(first);
+    let desc = WaveDesc {
+        points,
+        vertical_gain: (volts_per_div / SIGLENT_CODES_PER_DIV) as f32,
+        vertical_offset: offset_v as f32,
+        horiz_interval: state.dt_s() as f32,
+        horiz_offset: state.t0_s(),
+        channel: n,
+    };
+    let bytes: Arc<[u8]> = Arc::from(&wavedesc::encode(&desc, first, MODEL)[..]);
+    let range = 0..bytes.len();
+    out.reply_block(
+        &format!("C{n}:WF DESC,"),
+        SharedCodes { data: bytes, range },
+        b"\n\n",
+    );
+    true
 }

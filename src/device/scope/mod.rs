@@ -11,6 +11,7 @@ mod poll;
 pub mod rigol;
 pub mod siglent;
 pub mod tektronix;
+pub mod wavedesc;
 mod waveform;
 
 pub use fields::PreambleError;

@@ -1,14 +1,30 @@
-//! Siglent SDS X-E: commands, the preamble parser, and the driver.
+//! Siglent SDS X-E: commands, the preamble (from the binary wave descriptor, or from text
+//! queries where the descriptor cannot be trusted), and the driver.
 //!
-//! The X-E generation has no text preamble: the scale comes from `C1:VDIV?`, `C1:OFST?`,
-//! `TDIV?`, `SARA?`, `TRDL?` and `SANU? C1`, each answered as `HEADER value[unit]`; the codes
-//! are signed bytes with volts = code * vdiv / 25 - offset (REFERENCE.md 3). Data comes from
-//! `C1:WF? DAT2` as `C1:WF DAT2,#9...` followed by two newlines; `WFSU SP,0,NP,n,FP,first`
+//! The codes are signed bytes with volts = code * vdiv / 25 - offset, and the first point is at
+//! trdl - tdiv * 14 / 2 (REFERENCE.md 3; the X-E programming guide's `WF?` example). Data comes
+//! from `C1:WF? DAT2` as `C1:WF DAT2,#9...` followed by two newlines; `WFSU SP,0,NP,n,FP,first`
 //! picks the window, so long records are read in chunks. (The SDS2000X Plus and later speak a
 //! Keysight-like `:WAVeform` dialect instead.)
+//!
+//! The scale: `C1:WF? DESC` answers in one round trip with the 346-byte `WAVEDESC` block
+//! (LeCroy's layout, [`super::wavedesc`]), which holds the gain, offset, sample interval, time
+//! of the first point and point count of the record itself. The X-E answers it (eez-open/studio
+//! issue 39 reads DESC, TIME and DAT2 from an SDS1104X-E/1204X-E; libsigrok's X-E support reads
+//! the same block's lengths at offsets 36 and 60 through `WF? ALL`). The text route is the one
+//! the programming guide prints: `C1:VDIV?`, `C1:OFST?`, `TDIV?`, `TRDL?`, `SARA?`, plus
+//! `SANU? C1` for the point count the chunks are planned from: six round trips. It is kept for
+//! a scope whose descriptor does not agree with its own `VDIV?`/`OFST?` (checked once per
+//! connection: no source says which meaning of `VERTICAL_GAIN` a given X-E firmware uses, and
+//! Siglent's later generations changed it) or that sends an empty descriptor.
+//!
+//! Not used: a compound query (`C1:VDIV?;OFST?`), which no Siglent X-E document or client
+//! shows; and several queries sent before reading (IEEE 488.2 lets a device answer a query left
+//! unread with a Query INTERRUPTED error and a cleared output queue).
 
 use super::fields::{PreambleError, number, points, positive};
 use super::poll::{Status, poll_until_done};
+use super::wavedesc::{self, WAVEDESC_LEN, WaveDesc};
 use super::{
     ChannelSetup, Dialect, Oscilloscope, Preamble, SampleEncoding, ScopeError, Slope, Timebase,
     Trigger, VoltsFormula, nr3, read_chunks, send_all,
@@ -75,6 +91,64 @@ pub fn preamble_queries(channel: u8) -> Vec<String> {
         "TRDL?".to_string(),
         format!("SANU? C{channel}"),
     ]
+}
+
+/// Ask for the descriptor of the whole record: `WFSU` first, because the descriptor describes
+/// the window the last `WFSU` chose (the last chunk of the readout before), not the record.
+pub fn descriptor_commands(channel: u8) -> Vec<String> {
+    vec![
+        "WFSU SP,0,NP,0,FP,0".to_string(),
+        format!("C{channel}:WF? DESC"),
+    ]
+}
+
+/// The preamble a parsed descriptor gives: the vendor's formula with vdiv = gain * 25 (the
+/// template's volts = gain * code - offset is the same formula), the time axis as sent.
+pub fn preamble_from_descriptor(desc: &WaveDesc) -> Preamble {
+    let gain = f64::from(desc.vertical_gain);
+    let offset = f64::from(desc.vertical_offset);
+    let dt = f64::from(desc.horiz_interval);
+    Preamble {
+        points: desc.points,
+        encoding: SampleEncoding::I8,
+        t0_s: desc.horiz_offset,
+        dt_s: dt,
+        formula: VoltsFormula::Siglent {
+            volts_per_div: gain * super::SIGLENT_CODES_PER_DIV,
+            offset_v: offset,
+        },
+        units: "V".to_string(),
+        text: format!(
+            "WAVEDESC C{}: WAVE_ARRAY_COUNT {}, VERTICAL_GAIN {gain:e} V, VERTICAL_OFFSET {offset:e} V, HORIZ_INTERVAL {dt:e} s, HORIZ_OFFSET {:e} s",
+            desc.channel, desc.points, desc.horiz_offset
+        ),
+    }
+}
+
+/// Whether the descriptor's scale agrees with the scope's own `VDIV?` and `OFST?` (three
+/// significant digits in the text replies): the vertical scale within 0.5%, the offset within a
+/// hundredth of a division.
+pub fn descriptor_agrees(desc: &WaveDesc, volts_per_div: f64, offset_v: f64) -> bool {
+    let vdiv = f64::from(desc.vertical_gain) * super::SIGLENT_CODES_PER_DIV;
+    (vdiv - volts_per_div).abs() <= 5e-3 * volts_per_div
+        && (f64::from(desc.vertical_offset) - offset_v).abs() <= 1e-2 * volts_per_div
+}
+
+/// The value of a reply to one of the text queries, its header checked (`C1:VDV 5.00E-01V`,
+/// `C1:OFST -1.00E-01V`): a reply to another query is refused, not taken for this one.
+pub fn header_value<'a>(reply: &'a str, names: &[&str]) -> Result<&'a str, PreambleError> {
+    let reply = reply.trim();
+    let (header, value) = reply.split_once(' ').unwrap_or((reply, ""));
+    let key = header.rsplit(':').next().unwrap_or(header);
+    if names.iter().any(|n| key.eq_ignore_ascii_case(n)) {
+        Ok(value)
+    } else {
+        Err(PreambleError::Unsupported {
+            field: "reply",
+            value: reply.chars().take(40).collect(),
+            hint: "expected the reply to C1:VDIV? or C1:OFST?",
+        })
+    }
 }
 
 pub fn chunk_commands(channel: u8, start: usize, count: usize) -> Vec<String> {
@@ -147,16 +221,82 @@ pub fn parse_preamble(text: &str) -> Result<Preamble, PreambleError> {
     })
 }
 
+/// Which preamble route this connection takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Route {
+    /// The descriptor, checked against `VDIV?`/`OFST?` on the first readout.
+    Unverified,
+    /// The descriptor alone: one round trip.
+    Descriptor,
+    /// The text queries: the descriptor disagreed with them, or the scope sent none.
+    Text,
+}
+
 /// An SDS X-E scope behind any transport.
 pub struct Siglent<T> {
     port: ScpiPort<T>,
+    route: Route,
 }
 
 impl<T: Transport> Siglent<T> {
     pub fn new(transport: T) -> Self {
         Siglent {
             port: ScpiPort::new(transport),
+            route: Route::Unverified,
         }
+    }
+
+    fn preamble_error(&self, source: PreambleError) -> ScopeError {
+        ScopeError::Preamble {
+            device: self.port.describe(),
+            dialect: Dialect::Siglent,
+            source,
+        }
+    }
+
+    /// The six text queries, one round trip each.
+    fn text_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
+        let mut text = String::new();
+        for query in preamble_queries(channel) {
+            text.push_str(&self.port.query(&query)?);
+            text.push('\n');
+        }
+        parse_preamble(&text).map_err(|source| self.preamble_error(source))
+    }
+
+    /// `C{n}:WF? DESC`, parsed; `None` when the scope answers with an empty block (no
+    /// descriptor to give). Any other failure is an error: a descriptor that cannot be read
+    /// is a fault of the link or the instrument, and is reported as one.
+    fn descriptor(&mut self, channel: u8) -> Result<Option<WaveDesc>, ScopeError> {
+        self.port.send_lines(&descriptor_commands(channel))?;
+        let what = "the wave descriptor (C1:WF? DESC)";
+        self.port.read_until(b'#', 256, what)?;
+        let mut block = Vec::with_capacity(WAVEDESC_LEN);
+        // A little room over 346 for a descriptor a later firmware lengthens; never more.
+        let n = self
+            .port
+            .read_block_into(&mut block, 4 * WAVEDESC_LEN, what)?;
+        if n == 0 {
+            return Ok(None);
+        }
+        wavedesc::parse(&block, channel)
+            .map(Some)
+            .map_err(|source| self.preamble_error(source))
+    }
+
+    /// `VDIV?` and `OFST?` as numbers, each reply's header checked.
+    fn vertical_by_text(&mut self, channel: u8) -> Result<(f64, f64), ScopeError> {
+        let vdiv_reply = self.port.query(&format!("C{channel}:VDIV?"))?;
+        let ofst_reply = self.port.query(&format!("C{channel}:OFST?"))?;
+        let parse = || -> Result<(f64, f64), PreambleError> {
+            let vdiv = positive(
+                "VDIV",
+                header_value(&vdiv_reply, &["VDIV", "VDV", "VOLT_DIV"])?,
+            )?;
+            let ofst = number("OFST", header_value(&ofst_reply, &["OFST", "OFFSET"])?)?;
+            Ok((vdiv, ofst))
+        };
+        parse().map_err(|source| self.preamble_error(source))
     }
 }
 
@@ -203,16 +343,32 @@ impl<T: Transport> Oscilloscope for Siglent<T> {
         })
     }
     fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
-        let mut text = String::new();
-        for query in preamble_queries(channel) {
-            text.push_str(&self.port.query(&query)?);
-            text.push('\n');
+        match self.route {
+            Route::Text => self.text_preamble(channel),
+            Route::Descriptor => match self.descriptor(channel)? {
+                Some(desc) => Ok(preamble_from_descriptor(&desc)),
+                // It sent one before: an empty one now is the instrument going wrong.
+                None => Err(self.preamble_error(PreambleError::Missing {
+                    field: "WAVEDESC",
+                    count: 0,
+                    text: "an empty block, after a descriptor on an earlier readout".into(),
+                })),
+            },
+            Route::Unverified => {
+                let Some(desc) = self.descriptor(channel)? else {
+                    self.route = Route::Text;
+                    return self.text_preamble(channel);
+                };
+                let (vdiv, ofst) = self.vertical_by_text(channel)?;
+                if descriptor_agrees(&desc, vdiv, ofst) {
+                    self.route = Route::Descriptor;
+                    Ok(preamble_from_descriptor(&desc))
+                } else {
+                    self.route = Route::Text;
+                    self.text_preamble(channel)
+                }
+            }
         }
-        parse_preamble(&text).map_err(|source| ScopeError::Preamble {
-            device: self.port.describe(),
-            dialect: Dialect::Siglent,
-            source,
-        })
     }
     fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError> {
         let preamble = self.read_preamble(channel)?;
@@ -274,6 +430,128 @@ mod tests {
         assert_eq!(averaging_commands(1), ["ACQW SAMPLING"]);
         assert_eq!(averaging_commands(10), ["ACQW AVERAGE,16"]);
         assert_eq!(averaging_commands(9999), ["ACQW AVERAGE,1024"]);
+    }
+
+    use crate::device::transport::memory::{MemoryTransport, ScriptedInstrument};
+
+    /// 0.5 V/div as volts per code, offset -0.1 V, 1400 points at 1 ns from -7 us.
+    fn desc(gain: f32) -> WaveDesc {
+        WaveDesc {
+            points: 1400,
+            vertical_gain: gain,
+            vertical_offset: -0.1,
+            horiz_interval: 1e-9,
+            horiz_offset: -7e-6,
+            channel: 1,
+        }
+    }
+
+    fn desc_reply(d: &WaveDesc) -> Vec<u8> {
+        let mut r = b"C1:WF DESC,#9000000346".to_vec();
+        r.extend_from_slice(&wavedesc::encode(d, 0, "SDS1202X-E"));
+        r.extend_from_slice(b"\n\n");
+        r
+    }
+
+    fn driver(replies: Vec<Vec<u8>>) -> Siglent<MemoryTransport<ScriptedInstrument>> {
+        let mut script = ScriptedInstrument::new();
+        for r in replies {
+            script.queue_reply(r);
+        }
+        Siglent::new(MemoryTransport::new(script, "scripted"))
+    }
+
+    fn sent(scope: &Siglent<MemoryTransport<ScriptedInstrument>>) -> String {
+        String::from_utf8_lossy(&scope.port.transport().instrument().received).into_owned()
+    }
+
+    #[test]
+    fn the_descriptor_gives_the_vendor_formula_and_the_time_axis() {
+        let p = preamble_from_descriptor(&desc(0.02));
+        assert_eq!(p.points, 1400);
+        assert_eq!(p.t0_s, -7e-6);
+        assert_eq!(p.dt_s, f64::from(1e-9f32));
+        // code 50 at 0.5 V/div and offset -0.1 V: 50 * 0.5 / 25 + 0.1, to f32 precision.
+        assert!((p.formula.volts(50.0) - 1.1).abs() < 1e-6);
+        assert!(p.text.contains("VERTICAL_GAIN"));
+    }
+
+    #[test]
+    fn the_descriptor_must_agree_with_vdiv_and_ofst() {
+        assert!(descriptor_agrees(&desc(0.02), 0.5, -0.1));
+        // A firmware that writes volts per division there (as the SDS2000X Plus does) would
+        // read 25 times too large: refused.
+        assert!(!descriptor_agrees(&desc(0.5), 0.5, -0.1));
+        assert!(!descriptor_agrees(&desc(0.02), 0.5, 0.0));
+        assert!(header_value("C1:VDV 5.00E-01V", &["VDIV", "VDV"]).is_ok());
+        let err = header_value("C1:OFST -1.00E-01V", &["VDIV", "VDV"]).unwrap_err();
+        assert!(err.to_string().contains("OFST"), "{err}");
+    }
+
+    #[test]
+    fn a_checked_descriptor_is_one_round_trip_from_the_second_readout_on() {
+        let d = desc(0.02);
+        let mut scope = driver(vec![
+            desc_reply(&d),
+            b"C1:VDV 5.00E-01V\n".to_vec(),
+            b"C1:OFST -1.00E-01V\n".to_vec(),
+            desc_reply(&d),
+        ]);
+        let first = scope.read_preamble(1).unwrap();
+        assert_eq!(
+            sent(&scope),
+            "WFSU SP,0,NP,0,FP,0\nC1:WF? DESC\nC1:VDIV?\nC1:OFST?\n"
+        );
+        let second = scope.read_preamble(1).unwrap();
+        assert_eq!(first, second);
+        assert!(sent(&scope).ends_with("C1:OFST?\nWFSU SP,0,NP,0,FP,0\nC1:WF? DESC\n"));
+    }
+
+    #[test]
+    fn a_descriptor_that_disagrees_or_is_empty_means_the_text_queries() {
+        let text_replies = || {
+            GOOD.lines()
+                .map(|l| format!("{l}\n").into_bytes())
+                .collect::<Vec<_>>()
+        };
+        // Gain in volts per division: the text queries' scale wins, now and on the next readout.
+        let mut replies = vec![
+            desc_reply(&desc(0.5)),
+            b"C1:VDV 5.00E-01V\n".to_vec(),
+            b"C1:OFST -1.00E-01V\n".to_vec(),
+        ];
+        replies.extend(text_replies());
+        replies.extend(text_replies());
+        let mut scope = driver(replies);
+        let expected = parse_preamble(GOOD).unwrap();
+        assert_eq!(scope.read_preamble(1).unwrap(), expected);
+        assert_eq!(scope.read_preamble(1).unwrap(), expected);
+        assert_eq!(sent(&scope).matches("WF? DESC").count(), 1);
+        // An empty descriptor: straight to the text queries.
+        let mut replies = vec![b"C1:WF DESC,#9000000000\n\n".to_vec()];
+        replies.extend(text_replies());
+        let mut scope = driver(replies);
+        assert_eq!(scope.read_preamble(1).unwrap(), expected);
+    }
+
+    #[test]
+    fn a_bad_descriptor_is_a_clear_error_not_a_silent_fallback() {
+        let mut bytes = desc_reply(&desc(0.02));
+        bytes[22 + 116..22 + 120].copy_from_slice(&0i32.to_le_bytes());
+        let mut scope = driver(vec![bytes]);
+        let err = scope.read_preamble(1).unwrap_err().to_string();
+        assert!(
+            err.contains("WAVE_ARRAY_COUNT") && err.contains("scripted"),
+            "{err}"
+        );
+        // A reply to VDIV? that is not one (a repeated OFST?) is refused by its header.
+        let mut scope = driver(vec![
+            desc_reply(&desc(0.02)),
+            b"C1:OFST -1.00E-01V\n".to_vec(),
+            b"C1:OFST -1.00E-01V\n".to_vec(),
+        ]);
+        let err = scope.read_preamble(1).unwrap_err().to_string();
+        assert!(err.contains("OFST"), "{err}");
     }
 
     proptest::proptest! {
