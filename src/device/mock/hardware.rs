@@ -30,6 +30,13 @@ pub struct Hardware {
 /// 1 GSa/s, 14 Mpts, 500 uV/div to 10 V/div, 14 divisions; DSOX3024T 5 GSa/s (two channels
 /// interleaved), 4 Mpts, 1 mV/div to 5 V/div, 10 divisions; MSO44 6.25 GSa/s, 31.25 Mpts
 /// (standard record), 500 uV/div to 10 V/div, 10 divisions.
+///
+/// Sources: the SDS1000X-E figures (1 GSa/s per ADC; 14 Mpts with one channel of a pair on,
+/// 7 Mpts with both) as the family's data sheet gives them, quoted in the element14 community
+/// post "Siglent SDS1104X-E oscilloscope performance" (2020), and the memory depths 14k to 14M
+/// (7k to 7M with both channels of a pair) in an SDS1104X-E review (2018-02-21); the SDS1202X-E
+/// is the family's two-channel model. The DSOX3024T and MSO44 figures were not found in a data
+/// sheet among the references searched (December 2026) and are left as they were.
 pub fn hardware(dialect: Dialect) -> Hardware {
     match dialect {
         Dialect::Rigol => Hardware {
