@@ -26,7 +26,7 @@ mod tektronix;
 
 pub use source::{MockSource, Provenance};
 
-use crate::device::scope::Dialect;
+use crate::device::scope::{Dialect, VoltsFormula};
 use header::Command;
 use output::Output;
 use state::State;
@@ -215,6 +215,69 @@ impl MockScope {
         }
         true
     }
+}
+
+/// Which numbers a setting takes; any other is ignored, the setting kept.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Takes {
+    /// A scale: strictly positive.
+    Positive,
+    /// An offset or a delay: any finite number.
+    Any,
+}
+
+/// A numeric setting kept in `slot`: the query answers with `reply(out, value)` in the
+/// dialect's own form, the command stores its number if `takes` allows it. The pattern every
+/// dialect's scale, offset, time base and delay share, written once.
+pub(crate) fn setting(
+    c: &Command,
+    out: &mut Output,
+    slot: &mut f64,
+    takes: Takes,
+    reply: impl FnOnce(&mut Output, f64),
+) -> bool {
+    if c.query {
+        reply(out, *slot);
+    } else if let Some(v) = number_arg(&c.args) {
+        if matches!(takes, Takes::Any) || v > 0.0 {
+            *slot = v;
+        }
+    }
+    true
+}
+
+/// The ten-field preamble the Rigol and Keysight dialects share (format, type, points, count,
+/// xincrement, xorigin, xreference, yincrement, yorigin, yreference) for the wave source's
+/// record; Keysight writes every number signed (`+0,+0,+1200,...`), Rigol plainly
+/// (`0,2,1200,...`, type 2 for its raw memory). `None` for a dialect without one.
+pub(crate) fn ten_field_preamble(state: &State) -> Option<String> {
+    let (points, dt, t0) = (state.record_points(), state.dt_s(), state.t0_s());
+    match state.formula(state.wave_source) {
+        VoltsFormula::Keysight {
+            y_increment,
+            y_origin,
+            y_reference,
+        } => Some(format!(
+            "+0,+0,+{points},+1,{dt:+e},{t0:+e},+0,{y_increment:+e},{y_origin:+e},+{y_reference}"
+        )),
+        VoltsFormula::Rigol {
+            y_increment,
+            y_origin,
+            y_reference,
+        } => Some(format!(
+            "0,2,{points},1,{dt:e},{t0:e},0,{y_increment:e},{y_origin:e},{y_reference}"
+        )),
+        _ => None,
+    }
+}
+
+/// A `CHANnel<n>` or `CHAN<n>` argument (`:WAV:SOUR CHAN1`), channels 1 to 4.
+pub(crate) fn channel_arg(args: &str) -> Option<u8> {
+    let arg = args.trim().to_ascii_uppercase();
+    arg.strip_prefix("CHANNEL")
+        .or_else(|| arg.strip_prefix("CHAN"))
+        .and_then(|d| d.parse::<u8>().ok())
+        .filter(|n| (1..=4).contains(n))
 }
 
 /// Parse a number argument, tolerating a unit suffix (`0.5V`, `5E-9S`).

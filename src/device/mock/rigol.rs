@@ -4,8 +4,7 @@
 use super::header::Command;
 use super::state::Acquisition;
 use super::state::State;
-use super::{Output, number_arg};
-use crate::device::scope::VoltsFormula;
+use super::{Output, Takes, channel_arg, number_arg, setting, ten_field_preamble};
 use crate::device::scope::rigol::BYTE_CHUNK_POINTS;
 
 /// Accepts nothing: a mode or a format the mock does not model is simply taken.
@@ -15,58 +14,27 @@ fn accept(_: &Command) -> bool {
 
 pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     let value = number_arg(&c.args);
+    let number = |out: &mut Output, v: f64| out.reply(&format!("{v:e}"));
     if let Some(n) = c.matches("CHANnel#:SCALe") {
-        return match (c.query, state.channel(n)) {
-            (true, Some(ch)) => {
-                let v = ch.volts_per_div;
-                out.reply(&format!("{v:e}"));
-                true
-            }
-            (false, Some(ch)) => {
-                if let Some(v) = value.filter(|v| *v > 0.0) {
-                    ch.volts_per_div = v;
-                }
-                true
-            }
-            _ => false,
+        let Some(ch) = state.channel(n) else {
+            return false;
         };
+        return setting(c, out, &mut ch.volts_per_div, Takes::Positive, number);
     }
     if let Some(n) = c.matches("CHANnel#:OFFSet") {
-        return match (c.query, state.channel(n)) {
-            (true, Some(ch)) => {
-                let v = ch.offset_v;
-                out.reply(&format!("{v:e}"));
-                true
-            }
-            (false, Some(ch)) => {
-                if let Some(v) = value {
-                    ch.offset_v = v;
-                }
-                true
-            }
-            _ => false,
+        let Some(ch) = state.channel(n) else {
+            return false;
         };
+        return setting(c, out, &mut ch.offset_v, Takes::Any, number);
     }
     if c.matches("CHANnel#:DISPlay").is_some() {
         return accept(c);
     }
     if c.matches("TIMebase:MAIN:SCALe").is_some() {
-        if c.query {
-            let v = state.seconds_per_div;
-            out.reply(&format!("{v:e}"));
-        } else if let Some(v) = value.filter(|v| *v > 0.0) {
-            state.seconds_per_div = v;
-        }
-        return true;
+        return setting(c, out, &mut state.seconds_per_div, Takes::Positive, number);
     }
     if c.matches("TIMebase:MAIN:OFFSet").is_some() {
-        if c.query {
-            let v = state.delay_s;
-            out.reply(&format!("{v:e}"));
-        } else if let Some(v) = value {
-            state.delay_s = v;
-        }
-        return true;
+        return setting(c, out, &mut state.delay_s, Takes::Any, number);
     }
     if c.matches("TRIGger:MODE").is_some()
         || c.matches("TRIGger:EDGe:SOURce").is_some()
@@ -104,13 +72,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         return true;
     }
     if c.matches("WAVeform:SOURce").is_some() {
-        let arg = c.args.to_ascii_uppercase();
-        if let Some(n) = arg
-            .strip_prefix("CHANNEL")
-            .or_else(|| arg.strip_prefix("CHAN"))
-            .and_then(|d| d.parse::<u8>().ok())
-            .filter(|n| (1..=4).contains(n))
-        {
+        if let Some(n) = channel_arg(&c.args) {
             state.wave_source = n;
         }
         return true;
@@ -128,21 +90,9 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         return true;
     }
     if c.matches("WAVeform:PREamble").is_some() && c.query {
-        let s = &*state;
-        let VoltsFormula::Rigol {
-            y_increment,
-            y_origin,
-            y_reference,
-        } = s.formula(s.wave_source)
-        else {
+        let Some(text) = ten_field_preamble(state) else {
             return false;
         };
-        let text = format!(
-            "0,2,{},1,{:e},{:e},0,{y_increment:e},{y_origin:e},{y_reference}",
-            s.record_points(),
-            s.dt_s(),
-            s.t0_s()
-        );
         out.reply(&text);
         return true;
     }

@@ -7,7 +7,7 @@ use super::header::Command;
 use super::output::SharedCodes;
 use super::state::Acquisition;
 use super::state::State;
-use super::{Output, number_arg};
+use super::{Output, Takes, setting};
 use crate::device::scope::wavedesc::{self, WaveDesc};
 use crate::device::scope::{SIGLENT_CODES_PER_DIV, VoltsFormula};
 use std::sync::Arc;
@@ -23,48 +23,35 @@ fn field(args: &str, key: &str) -> Option<usize> {
 }
 
 pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
-    let value = number_arg(&c.args);
     if let Some(n) = c.matches("C#:VDIV") {
         let Some(ch) = state.channel(n) else {
             return false;
         };
-        if c.query {
-            let v = ch.volts_per_div;
-            out.reply(&format!("C{n}:VDIV {v:E}V"));
-        } else if let Some(v) = value.filter(|v| *v > 0.0) {
-            ch.volts_per_div = v;
-        }
-        return true;
+        return setting(c, out, &mut ch.volts_per_div, Takes::Positive, |out, v| {
+            out.reply(&format!("C{n}:VDIV {v:E}V"))
+        });
     }
     if let Some(n) = c.matches("C#:OFST") {
         let Some(ch) = state.channel(n) else {
             return false;
         };
-        if c.query {
-            let v = ch.offset_v;
-            out.reply(&format!("C{n}:OFST {v:E}V"));
-        } else if let Some(v) = value {
-            ch.offset_v = v;
-        }
-        return true;
+        return setting(c, out, &mut ch.offset_v, Takes::Any, |out, v| {
+            out.reply(&format!("C{n}:OFST {v:E}V"))
+        });
     }
     if c.matches("TDIV").is_some() {
-        if c.query {
-            let v = state.seconds_per_div;
-            out.reply(&format!("TDIV {v:E}S"));
-        } else if let Some(v) = value.filter(|v| *v > 0.0) {
-            state.seconds_per_div = v;
-        }
-        return true;
+        return setting(
+            c,
+            out,
+            &mut state.seconds_per_div,
+            Takes::Positive,
+            |out, v| out.reply(&format!("TDIV {v:E}S")),
+        );
     }
     if c.matches("TRDL").is_some() {
-        if c.query {
-            let v = state.delay_s;
-            out.reply(&format!("TRDL {v:E}S"));
-        } else if let Some(v) = value {
-            state.delay_s = v;
-        }
-        return true;
+        return setting(c, out, &mut state.delay_s, Takes::Any, |out, v| {
+            out.reply(&format!("TRDL {v:E}S"))
+        });
     }
     if c.matches("SARA").is_some() && c.query {
         let rate = 1.0 / state.dt_s();

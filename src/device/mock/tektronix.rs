@@ -2,7 +2,7 @@
 
 use super::header::Command;
 use super::state::State;
-use super::{Output, number_arg};
+use super::{Output, Takes, number_arg, setting};
 use crate::device::scope::VoltsFormula;
 
 fn on(args: &str) -> bool {
@@ -23,43 +23,33 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         let Some(ch) = state.channel(n) else {
             return false;
         };
-        if c.query {
-            let v = ch.volts_per_div;
-            answer(out, &format!("CH{n}:SCALE"), format!("{v:E}"));
-        } else if let Some(v) = value.filter(|v| *v > 0.0) {
-            ch.volts_per_div = v;
-        }
-        return true;
+        let header = format!("CH{n}:SCALE");
+        return setting(c, out, &mut ch.volts_per_div, Takes::Positive, |out, v| {
+            answer(out, &header, format!("{v:E}"))
+        });
     }
     if let Some(n) = c.matches("CH#:OFFSet") {
         let Some(ch) = state.channel(n) else {
             return false;
         };
-        if c.query {
-            let v = ch.offset_v;
-            answer(out, &format!("CH{n}:OFFSET"), format!("{v:E}"));
-        } else if let Some(v) = value {
-            ch.offset_v = v;
-        }
-        return true;
+        let header = format!("CH{n}:OFFSET");
+        return setting(c, out, &mut ch.offset_v, Takes::Any, |out, v| {
+            answer(out, &header, format!("{v:E}"))
+        });
     }
     if c.matches("HORizontal:SCAle").is_some() {
-        if c.query {
-            let v = state.seconds_per_div;
-            answer(out, "HORIZONTAL:SCALE", format!("{v:E}"));
-        } else if let Some(v) = value.filter(|v| *v > 0.0) {
-            state.seconds_per_div = v;
-        }
-        return true;
+        return setting(
+            c,
+            out,
+            &mut state.seconds_per_div,
+            Takes::Positive,
+            |out, v| answer(out, "HORIZONTAL:SCALE", format!("{v:E}")),
+        );
     }
     if c.matches("HORizontal:DELay:TIMe").is_some() {
-        if c.query {
-            let v = state.delay_s;
-            answer(out, "HORIZONTAL:DELAY:TIME", format!("{v:E}"));
-        } else if let Some(v) = value {
-            state.delay_s = v;
-        }
-        return true;
+        return setting(c, out, &mut state.delay_s, Takes::Any, |out, v| {
+            answer(out, "HORIZONTAL:DELAY:TIME", format!("{v:E}"))
+        });
     }
     if c.matches("HORizontal:RECOrdlength").is_some() && c.query {
         let n = state.record_points();

@@ -7,55 +7,17 @@
 
 use super::fields::{PreambleError, nth, number, points, positive};
 use super::poll::{Status, poll_until_done};
+use super::scpi_scope::{ScpiDialect, ScpiScope};
 use super::{
-    ChannelSetup, Dialect, Oscilloscope, Preamble, SampleEncoding, ScopeError, Slope, Timebase,
-    Trigger, VoltsFormula, nr3, read_chunks, send_all,
+    ChannelSetup, Dialect, Preamble, SampleEncoding, ScopeError, Slope, Timebase, Trigger,
+    VoltsFormula, nr3, preamble_error, read_chunks,
 };
-use crate::device::scpi::{Identity, ScpiPort};
+use crate::device::scpi::ScpiPort;
 use crate::device::transport::Transport;
 use std::time::Duration;
 
 /// Bit 3 of the Operation Status Condition register: set while an acquisition runs.
 const RUN_BIT: u32 = 1 << 3;
-
-pub fn channel_commands(channel: u8, setup: &ChannelSetup) -> Vec<String> {
-    vec![
-        format!(":CHANnel{channel}:DISPlay 1"),
-        format!(":CHANnel{channel}:SCALe {}", nr3(setup.volts_per_div)),
-        format!(":CHANnel{channel}:OFFSet {}", nr3(setup.offset_v)),
-    ]
-}
-
-pub fn timebase_commands(timebase: &Timebase) -> Vec<String> {
-    vec![
-        format!(":TIMebase:SCALe {}", nr3(timebase.seconds_per_div)),
-        format!(":TIMebase:POSition {}", nr3(timebase.delay_s)),
-    ]
-}
-
-pub fn trigger_commands(trigger: &Trigger) -> Vec<String> {
-    let slope = match trigger.slope {
-        Slope::Rising => "POSitive",
-        Slope::Falling => "NEGative",
-    };
-    vec![
-        ":TRIGger:MODE EDGE".to_string(),
-        format!(":TRIGger:EDGE:SOURce CHANnel{}", trigger.channel),
-        format!(":TRIGger:EDGE:SLOPe {slope}"),
-        format!(":TRIGger:EDGE:LEVel {}", nr3(trigger.level_v)),
-    ]
-}
-
-pub fn averaging_commands(count: u32) -> Vec<String> {
-    if count <= 1 {
-        vec![":ACQuire:TYPE NORMal".to_string()]
-    } else {
-        vec![
-            ":ACQuire:TYPE AVERage".to_string(),
-            format!(":ACQuire:COUNt {}", count.min(65536)),
-        ]
-    }
-}
 
 pub fn readout_commands(channel: u8) -> Vec<String> {
     vec![
@@ -117,76 +79,90 @@ pub(crate) fn acquisition_status(reply: &str) -> Status {
     }
 }
 
-/// An InfiniiVision scope behind any transport.
-pub struct Keysight<T> {
-    port: ScpiPort<T>,
-}
+/// The InfiniiVision dialect: its commands, and how it waits and reads.
+#[derive(Debug, Default)]
+pub struct Commands;
 
-impl<T: Transport> Keysight<T> {
-    pub fn new(transport: T) -> Self {
-        Keysight {
-            port: ScpiPort::new(transport),
+/// An InfiniiVision scope behind any transport.
+pub type Keysight<T> = ScpiScope<Commands, T>;
+
+impl ScpiDialect for Commands {
+    const DIALECT: Dialect = Dialect::Keysight;
+
+    fn channel_commands(channel: u8, setup: &ChannelSetup) -> Vec<String> {
+        vec![
+            format!(":CHANnel{channel}:DISPlay 1"),
+            format!(":CHANnel{channel}:SCALe {}", nr3(setup.volts_per_div)),
+            format!(":CHANnel{channel}:OFFSet {}", nr3(setup.offset_v)),
+        ]
+    }
+
+    fn timebase_commands(timebase: &Timebase) -> Vec<String> {
+        vec![
+            format!(":TIMebase:SCALe {}", nr3(timebase.seconds_per_div)),
+            format!(":TIMebase:POSition {}", nr3(timebase.delay_s)),
+        ]
+    }
+
+    fn trigger_commands(trigger: &Trigger) -> Vec<String> {
+        let slope = match trigger.slope {
+            Slope::Rising => "POSitive",
+            Slope::Falling => "NEGative",
+        };
+        vec![
+            ":TRIGger:MODE EDGE".to_string(),
+            format!(":TRIGger:EDGE:SOURce CHANnel{}", trigger.channel),
+            format!(":TRIGger:EDGE:SLOPe {slope}"),
+            format!(":TRIGger:EDGE:LEVel {}", nr3(trigger.level_v)),
+        ]
+    }
+
+    fn averaging_commands(count: u32) -> Vec<String> {
+        if count <= 1 {
+            vec![":ACQuire:TYPE NORMal".to_string()]
+        } else {
+            vec![
+                ":ACQuire:TYPE AVERage".to_string(),
+                format!(":ACQuire:COUNt {}", count.min(65536)),
+            ]
         }
     }
-}
 
-impl<T: Transport> Oscilloscope for Keysight<T> {
-    fn dialect(&self) -> Dialect {
-        Dialect::Keysight
+    fn single_commands() -> Vec<String> {
+        vec![":SINGle".to_string()]
     }
-    fn describe(&self) -> String {
-        self.port.describe()
+
+    fn scale_query(channel: u8) -> String {
+        format!(":CHANnel{channel}:SCALe?")
     }
-    fn identify(&mut self) -> Result<Identity, ScopeError> {
-        super::identify_over(&mut self.port)
+
+    fn wait_for_trigger<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        timeout: Duration,
+    ) -> Result<(), ScopeError> {
+        poll_until_done(port, ":OPERegister:CONDition?", timeout, acquisition_status)
     }
-    fn set_channel(&mut self, channel: u8, setup: &ChannelSetup) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &channel_commands(channel, setup))
+
+    fn read_preamble<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        channel: u8,
+    ) -> Result<Preamble, ScopeError> {
+        let text = port.query_after(&readout_commands(channel), ":WAVeform:PREamble?")?;
+        parse_preamble(&text).map_err(|source| preamble_error(port, Self::DIALECT, source))
     }
-    fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError> {
-        super::query_positive(&mut self.port, &format!(":CHANnel{channel}:SCALe?"))
-    }
-    fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &timebase_commands(timebase))
-    }
-    fn set_trigger(&mut self, trigger: &Trigger) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &trigger_commands(trigger))
-    }
-    fn set_averaging(&mut self, count: u32) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &averaging_commands(count))
-    }
-    fn single(&mut self) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &[":SINGle".to_string()])
-    }
-    fn wait_for_trigger(&mut self, timeout: Duration) -> Result<(), ScopeError> {
-        poll_until_done(
-            &mut self.port,
-            ":OPERegister:CONDition?",
-            timeout,
-            acquisition_status,
-        )
-    }
-    fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
-        let text = self
-            .port
-            .query_after(&readout_commands(channel), ":WAVeform:PREamble?")?;
-        parse_preamble(&text).map_err(|source| ScopeError::Preamble {
-            device: self.port.describe(),
-            dialect: Dialect::Keysight,
-            source,
-        })
-    }
-    fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError> {
-        let preamble = self.read_preamble(channel)?;
+
+    fn read_data<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        _channel: u8,
+        preamble: &Preamble,
+    ) -> Result<Vec<u8>, ScopeError> {
         // One block for the whole record; its cap is the record the preamble announced.
-        let raw = read_chunks(
-            &mut self.port,
-            &preamble,
-            preamble.points,
-            false,
-            |port, _, _| Ok(port.send(":WAVeform:DATA?")?),
-        )?;
-        Ok((preamble, raw))
+        read_chunks(port, preamble, preamble.points, false, |port, _, _| {
+            Ok(port.send(":WAVeform:DATA?")?)
+        })
     }
 }
 

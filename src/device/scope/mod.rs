@@ -3,18 +3,22 @@
 //! InfiniiVision, Tektronix), each generic over its transport.
 //!
 //! Each driver file keeps its commands as pure functions (settings in, command text out) and its
-//! preamble parser pure (reply text in, [`Preamble`] out), so both are tested without a device.
+//! preamble parser pure (reply text in, [`Preamble`] out), so both are tested without a device;
+//! the driver itself is [`ScpiScope`] over the file's [`ScpiDialect`], which forwards every
+//! setting to those functions in one place.
 
 mod fields;
 pub mod keysight;
 mod poll;
 pub mod rigol;
+mod scpi_scope;
 pub mod siglent;
 pub mod tektronix;
 pub mod wavedesc;
 mod waveform;
 
 pub use fields::PreambleError;
+pub use scpi_scope::{ScpiDialect, ScpiScope};
 pub use waveform::{
     MAX_POINTS, Preamble, SIGLENT_CODES_PER_DIV, SampleEncoding, VoltsFormula, Waveform,
     decode_volts, decode_volts_into,
@@ -328,6 +332,19 @@ pub(crate) fn identify_over<T: crate::device::transport::Transport>(
         device: port.describe(),
         source,
     })
+}
+
+/// A preamble `port`'s instrument sent that `dialect`'s parser refused.
+pub(crate) fn preamble_error<T: crate::device::transport::Transport>(
+    port: &crate::device::scpi::ScpiPort<T>,
+    dialect: Dialect,
+    source: PreambleError,
+) -> ScopeError {
+    ScopeError::Preamble {
+        device: port.describe(),
+        dialect,
+        source,
+    }
 }
 
 /// Send each command in turn.

@@ -7,54 +7,17 @@
 
 use super::fields::{PreambleError, nth, number, points, positive};
 use super::poll::{Status, poll_until_done};
+use super::scpi_scope::{ScpiDialect, ScpiScope};
 use super::{
-    ChannelSetup, Dialect, Oscilloscope, Preamble, SampleEncoding, ScopeError, Slope, Timebase,
-    Trigger, VoltsFormula, nr3, read_chunks, send_all,
+    ChannelSetup, Dialect, Preamble, SampleEncoding, ScopeError, Slope, Timebase, Trigger,
+    VoltsFormula, nr3, preamble_error, read_chunks, send_all,
 };
-use crate::device::scpi::{Identity, ScpiPort};
+use crate::device::scpi::ScpiPort;
 use crate::device::transport::Transport;
 use std::time::Duration;
 
 /// Most points one `:WAV:DATA?` may return in BYTE format (250 000; 125 000 in WORD).
 pub const BYTE_CHUNK_POINTS: usize = 250_000;
-
-pub fn channel_commands(channel: u8, setup: &ChannelSetup) -> Vec<String> {
-    vec![
-        format!(":CHAN{channel}:DISP 1"),
-        format!(":CHAN{channel}:SCAL {}", nr3(setup.volts_per_div)),
-        format!(":CHAN{channel}:OFFS {}", nr3(setup.offset_v)),
-    ]
-}
-
-pub fn timebase_commands(timebase: &Timebase) -> Vec<String> {
-    vec![
-        format!(":TIM:MAIN:SCAL {}", nr3(timebase.seconds_per_div)),
-        format!(":TIM:MAIN:OFFS {}", nr3(timebase.delay_s)),
-    ]
-}
-
-pub fn trigger_commands(trigger: &Trigger) -> Vec<String> {
-    let slope = match trigger.slope {
-        Slope::Rising => "POS",
-        Slope::Falling => "NEG",
-    };
-    vec![
-        ":TRIG:MODE EDGE".to_string(),
-        format!(":TRIG:EDG:SOUR CHAN{}", trigger.channel),
-        format!(":TRIG:EDG:SLOP {slope}"),
-        format!(":TRIG:EDG:LEV {}", nr3(trigger.level_v)),
-    ]
-}
-
-pub fn averaging_commands(count: u32) -> Vec<String> {
-    if count <= 1 {
-        vec![":ACQ:TYPE NORM".to_string()]
-    } else {
-        // The DS1000Z takes powers of two from 2 to 1024.
-        let count = count.next_power_of_two().clamp(2, 1024);
-        vec![":ACQ:TYPE AVER".to_string(), format!(":ACQ:AVER {count}")]
-    }
-}
 
 pub fn readout_commands(channel: u8) -> Vec<String> {
     vec![
@@ -119,83 +82,97 @@ pub fn parse_preamble(text: &str) -> Result<Preamble, PreambleError> {
     })
 }
 
-/// A DS1000Z behind any transport.
-pub struct Rigol<T> {
-    port: ScpiPort<T>,
-}
+/// The DS1000Z dialect: its commands, and how it waits and reads.
+#[derive(Debug, Default)]
+pub struct Commands;
 
-impl<T: Transport> Rigol<T> {
-    pub fn new(transport: T) -> Self {
-        Rigol {
-            port: ScpiPort::new(transport),
+/// A DS1000Z behind any transport.
+pub type Rigol<T> = ScpiScope<Commands, T>;
+
+impl ScpiDialect for Commands {
+    const DIALECT: Dialect = Dialect::Rigol;
+
+    fn channel_commands(channel: u8, setup: &ChannelSetup) -> Vec<String> {
+        vec![
+            format!(":CHAN{channel}:DISP 1"),
+            format!(":CHAN{channel}:SCAL {}", nr3(setup.volts_per_div)),
+            format!(":CHAN{channel}:OFFS {}", nr3(setup.offset_v)),
+        ]
+    }
+
+    fn timebase_commands(timebase: &Timebase) -> Vec<String> {
+        vec![
+            format!(":TIM:MAIN:SCAL {}", nr3(timebase.seconds_per_div)),
+            format!(":TIM:MAIN:OFFS {}", nr3(timebase.delay_s)),
+        ]
+    }
+
+    fn trigger_commands(trigger: &Trigger) -> Vec<String> {
+        let slope = match trigger.slope {
+            Slope::Rising => "POS",
+            Slope::Falling => "NEG",
+        };
+        vec![
+            ":TRIG:MODE EDGE".to_string(),
+            format!(":TRIG:EDG:SOUR CHAN{}", trigger.channel),
+            format!(":TRIG:EDG:SLOP {slope}"),
+            format!(":TRIG:EDG:LEV {}", nr3(trigger.level_v)),
+        ]
+    }
+
+    fn averaging_commands(count: u32) -> Vec<String> {
+        if count <= 1 {
+            vec![":ACQ:TYPE NORM".to_string()]
+        } else {
+            // The DS1000Z takes powers of two from 2 to 1024.
+            let count = count.next_power_of_two().clamp(2, 1024);
+            vec![":ACQ:TYPE AVER".to_string(), format!(":ACQ:AVER {count}")]
         }
     }
 
-    pub fn port_mut(&mut self) -> &mut ScpiPort<T> {
-        &mut self.port
+    fn single_commands() -> Vec<String> {
+        vec![":SING".to_string()]
     }
-}
 
-impl<T: Transport> Oscilloscope for Rigol<T> {
-    fn dialect(&self) -> Dialect {
-        Dialect::Rigol
+    fn scale_query(channel: u8) -> String {
+        format!(":CHAN{channel}:SCAL?")
     }
-    fn describe(&self) -> String {
-        self.port.describe()
-    }
-    fn identify(&mut self) -> Result<Identity, ScopeError> {
-        super::identify_over(&mut self.port)
-    }
-    fn set_channel(&mut self, channel: u8, setup: &ChannelSetup) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &channel_commands(channel, setup))
-    }
-    fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError> {
-        super::query_positive(&mut self.port, &format!(":CHAN{channel}:SCAL?"))
-    }
-    fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &timebase_commands(timebase))
-    }
-    fn set_trigger(&mut self, trigger: &Trigger) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &trigger_commands(trigger))
-    }
-    fn set_averaging(&mut self, count: u32) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &averaging_commands(count))
-    }
-    fn single(&mut self) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &[":SING".to_string()])
-    }
-    fn wait_for_trigger(&mut self, timeout: Duration) -> Result<(), ScopeError> {
+
+    fn wait_for_trigger<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        timeout: Duration,
+    ) -> Result<(), ScopeError> {
         // After :SING the status runs WAIT -> TD -> STOP; STOP means the record is complete.
-        poll_until_done(&mut self.port, ":TRIG:STAT?", timeout, |s| match s {
+        poll_until_done(port, ":TRIG:STAT?", timeout, |s| match s {
             "STOP" => Status::Done,
             "WAIT" | "TD" | "RUN" | "AUTO" => Status::Waiting,
             _ => Status::Failed,
         })
     }
-    fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
-        let text = self
-            .port
-            .query_after(&readout_commands(channel), ":WAV:PRE?")?;
-        parse_preamble(&text).map_err(|source| ScopeError::Preamble {
-            device: self.port.describe(),
-            dialect: Dialect::Rigol,
-            source,
-        })
+
+    fn read_preamble<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        channel: u8,
+    ) -> Result<Preamble, ScopeError> {
+        let text = port.query_after(&readout_commands(channel), ":WAV:PRE?")?;
+        parse_preamble(&text).map_err(|source| preamble_error(port, Self::DIALECT, source))
     }
-    fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError> {
-        let preamble = self.read_preamble(channel)?;
+
+    fn read_data<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        _channel: u8,
+        preamble: &Preamble,
+    ) -> Result<Vec<u8>, ScopeError> {
         let chunk = match preamble.encoding {
             SampleEncoding::U16Le => BYTE_CHUNK_POINTS / 2,
             _ => BYTE_CHUNK_POINTS,
         };
-        let raw = read_chunks(
-            &mut self.port,
-            &preamble,
-            chunk,
-            false,
-            |port, start, count| send_all(port, &chunk_commands(start, count)),
-        )?;
-        Ok((preamble, raw))
+        read_chunks(port, preamble, chunk, false, |port, start, count| {
+            send_all(port, &chunk_commands(start, count))
+        })
     }
 }
 
@@ -239,9 +216,12 @@ mod tests {
             chunk_commands(250_000, 250_000),
             [":WAV:STAR 250001", ":WAV:STOP 500000", ":WAV:DATA?"]
         );
-        assert_eq!(averaging_commands(1), [":ACQ:TYPE NORM"]);
-        assert_eq!(averaging_commands(5), [":ACQ:TYPE AVER", ":ACQ:AVER 8"]);
-        assert_eq!(averaging_commands(5000)[1], ":ACQ:AVER 1024");
+        assert_eq!(Commands::averaging_commands(1), [":ACQ:TYPE NORM"]);
+        assert_eq!(
+            Commands::averaging_commands(5),
+            [":ACQ:TYPE AVER", ":ACQ:AVER 8"]
+        );
+        assert_eq!(Commands::averaging_commands(5000)[1], ":ACQ:AVER 1024");
     }
 
     proptest::proptest! {

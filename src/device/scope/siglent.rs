@@ -24,12 +24,13 @@
 
 use super::fields::{PreambleError, number, points, positive};
 use super::poll::{Status, poll_until_done};
+use super::scpi_scope::{ScpiDialect, ScpiScope};
 use super::wavedesc::{self, WAVEDESC_LEN, WaveDesc};
 use super::{
-    ChannelSetup, Dialect, Oscilloscope, Preamble, SampleEncoding, ScopeError, Slope, Timebase,
-    Trigger, VoltsFormula, nr3, read_chunks, send_all,
+    ChannelSetup, Dialect, Preamble, SampleEncoding, ScopeError, Slope, Timebase, Trigger,
+    VoltsFormula, nr3, preamble_error, read_chunks, send_all,
 };
-use crate::device::scpi::{Identity, ScpiPort};
+use crate::device::scpi::ScpiPort;
 use crate::device::transport::Transport;
 use std::time::Duration;
 
@@ -41,45 +42,6 @@ pub const CHUNK_POINTS: usize = 1_000_000;
 
 /// Averaging counts the X-E offers.
 const AVERAGE_COUNTS: [u32; 8] = [4, 16, 32, 64, 128, 256, 512, 1024];
-
-pub fn channel_commands(channel: u8, setup: &ChannelSetup) -> Vec<String> {
-    vec![
-        format!("C{channel}:TRA ON"),
-        format!("C{channel}:VDIV {}V", nr3(setup.volts_per_div)),
-        format!("C{channel}:OFST {}V", nr3(setup.offset_v)),
-    ]
-}
-
-pub fn timebase_commands(timebase: &Timebase) -> Vec<String> {
-    vec![
-        format!("TDIV {}S", nr3(timebase.seconds_per_div)),
-        format!("TRDL {}S", nr3(timebase.delay_s)),
-    ]
-}
-
-pub fn trigger_commands(trigger: &Trigger) -> Vec<String> {
-    let c = trigger.channel;
-    let slope = match trigger.slope {
-        Slope::Rising => "POS",
-        Slope::Falling => "NEG",
-    };
-    vec![
-        format!("TRSE EDGE,SR,C{c},HT,OFF"),
-        format!("C{c}:TRSL {slope}"),
-        format!("C{c}:TRLV {}V", nr3(trigger.level_v)),
-    ]
-}
-
-pub fn averaging_commands(count: u32) -> Vec<String> {
-    if count <= 1 {
-        return vec!["ACQW SAMPLING".to_string()];
-    }
-    let chosen = AVERAGE_COUNTS
-        .into_iter()
-        .find(|&n| n >= count)
-        .unwrap_or(1024);
-    vec![format!("ACQW AVERAGE,{chosen}")]
-}
 
 /// The queries whose replies make up the preamble, in order.
 pub fn preamble_queries(channel: u8) -> Vec<String> {
@@ -222,9 +184,10 @@ pub fn parse_preamble(text: &str) -> Result<Preamble, PreambleError> {
 }
 
 /// Which preamble route this connection takes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 enum Route {
     /// The descriptor, checked against `VDIV?`/`OFST?` on the first readout.
+    #[default]
     Unverified,
     /// The descriptor alone: one round trip.
     Descriptor,
@@ -232,62 +195,57 @@ enum Route {
     Text,
 }
 
-/// An SDS X-E scope behind any transport.
-pub struct Siglent<T> {
-    port: ScpiPort<T>,
+/// The SDS X-E dialect: its commands, and the preamble route this connection has settled on.
+#[derive(Debug, Default)]
+pub struct Commands {
     route: Route,
 }
 
-impl<T: Transport> Siglent<T> {
-    pub fn new(transport: T) -> Self {
-        Siglent {
-            port: ScpiPort::new(transport),
-            route: Route::Unverified,
-        }
-    }
+/// An SDS X-E scope behind any transport.
+pub type Siglent<T> = ScpiScope<Commands, T>;
 
-    fn preamble_error(&self, source: PreambleError) -> ScopeError {
-        ScopeError::Preamble {
-            device: self.port.describe(),
-            dialect: Dialect::Siglent,
-            source,
-        }
-    }
-
+impl Commands {
     /// The six text queries, one round trip each.
-    fn text_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
+    fn text_preamble<T: Transport>(
+        port: &mut ScpiPort<T>,
+        channel: u8,
+    ) -> Result<Preamble, ScopeError> {
         let mut text = String::new();
         for query in preamble_queries(channel) {
-            text.push_str(&self.port.query(&query)?);
+            text.push_str(&port.query(&query)?);
             text.push('\n');
         }
-        parse_preamble(&text).map_err(|source| self.preamble_error(source))
+        parse_preamble(&text).map_err(|source| preamble_error(port, Dialect::Siglent, source))
     }
 
     /// `C{n}:WF? DESC`, parsed; `None` when the scope answers with an empty block (no
     /// descriptor to give). Any other failure is an error: a descriptor that cannot be read
     /// is a fault of the link or the instrument, and is reported as one.
-    fn descriptor(&mut self, channel: u8) -> Result<Option<WaveDesc>, ScopeError> {
-        self.port.send_lines(&descriptor_commands(channel))?;
+    fn descriptor<T: Transport>(
+        port: &mut ScpiPort<T>,
+        channel: u8,
+    ) -> Result<Option<WaveDesc>, ScopeError> {
+        port.send_lines(&descriptor_commands(channel))?;
         let what = "the wave descriptor (C1:WF? DESC)";
-        self.port.read_until(b'#', 256, what)?;
+        port.read_until(b'#', 256, what)?;
         let mut block = Vec::with_capacity(WAVEDESC_LEN);
         // A little room over 346 for a descriptor a later firmware lengthens; never more.
-        let n = self
-            .port
-            .read_block_into(&mut block, 4 * WAVEDESC_LEN, what)?;
+        let n = port.read_block_into(&mut block, 4 * WAVEDESC_LEN, what)?;
         if n == 0 {
             return Ok(None);
         }
         wavedesc::parse(&block, channel)
             .map(Some)
-            .map_err(|source| self.preamble_error(source))
+            .map_err(|source| preamble_error(port, Dialect::Siglent, source))
     }
 
     /// `VDIV?` and `OFST?` as numbers, each reply's header checked.
-    fn vertical_by_text(&mut self, channel: u8) -> Result<(f64, f64), ScopeError> {
-        let vdiv_reply = self.port.query(&format!("C{channel}:VDIV?"))?;
-        let ofst_reply = self.port.query(&format!("C{channel}:OFST?"))?;
+    fn vertical_by_text<T: Transport>(
+        port: &mut ScpiPort<T>,
+        channel: u8,
+    ) -> Result<(f64, f64), ScopeError> {
+        let vdiv_reply = port.query(&format!("C{channel}:VDIV?"))?;
+        let ofst_reply = port.query(&format!("C{channel}:OFST?"))?;
         let parse = || -> Result<(f64, f64), PreambleError> {
             let vdiv = positive(
                 "VDIV",
@@ -296,40 +254,66 @@ impl<T: Transport> Siglent<T> {
             let ofst = number("OFST", header_value(&ofst_reply, &["OFST", "OFFSET"])?)?;
             Ok((vdiv, ofst))
         };
-        parse().map_err(|source| self.preamble_error(source))
+        parse().map_err(|source| preamble_error(port, Dialect::Siglent, source))
     }
 }
 
-impl<T: Transport> Oscilloscope for Siglent<T> {
-    fn dialect(&self) -> Dialect {
-        Dialect::Siglent
+impl ScpiDialect for Commands {
+    const DIALECT: Dialect = Dialect::Siglent;
+
+    fn channel_commands(channel: u8, setup: &ChannelSetup) -> Vec<String> {
+        vec![
+            format!("C{channel}:TRA ON"),
+            format!("C{channel}:VDIV {}V", nr3(setup.volts_per_div)),
+            format!("C{channel}:OFST {}V", nr3(setup.offset_v)),
+        ]
     }
-    fn describe(&self) -> String {
-        self.port.describe()
+
+    fn timebase_commands(timebase: &Timebase) -> Vec<String> {
+        vec![
+            format!("TDIV {}S", nr3(timebase.seconds_per_div)),
+            format!("TRDL {}S", nr3(timebase.delay_s)),
+        ]
     }
-    fn identify(&mut self) -> Result<Identity, ScopeError> {
-        super::identify_over(&mut self.port)
+
+    fn trigger_commands(trigger: &Trigger) -> Vec<String> {
+        let c = trigger.channel;
+        let slope = match trigger.slope {
+            Slope::Rising => "POS",
+            Slope::Falling => "NEG",
+        };
+        vec![
+            format!("TRSE EDGE,SR,C{c},HT,OFF"),
+            format!("C{c}:TRSL {slope}"),
+            format!("C{c}:TRLV {}V", nr3(trigger.level_v)),
+        ]
     }
-    fn set_channel(&mut self, channel: u8, setup: &ChannelSetup) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &channel_commands(channel, setup))
+
+    fn averaging_commands(count: u32) -> Vec<String> {
+        if count <= 1 {
+            return vec!["ACQW SAMPLING".to_string()];
+        }
+        let chosen = AVERAGE_COUNTS
+            .into_iter()
+            .find(|&n| n >= count)
+            .unwrap_or(1024);
+        vec![format!("ACQW AVERAGE,{chosen}")]
     }
-    fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError> {
-        super::query_positive(&mut self.port, &format!("C{channel}:VDIV?"))
+
+    fn single_commands() -> Vec<String> {
+        vec!["TRMD SINGLE".to_string()]
     }
-    fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &timebase_commands(timebase))
+
+    fn scale_query(channel: u8) -> String {
+        format!("C{channel}:VDIV?")
     }
-    fn set_trigger(&mut self, trigger: &Trigger) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &trigger_commands(trigger))
-    }
-    fn set_averaging(&mut self, count: u32) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &averaging_commands(count))
-    }
-    fn single(&mut self) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &["TRMD SINGLE".to_string()])
-    }
-    fn wait_for_trigger(&mut self, timeout: Duration) -> Result<(), ScopeError> {
-        poll_until_done(&mut self.port, "SAST?", timeout, |reply| {
+
+    fn wait_for_trigger<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        timeout: Duration,
+    ) -> Result<(), ScopeError> {
+        poll_until_done(port, "SAST?", timeout, |reply| {
             let state = reply
                 .rsplit(' ')
                 .next()
@@ -342,44 +326,53 @@ impl<T: Transport> Oscilloscope for Siglent<T> {
             }
         })
     }
-    fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
+
+    fn read_preamble<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        channel: u8,
+    ) -> Result<Preamble, ScopeError> {
         match self.route {
-            Route::Text => self.text_preamble(channel),
-            Route::Descriptor => match self.descriptor(channel)? {
+            Route::Text => Self::text_preamble(port, channel),
+            Route::Descriptor => match Self::descriptor(port, channel)? {
                 Some(desc) => Ok(preamble_from_descriptor(&desc)),
                 // It sent one before: an empty one now is the instrument going wrong.
-                None => Err(self.preamble_error(PreambleError::Missing {
-                    field: "WAVEDESC",
-                    count: 0,
-                    text: "an empty block, after a descriptor on an earlier readout".into(),
-                })),
+                None => Err(preamble_error(
+                    port,
+                    Dialect::Siglent,
+                    PreambleError::Missing {
+                        field: "WAVEDESC",
+                        count: 0,
+                        text: "an empty block, after a descriptor on an earlier readout".into(),
+                    },
+                )),
             },
             Route::Unverified => {
-                let Some(desc) = self.descriptor(channel)? else {
+                let Some(desc) = Self::descriptor(port, channel)? else {
                     self.route = Route::Text;
-                    return self.text_preamble(channel);
+                    return Self::text_preamble(port, channel);
                 };
-                let (vdiv, ofst) = self.vertical_by_text(channel)?;
+                let (vdiv, ofst) = Self::vertical_by_text(port, channel)?;
                 if descriptor_agrees(&desc, vdiv, ofst) {
                     self.route = Route::Descriptor;
                     Ok(preamble_from_descriptor(&desc))
                 } else {
                     self.route = Route::Text;
-                    self.text_preamble(channel)
+                    Self::text_preamble(port, channel)
                 }
             }
         }
     }
-    fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError> {
-        let preamble = self.read_preamble(channel)?;
-        let raw = read_chunks(
-            &mut self.port,
-            &preamble,
-            CHUNK_POINTS,
-            true,
-            |port, start, count| send_all(port, &chunk_commands(channel, start, count)),
-        )?;
-        Ok((preamble, raw))
+
+    fn read_data<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        channel: u8,
+        preamble: &Preamble,
+    ) -> Result<Vec<u8>, ScopeError> {
+        read_chunks(port, preamble, CHUNK_POINTS, true, |port, start, count| {
+            send_all(port, &chunk_commands(channel, start, count))
+        })
     }
 }
 
@@ -427,11 +420,12 @@ mod tests {
 
     #[test]
     fn averaging_rounds_up_to_a_count_the_scope_offers() {
-        assert_eq!(averaging_commands(1), ["ACQW SAMPLING"]);
-        assert_eq!(averaging_commands(10), ["ACQW AVERAGE,16"]);
-        assert_eq!(averaging_commands(9999), ["ACQW AVERAGE,1024"]);
+        assert_eq!(Commands::averaging_commands(1), ["ACQW SAMPLING"]);
+        assert_eq!(Commands::averaging_commands(10), ["ACQW AVERAGE,16"]);
+        assert_eq!(Commands::averaging_commands(9999), ["ACQW AVERAGE,1024"]);
     }
 
+    use crate::device::scope::Oscilloscope;
     use crate::device::transport::memory::{MemoryTransport, ScriptedInstrument};
 
     /// 0.5 V/div as volts per code, offset -0.1 V, 1400 points at 1 ns from -7 us.
@@ -462,7 +456,7 @@ mod tests {
     }
 
     fn sent(scope: &Siglent<MemoryTransport<ScriptedInstrument>>) -> String {
-        String::from_utf8_lossy(&scope.port.transport().instrument().received).into_owned()
+        String::from_utf8_lossy(&scope.port().transport().instrument().received).into_owned()
     }
 
     #[test]

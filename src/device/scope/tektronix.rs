@@ -7,60 +7,17 @@
 //! with `*OPC?` (REFERENCE.md 3).
 
 use super::fields::{PreambleError, number, points, positive};
+use super::scpi_scope::{ScpiDialect, ScpiScope};
 use super::{
-    ChannelSetup, Dialect, Oscilloscope, Preamble, SampleEncoding, ScopeError, Slope, Timebase,
-    Trigger, VoltsFormula, nr3, read_chunks, send_all,
+    ChannelSetup, Dialect, Preamble, SampleEncoding, ScopeError, Slope, Timebase, Trigger,
+    VoltsFormula, nr3, preamble_error, read_chunks, send_all,
 };
-use crate::device::scpi::{Identity, ScpiError, ScpiPort};
+use crate::device::scpi::{ScpiError, ScpiPort};
 use crate::device::transport::Transport;
 use std::time::Duration;
 
 /// Points asked for per `CURVe?`: a bounded buffer per read, not a documented maximum.
 pub const CHUNK_POINTS: usize = 1_000_000;
-
-pub fn channel_commands(channel: u8, setup: &ChannelSetup) -> Vec<String> {
-    vec![
-        format!("SELect:CH{channel} ON"),
-        format!("CH{channel}:SCAle {}", nr3(setup.volts_per_div)),
-        format!("CH{channel}:OFFSet {}", nr3(setup.offset_v)),
-    ]
-}
-
-pub fn timebase_commands(timebase: &Timebase) -> Vec<String> {
-    vec![
-        format!("HORizontal:SCAle {}", nr3(timebase.seconds_per_div)),
-        "HORizontal:DELay:MODe ON".to_string(),
-        format!("HORizontal:DELay:TIMe {}", nr3(timebase.delay_s)),
-    ]
-}
-
-pub fn trigger_commands(trigger: &Trigger) -> Vec<String> {
-    let slope = match trigger.slope {
-        Slope::Rising => "RISe",
-        Slope::Falling => "FALL",
-    };
-    vec![
-        "TRIGger:A:TYPe EDGE".to_string(),
-        format!("TRIGger:A:EDGE:SOUrce CH{}", trigger.channel),
-        format!("TRIGger:A:EDGE:SLOpe {slope}"),
-        format!(
-            "TRIGger:A:LEVel:CH{} {}",
-            trigger.channel,
-            nr3(trigger.level_v)
-        ),
-    ]
-}
-
-pub fn averaging_commands(count: u32) -> Vec<String> {
-    if count <= 1 {
-        vec!["ACQuire:MODe SAMple".to_string()]
-    } else {
-        vec![
-            "ACQuire:MODe AVErage".to_string(),
-            format!("ACQuire:NUMAVg {}", count.clamp(2, 10240)),
-        ]
-    }
-}
 
 pub fn readout_commands(channel: u8) -> Vec<String> {
     vec![
@@ -187,75 +144,95 @@ pub fn parse_preamble(text: &str) -> Result<Preamble, PreambleError> {
     })
 }
 
-/// A Tektronix scope behind any transport.
-pub struct Tektronix<T> {
-    port: ScpiPort<T>,
-}
+/// The Tektronix dialect: its commands, and how it waits and reads.
+#[derive(Debug, Default)]
+pub struct Commands;
 
-impl<T: Transport> Tektronix<T> {
-    pub fn new(transport: T) -> Self {
-        Tektronix {
-            port: ScpiPort::new(transport),
+/// A Tektronix scope behind any transport.
+pub type Tektronix<T> = ScpiScope<Commands, T>;
+
+impl ScpiDialect for Commands {
+    const DIALECT: Dialect = Dialect::Tektronix;
+
+    fn channel_commands(channel: u8, setup: &ChannelSetup) -> Vec<String> {
+        vec![
+            format!("SELect:CH{channel} ON"),
+            format!("CH{channel}:SCAle {}", nr3(setup.volts_per_div)),
+            format!("CH{channel}:OFFSet {}", nr3(setup.offset_v)),
+        ]
+    }
+
+    fn timebase_commands(timebase: &Timebase) -> Vec<String> {
+        vec![
+            format!("HORizontal:SCAle {}", nr3(timebase.seconds_per_div)),
+            "HORizontal:DELay:MODe ON".to_string(),
+            format!("HORizontal:DELay:TIMe {}", nr3(timebase.delay_s)),
+        ]
+    }
+
+    fn trigger_commands(trigger: &Trigger) -> Vec<String> {
+        let slope = match trigger.slope {
+            Slope::Rising => "RISe",
+            Slope::Falling => "FALL",
+        };
+        vec![
+            "TRIGger:A:TYPe EDGE".to_string(),
+            format!("TRIGger:A:EDGE:SOUrce CH{}", trigger.channel),
+            format!("TRIGger:A:EDGE:SLOpe {slope}"),
+            format!(
+                "TRIGger:A:LEVel:CH{} {}",
+                trigger.channel,
+                nr3(trigger.level_v)
+            ),
+        ]
+    }
+
+    fn averaging_commands(count: u32) -> Vec<String> {
+        if count <= 1 {
+            vec!["ACQuire:MODe SAMple".to_string()]
+        } else {
+            vec![
+                "ACQuire:MODe AVErage".to_string(),
+                format!("ACQuire:NUMAVg {}", count.clamp(2, 10240)),
+            ]
         }
     }
-}
 
-impl<T: Transport> Oscilloscope for Tektronix<T> {
-    fn dialect(&self) -> Dialect {
-        Dialect::Tektronix
+    fn single_commands() -> Vec<String> {
+        vec![
+            "ACQuire:STOPAfter SEQuence".to_string(),
+            "ACQuire:STATE ON".to_string(),
+        ]
     }
-    fn describe(&self) -> String {
-        self.port.describe()
+
+    fn scale_query(channel: u8) -> String {
+        format!("CH{channel}:SCAle?")
     }
-    fn identify(&mut self) -> Result<Identity, ScopeError> {
-        super::identify_over(&mut self.port)
-    }
-    fn set_channel(&mut self, channel: u8, setup: &ChannelSetup) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &channel_commands(channel, setup))
-    }
-    fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError> {
-        super::query_positive(&mut self.port, &format!("CH{channel}:SCAle?"))
-    }
-    fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &timebase_commands(timebase))
-    }
-    fn set_trigger(&mut self, trigger: &Trigger) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &trigger_commands(trigger))
-    }
-    fn set_averaging(&mut self, count: u32) -> Result<(), ScopeError> {
-        send_all(&mut self.port, &averaging_commands(count))
-    }
-    fn single(&mut self) -> Result<(), ScopeError> {
-        send_all(
-            &mut self.port,
-            &[
-                "ACQuire:STOPAfter SEQuence".to_string(),
-                "ACQuire:STATE ON".to_string(),
-            ],
-        )
-    }
-    fn wait_for_trigger(&mut self, timeout: Duration) -> Result<(), ScopeError> {
+
+    fn wait_for_trigger<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        timeout: Duration,
+    ) -> Result<(), ScopeError> {
         // *OPC? answers only when the sequence is complete: wait for it with the caller's
         // timeout, then put the transport's own back.
-        let usual = self.port.transport().timeout();
+        let usual = port.transport().timeout();
         let io = |e: std::io::Error, port: &ScpiPort<T>| ScpiError::Io {
             device: port.describe(),
             action: "setting the timeout".to_string(),
             source: e,
         };
-        self.port
-            .transport_mut()
+        port.transport_mut()
             .set_timeout(timeout)
-            .map_err(|e| io(e, &self.port))?;
-        let reply = self.port.query("*OPC?");
-        self.port
-            .transport_mut()
+            .map_err(|e| io(e, port))?;
+        let reply = port.query("*OPC?");
+        port.transport_mut()
             .set_timeout(usual)
-            .map_err(|e| io(e, &self.port))?;
+            .map_err(|e| io(e, port))?;
         match reply {
             Ok(r) if r.trim().rsplit(' ').next() == Some("1") => Ok(()),
             Ok(r) => Err(ScopeError::AcquisitionFailed {
-                device: self.port.describe(),
+                device: port.describe(),
                 status: r,
             }),
             Err(ScpiError::Timeout { device, .. }) => Err(ScopeError::TriggerTimeout {
@@ -265,27 +242,26 @@ impl<T: Transport> Oscilloscope for Tektronix<T> {
             Err(e) => Err(e.into()),
         }
     }
-    fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
-        let text = self
-            .port
-            .query_after(&readout_commands(channel), "WFMOutpre?")?;
-        parse_preamble(&text).map_err(|source| ScopeError::Preamble {
-            device: self.port.describe(),
-            dialect: Dialect::Tektronix,
-            source,
-        })
+
+    fn read_preamble<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        channel: u8,
+    ) -> Result<Preamble, ScopeError> {
+        let text = port.query_after(&readout_commands(channel), "WFMOutpre?")?;
+        parse_preamble(&text).map_err(|source| preamble_error(port, Self::DIALECT, source))
     }
-    fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError> {
-        let preamble = self.read_preamble(channel)?;
+
+    fn read_data<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        _channel: u8,
+        preamble: &Preamble,
+    ) -> Result<Vec<u8>, ScopeError> {
         // With long headers on, CURVe? answers `:CURVE #...`: skip to the block.
-        let raw = read_chunks(
-            &mut self.port,
-            &preamble,
-            CHUNK_POINTS,
-            true,
-            |port, s, n| send_all(port, &chunk_commands(s, n)),
-        )?;
-        Ok((preamble, raw))
+        read_chunks(port, preamble, CHUNK_POINTS, true, |port, s, n| {
+            send_all(port, &chunk_commands(s, n))
+        })
     }
 }
 

@@ -1,0 +1,118 @@
+//! One SCPI oscilloscope driver for every dialect: [`ScpiScope`] forwards each setting to its
+//! dialect's command builders and runs the shared steps (identify, send, query the scale), so
+//! the forwarding is written once; a [`ScpiDialect`] says only what differs between vendors.
+//!
+//! Every command builder is a required item of the trait, with no default: a dialect that does
+//! not say how it applies a setting does not compile, so none can drop one silently.
+
+use super::{
+    ChannelSetup, Dialect, Oscilloscope, Preamble, ScopeError, Timebase, Trigger, identify_over,
+    query_positive, send_all,
+};
+use crate::device::scpi::{Identity, ScpiPort};
+use crate::device::transport::Transport;
+use std::time::Duration;
+
+/// What one vendor's SCPI dialect sends and how it reads back; the commands are pure
+/// functions (settings in, command lines out), tested without a device.
+pub trait ScpiDialect: Send {
+    const DIALECT: Dialect;
+
+    /// Channel on, its scale and its offset.
+    fn channel_commands(channel: u8, setup: &ChannelSetup) -> Vec<String>;
+    fn timebase_commands(timebase: &Timebase) -> Vec<String>;
+    fn trigger_commands(trigger: &Trigger) -> Vec<String>;
+    /// Average `count` acquisitions; 1 turns averaging off.
+    fn averaging_commands(count: u32) -> Vec<String>;
+    /// Arm one acquisition.
+    fn single_commands() -> Vec<String>;
+    /// The query whose reply is `channel`'s scale in volts per division.
+    fn scale_query(channel: u8) -> String;
+
+    /// Block until the armed acquisition is complete, or fail after `timeout`.
+    fn wait_for_trigger<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        timeout: Duration,
+    ) -> Result<(), ScopeError>;
+
+    fn read_preamble<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        channel: u8,
+    ) -> Result<Preamble, ScopeError>;
+
+    /// The sample bytes of the record `preamble` describes, in the vendor's chunks.
+    fn read_data<T: Transport>(
+        &mut self,
+        port: &mut ScpiPort<T>,
+        channel: u8,
+        preamble: &Preamble,
+    ) -> Result<Vec<u8>, ScopeError>;
+}
+
+/// A scope speaking dialect `D` behind any transport.
+pub struct ScpiScope<D, T> {
+    port: ScpiPort<T>,
+    dialect: D,
+}
+
+impl<D: ScpiDialect + Default, T: Transport> ScpiScope<D, T> {
+    pub fn new(transport: T) -> Self {
+        ScpiScope {
+            port: ScpiPort::new(transport),
+            dialect: D::default(),
+        }
+    }
+}
+
+impl<D, T> ScpiScope<D, T> {
+    pub fn port(&self) -> &ScpiPort<T> {
+        &self.port
+    }
+
+    pub fn port_mut(&mut self) -> &mut ScpiPort<T> {
+        &mut self.port
+    }
+}
+
+impl<D: ScpiDialect, T: Transport> Oscilloscope for ScpiScope<D, T> {
+    fn dialect(&self) -> Dialect {
+        D::DIALECT
+    }
+    fn describe(&self) -> String {
+        self.port.describe()
+    }
+    fn identify(&mut self) -> Result<Identity, ScopeError> {
+        identify_over(&mut self.port)
+    }
+    fn set_channel(&mut self, channel: u8, setup: &ChannelSetup) -> Result<(), ScopeError> {
+        send_all(&mut self.port, &D::channel_commands(channel, setup))
+    }
+    fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError> {
+        query_positive(&mut self.port, &D::scale_query(channel))
+    }
+    fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError> {
+        send_all(&mut self.port, &D::timebase_commands(timebase))
+    }
+    fn set_trigger(&mut self, trigger: &Trigger) -> Result<(), ScopeError> {
+        send_all(&mut self.port, &D::trigger_commands(trigger))
+    }
+    fn set_averaging(&mut self, count: u32) -> Result<(), ScopeError> {
+        send_all(&mut self.port, &D::averaging_commands(count))
+    }
+    fn single(&mut self) -> Result<(), ScopeError> {
+        send_all(&mut self.port, &D::single_commands())
+    }
+    fn wait_for_trigger(&mut self, timeout: Duration) -> Result<(), ScopeError> {
+        self.dialect.wait_for_trigger(&mut self.port, timeout)
+    }
+    fn read_preamble(&mut self, channel: u8) -> Result<Preamble, ScopeError> {
+        self.dialect.read_preamble(&mut self.port, channel)
+    }
+    fn read_raw(&mut self, channel: u8) -> Result<(Preamble, Vec<u8>), ScopeError> {
+        let preamble = self.dialect.read_preamble(&mut self.port, channel)?;
+        let raw = self.dialect.read_data(&mut self.port, channel, &preamble)?;
+        Ok((preamble, raw))
+    }
+}
