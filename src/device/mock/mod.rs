@@ -390,6 +390,71 @@ mod tests {
     }
 
     #[test]
+    fn the_siglent_descriptor_says_what_its_text_replies_say_and_follows_wfsu() {
+        use crate::device::scope::siglent::{
+            descriptor_commands, parse_preamble, preamble_from_descriptor, preamble_queries,
+        };
+        use crate::device::scope::{VoltsFormula, wavedesc};
+        use crate::device::scpi::ScpiPort;
+        use crate::device::transport::memory::MemoryTransport;
+        let scope = MockScope::new(Dialect::Siglent, tiny_source(), 100_000);
+        let mut port = ScpiPort::new(MemoryTransport::new(scope, "mock::siglent"));
+        // Every field away from its power-on value, and a window left over from a chunk.
+        port.send_lines(&[
+            "C1:VDIV 2E-2V",
+            "C1:OFST -3E-2V",
+            "TDIV 1E-6S",
+            "TRDL 2E-7S",
+            "WFSU SP,0,NP,1000,FP,500",
+        ])
+        .unwrap();
+        let mut read_descriptor = |port: &mut ScpiPort<_>, commands: &[String]| {
+            port.send_lines(commands).unwrap();
+            let prefix = port.read_until(b'#', 256, "DESC").unwrap();
+            assert_eq!(prefix, b"C1:WF DESC,");
+            let mut block = Vec::new();
+            assert_eq!(port.read_block_into(&mut block, 4096, "DESC").unwrap(), 346);
+            block
+        };
+        // The descriptor describes the window: without the driver's WFSU it is refused.
+        let stale = read_descriptor(&mut port, &["C1:WF? DESC".to_string()]);
+        let err = wavedesc::parse(&stale, 1).unwrap_err().to_string();
+        assert!(err.contains("FIRST_POINT"), "{err}");
+        let block = read_descriptor(&mut port, &descriptor_commands(1));
+        let from_desc = preamble_from_descriptor(&wavedesc::parse(&block, 1).unwrap());
+        let mut text = String::new();
+        for query in preamble_queries(1) {
+            text.push_str(&port.query(&query).unwrap());
+            text.push('\n');
+        }
+        let from_text = parse_preamble(&text).unwrap();
+        assert_eq!((from_desc.points, from_text.points), (14_000, 14_000));
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * b.abs().max(1e-12);
+        assert!(
+            close(from_desc.dt_s, from_text.dt_s),
+            "{from_desc:?} {from_text:?}"
+        );
+        assert!(
+            close(from_desc.t0_s, from_text.t0_s),
+            "{from_desc:?} {from_text:?}"
+        );
+        let (
+            VoltsFormula::Siglent {
+                volts_per_div: a,
+                offset_v: b,
+            },
+            VoltsFormula::Siglent {
+                volts_per_div: c,
+                offset_v: d,
+            },
+        ) = (from_desc.formula, from_text.formula)
+        else {
+            panic!("not the Siglent formula");
+        };
+        assert!(close(a, 0.02) && close(c, 0.02) && close(b, -0.03) && close(d, -0.03));
+    }
+
+    #[test]
     fn channels_start_at_the_autoscale_of_the_pulse_and_rst_restores_it() {
         let source = tiny_source();
         let peak = source.signal.peak_v();

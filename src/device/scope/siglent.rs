@@ -226,11 +226,11 @@ impl Commands {
         channel: u8,
     ) -> Result<Option<WaveDesc>, ScopeError> {
         port.send_lines(&descriptor_commands(channel))?;
-        let what = "the wave descriptor (C1:WF? DESC)";
-        port.read_until(b'#', 256, what)?;
+        let what = format!("the wave descriptor (C{channel}:WF? DESC)");
+        port.read_until(b'#', 256, &what)?;
         let mut block = Vec::with_capacity(WAVEDESC_LEN);
         // A little room over 346 for a descriptor a later firmware lengthens; never more.
-        let n = port.read_block_into(&mut block, 4 * WAVEDESC_LEN, what)?;
+        let n = port.read_block_into(&mut block, 4 * WAVEDESC_LEN, &what)?;
         if n == 0 {
             return Ok(None);
         }
