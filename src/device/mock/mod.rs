@@ -26,7 +26,7 @@ mod tektronix;
 
 pub use source::{MockSource, Provenance};
 
-use crate::device::scope::Dialect;
+use crate::device::scope::{Dialect, VoltsFormula};
 use header::Command;
 use output::Output;
 use state::State;
@@ -217,6 +217,69 @@ impl MockScope {
     }
 }
 
+/// Which numbers a setting takes; any other is ignored, the setting kept.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Takes {
+    /// A scale: strictly positive.
+    Positive,
+    /// An offset or a delay: any finite number.
+    Any,
+}
+
+/// A numeric setting kept in `slot`: the query answers with `reply(out, value)` in the
+/// dialect's own form, the command stores its number if `takes` allows it. The pattern every
+/// dialect's scale, offset, time base and delay share, written once.
+pub(crate) fn setting(
+    c: &Command,
+    out: &mut Output,
+    slot: &mut f64,
+    takes: Takes,
+    reply: impl FnOnce(&mut Output, f64),
+) -> bool {
+    if c.query {
+        reply(out, *slot);
+    } else if let Some(v) = number_arg(&c.args) {
+        if matches!(takes, Takes::Any) || v > 0.0 {
+            *slot = v;
+        }
+    }
+    true
+}
+
+/// The ten-field preamble the Rigol and Keysight dialects share (format, type, points, count,
+/// xincrement, xorigin, xreference, yincrement, yorigin, yreference) for the wave source's
+/// record; Keysight writes every number signed (`+0,+0,+1200,...`), Rigol plainly
+/// (`0,2,1200,...`, type 2 for its raw memory). `None` for a dialect without one.
+pub(crate) fn ten_field_preamble(state: &State) -> Option<String> {
+    let (points, dt, t0) = (state.record_points(), state.dt_s(), state.t0_s());
+    match state.formula(state.wave_source) {
+        VoltsFormula::Keysight {
+            y_increment,
+            y_origin,
+            y_reference,
+        } => Some(format!(
+            "+0,+0,+{points},+1,{dt:+e},{t0:+e},+0,{y_increment:+e},{y_origin:+e},+{y_reference}"
+        )),
+        VoltsFormula::Rigol {
+            y_increment,
+            y_origin,
+            y_reference,
+        } => Some(format!(
+            "0,2,{points},1,{dt:e},{t0:e},0,{y_increment:e},{y_origin:e},{y_reference}"
+        )),
+        _ => None,
+    }
+}
+
+/// A `CHANnel<n>` or `CHAN<n>` argument (`:WAV:SOUR CHAN1`), channels 1 to 4.
+pub(crate) fn channel_arg(args: &str) -> Option<u8> {
+    let arg = args.trim().to_ascii_uppercase();
+    arg.strip_prefix("CHANNEL")
+        .or_else(|| arg.strip_prefix("CHAN"))
+        .and_then(|d| d.parse::<u8>().ok())
+        .filter(|n| (1..=4).contains(n))
+}
+
 /// Parse a number argument, tolerating a unit suffix (`0.5V`, `5E-9S`).
 pub(crate) fn number_arg(args: &str) -> Option<f64> {
     let text = args
@@ -324,6 +387,71 @@ mod tests {
         let (fast, raw) = driver.read_raw(1).unwrap();
         assert_eq!((fast.points, raw.len()), (250, 250));
         assert!((fast.dt_s - 2e-10).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_siglent_descriptor_says_what_its_text_replies_say_and_follows_wfsu() {
+        use crate::device::scope::siglent::{
+            descriptor_commands, parse_preamble, preamble_from_descriptor, preamble_queries,
+        };
+        use crate::device::scope::{VoltsFormula, wavedesc};
+        use crate::device::scpi::ScpiPort;
+        use crate::device::transport::memory::MemoryTransport;
+        let scope = MockScope::new(Dialect::Siglent, tiny_source(), 100_000);
+        let mut port = ScpiPort::new(MemoryTransport::new(scope, "mock::siglent"));
+        // Every field away from its power-on value, and a window left over from a chunk.
+        port.send_lines(&[
+            "C1:VDIV 2E-2V",
+            "C1:OFST -3E-2V",
+            "TDIV 1E-6S",
+            "TRDL 2E-7S",
+            "WFSU SP,0,NP,1000,FP,500",
+        ])
+        .unwrap();
+        let mut read_descriptor = |port: &mut ScpiPort<_>, commands: &[String]| {
+            port.send_lines(commands).unwrap();
+            let prefix = port.read_until(b'#', 256, "DESC").unwrap();
+            assert_eq!(prefix, b"C1:WF DESC,");
+            let mut block = Vec::new();
+            assert_eq!(port.read_block_into(&mut block, 4096, "DESC").unwrap(), 346);
+            block
+        };
+        // The descriptor describes the window: without the driver's WFSU it is refused.
+        let stale = read_descriptor(&mut port, &["C1:WF? DESC".to_string()]);
+        let err = wavedesc::parse(&stale, 1).unwrap_err().to_string();
+        assert!(err.contains("FIRST_POINT"), "{err}");
+        let block = read_descriptor(&mut port, &descriptor_commands(1));
+        let from_desc = preamble_from_descriptor(&wavedesc::parse(&block, 1).unwrap());
+        let mut text = String::new();
+        for query in preamble_queries(1) {
+            text.push_str(&port.query(&query).unwrap());
+            text.push('\n');
+        }
+        let from_text = parse_preamble(&text).unwrap();
+        assert_eq!((from_desc.points, from_text.points), (14_000, 14_000));
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * b.abs().max(1e-12);
+        assert!(
+            close(from_desc.dt_s, from_text.dt_s),
+            "{from_desc:?} {from_text:?}"
+        );
+        assert!(
+            close(from_desc.t0_s, from_text.t0_s),
+            "{from_desc:?} {from_text:?}"
+        );
+        let (
+            VoltsFormula::Siglent {
+                volts_per_div: a,
+                offset_v: b,
+            },
+            VoltsFormula::Siglent {
+                volts_per_div: c,
+                offset_v: d,
+            },
+        ) = (from_desc.formula, from_text.formula)
+        else {
+            panic!("not the Siglent formula");
+        };
+        assert!(close(a, 0.02) && close(c, 0.02) && close(b, -0.03) && close(d, -0.03));
     }
 
     #[test]
