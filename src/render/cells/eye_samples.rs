@@ -20,7 +20,7 @@ use crate::scene::{Region, Scene};
 const SPLIT_RATIO: f64 = 0.5;
 
 /// Refined samples at most, as a multiple of the plain grid's.
-const SPLIT_BUDGET: usize = 16;
+const SPLIT_BUDGET: usize = 8;
 
 /// An `n x n` grid of directions per pixel, each cell split in four, up to `max_splits` times,
 /// where its footprint is coarse against the gap to another surface.
@@ -68,6 +68,36 @@ fn refined_grid(
                 };
                 cell_sampler.sample(u1, u2, cell, max_splits);
             }
+        }
+    }
+    out
+}
+
+/// The rows `rows` of pixel `pixel`'s plain `n x n` grid (no splits), for passes that trace
+/// and consume their samples a few rows at a time rather than keeping the whole grid.
+pub fn grid_rows(
+    scene: &Scene,
+    tess: &Tessellation,
+    n: usize,
+    pixel: usize,
+    rows: std::ops::Range<usize>,
+    stats: &mut RenderStats,
+) -> Vec<EyeSample> {
+    let cell = 1.0 / n as f64;
+    let mut out = Vec::with_capacity(rows.len() * n);
+    let region = &scene.eye.regions[pixel];
+    for a in rows {
+        for b in 0..n {
+            let (u1, u2) = ((a as f64 + 0.5) * cell, (b as f64 + 0.5) * cell);
+            let mut cell_sampler = CellSampler {
+                scene,
+                tess,
+                pixel,
+                region,
+                stats: &mut *stats,
+                out: &mut out,
+            };
+            cell_sampler.sample(u1, u2, cell, 0);
         }
     }
     out

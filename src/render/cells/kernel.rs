@@ -20,8 +20,8 @@ impl DelayKernel {
     /// grid of `bins` bins: shifts of `bins` or more can land nowhere and are not stored.
     pub fn new(delay: f64, spread: f64, w: f64, bins: usize) -> Self {
         // Arrival relative to the source bin's start: U[0, w) + U[delay - spread/2, delay + spread/2).
-        let lo = delay - 0.5 * spread;
-        let hi = delay + w + 0.5 * spread;
+        let lo = snap_to_edge(delay - 0.5 * spread, w);
+        let hi = snap_to_edge(delay + w + 0.5 * spread, w);
         let (first, last) = clip(
             (lo / w).floor() as i64,
             (hi / w).ceil() as i64 - 1,
@@ -49,8 +49,8 @@ impl DelayKernel {
                 weights: vec![1.0],
             };
         }
-        let lo = arrival - 0.5 * spread;
-        let hi = lo + spread;
+        let lo = snap_to_edge(arrival - 0.5 * spread, w);
+        let hi = snap_to_edge(arrival + 0.5 * spread, w);
         let (first, last) = clip(
             (lo / w).floor() as i64,
             (hi / w).ceil() as i64 - 1,
@@ -92,8 +92,8 @@ impl DelayKernel {
             weights.push(1.0);
             return (arrival / w).floor() as i64;
         }
-        let lo = arrival - 0.5 * (a + b);
-        let hi = arrival + 0.5 * (a + b);
+        let lo = snap_to_edge(arrival - 0.5 * (a + b), w);
+        let hi = snap_to_edge(arrival + 0.5 * (a + b), w);
         let (first, last) = clip(
             (lo / w).floor() as i64,
             (hi / w).ceil() as i64 - 1,
@@ -170,6 +170,21 @@ fn clip(first: i64, last: i64, lo_bin: i64, hi_bin: i64) -> (i64, i64) {
     if a > b { (lo_bin, lo_bin - 1) } else { (a, b) }
 }
 
+/// An end of a kernel's support moved onto the nearest bin edge when it lies within EDGE_SNAP
+/// bins of one. A support that starts or ends at an edge in exact arithmetic (the plane's first
+/// arrival, 2h, at a bin edge) can come out an ulp past it, and would then put a sliver of 1e-16
+/// of its mass in the next bin, where no light can be; the shift is far below the paths' own
+/// rounding.
+fn snap_to_edge(x: f64, w: f64) -> f64 {
+    const EDGE_SNAP: f64 = 1e-9;
+    let edge = (x / w).round();
+    if (x / w - edge).abs() < EDGE_SNAP {
+        edge * w
+    } else {
+        x
+    }
+}
+
 /// Whether clipping cut off part of the support [lo, hi).
 fn clipped(lo: f64, hi: f64, first: i64, last: i64, w: f64) -> bool {
     lo < first as f64 * w || hi > (last + 1) as f64 * w
@@ -208,6 +223,25 @@ fn sum_of_uniforms_cdf(x: f64, a: f64, b: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_support_within_rounding_of_a_bin_edge_puts_no_sliver_past_it() {
+        // Supports [1.95 - 1e-15, 2.05 + 1e-15) m on 1 cm bins: in exact arithmetic bins 195 to
+        // 204, each a tenth. Unsnapped, bins 194 and 205 would get slivers of about 1e-13.
+        let w = 0.01;
+        for k in [
+            DelayKernel::for_impulse(2.0, 0.1 + 2e-15, w, 1000),
+            DelayKernel::for_cell(2.0, 0.05 + 1e-15, 0.05 + 1e-15, w, 1000),
+        ] {
+            assert_eq!(k.offset, 195, "{k:?}");
+            assert_eq!(k.weights.len(), 10, "{k:?}");
+            assert!(k.weights.iter().all(|&x| x > 1e-3), "{k:?}");
+            assert!((k.weights.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
+        // Farther than rounding from an edge, the support is kept as it is.
+        let k = DelayKernel::for_impulse(2.0, 0.1 + 2e-6, w, 1000);
+        assert_eq!((k.offset, k.weights.len()), (194, 12));
+    }
 
     #[test]
     fn kernels_wider_than_the_grid_keep_only_the_grid() {

@@ -14,6 +14,7 @@
 //! kept per quarter patch for the gathers of bounces 3 and 4, since a patch's mean radiosity
 //! misses the peaks beside a corner and under the light by the square of its size.
 
+mod direct;
 mod eye_samples;
 mod form_factor;
 mod gather;
@@ -36,21 +37,15 @@ use kernel::DelayKernel;
 use patches::{Side, check_supported, tessellate};
 use rayon::prelude::*;
 use second_bounce::second_bounce_from_point_lights;
-use std::f64::consts::{FRAC_1_PI, PI};
+use std::f64::consts::FRAC_1_PI;
 
-/// Points per patch edge used to integrate the direct light over a patch.
-const DIRECT_SUBSAMPLES: usize = 4;
-/// How much finer than `--eye-grid` the grid for bounces 0 and 1 is, at most.
-const DIRECT_REFINE: usize = 4;
-/// Eye samples for bounces 0 and 1 at most, over all pixels.
-const DIRECT_SAMPLES_MAX: usize = 1 << 20;
 /// Bounce 2's sender patches are this many times the size of the solver's.
 const BOUNCE2_ROOT_FACTOR: f64 = 4.0;
 /// Splits of an eye sample's cell (for bounce 2) where another surface is near what it sees
 /// (see `eye_samples`) ...
 const EYE_SPLITS: u32 = 1;
 /// ... and of a gather sample's (bounces 3 and up).
-const GATHER_SPLITS: u32 = 3;
+const GATHER_SPLITS: u32 = 2;
 /// Gather samples per pixel edge at least (the full eye grid where it is smaller): one point
 /// cannot stand for a wide field of view.
 const GATHER_GRID_MIN: usize = 8;
@@ -181,7 +176,12 @@ pub fn render(
     let axis = eye.axis;
     let w = axis.width_m;
     let mut stats = RenderStats::default();
-    let lit_senders = second_bounce::LitSenders::new(scene, &bounce2_roots.sides, &mut stats);
+    let lit_senders = second_bounce::LitSenders::new(
+        scene,
+        &bounce2_roots.sides,
+        second_bounce::near_light_ratio(settings.eye_grid),
+        &mut stats,
+    );
 
     // The grid: eye bins extended back to the earliest emission, aligned with the eye's bins.
     // (Only impulses reach this solver, so the earliest emission is the smallest delay.)
@@ -208,22 +208,6 @@ pub fn render(
     }
     clock.lap(&mut stats.phases, "tessellation");
     let samples = eye_samples(scene, &tess, settings.eye_grid, EYE_SPLITS, &mut stats);
-    // Bounces 0 and 1 cost one shadow ray per sample and carry most of the energy: they get a
-    // grid DIRECT_REFINE times finer, while it stays within DIRECT_SAMPLES_MAX samples in all.
-    let refine = (1..=DIRECT_REFINE)
-        .rev()
-        .find(|r| eye.layout.count() * (settings.eye_grid * r).pow(2) <= DIRECT_SAMPLES_MAX)
-        .unwrap_or(1);
-    let direct_samples = if refine > 1 {
-        eye_samples(scene, &tess, settings.eye_grid * refine, 0, &mut stats)
-    } else {
-        Vec::new()
-    };
-    let direct_samples = if refine > 1 {
-        &direct_samples
-    } else {
-        &samples
-    };
     let layers = settings.max_bounces + 2;
     let pixels = eye.layout.count();
     let mut tprf = Tprf::zeros(
@@ -239,35 +223,18 @@ pub fn render(
 
     // Bounce 0 (emitters seen directly) and bounce 1 (direct light at the visible point), exact
     // at each eye sample rather than averaged over its patch.
-    for s in direct_samples {
-        let side = &sides[s.side];
-        let out = &mut eye_grid_layers[0][s.pixel * grid_len..(s.pixel + 1) * grid_len];
-        if side.emitted_radiance > 0.0 {
-            let delay = area_light_delay_m(scene);
-            DelayKernel::for_cell(
-                s.distance_m + delay - origin_m,
-                s.distance_change_a,
-                s.distance_change_b,
-                w,
-                grid_len,
-            )
-            .apply(&[1.0], 0..1, s.weight * side.emitted_radiance, out);
-        }
-        let out = &mut eye_grid_layers[layer_of(1)][s.pixel * grid_len..(s.pixel + 1) * grid_len];
-        let scale = s.weight * side.albedo * FRAC_1_PI;
-        if scale > 0.0 {
-            direct_at_point(
-                scene,
-                sides,
-                s,
-                side.normal,
-                scale,
-                origin_m,
-                w,
-                out,
-                &mut stats,
-            );
-        }
+    {
+        let (layer0, rest) = eye_grid_layers.split_at_mut(1);
+        direct::eye_direct(
+            scene,
+            &tess,
+            &samples,
+            settings.eye_grid,
+            (origin_m, w, grid_len),
+            &mut layer0[0],
+            &mut rest[layer_of(1) - 1],
+            &mut stats,
+        );
     }
 
     // I_1 on every patch side from the lights.
@@ -278,7 +245,7 @@ pub fn render(
         .for_each(|(j, out)| {
             let side = &sides[j];
             if side.albedo > 0.0 {
-                direct_on_side(scene, sides, side, origin_m, w, out);
+                direct::direct_on_side(scene, sides, side, origin_m, w, out);
             }
         });
 
@@ -739,7 +706,7 @@ fn active_range(h: &[f64]) -> std::ops::Range<usize> {
 
 /// Emission delay of the area lights, metres (`check_supported` makes sure they share one: a
 /// patch side does not record which light it belongs to).
-fn area_light_delay_m(scene: &Scene) -> f64 {
+pub(super) fn area_light_delay_m(scene: &Scene) -> f64 {
     scene
         .lights
         .iter()
@@ -797,157 +764,11 @@ pub(super) fn point_light_at(
 }
 
 /// Position of a point light or laser.
-fn light_position(light: &Light) -> Option<Vec3> {
+pub(super) fn light_position(light: &Light) -> Option<Vec3> {
     match *light {
         Light::Point { position, .. } | Light::Laser { position, .. } => Some(position),
         Light::Area { .. } => None,
     }
-}
-
-/// Irradiance straight from the lights at one point (an eye sample), times `scale`, added to
-/// `out` at the delay `eye_distance_m` + light path; the spread over the sample's footprint
-/// (edges `foot_a`, `foot_b`) follows the gradient of the total path.
-#[allow(clippy::too_many_arguments)]
-fn direct_at_point(
-    scene: &Scene,
-    sides: &[Side],
-    sample: &EyeSample,
-    normal: Vec3,
-    scale: f64,
-    origin_m: f64,
-    w: f64,
-    out: &mut [f64],
-    stats: &mut RenderStats,
-) {
-    let (x, eye_distance_m, eye) = (sample.point, sample.distance_m, scene.eye.position);
-    let origin = x + normal * surface_offset(x);
-    for light in &scene.lights {
-        let Some(position) = light_position(light) else {
-            continue;
-        };
-        stats.shadow_rays += 1;
-        let Some((irradiance, r, delay_m)) = point_light_at(scene, light, x, normal) else {
-            continue;
-        };
-        let (a, b, shift) = sample.change(eye, |p| (position - p).length());
-        let arrival = eye_distance_m + r + shift + delay_m - origin_m;
-        DelayKernel::for_cell(arrival, a, b, w, out.len()).apply(
-            &[1.0],
-            0..1,
-            scale * irradiance,
-            out,
-        );
-    }
-    // Area emitters: exact point-to-polygon form factor from this point to each emitting side.
-    for s in sides {
-        if s.emitted_radiance <= 0.0 || s.normal.dot(x - s.center) <= 0.0 {
-            continue;
-        }
-        let ff = point_to_polygon(x, normal, s.polygon());
-        if ff <= 0.0 {
-            continue;
-        }
-        stats.shadow_rays += 1;
-        let target = s.center + s.normal * surface_offset(s.center);
-        if scene.occluded(
-            &Ray::new(origin, (target - origin).normalize()),
-            (target - origin).length() * (1.0 - 1e-6),
-        ) {
-            continue;
-        }
-        let d = (s.center - x).length();
-        let r_hat = (s.center - x) / d;
-        let (ea, eb, _) = sample.change(eye, |p| (s.center - p).length());
-        let spread =
-            (ea * ea + eb * eb + r_hat.dot(s.edge_a).powi(2) + r_hat.dot(s.edge_b).powi(2)).sqrt();
-        let arrival = eye_distance_m + d + area_light_delay_m(scene) - origin_m;
-        DelayKernel::for_impulse(arrival, spread, w, out.len()).apply(
-            &[1.0],
-            0..1,
-            scale * ff * PI * s.emitted_radiance,
-            out,
-        );
-    }
-}
-
-/// Patch-averaged irradiance straight from the lights on one side, as a histogram.
-fn direct_on_side(
-    scene: &Scene,
-    sides: &[Side],
-    side: &Side,
-    origin_m: f64,
-    w: f64,
-    out: &mut [f64],
-) {
-    let m = DIRECT_SUBSAMPLES;
-    let (a, b) = (side.edge_a / m as f64, side.edge_b / m as f64);
-    let points = subsample_points(side, m);
-    let share = 1.0 / points.len() as f64;
-    for light in &scene.lights {
-        let Some(position) = light_position(light) else {
-            continue;
-        };
-        for &y in &points {
-            let Some((irradiance, r, delay_m)) = point_light_at(scene, light, y, side.normal)
-            else {
-                continue;
-            };
-            let r_hat = (position - y) / r;
-            let spread = (r_hat.dot(a).powi(2) + r_hat.dot(b).powi(2)).sqrt();
-            DelayKernel::for_impulse(r + delay_m - origin_m, spread, w, out.len()).apply(
-                &[1.0],
-                0..1,
-                share * irradiance,
-                out,
-            );
-        }
-    }
-    // Area emitters onto this side.
-    for s in sides {
-        if s.emitted_radiance <= 0.0
-            || s.normal.dot(side.center - s.center) <= 0.0
-            || side.normal.dot(s.center - side.center) <= 0.0
-        {
-            continue;
-        }
-        let ff = point_to_polygon(side.center, side.normal, s.polygon());
-        if ff <= 0.0 || !visible(scene, side, s) {
-            continue;
-        }
-        let d = (s.center - side.center).length();
-        let r_hat = (s.center - side.center) / d;
-        let spread = (r_hat.dot(s.edge_a).powi(2)
-            + r_hat.dot(s.edge_b).powi(2)
-            + r_hat.dot(side.edge_a).powi(2)
-            + r_hat.dot(side.edge_b).powi(2))
-        .sqrt();
-        let arrival = d + area_light_delay_m(scene) - origin_m;
-        DelayKernel::for_impulse(arrival, spread, w, out.len()).apply(
-            &[1.0],
-            0..1,
-            ff * PI * s.emitted_radiance,
-            out,
-        );
-    }
-}
-
-/// `m x m` points spread evenly over a side (folded into the triangle for triangular patches).
-fn subsample_points(side: &Side, m: usize) -> Vec<Vec3> {
-    let base = side.polygon[0];
-    let triangle = side.vertex_count == 3;
-    let mut points = Vec::with_capacity(m * m);
-    for i in 0..m {
-        for j in 0..m {
-            let (s, t) = ((i as f64 + 0.5) / m as f64, (j as f64 + 0.5) / m as f64);
-            let (s, t) = if triangle && s + t > 1.0 {
-                (1.0 - s, 1.0 - t)
-            } else {
-                (s, t)
-            };
-            points.push(base + side.edge_a * s + side.edge_b * t);
-        }
-    }
-    points
 }
 
 /// Whether the point `origin` (already lifted off its surface) sees the point `target` of a
@@ -961,7 +782,7 @@ fn sees(scene: &Scene, origin: Vec3, target: Vec3, normal: Vec3) -> bool {
 }
 
 /// Centre-to-centre visibility between two sides (virtual interfaces are transparent).
-fn visible(scene: &Scene, a: &Side, b: &Side) -> bool {
+pub(super) fn visible(scene: &Scene, a: &Side, b: &Side) -> bool {
     if let Some(answer) = regions::visible(scene, a, b) {
         return answer;
     }

@@ -28,9 +28,18 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// A leaf is split while its size exceeds this fraction of its distance to the gathering point
 /// (where the form factor varies across it) ...
 const NEAR_POINT_RATIO: f64 = 0.5;
-/// ... or this fraction of its distance to a light (where the irradiance and the path length
-/// vary across it).
-const NEAR_LIGHT_RATIO: f64 = 0.2;
+/// ... or a fraction of its distance to a light (where the irradiance and the path length vary
+/// across it): this one at an eye grid of NEAR_LIGHT_GRID or coarser, shrinking as the square
+/// root of the grid's cell beyond it. The leaves' quadrature error in bounce 2 is then of the
+/// order of the eye samples' (bounce 2 is gathered at them) and keeps falling with effort,
+/// where a fixed ratio would leave a floor (0.25% of bounce 2 on the corner at 0.3).
+const NEAR_LIGHT_RATIO: f64 = 0.3;
+const NEAR_LIGHT_GRID: usize = 32;
+
+/// The light-driven split's ratio for an eye grid of `eye_grid` per pixel edge.
+pub fn near_light_ratio(eye_grid: usize) -> f64 {
+    NEAR_LIGHT_RATIO * (NEAR_LIGHT_GRID as f64 / eye_grid.max(NEAR_LIGHT_GRID) as f64).sqrt()
+}
 /// A leaf smaller than this fraction of its distance to the gathering point takes its form factor
 /// from the point-to-point kernel at its quarters' centres (a midpoint rule whose relative error
 /// is of the order of the square of this ratio over 16) instead of the exact polygon formula.
@@ -73,10 +82,18 @@ pub struct LitSenders<'a> {
     lattices: Vec<Vec<(usize, IrradianceLattice)>>,
     /// Per sender, its leaves split against the distance to the lights.
     leaves: Vec<Vec<LitLeaf>>,
+    /// See `near_light_ratio`.
+    near_light_ratio: f64,
 }
 
 impl<'a> LitSenders<'a> {
-    pub fn new(scene: &Scene, senders: &'a [Side], stats: &mut RenderStats) -> Self {
+    /// `near_light_ratio`: see the function of that name.
+    pub fn new(
+        scene: &Scene,
+        senders: &'a [Side],
+        near_light_ratio: f64,
+        stats: &mut RenderStats,
+    ) -> Self {
         let lights: Vec<(&Light, PointLight)> = scene
             .lights
             .iter()
@@ -129,7 +146,7 @@ impl<'a> LitSenders<'a> {
                 split_leaves(
                     Leaf::of_side(side),
                     0,
-                    &|l| near_light(&point_lights, l),
+                    &|l| near_light(&point_lights, l, near_light_ratio),
                     &mut |leaf, depth| {
                         out.push(LitLeaf {
                             leaf: *leaf,
@@ -146,18 +163,19 @@ impl<'a> LitSenders<'a> {
             point_lights,
             lattices,
             leaves,
+            near_light_ratio,
         }
     }
 }
 
 /// Whether a leaf is coarse against its distance to the nearest light.
-fn near_light(lights: &[PointLight], l: &Leaf) -> bool {
+fn near_light(lights: &[PointLight], l: &Leaf, ratio: f64) -> bool {
     let c = l.center();
     let to_light = lights
         .iter()
         .map(|pl| (pl.position - c).length())
         .fold(f64::INFINITY, f64::min);
-    l.size() > NEAR_LIGHT_RATIO * to_light
+    l.size() > ratio * to_light
 }
 
 /// Visit the leaves of `root` (at `depth` splits from its patch) with their depth: split in four
@@ -216,6 +234,7 @@ struct Receiver<'s> {
     origin_m: f64,
     w: f64,
     grid_len: usize,
+    near_light_ratio: f64,
 }
 
 impl Receiver<'_> {
@@ -344,7 +363,7 @@ impl Receiver<'_> {
             );
             return;
         }
-        let coarse = |l: &Leaf| near_point(l) || near_light(point_lights, l);
+        let coarse = |l: &Leaf| near_point(l) || near_light(point_lights, l, self.near_light_ratio);
         split_leaves(lit.leaf, lit.depth, &coarse, &mut |leaf, _| {
             let lights = quarter_lights(leaf, lattices, point_lights);
             self.gather_leaf(scene, sender, leaf, &lights, point_lights, hist, rays);
@@ -392,6 +411,7 @@ pub fn second_bounce_from_point_lights(
                     origin_m,
                     w,
                     grid_len,
+                    near_light_ratio: lit.near_light_ratio,
                 };
                 for (i, si) in lit.senders.iter().enumerate() {
                     if lit.lattices[i].is_empty() {
