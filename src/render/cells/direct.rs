@@ -17,8 +17,9 @@ use std::f64::consts::{FRAC_1_PI, PI};
 const DIRECT_SUBSAMPLES: usize = 4;
 /// How much finer than `--eye-grid` the grid for bounces 0 and 1 is, at most ...
 const DIRECT_REFINE: usize = 8;
-/// ... while it stays within this many eye samples over all pixels.
-const DIRECT_SAMPLES_MAX: usize = 1 << 20;
+/// ... while it stays within this many shadow rays (eye samples over all pixels times the point
+/// lights and emitting patch sides each one tests).
+const DIRECT_WORK_MAX: usize = 1 << 20;
 /// Rows of the refined grid per work item: its samples are traced, used and dropped together.
 const ROWS_PER_ITEM: usize = 8;
 /// Work items whose histograms are held at once.
@@ -26,7 +27,7 @@ const ITEMS_PER_BATCH: usize = 64;
 
 /// Bounce 0 into `layer0` and bounce 1 into `layer1` (per pixel, `grid.2` bins each; `grid` is
 /// the origin, bin width and length of the time grid). The eye grid is `eye_grid` refined up to
-/// DIRECT_REFINE times where that stays within DIRECT_SAMPLES_MAX samples; unrefined, the eye
+/// DIRECT_REFINE times where that stays within DIRECT_WORK_MAX shadow rays; unrefined, the eye
 /// samples `samples` (split near other surfaces) serve.
 #[allow(clippy::too_many_arguments)]
 pub fn eye_direct(
@@ -40,9 +41,22 @@ pub fn eye_direct(
     stats: &mut RenderStats,
 ) {
     let pixels = scene.eye.layout.count();
+    // The emitting sides, looked up once: each sample tests every one of them.
+    let emitters: Vec<&Side> = tess
+        .sides
+        .iter()
+        .filter(|s| s.emitted_radiance > 0.0)
+        .collect();
+    // Each sample pays a shadow ray per point light and per emitting side.
+    let point_lights = scene
+        .lights
+        .iter()
+        .filter(|l| light_position(l).is_some())
+        .count();
+    let per_sample = (point_lights + emitters.len()).max(1);
     let refine = (1..=DIRECT_REFINE)
         .rev()
-        .find(|r| pixels * (eye_grid * r).pow(2) <= DIRECT_SAMPLES_MAX)
+        .find(|r| pixels * (eye_grid * r).pow(2) * per_sample <= DIRECT_WORK_MAX)
         .unwrap_or(1);
     let n = eye_grid * refine;
     // Work items: (pixel, rows of its refined grid), or (pixel, its samples) unrefined; the
@@ -81,7 +95,7 @@ pub fn eye_direct(
                 };
                 let (mut h0, mut h1) = (vec![0.0; grid_len], vec![0.0; grid_len]);
                 for s in these {
-                    direct_at_sample(scene, &tess.sides, s, grid, &mut h0, &mut h1, &mut local);
+                    direct_at_sample(scene, tess, &emitters, s, grid, (&mut h0, &mut h1), &mut local);
                 }
                 (*pixel, h0, h1, local)
             })
@@ -98,14 +112,14 @@ pub fn eye_direct(
 /// What one eye sample sees of emitters (`h0`) and of direct light at its point (`h1`).
 fn direct_at_sample(
     scene: &Scene,
-    sides: &[Side],
+    tess: &Tessellation,
+    emitters: &[&Side],
     s: &EyeSample,
     (origin_m, w, grid_len): (f64, f64, usize),
-    h0: &mut [f64],
-    h1: &mut [f64],
+    (h0, h1): (&mut [f64], &mut [f64]),
     stats: &mut RenderStats,
 ) {
-    let side = &sides[s.side];
+    let side = &tess.sides[s.side];
     if side.emitted_radiance > 0.0 {
         let delay = area_light_delay_m(scene);
         DelayKernel::for_cell(
@@ -119,7 +133,7 @@ fn direct_at_sample(
     }
     let scale = s.weight * side.albedo * FRAC_1_PI;
     if scale > 0.0 {
-        direct_at_point(scene, sides, s, side.normal, scale, origin_m, w, h1, stats);
+        direct_at_point(scene, emitters, s, side.normal, scale, origin_m, w, h1, stats);
     }
 }
 
@@ -129,7 +143,7 @@ fn direct_at_sample(
 #[allow(clippy::too_many_arguments)]
 fn direct_at_point(
     scene: &Scene,
-    sides: &[Side],
+    emitters: &[&Side],
     sample: &EyeSample,
     normal: Vec3,
     scale: f64,
@@ -158,8 +172,8 @@ fn direct_at_point(
         );
     }
     // Area emitters: exact point-to-polygon form factor from this point to each emitting side.
-    for s in sides {
-        if s.emitted_radiance <= 0.0 || s.normal.dot(x - s.center) <= 0.0 {
+    for s in emitters {
+        if s.normal.dot(x - s.center) <= 0.0 {
             continue;
         }
         let ff = point_to_polygon(x, normal, s.polygon());

@@ -56,6 +56,9 @@ const QUARTER_LINK_PAIRS_MAX: usize = 1 << 20;
 /// bounces up to QUARTER_BOUNCES + 1 are gathered from quarter radiosity (bounce 5 from quarters
 /// gained 1% of its error at twice the cost on the corner).
 const QUARTER_BOUNCES: usize = 3;
+/// Two sides whose radii add up to more than this fraction of their centres' distance are
+/// dated by their energy-weighted distance (see `energy_weighted_distance`).
+const NEAR_PAIR_RATIO: f64 = 0.25;
 /// Iterations of R_{k+1} = S P R_k at most, whatever the bound says.
 const MAX_ITERATIONS: usize = 100_000;
 
@@ -860,7 +863,13 @@ fn build_links(
                 }
                 let dist = d.length();
                 let r_hat = d / dist;
-                let delay_m = energy_weighted_distance(rj, si).unwrap_or(dist);
+                // Far apart, the centres' distance is right to second order in size / distance.
+                let near = si.radius() + rj.radius() > NEAR_PAIR_RATIO * dist;
+                let delay_m = if near {
+                    energy_weighted_distance(rj, si).unwrap_or(dist)
+                } else {
+                    dist
+                };
                 let spread = (r_hat.dot(si.edge_a).powi(2)
                     + r_hat.dot(si.edge_b).powi(2)
                     + r_hat.dot(rj.edge_a).powi(2)
