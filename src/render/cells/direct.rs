@@ -19,7 +19,7 @@ const DIRECT_SUBSAMPLES: usize = 4;
 const DIRECT_REFINE: usize = 8;
 /// ... while it stays within this many shadow rays (eye samples over all pixels times the point
 /// lights and emitting patch sides each one tests).
-const DIRECT_WORK_MAX: usize = 1 << 20;
+const DIRECT_WORK_MAX: usize = 1 << 22;
 /// Rows of the refined grid per work item: its samples are traced, used and dropped together.
 const ROWS_PER_ITEM: usize = 8;
 /// Work items whose histograms are held at once.
