@@ -113,17 +113,23 @@ fn cells_and_path_tracer_agree_on_the_corner() {
     }
     // Against the converged reference (2^31 path samples, docs/convergence/corner-reference.json,
     // whose own expected relative L1 error is 1.7e-4): the 0.1% relative L1 over every
-    // bin (measured 6.7e-4 at 0.125 m / eye grid 64; 1.15e-3 at 0.25 m / 32).
+    // bin, at the benchmark's 0.25 m / eye grid 32 (measured 8.2e-4) and at 0.125 m / 64
+    // (measured 5.3e-4).
     let text =
         std::fs::read_to_string(repo_path("docs/convergence/corner-reference.json")).unwrap();
     let reference =
         tprf::report::Reference::from_json(&text, "corner-reference.json", &scene).unwrap();
-    let figures = tprf::report::measure(&det, &reference);
-    assert!(
-        figures.rel_l1 < 1e-3,
-        "relative L1 against the reference: {:e}",
-        figures.rel_l1
-    );
+    for (run, effort) in [
+        (&cells(&scene, 0.25, 32, 1e-6), "0.25 m / 32"),
+        (&det, "0.125 m / 64"),
+    ] {
+        let figures = tprf::report::measure(run, &reference);
+        assert!(
+            figures.rel_l1 < 1e-3,
+            "relative L1 against the reference at {effort}: {:e}",
+            figures.rel_l1
+        );
+    }
     // The whole window: within 0.5% (measured 0.05%) plus noise.
     let z = (det.total_sum() - mc.total_sum()) / mc.total_sum_variance().sqrt();
     let rel = det.total_sum() / mc.total_sum() - 1.0;

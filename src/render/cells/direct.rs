@@ -95,14 +95,25 @@ pub fn eye_direct(
                 };
                 let (mut h0, mut h1) = (vec![0.0; grid_len], vec![0.0; grid_len]);
                 for s in these {
-                    direct_at_sample(scene, tess, &emitters, s, grid, (&mut h0, &mut h1), &mut local);
+                    direct_at_sample(
+                        scene,
+                        tess,
+                        &emitters,
+                        s,
+                        grid,
+                        (&mut h0, &mut h1),
+                        &mut local,
+                    );
                 }
                 (*pixel, h0, h1, local)
             })
             .collect();
         for (pixel, h0, h1, local) in parts {
             let span = pixel * grid_len..(pixel + 1) * grid_len;
-            layer0[span.clone()].iter_mut().zip(h0).for_each(|(t, v)| *t += v);
+            layer0[span.clone()]
+                .iter_mut()
+                .zip(h0)
+                .for_each(|(t, v)| *t += v);
             layer1[span].iter_mut().zip(h1).for_each(|(t, v)| *t += v);
             stats.add(&local);
         }
@@ -133,7 +144,17 @@ fn direct_at_sample(
     }
     let scale = s.weight * side.albedo * FRAC_1_PI;
     if scale > 0.0 {
-        direct_at_point(scene, emitters, s, side.normal, scale, origin_m, w, h1, stats);
+        direct_at_point(
+            scene,
+            emitters,
+            s,
+            side.normal,
+            scale,
+            origin_m,
+            w,
+            h1,
+            stats,
+        );
     }
 }
 

@@ -215,7 +215,11 @@ pub fn gather(
 ) {
     let items: Vec<(usize, &[(u32, DelayKernel)])> = points
         .iter()
-        .flat_map(|g| g.senders.chunks(SENDERS_PER_ITEM).map(move |c| (g.pixel, c)))
+        .flat_map(|g| {
+            g.senders
+                .chunks(SENDERS_PER_ITEM)
+                .map(move |c| (g.pixel, c))
+        })
         .collect();
     for batch in items.chunks(64) {
         let results: Vec<Vec<f64>> = batch

@@ -80,7 +80,11 @@ impl Leaf {
             (SIXTH, 4.0 * SIXTH),
             (THIRD, THIRD),
         ];
-        if self.triangle { &TRIANGLE } else { &PARALLELOGRAM }
+        if self.triangle {
+            &TRIANGLE
+        } else {
+            &PARALLELOGRAM
+        }
     }
 
     /// The points of `quarter_coordinates` in space.
