@@ -52,23 +52,9 @@ fn refined_grid(
     max_splits: u32,
     stats: &mut RenderStats,
 ) -> Vec<EyeSample> {
-    let cell = 1.0 / n as f64;
     let mut out = Vec::new();
-    for (pixel, region) in scene.eye.regions.iter().enumerate() {
-        for a in 0..n {
-            for b in 0..n {
-                let (u1, u2) = ((a as f64 + 0.5) * cell, (b as f64 + 0.5) * cell);
-                let mut cell_sampler = CellSampler {
-                    scene,
-                    tess,
-                    pixel,
-                    region,
-                    stats: &mut *stats,
-                    out: &mut out,
-                };
-                cell_sampler.sample(u1, u2, cell, max_splits);
-            }
-        }
+    for pixel in 0..scene.eye.regions.len() {
+        sample_rows(scene, tess, n, pixel, 0..n, max_splits, stats, &mut out);
     }
     out
 }
@@ -83,24 +69,39 @@ pub fn grid_rows(
     rows: std::ops::Range<usize>,
     stats: &mut RenderStats,
 ) -> Vec<EyeSample> {
-    let cell = 1.0 / n as f64;
     let mut out = Vec::with_capacity(rows.len() * n);
-    let region = &scene.eye.regions[pixel];
+    sample_rows(scene, tess, n, pixel, rows, 0, stats, &mut out);
+    out
+}
+
+/// The cells of rows `rows` of pixel `pixel`'s `n x n` grid, each split up to `max_splits`
+/// times, appended to `out`.
+#[allow(clippy::too_many_arguments)]
+fn sample_rows(
+    scene: &Scene,
+    tess: &Tessellation,
+    n: usize,
+    pixel: usize,
+    rows: std::ops::Range<usize>,
+    max_splits: u32,
+    stats: &mut RenderStats,
+    out: &mut Vec<EyeSample>,
+) {
+    let cell = 1.0 / n as f64;
+    let mut cell_sampler = CellSampler {
+        scene,
+        tess,
+        pixel,
+        region: &scene.eye.regions[pixel],
+        stats,
+        out,
+    };
     for a in rows {
         for b in 0..n {
             let (u1, u2) = ((a as f64 + 0.5) * cell, (b as f64 + 0.5) * cell);
-            let mut cell_sampler = CellSampler {
-                scene,
-                tess,
-                pixel,
-                region,
-                stats: &mut *stats,
-                out: &mut out,
-            };
-            cell_sampler.sample(u1, u2, cell, 0);
+            cell_sampler.sample(u1, u2, cell, max_splits);
         }
     }
-    out
 }
 
 struct CellSampler<'a, 'r> {
