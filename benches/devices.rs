@@ -1,7 +1,8 @@
 //! Device throughput: decoding a 24-million-point BYTE waveform to volts (beside a plain
 //! byte-to-f32 cast of the same bytes), and reading a 1-million-point record from the TCP mock
 //! scope through a driver (beside moving the same bytes over a loopback socket with no parsing,
-//! and beside the driver against a replay of the recorded bytes, in the same run).
+//! in one round trip and in the driver's own round trips, and beside the driver against a replay
+//! of the recorded bytes, in the same run).
 //!
 //! `cargo bench --bench devices`; the figures are written up in BENCHMARKS.md.
 
@@ -76,25 +77,55 @@ type Exchange = Vec<(Vec<u8>, Arc<[u8]>)>;
 
 /// A connection's first readout (a driver may check something once per connection: the
 /// Siglent driver checks the wave descriptor against `VDIV?`/`OFST?`), then the readout every
-/// later one repeats, which is what the benchmark times.
+/// later one repeats, which is what the benchmark times; and how many bytes each of the driver's
+/// writes held in that steady readout (its lines may share a write).
 #[derive(Clone)]
 struct Script {
     first: Exchange,
     steady: Exchange,
+    steady_writes: Vec<usize>,
+}
+
+/// The steady readout as the driver moved it over the socket: each write's bytes, with the reply
+/// bytes to the lines that write completed (empty when it holds only commands with no reply).
+/// The driver reads those before it writes again, so each non-empty reply is one round trip.
+fn round_trips(script: &Script) -> Vec<(Vec<u8>, Vec<u8>)> {
+    let request: Vec<u8> = script.steady.iter().flat_map(|(l, _)| l.iter().copied()).collect();
+    let mut steps = Vec::new();
+    let (mut start, mut line, mut line_end) = (0, 0, 0);
+    for &written in &script.steady_writes {
+        let end = start + written;
+        let mut reply = Vec::new();
+        while line < script.steady.len() && line_end + script.steady[line].0.len() <= end {
+            line_end += script.steady[line].0.len();
+            reply.extend_from_slice(&script.steady[line].1);
+            line += 1;
+        }
+        steps.push((request[start..end].to_vec(), reply));
+        start = end;
+    }
+    assert_eq!(start, request.len(), "the writes do not add up to the lines");
+    assert_eq!(line, script.steady.len());
+    steps
 }
 
 /// A mock scope behind a recorder: the driver's lines and the mock's replies, line by line,
-/// kept in `log` once `recording` is set. The mock is shared, so a second driver can read the
+/// kept in `log` (with the size of each write) once it is set. The mock is shared, so a second driver can read the
 /// shot a first one took.
 struct Recorder {
     scope: Arc<Mutex<MockScope>>,
     line: Vec<u8>,
     queued: VecDeque<u8>,
-    log: Arc<Mutex<Option<Exchange>>>,
+    log: Arc<Mutex<Option<(Exchange, Vec<usize>)>>>,
 }
 
 impl Write for Recorder {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        if let Some((_, writes)) = self.log.lock().unwrap().as_mut()
+            && !buf.is_empty()
+        {
+            writes.push(buf.len());
+        }
         for &b in buf {
             self.line.push(b);
             if b == b'\n' {
@@ -106,7 +137,7 @@ impl Write for Recorder {
                     scope.write_replies_to(&mut reply)?;
                 }
                 self.queued.extend(&reply);
-                if let Some(script) = self.log.lock().unwrap().as_mut() {
+                if let Some((script, _)) = self.log.lock().unwrap().as_mut() {
                     script.push((line, reply.into()));
                 }
             }
@@ -150,14 +181,18 @@ fn record_readout(dialect: Dialect, source: Arc<MockSource>) -> Script {
     setup.acquire(1, Duration::from_secs(5)).unwrap();
     let mut scope = connect();
     let mut readout = || {
-        *log.lock().unwrap() = Some(Vec::new());
+        *log.lock().unwrap() = Some((Vec::new(), Vec::new()));
         let (_, raw) = scope.read_raw(1).unwrap();
         assert_eq!(raw.len(), RECORD_POINTS);
         log.lock().unwrap().take().unwrap()
     };
-    let first = readout();
-    let steady = readout();
-    Script { first, steady }
+    let (first, _) = readout();
+    let (steady, steady_writes) = readout();
+    Script {
+        first,
+        steady,
+        steady_writes,
+    }
 }
 
 /// Accept connections on a loopback port, each served on its own thread by `serve`, as the
@@ -177,25 +212,47 @@ fn serve_loopback(serve: impl Fn(TcpStream) + Send + Sync + 'static) -> u16 {
     port
 }
 
-/// A server that, once it has received `request` bytes, answers with `reply` bytes: the same
-/// bytes as a readout in one round trip, with no parsing on either side.
-fn byte_pump(request: usize, reply: usize) -> u16 {
+/// A server that answers each step's reply bytes once it has received the step's number of
+/// request bytes, the steps in turn and over again: no parsing, only counting. One step is a
+/// readout's bytes in one round trip; the steps of `round_trips` are the driver's own exchange.
+fn byte_pump(steps: Vec<(usize, Vec<u8>)>) -> u16 {
+    assert!(steps.iter().all(|(request, _)| *request > 0));
     serve_loopback(move |mut stream| {
-        let payload = vec![0x5a; reply];
         let mut incoming = vec![0u8; 64 * 1024];
-        let mut received = 0;
+        let (mut received, mut next) = (0, 0);
         loop {
             match stream.read(&mut incoming) {
                 Ok(0) | Err(_) => return,
                 Ok(n) => received += n,
             }
-            while received >= request {
-                received -= request;
-                if stream.write_all(&payload).is_err() {
+            while received >= steps[next].0 {
+                received -= steps[next].0;
+                let reply = &steps[next].1;
+                next = (next + 1) % steps.len();
+                if !reply.is_empty() && stream.write_all(reply).is_err() {
                     return;
                 }
             }
         }
+    })
+}
+
+/// A client for `byte_pump`: writes each step's request bytes in one write and reads its reply
+/// with `read_exact` into the next part of one kept buffer the size of the readout's replies.
+fn pump_client(steps: Vec<(Vec<u8>, Vec<u8>)>) -> Box<dyn FnMut()> {
+    let port = byte_pump(steps.iter().map(|(q, r)| (q.len(), r.clone())).collect());
+    let mut stream = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    stream.set_nodelay(true).unwrap();
+    let steps: Vec<(Vec<u8>, usize)> = steps.into_iter().map(|(q, r)| (q, r.len())).collect();
+    let mut buffer = vec![0u8; steps.iter().map(|(_, r)| r).sum()];
+    Box::new(move || {
+        let mut at = 0;
+        for (request, reply) in &steps {
+            stream.write_all(request).unwrap();
+            stream.read_exact(&mut buffer[at..at + reply]).unwrap();
+            at += reply;
+        }
+        black_box(&buffer);
     })
 }
 
@@ -254,24 +311,22 @@ fn connect_driver(dialect: Dialect, port: u16) -> Box<dyn Oscilloscope> {
     driver_for(dialect, link)
 }
 
-/// One dialect's four ways of reading the record, each on connections of its own: the
-/// baseline, the driver against the replay server, against the mock (raw), and decoded.
+/// One dialect's five ways of reading the record, each on connections of its own: the strict
+/// baseline (one round trip), the matched baseline (the driver's round trips), the driver against
+/// the replay server, against the mock (raw), and decoded.
 fn readout_variants(
     dialect: Dialect,
     script: &Script,
     source: &Arc<MockSource>,
 ) -> Vec<Box<dyn FnMut()>> {
-    let sent: usize = script.steady.iter().map(|(l, _)| l.len()).sum();
-    let answered: usize = script.steady.iter().map(|(_, r)| r.len()).sum();
-    let mut stream = TcpStream::connect(("127.0.0.1", byte_pump(sent, answered))).unwrap();
-    stream.set_nodelay(true).unwrap();
-    let request = vec![b'x'; sent];
-    let mut buffer = vec![0u8; answered];
-    let baseline: Box<dyn FnMut()> = Box::new(move || {
-        stream.write_all(&request).unwrap();
-        stream.read_exact(&mut buffer).unwrap();
-        black_box(&buffer);
+    let steps = round_trips(script);
+    let (request, reply) = steps.iter().fold((Vec::new(), Vec::new()), |(mut q, mut r), s| {
+        q.extend_from_slice(&s.0);
+        r.extend_from_slice(&s.1);
+        (q, r)
     });
+    let strict = pump_client(vec![(request, reply)]);
+    let matched = pump_client(steps);
     let mut replayed = connect_driver(dialect, replay_server(script.clone()));
     let replay: Box<dyn FnMut()> = Box::new(move || {
         black_box(replayed.read_raw(1).unwrap());
@@ -293,7 +348,7 @@ fn readout_variants(
     let mock_decoded: Box<dyn FnMut()> = Box::new(move || {
         black_box(decoding.read_waveform(1).unwrap());
     });
-    vec![baseline, replay, mock_raw, mock_decoded]
+    vec![strict, matched, replay, mock_raw, mock_decoded]
 }
 
 fn median(values: &mut [f64]) -> f64 {
@@ -307,14 +362,15 @@ fn load_average() -> String {
         .unwrap_or_else(|_| "unknown".into())
 }
 
-/// A 1 000 000-point readout over loopback TCP, four ways per dialect: the baseline (the
-/// readout's bytes both ways, one round trip, no parsing), the driver against a server
+/// A 1 000 000-point readout over loopback TCP, five ways per dialect: the strict baseline (the
+/// readout's bytes both ways, one round trip, no parsing), the matched baseline (the same bytes
+/// in the driver's own writes and round trips, no parsing), the driver against a server
 /// replaying the recorded exchange (driver cost without the mock's), the driver against the
 /// mock server (raw, and decoded to volts). The machine is shared (2 cores, other builds), so
-/// each variant is timed in pairs with its baseline, back to back, in many rounds with the
-/// order of each pair alternating: a pair's ratio sees the same load on both sides. A time is
-/// the mean over `ITERS` readouts; the table gives medians over rounds of the times and of the
-/// pairs' ratios.
+/// each variant is timed in pairs with each baseline (the matched baseline with the strict one),
+/// back to back, in many rounds with the order of each pair alternating: a pair's ratio sees the
+/// same load on both sides. A time is the mean over `ITERS` readouts; the table gives medians
+/// over rounds of the times and of the pairs' ratios.
 fn tcp_capture(_: &mut Criterion) {
     let filters: Vec<String> = std::env::args()
         .skip(1)
@@ -334,17 +390,21 @@ fn tcp_capture(_: &mut Criterion) {
             let steady = &script.steady;
             let sent: usize = steady.iter().map(|(l, _)| l.len()).sum();
             let answered: usize = steady.iter().map(|(_, r)| r.len()).sum();
-            let round_trips = steady.iter().filter(|(_, r)| !r.is_empty()).count();
+            let replies = steady.iter().filter(|(_, r)| !r.is_empty()).count();
+            let trips = round_trips(&script);
+            let trip_count = trips.iter().filter(|(_, r)| !r.is_empty()).count();
             let first_trips = script.first.iter().filter(|(_, r)| !r.is_empty()).count();
             eprintln!(
-                "{dialect}: one readout sends {sent} bytes in {} lines and gets {answered} bytes in {round_trips} replies (a connection's first readout: {first_trips} replies)",
-                steady.len()
+                "{dialect}: one readout sends {sent} bytes in {} lines and {} writes and gets {answered} bytes in {replies} replies, {trip_count} round trips (a connection's first readout: {first_trips} replies)",
+                steady.len(),
+                trips.len()
             );
             (dialect, script)
         })
         .collect();
     let names = [
-        "baseline: the same bytes, one round trip, no parsing",
+        "strict baseline: the same bytes, one round trip, no parsing",
+        "matched baseline: the same exchange (writes, round trips), no parsing",
         "driver against a replay of the recorded bytes, raw",
         "driver against the mock, raw",
         "driver against the mock, decoded to volts",
@@ -361,10 +421,18 @@ fn tcp_capture(_: &mut Criterion) {
         }
         t.elapsed().as_secs_f64() / ITERS as f64
     };
-    // times[dialect][variant][round] (variant 0 the baseline, timed beside each other variant),
-    // ratios[dialect][variant][round] against the baseline timed beside it.
-    let mut times: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); 4]; scripts.len()];
-    let mut ratios = times.clone();
+    // (baseline, variant) pairs timed back to back: every variant beside the strict baseline
+    // (0), and beside the matched one (1).
+    const VARIANTS: usize = 5;
+    let pairs: Vec<(usize, usize)> = (1..VARIANTS)
+        .map(|v| (0, v))
+        .chain((2..VARIANTS).map(|v| (1, v)))
+        .collect();
+    // times[dialect][variant] over every pair it was in, ratios[dialect][baseline][variant] of
+    // each pair's variant to the baseline timed beside it.
+    let mut times: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); VARIANTS]; scripts.len()];
+    let mut ratios: Vec<Vec<Vec<Vec<f64>>>> =
+        vec![vec![vec![Vec::new(); VARIANTS]; 2]; scripts.len()];
     // Fresh connections each session: the kernel tunes each socket's buffers on its own, and a
     // connection that happened to stay small should be one session of several, not the result.
     for _ in 0..SESSIONS {
@@ -382,18 +450,18 @@ fn tcp_capture(_: &mut Criterion) {
         }
         for round in 0..ROUNDS {
             for (d, list) in variants.iter_mut().enumerate() {
-                for v in 1..list.len() {
-                    let (base, rest) = list.split_at_mut(1);
+                for &(base, v) in &pairs {
+                    let (low, high) = list.split_at_mut(v);
                     let (b, t) = if round % 2 == 0 {
-                        let b = time(&mut base[0]);
-                        (b, time(&mut rest[v - 1]))
+                        let b = time(&mut low[base]);
+                        (b, time(&mut high[0]))
                     } else {
-                        let t = time(&mut rest[v - 1]);
-                        (time(&mut base[0]), t)
+                        let t = time(&mut high[0]);
+                        (time(&mut low[base]), t)
                     };
-                    times[d][0].push(b);
+                    times[d][base].push(b);
                     times[d][v].push(t);
-                    ratios[d][v].push(t / b);
+                    ratios[d][base][v].push(t / b);
                 }
             }
         }
@@ -403,20 +471,23 @@ fn tcp_capture(_: &mut Criterion) {
         .map(|d| d.as_secs())
         .unwrap_or(0);
     println!(
-        "tcp-1M-points: {SESSIONS} sessions of {ROUNDS} rounds, each variant {ITERS} readouts beside {ITERS} of its baseline, started at unix time {since_epoch}, load average {load_before} before, {} after",
+        "tcp-1M-points: {SESSIONS} sessions of {ROUNDS} rounds, each variant {ITERS} readouts beside {ITERS} of each baseline, started at unix time {since_epoch}, load average {load_before} before, {} after",
         load_average()
     );
-    println!("| dialect | measurement | median per readout | median ratio to baseline |");
-    println!("| --- | --- | --- | --- |");
+    println!(
+        "| dialect | measurement | median per readout | median ratio to strict baseline | median ratio to matched baseline |"
+    );
+    println!("| --- | --- | --- | --- | --- |");
     for (d, (dialect, _)) in scripts.iter().enumerate() {
         for (v, name) in names.iter().enumerate() {
-            let ratio = if v == 0 {
-                "1".to_string()
-            } else {
-                format!("{:.2}", median(&mut ratios[d][v]))
+            let mut ratio = |base: usize| match v.cmp(&base) {
+                std::cmp::Ordering::Equal => "1".to_string(),
+                std::cmp::Ordering::Less => "-".to_string(),
+                std::cmp::Ordering::Greater => format!("{:.2}", median(&mut ratios[d][base][v])),
             };
+            let (strict, matched) = (ratio(0), ratio(1));
             println!(
-                "| {dialect} | {name} | {:.0} us | {ratio} |",
+                "| {dialect} | {name} | {:.0} us | {strict} | {matched} |",
                 median(&mut times[d][v]) * 1e6
             );
         }
