@@ -90,7 +90,11 @@ struct Script {
 /// bytes to the lines that write completed (empty when it holds only commands with no reply).
 /// The driver reads those before it writes again, so each non-empty reply is one round trip.
 fn round_trips(script: &Script) -> Vec<(Vec<u8>, Vec<u8>)> {
-    let request: Vec<u8> = script.steady.iter().flat_map(|(l, _)| l.iter().copied()).collect();
+    let request: Vec<u8> = script
+        .steady
+        .iter()
+        .flat_map(|(l, _)| l.iter().copied())
+        .collect();
     let mut steps = Vec::new();
     let (mut start, mut line, mut line_end) = (0, 0, 0);
     for &written in &script.steady_writes {
@@ -104,7 +108,11 @@ fn round_trips(script: &Script) -> Vec<(Vec<u8>, Vec<u8>)> {
         steps.push((request[start..end].to_vec(), reply));
         start = end;
     }
-    assert_eq!(start, request.len(), "the writes do not add up to the lines");
+    assert_eq!(
+        start,
+        request.len(),
+        "the writes do not add up to the lines"
+    );
     assert_eq!(line, script.steady.len());
     steps
 }
@@ -320,11 +328,13 @@ fn readout_variants(
     source: &Arc<MockSource>,
 ) -> Vec<Box<dyn FnMut()>> {
     let steps = round_trips(script);
-    let (request, reply) = steps.iter().fold((Vec::new(), Vec::new()), |(mut q, mut r), s| {
-        q.extend_from_slice(&s.0);
-        r.extend_from_slice(&s.1);
-        (q, r)
-    });
+    let (request, reply) = steps
+        .iter()
+        .fold((Vec::new(), Vec::new()), |(mut q, mut r), s| {
+            q.extend_from_slice(&s.0);
+            r.extend_from_slice(&s.1);
+            (q, r)
+        });
     let strict = pump_client(vec![(request, reply)]);
     let matched = pump_client(steps);
     let mut replayed = connect_driver(dialect, replay_server(script.clone()));

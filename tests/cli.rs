@@ -129,6 +129,52 @@ fn csv_output_is_the_same_for_one_and_two_threads() {
 }
 
 #[test]
+fn check_plans_the_cells_method_and_says_what_memory_leaves_out() {
+    let corner = repo_path("scenes/corner.json");
+    let plan = |extra: &[&str]| {
+        let o = tprf()
+            .args(["check", corner.to_str().unwrap(), "--method", "cells"])
+            .args(["--cell-size", "0.25", "--eye-grid", "32"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    // Two 2 m planes at 0.25 m: 8 x 8 cells each, graded toward the one line where they meet,
+    // two sides per patch.
+    let text = plan(&[]);
+    for fragment in [
+        "352 patch sides of at most 0.25 m; 0 patches culled",
+        "primitive 0: 1 contact line(s), 88 patches where a uniform grid has 64",
+        "primitive 1: 1 contact line(s)",
+        "bounces 0-1 on 256 x 256 directions per pixel",
+        "(1024 plain, split near other surfaces)",
+        "gather     kept, bounces 3 and 4 from the patches' quarters",
+    ] {
+        assert!(text.contains(fragment), "missing `{fragment}` in:\n{text}");
+    }
+    // With 8 MiB the quarters' kernels no longer fit, with 1 MiB not even the patches'.
+    assert!(plan(&["--memory-limit-mib", "8"]).contains("quarters left out"));
+    assert!(plan(&["--memory-limit-mib", "1"]).contains("gather     left out"));
+    // A mirror is refused with the method named.
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("mirror.json");
+    let text = std::fs::read_to_string(&corner).unwrap().replace(
+        r#"{ "type": "lambertian", "albedo": 0.8 }"#,
+        r#"{ "type": "mirror", "reflectance": 0.8 }"#,
+    );
+    std::fs::write(&scene, text).unwrap();
+    let o = tprf()
+        .args(["check", scene.to_str().unwrap(), "--method", "cells"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(err.contains("--method cells"), "{err}");
+}
+
+#[test]
 fn check_prints_the_plan_in_seconds_and_metres() {
     let o = tprf()
         .args(["check", repo_path("scenes/plane.json").to_str().unwrap()])

@@ -1,10 +1,12 @@
 //! `tprf check SCENE`: validate a scene and say what a render will compute and leave out.
 
+use super::render::MethodArg;
 use super::summary::describe_scene;
 use anyhow::Result;
 use clap::Args;
 use std::io::Write;
 use std::path::PathBuf;
+use tprf::render::{CellsPlan, RenderSettings, cells_plan};
 
 #[derive(Args)]
 pub struct CheckArgs {
@@ -16,6 +18,16 @@ pub struct CheckArgs {
     /// Refuse scenes whose result needs more memory than this, MiB.
     #[arg(long, default_value_t = tprf::scene::DEFAULT_MEMORY_LIMIT_BYTES >> 20)]
     memory_limit_mib: u64,
+    /// Also plan this method's own work: for `cells`, its patches (culled, graded toward contact
+    /// lines), samples and which gathers fit in memory.
+    #[arg(long, value_enum, default_value = "path")]
+    method: MethodArg,
+    /// Cells method: longest patch edge, metres.
+    #[arg(long, default_value_t = 0.125)]
+    cell_size: f64,
+    /// Cells method: eye directions per pixel along each side of the pixel.
+    #[arg(long, default_value_t = 64)]
+    eye_grid: usize,
     /// Print the plan as JSON.
     #[arg(long)]
     json: bool,
@@ -26,7 +38,20 @@ pub fn run(args: CheckArgs) -> Result<()> {
     let scene = tprf::scene::load_with_limit(&args.scene, memory_limit)?;
     let max_bounces = args.max_bounces.unwrap_or(scene.defaults.max_bounces);
     tprf::scene::check_memory(&scene, &args.scene, max_bounces, memory_limit)?;
-    let plan = describe_scene(&scene, &args.scene, max_bounces, scene.defaults.samples);
+    let mut plan = describe_scene(&scene, &args.scene, max_bounces, scene.defaults.samples);
+    if let MethodArg::Cells = args.method {
+        let settings = RenderSettings {
+            max_bounces,
+            cell_size_m: args.cell_size,
+            eye_grid: args.eye_grid,
+            memory_limit_bytes: memory_limit,
+            ..RenderSettings::default()
+        };
+        let cells = cells_plan(&scene, &settings)
+            .map_err(|e| anyhow::anyhow!("{}: --method cells: {e}", args.scene.display()))?;
+        plan.text.push_str(&describe_cells(&cells, &settings));
+        plan.json["cells"] = cells_json(&cells);
+    }
     let mut out = super::stdout::stdout();
     if args.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&plan.json)?)?;
@@ -34,4 +59,52 @@ pub fn run(args: CheckArgs) -> Result<()> {
         write!(out, "{}", plan.text)?;
     }
     Ok(())
+}
+
+/// The cells plan as lines of the check's summary.
+fn describe_cells(p: &CellsPlan, settings: &RenderSettings) -> String {
+    let mut text = format!(
+        "cells      {} patch sides of at most {} m; {} patches culled (no light path through them can arrive in the window)\n",
+        p.sides, settings.cell_size_m, p.culled_patches
+    );
+    for g in &p.graded {
+        text.push_str(&format!(
+            "graded     primitive {}: {} contact line(s), {} patches where a uniform grid has {}, narrowest strip {:.4} m\n",
+            g.primitive, g.contact_lines, g.patches, g.uniform_patches, g.finest_m
+        ));
+    }
+    text.push_str(&format!(
+        "samples    bounces 0-1 on {0} x {0} directions per pixel; eye {1} ({2} plain, split near other surfaces); gather {3} ({4} plain)\n",
+        p.direct_grid, p.eye_samples, p.eye_samples_plain, p.gather_samples, p.gather_samples_plain
+    ));
+    let gather = if !p.gather_kept {
+        "left out: its kernels would not fit in an eighth of the memory limit, so bounces 3 and up read the radiosity of the patch each eye sample lands on (a coarser time profile); raise --memory-limit-mib or --cell-size"
+    } else if p.point_light_bounce2 && !p.quarter_gather_kept {
+        "kept from the patches; bounces 3 and 4 from the patches' quarters left out (their kernels would not fit in an eighth of the memory limit)"
+    } else if p.point_light_bounce2 {
+        "kept, bounces 3 and 4 from the patches' quarters"
+    } else {
+        "kept from the patches (an area light: bounce 2 and the quarters come from the patch solution)"
+    };
+    text.push_str(&format!("gather     {gather}\n"));
+    text
+}
+
+fn cells_json(p: &CellsPlan) -> serde_json::Value {
+    serde_json::json!({
+        "sides": p.sides,
+        "culled_patches": p.culled_patches,
+        "graded": p.graded.iter().map(|g| serde_json::json!({
+            "primitive": g.primitive, "contact_lines": g.contact_lines, "patches": g.patches,
+            "uniform_patches": g.uniform_patches, "finest_m": g.finest_m,
+        })).collect::<Vec<_>>(),
+        "direct_grid": p.direct_grid,
+        "eye_samples": p.eye_samples,
+        "eye_samples_plain": p.eye_samples_plain,
+        "gather_samples": p.gather_samples,
+        "gather_samples_plain": p.gather_samples_plain,
+        "gather_kept": p.gather_kept,
+        "quarter_gather_kept": p.quarter_gather_kept,
+        "point_light_bounce2": p.point_light_bounce2,
+    })
 }

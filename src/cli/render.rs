@@ -11,7 +11,7 @@ use tprf::output::{Provenance, to_json, write_csv, write_npy};
 use tprf::render::{DEFAULT_MAX_DEPTH, Method, RenderSettings, render};
 
 #[derive(Clone, Copy, ValueEnum)]
-enum MethodArg {
+pub(super) enum MethodArg {
     /// Time-resolved Monte Carlo path tracing.
     Path,
     /// The seed's deterministic procedure on tessellated patches (Lambertian scenes).

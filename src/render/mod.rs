@@ -10,6 +10,8 @@ mod path;
 pub mod rng;
 pub mod sampling;
 
+pub use cells::{CellsPlan, Graded, plan as cells_plan};
+
 use crate::scene::Scene;
 use crate::tprf::Tprf;
 

@@ -408,7 +408,7 @@ mod tests {
             "WFSU SP,0,NP,1000,FP,500",
         ])
         .unwrap();
-        let mut read_descriptor = |port: &mut ScpiPort<_>, commands: &[String]| {
+        let read_descriptor = |port: &mut ScpiPort<_>, commands: &[String]| {
             port.send_lines(commands).unwrap();
             let prefix = port.read_until(b'#', 256, "DESC").unwrap();
             assert_eq!(prefix, b"C1:WF DESC,");

@@ -47,17 +47,7 @@ pub fn eye_direct(
         .iter()
         .filter(|s| s.emitted_radiance > 0.0)
         .collect();
-    // Each sample pays a shadow ray per point light and per emitting side.
-    let point_lights = scene
-        .lights
-        .iter()
-        .filter(|l| light_position(l).is_some())
-        .count();
-    let per_sample = (point_lights + emitters.len()).max(1);
-    let refine = (1..=DIRECT_REFINE)
-        .rev()
-        .find(|r| pixels * (eye_grid * r).pow(2) * per_sample <= DIRECT_WORK_MAX)
-        .unwrap_or(1);
+    let refine = direct_refinement(scene, tess, eye_grid);
     let n = eye_grid * refine;
     // Work items: (pixel, rows of its refined grid), or (pixel, its samples) unrefined; the
     // samples come in pixel order.
@@ -118,6 +108,28 @@ pub fn eye_direct(
             stats.add(&local);
         }
     }
+}
+
+/// How many times finer than `eye_grid` the grid of bounces 0 and 1 is: up to DIRECT_REFINE,
+/// while each sample's shadow rays (one per point light and per emitting side) stay within
+/// DIRECT_WORK_MAX over all pixels.
+pub fn direct_refinement(scene: &Scene, tess: &Tessellation, eye_grid: usize) -> usize {
+    let pixels = scene.eye.layout.count();
+    let point_lights = scene
+        .lights
+        .iter()
+        .filter(|l| light_position(l).is_some())
+        .count();
+    let emitters = tess
+        .sides
+        .iter()
+        .filter(|s| s.emitted_radiance > 0.0)
+        .count();
+    let per_sample = (point_lights + emitters).max(1);
+    (1..=DIRECT_REFINE)
+        .rev()
+        .find(|r| pixels * (eye_grid * r).pow(2) * per_sample <= DIRECT_WORK_MAX)
+        .unwrap_or(1)
 }
 
 /// What one eye sample sees of emitters (`h0`) and of direct light at its point (`h1`).

@@ -34,6 +34,7 @@ use crate::units::path_m_from_s;
 use eye_samples::eye_samples;
 use form_factor::point_to_polygon;
 use kernel::DelayKernel;
+pub use patches::Graded;
 use patches::{Side, check_supported, tessellate};
 use rayon::prelude::*;
 use second_bounce::second_bounce_from_point_lights;
@@ -327,8 +328,13 @@ pub fn render(
     // for every iteration (a stiff scene's hundred bounces do not each pay for the refinement)
     // when a bound on their size fits in an eighth of the memory limit; otherwise each eye
     // sample reads the radiosity of the patch it lands on.
-    let gather_grid = (settings.eye_grid / 4).max(settings.eye_grid.min(GATHER_GRID_MIN));
-    let gather_samples = eye_samples(scene, &tess, gather_grid, GATHER_SPLITS, &mut stats);
+    let gather_samples = eye_samples(
+        scene,
+        &tess,
+        gather_grid(settings.eye_grid),
+        GATHER_SPLITS,
+        &mut stats,
+    );
     // The patches' quarters: I_2 is gathered at their centres for point lights (whatever else
     // fits), and bounces 3 and 4 are gathered from their own R_2 and R_3 where that fits.
     let quarters: Vec<Side> = if area_lit {
@@ -336,10 +342,7 @@ pub fn render(
     } else {
         sides.iter().flat_map(|s| s.quarters()).collect()
     };
-    let fits = |senders: &[Side]| {
-        gather::kernel_bytes_bound(senders, &gather_samples, w)
-            <= settings.memory_limit_bytes as u128 / 8
-    };
+    let fits = |senders: &[Side]| gather_fits(senders, &gather_samples, w, settings);
     let gather_points = fits(sides)
         .then(|| gather::gather_points(scene, sides, sides, &gather_samples, grid_len, w));
     let quarter_points = (!quarters.is_empty() && gather_points.is_some() && fits(&quarters))
@@ -585,6 +588,73 @@ pub fn render(
         )
     };
     Ok((tprf, stats))
+}
+
+/// Gather samples per pixel edge: a quarter of the eye grid, at least GATHER_GRID_MIN (or the
+/// eye grid where that is smaller).
+fn gather_grid(eye_grid: usize) -> usize {
+    (eye_grid / 4).max(eye_grid.min(GATHER_GRID_MIN))
+}
+
+/// Whether the gather kernels from `senders` to `samples` are kept: a bound on their size fits
+/// in an eighth of the memory limit.
+fn gather_fits(senders: &[Side], samples: &[EyeSample], w: f64, settings: &RenderSettings) -> bool {
+    gather::kernel_bytes_bound(senders, samples, w) <= settings.memory_limit_bytes as u128 / 8
+}
+
+/// What a cells render of `scene` with `settings` will compute and leave out, without
+/// rendering: its patches (culled and graded), its samples and which gathers fit in memory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellsPlan {
+    pub sides: usize,
+    pub culled_patches: usize,
+    pub graded: Vec<patches::Graded>,
+    /// Eye samples for bounce 2 and the fallback, and the plain grid's count.
+    pub eye_samples: usize,
+    pub eye_samples_plain: usize,
+    /// Gather samples for bounces 3 and up, and the plain gather grid's count.
+    pub gather_samples: usize,
+    pub gather_samples_plain: usize,
+    /// Directions per pixel edge for bounces 0 and 1.
+    pub direct_grid: usize,
+    /// Whether the gather kernels from the patches, and from their quarters, fit.
+    pub gather_kept: bool,
+    pub quarter_gather_kept: bool,
+    /// Whether bounce 2 and I_2 come straight from point lights (no area light).
+    pub point_light_bounce2: bool,
+}
+
+pub fn plan(scene: &Scene, settings: &RenderSettings) -> Result<CellsPlan, RenderError> {
+    check_supported(scene)?;
+    if settings.cell_size_m <= 0.0 || settings.eye_grid == 0 {
+        return Err(RenderError::BadCells);
+    }
+    let tess = tessellate(scene, settings.cell_size_m, &reach_of(scene));
+    let mut stats = RenderStats::default();
+    let w = scene.eye.axis.width_m;
+    let pixels = scene.eye.layout.count();
+    let samples = eye_samples(scene, &tess, settings.eye_grid, EYE_SPLITS, &mut stats);
+    let g = gather_grid(settings.eye_grid);
+    let gather_samples = eye_samples(scene, &tess, g, GATHER_SPLITS, &mut stats);
+    let area_lit = scene.lights.iter().any(|l| matches!(l, Light::Area { .. }));
+    let gather_kept = gather_fits(&tess.sides, &gather_samples, w, settings);
+    let quarter_gather_kept = !area_lit && gather_kept && {
+        let quarters: Vec<Side> = tess.sides.iter().flat_map(|s| s.quarters()).collect();
+        gather_fits(&quarters, &gather_samples, w, settings)
+    };
+    Ok(CellsPlan {
+        sides: tess.sides.len(),
+        culled_patches: tess.culled_patches,
+        graded: tess.graded.clone(),
+        eye_samples: samples.len(),
+        eye_samples_plain: pixels * settings.eye_grid.pow(2),
+        gather_samples: gather_samples.len(),
+        gather_samples_plain: pixels * g * g,
+        direct_grid: settings.eye_grid * direct::direct_refinement(scene, &tess, settings.eye_grid),
+        gather_kept,
+        quarter_gather_kept,
+        point_light_bounce2: !area_lit,
+    })
 }
 
 /// The lights and the window's budget of path length, for culling patches no light path through

@@ -77,6 +77,21 @@ pub struct Tessellation {
     patch_sides: Vec<u32>,
     /// Patches left out because no path through them can arrive inside the window.
     pub culled_patches: usize,
+    /// The parallelograms graded toward contact lines, for `tprf check`.
+    pub graded: Vec<Graded>,
+}
+
+/// How one parallelogram was cut where it meets other surfaces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Graded {
+    pub primitive: usize,
+    /// Lines where another surface's edge lies in its plane.
+    pub contact_lines: usize,
+    /// Patches of its graded grid, and of the uniform grid it replaced.
+    pub patches: usize,
+    pub uniform_patches: usize,
+    /// Its narrowest strip, metres.
+    pub finest_m: f64,
 }
 
 const CULLED: u32 = u32::MAX;
@@ -149,6 +164,7 @@ pub fn tessellate(scene: &Scene, cell_size_m: f64, reach: &Reach) -> Tessellatio
         cuts: Vec::with_capacity(scene.primitives.len()),
         patch_sides: Vec::new(),
         culled_patches: 0,
+        graded: Vec::new(),
     };
     for (index, p) in scene.primitives.iter().enumerate() {
         let albedo = match scene.materials[p.material as usize] {
@@ -176,6 +192,22 @@ pub fn tessellate(scene: &Scene, cell_size_m: f64, reach: &Reach) -> Tessellatio
                 let (contact_u, contact_v) = contact_lines(scene, index, corner, u, v);
                 let (breaks_u, breaks_v) =
                     graded_grid(u.length(), v.length(), cell_size_m, &contact_u, &contact_v);
+                if !contact_u.is_empty() || !contact_v.is_empty() {
+                    let uniform = |l: f64| ((l / cell_size_m).ceil() as usize).max(1);
+                    let finest = |breaks: &[f64], length: f64| {
+                        breaks
+                            .windows(2)
+                            .map(|w| (w[1] - w[0]) * length)
+                            .fold(f64::INFINITY, f64::min)
+                    };
+                    t.graded.push(Graded {
+                        primitive: index,
+                        contact_lines: contact_u.len() + contact_v.len(),
+                        patches: (breaks_u.len() - 1) * (breaks_v.len() - 1),
+                        uniform_patches: uniform(u.length()) * uniform(v.length()),
+                        finest_m: finest(&breaks_u, u.length()).min(finest(&breaks_v, v.length())),
+                    });
+                }
                 let normal = u.cross(v).normalize();
                 let first = t.patch_sides.len();
                 for a in 0..breaks_u.len() - 1 {
