@@ -6,6 +6,23 @@
 
 use crate::geometry::Vec3;
 
+/// The point-to-point kernel cos cos / r^2 (the unnormalised dot products over r^4) between
+/// `x` on a surface facing `n` and `y` on one facing `m`: zero where either faces away.
+pub fn point_kernel(x: Vec3, n: Vec3, y: Vec3, m: Vec3) -> f64 {
+    let d = y - x;
+    let r2 = d.length_squared();
+    n.dot(d).max(0.0) * m.dot(-d).max(0.0) / (r2 * r2)
+}
+
+/// The kernel-weighted sums (of 1 and of the distance) from `x` (facing `n`) over the points
+/// `ys` (facing `m`): their ratio is the distance light from those points travels on average.
+pub fn weighted_distance_sums(x: Vec3, n: Vec3, ys: &[Vec3], m: Vec3) -> (f64, f64) {
+    ys.iter().fold((0.0, 0.0), |(weight, weighted), &y| {
+        let k = point_kernel(x, n, y, m);
+        (weight + k, weighted + k * (y - x).length())
+    })
+}
+
 /// Form factor from the point `x` with unit normal `n` to the planar polygon `vertices`: the
 /// irradiance at `x` per unit radiosity of the polygon. The part of the polygon behind the
 /// point's tangent plane is clipped away first.

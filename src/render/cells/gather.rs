@@ -10,7 +10,7 @@
 //! senders are cut into leaves first (see `leaves`).
 
 use super::EyeSample;
-use super::form_factor::point_to_polygon;
+use super::form_factor::{point_to_polygon, weighted_distance_sums};
 use super::kernel::DelayKernel;
 use super::leaves::{Leaf, for_each_leaf};
 use super::patches::Side;
@@ -129,14 +129,7 @@ pub fn gather_points(
 /// date the whole leaf late: the kernel grows toward the part of the leaf nearest `x`, which is
 /// also the part with the shortest paths.
 fn energy_weighted_distance(leaf: &Leaf, x: Vec3, n: Vec3, sender_normal: Vec3) -> Option<f64> {
-    let (mut weight, mut weighted) = (0.0, 0.0);
-    for y in leaf.quarter_centres() {
-        let d = y - x;
-        let r2 = d.length_squared();
-        let k = n.dot(d).max(0.0) * sender_normal.dot(-d).max(0.0) / (r2 * r2);
-        weight += k;
-        weighted += k * r2.sqrt();
-    }
+    let (weight, weighted) = weighted_distance_sums(x, n, &leaf.quarter_centres(), sender_normal);
     (weight > 0.0).then(|| weighted / weight)
 }
 

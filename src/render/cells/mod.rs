@@ -871,20 +871,12 @@ pub(super) fn visible(scene: &Scene, a: &Side, b: &Side) -> bool {
 /// pair faces each other. The centres' distance dates the transfer late: between patches that
 /// meet at a corner the kernel is largest, and the paths shortest, along the shared edge.
 fn energy_weighted_distance(a: &Side, b: &Side) -> Option<f64> {
-    let (qa, qb) = (
-        leaves::Leaf::of_side(a).quarter_centres(),
-        leaves::Leaf::of_side(b).quarter_centres(),
-    );
-    let (mut weight, mut weighted) = (0.0, 0.0);
-    for &x in &qa {
-        for &y in &qb {
-            let d = y - x;
-            let r2 = d.length_squared();
-            let k = a.normal.dot(d).max(0.0) * b.normal.dot(-d).max(0.0) / (r2 * r2);
-            weight += k;
-            weighted += k * r2.sqrt();
-        }
-    }
+    let qb = leaves::Leaf::of_side(b).quarter_centres();
+    let (weight, weighted) = leaves::Leaf::of_side(a)
+        .quarter_centres()
+        .iter()
+        .map(|&x| form_factor::weighted_distance_sums(x, a.normal, &qb, b.normal))
+        .fold((0.0, 0.0), |(w, d), (wx, dx)| (w + wx, d + dx));
     (weight > 0.0).then(|| weighted / weight)
 }
 

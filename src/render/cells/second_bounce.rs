@@ -18,7 +18,7 @@ use super::leaves::Leaf;
 use super::patches::Side;
 use crate::geometry::{Vec3, surface_offset};
 use crate::render::RenderStats;
-use crate::render::cells::form_factor::point_to_polygon;
+use crate::render::cells::form_factor::{point_kernel, point_to_polygon};
 use crate::scene::{Light, Scene};
 use crate::units::path_m_from_s;
 use rayon::prelude::*;
@@ -257,9 +257,7 @@ impl Receiver<'_> {
         // The point-to-point kernel cos cos / r^2 at each quarter centre.
         let mut kernel = [0.0; 4];
         for (q, &y) in at.iter().enumerate() {
-            let d = y - x;
-            let r2 = d.length_squared();
-            kernel[q] = n.dot(d).max(0.0) * sender.normal.dot(-d).max(0.0) / (r2 * r2);
+            kernel[q] = point_kernel(x, n, y, sender.normal);
         }
         let kernel_sum: f64 = kernel.iter().sum();
         if kernel_sum <= 0.0 {
