@@ -2,7 +2,75 @@
 //! the bin width and zone offsets fitted once on 0.10-0.40 m and only gain and ambient per record.
 
 use tprf::calibrate::dataset;
-use tprf::calibrate::fit::{Model, Preparation, calibrate, median_p90, score};
+use tprf::calibrate::fit::{
+    Model, Preparation, Score, calibrate, median_p90, records_within, score,
+};
+use tprf::calibrate::held_out::{Split, held_out_scores};
+
+/// Medians and p90 of one set of scores: (centre |peak error| median, p90, centre r median,
+/// all-zone |peak error| median, p90, all-zone r median).
+fn figures(scores: &[Score]) -> [f64; 6] {
+    let abs_pe = |zone: Option<usize>| -> Vec<f64> {
+        scores
+            .iter()
+            .filter(|s| zone.is_none_or(|z| s.zone == z))
+            .map(|s| s.peak_error_bins.abs())
+            .collect()
+    };
+    let r = |zone: Option<usize>| -> Vec<f64> {
+        scores
+            .iter()
+            .filter(|s| zone.is_none_or(|z| s.zone == z))
+            .map(|s| s.pearson_r)
+            .collect()
+    };
+    let (c_pe, c_p90) = median_p90(&mut abs_pe(Some(4)));
+    let (c_r, _) = median_p90(&mut r(Some(4)));
+    let (a_pe, a_p90) = median_p90(&mut abs_pe(None));
+    let (a_r, _) = median_p90(&mut r(None));
+    [c_pe, c_p90, c_r, a_pe, a_p90, a_r]
+}
+
+/// The in-sample figures fit the timing on the records they score. Held out: fit on every other
+/// record (by distance) and score the rest, and fit on 0.10-0.25 m and score 0.25-0.40 m.
+#[test]
+fn held_out_records_agree_as_well_as_the_fitted_ones() {
+    let folder =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("captures/tmf8820-plane-distance");
+    let sweep = dataset::load(&folder).expect("the shipped capture loads");
+    let model = Model::new(&sweep);
+    let in_range = records_within(&sweep, 0.10, 0.40);
+    let (cal, alternate, fitted) =
+        held_out_scores(&model, &in_range, Split::Alternate, (85e-12, 100e-12));
+    assert_eq!((fitted, alternate.len()), (61, 60 * 9));
+    let [c_pe, c_p90, c_r, a_pe, _, a_r] = figures(&alternate);
+    let report = format!(
+        "alternate: width {:.2} ps; centre {c_pe:.3} / p90 {c_p90:.3} bins, r {c_r:.4}; all {a_pe:.3} bins, r {a_r:.4}",
+        cal.bin_width_s * 1e12
+    );
+    eprintln!("{report}");
+    // Measured: centre 0.063 / 0.134 bins, r 0.9917; all zones 0.058 bins, r 0.9927.
+    assert!(c_pe <= 0.07 && c_p90 <= 0.14 && c_r >= 0.991, "{report}");
+    assert!(a_pe <= 0.065 && a_r >= 0.992, "{report}");
+
+    let (cal, far, fitted) = held_out_scores(
+        &model,
+        &in_range,
+        Split::NearFitsFar { fit_max_m: 0.25 },
+        (85e-12, 100e-12),
+    );
+    assert_eq!((fitted, far.len()), (61, 60 * 9));
+    let [c_pe, c_p90, c_r, a_pe, a_p90, a_r] = figures(&far);
+    let report = format!(
+        "far: width {:.2} ps; centre {c_pe:.3} / p90 {c_p90:.3} bins, r {c_r:.4}; all {a_pe:.3} / p90 {a_p90:.3} bins, r {a_r:.4}",
+        cal.bin_width_s * 1e12
+    );
+    eprintln!("{report}");
+    // Measured: centre 0.034 / 0.063 bins, r 0.9939; all zones 0.117 / 0.363 bins, r 0.9909 (the
+    // width fitted on the near half is 93.9 ps against 94.9 ps from the whole range).
+    assert!(c_pe <= 0.04 && c_p90 <= 0.07 && c_r >= 0.993, "{report}");
+    assert!(a_pe <= 0.12 && a_p90 <= 0.37 && a_r >= 0.990, "{report}");
+}
 
 #[test]
 fn the_forward_model_meets_the_issue_targets_on_the_real_sweep() {
@@ -48,12 +116,14 @@ fn the_forward_model_meets_the_issue_targets_on_the_real_sweep() {
          all zones |peak err| median {all_pe_med:.3}, r median {all_r_med:.4}, shifted {all_rs_med:.4}",
         cal.bin_width_s * 1e12
     );
-    // The issue's targets, unchanged.
-    assert!(pe_med <= 0.1, "{report}");
-    assert!(pe_p90 <= 0.2, "{report}");
-    assert!(r_med >= 0.99, "{report}");
-    assert!(all_r_med >= 0.98, "{report}");
-    assert!(all_pe_med <= 0.15, "{report}");
+    // What was measured (centre 0.064 / 0.139 bins, r 0.9917; all zones 0.060 bins, r 0.9927),
+    // rounded up in the last digit the README quotes; the original targets (0.1 / 0.2 bins, r 0.99
+    // and 0.98, 0.15 bins) are looser.
+    assert!(pe_med <= 0.07, "{report}");
+    assert!(pe_p90 <= 0.15, "{report}");
+    assert!(r_med >= 0.991, "{report}");
+    assert!(all_r_med >= 0.992, "{report}");
+    assert!(all_pe_med <= 0.065, "{report}");
     // Removing the timing can only help the shape score.
     assert!(all_rs_med >= all_r_med, "{report}");
     // The fitted bin width is within the 91-93 ps the data's README and the published calibration

@@ -282,14 +282,25 @@ fn offsets_for_width(model: &Model, records: &[&Record], width: f64) -> ([f64; Z
 
 /// Fit the bin width (golden-section search in [lo, hi] seconds) and per-zone offsets on the
 /// records with distances in `[min_m, max_m]`.
-pub fn calibrate(model: &Model, min_m: f64, max_m: f64, (lo, hi): (f64, f64)) -> Calibration {
-    let records: Vec<&Record> = model
-        .sweep
+pub fn calibrate(model: &Model, min_m: f64, max_m: f64, width_range_s: (f64, f64)) -> Calibration {
+    let records: Vec<&Record> = records_within(model.sweep, min_m, max_m);
+    calibrate_on(model, &records, width_range_s)
+}
+
+/// The records with distances in `[min_m, max_m]` (1 nm slack for the file's rounding), in file
+/// order.
+pub fn records_within(sweep: &Sweep, min_m: f64, max_m: f64) -> Vec<&Record> {
+    sweep
         .records
         .iter()
         .filter(|r| r.distance_m >= min_m - 1e-9 && r.distance_m <= max_m + 1e-9)
-        .collect();
-    let cost = |w: f64| offsets_for_width(model, &records, w).1;
+        .collect()
+}
+
+/// Fit the bin width and per-zone offsets on exactly these records (a held-out check fits on
+/// one part of a sweep and scores the rest).
+pub fn calibrate_on(model: &Model, records: &[&Record], (lo, hi): (f64, f64)) -> Calibration {
+    let cost = |w: f64| offsets_for_width(model, records, w).1;
     let ratio = 0.5 * (5f64.sqrt() - 1.0);
     let (mut a, mut b) = (lo, hi);
     let mut c = b - ratio * (b - a);
@@ -312,7 +323,7 @@ pub fn calibrate(model: &Model, min_m: f64, max_m: f64, (lo, hi): (f64, f64)) ->
         }
     }
     let width = 0.5 * (a + b);
-    let (offsets, _) = offsets_for_width(model, &records, width);
+    let (offsets, _) = offsets_for_width(model, records, width);
     Calibration {
         bin_width_s: width,
         zero_offset_bins: offsets,

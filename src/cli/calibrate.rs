@@ -6,7 +6,10 @@ use clap::Args;
 use std::io::Write;
 use std::path::PathBuf;
 use tprf::calibrate::dataset;
-use tprf::calibrate::fit::{Model, Preparation, Score, calibrate, fit_cycles, median_p90, score};
+use tprf::calibrate::fit::{
+    Model, Preparation, Score, calibrate, fit_cycles, median_p90, records_within, score,
+};
+use tprf::calibrate::held_out::{Split, held_out_scores};
 use tprf::calibrate::report::{plot_svg, write_csv};
 
 #[derive(Args)]
@@ -111,6 +114,31 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         true,
     );
 
+    // The figures above are in-sample (the timing is fitted on the records it is scored on); these
+    // score only records the fit did not see.
+    let in_range = records_within(&sweep, args.min_m, args.max_m);
+    let mid_m = 0.5 * (args.min_m + args.max_m);
+    let held_out = |split: Split, description: String| {
+        let (cal, scores, fitted) = held_out_scores(&model, &in_range, split, (85e-12, 100e-12));
+        serde_json::json!({
+            "split": description,
+            "fitted_records": fitted,
+            "bin_width_s": cal.bin_width_s,
+            "scores": summarise(&scores),
+        })
+    };
+    let held_out_alternate = held_out(
+        Split::Alternate,
+        "records sorted by distance: ranks 0, 2, 4, ... fit, ranks 1, 3, 5, ... scored".into(),
+    );
+    let held_out_far = held_out(
+        Split::NearFitsFar { fit_max_m: mid_m },
+        format!(
+            "records at {} to {mid_m} m fit, those beyond {mid_m} m scored",
+            args.min_m
+        ),
+    );
+
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("{}: cannot create the output folder", args.output.display()))?;
     let mut everything: Vec<Score> = near_raw.clone();
@@ -133,6 +161,8 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         "calibration": { "bin_width_s": cal.bin_width_s, "zero_offset_bins": cal.zero_offset_bins,
                          "fitted_on_m": [args.min_m, args.max_m] },
         "calibration_range": summarise(&scores),
+        "held_out_alternate": held_out_alternate,
+        "held_out_far": held_out_far,
         "below_range_raw": summarise(&near_raw),
         "below_range_coates": { "assumed_cycles": args.cycles, "scores": summarise(&near_coates) },
         "below_range_coates_fitted_cycles": { "cycles": best_cycles,
