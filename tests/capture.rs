@@ -347,26 +347,28 @@ fn the_mock_listens_beyond_loopback_only_when_told() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--allow-remote"));
 }
 
+/// Needs python3 with pyvisa and pyvisa-py, which `cargo test` cannot install: ignored by default
+/// (so a developer without them sees it as ignored, not passed), and when run it fails if they
+/// are missing. `.ci/run` installs them and runs it with `--ignored`.
 #[test]
+#[ignore = "needs python3 with pyvisa and pyvisa-py (pip install pyvisa pyvisa-py); run with --ignored"]
 fn pyvisa_reads_the_identity_and_the_same_waveform_bytes() {
     let server = MockServer::start("rigol", 300_000);
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/pyvisa_client.py");
-    let out = match Command::new("python3")
+    let out = Command::new("python3")
         .arg(&script)
         .arg(server.port.to_string())
         .output()
-    {
-        Ok(out) => out,
-        Err(e) => {
-            println!("skipped: cannot run python3 ({e})");
-            return;
-        }
-    };
+        .unwrap_or_else(|e| {
+            panic!("cannot run python3 ({e}): this test needs python3 with pyvisa")
+        });
     let stdout = String::from_utf8_lossy(&out.stdout);
-    if out.status.code() == Some(77) {
-        println!("skipped: {}", stdout.trim());
-        return;
-    }
+    assert_ne!(
+        out.status.code(),
+        Some(77),
+        "pyvisa is missing: {}",
+        stdout.trim()
+    );
     assert!(
         out.status.success(),
         "{stdout}\n{}",

@@ -1,7 +1,7 @@
 """A third-party SCPI client against `tprf mock-scope`: pyvisa with the pyvisa-py backend reads
 *IDN? and one waveform from a Rigol-dialect mock, and prints what it got as JSON.
 
-Usage: python3 tests/pyvisa_client.py PORT. Exits 77 (skip) when pyvisa cannot be imported."""
+Usage: python3 tests/pyvisa_client.py PORT. Exits 77 when pyvisa cannot be imported (the Rust test then fails, saying so)."""
 
 import hashlib
 import json
@@ -9,8 +9,8 @@ import sys
 
 try:
     import pyvisa
-except ImportError as error:  # the Rust test prints this and skips
-    print(f"SKIP: cannot import pyvisa ({error}); pip install pyvisa pyvisa-py")
+except ImportError as error:  # the Rust test fails with this message
+    print(f"cannot import pyvisa ({error}); pip install pyvisa pyvisa-py")
     sys.exit(77)
 
 
