@@ -1,0 +1,165 @@
+//! When to stop: after each bounce, a bound on what the bounces not computed can still add (from
+//! the transfer's contraction, or, where it does not contract, an estimate from the observed decay
+//! of the flux), the stop rule against `--tol`, and the note that tells the user which it was.
+
+use super::grid::Grid;
+use super::patches::Side;
+use super::{EyeSample, MAX_ITERATIONS};
+use crate::geometry::Vec3;
+use rayon::prelude::*;
+use std::f64::consts::FRAC_1_PI;
+
+/// What bounds the rest after each bounce: the transfer's contraction factor, the eye value per
+/// unit flux leaving a side at most, and each side's shortest way to the eye.
+pub(super) struct Remainder {
+    contraction: f64,
+    eye_per_flux: f64,
+    shortest_to_eye: Vec<f64>,
+    previous_live_flux: f64,
+}
+
+/// How the iteration ended: the bound (or estimate) on what was left out, and why it stopped.
+pub(super) struct Stop {
+    pub bound: f64,
+    pub iterations: usize,
+    /// The bound is an estimate from the flux's decay (the transfer does not provably contract).
+    pub estimated: bool,
+    /// No radiosity was left that could reach the eye before the window ends.
+    pub window_exhausted: bool,
+}
+
+impl Remainder {
+    pub fn new(sides: &[Side], samples: &[EyeSample], eye: Vec3, contraction: f64) -> Self {
+        let mut seen = vec![0.0; sides.len()];
+        for s in samples {
+            seen[s.side] += s.weight;
+        }
+        let eye_per_flux = seen
+            .iter()
+            .zip(sides)
+            .map(|(v, s)| v * FRAC_1_PI / s.area)
+            .fold(0.0, f64::max);
+        let shortest_to_eye = sides
+            .iter()
+            .map(|s| ((s.center - eye).length() - s.radius()).max(0.0))
+            .collect();
+        Remainder {
+            contraction,
+            eye_per_flux,
+            shortest_to_eye,
+            previous_live_flux: 0.0,
+        }
+    }
+
+    pub fn contraction(&self) -> f64 {
+        self.contraction
+    }
+
+    /// The shortest way from side `j` to the eye, metres.
+    pub fn shortest_to_eye(&self, j: usize) -> f64 {
+        self.shortest_to_eye[j]
+    }
+
+    /// Flux of `radiosity` (per side, on `grid`) that can still reach the eye before the window
+    /// ends.
+    fn live_flux(&self, sides: &[Side], radiosity: &[f64], grid: &Grid) -> f64 {
+        let (origin_m, w, grid_len) = grid.triple();
+        (0..sides.len())
+            .into_par_iter()
+            .map(|j| {
+                let last = ((grid.window_end_m - self.shortest_to_eye[j] - origin_m) / w)
+                    .ceil()
+                    .clamp(0.0, grid_len as f64) as usize;
+                sides[j].area
+                    * radiosity[j * grid_len..j * grid_len + last]
+                        .iter()
+                        .sum::<f64>()
+            })
+            .sum()
+    }
+
+    /// After bounce `k` with radiosity R_k and the eye's layers so far: how it ended, if it should
+    /// stop here (the rest is within `tolerance` of what the eye has seen, or nothing is left, or
+    /// MAX_ITERATIONS is reached).
+    pub fn after_bounce(
+        &mut self,
+        k: usize,
+        sides: &[Side],
+        radiosity: &[f64],
+        grid: &Grid,
+        eye_layers: &[Vec<f64>],
+        tolerance: f64,
+    ) -> Option<Stop> {
+        let live_flux = self.live_flux(sides, radiosity, grid);
+        let seen_so_far: f64 = eye_layers.iter().flatten().sum();
+        let contraction = self.contraction;
+        let mut bound = if contraction < 1.0 {
+            self.eye_per_flux * live_flux * contraction / (1.0 - contraction)
+        } else {
+            f64::INFINITY
+        };
+        // Where the discrete transfer does not provably contract (coarse patches can make its
+        // column sums exceed 1), estimate the rest from the observed decay of the live flux
+        // instead; the result then says its bound is an estimate.
+        let decay = if self.previous_live_flux > 0.0 {
+            live_flux / self.previous_live_flux
+        } else {
+            1.0
+        };
+        self.previous_live_flux = live_flux;
+        let estimate = if decay < 1.0 {
+            self.eye_per_flux * live_flux * decay / (1.0 - decay)
+        } else {
+            f64::INFINITY
+        };
+        let mut estimated = false;
+        if !bound.is_finite() && k >= 3 && estimate <= tolerance * seen_so_far {
+            bound = estimate;
+            estimated = true;
+        }
+        if live_flux == 0.0 || bound <= tolerance * seen_so_far || k >= MAX_ITERATIONS {
+            let window_exhausted = live_flux == 0.0;
+            if window_exhausted {
+                bound = 0.0;
+            }
+            return Some(Stop {
+                bound,
+                iterations: k,
+                estimated,
+                window_exhausted,
+            });
+        }
+        None
+    }
+}
+
+impl Stop {
+    /// The sentence on what was left out, for `LeftOut::note`: `sides` patch sides of at most
+    /// `cell_size_m`, `culled` patches culled, and the transfer's `contraction`.
+    pub fn note(&self, sides: usize, cell_size_m: f64, culled: usize, contraction: f64) -> String {
+        let (iterations, bound) = (self.iterations, self.bound);
+        if self.estimated {
+            format!(
+                "deterministic: {} patch sides of at most {} m ({} patches culled), {} bounces computed; the transfer does not provably \
+                 contract here (factor {:.4} >= 1), so the {:.3e} left out is an estimate from the observed decay of the flux, not a bound",
+                sides, cell_size_m, culled, iterations, contraction, bound
+            )
+        } else if self.window_exhausted {
+            format!(
+                "deterministic: {} patch sides of at most {} m ({} patches culled: no light path through them arrives in the window), {} bounces computed, until no radiosity was left that could reach the eye before the window ends: nothing inside the window was left out; tessellation error is not bounded, compare a finer --cell-size",
+                sides, cell_size_m, culled, iterations
+            )
+        } else if bound.is_finite() {
+            format!(
+                "deterministic: {} patch sides of at most {} m ({} patches culled: no light path through them arrives in the window), {} bounces computed; the bounces not computed add at most {:.3e} \
+                 (certified for the tessellated scene: contraction {:.4}); tessellation error is not bounded, compare a finer --cell-size",
+                sides, cell_size_m, culled, iterations, bound, contraction
+            )
+        } else {
+            format!(
+                "deterministic: {} bounces computed; no bound on the rest, since the transfer does not contract (factor {:.4} >= 1)",
+                iterations, contraction
+            )
+        }
+    }
+}

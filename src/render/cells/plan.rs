@@ -1,0 +1,144 @@
+//! What a cells render computes before its first bounce: the patches (culled where no light path
+//! through them arrives in the window), the time grid and the memory its histograms need; and
+//! `plan`, the same account for `tprf check` without rendering.
+
+use super::direct;
+use super::eye_samples::eye_samples;
+use super::gather;
+use super::grid::Grid;
+use super::patches::{self, Side, Tessellation, check_supported, tessellate};
+use super::{BOUNCE2_ROOT_FACTOR, EYE_SPLITS, EyeSample, GATHER_GRID_MIN, GATHER_SPLITS};
+use crate::render::{RenderError, RenderSettings, RenderStats};
+use crate::scene::{Light, Scene};
+
+/// The patches of a render, bounce 2's coarser senders and the time grid.
+pub(super) struct Prepared {
+    pub tess: Tessellation,
+    pub bounce2_roots: Tessellation,
+    pub grid: Grid,
+}
+
+/// Tessellate `scene` and lay out the grid, refusing a render whose histograms would exceed
+/// the memory limit.
+pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepared, RenderError> {
+    let reach = reach_of(scene);
+    let tess = tessellate(scene, settings.cell_size_m, &reach);
+    // Bounce 2 refines its senders where it needs to (see `second_bounce`), so it starts from
+    // patches BOUNCE2_ROOT_FACTOR times larger: its cost then does not grow with the patch count.
+    let bounce2_roots = tessellate(scene, BOUNCE2_ROOT_FACTOR * settings.cell_size_m, &reach);
+    let grid = Grid::of(scene);
+    // The histograms: irradiance and radiosity per side, and the eye's layers, all on the grid.
+    let sides = tess.sides.len();
+    let histogram_bytes = (2 * sides as u128
+        + (settings.max_bounces as u128 + 2) * scene.eye.layout.count() as u128)
+        * grid.len as u128
+        * 8;
+    if histogram_bytes > settings.memory_limit_bytes as u128 {
+        return Err(RenderError::TooLarge(format!(
+            "the cells method would need {} for its histograms ({} patch sides x {} time bins from the first emission to the \
+             window end), more than the limit of {}; use larger --cell-size or wider bins, or --method path",
+            crate::units::format_bytes(histogram_bytes.min(u64::MAX as u128) as u64),
+            sides,
+            grid.len,
+            crate::units::format_bytes(settings.memory_limit_bytes)
+        )));
+    }
+    Ok(Prepared {
+        tess,
+        bounce2_roots,
+        grid,
+    })
+}
+
+/// Gather samples per pixel edge: a quarter of the eye grid, at least GATHER_GRID_MIN (or the
+/// eye grid where that is smaller).
+pub(super) fn gather_grid(eye_grid: usize) -> usize {
+    (eye_grid / 4).max(eye_grid.min(GATHER_GRID_MIN))
+}
+
+/// Whether the gather kernels from `senders` to `samples` are kept: a bound on their size fits
+/// in an eighth of the memory limit.
+pub(super) fn gather_fits(
+    senders: &[Side],
+    samples: &[EyeSample],
+    w: f64,
+    settings: &RenderSettings,
+) -> bool {
+    gather::kernel_bytes_bound(senders, samples, w) <= settings.memory_limit_bytes as u128 / 8
+}
+
+/// What a cells render of `scene` with `settings` will compute and leave out, without
+/// rendering: its patches (culled and graded), its samples and which gathers fit in memory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellsPlan {
+    pub sides: usize,
+    pub culled_patches: usize,
+    pub graded: Vec<patches::Graded>,
+    /// Eye samples for bounce 2 and the fallback, and the plain grid's count.
+    pub eye_samples: usize,
+    pub eye_samples_plain: usize,
+    /// Gather samples for bounces 3 and up, and the plain gather grid's count.
+    pub gather_samples: usize,
+    pub gather_samples_plain: usize,
+    /// Directions per pixel edge for bounces 0 and 1.
+    pub direct_grid: usize,
+    /// Whether the gather kernels from the patches, and from their quarters, fit.
+    pub gather_kept: bool,
+    pub quarter_gather_kept: bool,
+    /// Whether bounce 2 and I_2 come straight from point lights (no area light).
+    pub point_light_bounce2: bool,
+}
+
+pub fn plan(scene: &Scene, settings: &RenderSettings) -> Result<CellsPlan, RenderError> {
+    check_supported(scene)?;
+    if settings.cell_size_m <= 0.0 || settings.eye_grid == 0 {
+        return Err(RenderError::BadCells);
+    }
+    let tess = tessellate(scene, settings.cell_size_m, &reach_of(scene));
+    let mut stats = RenderStats::default();
+    let w = scene.eye.axis.width_m;
+    let pixels = scene.eye.layout.count();
+    let samples = eye_samples(scene, &tess, settings.eye_grid, EYE_SPLITS, &mut stats);
+    let g = gather_grid(settings.eye_grid);
+    let gather_samples = eye_samples(scene, &tess, g, GATHER_SPLITS, &mut stats);
+    let area_lit = scene.lights.iter().any(|l| matches!(l, Light::Area { .. }));
+    let gather_kept = gather_fits(&tess.sides, &gather_samples, w, settings);
+    let quarter_gather_kept = !area_lit && gather_kept && {
+        let quarters: Vec<Side> = tess.sides.iter().flat_map(|s| s.quarters()).collect();
+        gather_fits(&quarters, &gather_samples, w, settings)
+    };
+    Ok(CellsPlan {
+        sides: tess.sides.len(),
+        culled_patches: tess.culled_patches,
+        graded: tess.graded.clone(),
+        eye_samples: samples.len(),
+        eye_samples_plain: pixels * settings.eye_grid.pow(2),
+        gather_samples: gather_samples.len(),
+        gather_samples_plain: pixels * g * g,
+        direct_grid: settings.eye_grid * direct::direct_refinement(scene, &tess, settings.eye_grid),
+        gather_kept,
+        quarter_gather_kept,
+        point_light_bounce2: !area_lit,
+    })
+}
+
+/// The lights and the window's budget of path length, for culling patches no light path through
+/// which can arrive before the window ends.
+fn reach_of(scene: &Scene) -> patches::Reach {
+    let sources = scene
+        .lights
+        .iter()
+        .map(|l| match *l {
+            Light::Point { position, .. } | Light::Laser { position, .. } => (position, 0.0),
+            Light::Area { corner, u, v, .. } => {
+                let centre = corner + 0.5 * (u + v);
+                (centre, 0.5 * (u + v).length().max((u - v).length()))
+            }
+        })
+        .collect();
+    patches::Reach {
+        sources,
+        eye: scene.eye.position,
+        budget_m: scene.eye.axis.end_m() - scene.earliest_emission_m(),
+    }
+}
