@@ -61,10 +61,12 @@ impl Remainder {
     }
 
     /// Flux of `radiosity` (per side, on `grid`) that can still reach the eye before the window
-    /// ends.
+    /// ends. The sides' shares are computed in parallel and summed in side order on one thread:
+    /// a parallel sum would group them by how the work was split, and the last digit of the
+    /// bound would depend on the thread count.
     fn live_flux(&self, sides: &[Side], radiosity: &[f64], grid: &Grid) -> f64 {
         let (origin_m, w, grid_len) = grid.triple();
-        (0..sides.len())
+        let per_side: Vec<f64> = (0..sides.len())
             .into_par_iter()
             .map(|j| {
                 let last = ((grid.window_end_m - self.shortest_to_eye[j] - origin_m) / w)
@@ -75,7 +77,8 @@ impl Remainder {
                         .iter()
                         .sum::<f64>()
             })
-            .sum()
+            .collect();
+        per_side.iter().sum()
     }
 
     /// After bounce `k` with radiosity R_k and the eye's layers so far: how it ended, if it should
