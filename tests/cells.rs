@@ -164,6 +164,52 @@ fn the_certified_bound_covers_what_an_early_stop_leaves_out() {
     assert!(late.left_out.energy_bound.unwrap() <= 1e-12 * late.total_sum() * 1.0001);
 }
 
+/// The corner with its window moved to 3-6 m of optical path: most of the light (bounces 1 and 2
+/// within 3 m) arrives in the lead bins before the window, which the result drops.
+fn corner_seen_from_3_m() -> Scene {
+    let text = std::fs::read_to_string(repo_path("scenes/corner.json")).unwrap();
+    let from_0 = r#""bins": { "start_m": 0.0, "width_m": 0.01, "count": 600 }"#;
+    assert!(text.contains(from_0), "scenes/corner.json's bins changed");
+    parse(&text.replace(
+        from_0,
+        r#""bins": { "start_m": 3.0, "width_m": 0.01, "count": 300 }"#,
+    ))
+}
+
+#[test]
+fn the_tolerance_holds_for_a_window_that_starts_late() {
+    // The stop rule and the bound are about the window asked for, not the grid's lead bins:
+    // measured against the light from before the window, --tol 0.01 once stopped 1.05% short.
+    let scene = corner_seen_from_3_m();
+    let reference = cells(&scene, 0.25, 16, 1e-12);
+    let full = reference.total_sum();
+    assert!(full > 0.0);
+    for tolerance in [0.05, 0.01, 0.003] {
+        let early = cells(&scene, 0.25, 16, tolerance);
+        let shortfall = full - early.total_sum();
+        assert!(
+            shortfall >= 0.0,
+            "--tol {tolerance}: stopping early cannot add energy ({shortfall:e})"
+        );
+        assert!(
+            shortfall <= tolerance * full,
+            "--tol {tolerance}: {:.3}% of the window's total left out",
+            100.0 * shortfall / full
+        );
+        let bound = early.left_out.energy_bound.expect("the corner contracts");
+        assert!(
+            shortfall <= bound,
+            "--tol {tolerance}: left out {shortfall:e}, more than the bound {bound:e}"
+        );
+        assert!(
+            bound <= tolerance * early.total_sum() * 1.0001,
+            "--tol {tolerance}: the bound {bound:e} is not within the tolerance of the window's \
+             total {:e}",
+            early.total_sum()
+        );
+    }
+}
+
 #[test]
 fn cells_conserve_energy_and_stay_finite_in_a_closed_white_box() {
     // Six inward-facing walls of albedo 0.9 around a point light, seen by a full-sphere eye.

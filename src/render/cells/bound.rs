@@ -82,8 +82,10 @@ impl Remainder {
     }
 
     /// After bounce `k` with radiosity R_k and the eye's layers so far: how it ended, if it should
-    /// stop here (the rest is within `tolerance` of what the eye has seen, or nothing is left, or
-    /// MAX_ITERATIONS is reached).
+    /// stop here (the rest is within `tolerance` of what the eye has seen inside the window, or
+    /// nothing is left, or MAX_ITERATIONS is reached). The light that arrived in the lead bins
+    /// before the window does not count: a late window holds a small part of the light, and a
+    /// tolerance of all of it would stop short of the window's own.
     pub fn after_bounce(
         &mut self,
         k: usize,
@@ -94,7 +96,7 @@ impl Remainder {
         tolerance: f64,
     ) -> Option<Stop> {
         let live_flux = self.live_flux(sides, radiosity, grid);
-        let seen_so_far: f64 = eye_layers.iter().flatten().sum();
+        let seen_in_window = grid.window_sum(eye_layers);
         let contraction = self.contraction;
         let mut bound = if contraction < 1.0 {
             self.eye_per_flux * live_flux * contraction / (1.0 - contraction)
@@ -116,11 +118,11 @@ impl Remainder {
             f64::INFINITY
         };
         let mut estimated = false;
-        if !bound.is_finite() && k >= 3 && estimate <= tolerance * seen_so_far {
+        if !bound.is_finite() && k >= 3 && estimate <= tolerance * seen_in_window {
             bound = estimate;
             estimated = true;
         }
-        if live_flux == 0.0 || bound <= tolerance * seen_so_far || k >= MAX_ITERATIONS {
+        if live_flux == 0.0 || bound <= tolerance * seen_in_window || k >= MAX_ITERATIONS {
             let window_exhausted = live_flux == 0.0;
             if window_exhausted {
                 bound = 0.0;

@@ -54,6 +54,16 @@ impl Grid {
             tprf.total[i] = tprf.layers.iter().map(|l| l[i]).sum();
         }
     }
+
+    /// What the eye's layers hold inside the window, the lead bins left out (`fold` drops them):
+    /// the total the tolerance is a fraction of. Summed layer by layer, pixel by pixel.
+    pub fn window_sum(&self, eye_layers: &[Vec<f64>]) -> f64 {
+        eye_layers
+            .iter()
+            .flat_map(|layer| layer.chunks(self.len))
+            .flat_map(|pixel| &pixel[self.lead..])
+            .sum()
+    }
 }
 
 /// Bins of `h` that hold anything: transfers and gathers skip the empty head and tail.
