@@ -1,5 +1,5 @@
 //! The deterministic cells solver (the seed's procedure) against closed forms, against the path
-//! tracer, and its certified bound on the bounces it did not compute.
+//! tracer, and its bound on the bounces of the discretised transfer it did not compute.
 //!
 //! The cells method has no statistical error; its error is discretisation (eye grid, patch
 //! size), so its tolerances are stated discretisation limits measured for the settings used,
@@ -140,7 +140,7 @@ fn cells_and_path_tracer_agree_on_the_corner() {
 }
 
 #[test]
-fn the_certified_bound_covers_what_an_early_stop_leaves_out() {
+fn the_bound_covers_what_an_early_stop_leaves_out() {
     let scene = load("scenes/corner.json");
     let early = cells(&scene, 0.25, 16, 0.05);
     let late = cells(&scene, 0.25, 16, 1e-12);
@@ -350,4 +350,32 @@ fn without_room_for_gather_kernels_later_bounces_still_arrive() {
             "bounce {k}: {ratio} of the reference's"
         );
     }
+}
+
+#[test]
+fn the_bound_is_named_for_what_it_covers() {
+    // The bound covers the bounces of the discretised transfer only: the result's note and the
+    // `check` summary say so, and do not call it certified.
+    let scene = load("scenes/corner.json");
+    let note = cells(&scene, 0.5, 4, 0.05).left_out.note;
+    assert!(
+        note.contains("a bound on the remaining bounces of the discretised (tessellated) transfer")
+            && note.contains("the error of the gathers and of the tessellation is not bounded")
+            && !note.contains("certified"),
+        "{note}"
+    );
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_tprf"))
+        .args(["check", repo_path("scenes/corner.json").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let summary =
+        String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert!(
+        summary
+            .contains("bound on the remaining bounces of the discretised (tessellated) transfer")
+            && summary.contains("gather and tessellation error not bounded")
+            && !summary.contains("certified"),
+        "{summary}"
+    );
 }

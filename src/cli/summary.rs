@@ -54,7 +54,7 @@ pub fn describe_scene(scene: &Scene, file: &Path, max_bounces: usize, samples: u
     }
     match tprf::render::cells_supported(scene) {
         Ok(()) => notes.push(
-            "--method cells: iterates bounces until its certified bound on the rest is below --tol, or until no radiosity left can reach the eye before the window ends; transfers skip bins whose light would arrive after it"
+            "--method cells: iterates bounces until its bound on the remaining bounces of the discretised (tessellated) transfer is below --tol of the window's total (gather and tessellation error not bounded), or until no radiosity left can reach the eye before the window ends; transfers skip bins whose light would arrive after it"
                 .to_string(),
         ),
         Err(e) => notes.push(format!("--method cells is not available for this scene: {e}")),

@@ -1,5 +1,5 @@
 //! Closed white boxes of albedo 0.99 and 0.999: the stiff cases whose Neumann series converges
-//! slowly. The cells iteration must end by itself with a certified bound that holds, each bounce
+//! slowly. The cells iteration must end by itself with a bound that holds, each bounce
 //! must carry less than the one before, and the path tracer must agree on the first bounce.
 
 use super::{Case, Report, cells, layer_sum_variance, path, scene, z_score};
@@ -8,12 +8,12 @@ pub(super) fn cases() -> Vec<Case> {
     vec![
         Case {
             name: "white-box-0.99",
-            invariant: "cells iteration ends by its own tolerance with a certified bound; bounce k <= 0.99 x 1.1 x bounce k-1, ratio -> 0.99; path tracer agrees on bounce 1 within 4.5 sigma",
+            invariant: "cells iteration ends by its own tolerance with a bound on the discretised transfer; bounce k <= 0.99 x 1.1 x bounce k-1, ratio -> 0.99; path tracer agrees on bounce 1 within 4.5 sigma",
             run: white_box_099,
         },
         Case {
             name: "white-box-0.999",
-            invariant: "an early stop's missing energy (a run to the window's end minus it) is non-negative and below the early run's certified bound; bounce ratio -> 0.999",
+            invariant: "an early stop's missing energy (a run to the window's end minus it) is non-negative and below the early run's bound; bounce ratio -> 0.999",
             run: white_box_0999,
         },
     ]
@@ -121,7 +121,9 @@ fn white_box_099(r: &mut Report) -> Result<(), String> {
             });
         }
         None => {
-            r.check(false, || format!("no certified bound: {}", t.left_out.note));
+            r.check(false, || {
+                format!("no bound on the remaining bounces: {}", t.left_out.note)
+            });
         }
     }
     // An iteration stopped by its cap of 100 000 bounces instead would fail the bound check above.

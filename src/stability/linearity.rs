@@ -95,7 +95,7 @@ fn tiny_albedo(r: &mut Report) -> Result<(), String> {
     let dark = scene("bounce-12-orders-down", &corner_text(low, light))?;
     let white = scene("bounce-12-orders-down-reference", &corner_text(high, light))?;
     for method in ["cells", "path"] {
-        // Tolerance 1e-30: at albedo 1e-6 the certified bound must stay above it until bounce 3
+        // Tolerance 1e-30: at albedo 1e-6 the bound must stay above it until bounce 3
         // is computed (it falls by about 1e-6 per bounce).
         let render = |s| match method {
             "cells" => cells(s, 0.25, 16, 1e-30, 4),

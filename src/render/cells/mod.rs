@@ -2,7 +2,8 @@
 //! compute the first irradiance I_1 from the lights, then repeat R_k = S I_k (Lambertian
 //! scattering, no delay) and I_{k+1} = P R_k (each patch's radiosity reaches every visible patch
 //! through the exact point-to-polygon form factor, delayed by distance / c), summing what the eye
-//! sees of each R_k. Stops when a certified bound on the energy still to come is below tolerance.
+//! sees of each R_k. Stops when a bound on what the remaining bounces of this discretised transfer
+//! can add inside the window is below tolerance (the gathers and the tessellation are outside it).
 //!
 //! Radiosity and irradiance are histograms on one time grid aligned with the eye's bins; a delay
 //! lands on that grid through exact bin-overlap weights (see `kernel`), so energy is conserved.
