@@ -1,5 +1,5 @@
 //! The deterministic cells solver (the seed's procedure) against closed forms, against the path
-//! tracer, and its certified bound on the bounces it did not compute.
+//! tracer, and its bound on the bounces of the discretised transfer it did not compute.
 //!
 //! The cells method has no statistical error; its error is discretisation (eye grid, patch
 //! size), so its tolerances are stated discretisation limits measured for the settings used,
@@ -140,7 +140,7 @@ fn cells_and_path_tracer_agree_on_the_corner() {
 }
 
 #[test]
-fn the_certified_bound_covers_what_an_early_stop_leaves_out() {
+fn the_bound_covers_what_an_early_stop_leaves_out() {
     let scene = load("scenes/corner.json");
     let early = cells(&scene, 0.25, 16, 0.05);
     let late = cells(&scene, 0.25, 16, 1e-12);
@@ -162,6 +162,52 @@ fn the_certified_bound_covers_what_an_early_stop_leaves_out() {
         "the bound must meet the requested tolerance"
     );
     assert!(late.left_out.energy_bound.unwrap() <= 1e-12 * late.total_sum() * 1.0001);
+}
+
+/// The corner with its window moved to 3-6 m of optical path: most of the light (bounces 1 and 2
+/// within 3 m) arrives in the lead bins before the window, which the result drops.
+fn corner_seen_from_3_m() -> Scene {
+    let text = std::fs::read_to_string(repo_path("scenes/corner.json")).unwrap();
+    let from_0 = r#""bins": { "start_m": 0.0, "width_m": 0.01, "count": 600 }"#;
+    assert!(text.contains(from_0), "scenes/corner.json's bins changed");
+    parse(&text.replace(
+        from_0,
+        r#""bins": { "start_m": 3.0, "width_m": 0.01, "count": 300 }"#,
+    ))
+}
+
+#[test]
+fn the_tolerance_holds_for_a_window_that_starts_late() {
+    // The stop rule and the bound are about the window asked for, not the grid's lead bins:
+    // measured against the light from before the window, --tol 0.01 once stopped 1.05% short.
+    let scene = corner_seen_from_3_m();
+    let reference = cells(&scene, 0.25, 16, 1e-12);
+    let full = reference.total_sum();
+    assert!(full > 0.0);
+    for tolerance in [0.05, 0.01, 0.003] {
+        let early = cells(&scene, 0.25, 16, tolerance);
+        let shortfall = full - early.total_sum();
+        assert!(
+            shortfall >= 0.0,
+            "--tol {tolerance}: stopping early cannot add energy ({shortfall:e})"
+        );
+        assert!(
+            shortfall <= tolerance * full,
+            "--tol {tolerance}: {:.3}% of the window's total left out",
+            100.0 * shortfall / full
+        );
+        let bound = early.left_out.energy_bound.expect("the corner contracts");
+        assert!(
+            shortfall <= bound,
+            "--tol {tolerance}: left out {shortfall:e}, more than the bound {bound:e}"
+        );
+        assert!(
+            bound <= tolerance * early.total_sum() * 1.0001,
+            "--tol {tolerance}: the bound {bound:e} is not within the tolerance of the window's \
+             total {:e}",
+            early.total_sum()
+        );
+    }
 }
 
 #[test]
@@ -304,4 +350,32 @@ fn without_room_for_gather_kernels_later_bounces_still_arrive() {
             "bounce {k}: {ratio} of the reference's"
         );
     }
+}
+
+#[test]
+fn the_bound_is_named_for_what_it_covers() {
+    // The bound covers the bounces of the discretised transfer only: the result's note and the
+    // `check` summary say so, and do not call it certified.
+    let scene = load("scenes/corner.json");
+    let note = cells(&scene, 0.5, 4, 0.05).left_out.note;
+    assert!(
+        note.contains("a bound on the remaining bounces of the discretised (tessellated) transfer")
+            && note.contains("the error of the gathers and of the tessellation is not bounded")
+            && !note.contains("certified"),
+        "{note}"
+    );
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_tprf"))
+        .args(["check", repo_path("scenes/corner.json").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let summary =
+        String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert!(
+        summary
+            .contains("bound on the remaining bounces of the discretised (tessellated) transfer")
+            && summary.contains("gather and tessellation error not bounded")
+            && !summary.contains("certified"),
+        "{summary}"
+    );
 }
