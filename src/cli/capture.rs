@@ -1,12 +1,11 @@
 //! `tprf capture`: record shots from a scope into a capture bundle, shot by shot.
 
+use super::exit::{FailAs, Failure};
 use anyhow::{Result, anyhow};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::Write;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use tprf::capture::CaptureWriter;
 use tprf::device::connect::{ConnectOptions, connect};
@@ -68,19 +67,17 @@ pub fn run(args: CaptureArgs) -> Result<()> {
     }
     let trigger_timeout = Duration::from_secs_f64(args.trigger_timeout_s.min(86_400.0));
 
-    let interrupted = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupted.clone();
-        // A second handler cannot be installed in one process; that only matters to tests.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    }
+    // Ctrl-C stops the capture between shots, keeping every shot taken.
+    super::interrupt::poll_instead();
 
     let options = ConnectOptions {
         mock_scene: args.scene.clone(),
         mock_record_points: args.points as usize,
         ..ConnectOptions::default()
     };
-    let mut connection = connect(&args.device, &options).map_err(|e| anyhow!("{e}"))?;
+    let mut connection = connect(&args.device, &options)
+        .map_err(|e| anyhow!("{e}"))
+        .fail_as(connect_failure(&args.device))?;
     eprintln!(
         "connected: {} ({})",
         connection.identity, connection.resource
@@ -91,13 +88,15 @@ pub fn run(args: CaptureArgs) -> Result<()> {
             .read_volts_per_div(args.channel)
             .map_err(|e| {
                 anyhow!("reading the scope's vertical scale (or give --volts-per-div): {e}")
-            })?;
+            })
+            .fail_as(Failure::Device)?;
         settings.validate()?;
     }
     connection
         .scope
         .configure(&settings)
-        .map_err(|e| anyhow!("applying the settings: {e}"))?;
+        .map_err(|e| anyhow!("applying the settings: {e}"))
+        .fail_as(Failure::Device)?;
     let mut writer = CaptureWriter::create(
         &args.output,
         &connection.resource,
@@ -114,7 +113,7 @@ pub fn run(args: CaptureArgs) -> Result<()> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     for shot in 1..=args.shots {
-        if interrupted.load(Ordering::SeqCst) {
+        if super::interrupt::requested() {
             bar.abandon();
             let kept = shot - 1;
             writer.abandon(&format!("interrupted (Ctrl-C) after {kept} shots"))?;
@@ -122,7 +121,8 @@ pub fn run(args: CaptureArgs) -> Result<()> {
                 "interrupted: {kept} of {} shots kept in {} (complete: false)",
                 args.shots,
                 args.output.display()
-            ));
+            ))
+            .fail_as(Failure::Interrupted);
         }
         let result = connection.scope.acquire(args.channel, trigger_timeout);
         match result {
@@ -136,7 +136,8 @@ pub fn run(args: CaptureArgs) -> Result<()> {
                 return Err(anyhow!(
                     "shot {shot}: {err}; {kept} earlier shots kept in {} (complete: false)",
                     args.output.display()
-                ));
+                ))
+                .fail_as(Failure::Device);
             }
         }
         bar.inc(1);
@@ -155,4 +156,15 @@ pub fn run(args: CaptureArgs) -> Result<()> {
         args.output.display()
     )?;
     Ok(())
+}
+
+/// How a failure to open `device` counts: a malformed resource string, or a simulated or replayed
+/// scope (which fail only on their input files), is an input error; anything else a device fault.
+fn connect_failure(device: &str) -> Failure {
+    let local = device.starts_with("mock::") || device.starts_with("replay::");
+    if local || tprf::device::resource::parse(device).is_err() {
+        Failure::Input
+    } else {
+        Failure::Device
+    }
 }

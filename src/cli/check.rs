@@ -1,6 +1,7 @@
 //! `tprf check SCENE`: validate a scene and say what a render will compute and leave out.
 
 use super::render::MethodArg;
+use super::shared_args::{CellsArgs, MemoryArgs};
 use super::summary::describe_scene;
 use anyhow::Result;
 use clap::Args;
@@ -15,35 +16,37 @@ pub struct CheckArgs {
     /// Bounce layers to plan for (default: the scene's, else 8).
     #[arg(long)]
     max_bounces: Option<usize>,
-    /// Refuse scenes whose result needs more memory than this, MiB.
-    #[arg(long, default_value_t = tprf::scene::DEFAULT_MEMORY_LIMIT_BYTES >> 20)]
-    memory_limit_mib: u64,
+    #[command(flatten)]
+    memory: MemoryArgs,
     /// Also plan this method's own work: for `cells`, its patches (culled, graded toward contact
     /// lines), samples and which gathers fit in memory.
     #[arg(long, value_enum, default_value = "path")]
     method: MethodArg,
-    /// Cells method: longest patch edge, metres.
-    #[arg(long, default_value_t = 0.125)]
-    cell_size: f64,
-    /// Cells method: eye directions per pixel along each side of the pixel.
-    #[arg(long, default_value_t = 64)]
-    eye_grid: usize,
+    #[command(flatten)]
+    cells: CellsArgs,
     /// Print the plan as JSON.
     #[arg(long)]
     json: bool,
 }
 
 pub fn run(args: CheckArgs) -> Result<()> {
-    let memory_limit = args.memory_limit_mib.saturating_mul(1 << 20);
+    let memory_limit = args.memory.bytes();
     let scene = tprf::scene::load_with_limit(&args.scene, memory_limit)?;
     let max_bounces = args.max_bounces.unwrap_or(scene.defaults.max_bounces);
     tprf::scene::check_memory(&scene, &args.scene, max_bounces, memory_limit)?;
-    let mut plan = describe_scene(&scene, &args.scene, max_bounces, scene.defaults.samples);
-    if let MethodArg::Cells = args.method {
+    let cells = matches!(args.method, MethodArg::Cells);
+    let mut plan = describe_scene(
+        &scene,
+        &args.scene,
+        max_bounces,
+        scene.defaults.samples,
+        cells,
+    );
+    if cells {
         let settings = RenderSettings {
             max_bounces,
-            cell_size_m: args.cell_size,
-            eye_grid: args.eye_grid,
+            cell_size_m: args.cells.cell_size,
+            eye_grid: args.cells.eye_grid,
             memory_limit_bytes: memory_limit,
             ..RenderSettings::default()
         };

@@ -2,6 +2,8 @@
 //! method at increasing effort, measures every render against the reference, and writes the
 //! table (`OUT_PREFIX.csv`) and a log-log plot of error against wall time (`OUT_PREFIX.svg`).
 
+use super::preflight;
+use super::shared_args::{MemoryArgs, ThreadArgs, ToleranceArgs};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use std::io::{BufWriter, Write};
@@ -10,8 +12,8 @@ use std::time::Instant;
 use tprf::output::{Provenance, to_json};
 use tprf::render::{DEFAULT_MAX_DEPTH, Method, RenderSettings, render};
 use tprf::report::{
-    ConvergenceRow, REPORTED_BOUNCES, Reference, Series, convergence_csv, error_time_svg, measure,
-    measure_image_sum, plane_reference, time_to_error,
+    ConvergenceRow, REPORTED_BOUNCES, Reference, Series, convergence_csv_row, convergence_header,
+    error_time_svg, measure, measure_image_sum, plane_reference, time_to_error,
 };
 use tprf::scene::Scene;
 
@@ -77,22 +79,19 @@ pub struct ConvergenceArgs {
     /// Cells method: eye grid of the first run; it doubles as the cell size halves.
     #[arg(long, default_value_t = 16)]
     eye_grid_start: usize,
-    /// Cells method: stop when the bound on the remaining bounces is below this fraction.
-    #[arg(long, default_value_t = 1e-4)]
-    tol: f64,
+    #[command(flatten)]
+    tolerance: ToleranceArgs,
     /// Seed of the path runs (default: the scene's, or the reference's plus one for a path
     /// reference, so the runs do not reuse the reference's samples).
     #[arg(long)]
     seed: Option<u64>,
-    /// Worker threads (default: one per core; at most 1024).
-    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
-    threads: Option<u16>,
+    #[command(flatten)]
+    threads: ThreadArgs,
     /// Bounce layers rendered separately (default: the scene's, at least 4 for the per-bounce errors).
     #[arg(long)]
     max_bounces: Option<usize>,
-    /// Refuse renders whose result needs more memory than this, MiB.
-    #[arg(long, default_value_t = tprf::scene::DEFAULT_MEMORY_LIMIT_BYTES >> 20)]
-    memory_limit_mib: u64,
+    #[command(flatten)]
+    memory: MemoryArgs,
     /// Measure errors over every pixel and bin, or over the image's summed time profile.
     #[arg(long, value_enum, default_value = "pixels")]
     measure: MeasureArg,
@@ -110,7 +109,7 @@ struct Run {
 const TIME_TO_ERROR_TARGETS: [f64; 2] = [1e-2, 1e-3];
 
 pub fn run(args: ConvergenceArgs) -> Result<()> {
-    let memory_limit = args.memory_limit_mib.saturating_mul(1 << 20);
+    let memory_limit = args.memory.bytes();
     let scene = tprf::scene::load_with_limit(&args.scene, memory_limit)?;
     let max_bounces = args
         .max_bounces
@@ -136,21 +135,23 @@ pub fn run(args: ConvergenceArgs) -> Result<()> {
     if methods.is_empty() {
         bail!("--methods: name at least one of path, cells");
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.map_or(0, usize::from))
-        .build()
-        .context("cannot start the worker threads")?;
+    let pool = args.threads.pool()?;
 
     let base = RenderSettings {
         samples: 1,
         seed: scene.defaults.seed,
         max_bounces,
         max_depth: DEFAULT_MAX_DEPTH,
-        tolerance: args.tol,
+        tolerance: args.tolerance.tol,
         ..RenderSettings::default()
     };
-    // Check the efforts before a reference render that may take minutes.
+    // Check the efforts and the outputs before a reference render that may take minutes.
     let mut runs = plan(&args, &methods, base)?;
+    preflight::writable(&csv_path, "-o")?;
+    preflight::writable(&svg_path, "-o")?;
+    if let Some(path) = &args.write_reference {
+        preflight::writable(path, "--write-reference")?;
+    }
     let (reference, reference_name) = load_reference(&args, &scene, &base, &pool)?;
     let reference = match args.measure {
         MeasureArg::Pixels => reference,
@@ -180,6 +181,16 @@ pub fn run(args: ConvergenceArgs) -> Result<()> {
         }
     );
 
+    // Each row is written as its render finishes: an interrupted study keeps every row done.
+    let mut table = std::fs::File::create(&csv_path)
+        .with_context(|| format!("{}: cannot create the table", csv_path.display()))?;
+    let mut write_table = |text: &str| {
+        table
+            .write_all(text.as_bytes())
+            .and_then(|()| table.flush())
+            .with_context(|| format!("{}: cannot write the table", csv_path.display()))
+    };
+    write_table(&(convergence_header() + "\n"))?;
     let mut rows = Vec::with_capacity(runs.len());
     for r in &runs {
         let (tprf, wall) = pool.install(|| {
@@ -209,17 +220,16 @@ pub fn run(args: ConvergenceArgs) -> Result<()> {
             errors.rel_l1,
             errors.rel_l2
         );
-        rows.push(ConvergenceRow {
+        let row = ConvergenceRow {
             method: r.method.name().to_string(),
             effort: r.effort,
             effort_unit: r.effort_unit.to_string(),
             wall_s: wall,
             errors,
-        });
+        };
+        write_table(&convergence_csv_row(&row))?;
+        rows.push(row);
     }
-
-    std::fs::write(&csv_path, convergence_csv(&rows))
-        .with_context(|| format!("{}: cannot write the table", csv_path.display()))?;
     let series: Vec<Series> = methods
         .iter()
         .map(|m| {

@@ -5,10 +5,14 @@ mod capture;
 mod check;
 mod convergence;
 mod devices;
+mod exit;
+mod interrupt;
 mod mock_scope;
+mod preflight;
 mod render;
 mod replay;
 mod sense;
+mod shared_args;
 mod stability;
 mod stdout;
 mod summary;
@@ -55,8 +59,11 @@ enum Command {
     Devices(devices::DevicesArgs),
 }
 
+/// Parse, run, and map the outcome to an exit code (table in `exit.rs` and README.md); a command
+/// line that does not parse exits from `Cli::parse` with clap's code 2.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    interrupt::install();
     let result = match cli.command {
         Command::Render(args) => render::run(args),
         Command::Check(args) => check::run(args),
@@ -73,8 +80,8 @@ pub fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) if stdout::is_stdout_closed(&err) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err:#}");
-            ExitCode::from(1)
+            eprintln!("error: {}", exit::message(&err));
+            ExitCode::from(exit::kind_of(&err).code())
         }
     }
 }

@@ -1,5 +1,8 @@
-//! `tprf render SCENE`: run a solver and write the TPRF as CSV, JSON or `.npy`, or summarise it.
+//! `tprf render SCENE`: run a solver and write the TPRF as CSV, JSON, `.npy` or `.npz`, or
+//! summarise it.
 
+use super::preflight;
+use super::shared_args::{CellsArgs, MemoryArgs, ThreadArgs, ToleranceArgs};
 use super::summary::{describe_result, describe_scene};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
@@ -7,8 +10,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use tprf::output::{Provenance, to_json, write_csv, write_npy};
+use tprf::output::{Provenance, to_json, write_csv, write_npy, write_npz};
 use tprf::render::{DEFAULT_MAX_DEPTH, Method, RenderSettings, render};
+use tprf::scene::Scene;
 
 #[derive(Clone, Copy, ValueEnum)]
 pub(super) enum MethodArg {
@@ -22,7 +26,8 @@ pub(super) enum MethodArg {
 pub struct RenderArgs {
     /// Scene file (JSON).
     scene: PathBuf,
-    /// Output file; the format follows the extension: .csv, .json or .npy (H x W x T total).
+    /// Output file; the format follows the extension: .csv, .json, .npy (H x W x T total) or
+    /// .npz (total, layers, standard error, time axis, layer names and units, for numpy).
     #[arg(short, long)]
     output: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "path")]
@@ -33,25 +38,17 @@ pub struct RenderArgs {
     /// Random seed; the same seed gives the same bits for any thread count.
     #[arg(long)]
     seed: Option<u64>,
-    /// Worker threads (default: one per core; at most 1024).
-    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
-    threads: Option<u16>,
+    #[command(flatten)]
+    threads: ThreadArgs,
     /// Bounce layers reported separately; more-scattered light goes to the `beyond` layer.
     #[arg(long)]
     max_bounces: Option<usize>,
-    /// Refuse renders whose result needs more memory than this, MiB.
-    #[arg(long, default_value_t = tprf::scene::DEFAULT_MEMORY_LIMIT_BYTES >> 20)]
-    memory_limit_mib: u64,
-    /// Cells method: longest patch edge, metres.
-    #[arg(long, default_value_t = 0.125)]
-    cell_size: f64,
-    /// Cells method: eye directions per pixel along each side of the pixel.
-    #[arg(long, default_value_t = 64)]
-    eye_grid: usize,
-    /// Cells method: stop when the bound on the remaining bounces is below this fraction of the
-    /// result.
-    #[arg(long, default_value_t = 1e-4)]
-    tol: f64,
+    #[command(flatten)]
+    memory: MemoryArgs,
+    #[command(flatten)]
+    cells: CellsArgs,
+    #[command(flatten)]
+    tolerance: ToleranceArgs,
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -61,12 +58,23 @@ pub struct RenderArgs {
     /// Where the sensor's measurement goes (CSV plus a `.sensor.json` sidecar).
     #[arg(long, default_value = "measurement.csv", requires = "sensor")]
     measurement: PathBuf,
+    /// Start a path render even when a short probe estimates it to take more than an hour.
+    #[arg(long)]
+    yes: bool,
 }
+
+/// Above this many paths, a path render first times a probe to estimate how long it will take.
+const PROBE_ABOVE_PATHS: u64 = 1_000_000_000;
+/// Paths the probe traces (at least one per pixel).
+const PROBE_PATHS: u64 = 1 << 16;
+/// A render estimated to take longer than this needs `--yes`.
+const ASK_ABOVE_SECONDS: f64 = 3600.0;
 
 enum Format {
     Csv,
     Json,
     Npy,
+    Npz,
 }
 
 fn format_of(path: &Path) -> Result<Format> {
@@ -79,8 +87,9 @@ fn format_of(path: &Path) -> Result<Format> {
         Some("csv") => Ok(Format::Csv),
         Some("json") => Ok(Format::Json),
         Some("npy") => Ok(Format::Npy),
+        Some("npz") => Ok(Format::Npz),
         _ => bail!(
-            "{}: unknown output format; use a name ending in .csv, .json or .npy",
+            "{}: unknown output format; use a name ending in .csv, .json, .npy or .npz",
             path.display()
         ),
     }
@@ -88,35 +97,55 @@ fn format_of(path: &Path) -> Result<Format> {
 
 pub fn run(args: RenderArgs) -> Result<()> {
     let format = args.output.as_deref().map(format_of).transpose()?;
-    // Load the sensor first: a bad sensor file fails before a long render, not after.
+    // Everything that would fail after a long render is checked first: the outputs can be
+    // written, the sensor file loads and can read the scene's eye.
+    if let Some(path) = &args.output {
+        preflight::writable(path, "-o")?;
+    }
     let sensor = args
         .sensor
         .as_deref()
         .map(|s| super::sense::load(s, None, None))
         .transpose()?;
-    let memory_limit = args.memory_limit_mib.saturating_mul(1 << 20);
+    if sensor.is_some() && args.measurement != Path::new("-") {
+        preflight::writable(&args.measurement, "--measurement")?;
+    }
+    let memory_limit = args.memory.bytes();
     let scene = tprf::scene::load_with_limit(&args.scene, memory_limit)?;
     let settings = RenderSettings {
         samples: args.samples.unwrap_or(scene.defaults.samples),
         seed: args.seed.unwrap_or(scene.defaults.seed),
         max_bounces: args.max_bounces.unwrap_or(scene.defaults.max_bounces),
         max_depth: DEFAULT_MAX_DEPTH,
-        cell_size_m: args.cell_size,
-        eye_grid: args.eye_grid,
-        tolerance: args.tol,
+        cell_size_m: args.cells.cell_size,
+        eye_grid: args.cells.eye_grid,
+        tolerance: args.tolerance.tol,
         memory_limit_bytes: memory_limit,
     };
-    tprf::scene::check_memory(
-        &scene,
-        &args.scene,
-        settings.max_bounces,
-        args.memory_limit_mib.saturating_mul(1 << 20),
-    )?;
+    tprf::scene::check_memory(&scene, &args.scene, settings.max_bounces, memory_limit)?;
+    if let Some(loaded) = &sensor {
+        preflight::sensor_fits_eye(
+            loaded,
+            scene.eye.layout.count(),
+            scene.eye.layout.kind,
+            &format!("the eye of {}", args.scene.display()),
+        )?;
+    }
     let method = match args.method {
         MethodArg::Path => Method::Path,
         MethodArg::Cells => Method::Cells,
     };
-    let plan = describe_scene(&scene, &args.scene, settings.max_bounces, settings.samples);
+    let pool = args.threads.pool()?;
+    if method == Method::Path && !args.yes {
+        refuse_if_too_long(&scene, &args.scene, &settings, &pool)?;
+    }
+    let plan = describe_scene(
+        &scene,
+        &args.scene,
+        settings.max_bounces,
+        settings.samples,
+        method == Method::Cells,
+    );
     if !args.json {
         eprint!("{}", plan.text);
     }
@@ -129,6 +158,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             let partial = PathBuf::from(name);
             let file = std::fs::File::create(&partial)
                 .with_context(|| format!("{}: cannot create the output file", path.display()))?;
+            super::interrupt::unfinished(partial.clone());
             Some((partial, file))
         }
         None => None,
@@ -137,17 +167,17 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let total_samples = settings
         .samples
         .saturating_mul(scene.eye.layout.count() as u64);
-    let bar = ProgressBar::new(total_samples);
+    // The cells method reports no progress: a bar would stand still at 0.
+    let bar = match method {
+        Method::Path => ProgressBar::new(total_samples),
+        Method::Cells => ProgressBar::hidden(),
+    };
     bar.set_style(
         ProgressStyle::with_template(
             "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} paths, eta {eta}",
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.map_or(0, usize::from))
-        .build()
-        .context("cannot start the worker threads")?;
     let started = Instant::now();
     let (tprf, stats) = pool.install(|| render(&scene, method, &settings, &|n| bar.inc(n)))?;
     let wall = started.elapsed().as_secs_f64();
@@ -171,6 +201,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
                 .with_context(|| format!("{}: writing JSON", path.display()))?,
             Format::Npy => write_npy(&tprf, &mut w)
                 .with_context(|| format!("{}: writing .npy", path.display()))?,
+            Format::Npz => write_npz(&tprf, &mut w)
+                .with_context(|| format!("{}: writing .npz", path.display()))?,
         }
         w.flush()
             .with_context(|| format!("{}: writing", path.display()))?;
@@ -181,6 +213,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
                 path.display()
             )
         })?;
+        super::interrupt::finished(&partial);
     }
 
     if let Some(loaded) = &sensor {
@@ -210,4 +243,59 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Refuse a path render estimated, from a short timed probe on the same workers, to take longer
+/// than [`ASK_ABOVE_SECONDS`], with the estimate; renders below [`PROBE_ABOVE_PATHS`] start at once.
+fn refuse_if_too_long(
+    scene: &Scene,
+    file: &Path,
+    settings: &RenderSettings,
+    pool: &rayon::ThreadPool,
+) -> Result<()> {
+    let pixels = scene.eye.layout.count() as u64;
+    let paths = settings.samples.saturating_mul(pixels);
+    if paths <= PROBE_ABOVE_PATHS {
+        return Ok(());
+    }
+    let probe = RenderSettings {
+        samples: (PROBE_PATHS / pixels.max(1)).max(1),
+        ..*settings
+    };
+    let probe_paths = probe.samples * pixels;
+    let started = Instant::now();
+    pool.install(|| render(scene, Method::Path, &probe, &|_| {}))?;
+    let rate = probe_paths as f64 / started.elapsed().as_secs_f64().max(1e-9);
+    let estimate_s = paths as f64 / rate;
+    let estimate = format!(
+        "{paths:.3e} paths ({} per pixel x {pixels} {}{}) take about {} at the {rate:.3e} paths/s a {probe_paths}-path probe just ran",
+        settings.samples,
+        scene.eye.layout.kind,
+        if pixels == 1 { "" } else { "s" },
+        human_duration(estimate_s)
+    );
+    if estimate_s > ASK_ABOVE_SECONDS {
+        bail!(
+            "{}: {estimate}; pass --yes to start it anyway, or lower --samples",
+            file.display()
+        );
+    }
+    eprintln!("estimate   {estimate}");
+    Ok(())
+}
+
+/// A duration in the largest unit that keeps it readable: `45 s`, `12.0 min`, `3.2 h`, `41 days`.
+fn human_duration(seconds: f64) -> String {
+    const UNITS: [(f64, &str); 4] = [
+        (365.25 * 86400.0, "years"),
+        (86400.0, "days"),
+        (3600.0, "h"),
+        (60.0, "min"),
+    ];
+    for (size, name) in UNITS {
+        if seconds >= 2.0 * size {
+            return format!("{:.1} {name}", seconds / size);
+        }
+    }
+    format!("{seconds:.0} s")
 }

@@ -1,6 +1,7 @@
 //! `tprf replay PATH`: verify a recorded capture and summarise it, or re-export it through the
 //! replay device into a new bundle.
 
+use super::exit::Failure;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::io::Write;
@@ -23,7 +24,19 @@ pub struct ReplayArgs {
 }
 
 pub fn run(args: ReplayArgs) -> Result<()> {
-    let mut scope = ReplayScope::open(&args.path)?;
+    let mut scope = ReplayScope::open(&args.path).map_err(|e| {
+        // Data files that are missing or do not match capture.json's checksums and rows failed
+        // verification; a folder without a readable capture.json is an input error.
+        use tprf::capture::{CaptureError, MANIFEST_FILE};
+        let kind = match &e {
+            CaptureError::Corrupt { .. } => Failure::Verification,
+            CaptureError::Io { path, .. } if !path.ends_with(MANIFEST_FILE) => {
+                Failure::Verification
+            }
+            _ => Failure::Input,
+        };
+        super::exit::mark(e.into(), kind)
+    })?;
     let manifest = scope.capture().manifest.clone();
     let mut out = super::stdout::stdout();
     if let Some(target) = &args.export {

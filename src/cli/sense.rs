@@ -129,8 +129,17 @@ pub fn write_outputs(
 }
 
 pub fn run(args: SenseArgs) -> Result<()> {
+    if args.output != Path::new("-") {
+        super::preflight::writable(&args.output, "-o")?;
+    }
     let loaded = load(&args.sensor, args.seed, args.shots)?;
     let tprf = tprf::output::read_tprf_json(&args.tprf)?;
+    super::preflight::sensor_fits_eye(
+        &loaded,
+        tprf.pixels.count(),
+        tprf.pixels.kind,
+        &args.tprf.display().to_string(),
+    )?;
     let m = loaded.sensor.sense(&tprf)?;
     write_outputs(&m, &loaded, &args.tprf.display().to_string(), &args.output)
 }

@@ -13,8 +13,15 @@ pub struct Described {
     pub json: Value,
 }
 
-/// What a render of `scene` will compute and what it will leave out.
-pub fn describe_scene(scene: &Scene, file: &Path, max_bounces: usize, samples: u64) -> Described {
+/// What a render of `scene` will compute and what it will leave out; the notes about the cells
+/// method only when `cells` (a cells render, or a check of one).
+pub fn describe_scene(
+    scene: &Scene,
+    file: &Path,
+    max_bounces: usize,
+    samples: u64,
+    cells: bool,
+) -> Described {
     let eye = &scene.eye;
     let axis = eye.axis;
     let pixels = eye.layout.count();
@@ -42,24 +49,29 @@ pub fn describe_scene(scene: &Scene, file: &Path, max_bounces: usize, samples: u
             eye.layout.width, eye.layout.height, eye.layout.kind
         ),
     };
-    let mut notes = vec![format!(
-        "paths longer than {:.6} m of optical path are stopped: they cannot arrive before the window ends",
-        axis.end_m()
-    )];
-    if virtual_count > 0 {
+    // The path tracer's notes for a path render, the cells method's for a cells one.
+    let mut notes = Vec::new();
+    if !cells {
+        notes.push(format!(
+            "paths longer than {:.6} m of optical path are stopped: they cannot arrive before the window ends",
+            axis.end_m()
+        ));
+    }
+    if !cells && virtual_count > 0 {
         notes.push(format!("{virtual_count} virtual interfaces are transparent to the path tracer (they matter to region-based solvers only)"));
     }
-    if mirrors > 0 && delta_lights > 0 {
+    if !cells && mirrors > 0 && delta_lights > 0 {
         notes.push("light from a point light or laser reflected by a mirror straight into a Lambertian path (a caustic) cannot be found by tracing from the eye; the path method leaves it out".to_string());
     }
     match tprf::render::cells_supported(scene) {
+        _ if !cells => {}
         Ok(()) => notes.push(
             "--method cells: iterates bounces until its certified bound on the rest is below --tol, or until no radiosity left can reach the eye before the window ends; transfers skip bins whose light would arrive after it"
                 .to_string(),
         ),
         Err(e) => notes.push(format!("--method cells is not available for this scene: {e}")),
     }
-    if !scene.regions.is_empty() {
+    if cells && !scene.regions.is_empty() {
         notes.push(format!(
             "{} convex regions declared: the cells method decides visibility by walking through their portals",
             scene.regions.len()

@@ -1,14 +1,17 @@
 //! Writing a [`Tprf`](crate::tprf::Tprf) to files: CSV for spreadsheets, JSON with full metadata,
-//! and `.npy` images for numpy; and reading the JSON back.
+//! `.npy` images and `.npz` archives (with the axes, layers and units) for numpy; and reading the
+//! JSON back.
 
 mod csv;
 mod json;
 mod npy;
+mod npz;
 mod read;
 
 pub use self::csv::write_csv;
 pub use self::json::{Provenance, to_json};
 pub use self::npy::write_npy;
+pub use self::npz::write_npz;
 pub use self::read::{ReadError, parse_tprf_json, read_tprf_json};
 
 /// Column names shared by the CSV and JSON writers: `bounce_0..bounce_K`, then `beyond_K`.

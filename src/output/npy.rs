@@ -1,4 +1,5 @@
-//! `.npy` output (NumPy format version 1.0): the total as a float64 array of shape (H, W, T).
+//! `.npy` output (NumPy format version 1.0): the total as a float64 array of shape (H, W, T),
+//! and the float64 and string arrays that `.npz` output is made of.
 //!
 //! Written by hand: the header is one fixed dictionary, and the crates that write `.npy` bring
 //! a Python-literal parser along for reading, which we do not need.
@@ -6,11 +7,75 @@
 use crate::tprf::Tprf;
 use std::io::{self, Write};
 
-pub fn write_npy<W: Write>(tprf: &Tprf, mut out: W) -> io::Result<()> {
+pub fn write_npy<W: Write>(tprf: &Tprf, out: W) -> io::Result<()> {
     let (h, w, t) = (tprf.pixels.height, tprf.pixels.width, tprf.axis.count);
-    let dict = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': ({h}, {w}, {t}), }}");
-    // Magic (6) + version (2) + header length (2) + header, padded with spaces and ended by a
-    // newline so the data starts on a 64-byte boundary.
+    // Pixels are stored row-major with row 0 at the top, bins innermost: already (H, W, T) order.
+    write_f64_array(out, &[h, w, t], &[&tprf.total])
+}
+
+/// One `.npy` array of little-endian float64 in C order, of `shape`, its values given as
+/// consecutive parts (the layers of an (L, H, W, T) array, say).
+pub(super) fn write_f64_array<W: Write>(
+    mut out: W,
+    shape: &[usize],
+    parts: &[&[f64]],
+) -> io::Result<()> {
+    debug_assert_eq!(
+        shape.iter().product::<usize>(),
+        parts.iter().map(|p| p.len()).sum::<usize>()
+    );
+    write_header(&mut out, "<f8", shape)?;
+    for part in parts {
+        let mut buf = Vec::with_capacity(part.len() * 8);
+        for v in *part {
+            buf.extend_from_slice(&v.to_le_bytes());
+        }
+        out.write_all(&buf)?;
+    }
+    out.flush()
+}
+
+/// One `.npy` array of fixed-width unicode strings (`<U`, UTF-32 little-endian, as numpy stores
+/// `str` arrays, which `numpy.load` reads without pickles), of `shape` (`&[]` for a 0-d array).
+pub(super) fn write_str_array<W: Write>(
+    mut out: W,
+    shape: &[usize],
+    values: &[&str],
+) -> io::Result<()> {
+    let width = values
+        .iter()
+        .map(|v| v.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    write_header(&mut out, &format!("<U{width}"), shape)?;
+    let mut buf = Vec::with_capacity(values.len() * width * 4);
+    for v in values {
+        let mut n = 0;
+        for c in v.chars() {
+            buf.extend_from_slice(&u32::from(c).to_le_bytes());
+            n += 1;
+        }
+        buf.resize(buf.len() + (width - n) * 4, 0);
+    }
+    out.write_all(&buf)?;
+    out.flush()
+}
+
+/// Magic, version 1.0, header length and the header dictionary, padded with spaces and ended by
+/// a newline so the data start on a 64-byte boundary.
+fn write_header<W: Write>(out: &mut W, descr: &str, shape: &[usize]) -> io::Result<()> {
+    let dims = match shape {
+        [] => String::new(),
+        [n] => format!("{n},"),
+        _ => shape
+            .iter()
+            .map(usize::to_string)
+            .collect::<Vec<_>>()
+            .join(", "),
+    };
+    let dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': ({dims}), }}");
+    // Magic (6) + version (2) + header length (2) + header + newline.
     let unpadded = 10 + dict.len() + 1;
     let padding = (64 - unpadded % 64) % 64;
     let header_len = dict.len() + padding + 1;
@@ -20,14 +85,7 @@ pub fn write_npy<W: Write>(tprf: &Tprf, mut out: W) -> io::Result<()> {
     out.write_all(&header_len_u16.to_le_bytes())?;
     out.write_all(dict.as_bytes())?;
     out.write_all(&vec![b' '; padding])?;
-    out.write_all(b"\n")?;
-    // Pixels are stored row-major with row 0 at the top, bins innermost: already (H, W, T) order.
-    let mut buf = Vec::with_capacity(tprf.total.len() * 8);
-    for v in &tprf.total {
-        buf.extend_from_slice(&v.to_le_bytes());
-    }
-    out.write_all(&buf)?;
-    out.flush()
+    out.write_all(b"\n")
 }
 
 #[cfg(test)]

@@ -161,7 +161,8 @@ pub fn cells_supported(scene: &Scene) -> Result<(), RenderError> {
 }
 
 /// Render `scene` with `method`. `progress` is called with the number of samples finished since
-/// the last call (from one thread at a time).
+/// the last call, by the worker that finished them, as they finish (the path method; the cells
+/// method reports none).
 pub fn render(
     scene: &Scene,
     method: Method,

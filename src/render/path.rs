@@ -115,7 +115,15 @@ pub fn render(
             .par_iter()
             .map_init(
                 || tracer.scratch(layers),
-                |scratch, item| tracer.run_item(item, layers, scratch),
+                |scratch, item| {
+                    let result = tracer.run_item(item, layers, scratch);
+                    // Reported as each item ends, not batch by batch after the reduction: a
+                    // progress bar fed a whole batch at once after a long wait (the first batch
+                    // also waits for the set-up) took its rate from one item per batch and
+                    // estimated hours for seconds.
+                    progress(item.samples);
+                    result
+                },
             )
             .collect();
         // Reduce in item order: the sums are the same bits whatever ran where.
@@ -140,7 +148,6 @@ pub fn render(
             tprf.left_out.paths_cut_past_window += r.cut_past_window;
             tprf.left_out.paths_at_depth_cap += r.at_depth_cap;
             tprf.left_out.depth_cap_throughput += r.depth_cap_throughput;
-            progress(item.samples);
         }
     }
 

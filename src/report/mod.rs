@@ -15,5 +15,5 @@ pub use error::{
 pub use plane::plane_reference;
 pub use plot::{PlotError, SERIES_STROKE_WIDTH, Series, error_time_svg};
 pub use reference::{Reference, ReferenceError};
-pub use table::{ConvergenceRow, convergence_csv, convergence_header};
+pub use table::{ConvergenceRow, convergence_csv, convergence_csv_row, convergence_header};
 pub use time_to_error::{TimeToError, time_to_error};

@@ -28,23 +28,24 @@ pub fn convergence_csv(rows: &[ConvergenceRow]) -> String {
     let mut text = convergence_header();
     text.push('\n');
     for row in rows {
-        text.push_str(&format!(
-            "{},{},{},{:.6},{:.6e},{:.6e}",
-            row.method,
-            row.effort,
-            row.effort_unit,
-            row.wall_s,
-            row.errors.rel_l1,
-            row.errors.rel_l2
-        ));
-        for e in row.errors.bounce_rel_l1 {
-            text.push(',');
-            if let Some(e) = e {
-                text.push_str(&format!("{e:.6e}"));
-            }
-        }
-        text.push('\n');
+        text.push_str(&convergence_csv_row(row));
     }
+    text
+}
+
+/// One row of the table, with its newline, so a long study can write each row as it finishes.
+pub fn convergence_csv_row(row: &ConvergenceRow) -> String {
+    let mut text = format!(
+        "{},{},{},{:.6},{:.6e},{:.6e}",
+        row.method, row.effort, row.effort_unit, row.wall_s, row.errors.rel_l1, row.errors.rel_l2
+    );
+    for e in row.errors.bounce_rel_l1 {
+        text.push(',');
+        if let Some(e) = e {
+            text.push_str(&format!("{e:.6e}"));
+        }
+    }
+    text.push('\n');
     text
 }
 

@@ -32,32 +32,50 @@ pub struct CaseResult {
 /// The results as a text table: one row per case with its verdict, the invariant and the figure
 /// under it, wrapped to `width` columns.
 pub fn table(results: &[CaseResult], width: usize) -> String {
-    let name_width = results
-        .iter()
-        .map(|c| c.name.len())
-        .max()
-        .unwrap_or(4)
-        .max(4);
-    let indent = name_width + 2 + 6 + 2;
-    let text_width = width.saturating_sub(indent).max(30);
-    let mut out = format!(
+    let name_width = name_column_width(results.iter().map(|c| c.name.as_str()));
+    let mut out = table_header(name_width);
+    for c in results {
+        out.push_str(&table_row(c, name_width, width));
+    }
+    out.push_str(&table_footer(results));
+    out
+}
+
+/// The width of the table's name column for cases of these names.
+pub fn name_column_width<'a>(names: impl Iterator<Item = &'a str>) -> usize {
+    names.map(str::len).max().unwrap_or(4).max(4)
+}
+
+/// The table's first line.
+pub fn table_header(name_width: usize) -> String {
+    format!(
         "{:<name_width$}  {:<6}  INVARIANT / FIGURE\n",
         "CASE", "RESULT"
-    );
-    for c in results {
-        let verdict = if c.passed { "PASS" } else { "FAIL" };
-        let mut lines = wrap(&c.invariant, text_width);
-        lines.extend(wrap(&format!("-> {}", c.figure), text_width));
-        for (i, line) in lines.iter().enumerate() {
-            if i == 0 {
-                out.push_str(&format!("{:<name_width$}  {verdict:<6}  {line}\n", c.name));
-            } else {
-                out.push_str(&format!("{:indent$}{line}\n", ""));
-            }
+    )
+}
+
+/// One case's lines of the table, so a caller can print each case as it ends.
+pub fn table_row(c: &CaseResult, name_width: usize, width: usize) -> String {
+    let indent = name_width + 2 + 6 + 2;
+    let text_width = width.saturating_sub(indent).max(30);
+    let verdict = if c.passed { "PASS" } else { "FAIL" };
+    let mut lines = wrap(&c.invariant, text_width);
+    lines.extend(wrap(&format!("-> {}", c.figure), text_width));
+    let mut out = String::new();
+    for (i, line) in lines.iter().enumerate() {
+        if i == 0 {
+            out.push_str(&format!("{:<name_width$}  {verdict:<6}  {line}\n", c.name));
+        } else {
+            out.push_str(&format!("{:indent$}{line}\n", ""));
         }
     }
+    out
+}
+
+/// The table's last line: how many cases passed.
+pub fn table_footer(results: &[CaseResult]) -> String {
     let failed = results.iter().filter(|c| !c.passed).count();
-    out.push_str(&format!(
+    format!(
         "{} of {} cases passed{}\n",
         results.len() - failed,
         results.len(),
@@ -66,8 +84,7 @@ pub fn table(results: &[CaseResult], width: usize) -> String {
         } else {
             String::new()
         }
-    ));
-    out
+    )
 }
 
 /// Greedy word wrap; a word longer than `width` gets a line of its own.
@@ -117,10 +134,23 @@ pub fn run_suite() -> Vec<CaseResult> {
 
 /// Run the cases whose name `select` accepts, in suite order.
 pub fn run_cases(select: &dyn Fn(&str) -> bool) -> Vec<CaseResult> {
+    run_cases_each(select, &mut |_| {})
+}
+
+/// Run the cases whose name `select` accepts, in suite order, handing each result to `done` as
+/// soon as its case ends (for a caller that prints progress).
+pub fn run_cases_each(
+    select: &dyn Fn(&str) -> bool,
+    done: &mut dyn FnMut(&CaseResult),
+) -> Vec<CaseResult> {
     cases()
         .into_iter()
         .filter(|c| select(c.name))
-        .map(run_case)
+        .map(|case| {
+            let result = run_case(case);
+            done(&result);
+            result
+        })
         .collect()
 }
 
