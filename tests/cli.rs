@@ -225,7 +225,8 @@ fn bad_invocations_fail_with_a_message_not_a_panic() {
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(
-        String::from_utf8_lossy(&o.stderr).contains("use a name ending in .csv, .json or .npy")
+        String::from_utf8_lossy(&o.stderr)
+            .contains("use a name ending in .csv, .json, .npy or .npz")
     );
     let o = tprf()
         .args([
@@ -307,7 +308,11 @@ fn a_render_that_misses_caustics_says_so_and_bad_outputs_fail_before_rendering()
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot create the output file"));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("no-such-folder does not exist"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let good = dir.path().join("out.csv");
     let o = tprf()
         .args(["render", scene.to_str().unwrap(), "--samples", "100", "-o"])
@@ -333,4 +338,146 @@ fn a_reader_closing_stdout_early_is_not_an_error() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
     assert!(!stderr.contains("error"), "{stderr}");
+}
+
+#[test]
+fn notes_about_a_method_are_printed_only_for_that_method() {
+    let plane = repo_path("scenes/plane.json");
+    let check = |extra: &[&str]| {
+        let o = tprf()
+            .arg("check")
+            .arg(&plane)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let path_plan = check(&[]);
+    assert!(!path_plan.contains("--method cells"), "{path_plan}");
+    assert!(path_plan.contains("paths longer than"), "{path_plan}");
+    let cells_plan = check(&["--method", "cells"]);
+    assert!(
+        cells_plan.contains("note       --method cells"),
+        "{cells_plan}"
+    );
+    assert!(!cells_plan.contains("paths longer than"), "{cells_plan}");
+    let o = tprf()
+        .arg("render")
+        .arg(&plane)
+        .args(["--samples", "100"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!stderr.contains("--method cells"), "{stderr}");
+}
+
+#[test]
+fn an_os_error_is_printed_once() {
+    for args in [
+        &[
+            "sense",
+            "no-such-result.json",
+            "--sensor",
+            "gated",
+            "-o",
+            "-",
+        ][..],
+        &["render", "no-such-scene.json"][..],
+    ] {
+        let o = tprf()
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(stderr.matches("(os error 2)").count(), 1, "{stderr}");
+    }
+}
+
+#[test]
+fn what_would_fail_after_the_render_is_refused_before_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let refused = |args: &[&std::ffi::OsStr]| {
+        let started = std::time::Instant::now();
+        let o = tprf()
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .arg("render")
+            .args(args)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8(o.stderr).unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {stderr}");
+        // The plan is printed just before the render starts: refused means before it.
+        assert!(!stderr.contains("sha256"), "{args:?} started: {stderr}");
+        assert!(started.elapsed().as_secs() < 30);
+        stderr
+    };
+    let os = |s: &str| std::ffi::OsString::from(s);
+    // The tmf8820 reads 9 zones: neither a one-pixel cone nor a 32x32 image will do.
+    for scene in ["scenes/plane.json", "scenes/cornell-box.json"] {
+        let e = refused(&[&os(scene), &os("--sensor"), &os("tmf8820")]);
+        assert!(
+            e.contains("tmf8820 reads 9 zones")
+                && e.contains("3x3 `zone_grid`")
+                && e.contains("scenes/tmf8820-plane.json"),
+            "{e}"
+        );
+    }
+    // A measurement or output folder that does not exist.
+    let missing = dir.path().join("missing").join("m.csv");
+    let e = refused(&[
+        &os("scenes/plane.json"),
+        &os("--sensor"),
+        &os("gated"),
+        &os("--measurement"),
+        missing.as_os_str(),
+    ]);
+    assert!(
+        e.contains("--measurement") && e.contains("does not exist"),
+        "{e}"
+    );
+    let e = refused(&[&os("scenes/plane.json"), &os("-o"), missing.as_os_str()]);
+    assert!(e.contains("(-o)") && e.contains("mkdir -p"), "{e}");
+    // Outputs that cannot be written: a name that is a folder, a folder that is a file.
+    let folder = dir.path().join("taken.csv");
+    std::fs::create_dir(&folder).unwrap();
+    let e = refused(&[&os("scenes/plane.json"), &os("-o"), folder.as_os_str()]);
+    assert!(e.contains("is a folder"), "{e}");
+    let file = dir.path().join("file");
+    std::fs::write(&file, "x").unwrap();
+    let e = refused(&[
+        &os("scenes/plane.json"),
+        &os("-o"),
+        file.join("out.csv").as_os_str(),
+    ]);
+    assert!(e.contains("is not a folder"), "{e}");
+    // Nothing was left behind by the checks.
+    let mut left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["file", "taken.csv"]);
+}
+
+#[test]
+fn an_absurd_render_says_how_long_it_would_take_and_asks_for_yes() {
+    let o = tprf()
+        .arg("render")
+        .arg(repo_path("scenes/plane.json"))
+        .args(["--samples", "1000000000000"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("1.000e12 paths")
+            && stderr.contains("take about")
+            && stderr.contains("paths/s")
+            && stderr.contains("--yes"),
+        "{stderr}"
+    );
 }

@@ -186,3 +186,24 @@ fn xml_root(text: &str) -> String {
     assert!(rest.trim().is_empty(), "text after the root element");
     root.expect("no element")
 }
+
+#[test]
+fn an_output_folder_that_does_not_exist_is_refused_before_the_reference_render() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = tprf()
+        .args([
+            "convergence",
+            repo_path("scenes/corner.json").to_str().unwrap(),
+        ])
+        .arg("--write-reference")
+        .arg(dir.path().join("ref.json"))
+        .arg("-o")
+        .arg(dir.path().join("missing").join("corner"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("missing does not exist"), "{stderr}");
+    assert!(!stderr.contains("rendering the reference"), "{stderr}");
+    assert!(!dir.path().join("ref.json").exists());
+}

@@ -101,3 +101,34 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn the_measurement_names_its_first_column_after_the_eye() {
+    // A zone eye (the TMF8820's 3x3 grid) writes `zone`; an image eye writes `pixel`.
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (scene, sensor, first) in [
+        (
+            "scenes/tmf8820-plane.json",
+            "tmf8820",
+            "zone,channel,t_start_s,",
+        ),
+        ("scenes/cornell-box.json", "gated", "pixel,channel,name,"),
+    ] {
+        let m_csv = dir.path().join("m.csv");
+        let o = tprf()
+            .arg("render")
+            .arg(root.join(scene))
+            .args(["--samples", "16", "--sensor", sensor, "--measurement"])
+            .arg(&m_csv)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let csv = std::fs::read_to_string(&m_csv).unwrap();
+        assert!(
+            csv.starts_with(first),
+            "{scene}: {}",
+            &csv[..80.min(csv.len())]
+        );
+    }
+}
