@@ -102,15 +102,14 @@ fn an_instrument_that_cannot_be_reached_exits_4_and_a_malformed_resource_1() {
     assert_eq!(code(&o), Some(1), "{}", stderr(&o));
 }
 
-/// Wait until `path` exists (at most 120 s).
-fn wait_for(path: &Path) {
+/// Wait until `path` exists (at most 120 s; then `child` is ended and the test fails).
+fn wait_for(path: &Path, child: &mut std::process::Child) {
     let started = Instant::now();
     while !path.exists() {
-        assert!(
-            started.elapsed() < Duration::from_secs(120),
-            "{} did not appear",
-            path.display()
-        );
+        if started.elapsed() > Duration::from_secs(120) {
+            let _ = child.kill();
+            panic!("{} did not appear", path.display());
+        }
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -130,7 +129,7 @@ fn ctrl_c_exits_130_keeping_what_was_finished() {
     let dir = tempfile::tempdir().unwrap();
     // A render of about 10^9 paths (minutes): interrupted, it leaves no partial output behind.
     let out = dir.path().join("big.csv");
-    let child = tprf()
+    let mut child = tprf()
         .arg("render")
         .arg(repo_path("scenes/plane.json"))
         .args(["--samples", "1000000000", "-o"])
@@ -140,7 +139,7 @@ fn ctrl_c_exits_130_keeping_what_was_finished() {
         .spawn()
         .unwrap();
     let partial = dir.path().join("big.csv.partial");
-    wait_for(&partial);
+    wait_for(&partial, &mut child);
     interrupt(&child);
     let o = child.wait_with_output().unwrap();
     assert_eq!(code(&o), Some(130), "{}", stderr(&o));
@@ -149,12 +148,12 @@ fn ctrl_c_exits_130_keeping_what_was_finished() {
 
     // A capture stops between shots and keeps the shots taken.
     let bundle = dir.path().join("cap");
-    let child = mock_capture(&bundle, "1000000")
+    let mut child = mock_capture(&bundle, "1000000")
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    wait_for(&bundle.join("waveform-0001.csv"));
+    wait_for(&bundle.join("waveform-0001.csv"), &mut child);
     interrupt(&child);
     let o = child.wait_with_output().unwrap();
     assert_eq!(code(&o), Some(130), "{}", stderr(&o));

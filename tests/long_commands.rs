@@ -45,7 +45,7 @@ fn interrupted_convergence_keeps_the_rows_it_finished() {
     let csv = dir.path().join("plane.csv");
     // Path runs from 1024 samples up by 4x to 2^40: the first rows take milliseconds, the
     // last ones days.
-    let child = tprf()
+    let mut child = tprf()
         .arg("convergence")
         .arg(repo_path("scenes/plane.json"))
         .args(["--reference", "analytic", "--methods", "path"])
@@ -58,7 +58,10 @@ fn interrupted_convergence_keeps_the_rows_it_finished() {
     let started = Instant::now();
     // Header plus three rows.
     while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 4 {
-        assert!(started.elapsed() < Duration::from_secs(120), "no rows");
+        if started.elapsed() > Duration::from_secs(120) {
+            let _ = child.kill();
+            panic!("no rows in {} after 120 s", csv.display());
+        }
         std::thread::sleep(Duration::from_millis(20));
     }
     let sent = Command::new("kill")
