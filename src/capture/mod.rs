@@ -13,7 +13,9 @@ mod reader;
 mod writer;
 
 pub use clock::utc_now_rfc3339;
-pub use manifest::{FORMAT_NAME, FORMAT_VERSION, Manifest, ShotRecord};
+pub use manifest::{
+    FORMAT_NAME, FORMAT_VERSION, Manifest, Provenance, ScopeNoise, ShotRecord, SignalModel,
+};
 pub use reader::{Capture, Shot, parse_manifest, parse_waveform_csv, read_capture};
 pub use writer::CaptureWriter;
 

@@ -2,9 +2,10 @@
 //! written atomically, so the bundle on disk is valid after every step.
 
 use super::atomic::write_file;
-use super::manifest::{FORMAT_NAME, FORMAT_VERSION, Manifest, ShotRecord, shot_file_names};
+use super::manifest::{
+    FORMAT_NAME, FORMAT_VERSION, Manifest, Provenance, ShotRecord, shot_file_names,
+};
 use super::{CaptureError, MANIFEST_FILE, sha256_hex, utc_now_rfc3339};
-use crate::device::mock::Provenance;
 use crate::device::scope::{Dialect, ScopeSettings, Waveform};
 use crate::device::scpi::Identity;
 use std::fmt::Write as _;

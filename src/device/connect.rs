@@ -4,9 +4,9 @@
 //! `replay::PATH` opens a recorded capture; anything else is opened by `transport::open` (TCP,
 //! serial, USBTMC), asked `*IDN?`, and given the driver of the dialect its maker speaks.
 
-use crate::capture::CaptureError;
+use crate::capture::{CaptureError, Provenance};
 use crate::device::mock::source::SourceError;
-use crate::device::mock::{MockScope, MockSource, Provenance};
+use crate::device::mock::{MockScope, MockSource};
 use crate::device::replay::ReplayScope;
 use crate::device::resource::{self, Resource, ResourceError};
 use crate::device::scope::{Dialect, Oscilloscope, ScopeError, driver_for};

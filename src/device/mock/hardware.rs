@@ -8,8 +8,8 @@
 //! faster rate (the DS1000Z User's Guide, "Memory Depth"; the InfiniiVision 3000T User's Guide,
 //! "Memory Depth and Sample Rate").
 
+use crate::capture::ScopeNoise;
 use crate::device::scope::Dialect;
-use serde::{Deserialize, Serialize};
 
 /// The instrument one dialect's mock stands for.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -108,15 +108,6 @@ impl Hardware {
     }
 }
 
-/// The noise of a scope's input and ADC, referred to its input, per acquisition: a fraction
-/// of a division (the front end's noise scales with its attenuator and gain setting) in
-/// quadrature with a floor (the amplifier's own noise, seen at the most sensitive scales).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ScopeNoise {
-    pub divisions_rms: f64,
-    pub floor_v_rms: f64,
-}
-
 /// 0.025 division is the `scope-photodiode` preset's scope noise (0.5 mV rms at 20 mV/div)
 /// and about 0.6 of a code at 25 codes per division, the order of an 8-bit scope's quiet
 /// baseline; the 0.1 mV floor is what 8-bit bench scopes show at 1 mV/div (about 0.1 div).
@@ -125,6 +116,7 @@ pub const SCOPE_NOISE: ScopeNoise = ScopeNoise {
     floor_v_rms: 1e-4,
 };
 
+/// The model behind the numbers the capture manifest records.
 impl ScopeNoise {
     /// Volts rms of one acquisition at `volts_per_div`.
     pub fn v_rms(&self, volts_per_div: f64) -> f64 {

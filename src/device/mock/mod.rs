@@ -4,7 +4,7 @@
 //! noise that follows the vertical scale ([`hardware`]).
 //!
 //! Besides each dialect's commands, every mock answers `TPRF:PROVenance?` with one line of JSON
-//! (the [`Provenance`]: scene, its hash, render seed, front end, noise model), so a capture over
+//! (the [`Provenance`](crate::capture::Provenance): scene, its hash, render seed, front end, noise model), so a capture over
 //! TCP can record what the server simulated; real instruments answer it with an error.
 //!
 //! A [`MockScope`] is the instrument side of a connection: write command bytes to it and read
@@ -24,7 +24,7 @@ pub mod source;
 mod state;
 mod tektronix;
 
-pub use source::{MockSource, Provenance};
+pub use source::MockSource;
 
 use crate::device::scope::{Dialect, VoltsFormula};
 use header::Command;
@@ -333,8 +333,9 @@ impl Read for MockScope {
 
 #[cfg(test)]
 mod tests {
-    use super::signal::{AnalogSignal, SignalModel};
+    use super::signal::AnalogSignal;
     use super::*;
+    use crate::capture::{Provenance, SignalModel};
     use proptest::prelude::*;
 
     fn tiny_source() -> Arc<MockSource> {

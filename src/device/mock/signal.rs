@@ -7,23 +7,10 @@
 //! photodiode's area and responsivity, a transimpedance, a one-pole low-pass). Sampling, noise
 //! and the dialect's 8-bit codes are the scope's: they follow the settings a client sends.
 
+use crate::capture::SignalModel;
 use crate::render::rng::SampleRng;
-use serde::{Deserialize, Serialize};
 
-/// The numbers of the front-end model, recorded in captures of simulated scenes.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct SignalModel {
-    /// Energy of one laser pulse, joules (the TPRF is per joule emitted).
-    pub pulse_energy_j: f64,
-    /// Full width at half maximum of the Gaussian pulse, seconds.
-    pub pulse_fwhm_s: f64,
-    pub detector_area_m2: f64,
-    pub responsivity_a_per_w: f64,
-    pub transimpedance_ohm: f64,
-    /// -3 dB bandwidth of the one-pole low-pass standing for amplifier and scope input.
-    pub bandwidth_hz: f64,
-}
-
+/// The small model's standard numbers (its struct is the capture manifest's record of them).
 impl Default for SignalModel {
     fn default() -> Self {
         SignalModel {

@@ -4,11 +4,11 @@
 //! The default front end is the sensor model's `scope-photodiode` preset; the mock's small
 //! [`SignalModel`] stays for tests that check its one-line closed form.
 
-use super::hardware::{SCOPE_NOISE, ScopeNoise};
-use super::signal::{AnalogSignal, SignalModel};
+use super::hardware::SCOPE_NOISE;
+use super::signal::AnalogSignal;
+use crate::capture::{Provenance, SignalModel};
 use crate::render::{Method, RenderSettings, render};
 use crate::sensor::preset::LoadedSensor;
-use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// `scenes/plane.json`, built in so the mock runs from any directory.
@@ -55,26 +55,6 @@ impl FrontEnd {
             DEFAULT_SENSOR,
         )?)))
     }
-}
-
-/// What a simulated capture records about where its light came from.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Provenance {
-    pub scene: String,
-    pub scene_sha256: String,
-    pub samples_per_pixel: u64,
-    /// Seed of the render and of the scope's noise.
-    pub render_seed: u64,
-    /// The small model's numbers, when it made the signal (bundles before the sensor became
-    /// the default always have it).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub signal_model: Option<SignalModel>,
-    /// The sensor whose scope front end made the signal (its preset name or file), when one did.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sensor: Option<String>,
-    /// The scope's noise model (absent in bundles from before it followed the scale).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub scope_noise: Option<ScopeNoise>,
 }
 
 /// A rendered scene and the signal it makes at the scope input.
@@ -144,22 +124,5 @@ impl MockSource {
             },
             seed,
         })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_provenance_from_before_the_sensor_default_still_reads() {
-        // As bundles recorded it when the small model, with its fixed noise, was the default.
-        let old = r#"{"scene":"scenes/plane.json (built in)","scene_sha256":"ab","samples_per_pixel":16384,
-            "render_seed":1,"signal_model":{"pulse_energy_j":1e-6,"pulse_fwhm_s":1e-9,
-            "detector_area_m2":1e-6,"responsivity_a_per_w":0.5,"transimpedance_ohm":1e4,
-            "bandwidth_hz":3.5e8,"noise_v_rms":0.002,"seed":1}}"#;
-        let p: Provenance = serde_json::from_str(old).unwrap();
-        assert_eq!(p.signal_model.map(|m| m.pulse_fwhm_s), Some(1e-9));
-        assert_eq!((p.sensor, p.scope_noise), (None, None));
     }
 }
