@@ -14,8 +14,6 @@ use std::net::{TcpListener, TcpStream};
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use tprf::device::mock::server::{ServerLimits, serve};
-use tprf::device::mock::{MockScope, MockSource};
 use tprf::device::resource::Host;
 use tprf::device::scope::{
     Dialect, Oscilloscope, SampleEncoding, ScopeSettings, VoltsFormula, decode_volts,
@@ -23,6 +21,8 @@ use tprf::device::scope::{
 };
 use tprf::device::transport::memory::MemoryTransport;
 use tprf::device::transport::tcp::TcpTransport;
+use tprf::mock::server::{ServerLimits, serve};
+use tprf::mock::{MockScope, MockSource};
 use tprf::render::rng::SampleRng;
 
 const DECODE_POINTS: usize = 24_000_000;

@@ -10,6 +10,7 @@ pub mod calibrate;
 pub mod capture;
 pub mod device;
 pub mod geometry;
+pub mod mock;
 pub mod output;
 pub mod render;
 pub mod report;

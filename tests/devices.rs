@@ -8,10 +8,10 @@ use std::path::Path;
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 use tprf::capture::{CaptureWriter, read_capture};
-use tprf::device::mock::hardware::{SCOPE_NOISE, hardware};
-use tprf::device::mock::{MockScope, MockSource};
 use tprf::device::scope::{Dialect, Oscilloscope, ScopeSettings, driver_for};
 use tprf::device::transport::memory::MemoryTransport;
+use tprf::mock::hardware::{SCOPE_NOISE, hardware};
+use tprf::mock::{MockScope, MockSource};
 
 fn plane_source() -> Arc<MockSource> {
     static SOURCE: OnceLock<Arc<MockSource>> = OnceLock::new();

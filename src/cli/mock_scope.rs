@@ -8,10 +8,10 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
-use tprf::device::mock::server::{ServerLimits, serve};
-use tprf::device::mock::source::FrontEnd;
-use tprf::device::mock::{MockScope, MockSource};
 use tprf::device::scope::Dialect;
+use tprf::mock::server::{ServerLimits, serve};
+use tprf::mock::source::FrontEnd;
+use tprf::mock::{MockScope, MockSource};
 
 #[derive(Args)]
 pub struct MockScopeArgs {
@@ -24,7 +24,7 @@ pub struct MockScopeArgs {
     /// Sensor whose photodiode front end (pulse, quantum efficiency, aperture, transimpedance,
     /// low-pass) makes the scope's input: a preset name or a sensor file with a scope readout.
     /// The scope's sampling, quantisation and noise are the mock's: they follow its settings.
-    #[arg(long, default_value = tprf::device::mock::source::DEFAULT_SENSOR)]
+    #[arg(long, default_value = tprf::mock::source::DEFAULT_SENSOR)]
     sensor: String,
     /// The scale channels start at, volts per division, or `auto`: the 1-2-5 step at which
     /// the rendered pulse's peak spans at most 3 divisions (a client's scale command overrides it).
@@ -89,7 +89,7 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
             args.listen
         );
     }
-    let hardware = tprf::device::mock::hardware::hardware(args.dialect);
+    let hardware = tprf::mock::hardware::hardware(args.dialect);
     if args.points as usize > hardware.max_record_points {
         bail!(
             "--points {}: a {} holds at most {} points per record",

@@ -5,8 +5,6 @@
 //! serial, USBTMC), asked `*IDN?`, and given the driver of the dialect its maker speaks.
 
 use crate::capture::{CaptureError, Provenance};
-use crate::device::mock::source::SourceError;
-use crate::device::mock::{MockScope, MockSource};
 use crate::device::replay::ReplayScope;
 use crate::device::resource::{self, Resource, ResourceError};
 use crate::device::scope::{Dialect, Oscilloscope, ScopeError, driver_for};
@@ -14,6 +12,8 @@ use crate::device::scpi::{Identity, ScpiPort};
 use crate::device::transport::Transport;
 use crate::device::transport::memory::MemoryTransport;
 use crate::device::transport::open::open;
+use crate::mock::source::SourceError;
+use crate::mock::{MockScope, MockSource};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;

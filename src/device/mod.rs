@@ -6,7 +6,6 @@
 
 pub mod connect;
 pub mod discovery;
-pub mod mock;
 pub mod replay;
 pub mod resource;
 pub mod scope;

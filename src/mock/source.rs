@@ -12,7 +12,7 @@ use crate::sensor::preset::LoadedSensor;
 use std::path::Path;
 
 /// `scenes/plane.json`, built in so the mock runs from any directory.
-pub const DEFAULT_SCENE_JSON: &str = include_str!("../../../scenes/plane.json");
+pub const DEFAULT_SCENE_JSON: &str = include_str!("../../scenes/plane.json");
 pub const DEFAULT_SCENE_NAME: &str = "scenes/plane.json (built in)";
 
 /// The sensor whose scope front end the mock uses unless told otherwise.
