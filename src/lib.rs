@@ -5,12 +5,18 @@
 //! [`sensor`] turns a TPRF into what a real sensor reports; [`calibrate`] fits sensor models to
 //! real captures. The physics core (`geometry`, `render`, `tprf`, the pure parts of `sensor`)
 //! does no I/O.
+//!
+//! Instruments stand in layers: [`device`] (transports, SCPI, scope drivers) imports nothing
+//! above the ground floor; [`capture`] records what a device measured; [`mock`] is the one part
+//! where simulation meets devices, at the byte level; [`open`] opens any of them, real,
+//! simulated or recorded, by resource string.
 
 pub mod calibrate;
 pub mod capture;
 pub mod device;
 pub mod geometry;
 pub mod mock;
+pub mod open;
 pub mod output;
 pub mod render;
 pub mod report;

@@ -383,8 +383,8 @@ fn pyvisa_reads_the_identity_and_the_same_waveform_bytes() {
     assert_eq!(report["received"], 300_000);
     // Each connection gets a fresh scope whose first shot is the same: tprf's own driver on a
     // second connection must read exactly the bytes pyvisa read, and the same peak.
-    let options = tprf::device::connect::ConnectOptions::default();
-    let mut c = tprf::device::connect::connect(&server.resource(), &options).unwrap();
+    let options = tprf::open::ConnectOptions::default();
+    let mut c = tprf::open::connect(&server.resource(), &options).unwrap();
     // The client set 0.5 ms/div (and left the delay at the mock's power-on 20 ns): the same here.
     c.scope
         .set_timebase(&tprf::device::scope::Timebase {

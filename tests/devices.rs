@@ -178,7 +178,7 @@ fn serve_on_pty(
 #[test]
 fn a_capture_through_a_serial_pseudo_terminal_replays_bit_exact() {
     use std::sync::atomic::{AtomicBool, Ordering};
-    use tprf::device::connect::{ConnectOptions, connect};
+    use tprf::open::{ConnectOptions, connect};
     let (instrument, terminal) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
     let path = serialport::SerialPort::name(&terminal).expect("the terminal's path");
     let stop = Arc::new(AtomicBool::new(false));
@@ -566,7 +566,7 @@ fn commands_of_clean_run(dialect: Dialect) -> usize {
 
 #[test]
 fn a_capture_through_the_usbtmc_framed_mock_replays_bit_exact() {
-    use tprf::device::replay::ReplayScope;
+    use tprf::open::ReplayScope;
     use tprf::device::transport::usbtmc::UsbtmcTransport;
     use tprf::device::transport::usbtmc::emulated::{EmulatedConfig, EmulatedUsbtmc};
     // Plain framing, then Rigol's quirks: the header in a packet of its own, no short packet.

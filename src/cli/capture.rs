@@ -9,12 +9,13 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use tprf::capture::CaptureWriter;
-use tprf::device::connect::{ConnectOptions, connect};
 use tprf::device::scope::ScopeSettings;
+use tprf::open::{ConnectOptions, connect};
 
 #[derive(Args)]
 pub struct CaptureArgs {
-    /// The scope: TCPIP0::HOST::5025::SOCKET, ASRL/dev/ttyACM0::INSTR, mock::rigol, replay::PATH.
+    /// The scope: TCPIP0::HOST::5025::SOCKET, ASRL/dev/ttyACM0::INSTR, mock::rigol-ds1000z,
+    /// replay::PATH.
     #[arg(long)]
     device: String,
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=8))]

@@ -4,8 +4,9 @@
 use anyhow::Result;
 use clap::Args;
 use std::io::Write;
-use tprf::device::discovery::{self, MOCK_DEVICES};
+use tprf::device::discovery;
 use tprf::device::transport::usbtmc::nusb_backend::known_vendor;
+use tprf::mock::MOCK_DEVICES;
 
 #[derive(Args)]
 pub struct DevicesArgs {

@@ -7,8 +7,8 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::time::Duration;
 use tprf::capture::CaptureWriter;
-use tprf::device::replay::ReplayScope;
 use tprf::device::scope::Oscilloscope;
+use tprf::open::ReplayScope;
 
 #[derive(Args)]
 pub struct ReplayArgs {

@@ -1,17 +1,9 @@
-//! What instruments this machine can reach: USB test instruments (through nusb), serial ports
-//! (through serialport), and the simulated instruments built into tprf, each with the resource
-//! string that opens it. `tprf devices` prints this.
+//! What instruments this machine can reach: USB test instruments (through nusb) and serial
+//! ports (through serialport), each with the resource string that opens it. `tprf devices`
+//! prints this, with the simulated scopes (`mock::MOCK_DEVICES`) after it.
 
 use crate::device::resource::Resource;
 use crate::device::transport::usbtmc::nusb_backend::{self, UsbInstrumentInfo};
-
-/// The simulated oscilloscopes, one per supported dialect: the names `mock::NAME` accepts.
-pub const MOCK_DEVICES: &[(&str, &str)] = &[
-    ("rigol-ds1000z", "Rigol DS1000Z dialect"),
-    ("siglent-sds", "Siglent SDS (X-E generation) dialect"),
-    ("keysight-infiniivision", "Keysight InfiniiVision dialect"),
-    ("tektronix", "Tektronix dialect"),
-];
 
 /// A serial port and, for USB-serial adapters, who made it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -81,19 +73,6 @@ pub fn list_serial_ports() -> Result<Vec<SerialPortEntry>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn every_mock_name_is_a_valid_resource() {
-        for (name, _) in MOCK_DEVICES {
-            let text = format!("mock::{name}");
-            assert_eq!(
-                crate::device::resource::parse(&text),
-                Ok(Resource::Mock {
-                    name: (*name).to_string()
-                })
-            );
-        }
-    }
 
     #[test]
     fn discovery_on_a_machine_without_instruments_does_not_fail() {

@@ -1,12 +1,11 @@
 //! Instruments: transports that move bytes, drivers that speak an instrument's dialect over any
-//! transport, resource strings that name a device, and the mock and replay devices.
+//! transport, resource strings that name a device, and discovery of what is plugged in.
 //!
-//! Drivers never import the renderer; the mock instruments are the one place where simulation
-//! feeds a device, and they do it through the same bytes a real instrument sends.
+//! This part stands on the ground floor only (`units`, std, crates): it knows nothing of the
+//! renderer, the sensor model, the capture bundle, or the simulated and recorded scopes, which
+//! live above it (`mock`, `open`) and reach it through the same bytes a real instrument sends.
 
-pub mod connect;
 pub mod discovery;
-pub mod replay;
 pub mod resource;
 pub mod scope;
 pub mod scpi;

@@ -33,6 +33,27 @@ use state::State;
 use std::io::{self, Read, Write};
 use std::sync::Arc;
 
+/// The simulated oscilloscopes, one per supported dialect: the names `mock::NAME` accepts.
+pub const MOCK_DEVICES: &[(&str, &str)] = &[
+    ("rigol-ds1000z", "Rigol DS1000Z dialect"),
+    ("siglent-sds", "Siglent SDS (X-E generation) dialect"),
+    ("keysight-infiniivision", "Keysight InfiniiVision dialect"),
+    ("tektronix", "Tektronix dialect"),
+];
+
+/// The listed names as an error hint gives them: "mock::a, mock::b or mock::c".
+pub fn listed_mock_names() -> String {
+    let names: Vec<String> = MOCK_DEVICES
+        .iter()
+        .map(|(name, _)| format!("mock::{name}"))
+        .collect();
+    match names.split_last() {
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+        None => String::new(),
+    }
+}
+
 /// Bounds on what a client can make a mock hold.
 #[derive(Debug, Clone, Copy)]
 pub struct MockLimits {
@@ -337,6 +358,28 @@ mod tests {
     use super::*;
     use crate::capture::{Provenance, SignalModel};
     use proptest::prelude::*;
+
+    #[test]
+    fn every_mock_name_is_a_valid_resource() {
+        use crate::device::resource::{Resource, parse};
+        for (name, _) in MOCK_DEVICES {
+            let text = format!("mock::{name}");
+            assert_eq!(
+                parse(&text),
+                Ok(Resource::Mock {
+                    name: (*name).to_string()
+                })
+            );
+        }
+    }
+
+    #[test]
+    fn the_hint_names_every_listed_mock_once() {
+        assert_eq!(
+            listed_mock_names(),
+            "mock::rigol-ds1000z, mock::siglent-sds, mock::keysight-infiniivision or mock::tektronix"
+        );
+    }
 
     fn tiny_source() -> Arc<MockSource> {
         let model = SignalModel::default();

@@ -362,6 +362,19 @@ pub struct UsbInstrumentInfo {
 }
 
 impl UsbInstrumentInfo {
+    /// "Rigol DS1054Z": the maker as this tool knows the vendor (else as the device says), and
+    /// the product name the device gives.
+    pub fn maker_and_model(&self) -> String {
+        let maker = known_vendor(self.vendor_id)
+            .map(str::to_string)
+            .or(self.manufacturer.clone())
+            .unwrap_or_else(|| "unknown maker".into());
+        match &self.product {
+            Some(model) => format!("{maker} {model}"),
+            None => maker,
+        }
+    }
+
     /// The resource string that opens it, when it has what one needs.
     pub fn resource(&self) -> Option<crate::device::resource::Resource> {
         let serial = self.serial.clone()?;

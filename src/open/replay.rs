@@ -1,11 +1,15 @@
 //! `replay::PATH`: a recorded capture served through the [`Oscilloscope`] interface, so every
-//! consumer of a scope works offline on recorded data, bit for bit.
+//! consumer of a scope works offline on recorded data, bit for bit, and the factory that opens
+//! it by resource string.
 //!
 //! The capture is read and verified (checksums, rows) when the replay device is opened. Settings
 //! commands are accepted and ignored: the data are what was recorded with the settings in
 //! `capture.json`. Each `single` moves on to the next recorded shot.
 
+use super::connect::{ConnectError, ConnectOptions, Connection};
+use super::factory::{Listed, ScopeFactory};
 use crate::capture::{Capture, CaptureError, read_capture};
+use crate::device::resource::Resource;
 use crate::device::scope::{
     ChannelSetup, Dialect, Oscilloscope, Preamble, ScopeError, Timebase, Trigger, Waveform,
 };
@@ -105,5 +109,37 @@ impl Oscilloscope for ReplayScope {
     }
     fn read_waveform(&mut self, _: u8) -> Result<Waveform, ScopeError> {
         self.current().cloned()
+    }
+}
+
+/// Recorded captures, `replay::PATH`.
+pub struct ReplayFactory;
+
+impl ScopeFactory for ReplayFactory {
+    fn kind(&self) -> &'static str {
+        "replay"
+    }
+    fn selects(&self, resource: &Resource) -> bool {
+        matches!(resource, Resource::Replay { .. })
+    }
+    /// Nothing: a capture is named by its folder, not searched for.
+    fn list(&self) -> Result<Vec<Listed>, String> {
+        Ok(Vec::new())
+    }
+    fn open(&self, resource: &Resource, _: &ConnectOptions) -> Result<Connection, ConnectError> {
+        let Resource::Replay { path } = resource else {
+            return Err(ConnectError::WrongFactory {
+                resource: resource.to_string(),
+                kind: self.kind(),
+            });
+        };
+        let mut scope = ReplayScope::open(path)?;
+        let identity = scope.identify()?;
+        Ok(Connection {
+            scope: Box::new(scope),
+            identity,
+            resource: resource.to_string(),
+            simulated: None,
+        })
     }
 }

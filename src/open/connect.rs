@@ -1,0 +1,92 @@
+//! `open::connect`: from a resource string to a ready [`Oscilloscope`], through the factory
+//! of its kind ([`super::factory::FACTORIES`]).
+//!
+//! `mock::NAME` builds a simulated scope in this process (rendering its scene first);
+//! `replay::PATH` opens a recorded capture; anything else is opened as a transport (TCP,
+//! serial, USBTMC), asked `*IDN?`, and given the driver of the dialect its maker speaks.
+
+use super::factory::factory_for;
+use crate::capture::{CaptureError, Provenance};
+use crate::device::resource::{self, ResourceError};
+use crate::device::scope::{Oscilloscope, ScopeError};
+use crate::device::scpi::Identity;
+use crate::mock::listed_mock_names;
+use crate::mock::source::SourceError;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// What `connect` needs beyond the resource string.
+#[derive(Debug, Clone)]
+pub struct ConnectOptions {
+    /// Timeout of each read and write.
+    pub io_timeout: Duration,
+    /// Mock scopes: the scene to render (default: the built-in plane), the memory depth, the
+    /// seed of the render and the noise, and the scale channels start at (`None`: autoscale).
+    pub mock_scene: Option<PathBuf>,
+    pub mock_record_points: usize,
+    pub mock_seed: u64,
+    pub mock_volts_per_div: Option<f64>,
+}
+
+impl Default for ConnectOptions {
+    fn default() -> Self {
+        ConnectOptions {
+            io_timeout: Duration::from_secs(5),
+            mock_scene: None,
+            mock_record_points: 10_000,
+            mock_seed: 1,
+            mock_volts_per_div: None,
+        }
+    }
+}
+
+/// A connected scope and what it is.
+pub struct Connection {
+    pub scope: Box<dyn Oscilloscope>,
+    pub identity: Identity,
+    /// The resource in canonical form.
+    pub resource: String,
+    /// Scene and sensor model when the scope is simulated in this process.
+    pub simulated: Option<Provenance>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConnectError {
+    #[error(transparent)]
+    Resource(#[from] ResourceError),
+    #[error("mock::{name}: no such mock scope; use {}", listed_mock_names())]
+    UnknownMock { name: String },
+    #[error(transparent)]
+    MockScene(#[from] SourceError),
+    #[error(transparent)]
+    Replay(#[from] CaptureError),
+    #[error("{message}")]
+    Open { resource: String, message: String },
+    #[error(transparent)]
+    Scope(#[from] ScopeError),
+    #[error(
+        "{resource}: {identity} is not a scope dialect this tool speaks (Rigol, Siglent, Keysight/Agilent, Tektronix)"
+    )]
+    UnknownMaker {
+        resource: String,
+        identity: Identity,
+    },
+    /// A factory was handed a resource of another kind (the registry never does this).
+    #[error("{resource} is not a {kind} resource")]
+    WrongFactory {
+        resource: String,
+        kind: &'static str,
+    },
+}
+
+/// Open `resource` and identify the scope behind it.
+pub fn connect(text: &str, options: &ConnectOptions) -> Result<Connection, ConnectError> {
+    let parsed = resource::parse(text)?;
+    match factory_for(&parsed) {
+        Some(factory) => factory.open(&parsed, options),
+        None => Err(ConnectError::WrongFactory {
+            resource: parsed.to_string(),
+            kind: "known",
+        }),
+    }
+}
