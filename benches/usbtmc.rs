@@ -10,9 +10,10 @@ use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_mai
 use std::hint::black_box;
 use std::io::{Read, Write};
 use std::time::Duration;
-use tprf::device::transport::memory::{MemoryTransport, ScriptedInstrument};
+use tprf::device::transport::memory::MemoryTransport;
 use tprf::device::transport::usbtmc::UsbtmcTransport;
 use tprf::device::transport::usbtmc::emulated::{EmulatedConfig, EmulatedUsbtmc};
+use tprf::test_support::scripted::ScriptedInstrument;
 
 const REPLY_BYTES: usize = 24_000_000;
 

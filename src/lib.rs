@@ -23,5 +23,7 @@ pub mod report;
 pub mod scene;
 pub mod sensor;
 pub mod stability;
+#[cfg(any(test, feature = "test-support"))]
+pub mod test_support;
 pub mod tprf;
 pub mod units;

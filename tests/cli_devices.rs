@@ -66,3 +66,34 @@ fn devices_json_is_machine_readable() {
     assert!(value["usb"].is_array() || value["usb"]["error"].is_string());
     assert!(value["serial"].is_array() || value["serial"]["error"].is_string());
 }
+
+#[test]
+fn an_unknown_mock_is_refused_with_the_names_devices_lists() {
+    let output = tprf().args(["devices", "--json"]).output().unwrap();
+    let value: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let listed: Vec<String> = value["mock"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["resource"].as_str().unwrap().to_string())
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let output = tprf()
+        .args(["capture", "--device", "mock::nosuch", "--shots", "1", "-o"])
+        .arg(dir.path().join("never"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stderr}");
+    let hint = stderr
+        .split_once("; use ")
+        .unwrap_or_else(|| panic!("no hint in {stderr:?}"))
+        .1
+        .trim();
+    // The hint lists the same names `tprf devices` does, each whole, in the same order.
+    let hinted: Vec<&str> = hint
+        .split([',', ' '])
+        .filter(|w| w.starts_with("mock::"))
+        .collect();
+    assert_eq!(hinted, listed, "{stderr}");
+}

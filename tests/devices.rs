@@ -2,7 +2,6 @@
 //! transport (checked against the physics of the built-in plane scene), over a serial
 //! pseudo-terminal pair, and under a catalogue of faults injected between driver and instrument.
 
-use std::collections::VecDeque;
 use std::io::{self, Read, Write};
 use std::path::Path;
 use std::sync::{Arc, OnceLock};
@@ -12,6 +11,7 @@ use tprf::device::scope::{Dialect, Oscilloscope, ScopeSettings, driver_for};
 use tprf::device::transport::memory::MemoryTransport;
 use tprf::mock::hardware::{SCOPE_NOISE, hardware};
 use tprf::mock::{MockScope, MockSource};
+use tprf::test_support::faults::{Fault, FaultyInstrument};
 
 fn plane_source() -> Arc<MockSource> {
     static SOURCE: OnceLock<Arc<MockSource>> = OnceLock::new();
@@ -223,157 +223,29 @@ fn a_capture_through_a_serial_pseudo_terminal_replays_bit_exact() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The fault catalogue: a wrapper between driver and mock that misbehaves at one command.
+// The fault catalogue (tprf's one, in `test_support::faults`), each fault at one command,
+// between driver and mock.
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Fault {
-    /// The connection drops when command n arrives: reads see end of file, writes fail.
-    Drop(usize),
-    /// Command n is never answered (and nothing after it).
-    Stall(usize),
-    /// The reply to command n is replaced by bytes of garbage.
-    Garbage(usize),
-    /// The reply to command n is sent twice.
-    Repeat(usize),
-    /// The reply to command n is cut in half, then silence.
-    Truncate(usize),
-    /// The block header of the reply to command n claims `delta` more bytes than follow.
-    WrongLength(usize, i64),
-    /// Every reply trickles out three bytes per read.
-    Slow,
+/// The clean reference: every reply trickles out three bytes per read, which is no fault.
+fn trickle() -> Fault {
+    Fault::Slow {
+        delay: Duration::ZERO,
+        max_bytes: 3,
+    }
 }
 
-struct Faulty {
-    inner: MockScope,
+/// The host side of an in-memory link to `scope` misbehaving as `fault` says, and the flag
+/// that turns true once the fault changed what the driver saw.
+fn faulty_link(
+    scope: MockScope,
     fault: Fault,
-    commands: usize,
-    line: Vec<u8>,
-    out: VecDeque<u8>,
-    dead: bool,
-    silent: bool,
-    /// Set when the fault changed what the driver sees (a drop or a stall, or a reply altered).
-    fired: Arc<std::sync::atomic::AtomicBool>,
-}
-
-impl Faulty {
-    fn new(inner: MockScope, fault: Fault) -> Faulty {
-        Faulty {
-            inner,
-            fault,
-            commands: 0,
-            line: Vec::new(),
-            out: VecDeque::new(),
-            dead: false,
-            silent: false,
-            fired: Arc::new(std::sync::atomic::AtomicBool::new(false)),
-        }
-    }
-
-    fn reply_of_command(&mut self) {
-        self.commands += 1;
-        let n = self.commands;
-        let line = std::mem::take(&mut self.line);
-        if self.fault == Fault::Drop(n) {
-            self.fired.store(true, std::sync::atomic::Ordering::Relaxed);
-            self.dead = true;
-            return;
-        }
-        self.inner.write_all(&line).unwrap();
-        let mut reply = Vec::new();
-        let mut buf = [0u8; 65536];
-        while let Ok(k) = self.inner.read(&mut buf) {
-            reply.extend_from_slice(&buf[..k]);
-        }
-        if self.silent {
-            return;
-        }
-        let original = reply.clone();
-        let reply = match self.fault {
-            Fault::Stall(m) if m == n => {
-                self.fired.store(true, std::sync::atomic::Ordering::Relaxed);
-                self.silent = true;
-                return;
-            }
-            Fault::Garbage(m) if m == n && !reply.is_empty() => {
-                let mut g = vec![0xfe; reply.len().min(64)];
-                g.push(b'\n');
-                g
-            }
-            Fault::Repeat(m) if m == n => [reply.clone(), reply].concat(),
-            Fault::Truncate(m) if m == n && !reply.is_empty() => {
-                self.silent = true;
-                reply[..reply.len() / 2].to_vec()
-            }
-            Fault::WrongLength(m, delta) if m == n => rewrite_block_length(&reply, delta),
-            _ => reply,
-        };
-        if reply != original {
-            self.fired.store(true, std::sync::atomic::Ordering::Relaxed);
-        }
-        self.out.extend(reply);
-    }
-}
-
-/// Rewrite the count of the first `#N...` block header in `reply` by `delta`, same width.
-fn rewrite_block_length(reply: &[u8], delta: i64) -> Vec<u8> {
-    let Some(at) = reply.iter().position(|&b| b == b'#') else {
-        return reply.to_vec();
-    };
-    let digits = usize::from(reply[at + 1] - b'0');
-    let field = std::str::from_utf8(&reply[at + 2..at + 2 + digits]).unwrap();
-    let claimed = (field.parse::<i64>().unwrap() + delta).max(0);
-    let mut out = reply[..at + 2].to_vec();
-    out.extend(format!("{claimed:0digits$}").bytes());
-    out.extend_from_slice(&reply[at + 2 + digits..]);
-    out
-}
-
-impl Write for Faulty {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        if self.dead {
-            return Err(io::Error::new(
-                io::ErrorKind::BrokenPipe,
-                "connection dropped",
-            ));
-        }
-        for &b in buf {
-            self.line.push(b);
-            if b == b'\n' {
-                self.reply_of_command();
-                if self.dead {
-                    return Err(io::Error::new(
-                        io::ErrorKind::BrokenPipe,
-                        "connection dropped",
-                    ));
-                }
-            }
-        }
-        Ok(buf.len())
-    }
-    fn flush(&mut self) -> io::Result<()> {
-        Ok(())
-    }
-}
-
-impl Read for Faulty {
-    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        if self.dead {
-            return Ok(0);
-        }
-        if self.out.is_empty() {
-            return Err(io::Error::new(io::ErrorKind::TimedOut, "nothing to send"));
-        }
-        let limit = if self.fault == Fault::Slow {
-            3
-        } else {
-            buf.len()
-        };
-        let n = limit.min(buf.len()).min(self.out.len());
-        for (slot, byte) in buf.iter_mut().zip(self.out.drain(..n)) {
-            *slot = byte;
-        }
-        Ok(n)
-    }
+) -> (
+    MemoryTransport<FaultyInstrument<MockScope>>,
+    Arc<std::sync::atomic::AtomicBool>,
+) {
+    let faulty = FaultyInstrument::with_name(scope, "mock::faulty", [fault]);
+    let fired = faulty.fired();
+    (MemoryTransport::new(faulty, "mock::faulty"), fired)
 }
 
 const FAULT_SHOTS: u32 = 2;
@@ -387,9 +259,7 @@ fn capture_through(
     dir: &Path,
 ) -> (Option<String>, Vec<Vec<u8>>, bool) {
     let scope = MockScope::new(dialect, plane_source(), FAULT_POINTS);
-    let faulty = Faulty::new(scope, fault);
-    let fired = faulty.fired.clone();
-    let link = MemoryTransport::new(faulty, "mock::faulty");
+    let (link, fired) = faulty_link(scope, fault.clone());
     let mut driver = driver_for(dialect, link);
     let settings = ScopeSettings::time_of_flight(1, 2);
     let mut run = || -> Result<(), String> {
@@ -446,7 +316,7 @@ fn fault_catalogue(dialect: Dialect) {
     {
         let (error, reference, _) = capture_through(
             dialect,
-            Fault::Slow,
+            trickle(),
             &root.path().join(format!("{dialect}-slow")),
         );
         assert_eq!(error, None, "{dialect}: a slow instrument is not a fault");
@@ -455,17 +325,23 @@ fn fault_catalogue(dialect: Dialect) {
         let total = commands_of_clean_run(dialect);
         for n in 1..=total {
             for fault in [
-                Fault::Drop(n),
-                Fault::Stall(n),
-                Fault::Garbage(n),
-                Fault::Repeat(n),
-                Fault::Truncate(n),
-                Fault::WrongLength(n, 7),
-                Fault::WrongLength(n, -7),
+                Fault::HangUpAtCommand(n),
+                Fault::SilentFromCommand(n),
+                Fault::GarbledReply(n),
+                Fault::RepeatedReply(n),
+                Fault::HalvedReply(n),
+                Fault::MisstatedBlockLength {
+                    command: n,
+                    delta: 7,
+                },
+                Fault::MisstatedBlockLength {
+                    command: n,
+                    delta: -7,
+                },
             ] {
                 runs += 1;
                 let dir = root.path().join(format!("{dialect}-{runs}"));
-                let (error, kept, fired) = capture_through(dialect, fault, &dir);
+                let (error, kept, fired) = capture_through(dialect, fault.clone(), &dir);
                 // Every shot in the bundle is bit-identical to the same shot of the clean run.
                 for (i, raw) in kept.iter().enumerate() {
                     assert_eq!(
@@ -490,7 +366,7 @@ fn fault_catalogue(dialect: Dialect) {
                         // Only a repeated reply can be absorbed; anything else that changed what
                         // the driver saw must be noticed.
                         assert!(
-                            !fired || matches!(fault, Fault::Repeat(_)),
+                            !fired || matches!(fault, Fault::RepeatedReply(_)),
                             "{dialect} {fault:?} went unnoticed"
                         );
                     }
@@ -566,9 +442,9 @@ fn commands_of_clean_run(dialect: Dialect) -> usize {
 
 #[test]
 fn a_capture_through_the_usbtmc_framed_mock_replays_bit_exact() {
-    use tprf::open::ReplayScope;
     use tprf::device::transport::usbtmc::UsbtmcTransport;
     use tprf::device::transport::usbtmc::emulated::{EmulatedConfig, EmulatedUsbtmc};
+    use tprf::open::ReplayScope;
     // Plain framing, then Rigol's quirks: the header in a packet of its own, no short packet.
     for (split_header, no_short_packet) in [(false, false), (true, true)] {
         let config = EmulatedConfig {
@@ -622,7 +498,7 @@ fn a_repeated_chunk_of_a_long_record_never_shifts_the_data_silently() {
     for points in [260_000, 500_000] {
         let read = |fault: Fault| {
             let scope = MockScope::new(Dialect::Rigol, plane_source(), points);
-            let link = MemoryTransport::new(Faulty::new(scope, fault), "mock::faulty");
+            let (link, _) = faulty_link(scope, fault);
             let mut driver = driver_for(Dialect::Rigol, link);
             driver.identify().map_err(|e| e.to_string())?;
             driver
@@ -633,10 +509,10 @@ fn a_repeated_chunk_of_a_long_record_never_shifts_the_data_silently() {
                 .map(|w| w.raw)
                 .map_err(|e| e.to_string())
         };
-        let reference = read(Fault::Slow).unwrap();
+        let reference = read(trickle()).unwrap();
         let mut errors = 0;
         for n in 1..40 {
-            match read(Fault::Repeat(n)) {
+            match read(Fault::RepeatedReply(n)) {
                 Ok(raw) => assert!(raw == reference, "{points}: Repeat({n}) changed the data"),
                 Err(message) => {
                     errors += 1;
@@ -655,7 +531,7 @@ fn identical_chunks_of_a_clipped_record_are_read_after_one_sync_and_a_repeat_is_
     // the second one is not a repeat of the first.
     let read = |fault: Fault| {
         let scope = MockScope::new(Dialect::Rigol, plane_source(), 500_000);
-        let link = MemoryTransport::new(Faulty::new(scope, fault), "mock::faulty");
+        let (link, _) = faulty_link(scope, fault);
         let mut driver = driver_for(Dialect::Rigol, link);
         let mut settings = deep_memory(ScopeSettings::time_of_flight(1, 1));
         settings.vertical.volts_per_div = 1e-3;
@@ -666,7 +542,7 @@ fn identical_chunks_of_a_clipped_record_are_read_after_one_sync_and_a_repeat_is_
             .map(|w| w.raw)
             .map_err(|e| e.to_string())
     };
-    let clean = read(Fault::Slow).unwrap();
+    let clean = read(trickle()).unwrap();
     assert_eq!(clean.len(), 500_000);
     assert!(clean.iter().all(|&c| c == clean[0]), "every code clipped");
     assert_eq!(clean[..250_000], clean[250_000..]);
@@ -706,7 +582,7 @@ fn identical_chunks_of_a_clipped_record_are_read_after_one_sync_and_a_repeat_is_
     // that passes unseen (here a shift would give the same bytes, which is right).
     let mut errors = 0;
     for n in 1..30 {
-        match read(Fault::Repeat(n)) {
+        match read(Fault::RepeatedReply(n)) {
             Ok(raw) => assert!(raw == clean, "Repeat({n}) changed the data"),
             Err(message) => {
                 errors += 1;

@@ -426,7 +426,8 @@ mod tests {
     }
 
     use crate::device::scope::Oscilloscope;
-    use crate::device::transport::memory::{MemoryTransport, ScriptedInstrument};
+    use crate::device::transport::memory::MemoryTransport;
+    use crate::test_support::scripted::ScriptedInstrument;
 
     /// 0.5 V/div as volts per code, offset -0.1 V, 1400 points at 1 ns from -7 us.
     fn desc(gain: f32) -> WaveDesc {

@@ -361,7 +361,8 @@ impl<T: Transport> ScpiPort<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::device::transport::memory::{MemoryTransport, ScriptedInstrument};
+    use crate::device::transport::memory::MemoryTransport;
+    use crate::test_support::scripted::ScriptedInstrument;
 
     fn port_with(replies: &[&[u8]]) -> ScpiPort<MemoryTransport<ScriptedInstrument>> {
         let mut script = ScriptedInstrument::new();

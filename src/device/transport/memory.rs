@@ -1,5 +1,6 @@
 //! An in-memory transport: the host side of a connection to an instrument that lives in the
-//! same process (a mock instrument, a scripted fake in a test), with no I/O at all.
+//! same process (a mock scope, or a scripted fake from `test_support` in a test), with no I/O
+//! at all.
 //!
 //! The instrument side is any `Read + Write` value: commands the host writes go straight into
 //! it, and the host's reads take what it has queued. An instrument with nothing queued answers
@@ -71,58 +72,10 @@ impl<D: Read + Write + Send> Transport for MemoryTransport<D> {
     }
 }
 
-/// A scripted instrument for tests: it records every byte written to it and answers reads
-/// from a queue of replies, one reply per read call sequence, timing out when the queue is empty.
-#[derive(Debug, Default)]
-pub struct ScriptedInstrument {
-    pub received: Vec<u8>,
-    replies: std::collections::VecDeque<Vec<u8>>,
-    current: Vec<u8>,
-    position: usize,
-}
-
-impl ScriptedInstrument {
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// Queue bytes the instrument will send after the ones already queued.
-    pub fn queue_reply(&mut self, bytes: impl Into<Vec<u8>>) {
-        self.replies.push_back(bytes.into());
-    }
-}
-
-impl Read for ScriptedInstrument {
-    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        if self.position == self.current.len() {
-            match self.replies.pop_front() {
-                Some(next) => {
-                    self.current = next;
-                    self.position = 0;
-                }
-                None => return Err(io::Error::new(io::ErrorKind::TimedOut, "no reply queued")),
-            }
-        }
-        let n = buf.len().min(self.current.len() - self.position);
-        buf[..n].copy_from_slice(&self.current[self.position..self.position + n]);
-        self.position += n;
-        Ok(n)
-    }
-}
-
-impl Write for ScriptedInstrument {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.received.extend_from_slice(buf);
-        Ok(buf.len())
-    }
-    fn flush(&mut self) -> io::Result<()> {
-        Ok(())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::scripted::ScriptedInstrument;
 
     #[test]
     fn scripted_instrument_records_commands_and_times_out_when_silent() {

@@ -5,7 +5,6 @@
 //! a silent instrument never hangs the caller. Message-based transports (USBTMC) end a read at a
 //! message boundary; stream transports (TCP, serial) return what has arrived.
 
-pub mod fault;
 pub mod memory;
 pub mod open;
 pub mod serial;

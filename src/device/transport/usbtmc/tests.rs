@@ -4,7 +4,7 @@
 use super::control;
 use super::emulated::{EmulatedConfig, EmulatedUsbtmc};
 use super::*;
-use crate::device::transport::memory::ScriptedInstrument;
+use crate::test_support::scripted::ScriptedInstrument;
 use std::fmt::Write as _;
 
 type Link = UsbtmcTransport<EmulatedUsbtmc<ScriptedInstrument>>;

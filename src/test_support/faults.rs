@@ -1,23 +1,33 @@
-//! Fault injection: wrappers that make a working link misbehave in scripted, deterministic
-//! ways, so tests can show every fault ends in a clear error and never a panic or a hang.
+//! The one fault catalogue: wrappers that make a working link misbehave in scripted,
+//! deterministic ways, so tests can show every fault ends in a clear error and never a panic or
+//! a hang.
 //!
-//! [`FaultyTransport`] wraps any [`Transport`] and acts on the byte stream the host reads
-//! (positions count every byte the wrapped transport has produced since the link was made):
-//! drop the connection at a byte or at a write, cut bytes out of a reply (a truncated block),
-//! overwrite bytes with seeded garbage, deliver a stretch twice (a repeated frame), stall
-//! (every read times out), or answer slowly. [`FaultyBulk`] wraps a USBTMC [`UsbBulk`] backend
-//! and corrupts reply headers: a wrong bTag, a broken ~bTag, a wrong TransferSize, or a
-//! disconnect at a given bulk-IN transfer. The same plan always produces the same bytes.
+//! A [`Fault`] is positioned one of two ways. By byte: positions count every byte the wrapped
+//! side has produced since the link was made; the connection drops at a byte or at a write,
+//! bytes are cut out of a reply (a truncated block), overwritten with seeded garbage, delivered
+//! twice (a repeated frame), the device stalls (every read times out), or answers slowly. By
+//! command, on the instrument side of an in-process link (a mock scope, which has its whole
+//! answer queued as soon as a command line arrives): the instrument hangs up at the n-th
+//! command, stops answering from it on, or has its reply to it garbled, repeated, cut in half
+//! or its block header misstating the length. [`FaultyTransport`] applies either kind, around
+//! the host's side of any [`Transport`] or around an instrument's `Read + Write`
+//! ([`FaultyInstrument`], which puts the faults behind USBTMC framing or a socket).
+//! [`FaultyBulk`] wraps a USBTMC [`UsbBulk`] backend and corrupts reply headers: a wrong bTag,
+//! a broken ~bTag, a wrong TransferSize, or a disconnect at a given bulk-IN transfer. The same
+//! plan always produces the same bytes.
 
-use super::Transport;
-use super::usbtmc::control::ControlRequest;
-use super::usbtmc::header::{HEADER_LEN, Header, MsgId};
-use super::usbtmc::{Endpoints, UsbBulk};
+use crate::device::transport::Transport;
+use crate::device::transport::usbtmc::control::ControlRequest;
+use crate::device::transport::usbtmc::header::{HEADER_LEN, Header, MsgId};
+use crate::device::transport::usbtmc::{Endpoints, UsbBulk};
 use std::collections::VecDeque;
 use std::io::{self, Read, Write};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-/// One scripted misbehaviour of a byte stream.
+/// One scripted misbehaviour of a byte stream. Commands are counted from 1 (the first command
+/// line the instrument receives); bytes and writes from 0.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Fault {
     /// The connection drops once `at_byte` bytes have been read; every later call fails.
@@ -38,6 +48,20 @@ pub enum Fault {
     Stall { at_byte: u64 },
     /// Every read waits `delay` first and returns at most `max_bytes` bytes.
     Slow { delay: Duration, max_bytes: usize },
+    /// The instrument hangs up when command `n` arrives (it never sees it): reads see the end
+    /// of the stream, as a socket the peer closed, and writes fail.
+    HangUpAtCommand(usize),
+    /// Command `n` is never answered, nor anything after it.
+    SilentFromCommand(usize),
+    /// The reply to command `n` is replaced by a line of `0xFE` bytes (at most 64).
+    GarbledReply(usize),
+    /// The reply to command `n` is sent twice.
+    RepeatedReply(usize),
+    /// The reply to command `n` is cut in half, then silence.
+    HalvedReply(usize),
+    /// The block header (`#N...`) of the reply to command `n` claims `delta` more bytes than
+    /// follow (fewer when negative).
+    MisstatedBlockLength { command: usize, delta: i64 },
 }
 
 impl Fault {
@@ -48,7 +72,20 @@ impl Fault {
             | Fault::Garbage { at_byte: at, .. }
             | Fault::Repeat { at_byte: at, .. }
             | Fault::Stall { at_byte: at } => Some(*at),
-            Fault::DropAtWrite(_) | Fault::Slow { .. } => None,
+            _ => None,
+        }
+    }
+
+    /// The command this fault is positioned at, for the faults counted in commands.
+    fn at_command(&self) -> Option<usize> {
+        match *self {
+            Fault::HangUpAtCommand(n)
+            | Fault::SilentFromCommand(n)
+            | Fault::GarbledReply(n)
+            | Fault::RepeatedReply(n)
+            | Fault::HalvedReply(n)
+            | Fault::MisstatedBlockLength { command: n, .. } => Some(n),
+            _ => None,
         }
     }
 }
@@ -67,16 +104,48 @@ fn garbage(seed: u64, count: usize) -> Vec<u8> {
         .collect()
 }
 
+/// `reply` with the count of its first `#N...` block header changed by `delta`, at the same
+/// width; a reply without a well-formed header is returned as it was.
+fn misstate_block_length(reply: &[u8], delta: i64) -> Vec<u8> {
+    let header = reply.iter().position(|&b| b == b'#').and_then(|at| {
+        let digits = usize::from(reply.get(at + 1)?.checked_sub(b'0')?);
+        let field = std::str::from_utf8(reply.get(at + 2..at + 2 + digits)?).ok()?;
+        Some((at, digits, field.parse::<i64>().ok()?))
+    });
+    let Some((at, digits, count)) = header else {
+        return reply.to_vec();
+    };
+    let claimed = (count + delta).max(0);
+    let mut out = reply[..at + 2].to_vec();
+    out.extend(format!("{claimed:0digits$}").bytes());
+    out.extend_from_slice(&reply[at + 2 + digits..]);
+    out
+}
+
+/// What the faults counted in commands keep: the instrument's answers, faults applied, waiting
+/// for the host; the command line being received; and whether the instrument has gone.
+#[derive(Default)]
+struct CommandFaults {
+    commands: usize,
+    line: Vec<u8>,
+    answers: VecDeque<u8>,
+    hung_up: bool,
+    silent: bool,
+}
+
 /// Any transport, misbehaving as its plan says.
 pub struct FaultyTransport<T> {
     inner: T,
     plan: Vec<(Fault, bool)>,
-    /// Bytes pulled from `inner` so far.
+    /// Bytes pulled from the source so far.
     position: u64,
-    /// Bytes ready for the host (garbage, repeats) before reading `inner` again.
+    /// Bytes ready for the host (garbage, repeats) before reading the source again.
     ready: VecDeque<u8>,
     writes: usize,
     dropped: Option<String>,
+    /// Present when the plan counts commands: then every reply passes through it first.
+    per_command: Option<CommandFaults>,
+    fired: Arc<AtomicBool>,
     /// The link's name for messages.
     name: String,
 }
@@ -95,19 +164,28 @@ impl<T: Transport> FaultyTransport<T> {
 }
 
 impl<T: Read + Write> FaultyTransport<T> {
-    /// Wrap any byte pipe, an instrument's side included; `name` appears in messages.
+    /// Wrap any byte pipe, an instrument's side included; `name` appears in messages. Faults
+    /// counted in commands need the instrument's side of an in-process link, whose reply is
+    /// complete as soon as its command has been written.
     pub fn with_name(
         inner: T,
         name: impl Into<String>,
         plan: impl IntoIterator<Item = Fault>,
     ) -> Self {
+        let plan: Vec<(Fault, bool)> = plan.into_iter().map(|fault| (fault, false)).collect();
+        let per_command = plan
+            .iter()
+            .any(|(fault, _)| fault.at_command().is_some())
+            .then(CommandFaults::default);
         FaultyTransport {
             inner,
-            plan: plan.into_iter().map(|fault| (fault, false)).collect(),
+            plan,
             position: 0,
             ready: VecDeque::new(),
             writes: 0,
             dropped: None,
+            per_command,
+            fired: Arc::new(AtomicBool::new(false)),
             name: name.into(),
         }
     }
@@ -120,6 +198,16 @@ impl<T: Read + Write> FaultyTransport<T> {
         &mut self.inner
     }
 
+    /// Turns true once a fault has changed what the host sees (a drop, a stall, an altered
+    /// reply); a handle, so it can still be read after the link went into a driver.
+    pub fn fired(&self) -> Arc<AtomicBool> {
+        self.fired.clone()
+    }
+
+    fn mark_fired(&self) {
+        self.fired.store(true, Ordering::Relaxed);
+    }
+
     fn dropped_error(&self, why: &str) -> io::Error {
         io::Error::new(
             io::ErrorKind::ConnectionAborted,
@@ -130,12 +218,123 @@ impl<T: Read + Write> FaultyTransport<T> {
         )
     }
 
-    /// Pull exactly up to `count` bytes from `inner`, fewer if it runs dry or times out.
+    fn hung_up_error(&self, command: usize) -> io::Error {
+        io::Error::new(
+            io::ErrorKind::BrokenPipe,
+            format!(
+                "{}: the instrument hung up at command {command} (injected fault)",
+                self.name
+            ),
+        )
+    }
+
+    /// Read from what the host's bytes come from: the instrument's answers when the plan
+    /// counts commands (an empty queue is a silent instrument), else the wrapped pipe.
+    fn read_source(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let Some(commands) = &mut self.per_command else {
+            return self.inner.read(buf);
+        };
+        if commands.hung_up {
+            return Ok(0);
+        }
+        if commands.answers.is_empty() {
+            return Err(io::Error::new(
+                io::ErrorKind::TimedOut,
+                format!("{}: nothing to send", self.name),
+            ));
+        }
+        let n = buf.len().min(commands.answers.len());
+        for (slot, byte) in buf.iter_mut().zip(commands.answers.drain(..n)) {
+            *slot = byte;
+        }
+        Ok(n)
+    }
+
+    /// A whole command line has arrived: pass it on (unless the instrument hangs up at it),
+    /// take the instrument's whole reply, and queue it as the faults at this command say.
+    fn answer_command(&mut self) -> io::Result<()> {
+        let Some(commands) = &mut self.per_command else {
+            return Ok(());
+        };
+        commands.commands += 1;
+        let n = commands.commands;
+        let line = std::mem::take(&mut commands.line);
+        let at_n: Vec<Fault> = self
+            .plan
+            .iter()
+            .filter(|(fault, _)| fault.at_command() == Some(n))
+            .map(|(fault, _)| fault.clone())
+            .collect();
+        if at_n.contains(&Fault::HangUpAtCommand(n)) {
+            commands.hung_up = true;
+            self.fired.store(true, Ordering::Relaxed);
+            return Err(self.hung_up_error(n));
+        }
+        self.inner.write_all(&line)?;
+        let mut reply = Vec::new();
+        let mut buf = [0u8; 65536];
+        loop {
+            match self.inner.read(&mut buf) {
+                Ok(0) | Err(_) => break,
+                Ok(k) => reply.extend_from_slice(&buf[..k]),
+            }
+        }
+        if commands.silent {
+            return Ok(());
+        }
+        let original = reply.clone();
+        for fault in at_n {
+            reply = match fault {
+                Fault::SilentFromCommand(_) => {
+                    commands.silent = true;
+                    self.fired.store(true, Ordering::Relaxed);
+                    return Ok(());
+                }
+                Fault::GarbledReply(_) if !reply.is_empty() => {
+                    let mut line = vec![0xfe; reply.len().min(64)];
+                    line.push(b'\n');
+                    line
+                }
+                Fault::RepeatedReply(_) => [reply.clone(), reply].concat(),
+                Fault::HalvedReply(_) if !reply.is_empty() => {
+                    commands.silent = true;
+                    reply[..reply.len() / 2].to_vec()
+                }
+                Fault::MisstatedBlockLength { delta, .. } => misstate_block_length(&reply, delta),
+                _ => reply,
+            };
+        }
+        if reply != original {
+            self.fired.store(true, Ordering::Relaxed);
+        }
+        commands.answers.extend(reply);
+        Ok(())
+    }
+
+    /// Write with the faults counted in commands: line by line, each answered at its newline.
+    fn write_commands(&mut self, buf: &[u8]) -> io::Result<usize> {
+        for &byte in buf {
+            let Some(commands) = &mut self.per_command else {
+                break;
+            };
+            if commands.hung_up {
+                let at = commands.commands;
+                return Err(self.hung_up_error(at));
+            }
+            commands.line.push(byte);
+            if byte == b'\n' {
+                self.answer_command()?;
+            }
+        }
+        Ok(buf.len())
+    }
+
+    /// Pull exactly up to `count` bytes from the source, fewer if it runs dry or times out.
     fn pull(&mut self, count: usize) -> io::Result<Vec<u8>> {
         let mut bytes = vec![0u8; count];
         let mut filled = 0;
         while filled < count {
-            match self.inner.read(&mut bytes[filled..]) {
+            match self.read_source(&mut bytes[filled..]) {
                 Ok(0) => break,
                 Ok(n) => filled += n,
                 // A silent device ends the stretch early; the cut is then shorter.
@@ -148,14 +347,15 @@ impl<T: Read + Write> FaultyTransport<T> {
         Ok(bytes)
     }
 
-    /// Fire the faults that begin at the current position. Returns an error for a drop or a
-    /// stall.
+    /// Fire the faults positioned in bytes that begin at the current position. Returns an
+    /// error for a drop or a stall.
     fn fire_faults_here(&mut self) -> io::Result<()> {
         for index in 0..self.plan.len() {
             let (fault, fired) = self.plan[index].clone();
             if fired || fault.at_byte() != Some(self.position) {
                 continue;
             }
+            self.mark_fired();
             match fault {
                 Fault::DropAtByte(at) => {
                     self.plan[index].1 = true;
@@ -187,7 +387,7 @@ impl<T: Read + Write> FaultyTransport<T> {
                     self.ready.extend(frame.iter().copied());
                     self.ready.extend(frame);
                 }
-                Fault::DropAtWrite(_) | Fault::Slow { .. } => {}
+                _ => {}
             }
             // A fault that consumed bytes may have moved us onto the next one's position.
             if !self.ready.is_empty() {
@@ -225,7 +425,9 @@ impl<T: Read + Write> Read for FaultyTransport<T> {
         }
         let mut limit = buf.len();
         if let Some((delay, max_bytes)) = self.slow() {
-            std::thread::sleep(delay);
+            if !delay.is_zero() {
+                std::thread::sleep(delay);
+            }
             limit = limit.min(max_bytes);
         }
         if self.ready.is_empty() {
@@ -241,7 +443,7 @@ impl<T: Read + Write> Read for FaultyTransport<T> {
         if let Some(boundary) = self.next_boundary() {
             limit = limit.min((boundary - self.position) as usize);
         }
-        let n = self.inner.read(&mut buf[..limit])?;
+        let n = self.read_source(&mut buf[..limit])?;
         self.position += n as u64;
         Ok(n)
     }
@@ -259,9 +461,13 @@ impl<T: Read + Write> Write for FaultyTransport<T> {
             .iter()
             .any(|(fault, _)| *fault == Fault::DropAtWrite(nth))
         {
+            self.mark_fired();
             let why = format!("while sending write number {nth}");
             self.dropped = Some(why.clone());
             return Err(self.dropped_error(&why));
+        }
+        if self.per_command.is_some() {
+            return self.write_commands(buf);
         }
         self.inner.write(buf)
     }
@@ -435,11 +641,12 @@ impl<B: UsbBulk> UsbBulk for FaultyBulk<B> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::device::transport::memory::{MemoryTransport, ScriptedInstrument};
+    use crate::device::transport::memory::MemoryTransport;
     use crate::device::transport::tcp::TcpTransport;
     use crate::device::transport::usbtmc::emulated::{EmulatedConfig, EmulatedUsbtmc};
     use crate::device::transport::usbtmc::header::HeaderError;
     use crate::device::transport::usbtmc::{DeviceError, UsbtmcError, UsbtmcTransport};
+    use crate::test_support::scripted::ScriptedInstrument;
     use std::net::{Ipv4Addr, TcpListener};
     use std::time::Instant;
 
@@ -853,5 +1060,140 @@ mod tests {
         let (got, err) = read_all(&mut link);
         assert_eq!(got, block()[..30]);
         assert_eq!(err.kind(), io::ErrorKind::ConnectionAborted);
+    }
+
+    /// The host side of a link to a scripted instrument that answers `*IDN?` with `reply`
+    /// and everything else with a 100-byte block, behind faults counted in commands.
+    fn per_command_link(plan: Vec<Fault>) -> MemoryTransport<FaultyInstrument<Echo>> {
+        MemoryTransport::new(
+            FaultyInstrument::with_name(Echo::default(), "mock::faulty", plan),
+            "mock::faulty",
+        )
+    }
+
+    /// An instrument whose whole answer is queued when a command line arrives, as a mock's is.
+    #[derive(Default)]
+    struct Echo {
+        out: VecDeque<u8>,
+    }
+
+    impl Write for Echo {
+        fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+            if buf.starts_with(b"*IDN?") {
+                self.out.extend(b"RIGOL,DS1054Z,X,1\n");
+            } else if buf.ends_with(b"?\n") {
+                self.out.extend(block());
+            }
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl Read for Echo {
+        fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+            if self.out.is_empty() {
+                return Err(io::Error::new(io::ErrorKind::TimedOut, "nothing queued"));
+            }
+            let n = buf.len().min(self.out.len());
+            for (slot, byte) in buf.iter_mut().zip(self.out.drain(..n)) {
+                *slot = byte;
+            }
+            Ok(n)
+        }
+    }
+
+    /// Send `commands` (one line each) and read until the link times out or ends.
+    fn converse(link: &mut impl Transport, commands: &[&[u8]]) -> (Vec<u8>, Option<io::Error>) {
+        for command in commands {
+            if let Err(e) = link.write_all(command) {
+                return (Vec::new(), Some(e));
+            }
+        }
+        let mut got = Vec::new();
+        let mut buf = [0u8; 7];
+        loop {
+            match link.read(&mut buf) {
+                Ok(0) => return (got, None),
+                Ok(n) => got.extend_from_slice(&buf[..n]),
+                Err(e) => return (got, Some(e)),
+            }
+        }
+    }
+
+    #[test]
+    fn faults_at_a_command_act_on_that_reply_only() {
+        let idn = b"RIGOL,DS1054Z,X,1\n".to_vec();
+        let both: [&[u8]; 2] = [b"*IDN?\n", b":WAV:DATA?\n"];
+        let (clean, _) = converse(&mut per_command_link(vec![]), &both);
+        assert_eq!(clean, [idn.clone(), block()].concat());
+
+        let (got, _) = converse(&mut per_command_link(vec![Fault::RepeatedReply(1)]), &both);
+        assert_eq!(got, [idn.clone(), idn.clone(), block()].concat());
+
+        let (got, _) = converse(&mut per_command_link(vec![Fault::GarbledReply(1)]), &both);
+        assert_eq!(got[..idn.len()], vec![0xfe; idn.len()][..]);
+        assert_eq!(got[idn.len()..], [b"\n".to_vec(), block()].concat()[..]);
+
+        // Half of the block, then nothing: the reader times out.
+        let (got, end) = converse(&mut per_command_link(vec![Fault::HalvedReply(2)]), &both);
+        assert_eq!(
+            got,
+            [idn.clone(), block()[..block().len() / 2].to_vec()].concat()
+        );
+        assert_eq!(end.unwrap().kind(), io::ErrorKind::TimedOut);
+
+        let (got, _) = converse(
+            &mut per_command_link(vec![Fault::SilentFromCommand(2)]),
+            &both,
+        );
+        assert_eq!(got, idn);
+
+        let plan = vec![Fault::MisstatedBlockLength {
+            command: 2,
+            delta: 7,
+        }];
+        let (got, _) = converse(&mut per_command_link(plan), &both);
+        assert_eq!(got[idn.len()..idn.len() + 5], *b"#3107");
+        assert_eq!(got[idn.len() + 5..], block()[5..]);
+    }
+
+    #[test]
+    fn a_hang_up_at_a_command_ends_the_stream_and_fails_every_write() {
+        let mut link = per_command_link(vec![Fault::HangUpAtCommand(2)]);
+        let fired = link.instrument().fired();
+        let (got, end) = converse(&mut link, &[b"*IDN?\n"]);
+        assert_eq!(got, b"RIGOL,DS1054Z,X,1\n");
+        assert_eq!(end.unwrap().kind(), io::ErrorKind::TimedOut);
+        assert!(!fired.load(Ordering::Relaxed));
+        let err = link.write_all(b":WAV:DATA?\n").unwrap_err();
+        assert_eq!(err.kind(), io::ErrorKind::BrokenPipe);
+        assert!(
+            err.to_string()
+                .contains("mock::faulty: the instrument hung up at command 2")
+        );
+        assert!(fired.load(Ordering::Relaxed));
+        // The peer is gone: reads see the end of the stream, writes keep failing.
+        assert_eq!(link.read(&mut [0u8; 8]).unwrap(), 0);
+        assert!(link.write_all(b"*IDN?\n").is_err());
+    }
+
+    #[test]
+    fn faults_in_bytes_act_on_the_stream_after_faults_in_commands() {
+        // The first reply is sent twice; 30 bytes into what the host reads, the link drops.
+        let plan = vec![Fault::RepeatedReply(1), Fault::DropAtByte(30)];
+        let (got, end) = converse(&mut per_command_link(plan), &[b"*IDN?\n"]);
+        let idn = b"RIGOL,DS1054Z,X,1\n";
+        assert_eq!(got, [&idn[..], &idn[..12]].concat());
+        assert_eq!(end.unwrap().kind(), io::ErrorKind::ConnectionAborted);
+    }
+
+    #[test]
+    fn a_reply_without_a_block_header_keeps_its_length_claim() {
+        for reply in [&b"1\n"[..], b"#", b"#9", b"#x12", b"#3ab", b""] {
+            assert_eq!(misstate_block_length(reply, 7), reply);
+        }
+        assert_eq!(misstate_block_length(b"#210ab", -20), b"#200ab");
     }
 }
