@@ -13,33 +13,46 @@ use crate::device::transport::Transport;
 use crate::device::transport::open::open;
 use crate::device::transport::usbtmc::nusb_backend;
 
+/// A factory of instruments reached through a transport: what differs between USBTMC, TCP
+/// sockets and serial ports is which resources are theirs and how their instruments are found;
+/// opening is the same (the transport, then `*IDN?`, then the maker's driver).
+pub struct TransportFactory {
+    kind: &'static str,
+    selects: fn(&Resource) -> bool,
+    list: fn() -> Result<Vec<Listed>, String>,
+}
+
 /// USB test instruments, through USBTMC.
-pub struct UsbtmcFactory;
-/// Raw SCPI over a TCP socket.
-pub struct TcpSocketFactory;
+pub static USBTMC: TransportFactory = TransportFactory {
+    kind: "USBTMC",
+    selects: |resource| matches!(resource, Resource::Usb { .. }),
+    list: list_usbtmc,
+};
+
+/// Raw SCPI over a TCP socket. Instruments on a network are named by their address, not
+/// scanned for, so it lists nothing.
+pub static TCP_SOCKET: TransportFactory = TransportFactory {
+    kind: "TCP socket",
+    selects: |resource| matches!(resource, Resource::Tcp { .. }),
+    list: || Ok(Vec::new()),
+};
+
 /// Serial ports, USB-serial adapters included.
-pub struct SerialFactory;
+pub static SERIAL: TransportFactory = TransportFactory {
+    kind: "serial port",
+    selects: |resource| matches!(resource, Resource::Serial { .. }),
+    list: list_serial,
+};
 
-impl ScopeFactory for UsbtmcFactory {
+impl ScopeFactory for TransportFactory {
     fn kind(&self) -> &'static str {
-        "USBTMC"
+        self.kind
     }
     fn selects(&self, resource: &Resource) -> bool {
-        matches!(resource, Resource::Usb { .. })
+        (self.selects)(resource)
     }
-    /// The instruments that have a USBTMC interface and a serial number (what a resource
-    /// string needs); `tprf devices` also shows the others, with what is missing.
     fn list(&self) -> Result<Vec<Listed>, String> {
-        let found = nusb_backend::list_instruments().map_err(|e| e.to_string())?;
-        Ok(found
-            .iter()
-            .filter_map(|device| {
-                Some(Listed {
-                    resource: device.resource()?.to_string(),
-                    description: device.maker_and_model(),
-                })
-            })
-            .collect())
+        (self.list)()
     }
     fn open(
         &self,
@@ -50,49 +63,29 @@ impl ScopeFactory for UsbtmcFactory {
     }
 }
 
-impl ScopeFactory for TcpSocketFactory {
-    fn kind(&self) -> &'static str {
-        "TCP socket"
-    }
-    fn selects(&self, resource: &Resource) -> bool {
-        matches!(resource, Resource::Tcp { .. })
-    }
-    /// Nothing: instruments on a network are named by their address, not scanned for.
-    fn list(&self) -> Result<Vec<Listed>, String> {
-        Ok(Vec::new())
-    }
-    fn open(
-        &self,
-        resource: &Resource,
-        options: &ConnectOptions,
-    ) -> Result<Connection, ConnectError> {
-        open_bytes(resource, options)
-    }
+/// The USB instruments that have a USBTMC interface and a serial number (what a resource
+/// string needs); `tprf devices` also shows the others, with what is missing.
+fn list_usbtmc() -> Result<Vec<Listed>, String> {
+    let found = nusb_backend::list_instruments().map_err(|e| e.to_string())?;
+    Ok(found
+        .iter()
+        .filter_map(|device| {
+            Some(Listed {
+                resource: device.resource()?.to_string(),
+                description: device.maker_and_model(),
+            })
+        })
+        .collect())
 }
 
-impl ScopeFactory for SerialFactory {
-    fn kind(&self) -> &'static str {
-        "serial port"
-    }
-    fn selects(&self, resource: &Resource) -> bool {
-        matches!(resource, Resource::Serial { .. })
-    }
-    fn list(&self) -> Result<Vec<Listed>, String> {
-        Ok(list_serial_ports()?
-            .into_iter()
-            .map(|port| Listed {
-                resource: port.resource().to_string(),
-                description: port.kind,
-            })
-            .collect())
-    }
-    fn open(
-        &self,
-        resource: &Resource,
-        options: &ConnectOptions,
-    ) -> Result<Connection, ConnectError> {
-        open_bytes(resource, options)
-    }
+fn list_serial() -> Result<Vec<Listed>, String> {
+    Ok(list_serial_ports()?
+        .into_iter()
+        .map(|port| Listed {
+            resource: port.resource().to_string(),
+            description: port.kind,
+        })
+        .collect())
 }
 
 /// Open the transport `resource` names and drive the scope behind it.

@@ -5,7 +5,7 @@
 //! turn whether the resource is its kind, so a new kind of instrument link is one more factory
 //! in [`FACTORIES`], not one more arm in every caller.
 
-use super::bytes::{SerialFactory, TcpSocketFactory, UsbtmcFactory};
+use super::bytes::{SERIAL, TCP_SOCKET, USBTMC};
 use super::connect::{ConnectError, ConnectOptions, Connection};
 use super::mock::MockFactory;
 use super::replay::ReplayFactory;
@@ -41,13 +41,8 @@ pub trait ScopeFactory: Sync {
 }
 
 /// Every factory, in the order `tprf devices` lists their kinds.
-pub static FACTORIES: &[&dyn ScopeFactory] = &[
-    &UsbtmcFactory,
-    &SerialFactory,
-    &TcpSocketFactory,
-    &MockFactory,
-    &ReplayFactory,
-];
+pub static FACTORIES: &[&dyn ScopeFactory] =
+    &[&USBTMC, &SERIAL, &TCP_SOCKET, &MockFactory, &ReplayFactory];
 
 /// The factory that opens `resource`.
 pub fn factory_for(resource: &Resource) -> Option<&'static dyn ScopeFactory> {
@@ -86,7 +81,7 @@ mod tests {
             let resource = parse(&entry.resource).unwrap();
             assert_eq!(factory_for(&resource).map(|f| f.kind()), Some("mock"));
         }
-        assert_eq!(TcpSocketFactory.list(), Ok(Vec::new()));
+        assert_eq!(TCP_SOCKET.list(), Ok(Vec::new()));
         assert_eq!(ReplayFactory.list(), Ok(Vec::new()));
     }
 }
