@@ -12,7 +12,7 @@ use std::io::{Read, Write};
 use std::time::Duration;
 use tprf::device::transport::memory::MemoryTransport;
 use tprf::device::transport::usbtmc::UsbtmcTransport;
-use tprf::device::transport::usbtmc::emulated::{EmulatedConfig, EmulatedUsbtmc};
+use tprf::test_support::emulated_usbtmc::{EmulatedConfig, EmulatedUsbtmc};
 use tprf::test_support::scripted::ScriptedInstrument;
 
 const REPLY_BYTES: usize = 24_000_000;

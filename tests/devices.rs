@@ -443,8 +443,8 @@ fn commands_of_clean_run(dialect: Dialect) -> usize {
 #[test]
 fn a_capture_through_the_usbtmc_framed_mock_replays_bit_exact() {
     use tprf::device::transport::usbtmc::UsbtmcTransport;
-    use tprf::device::transport::usbtmc::emulated::{EmulatedConfig, EmulatedUsbtmc};
     use tprf::open::ReplayScope;
+    use tprf::test_support::emulated_usbtmc::{EmulatedConfig, EmulatedUsbtmc};
     // Plain framing, then Rigol's quirks: the header in a packet of its own, no short packet.
     for (split_header, no_short_packet) in [(false, false), (true, true)] {
         let config = EmulatedConfig {

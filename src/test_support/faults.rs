@@ -643,9 +643,9 @@ mod tests {
     use super::*;
     use crate::device::transport::memory::MemoryTransport;
     use crate::device::transport::tcp::TcpTransport;
-    use crate::device::transport::usbtmc::emulated::{EmulatedConfig, EmulatedUsbtmc};
     use crate::device::transport::usbtmc::header::HeaderError;
     use crate::device::transport::usbtmc::{DeviceError, UsbtmcError, UsbtmcTransport};
+    use crate::test_support::emulated_usbtmc::{EmulatedConfig, EmulatedUsbtmc};
     use crate::test_support::scripted::ScriptedInstrument;
     use std::net::{Ipv4Addr, TcpListener};
     use std::time::Instant;

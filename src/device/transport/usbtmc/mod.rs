@@ -1,6 +1,6 @@
 //! USBTMC: SCPI over USB bulk endpoints with the 12-byte USBTMC framing, generic over a small
 //! [`UsbBulk`] backend so the same host code runs against a real device ([`nusb_backend`]) and
-//! against an emulated device in memory ([`emulated`]) in tests.
+//! against an emulated device in memory (`test_support::emulated_usbtmc`) in tests.
 //!
 //! Writing: bytes are buffered and sent as one DEV_DEP_MSG_OUT with EOM when they end in a
 //! newline (the SCPI message terminator), on `flush`, or before a read; so `write!` with several
@@ -18,7 +18,6 @@
 //! query starts clean. The device is also cleared at open.
 
 pub mod control;
-pub mod emulated;
 pub mod header;
 pub mod nusb_backend;
 #[cfg(feature = "libusb")]

@@ -2,8 +2,8 @@
 //! of real instruments, tags, timeouts with abort and clear, and the USB488 extras.
 
 use super::control;
-use super::emulated::{EmulatedConfig, EmulatedUsbtmc};
 use super::*;
+use crate::test_support::emulated_usbtmc::{EmulatedConfig, EmulatedUsbtmc};
 use crate::test_support::scripted::ScriptedInstrument;
 use std::fmt::Write as _;
 

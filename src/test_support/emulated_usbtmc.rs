@@ -1,6 +1,7 @@
 //! An emulated USBTMC device in memory: an instrument-side `Read + Write` behind real USBTMC
-//! framing, as a [`UsbBulk`] backend, so the host code of [`super::UsbtmcTransport`] runs for
-//! real in tests and the mock instruments can be reached "over USB".
+//! framing, as a [`UsbBulk`] backend, so the host code of
+//! [`UsbtmcTransport`](crate::device::transport::usbtmc::UsbtmcTransport) runs for real in
+//! tests and the mock instruments can be reached "over USB".
 //!
 //! The device side parses the host's bulk-OUT headers (a command's payload goes to the
 //! instrument, a REQUEST_DEV_DEP_MSG_IN is remembered), answers a request by framing what the
@@ -15,9 +16,9 @@
 //! read), not the instrument's own queue: a scripted instrument queues its answers ahead of
 //! the queries, which a real output queue never does.
 
-use super::control::{self, Capabilities, ControlRequest, Status};
-use super::header::{HEADER_LEN, Header, MsgId, padding_len};
-use super::{Endpoints, UsbBulk};
+use crate::device::transport::usbtmc::control::{self, Capabilities, ControlRequest, Status};
+use crate::device::transport::usbtmc::header::{HEADER_LEN, Header, MsgId, padding_len};
+use crate::device::transport::usbtmc::{Endpoints, UsbBulk};
 use std::collections::VecDeque;
 use std::io::{self, Read, Write};
 use std::time::Duration;
