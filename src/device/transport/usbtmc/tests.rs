@@ -2,9 +2,9 @@
 //! of real instruments, tags, timeouts with abort and clear, and the USB488 extras.
 
 use super::control;
-use super::emulated::{EmulatedConfig, EmulatedUsbtmc};
 use super::*;
-use crate::device::transport::memory::ScriptedInstrument;
+use crate::test_support::emulated_usbtmc::{EmulatedConfig, EmulatedUsbtmc};
+use crate::test_support::scripted::ScriptedInstrument;
 use std::fmt::Write as _;
 
 type Link = UsbtmcTransport<EmulatedUsbtmc<ScriptedInstrument>>;
