@@ -7,7 +7,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
 use tprf::geometry::{Ray, Vec3};
-use tprf::render::rng::SampleRng;
+use tprf::random::SampleRng;
 use tprf::render::{DEFAULT_MAX_DEPTH, Method, RenderSettings, render};
 
 const SAMPLES_PER_PIXEL: u64 = 256;

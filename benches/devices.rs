@@ -23,7 +23,7 @@ use tprf::device::scope::{
 };
 use tprf::device::transport::memory::MemoryTransport;
 use tprf::device::transport::tcp::TcpTransport;
-use tprf::render::rng::SampleRng;
+use tprf::random::SampleRng;
 
 const DECODE_POINTS: usize = 24_000_000;
 const RECORD_POINTS: usize = 1_000_000;

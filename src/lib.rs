@@ -11,6 +11,7 @@ pub mod capture;
 pub mod device;
 pub mod geometry;
 pub mod output;
+pub mod random;
 pub mod render;
 pub mod report;
 pub mod scene;

@@ -3,9 +3,9 @@
 //! Each sample returns a direction and the factor that turns the radiance arriving along it into
 //! an unbiased estimate of the pixel's quantity (see `Response`).
 
-use super::rng::SampleRng;
 use super::sampling::{cone_solid_angle, cosine_cone, uniform_cone};
 use crate::geometry::{Frame, Vec3};
+use crate::random::SampleRng;
 use crate::scene::{Eye, Region, Response};
 use std::f64::consts::PI;
 

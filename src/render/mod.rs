@@ -7,7 +7,6 @@ mod cells;
 mod emission;
 mod eye;
 mod path;
-pub mod rng;
 pub mod sampling;
 
 pub use cells::{CellsPlan, Graded, plan as cells_plan};

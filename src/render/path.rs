@@ -2,11 +2,11 @@
 //! light, each contribution binned at its exact arrival time and filed under its bounce count.
 
 use super::eye::sample_eye;
-use super::rng::SampleRng;
 use super::sampling::cosine_hemisphere;
 use super::{RenderSettings, RenderStats};
 use crate::geometry::surface_offset;
 use crate::geometry::{Frame, Ray, Vec3};
+use crate::random::SampleRng;
 use crate::scene::{Light, Material, Scene};
 use crate::tprf::Tprf;
 use rayon::prelude::*;

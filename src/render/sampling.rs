@@ -50,7 +50,7 @@ pub fn cone_solid_angle(a: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::rng::SampleRng;
+    use crate::random::SampleRng;
 
     /// E[cos] under the cosine-weighted hemisphere is 2/3, variance 1/2 - 4/9 = 1/18.
     #[test]

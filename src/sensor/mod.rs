@@ -2,8 +2,8 @@
 //!
 //! Pure parts (no I/O): [`light`] envelopes and their exact [`convolve`]ution with the
 //! piecewise-constant TPRF, [`sensitivity`] envelopes integrated exactly, [`cw`] demodulation,
-//! [`photons`], [`random`] variates keyed like the renderer's, [`spad`] pile-up and Coates,
-//! [`analog`] filter and ADC, and [`pipeline`] that chains them into a [`Measurement`].
+//! [`photons`], [`spad`] pile-up and Coates, [`analog`] filter and ADC, and [`pipeline`] that
+//! chains them into a [`Measurement`], its noise drawn from [`crate::random`] like the renderer's.
 //! [`preset`] reads sensor files (and the embedded presets); it is the one part that reads files.
 
 pub mod analog;
@@ -15,7 +15,6 @@ pub mod measurement;
 pub mod photons;
 pub mod pipeline;
 pub mod preset;
-pub mod random;
 pub mod sensitivity;
 pub mod spad;
 pub mod special;

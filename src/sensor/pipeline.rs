@@ -9,10 +9,9 @@ use super::grid::BinGrid;
 use super::light::LightEnvelope;
 use super::measurement::{Channels, Measurement};
 use super::photons::photon_energy_j;
-use super::random::{poisson, standard_normal};
 use super::sensitivity::Sensitivity;
 use super::spad::{add_afterpulses, pile_up};
-use crate::render::rng::SampleRng;
+use crate::random::{SampleRng, poisson, standard_normal};
 use crate::tprf::Tprf;
 
 /// Elementary charge, coulombs (exact by the SI definition).

@@ -7,7 +7,7 @@
 //! photodiode's area and responsivity, a transimpedance, a one-pole low-pass). Sampling, noise
 //! and the dialect's 8-bit codes are the scope's: they follow the settings a client sends.
 
-use crate::render::rng::SampleRng;
+use crate::random::SampleRng;
 use serde::{Deserialize, Serialize};
 
 /// The numbers of the front-end model, recorded in captures of simulated scenes.

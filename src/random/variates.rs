@@ -1,7 +1,7 @@
-//! Random variates for the noise model (Poisson, normal) drawn from the counter-based
-//! [`SampleRng`], so every noisy value is keyed by (seed, item, sample) and reproducible.
+//! Random variates (Poisson, normal) drawn from the counter-based [`SampleRng`], so every noisy
+//! value is keyed by (seed, item, sample) and reproducible.
 
-use crate::render::rng::SampleRng;
+use super::stream::SampleRng;
 
 /// Standard normal by Box-Muller (one of the pair; the generator is cheap).
 pub fn standard_normal(rng: &mut SampleRng) -> f64 {
