@@ -10,6 +10,7 @@ pub mod calibrate;
 pub mod capture;
 pub mod device;
 pub mod geometry;
+pub mod json_file;
 pub mod output;
 pub mod random;
 pub mod render;

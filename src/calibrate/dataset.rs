@@ -1,6 +1,7 @@
 //! Reading the TMF8820 plane-distance capture (`distance_data.json` + `zone_spec.json`) into typed
 //! records, with errors naming the file, the record and the field.
 
+use crate::json_file::{self, JsonKind, LoadError};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -10,19 +11,9 @@ pub const BINS: usize = 128;
 
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {
-    #[error("{file}: cannot read: {source}")]
-    Read {
-        file: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("{file}:{line}:{column}: at `{path}`: {message}")]
-    Field {
-        file: PathBuf,
-        path: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    /// A file cannot be read, is not JSON, or has a field of the wrong type or missing.
+    #[error(transparent)]
+    Load(#[from] LoadError),
     #[error("{file}: record {record}: {message}")]
     Record {
         file: PathBuf,
@@ -68,27 +59,14 @@ struct ZoneSpecFile {
     height: f64,
 }
 
+/// What the capture's files are called in messages, and a size far beyond the real ones.
+const CAPTURE_FILE: JsonKind = JsonKind {
+    what: "TMF8820 capture file",
+    max_bytes: 1 << 32,
+};
+
 fn read_json<T: serde::de::DeserializeOwned>(file: &Path) -> Result<T, DatasetError> {
-    let text = std::fs::read_to_string(file).map_err(|source| DatasetError::Read {
-        file: file.to_path_buf(),
-        source,
-    })?;
-    let mut de = serde_json::Deserializer::from_str(&text);
-    serde_path_to_error::deserialize::<_, T>(&mut de).map_err(|err| {
-        let path = err.path().to_string();
-        let inner = err.into_inner();
-        let message = inner.to_string();
-        DatasetError::Field {
-            file: file.to_path_buf(),
-            path,
-            line: inner.line(),
-            column: inner.column(),
-            message: match message.rfind(" at line ") {
-                Some(i) => message[..i].to_string(),
-                None => message,
-            },
-        }
-    })
+    Ok(json_file::load(file, &CAPTURE_FILE)?.value)
 }
 
 /// Read the sweep from its folder.

@@ -2,6 +2,7 @@
 //! result can be sensed later (`tprf sense`). Errors name the file and the field.
 
 use super::layer_names;
+use crate::json_file::{self, JsonError, JsonKind, LoadError};
 use crate::tprf::{LeftOut, PixelLayout, Quantity, TimeAxis, Tprf};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -9,19 +10,12 @@ use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("{file}:{line}:{column}: at `{path}`: {message}")]
-    Field {
-        file: PathBuf,
-        path: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    /// The file cannot be read or is far too large.
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    /// Not JSON, or a field of the wrong type, unknown or missing: located in the file.
+    #[error(transparent)]
+    Json(#[from] JsonError),
     #[error("{file}: at `{path}`: {message}")]
     Shape {
         file: PathBuf,
@@ -60,32 +54,21 @@ struct Pixels {
     height: usize,
 }
 
+/// What a TPRF file is called in messages, and the most bytes one may have: a render's result is
+/// held to `--memory-limit-mib` (4 GiB by default) and its JSON text takes a few times that.
+const TPRF_FILE: JsonKind = JsonKind {
+    what: "TPRF file",
+    max_bytes: 1 << 36,
+};
+
 /// Read a TPRF JSON file written by `tprf render -o x.json`.
 pub fn read_tprf_json(file: &Path) -> Result<Tprf, ReadError> {
-    let text = std::fs::read_to_string(file).map_err(|source| ReadError::Io {
-        file: file.to_path_buf(),
-        source,
-    })?;
+    let text = json_file::read_text(file, &TPRF_FILE)?;
     parse_tprf_json(file, &text)
 }
 
 pub fn parse_tprf_json(file: &Path, text: &str) -> Result<Tprf, ReadError> {
-    let mut de = serde_json::Deserializer::from_str(text);
-    let doc: Doc = serde_path_to_error::deserialize(&mut de).map_err(|err| {
-        let path = err.path().to_string();
-        let inner = err.into_inner();
-        let message = inner.to_string();
-        ReadError::Field {
-            file: file.to_path_buf(),
-            path,
-            line: inner.line(),
-            column: inner.column(),
-            message: match message.rfind(" at line ") {
-                Some(i) => message[..i].to_string(),
-                None => message,
-            },
-        }
-    })?;
+    let doc: Doc = json_file::parse(file, text)?;
     let shape = |path: &str, message: String| ReadError::Shape {
         file: file.to_path_buf(),
         path: path.to_string(),

@@ -1,10 +1,12 @@
 //! The reference a convergence study measures against: a closed form, or a render read back from
 //! the JSON `tprf render -o FILE.json` writes.
 
+use crate::json_file::{self, JsonError};
 use crate::scene::Scene;
 use crate::tprf::Tprf;
 use serde::Deserialize;
 use std::collections::BTreeMap;
+use std::path::Path;
 
 /// Values to compare renders with, in the scene's shape: pixel-major, `pixels * bins`.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,7 +41,7 @@ fn expected_rel_l1(values: &[f64], std_error: impl Iterator<Item = f64>) -> Opti
 #[derive(Debug, thiserror::Error)]
 pub enum ReferenceError {
     #[error("not a JSON file as written by `tprf render SCENE -o FILE.json`: {0}")]
-    Format(String),
+    Format(JsonError),
     /// The reference does not describe the scene's bins, pixels or quantity.
     #[error("{0}")]
     Mismatch(String),
@@ -77,7 +79,7 @@ impl Reference {
     /// the same time axis, pixel layout and quantity.
     pub fn from_json(text: &str, name: &str, scene: &Scene) -> Result<Self, ReferenceError> {
         let doc: RenderDoc =
-            serde_json::from_str(text).map_err(|e| ReferenceError::Format(e.to_string()))?;
+            json_file::parse(Path::new(name), text).map_err(ReferenceError::Format)?;
         let axis = scene.eye.axis;
         let layout = scene.eye.layout;
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * axis.width_m.abs().max(1e-300);

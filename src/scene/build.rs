@@ -3,10 +3,10 @@
 
 use super::error::SceneError;
 use super::file::*;
-use super::locate::{JsonPath, locate};
 use super::mesh::read_mesh;
 use super::model::*;
 use crate::geometry::{Bvh, Primitive, Shape, Transform, TransformStep, Vec3};
+use crate::json_file::{JsonError, JsonPath};
 use crate::tprf::{PixelLayout, TimeAxis, Tprf};
 use crate::units::{format_bytes, path_m_from_s};
 use sha2::{Digest, Sha256};
@@ -28,14 +28,7 @@ pub(super) struct Source<'a> {
 
 impl Source<'_> {
     fn error(&self, path: &JsonPath, message: impl Into<String>) -> SceneError {
-        let (line, column) = locate(self.text, path);
-        SceneError::Field {
-            file: self.file.to_path_buf(),
-            path: path.to_string(),
-            line,
-            column,
-            message: message.into(),
-        }
+        SceneError::Json(JsonError::at(self.file, self.text, path, message))
     }
 }
 
@@ -602,15 +595,8 @@ fn shapes_of(
             let t = transform_of(src, path, transform)?;
             let mesh_path: PathBuf = base_dir.join(file);
             let data = read_mesh(&mesh_path).map_err(|message| {
-                let (line, column) = locate(src.text, &path.key("file"));
-                SceneError::Mesh {
-                    file: src.file.to_path_buf(),
-                    path: path.key("file").to_string(),
-                    line,
-                    column,
-                    mesh: mesh_path.clone(),
-                    message,
-                }
+                let mesh = mesh_path.display();
+                src.error(&path.key("file"), format!("mesh `{mesh}`: {message}"))
             })?;
             hasher.update(&data.bytes);
             let mut shapes = Vec::with_capacity(data.triangles.len());

@@ -1,44 +1,20 @@
-//! Errors from loading a scene: each names the file, the JSON path, the line and column, and what
-//! was expected.
+//! Errors from loading a scene: each names the file, and where a value is at fault its JSON path,
+//! line and column, and what was expected.
 
+use crate::json_file::{JsonError, LoadError};
 use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("{file}: cannot read the scene file: {source}")]
-    Read {
-        file: PathBuf,
-        source: std::io::Error,
-    },
+    /// The file cannot be read, or is far too large to be a scene.
+    #[error(transparent)]
+    Load(#[from] LoadError),
 
-    #[error("{file}:{line}:{column}: the file is not valid JSON: {message}")]
-    Syntax {
-        file: PathBuf,
-        line: usize,
-        column: usize,
-        message: String,
-    },
-
-    /// A value of the wrong type or out of range, an unknown or missing field.
-    #[error("{file}:{line}:{column}: at `{path}`: {message}")]
-    Field {
-        file: PathBuf,
-        path: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
-
-    /// A mesh file referenced by the scene cannot be read or parsed.
-    #[error("{file}:{line}:{column}: at `{path}`: mesh `{mesh}`: {message}")]
-    Mesh {
-        file: PathBuf,
-        path: String,
-        line: usize,
-        column: usize,
-        mesh: PathBuf,
-        message: String,
-    },
+    /// Located in the file: text that is not JSON, a value of the wrong type or out of range, an
+    /// unknown or missing field, or one that does not fit the rest of the scene (an unknown
+    /// material, a degenerate shape, a mesh file that cannot be read).
+    #[error(transparent)]
+    Json(#[from] JsonError),
 
     #[error(
         "{file}: the result would need {needed} of memory ({bins} bins x {pixels} pixels x {layers} layers), more than the limit of {limit}; use fewer bins or pixels, fewer bounce layers (at most 1000), or raise --memory-limit-mib"

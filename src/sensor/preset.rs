@@ -8,7 +8,7 @@ use super::grid::BinGrid;
 use super::light::{LightEnvelope, SampledEnvelope};
 use super::pipeline::{NoiseSettings, Readout, Sensor};
 use super::sensitivity::{Sensitivity, Waveform};
-use crate::scene::JsonPath;
+use crate::json_file::{self, JsonError, JsonKind, LoadError};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -34,21 +34,14 @@ pub fn preset_text(name: &str) -> Option<&'static str> {
 
 #[derive(Debug, thiserror::Error)]
 pub enum PresetError {
-    #[error("{file}: cannot read the sensor file: {source}")]
-    Read {
-        file: PathBuf,
-        source: std::io::Error,
-    },
+    /// The file cannot be read or is far too large to be a sensor file.
+    #[error(transparent)]
+    Load(#[from] LoadError),
     #[error("`{name}` is neither a sensor file nor a preset; presets: {known}")]
     Unknown { name: String, known: String },
-    #[error("{file}:{line}:{column}: at `{path}`: {message}")]
-    Field {
-        file: PathBuf,
-        path: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    /// Not JSON, or a field of the wrong type, unknown or missing: located in the file.
+    #[error(transparent)]
+    Json(#[from] JsonError),
     #[error("{file}: at `{path}`: {source}")]
     Invalid {
         file: PathBuf,
@@ -254,14 +247,17 @@ pub struct LoadedSensor {
     pub text: String,
 }
 
+/// What a sensor file is called in messages, and a size far beyond any real one.
+const SENSOR_FILE: JsonKind = JsonKind {
+    what: "sensor file",
+    max_bytes: 1 << 30,
+};
+
 /// Load `name_or_path`: an existing file, else an embedded preset of that name.
 pub fn load_sensor(name_or_path: &str) -> Result<LoadedSensor, PresetError> {
     let path = Path::new(name_or_path);
     if path.exists() {
-        let text = std::fs::read_to_string(path).map_err(|source| PresetError::Read {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        let text = json_file::read_text(path, &SENSOR_FILE)?;
         return parse_sensor(path, &text, path.parent());
     }
     match preset_text(name_or_path) {
@@ -284,34 +280,7 @@ pub fn parse_sensor(
     text: &str,
     base: Option<&Path>,
 ) -> Result<LoadedSensor, PresetError> {
-    let mut de = serde_json::Deserializer::from_str(text);
-    let parsed = serde_path_to_error::deserialize::<_, SensorFile>(&mut de)
-        .map_err(|err| {
-            (
-                JsonPath::from_serde(err.path()).to_string(),
-                err.into_inner(),
-            )
-        })
-        .and_then(|f| de.end().map(|()| f).map_err(|e| (String::new(), e)));
-    let sensor_file = parsed.map_err(|(path, inner)| {
-        let message = inner.to_string();
-        // serde_json appends " at line L column C"; the position is reported separately.
-        let message = match message.rfind(" at line ") {
-            Some(i) => message[..i].to_string(),
-            None => message,
-        };
-        PresetError::Field {
-            file: file.to_path_buf(),
-            path: if path.is_empty() {
-                "(document)".into()
-            } else {
-                path
-            },
-            line: inner.line(),
-            column: inner.column(),
-            message,
-        }
-    })?;
+    let sensor_file: SensorFile = json_file::parse(file, text)?;
     let sensor = build(&sensor_file, file, base)?;
     Ok(LoadedSensor {
         sensor,
