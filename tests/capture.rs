@@ -214,7 +214,8 @@ fn corruption_is_reported_with_the_file_and_what_is_wrong() {
     .unwrap();
     let err = replay_error(&manifest);
     assert!(
-        err.contains("capture.json") && err.contains("line") && err.contains("points"),
+        // Located as every JSON error is: `FILE:LINE:COL: at `path`: message`.
+        err.contains("capture.json:") && err.contains(": at `shots[0].points`: "),
         "{err}"
     );
 

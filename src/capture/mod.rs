@@ -31,13 +31,9 @@ pub enum CaptureError {
     },
     #[error("{path}: already holds a capture; choose another name or remove it first")]
     Exists { path: PathBuf },
-    #[error("{path}: line {line}, column {column}: {message}")]
-    Manifest {
-        path: PathBuf,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    /// `capture.json` is not JSON or not a manifest: located in the file.
+    #[error(transparent)]
+    Manifest(crate::json_file::JsonError),
     #[error("{path}: {problem}")]
     Corrupt { path: PathBuf, problem: String },
 }

@@ -4,6 +4,7 @@
 use super::manifest::{FORMAT_NAME, FORMAT_VERSION, Manifest, ShotRecord, shot_file_names};
 use super::{CaptureError, MANIFEST_FILE, sha256_hex};
 use crate::device::scope::{MAX_POINTS, Preamble, Waveform};
+use crate::json_file;
 use std::path::{Path, PathBuf};
 
 /// One shot as recorded.
@@ -27,22 +28,7 @@ pub fn parse_manifest(bytes: &[u8], path: &Path) -> Result<Manifest, CaptureErro
         path: path.to_path_buf(),
         problem,
     };
-    let mut de = serde_json::Deserializer::from_slice(bytes);
-    let manifest: Manifest = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let inner = e.inner();
-        CaptureError::Manifest {
-            path: path.to_path_buf(),
-            line: inner.line(),
-            column: inner.column(),
-            message: format!("at {}: {inner}", e.path()),
-        }
-    })?;
-    de.end().map_err(|e| CaptureError::Manifest {
-        path: path.to_path_buf(),
-        line: e.line(),
-        column: e.column(),
-        message: format!("trailing data: {e}"),
-    })?;
+    let manifest: Manifest = json_file::parse_bytes(path, bytes).map_err(CaptureError::Manifest)?;
     if manifest.format != FORMAT_NAME || manifest.format_version != FORMAT_VERSION {
         return Err(corrupt(format!(
             "format {:?} version {} is not {FORMAT_NAME:?} version {FORMAT_VERSION}",
