@@ -6,13 +6,14 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use tprf::sensor::{BinGrid, load_sensor};
+use tprf::sensor::load_sensor;
+use tprf::tprf::TimeAxis;
 
 const BINS: usize = 1_000_000;
 
 /// A plane-like decay starting at 3 ns on 10 ps bins (10 us window): values per joule emitted.
-fn long_tprf() -> (Vec<f64>, BinGrid) {
-    let grid = BinGrid::new(0.0, 1e-11, BINS);
+fn long_tprf() -> (Vec<f64>, TimeAxis) {
+    let grid = TimeAxis::from_seconds(0.0, 1e-11, BINS);
     let values = (0..BINS)
         .map(|i| {
             let t = grid.centre_s(i);
@@ -32,7 +33,7 @@ fn sensor(c: &mut Criterion) {
     let tmf = load_sensor("tmf8820").expect("preset").sensor;
     // 9 zones over 128 bins of a 0.2 m plane: fine bins of 1/16 of the sensor's.
     let w = tmf8820_width(&tmf);
-    let zone_grid = BinGrid::new(1.3e-9, w / 16.0, 64);
+    let zone_grid = TimeAxis::from_seconds(1.3e-9, w / 16.0, 64);
     let zone: Vec<f64> = (0..64).map(|i| (-(i as f64) / 10.0).exp()).collect();
     let zones: Vec<&[f64]> = (0..9).map(|_| zone.as_slice()).collect();
 

@@ -96,7 +96,7 @@ proptest::proptest! {
         chars[i] = c;
         let text: String = chars.into_iter().collect();
         if let Ok(loaded) = tprf::sensor::preset::parse_sensor(std::path::Path::new("m.json"), &text, None) {
-            let grid = tprf::sensor::BinGrid::new(1e-9, 1e-10, 8);
+            let grid = tprf::tprf::TimeAxis::from_seconds(1e-9, 1e-10, 8);
             let _ = loaded.sensor.sense_bins(&[&[1e-3; 8]], &grid, "pixel");
         }
     }

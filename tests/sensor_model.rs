@@ -3,12 +3,13 @@
 
 use tprf::sensor::cw::CwDemodulation;
 use tprf::sensor::sensitivity::Waveform;
-use tprf::sensor::{BinGrid, LightEnvelope, NoiseSettings, Readout, Sensor};
+use tprf::sensor::{LightEnvelope, NoiseSettings, Readout, Sensor};
+use tprf::tprf::TimeAxis;
 
 /// REFERENCE.md section 1: flat detector, co-located point light at height h over a Lambertian
 /// plane, seen through a cone of half-angle a: per bin (64/5) rho I h^3 (la^-5 - lb^-5), paths
 /// clipped to [2h, 2h / cos a]. Returns bins on a path grid converted to seconds.
-fn plane_tprf(h: f64, half_angle_rad: f64, bins: usize) -> (Vec<f64>, BinGrid) {
+fn plane_tprf(h: f64, half_angle_rad: f64, bins: usize) -> (Vec<f64>, TimeAxis) {
     let (rho, intensity) = (0.5, 1.0 / (4.0 * std::f64::consts::PI));
     let l0 = 2.0 * h;
     let l1 = 2.0 * h / half_angle_rad.cos();
@@ -21,7 +22,7 @@ fn plane_tprf(h: f64, half_angle_rad: f64, bins: usize) -> (Vec<f64>, BinGrid) {
         })
         .collect();
     let c = tprf::units::SPEED_OF_LIGHT_M_PER_S;
-    (values, BinGrid::new(l0 / c, width_m / c, bins))
+    (values, TimeAxis::from_seconds(l0 / c, width_m / c, bins))
 }
 
 fn cw_sensor(seed: u64, shot: bool) -> Sensor {
@@ -139,7 +140,7 @@ fn histogram_sensor(level_scale: f64, seed: u64, pile_up: bool, cycles: f64) -> 
 #[test]
 fn histogram_counts_are_poisson_about_the_conserved_mean() {
     let input = vec![1.0, 2.0, 1.0];
-    let grid = BinGrid::new(2e-9, 0.05e-9, 3);
+    let grid = TimeAxis::from_seconds(2e-9, 0.05e-9, 3);
     let sensor = histogram_sensor(10.0, 0, false, 1.0);
     let m = sensor.sense_bins(&[&input], &grid, "pixel").unwrap();
     let total: f64 = m.expected[0].iter().sum();
@@ -174,7 +175,7 @@ fn histogram_counts_are_poisson_about_the_conserved_mean() {
 #[test]
 fn extreme_photon_levels_stay_finite_and_correct() {
     let input = vec![1.0; 10];
-    let grid = BinGrid::new(2e-9, 0.1e-9, 10);
+    let grid = TimeAxis::from_seconds(2e-9, 0.1e-9, 10);
     for level in [1e-3, 1e6] {
         let m = histogram_sensor(level, 3, false, 1.0)
             .sense_bins(&[&input], &grid, "pixel")
@@ -208,7 +209,7 @@ fn extreme_photon_levels_stay_finite_and_correct() {
 fn the_scope_preset_conserves_charge() {
     let loaded = tprf::sensor::load_sensor("scope-photodiode").unwrap();
     let sensor = loaded.sensor;
-    let grid = BinGrid::new(5e-9, 1e-11, 1);
+    let grid = TimeAxis::from_seconds(5e-9, 1e-11, 1);
     let value = 1e-2; // J m^-2 per J emitted
     let m = sensor.sense_bins(&[&[value]], &grid, "pixel").unwrap();
     let electrons = value * sensor.electrons_per_value() * sensor.cycles;

@@ -70,7 +70,8 @@ fn the_forward_model_meets_the_issue_targets_on_the_real_sweep() {
 fn the_closed_form_zone_model_agrees_with_the_renderer() {
     use tprf::calibrate::plane::ZoneDirections;
     use tprf::render::{Method, RenderSettings, render};
-    use tprf::sensor::{BinGrid, load_sensor};
+    use tprf::sensor::load_sensor;
+    use tprf::tprf::TimeAxis;
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let scene = tprf::scene::load(&root.join("scenes/tmf8820-plane.json")).unwrap();
     let settings = RenderSettings {
@@ -82,7 +83,7 @@ fn the_closed_form_zone_model_agrees_with_the_renderer() {
     let sensor = load_sensor("tmf8820").unwrap().sensor;
     let (rho, intensity, d) = (0.5, 1.0 / (4.0 * std::f64::consts::PI), 0.2);
     let fine = rendered.axis.width_s();
-    let closed: Vec<(Vec<f64>, BinGrid)> = sweep
+    let closed: Vec<(Vec<f64>, TimeAxis)> = sweep
         .zones
         .iter()
         .map(|z| {
@@ -95,7 +96,7 @@ fn the_closed_form_zone_model_agrees_with_the_renderer() {
             )
         })
         .collect();
-    let grid = BinGrid::of_axis(&rendered.axis);
+    let grid = rendered.axis.in_seconds();
     let from_render = sensor
         .sense_bins(
             &(0..9).map(|p| rendered.pixel_total(p)).collect::<Vec<_>>(),

@@ -9,10 +9,10 @@
 
 use super::dataset::{BINS, Record, Sweep, ZONES};
 use super::plane::ZoneDirections;
-use crate::sensor::BinGrid;
 use crate::sensor::convolve::convolve;
 use crate::sensor::light::{LightEnvelope, SampledEnvelope};
 use crate::sensor::spad::coates;
+use crate::tprf::TimeAxis;
 
 /// Fine TPRF bins per sensor bin in the forward model.
 pub const FINE_PER_BIN: usize = 16;
@@ -73,19 +73,19 @@ impl<'a> Model<'a> {
     }
 
     /// The zone's TPRF at the record's distance, on fine bins of the sensor's bin width / 16.
-    pub fn tprf(&self, record: &Record, zone: usize, bin_width_s: f64) -> (Vec<f64>, BinGrid) {
+    pub fn tprf(&self, record: &Record, zone: usize, bin_width_s: f64) -> (Vec<f64>, TimeAxis) {
         self.zones[zone].tprf(record.distance_m, bin_width_s / FINE_PER_BIN as f64)
     }
 }
 
 /// The model histogram (before gain and ambient) from a zone TPRF.
 pub fn model_histogram(
-    tprf: &(Vec<f64>, BinGrid),
+    tprf: &(Vec<f64>, TimeAxis),
     bin_width_s: f64,
     zero_offset_bins: f64,
     envelope: &LightEnvelope,
 ) -> Vec<f64> {
-    let out = BinGrid::new(-zero_offset_bins * bin_width_s, bin_width_s, BINS);
+    let out = TimeAxis::from_seconds(-zero_offset_bins * bin_width_s, bin_width_s, BINS);
     convolve(&tprf.0, &tprf.1, envelope, &out)
 }
 
@@ -233,7 +233,7 @@ pub fn score(
 
 /// Peak error of one record and zone (model minus measurement, bins) without the shape scores.
 fn peak_error(
-    tprf: &(Vec<f64>, BinGrid),
+    tprf: &(Vec<f64>, TimeAxis),
     envelope: &LightEnvelope,
     measured: &[f64],
     width: f64,

@@ -10,7 +10,7 @@
 //! albedo, emitter power and optics are one unknown gain per record.
 
 use super::dataset::ZoneFov;
-use crate::sensor::BinGrid;
+use crate::tprf::TimeAxis;
 use crate::units::s_from_path_m;
 
 /// Directions per side of a zone in the midpoint rule: the path spread of a zone is at most a
@@ -46,7 +46,7 @@ impl ZoneDirections {
 
     /// The zone's TPRF on bins of `fine_width_s` from the shortest path's arrival; energy per
     /// bin, relative (falls as 1 / d^2).
-    pub fn tprf(&self, distance_m: f64, fine_width_s: f64) -> (Vec<f64>, BinGrid) {
+    pub fn tprf(&self, distance_m: f64, fine_width_s: f64) -> (Vec<f64>, TimeAxis) {
         let time_per_sec = s_from_path_m(2.0 * distance_m);
         let min_sec = self
             .directions
@@ -57,7 +57,7 @@ impl ZoneDirections {
         let min_t = time_per_sec * min_sec;
         let count =
             ((((max_sec - min_sec) * time_per_sec) / fine_width_s).floor() as usize + 1).max(1);
-        let grid = BinGrid::new(min_t, fine_width_s, count);
+        let grid = TimeAxis::from_seconds(min_t, fine_width_s, count);
         let mut bins = vec![0.0; count];
         let scale = 1.0 / (distance_m * distance_m);
         for &(sec, w) in &self.directions {
@@ -69,7 +69,7 @@ impl ZoneDirections {
 }
 
 /// The zone's TPRF at one distance (see [`ZoneDirections::tprf`]).
-pub fn zone_tprf(zone: &ZoneFov, distance_m: f64, fine_width_s: f64) -> (Vec<f64>, BinGrid) {
+pub fn zone_tprf(zone: &ZoneFov, distance_m: f64, fine_width_s: f64) -> (Vec<f64>, TimeAxis) {
     ZoneDirections::new(zone).tprf(distance_m, fine_width_s)
 }
 
@@ -90,7 +90,7 @@ mod tests {
             ((total - 4e-6 / 0.0625) / (4e-6 / 0.0625)).abs() < 1e-5,
             "{total}"
         );
-        assert!((grid.start_s - s_from_path_m(0.5)).abs() < 1e-18);
+        assert!((grid.start_s() - s_from_path_m(0.5)).abs() < 1e-18);
         assert_eq!(bins.len(), 1);
     }
 
@@ -105,6 +105,6 @@ mod tests {
         let (_, grid) = zone_tprf(&zone, d, 1e-12);
         let cos_near = 1.0 / (1.0 + 2.0 * (0.1f64 + 0.2 / 128.0).tan().powi(2)).sqrt();
         let near = s_from_path_m(2.0 * d / cos_near);
-        assert!((grid.start_s - near).abs() < 1e-13);
+        assert!((grid.start_s() - near).abs() < 1e-13);
     }
 }

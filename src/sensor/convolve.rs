@@ -8,8 +8,8 @@
 //! When the input and output bins have the same width, the weights depend only on `j - i`: one
 //! kernel, applied directly for short kernels and by FFT (realfft) for long ones.
 
-use super::grid::BinGrid;
 use super::light::LightEnvelope;
+use crate::tprf::TimeAxis;
 use realfft::RealFftPlanner;
 
 /// Kernel length times input length above which the FFT path is used.
@@ -30,9 +30,9 @@ fn arrived_fraction(env: &LightEnvelope, lo: f64, hi: f64, w: f64, x: f64) -> f6
 /// Convolve `input` (energy per bin on `input_grid`) with `env` and integrate over `output`'s bins.
 pub fn convolve(
     input: &[f64],
-    input_grid: &BinGrid,
+    input_grid: &TimeAxis,
     env: &LightEnvelope,
-    output: &BinGrid,
+    output: &TimeAxis,
 ) -> Vec<f64> {
     debug_assert_eq!(input.len(), input_grid.count);
     if input_grid.same_width(output) {
@@ -45,21 +45,21 @@ pub fn convolve(
 /// Any two grids: each input bin visits the output edges its delayed copy spans.
 fn convolve_general(
     input: &[f64],
-    input_grid: &BinGrid,
+    input_grid: &TimeAxis,
     env: &LightEnvelope,
-    output: &BinGrid,
+    output: &TimeAxis,
 ) -> Vec<f64> {
     let (lo, hi) = env.support_s();
-    let w = input_grid.width_s;
-    let wo = output.width_s;
+    let w = input_grid.width_s();
+    let wo = output.width_s();
     let mut out = vec![0.0; output.count];
     for (i, &energy) in input.iter().enumerate() {
         if energy == 0.0 {
             continue;
         }
         let t_i = input_grid.edge_s(i);
-        let first = ((t_i + lo - output.start_s) / wo).floor();
-        let last = ((t_i + w + hi - output.start_s) / wo).ceil();
+        let first = ((t_i + lo - output.start_s()) / wo).floor();
+        let last = ((t_i + w + hi - output.start_s()) / wo).ceil();
         if last < 0.0 || first >= output.count as f64 {
             continue;
         }
@@ -78,15 +78,15 @@ fn convolve_general(
 /// Equal widths: output bin j receives `sum_i E_i K[j - i]`, K from the offset of the two starts.
 fn convolve_same_width(
     input: &[f64],
-    input_grid: &BinGrid,
+    input_grid: &TimeAxis,
     env: &LightEnvelope,
-    output: &BinGrid,
+    output: &TimeAxis,
 ) -> Vec<f64> {
     let (lo, hi) = env.support_s();
-    let w = input_grid.width_s;
+    let w = input_grid.width_s();
     // Output edge j sits at delta + j w after input bin 0's start (and after bin i's start at
     // delta + (j - i) w): the kernel index is m = j - i.
-    let delta = output.start_s - input_grid.start_s;
+    let delta = output.start_s() - input_grid.start_s();
     // Only m in (-inputs, outputs) can map an input bin into the window: clamping there keeps
     // the kernel no longer than the two grids together, however long the pulse.
     let m_first = (((lo - delta) / w).floor() - 1.0).max(-(input.len() as f64) - 1.0) as i64;
@@ -200,7 +200,7 @@ mod tests {
     #[test]
     fn every_envelope_conserves_energy() {
         let bin = 1e-10;
-        let grid = BinGrid::new(0.0, bin, 50);
+        let grid = TimeAxis::from_seconds(0.0, bin, 50);
         let input: Vec<f64> = (0..50)
             .map(|i| {
                 if (10..20).contains(&i) {
@@ -211,9 +211,9 @@ mod tests {
             })
             .collect();
         let total: f64 = input.iter().sum();
-        let coarse = BinGrid::new(-3.3e-10, 0.37 * bin, 400);
+        let coarse = TimeAxis::from_seconds(-3.3e-10, 0.37 * bin, 400);
         for env in envelopes(bin) {
-            for out_grid in [BinGrid::new(0.0, bin, 200), coarse] {
+            for out_grid in [TimeAxis::from_seconds(0.0, bin, 200), coarse] {
                 let out = convolve(&input, &grid, &env, &out_grid);
                 let sum: f64 = out.iter().sum();
                 assert!(
@@ -231,13 +231,13 @@ mod tests {
     #[test]
     fn impulse_through_gaussian_gives_the_gaussian() {
         let fine = 1e-15; // the "impulse" bin, 1/1000 of the output bin
-        let input_grid = BinGrid::new(2e-12, fine, 1);
+        let input_grid = TimeAxis::from_seconds(2e-12, fine, 1);
         let (mu, fwhm) = (50e-12, 12e-12);
         let env = LightEnvelope::Gaussian {
             center_s: mu,
             fwhm_s: fwhm,
         };
-        let out_grid = BinGrid::new(0.0, 1e-12, 150);
+        let out_grid = TimeAxis::from_seconds(0.0, 1e-12, 150);
         let out = convolve(&[1.0], &input_grid, &env, &out_grid);
         let sigma = fwhm / crate::sensor::light::FWHM_PER_SIGMA;
         let t0 = 2e-12 + 0.5 * fine + mu;
@@ -253,7 +253,7 @@ mod tests {
     /// top's exact value.
     #[test]
     fn a_pulse_far_longer_than_the_window_is_cheap_and_exact() {
-        let grid = BinGrid::new(0.0, 1e-12, 4);
+        let grid = TimeAxis::from_seconds(0.0, 1e-12, 4);
         let env = LightEnvelope::Rect {
             start_s: -0.5e-3,
             width_s: 1e-3,
@@ -286,12 +286,12 @@ mod tests {
     #[test]
     fn pulses_far_narrower_and_wider_than_a_bin() {
         let bin = 1e-10;
-        let grid = BinGrid::new(0.0, bin, 1);
+        let grid = TimeAxis::from_seconds(0.0, bin, 1);
         let narrow = LightEnvelope::Gaussian {
             center_s: 10.0 * bin,
             fwhm_s: bin / 1000.0,
         };
-        let out_grid = BinGrid::new(0.0, bin, 30);
+        let out_grid = TimeAxis::from_seconds(0.0, bin, 30);
         let out = convolve(&[1.0], &grid, &narrow, &out_grid);
         // A bin-wide box delayed by exactly 10 bins lands in bin 10, split with bin 9 and 11 only
         // by the pulse's tiny width.
@@ -302,7 +302,7 @@ mod tests {
             start_s: 0.0,
             width_s: 1000.0 * bin,
         };
-        let out_grid = BinGrid::new(0.0, bin, 1100);
+        let out_grid = TimeAxis::from_seconds(0.0, bin, 1100);
         let out = convolve(&[1.0], &grid, &wide, &out_grid);
         assert!((out.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         // Flat top: 1/1000 per bin away from the two ramps.

@@ -1,8 +1,8 @@
 //! Continuous-wave time of flight: N phase-stepped correlation samples, and the phase, amplitude
 //! and depth a CW camera computes from them.
 
-use super::grid::BinGrid;
 use super::sensitivity::{Sensitivity, Waveform};
+use crate::tprf::TimeAxis;
 use crate::units::SPEED_OF_LIGHT_M_PER_S;
 use std::f64::consts::PI;
 
@@ -38,7 +38,7 @@ impl CwDemodulation {
     }
 
     /// The N correlation samples of piecewise-constant input.
-    pub fn samples(&self, input: &[f64], grid: &BinGrid) -> Vec<f64> {
+    pub fn samples(&self, input: &[f64], grid: &TimeAxis) -> Vec<f64> {
         (0..self.phase_steps)
             .map(|k| self.step(k).integrate(input, grid))
             .collect()
@@ -91,7 +91,7 @@ mod tests {
             waveform: Waveform::Sine,
         };
         let depth = 1.234;
-        let grid = BinGrid::new(2.0 * depth / SPEED_OF_LIGHT_M_PER_S, 1e-15, 1);
+        let grid = TimeAxis::from_seconds(2.0 * depth / SPEED_OF_LIGHT_M_PER_S, 1e-15, 1);
         let est = cw.estimate(&cw.samples(&[1.0], &grid));
         assert!((est.depth_m - depth).abs() < 1e-6, "{}", est.depth_m);
         assert!((est.amplitude - 0.5).abs() < 1e-6);

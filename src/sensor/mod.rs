@@ -9,7 +9,6 @@
 pub mod analog;
 pub mod convolve;
 pub mod cw;
-pub mod grid;
 pub mod light;
 pub mod measurement;
 pub mod photons;
@@ -19,7 +18,6 @@ pub mod sensitivity;
 pub mod spad;
 pub mod special;
 
-pub use grid::BinGrid;
 pub use light::LightEnvelope;
 pub use measurement::Measurement;
 pub use pipeline::{NoiseSettings, Readout, Sensor};

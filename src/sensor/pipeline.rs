@@ -5,14 +5,13 @@ use super::SensorError;
 use super::analog::{Adc, LowPass};
 use super::convolve::convolve;
 use super::cw::CwDemodulation;
-use super::grid::BinGrid;
 use super::light::LightEnvelope;
 use super::measurement::{Channels, Measurement};
 use super::photons::photon_energy_j;
 use super::sensitivity::Sensitivity;
 use super::spad::{add_afterpulses, pile_up};
 use crate::random::{SampleRng, poisson, standard_normal};
-use crate::tprf::Tprf;
+use crate::tprf::{TimeAxis, Tprf};
 
 /// Elementary charge, coulombs (exact by the SI definition).
 pub const ELEMENTARY_CHARGE_C: f64 = 1.602_176_634e-19;
@@ -101,19 +100,19 @@ impl Sensor {
     }
 
     /// `grid` extended by whole bins to hold everything `env` can delay into it (at most 10^8 bins).
-    fn extended(grid: &BinGrid, env: &LightEnvelope) -> BinGrid {
+    fn extended(grid: &TimeAxis, env: &LightEnvelope) -> TimeAxis {
         let (lo, hi) = env.support_s();
-        let before = (-(lo.min(0.0)) / grid.width_s).ceil().min(1e8);
-        let after = (hi.max(0.0) / grid.width_s).ceil().min(1e8);
-        BinGrid::new(
-            grid.start_s - before * grid.width_s,
-            grid.width_s,
+        let before = (-(lo.min(0.0)) / grid.width_s()).ceil().min(1e8);
+        let after = (hi.max(0.0) / grid.width_s()).ceil().min(1e8);
+        TimeAxis::from_seconds(
+            grid.start_s() - before * grid.width_s(),
+            grid.width_s(),
             grid.count + before as usize + after as usize + 1,
         )
     }
 
     /// The pulse (and jitter) applied to one pixel's bins, onto `out` grid.
-    fn arriving(&self, bins: &[f64], grid: &BinGrid, out: &BinGrid) -> Vec<f64> {
+    fn arriving(&self, bins: &[f64], grid: &TimeAxis, out: &TimeAxis) -> Vec<f64> {
         match &self.jitter {
             None => convolve(bins, grid, &self.light, out),
             Some(jitter) => {
@@ -125,7 +124,7 @@ impl Sensor {
     }
 
     /// The pulse (and jitter) on the input's bins, extended so no delayed light is cut off.
-    fn arriving_extended(&self, bins: &[f64], grid: &BinGrid) -> (Vec<f64>, BinGrid) {
+    fn arriving_extended(&self, bins: &[f64], grid: &TimeAxis) -> (Vec<f64>, TimeAxis) {
         let mut out = Self::extended(grid, &self.light);
         if let Some(jitter) = &self.jitter {
             out = Self::extended(&out, jitter);
@@ -140,8 +139,8 @@ impl Sensor {
     pub fn scope_input_volts(
         &self,
         bins: &[f64],
-        grid: &BinGrid,
-    ) -> Result<(BinGrid, Vec<f64>), SensorError> {
+        grid: &TimeAxis,
+    ) -> Result<(TimeAxis, Vec<f64>), SensorError> {
         let Readout::Scope {
             transimpedance_ohm,
             lowpass,
@@ -165,7 +164,7 @@ impl Sensor {
                 ),
             ));
         }
-        let w = extended.width_s;
+        let w = extended.width_s();
         let volts_per_electron_bin = ELEMENTARY_CHARGE_C / w * transimpedance_ohm;
         let dc_v = self.background_per_s() * ELEMENTARY_CHARGE_C * transimpedance_ohm;
         let input: Vec<f64> = arrived.iter().map(|e| e * volts_per_electron_bin).collect();
@@ -179,7 +178,7 @@ impl Sensor {
 
     /// Sense the total of every pixel of `tprf`.
     pub fn sense(&self, tprf: &Tprf) -> Result<Measurement, SensorError> {
-        let grid = BinGrid::of_axis(&tprf.axis);
+        let grid = tprf.axis.in_seconds();
         let pixels: Vec<&[f64]> = (0..tprf.pixels.count())
             .map(|p| tprf.pixel_total(p))
             .collect();
@@ -190,7 +189,7 @@ impl Sensor {
     pub fn sense_bins(
         &self,
         pixels: &[&[f64]],
-        grid: &BinGrid,
+        grid: &TimeAxis,
         pixel_kind: &str,
     ) -> Result<Measurement, SensorError> {
         // The pulse and jitter lengthen the signal; refuse what would not fit in memory rather
@@ -204,7 +203,8 @@ impl Sensor {
                 "light",
                 format!(
                     "the pulse (and jitter) spread the signal over {} bins of {:.3e} s, more than {MAX_SIGNAL_BINS}; use coarser TPRF bins or a shorter pulse",
-                    reach.count, grid.width_s
+                    reach.count,
+                    grid.width_s()
                 ),
             ));
         }
@@ -281,7 +281,7 @@ impl Sensor {
     }
 
     /// One pixel: the expected values and one noisy realisation averaged over the shots.
-    fn read_pixel(&self, pixel: usize, electrons: &[f64], grid: &BinGrid) -> (Vec<f64>, Vec<f64>) {
+    fn read_pixel(&self, pixel: usize, electrons: &[f64], grid: &TimeAxis) -> (Vec<f64>, Vec<f64>) {
         let shots = self.noise.shots.max(1);
         let background = self.background_per_s() * self.cycles;
         match &self.readout {
@@ -296,7 +296,8 @@ impl Sensor {
             } => {
                 let offset = zero_offset_bins.get(pixel).copied().unwrap_or(0.0);
                 // A zero-length path lands `offset` bins into the histogram: shift the grid.
-                let out = BinGrid::new(start_s - offset * bin_width_s, *bin_width_s, *bins);
+                let out =
+                    TimeAxis::from_seconds(start_s - offset * bin_width_s, *bin_width_s, *bins);
                 let mut mean = self.arriving(electrons, grid, &out);
                 for m in &mut mean {
                     *m += background * bin_width_s;
@@ -362,10 +363,10 @@ impl Sensor {
         &self,
         s: &Sensitivity,
         arrived: &[f64],
-        grid: &BinGrid,
+        grid: &TimeAxis,
         background: f64,
     ) -> f64 {
-        let open_s = s.antiderivative(grid.end_s()) - s.antiderivative(grid.start_s);
+        let open_s = s.antiderivative(grid.end_s()) - s.antiderivative(grid.start_s());
         s.integrate(arrived, grid) + background * open_s
     }
 
@@ -393,7 +394,7 @@ impl Sensor {
         &self,
         pixel: usize,
         electrons: &[f64],
-        grid: &BinGrid,
+        grid: &TimeAxis,
         (start_s, interval_s, samples): (f64, f64, usize),
         transimpedance_ohm: f64,
         lowpass: &LowPass,
@@ -402,7 +403,7 @@ impl Sensor {
         let shots = self.noise.shots.max(1);
         let (arrived, extended) = self.arriving_extended(electrons, grid);
         let grid = &extended;
-        let w = grid.width_s;
+        let w = grid.width_s();
         // Bin-average photocurrent times the load gives volts; ambient light is a DC offset.
         let volts_per_electron_bin = ELEMENTARY_CHARGE_C / w * transimpedance_ohm;
         let dc_v = self.background_per_s() * ELEMENTARY_CHARGE_C * transimpedance_ohm;
@@ -411,7 +412,7 @@ impl Sensor {
                 .map(|k| {
                     let t = start_s + interval_s * k as f64;
                     // Filtered values are exact at bin ends; interpolate linearly between them.
-                    let x = (t - grid.start_s) / w - 1.0;
+                    let x = (t - grid.start_s()) / w - 1.0;
                     let v = if x.is_nan() || x < 0.0 {
                         if x >= -1.0 {
                             filtered.first().copied().unwrap_or(0.0) * (x + 1.0)

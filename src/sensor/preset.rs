@@ -4,11 +4,11 @@
 use super::SensorError;
 use super::analog::{Adc, LowPass};
 use super::cw::CwDemodulation;
-use super::grid::BinGrid;
 use super::light::{LightEnvelope, SampledEnvelope};
 use super::pipeline::{NoiseSettings, Readout, Sensor};
 use super::sensitivity::{Sensitivity, Waveform};
 use crate::json_file::{self, JsonError, JsonKind, LoadError};
+use crate::tprf::TimeAxis;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -487,7 +487,7 @@ fn build(f: &SensorFile, file: &Path, base: Option<&Path>) -> Result<Sensor, Pre
         } => {
             check(*width_s, "readout.width_s", false)?;
             let s = Sensitivity::Sampled {
-                grid: BinGrid::new(*start_s, *width_s, weights.len()),
+                grid: TimeAxis::from_seconds(*start_s, *width_s, weights.len()),
                 weights: weights.clone(),
             }
             .validated()

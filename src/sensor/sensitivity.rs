@@ -6,7 +6,7 @@
 //! shorter than a bin aliases nothing.
 
 use super::SensorError;
-use super::grid::BinGrid;
+use crate::tprf::TimeAxis;
 use std::f64::consts::PI;
 
 /// Shape of a continuous-wave modulation.
@@ -38,7 +38,7 @@ pub enum Sensitivity {
         waveform: Waveform,
     },
     /// Piecewise-constant weights, one per sample of `grid`.
-    Sampled { grid: BinGrid, weights: Vec<f64> },
+    Sampled { grid: TimeAxis, weights: Vec<f64> },
 }
 
 /// Antiderivative of a linear ramp from 0 at 0 to 1 at `r`, continued as 1: zero at and before 0.
@@ -156,14 +156,14 @@ impl Sensitivity {
                 }
             }
             Sensitivity::Sampled { grid, weights } => {
-                let x = (t - grid.start_s) / grid.width_s;
+                let x = (t - grid.start_s()) / grid.width_s();
                 if x.is_nan() || x <= 0.0 {
                     return 0.0;
                 }
                 let k = (x.floor() as usize).min(weights.len());
-                let mut s: f64 = weights[..k].iter().sum::<f64>() * grid.width_s;
+                let mut s: f64 = weights[..k].iter().sum::<f64>() * grid.width_s();
                 if k < weights.len() {
-                    s += weights[k] * (x - k as f64) * grid.width_s;
+                    s += weights[k] * (x - k as f64) * grid.width_s();
                 }
                 s
             }
@@ -186,9 +186,9 @@ impl Sensitivity {
     }
 
     /// `sum_i E_i (S(b_i) - S(a_i)) / w` over the bins of `input` on `grid`.
-    pub fn integrate(&self, input: &[f64], grid: &BinGrid) -> f64 {
-        let w = grid.width_s;
-        let mut previous = self.antiderivative(grid.start_s);
+    pub fn integrate(&self, input: &[f64], grid: &TimeAxis) -> f64 {
+        let w = grid.width_s();
+        let mut previous = self.antiderivative(grid.start_s());
         let mut sum = 0.0;
         for (i, &e) in input.iter().enumerate() {
             let next = self.antiderivative(grid.edge_s(i + 1));
@@ -209,7 +209,7 @@ mod tests {
     /// the envelope's area over the window length: checks each antiderivative's total.
     #[test]
     fn envelopes_integrate_to_their_area() {
-        let grid = BinGrid::new(0.0, 1e-10, 100); // 10 ns window
+        let grid = TimeAxis::from_seconds(0.0, 1e-10, 100); // 10 ns window
         let input = vec![1.0; 100]; // 100 units, 10 per ns
         let rate_per_s = 100.0 / 10e-9;
         let cases = [
@@ -248,7 +248,7 @@ mod tests {
             ),
             (
                 Sensitivity::Sampled {
-                    grid: BinGrid::new(2e-9, 0.33e-9, 3),
+                    grid: TimeAxis::from_seconds(2e-9, 0.33e-9, 3),
                     weights: vec![1.0, 0.5, 0.25],
                 },
                 0.33e-9 * 1.75,
@@ -267,7 +267,7 @@ mod tests {
     /// A gate edge inside one bin weighs that bin by the exact overlap, not a point sample.
     #[test]
     fn a_box_narrower_than_a_bin_takes_its_share() {
-        let grid = BinGrid::new(0.0, 1.0, 3);
+        let grid = TimeAxis::from_seconds(0.0, 1.0, 3);
         let s = Sensitivity::Box {
             start_s: 1.25,
             width_s: 0.5,

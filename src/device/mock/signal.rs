@@ -172,12 +172,12 @@ impl AnalogSignal {
         let pad = ((tail / width_s).ceil() as usize).min(crate::sensor::pipeline::MAX_SIGNAL_BINS);
         let mut bins = energy_per_bin.to_vec();
         bins.resize(energy_per_bin.len() + pad, 0.0);
-        let grid = crate::sensor::BinGrid::new(start_s, width_s, bins.len());
+        let grid = crate::tprf::TimeAxis::from_seconds(start_s, width_s, bins.len());
         let (extended, volts) = sensor.scope_input_volts(&bins, &grid)?;
         // Values are at bin ends: the first one belongs to the end of the first bin.
         Ok(AnalogSignal::new(
-            extended.start_s + extended.width_s,
-            extended.width_s,
+            extended.start_s() + extended.width_s(),
+            extended.width_s(),
             volts,
         ))
     }
