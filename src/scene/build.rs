@@ -1,17 +1,19 @@
-//! Turning a parsed scene file into a [`Scene`]: names resolved, transforms applied, units fixed,
-//! and every check that needs more than one value at a time.
+//! Turning a parsed scene file into a [`Scene`]: materials named, shapes made into primitives,
+//! regions checked, the memory a result needs, and every check that needs more than one value at
+//! a time. The lights and the eye have files of their own.
 
 use super::error::SceneError;
+use super::eye::eye;
 use super::file::*;
+use super::lights::lights_of;
 use super::mesh::read_mesh;
 use super::model::*;
 use crate::geometry::{Bvh, Primitive, Shape, Transform, TransformStep, Vec3};
 use crate::json_file::{JsonError, JsonPath};
-use crate::tprf::{PixelLayout, TimeAxis, Tprf};
-use crate::units::{format_bytes, path_m_from_s};
+use crate::tprf::Tprf;
+use crate::units::format_bytes;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
-use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 /// Samples per pixel, bounce layers and seed when neither the scene nor the command line says.
@@ -27,7 +29,7 @@ pub(super) struct Source<'a> {
 }
 
 impl Source<'_> {
-    fn error(&self, path: &JsonPath, message: impl Into<String>) -> SceneError {
+    pub(super) fn error(&self, path: &JsonPath, message: impl Into<String>) -> SceneError {
         SceneError::Json(JsonError::at(self.file, self.text, path, message))
     }
 }
@@ -40,189 +42,32 @@ pub(super) fn build(
 ) -> Result<Scene, SceneError> {
     let mut hasher = Sha256::new();
     hasher.update(bytes);
-    let root = JsonPath::root();
-
     let material_names: Vec<String> = file.materials.keys().cloned().collect();
     let materials: Vec<Material> = file.materials.values().map(|m| material(*m)).collect();
-    let index_of: BTreeMap<&str, u32> = material_names
-        .iter()
-        .enumerate()
-        .map(|(i, n)| (n.as_str(), i as u32))
-        .collect();
-
-    let mut primitives = Vec::new();
-    let mut warnings = Vec::new();
-    let base_dir = src.file.parent().map(Path::to_path_buf).unwrap_or_default();
-    // Primitives made by each shape entry, for regions that refer to shapes by index.
-    let mut shape_primitives: Vec<std::ops::Range<u32>> = Vec::with_capacity(file.shapes.len());
-    for (i, shape) in file.shapes.iter().enumerate() {
-        let first_primitive = primitives.len() as u32;
-        let path = root.key("shapes").index(i);
-        let material = resolve_material(
-            src,
-            &path,
-            shape_material(shape),
-            &index_of,
-            &material_names,
-        )?;
-        let made = shapes_of(src, &path, shape, &base_dir, &mut hasher, &mut warnings)?;
-        if !made.iter().all(shape_is_finite) {
-            return Err(src.error(&path, "the shape's coordinates overflow to infinity after its transform: use smaller numbers"));
-        }
-        for s in made {
-            primitives.push(Primitive {
-                shape: s,
-                material,
-                emitter: None,
-            });
-        }
-        shape_primitives.push(first_primitive..primitives.len() as u32);
-    }
-
-    let mut lights = Vec::new();
-    for (i, light_file) in file.lights.iter().enumerate() {
-        let path = root.key("lights").index(i);
-        let light_index = i as u32;
-        let light = match light_file {
-            LightFile::Point {
-                position,
-                energy_j,
-                intensity_j_per_sr,
-                emission,
-            } => {
-                let intensity = match (energy_j, intensity_j_per_sr) {
-                    (Some(e), None) => e.0 / (4.0 * PI),
-                    (None, Some(i)) => i.0,
-                    _ => return Err(src.error(
-                        &path,
-                        "give exactly one of `energy_j` (pulse energy, J) and `intensity_j_per_sr`",
-                    )),
-                };
-                Light::Point {
-                    position: vec3(*position),
-                    intensity_j_per_sr: intensity,
-                    emission: emission_of(src, &path, *emission)?,
-                }
-            }
-            LightFile::Laser {
-                position,
-                direction,
-                divergence_deg,
-                energy_j,
-                emission,
-            } => {
-                let direction = unit(src, &path.key("direction"), *direction)?;
-                if divergence_deg.0 > 90.0 {
-                    return Err(src.error(&path.key("divergence_deg"), format!("a laser's divergence is a half-angle of at most 90 degrees, got {}; use a point light for wider emission", divergence_deg.0)));
-                }
-                let half = divergence_deg.0.to_radians();
-                // 1 - cos(d) = 2 sin^2(d / 2) keeps precision for micro-radian beams.
-                let one_minus_cos = 2.0 * (0.5 * half).sin().powi(2);
-                let intensity = energy_j.0 / (2.0 * PI * one_minus_cos);
-                if !intensity.is_finite() {
-                    return Err(src.error(
-                        &path.key("divergence_deg"),
-                        format!("a divergence of {} degrees is too narrow: the beam's intensity overflows f64", divergence_deg.0),
-                    ));
-                }
-                Light::Laser {
-                    position: vec3(*position),
-                    direction,
-                    cos_divergence: half.cos(),
-                    intensity_j_per_sr: energy_j.0 / (2.0 * PI * one_minus_cos),
-                    emission: emission_of(src, &path, *emission)?,
-                }
-            }
-            LightFile::Area {
-                shape,
-                radiance,
-                energy_j,
-                emission,
-            } => {
-                let shape_path = path.key("shape");
-                let material = resolve_material(
-                    src,
-                    &shape_path,
-                    shape_material(shape),
-                    &index_of,
-                    &material_names,
-                )?;
-                let parts = shapes_of(
-                    src,
-                    &shape_path,
-                    shape,
-                    &base_dir,
-                    &mut hasher,
-                    &mut warnings,
-                )?;
-                let (corner, u, v) = match parts.as_slice() {
-                    [Shape::Parallelogram { corner, u, v }] => (*corner, *u, *v),
-                    _ => {
-                        return Err(src.error(
-                            &shape_path,
-                            "an area light's shape must be a `quad` or a `rectangle`",
-                        ));
-                    }
-                };
-                let area_m2 = u.cross(v).length();
-                let radiance = match (radiance, energy_j) {
-                    (Some(r), None) => r.0,
-                    (None, Some(e)) => e.0 / (PI * area_m2),
-                    _ => {
-                        return Err(src.error(
-                            &path,
-                            "give exactly one of `radiance` (J m^-2 sr^-1) and `energy_j`",
-                        ));
-                    }
-                };
-                let primitive = primitives.len() as u32;
-                primitives.push(Primitive {
-                    shape: parts[0],
-                    material,
-                    emitter: Some(light_index),
-                });
-                Light::Area {
-                    primitive,
-                    corner,
-                    u,
-                    v,
-                    normal: u.cross(v).normalize(),
-                    area_m2,
-                    radiance,
-                    emission: emission_of(src, &path, *emission)?,
-                }
-            }
-        };
-        lights.push(light);
-    }
-
-    let defaults = RenderDefaults {
-        samples: file.render.samples.unwrap_or(DEFAULT_SAMPLES),
-        max_bounces: file.render.max_bounces.unwrap_or(DEFAULT_MAX_BOUNCES),
-        seed: file.render.seed.unwrap_or(0),
+    let mut parts = Parts {
+        src,
+        base_dir: src.file.parent().map(Path::to_path_buf).unwrap_or_default(),
+        hasher,
+        warnings: Vec::new(),
+        material_index: MaterialIndex::new(&material_names),
+        primitives: Vec::new(),
     };
-    if defaults.samples == 0 {
-        return Err(src.error(
-            &root.key("render").key("samples"),
-            "expected at least 1 sample per pixel",
-        ));
-    }
-    if defaults.max_bounces > MAX_BOUNCE_LAYERS {
-        return Err(src.error(
-            &root.key("render").key("max_bounces"),
-            format!(
-                "at most {MAX_BOUNCE_LAYERS} bounce layers can be reported separately, got {}",
-                defaults.max_bounces
-            ),
-        ));
-    }
+    let shape_primitives = add_shapes(&mut parts, &file.shapes)?;
+    let lights = lights_of(&mut parts, &file.lights)?;
+    let defaults = render_defaults(src, &file.render)?;
     let eye = eye(
         src,
-        &root.key("eye"),
+        &JsonPath::root().key("eye"),
         &file.eye,
         defaults.max_bounces,
         memory_limit_bytes,
     )?;
+    let Parts {
+        hasher,
+        mut warnings,
+        primitives,
+        ..
+    } = parts;
     if lights.is_empty() {
         warnings.push("the scene has no lights, so every bin will be zero".to_string());
     }
@@ -252,6 +97,89 @@ pub(super) fn build(
         warnings,
         bvh,
     })
+}
+
+/// What the shapes and lights add up to while a scene is built: the primitives, the hash of the
+/// scene and its meshes, and warnings.
+pub(super) struct Parts<'a> {
+    pub src: &'a Source<'a>,
+    /// Mesh paths are relative to the scene file's folder.
+    base_dir: PathBuf,
+    hasher: Sha256,
+    warnings: Vec<String>,
+    material_index: MaterialIndex<'a>,
+    pub primitives: Vec<Primitive>,
+}
+
+impl Parts<'_> {
+    /// The shape entry at `path` as geometry (meshes read and hashed), with its material's index.
+    pub(super) fn shape(
+        &mut self,
+        path: &JsonPath,
+        shape: &ShapeFile,
+    ) -> Result<(u32, Vec<Shape>), SceneError> {
+        let material = self
+            .material_index
+            .resolve(self.src, path, shape_material(shape))?;
+        let made = shapes_of(
+            self.src,
+            path,
+            shape,
+            &self.base_dir,
+            &mut self.hasher,
+            &mut self.warnings,
+        )?;
+        Ok((material, made))
+    }
+}
+
+/// Add every shape entry's primitives; returns the primitives each entry made, for regions that
+/// refer to shapes by index.
+fn add_shapes(
+    parts: &mut Parts,
+    shapes: &[ShapeFile],
+) -> Result<Vec<std::ops::Range<u32>>, SceneError> {
+    let mut shape_primitives = Vec::with_capacity(shapes.len());
+    for (i, shape) in shapes.iter().enumerate() {
+        let first_primitive = parts.primitives.len() as u32;
+        let path = JsonPath::root().key("shapes").index(i);
+        let (material, made) = parts.shape(&path, shape)?;
+        if !made.iter().all(shape_is_finite) {
+            return Err(parts.src.error(&path, "the shape's coordinates overflow to infinity after its transform: use smaller numbers"));
+        }
+        for s in made {
+            parts.primitives.push(Primitive {
+                shape: s,
+                material,
+                emitter: None,
+            });
+        }
+        shape_primitives.push(first_primitive..parts.primitives.len() as u32);
+    }
+    Ok(shape_primitives)
+}
+
+/// The scene's `render` section with the defaults filled in, checked.
+fn render_defaults(src: &Source, render: &RenderFile) -> Result<RenderDefaults, SceneError> {
+    let path = JsonPath::root().key("render");
+    let defaults = RenderDefaults {
+        samples: render.samples.unwrap_or(DEFAULT_SAMPLES),
+        max_bounces: render.max_bounces.unwrap_or(DEFAULT_MAX_BOUNCES),
+        seed: render.seed.unwrap_or(0),
+    };
+    if defaults.samples == 0 {
+        return Err(src.error(&path.key("samples"), "expected at least 1 sample per pixel"));
+    }
+    if defaults.max_bounces > MAX_BOUNCE_LAYERS {
+        return Err(src.error(
+            &path.key("max_bounces"),
+            format!(
+                "at most {MAX_BOUNCE_LAYERS} bounce layers can be reported separately, got {}",
+                defaults.max_bounces
+            ),
+        ));
+    }
+    Ok(defaults)
 }
 
 /// Resolve the declared regions to primitives and check that each is convex: every vertex of
@@ -383,7 +311,7 @@ pub fn check_memory(
 }
 
 /// The memory check on raw counts, so it can run before anything of that size is allocated.
-fn memory_fits(
+pub(super) fn memory_fits(
     file: &Path,
     bins: u128,
     pixels: u128,
@@ -434,31 +362,43 @@ fn shape_material(shape: &ShapeFile) -> &str {
     }
 }
 
-fn resolve_material(
-    src: &Source,
-    shape_path: &JsonPath,
-    name: &str,
-    index_of: &BTreeMap<&str, u32>,
-    names: &[String],
-) -> Result<u32, SceneError> {
-    index_of.get(name).copied().ok_or_else(|| {
-        let known = if names.is_empty() {
-            "none (add a `materials` entry)".to_string()
-        } else {
-            names.join(", ")
-        };
-        src.error(
-            &shape_path.key("material"),
-            format!("unknown material `{name}`; the scene defines: {known}"),
-        )
-    })
+/// Material names to their indices, for shapes that name their material.
+struct MaterialIndex<'a> {
+    names: &'a [String],
+    index_of: BTreeMap<&'a str, u32>,
 }
 
-fn vec3(v: Vec3File) -> Vec3 {
+impl<'a> MaterialIndex<'a> {
+    fn new(names: &'a [String]) -> Self {
+        let index_of = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.as_str(), i as u32))
+            .collect();
+        MaterialIndex { names, index_of }
+    }
+
+    /// The index of material `name`, named by the shape at `shape_path`.
+    fn resolve(&self, src: &Source, shape_path: &JsonPath, name: &str) -> Result<u32, SceneError> {
+        self.index_of.get(name).copied().ok_or_else(|| {
+            let known = if self.names.is_empty() {
+                "none (add a `materials` entry)".to_string()
+            } else {
+                self.names.join(", ")
+            };
+            src.error(
+                &shape_path.key("material"),
+                format!("unknown material `{name}`; the scene defines: {known}"),
+            )
+        })
+    }
+}
+
+pub(super) fn vec3(v: Vec3File) -> Vec3 {
     Vec3::new(v[0], v[1], v[2])
 }
 
-fn unit(src: &Source, path: &JsonPath, v: Vec3File) -> Result<Vec3, SceneError> {
+pub(super) fn unit(src: &Source, path: &JsonPath, v: Vec3File) -> Result<Vec3, SceneError> {
     let v = vec3(v);
     let len = v.length();
     if len > 0.0 && len.is_finite() {
@@ -642,274 +582,4 @@ fn shapes_of(
         }
     };
     Ok(shapes)
-}
-
-fn emission_of(
-    src: &Source,
-    light_path: &JsonPath,
-    e: EmissionFile,
-) -> Result<Emission, SceneError> {
-    let path = light_path.key("emission");
-    let e = match e {
-        EmissionFile::Impulse { delay_s } => Emission::Impulse { delay_s },
-        EmissionFile::Rect { start_s, width_s } => Emission::Rect {
-            start_s,
-            width_s: width_s.0,
-        },
-        EmissionFile::Gaussian { center_s, fwhm_s } => Emission::Gaussian {
-            center_s,
-            fwhm_s: fwhm_s.0,
-        },
-    };
-    let (lo, hi) = e.support_s();
-    if !(lo.is_finite() && hi.is_finite()) {
-        return Err(src.error(&path, "emission times must be finite"));
-    }
-    Ok(e)
-}
-
-fn eye(
-    src: &Source,
-    path: &JsonPath,
-    e: &EyeFile,
-    max_bounces: usize,
-    memory_limit_bytes: u64,
-) -> Result<Eye, SceneError> {
-    // Refuse an oversized result before building per-pixel data of that size.
-    let pixels: u128 = match &e.field_of_view {
-        FieldOfViewFile::Cone { .. } | FieldOfViewFile::Frustum { .. } => 1,
-        FieldOfViewFile::ZoneGrid { rows, columns, .. } => rows.0 as u128 * columns.0 as u128,
-        FieldOfViewFile::Zones { zones, .. } => zones.len() as u128,
-        FieldOfViewFile::Image { width, height, .. } => width.0 as u128 * height.0 as u128,
-    };
-    memory_fits(
-        src.file,
-        e.bins.count.0 as u128,
-        pixels,
-        max_bounces,
-        memory_limit_bytes,
-    )?;
-    let position = vec3(e.position);
-    for (name, v) in [
-        ("position", Some(e.position)),
-        ("look_at", e.look_at),
-        ("direction", e.direction),
-    ] {
-        if let Some(v) = v {
-            if v.iter().any(|x| x.abs() > 1e150) {
-                return Err(src.error(&path.key(name), "coordinates beyond 1e150 m overflow the eye's geometry in f64: use smaller numbers"));
-            }
-        }
-    }
-    let forward = match (e.look_at, e.direction) {
-        (Some(target), None) => {
-            let d = vec3(target) - position;
-            if !(d.length() > 0.0) {
-                return Err(src.error(
-                    &path.key("look_at"),
-                    "`look_at` equals the eye position, so there is no look direction",
-                ));
-            }
-            d.normalize()
-        }
-        (None, Some(d)) => unit(src, &path.key("direction"), d)?,
-        _ => {
-            return Err(src.error(
-                path,
-                "give exactly one of `look_at` (a point) and `direction`",
-            ));
-        }
-    };
-    let up_hint = vec3(e.up);
-    let right = forward.cross(up_hint);
-    if !(right.length() > 1e-9 * up_hint.length()) {
-        return Err(src.error(
-            &path.key("up"),
-            "`up` is zero or parallel to the look direction",
-        ));
-    }
-    let right = right.normalize();
-    let up = right.cross(forward);
-    let response = match e.response {
-        ResponseFile::Flat => Response::Flat,
-        ResponseFile::Isotropic => Response::Isotropic,
-        ResponseFile::Radiance => Response::Radiance,
-    };
-
-    let fov_path = path.key("field_of_view");
-    let tan_half = |deg: f64| (0.5 * deg).to_radians().tan();
-    let (regions, layout) = match &e.field_of_view {
-        FieldOfViewFile::Cone { half_angle_deg } => {
-            let a = *half_angle_deg;
-            if !(a > 0.0 && a <= 180.0) {
-                return Err(src.error(
-                    &fov_path.key("half_angle_deg"),
-                    format!("expected a cone half-angle in (0, 180] degrees, got {a}"),
-                ));
-            }
-            if response == Response::Flat && a > 90.0 {
-                return Err(src.error(&fov_path.key("half_angle_deg"), format!("a flat (cosine-weighted) eye sees only its front hemisphere: the half-angle must be at most 90 degrees, got {a}")));
-            }
-            (
-                vec![Region::Cone {
-                    half_angle_rad: a.to_radians(),
-                }],
-                PixelLayout {
-                    width: 1,
-                    height: 1,
-                    kind: "pixel",
-                },
-            )
-        }
-        FieldOfViewFile::Frustum {
-            width_deg,
-            height_deg,
-        } => {
-            let (hu, hv) = (tan_half(width_deg.0), tan_half(height_deg.0));
-            (
-                vec![Region::Rect {
-                    u0: -hu,
-                    u1: hu,
-                    v0: -hv,
-                    v1: hv,
-                }],
-                PixelLayout {
-                    width: 1,
-                    height: 1,
-                    kind: "pixel",
-                },
-            )
-        }
-        FieldOfViewFile::ZoneGrid {
-            rows,
-            columns,
-            width_deg,
-            height_deg,
-        } => {
-            let (hu, hv) = (tan_half(width_deg.0), tan_half(height_deg.0));
-            (
-                grid(columns.0, rows.0, hu, hv),
-                PixelLayout {
-                    width: columns.0,
-                    height: rows.0,
-                    kind: "zone",
-                },
-            )
-        }
-        FieldOfViewFile::Zones { columns, zones } => {
-            if zones.is_empty() {
-                return Err(src.error(
-                    &fov_path.key("zones"),
-                    "the field of view is empty: list at least one zone",
-                ));
-            }
-            if zones.len() % columns.0 != 0 {
-                return Err(src.error(
-                    &fov_path.key("columns"),
-                    format!(
-                        "{} zones do not fill rows of {} columns",
-                        zones.len(),
-                        columns.0
-                    ),
-                ));
-            }
-            let mut regions = Vec::new();
-            for (k, z) in zones.iter().enumerate() {
-                let zp = fov_path.key("zones").index(k);
-                for (name, [a, b]) in [("x_deg", z.x_deg), ("y_deg", z.y_deg)] {
-                    if !(a < b && a > -90.0 && b < 90.0) {
-                        return Err(src.error(&zp.key(name), format!("expected [low, high] with -90 < low < high < 90 degrees, got [{a}, {b}] (an empty or inverted zone)")));
-                    }
-                }
-                let t = |d: f64| d.to_radians().tan();
-                regions.push(Region::Rect {
-                    u0: t(z.x_deg[0]),
-                    u1: t(z.x_deg[1]),
-                    v0: t(z.y_deg[0]),
-                    v1: t(z.y_deg[1]),
-                });
-            }
-            let height = zones.len() / columns.0;
-            (
-                regions,
-                PixelLayout {
-                    width: columns.0,
-                    height,
-                    kind: "zone",
-                },
-            )
-        }
-        FieldOfViewFile::Image {
-            width,
-            height,
-            fov_deg,
-            fov_axis,
-        } => {
-            let (w, h) = (width.0, height.0);
-            let t = tan_half(fov_deg.0);
-            let aspect = w as f64 / h as f64;
-            let along_x = match fov_axis {
-                FovAxisFile::X => true,
-                FovAxisFile::Y => false,
-                FovAxisFile::Smaller => w <= h,
-                FovAxisFile::Larger => w >= h,
-            };
-            let (hu, hv) = if along_x {
-                (t, t / aspect)
-            } else {
-                (t * aspect, t)
-            };
-            (
-                grid(w, h, hu, hv),
-                PixelLayout {
-                    width: w,
-                    height: h,
-                    kind: "pixel",
-                },
-            )
-        }
-    };
-
-    let bins_path = path.key("bins");
-    let b = e.bins;
-    let count = b.count.0;
-    let axis = match (b.start_s, b.start_m, b.width_s, b.width_m) {
-        (None, start_m, None, Some(w)) => TimeAxis::from_path_m(start_m.unwrap_or(0.0), w.0, count),
-        (start_s, None, Some(w), None) => TimeAxis::from_path_m(path_m_from_s(start_s.unwrap_or(0.0)), path_m_from_s(w.0), count),
-        (Some(_), Some(_), _, _) => return Err(src.error(&bins_path, "give the start once: `start_s` or `start_m`, not both")),
-        (_, _, Some(_), Some(_)) => return Err(src.error(&bins_path, "give the width once: `width_s` or `width_m`, not both")),
-        (_, _, None, None) => return Err(src.error(&bins_path, "missing the bin width: give `width_s` (seconds) or `width_m` (optical path, metres)")),
-        _ => return Err(src.error(&bins_path, "give start and width in the same unit: `start_s` with `width_s`, or `start_m` with `width_m`")),
-    };
-    if !axis.end_m().is_finite() || axis.width_m <= axis.start_m.abs() * 1e-15 {
-        return Err(src.error(
-            &bins_path,
-            "the bins are too narrow for their start time to be told apart in f64",
-        ));
-    }
-    Ok(Eye {
-        position,
-        forward,
-        right,
-        up,
-        regions,
-        layout,
-        response,
-        axis,
-    })
-}
-
-/// `columns x rows` equal rectangles over [-hu, hu] x [-hv, hv], row-major with row 0 at the top.
-fn grid(columns: usize, rows: usize, hu: f64, hv: f64) -> Vec<Region> {
-    let mut regions = Vec::with_capacity(columns * rows);
-    for r in 0..rows {
-        for c in 0..columns {
-            let u0 = -hu + 2.0 * hu * c as f64 / columns as f64;
-            let u1 = -hu + 2.0 * hu * (c + 1) as f64 / columns as f64;
-            let v1 = hv - 2.0 * hv * r as f64 / rows as f64;
-            let v0 = hv - 2.0 * hv * (r + 1) as f64 / rows as f64;
-            regions.push(Region::Rect { u0, u1, v0, v1 });
-        }
-    }
-    regions
 }

@@ -6,7 +6,10 @@
 
 mod build;
 mod error;
+mod eye;
+mod field_of_view;
 pub mod file;
+mod lights;
 mod mesh;
 mod model;
 mod values;

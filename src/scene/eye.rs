@@ -1,0 +1,143 @@
+//! The eye: where it is and which way it looks, how it weighs incoming light, what its pixels see
+//! (see [`field_of_view`](super::field_of_view)) and the time bins it records into.
+
+use super::build::{Source, memory_fits, unit, vec3};
+use super::error::SceneError;
+use super::field_of_view::field_of_view;
+use super::file::*;
+use super::model::{Eye, Response};
+use crate::geometry::Vec3;
+use crate::json_file::JsonPath;
+use crate::tprf::TimeAxis;
+use crate::units::path_m_from_s;
+
+/// The eye at `path`, refused before any per-pixel data is built if its result would not fit in
+/// `memory_limit_bytes` with `max_bounces` layers.
+pub(super) fn eye(
+    src: &Source,
+    path: &JsonPath,
+    e: &EyeFile,
+    max_bounces: usize,
+    memory_limit_bytes: u64,
+) -> Result<Eye, SceneError> {
+    memory_fits(
+        src.file,
+        e.bins.count.0 as u128,
+        pixel_count(&e.field_of_view),
+        max_bounces,
+        memory_limit_bytes,
+    )?;
+    let Orientation {
+        position,
+        forward,
+        right,
+        up,
+    } = orientation(src, path, e)?;
+    let response = match e.response {
+        ResponseFile::Flat => Response::Flat,
+        ResponseFile::Isotropic => Response::Isotropic,
+        ResponseFile::Radiance => Response::Radiance,
+    };
+    let (regions, layout) =
+        field_of_view(src, &path.key("field_of_view"), &e.field_of_view, response)?;
+    let axis = time_axis(src, &path.key("bins"), &e.bins)?;
+    Ok(Eye {
+        position,
+        forward,
+        right,
+        up,
+        regions,
+        layout,
+        response,
+        axis,
+    })
+}
+
+/// Pixels the field of view will have, counted without building them.
+fn pixel_count(fov: &FieldOfViewFile) -> u128 {
+    match fov {
+        FieldOfViewFile::Cone { .. } | FieldOfViewFile::Frustum { .. } => 1,
+        FieldOfViewFile::ZoneGrid { rows, columns, .. } => rows.0 as u128 * columns.0 as u128,
+        FieldOfViewFile::Zones { zones, .. } => zones.len() as u128,
+        FieldOfViewFile::Image { width, height, .. } => width.0 as u128 * height.0 as u128,
+    }
+}
+
+/// The eye's position and its right-handed frame: looking along `forward`, `up` in the image.
+struct Orientation {
+    position: Vec3,
+    forward: Vec3,
+    right: Vec3,
+    up: Vec3,
+}
+
+fn orientation(src: &Source, path: &JsonPath, e: &EyeFile) -> Result<Orientation, SceneError> {
+    let position = vec3(e.position);
+    for (name, v) in [
+        ("position", Some(e.position)),
+        ("look_at", e.look_at),
+        ("direction", e.direction),
+    ] {
+        if let Some(v) = v {
+            if v.iter().any(|x| x.abs() > 1e150) {
+                return Err(src.error(&path.key(name), "coordinates beyond 1e150 m overflow the eye's geometry in f64: use smaller numbers"));
+            }
+        }
+    }
+    let forward = match (e.look_at, e.direction) {
+        (Some(target), None) => {
+            let d = vec3(target) - position;
+            if !(d.length() > 0.0) {
+                return Err(src.error(
+                    &path.key("look_at"),
+                    "`look_at` equals the eye position, so there is no look direction",
+                ));
+            }
+            d.normalize()
+        }
+        (None, Some(d)) => unit(src, &path.key("direction"), d)?,
+        _ => {
+            return Err(src.error(
+                path,
+                "give exactly one of `look_at` (a point) and `direction`",
+            ));
+        }
+    };
+    let up_hint = vec3(e.up);
+    let right = forward.cross(up_hint);
+    if !(right.length() > 1e-9 * up_hint.length()) {
+        return Err(src.error(
+            &path.key("up"),
+            "`up` is zero or parallel to the look direction",
+        ));
+    }
+    let right = right.normalize();
+    let up = right.cross(forward);
+    Ok(Orientation {
+        position,
+        forward,
+        right,
+        up,
+    })
+}
+
+/// The bins at `path`, given in seconds or in metres of optical path. The renderer bins optical
+/// path, so seconds are converted to metres once, here.
+fn time_axis(src: &Source, path: &JsonPath, b: &BinsFile) -> Result<TimeAxis, SceneError> {
+    let count = b.count.0;
+    let axis = match (b.start_s, b.start_m, b.width_s, b.width_m) {
+        (None, start_m, None, Some(w)) => TimeAxis::from_path_m(start_m.unwrap_or(0.0), w.0, count),
+        (start_s, None, Some(w), None) => TimeAxis::from_path_m(path_m_from_s(start_s.unwrap_or(0.0)), path_m_from_s(w.0), count),
+        (Some(_), Some(_), _, _) => return Err(src.error(path, "give the start once: `start_s` or `start_m`, not both")),
+        (_, _, Some(_), Some(_)) => return Err(src.error(path, "give the width once: `width_s` or `width_m`, not both")),
+        (_, _, None, None) => return Err(src.error(path, "missing the bin width: give `width_s` (seconds) or `width_m` (optical path, metres)")),
+        _ => return Err(src.error(path, "give start and width in the same unit: `start_s` with `width_s`, or `start_m` with `width_m`")),
+    };
+    if !axis.end_m().is_finite() || axis.width_m <= axis.start_m.abs() * 1e-15 {
+        return Err(src.error(
+            path,
+            "the bins are too narrow for their start time to be told apart in f64",
+        ));
+    }
+    Ok(axis)
+}
