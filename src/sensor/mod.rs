@@ -2,25 +2,22 @@
 //!
 //! Pure parts (no I/O): [`light`] envelopes and their exact [`convolve`]ution with the
 //! piecewise-constant TPRF, [`sensitivity`] envelopes integrated exactly, [`cw`] demodulation,
-//! [`photons`], [`random`] variates keyed like the renderer's, [`spad`] pile-up and Coates,
-//! [`analog`] filter and ADC, and [`pipeline`] that chains them into a [`Measurement`].
+//! [`photons`], [`spad`] pile-up and Coates, [`analog`] filter and ADC, and [`pipeline`] that
+//! chains them into a [`Measurement`], its noise drawn from [`crate::random`] like the renderer's.
 //! [`preset`] reads sensor files (and the embedded presets); it is the one part that reads files.
 
 pub mod analog;
 pub mod convolve;
 pub mod cw;
-pub mod grid;
 pub mod light;
 pub mod measurement;
 pub mod photons;
 pub mod pipeline;
 pub mod preset;
-pub mod random;
 pub mod sensitivity;
 pub mod spad;
 pub mod special;
 
-pub use grid::BinGrid;
 pub use light::LightEnvelope;
 pub use measurement::Measurement;
 pub use pipeline::{NoiseSettings, Readout, Sensor};
