@@ -8,6 +8,7 @@
 
 pub mod calibrate;
 pub mod capture;
+pub mod compare;
 pub mod device;
 pub mod geometry;
 pub mod output;

@@ -1,0 +1,7 @@
+//! Putting a measurement beside its simulation: the nuisance parameters a user cannot know
+//! (gain, background floor, time offset) fitted by maximum likelihood under the measurement's
+//! noise model ([`nuisance`]), on a simulated curve that can be shifted by any fraction of a bin
+//! ([`shift`]).
+
+pub mod nuisance;
+pub mod shift;
