@@ -13,6 +13,7 @@
 
 pub mod calibrate;
 pub mod capture;
+pub mod compare;
 pub mod device;
 pub mod geometry;
 pub mod json_file;
