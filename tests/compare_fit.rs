@@ -6,8 +6,7 @@ use tprf::compare::nuisance::{
     BACKGROUND, FitError, FitSettings, GAIN, NoiseModel, SHIFT, baseline_sigma, cramer_rao,
     fit_nuisance,
 };
-use tprf::render::rng::SampleRng;
-use tprf::sensor::random::{poisson, standard_normal};
+use tprf::random::{SampleRng, poisson, standard_normal};
 
 const BINS: usize = 128;
 
