@@ -355,7 +355,7 @@ fn without_room_for_gather_kernels_later_bounces_still_arrive() {
 #[test]
 fn the_bound_is_named_for_what_it_covers() {
     // The bound covers the bounces of the discretised transfer only: the result's note and the
-    // `check` summary say so, and do not call it certified.
+    // `check --method cells` summary say so, and do not call it certified.
     let scene = load("scenes/corner.json");
     let note = cells(&scene, 0.5, 4, 0.05).left_out.note;
     assert!(
@@ -366,6 +366,7 @@ fn the_bound_is_named_for_what_it_covers() {
     );
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_tprf"))
         .args(["check", repo_path("scenes/corner.json").to_str().unwrap()])
+        .args(["--method", "cells"])
         .output()
         .unwrap();
     assert!(o.status.success());
