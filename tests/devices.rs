@@ -37,7 +37,7 @@ fn mock_driver(dialect: Dialect, points: usize) -> Box<dyn Oscilloscope> {
 
 #[test]
 fn every_dialect_reads_a_pulse_whose_area_matches_the_closed_form() {
-    // REFERENCE.md 1: flat detector 1 m over the plane, 60 degree cone, albedo 0.5, 1 J:
+    // docs/ground-truths.md, the co-located plane: flat detector 1 m over the plane, 60 degree cone, albedo 0.5, 1 J:
     // (64/5) rho I h^3 ((2h)^-5 - (4h)^-5) J m^-2 per joule emitted. Through the default front
     // end, the scope-photodiode sensor, the pulse's area is that exposure times the charge per
     // unit (electrons per value x cycles x e) times the transimpedance.

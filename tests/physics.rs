@@ -1,4 +1,4 @@
-//! The path tracer against closed forms: the plane of REFERENCE.md section 1, a small patch's
+//! The path tracer against closed forms: the co-located plane of docs/ground-truths.md, a small patch's
 //! exact arrival time, and energy conservation in a closed sphere (the furnace test).
 //!
 //! Tolerances are statistical: each bin's error is divided by the standard error the renderer

@@ -6,7 +6,7 @@ use tprf::sensor::sensitivity::Waveform;
 use tprf::sensor::{LightEnvelope, NoiseSettings, Readout, Sensor};
 use tprf::tprf::TimeAxis;
 
-/// REFERENCE.md section 1: flat detector, co-located point light at height h over a Lambertian
+/// docs/ground-truths.md, the co-located plane: flat detector, co-located point light at height h over a Lambertian
 /// plane, seen through a cone of half-angle a: per bin (64/5) rho I h^3 (la^-5 - lb^-5), paths
 /// clipped to [2h, 2h / cos a]. Returns bins on a path grid converted to seconds.
 fn plane_tprf(h: f64, half_angle_rad: f64, bins: usize) -> (Vec<f64>, TimeAxis) {

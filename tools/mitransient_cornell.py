@@ -1,3 +1,8 @@
+"""mitransient's render of the Cornell box as tprf's scenes/cornell-box.json sets it up.
+
+Usage: python3 tools/mitransient_cornell.py SAMPLES_PER_PIXEL [OUT.npy]  (default OUT: mt.npy)
+Needs `pip install mitsuba mitransient` and, on a CPU, `apt-get install libllvm19`
+(docs/peer-renderer.md). Writes the transient image as (height, width, bins) float32."""
 import mitsuba as mi, numpy as np, sys, time
 mi.set_variant('llvm_ad_mono')
 import mitransient as mitr
@@ -16,4 +21,4 @@ t=time.time()
 steady, transient = mi.render(scene, spp=spp)
 tr = np.array(transient)
 print('time', time.time()-t, tr.shape)
-np.save('/tmp/mt/mt.npy', tr[..., 0] if tr.ndim == 4 else tr)
+np.save(sys.argv[2] if len(sys.argv) > 2 else 'mt.npy', tr[..., 0] if tr.ndim == 4 else tr)

@@ -1,5 +1,5 @@
 //! Closed-form TPRFs for simple scenes, used as ground truth by the tests and by users as sanity
-//! checks (REFERENCE.md section 1).
+//! checks (docs/ground-truths.md).
 
 use crate::tprf::TimeAxis;
 
@@ -68,7 +68,7 @@ fn per_bin(axis: &TimeAxis, lo: f64, hi: f64, mass: impl Fn(f64, f64) -> f64) ->
 mod tests {
     use super::*;
 
-    /// Over the full hemisphere the bins must add up to REFERENCE.md's totals,
+    /// Over the full hemisphere the bins must add up to the totals in docs/ground-truths.md,
     /// 2 rho I / (5 h^2) flat and rho I / (2 h^2) isotropic.
     #[test]
     fn plane_bins_sum_to_the_steady_state_totals() {

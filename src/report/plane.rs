@@ -1,4 +1,4 @@
-//! The analytic reference: recognise the plane case of REFERENCE.md section 1 in a scene and
+//! The analytic reference: recognise the co-located plane of docs/ground-truths.md in a scene and
 //! evaluate its closed form on the scene's bins.
 
 use super::{Reference, ReferenceError};
@@ -117,7 +117,7 @@ pub fn plane_reference(scene: &Scene) -> Result<Reference, ReferenceError> {
     layers[1] = Some(values.clone());
     Ok(Reference {
         description: format!(
-            "closed form of REFERENCE.md section 1 ({kind} eye, albedo {albedo}, height {} m, {} degree cone)",
+            "closed form of the co-located plane, docs/ground-truths.md ({kind} eye, albedo {albedo}, height {} m, {} degree cone)",
             h.abs(),
             (half_angle.to_degrees() * 1e4).round() / 1e4
         ),

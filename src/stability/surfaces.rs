@@ -368,7 +368,7 @@ mod tests {
     }
 
     /// With the light moved to the eye (distance 0, light height = eye height) the reference must
-    /// reproduce the co-located plane of REFERENCE.md section 1 (`analytic::plane_flat`).
+    /// reproduce the co-located plane of docs/ground-truths.md (`analytic::plane_flat`).
     #[test]
     fn the_reference_reproduces_the_colocated_plane() {
         let (rho, i, hh) = (0.5, 1.0, 1.3);

@@ -1,6 +1,6 @@
 //! Rigol DS1000Z: commands, the `:WAV:PRE?` parser, and the driver.
 //!
-//! Raw-memory readout (REFERENCE.md 3): `:STOP`, `:WAV:SOUR CHANn`, `:WAV:MODE RAW`,
+//! Raw-memory readout (docs/instruments.md): `:STOP`, `:WAV:SOUR CHANn`, `:WAV:MODE RAW`,
 //! `:WAV:FORM BYTE`, then `:WAV:STAR`/`:WAV:STOP`/`:WAV:DATA?` per chunk of at most 250 000
 //! points. The preamble is ten comma-separated numbers: format, type, points, count, xincrement,
 //! xorigin, xreference, yincrement, yorigin, yreference.

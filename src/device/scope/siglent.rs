@@ -2,7 +2,7 @@
 //! queries where the descriptor cannot be trusted), and the driver.
 //!
 //! The codes are signed bytes with volts = code * vdiv / 25 - offset, and the first point is at
-//! trdl - tdiv * 14 / 2 (REFERENCE.md 3; the X-E programming guide's `WF?` example). Data comes
+//! trdl - tdiv * 14 / 2 (docs/instruments.md; the X-E programming guide's `WF?` example). Data comes
 //! from `C1:WF? DAT2` as `C1:WF DAT2,#9...` followed by two newlines; `WFSU SP,0,NP,n,FP,first`
 //! picks the window, so long records are read in chunks. (The SDS2000X Plus and later speak a
 //! Keysight-like `:WAVeform` dialect instead.)

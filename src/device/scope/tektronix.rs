@@ -4,7 +4,7 @@
 //! fields (`:WFMOUTPRE:BYT_NR 1;BIT_NR 8;ENCDG BINARY;...`) whose order differs between families;
 //! value = (code - YOFf) * YMUlt + YZEro and t_i = XZEro + (i - PT_Off) * XINcr. The record is
 //! read with `DATa:STARt`/`DATa:STOP`/`CURVe?` in chunks; single-sequence completion is awaited
-//! with `*OPC?` (REFERENCE.md 3).
+//! with `*OPC?` (docs/instruments.md, SCPI waveform readout).
 
 use super::fields::{PreambleError, number, points, positive};
 use super::scpi_scope::{ScpiDialect, ScpiScope};
