@@ -43,15 +43,20 @@ fn held_out_records_agree_as_well_as_the_fitted_ones() {
     let (cal, alternate, fitted) =
         held_out_scores(&model, &in_range, Split::Alternate, (85e-12, 100e-12));
     assert_eq!((fitted, alternate.len()), (61, 60 * 9));
-    let [c_pe, c_p90, c_r, a_pe, _, a_r] = figures(&alternate);
+    let [c_pe, c_p90, c_r, a_pe, a_p90, a_r] = figures(&alternate);
     let report = format!(
         "alternate: width {:.2} ps; centre {c_pe:.3} / p90 {c_p90:.3} bins, r {c_r:.4}; all {a_pe:.3} bins, r {a_r:.4}",
         cal.bin_width_s * 1e12
     );
     eprintln!("{report}");
-    // Measured: centre 0.063 / 0.134 bins, r 0.9917; all zones 0.058 bins, r 0.9927.
-    assert!(c_pe <= 0.07 && c_p90 <= 0.14 && c_r >= 0.991, "{report}");
-    assert!(a_pe <= 0.065 && a_r >= 0.992, "{report}");
+    // Measured, as the README quotes them (bounds one unit of the last quoted digit away):
+    // width 94.91 ps, centre 0.063 / 0.134 bins, r 0.9917; all zones 0.058 / 0.146 bins, r 0.9927.
+    assert!(
+        (94.90e-12..94.92e-12).contains(&cal.bin_width_s),
+        "{report}"
+    );
+    assert!(c_pe <= 0.064 && c_p90 <= 0.135 && c_r >= 0.9916, "{report}");
+    assert!(a_pe <= 0.059 && a_p90 <= 0.147 && a_r >= 0.9926, "{report}");
 
     let (cal, far, fitted) = held_out_scores(
         &model,
@@ -66,10 +71,14 @@ fn held_out_records_agree_as_well_as_the_fitted_ones() {
         cal.bin_width_s * 1e12
     );
     eprintln!("{report}");
-    // Measured: centre 0.034 / 0.063 bins, r 0.9939; all zones 0.117 / 0.363 bins, r 0.9909 (the
-    // width fitted on the near half is 93.9 ps against 94.9 ps from the whole range).
-    assert!(c_pe <= 0.04 && c_p90 <= 0.07 && c_r >= 0.993, "{report}");
-    assert!(a_pe <= 0.12 && a_p90 <= 0.37 && a_r >= 0.990, "{report}");
+    // Measured, as the README quotes them: width 93.93 ps (94.93 from the whole range), centre
+    // 0.034 / 0.063 bins, r 0.9939; all zones 0.117 / 0.363 bins, r 0.9909.
+    assert!(
+        (93.92e-12..93.94e-12).contains(&cal.bin_width_s),
+        "{report}"
+    );
+    assert!(c_pe <= 0.035 && c_p90 <= 0.064 && c_r >= 0.9938, "{report}");
+    assert!(a_pe <= 0.118 && a_p90 <= 0.364 && a_r >= 0.9908, "{report}");
 }
 
 #[test]
@@ -111,29 +120,40 @@ fn the_forward_model_meets_the_issue_targets_on_the_real_sweep() {
             .map(|s| s.pearson_r_shifted)
             .collect::<Vec<_>>(),
     );
+    let [_, _, _, _, all_pe_p90, _] = figures(&scores);
+    let centre_scores: Vec<Score> = centre.iter().map(|s| (*s).clone()).collect();
+    let (c_rs_med, _) = median_p90(
+        &mut centre_scores
+            .iter()
+            .map(|s| s.pearson_r_shifted)
+            .collect::<Vec<_>>(),
+    );
     let report = format!(
-        "width {:.2} ps; centre |peak err| median {pe_med:.3} p90 {pe_p90:.3}, r median {r_med:.4}; \
-         all zones |peak err| median {all_pe_med:.3}, r median {all_r_med:.4}, shifted {all_rs_med:.4}",
+        "width {:.2} ps; centre |peak err| median {pe_med:.3} p90 {pe_p90:.3}, r median {r_med:.4}, \
+         shifted {c_rs_med:.4}; all zones |peak err| median {all_pe_med:.3} p90 {all_pe_p90:.3}, \
+         r median {all_r_med:.4}, shifted {all_rs_med:.4}",
         cal.bin_width_s * 1e12
     );
-    // What was measured (centre 0.064 / 0.139 bins, r 0.9917; all zones 0.060 bins, r 0.9927),
-    // rounded up in the last digit the README quotes; the original targets (0.1 / 0.2 bins, r 0.99
-    // and 0.98, 0.15 bins) are looser.
-    assert!(pe_med <= 0.07, "{report}");
-    assert!(pe_p90 <= 0.15, "{report}");
-    assert!(r_med >= 0.991, "{report}");
-    assert!(all_r_med >= 0.992, "{report}");
-    assert!(all_pe_med <= 0.065, "{report}");
+    // Each figure the README's table quotes, to within one unit of its last quoted digit (the
+    // computation is deterministic). Measured: width 94.93 ps; centre 0.064 / 0.139 bins, r
+    // 0.9917, shifted 0.9936; all zones 0.060 / 0.150 bins, r 0.9927, shifted 0.9952. The
+    // issue's original targets (0.1 / 0.2 bins, r 0.99 and 0.98, 0.15 bins) are looser.
+    assert!(pe_med <= 0.065 && pe_p90 <= 0.140, "{report}");
+    assert!(r_med >= 0.9916 && c_rs_med >= 0.9935, "{report}");
+    assert!(all_pe_med <= 0.061 && all_pe_p90 <= 0.151, "{report}");
+    assert!(all_r_med >= 0.9926 && all_rs_med >= 0.9951, "{report}");
     // Removing the timing can only help the shape score.
     assert!(all_rs_med >= all_r_med, "{report}");
-    // The fitted bin width is within the 91-93 ps the data's README and the published calibration
-    // give, widened by 2 % for the geometry the fit absorbs.
-    assert!((89e-12..97e-12).contains(&cal.bin_width_s), "{report}");
+    // 94.93 ps: 2-4% above the 91-93 ps the data's README and the published calibration give.
+    assert!(
+        (94.92e-12..94.94e-12).contains(&cal.bin_width_s),
+        "{report}"
+    );
 }
 
 /// The closed-form zone model against the renderer: `scenes/tmf8820-plane.json` (the same zones,
 /// a plane 0.2 m away, albedo 0.5, a 1 J isotropic point light) rendered by the deterministic
-/// cells method must carry, per zone (to 1e-5; both are 64 x 64 midpoint quadratures, in tan and
+/// cells method must carry, per zone (to 5e-6, measured 3.5e-6 at worst; both are 64 x 64 midpoint quadratures, in tan and
 /// angle coordinates), rho I / pi times the closed form's cos^4 / d^2 integral,
 /// and give the same histogram through the tmf8820 preset.
 #[test]
@@ -178,7 +198,7 @@ fn the_closed_form_zone_model_agrees_with_the_renderer() {
         let total_closed: f64 = bins.iter().sum();
         let total_render: f64 = rendered.pixel_total(zone).iter().sum();
         assert!(
-            ((total_render - total_closed) / total_closed).abs() < 1e-5,
+            ((total_render - total_closed) / total_closed).abs() < 5e-6,
             "zone {zone}: renderer {total_render} vs closed form {total_closed}"
         );
         // Sense the closed form as a one-zone sensor carrying this zone's offset.
@@ -204,7 +224,7 @@ fn the_closed_form_zone_model_agrees_with_the_renderer() {
             (total_render - total_closed) / total_closed
         );
         assert!(
-            peak_gap.abs() < 0.005 && r > 0.99999,
+            peak_gap.abs() < 5e-4 && r > 0.99999,
             "zone {zone}: peak gap {peak_gap} bins, r {r}"
         );
     }
