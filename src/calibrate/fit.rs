@@ -107,42 +107,8 @@ pub fn fit_gain_ambient(model: &[f64], measured: &[f64]) -> (f64, f64) {
     ((smh * s1 - sm * sh) / det, (smm * sh - sm * smh) / det)
 }
 
-/// Sub-bin peak: the vertex of the parabola through the logs of the largest bin and its two
-/// neighbours (exact for a Gaussian peak), in bins from the histogram's start.
-pub fn sub_bin_peak(h: &[f64]) -> f64 {
-    let k = h
-        .iter()
-        .enumerate()
-        .fold(
-            (0, f64::NEG_INFINITY),
-            |b, (i, &v)| if v > b.1 { (i, v) } else { b },
-        )
-        .0;
-    if k == 0 || k + 1 >= h.len() {
-        return k as f64;
-    }
-    let l = |v: f64| v.max(1e-12).ln();
-    let (a, b, c) = (l(h[k - 1]), l(h[k]), l(h[k + 1]));
-    let den = a - 2.0 * b + c;
-    if den < 0.0 {
-        k as f64 + 0.5 * (a - c) / den
-    } else {
-        k as f64
-    }
-}
-
-pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len()) as f64;
-    let ma = a.iter().sum::<f64>() / n;
-    let mb = b.iter().sum::<f64>() / n;
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for (x, y) in a.iter().zip(b) {
-        sab += (x - ma) * (y - mb);
-        saa += (x - ma) * (x - ma);
-        sbb += (y - mb) * (y - mb);
-    }
-    sab / (saa * sbb).sqrt()
-}
+// The peak and correlation scores are the comparison's own, shared with `tprf compare`.
+pub use crate::compare::metrics::{pearson, sub_bin_peak};
 
 fn window(h: &[f64]) -> std::ops::Range<usize> {
     let k = sub_bin_peak(h).round() as usize;
@@ -394,14 +360,6 @@ pub fn median_p90(values: &mut [f64]) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn sub_bin_peak_is_exact_for_a_sampled_gaussian() {
-        let h: Vec<f64> = (0..20)
-            .map(|i| (-(i as f64 - 7.3).powi(2) / (2.0 * 1.5f64.powi(2))).exp())
-            .collect();
-        assert!((sub_bin_peak(&h) - 7.3).abs() < 1e-9);
-    }
 
     #[test]
     fn gain_and_ambient_are_recovered() {
