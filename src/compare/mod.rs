@@ -1,8 +1,10 @@
 //! Putting a measurement beside its simulation: the nuisance parameters a user cannot know
 //! (gain, background floor, time offset) fitted by maximum likelihood under the measurement's
 //! noise model ([`nuisance`]), on a simulated curve that can be shifted by any fraction of a bin
-//! ([`shift`]); and how well the fitted simulation then explains the record ([`metrics`]).
+//! ([`shift`]); how well the fitted simulation then explains the record ([`metrics`]); and a
+//! histogram record against a rendered TPRF through the sensor model ([`record`]).
 
 pub mod metrics;
 pub mod nuisance;
+pub mod record;
 pub mod shift;
