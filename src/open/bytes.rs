@@ -2,7 +2,7 @@
 //! open the transport, ask `*IDN?`, and give the transport to the driver of the dialect its
 //! maker speaks. A `tprf` mock served over such a link is asked what it simulates.
 
-use super::connect::{ConnectError, ConnectOptions, Connection};
+use super::connection::{ConnectError, ConnectOptions, Connection};
 use super::factory::{Listed, ScopeFactory};
 use crate::capture::Provenance;
 use crate::device::discovery::list_serial_ports;

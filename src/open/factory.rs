@@ -1,14 +1,11 @@
-//! The registry of scope factories: one per kind of resource string (USBTMC, TCP socket, serial
-//! port, mock, replay), each able to list what it reaches and to open a resource it selects.
+//! What a scope factory is: one kind of resource string (USBTMC, TCP socket, serial port,
+//! mock, replay), able to list what it reaches and to open a resource it selects.
 //!
 //! The shape follows probe-rs's `ProbeFactory`: opening by resource string asks each factory in
 //! turn whether the resource is its kind, so a new kind of instrument link is one more factory
-//! in [`FACTORIES`], not one more arm in every caller.
+//! in the registry ([`super::registry::FACTORIES`]), not one more arm in every caller.
 
-use super::bytes::{SERIAL, TCP_SOCKET, USBTMC};
-use super::connect::{ConnectError, ConnectOptions, Connection};
-use super::mock::MockFactory;
-use super::replay::ReplayFactory;
+use super::connection::{ConnectError, ConnectOptions, Connection};
 use crate::device::resource::Resource;
 
 /// An instrument a factory can reach now, and the resource string that opens it.
@@ -38,50 +35,4 @@ pub trait ScopeFactory: Sync {
         resource: &Resource,
         options: &ConnectOptions,
     ) -> Result<Connection, ConnectError>;
-}
-
-/// Every factory, in the order `tprf devices` lists their kinds.
-pub static FACTORIES: &[&dyn ScopeFactory] =
-    &[&USBTMC, &SERIAL, &TCP_SOCKET, &MockFactory, &ReplayFactory];
-
-/// The factory that opens `resource`.
-pub fn factory_for(resource: &Resource) -> Option<&'static dyn ScopeFactory> {
-    FACTORIES.iter().copied().find(|f| f.selects(resource))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::device::resource::parse;
-
-    #[test]
-    fn every_kind_of_resource_has_exactly_one_factory() {
-        for text in [
-            "USB0::0x1AB1::0x04CE::DS1ZA1::INSTR",
-            "TCPIP0::10.0.0.2::5025::SOCKET",
-            "ASRL/dev/ttyACM0::INSTR",
-            "mock::rigol-ds1000z",
-            "replay::captures/plane",
-        ] {
-            let resource = parse(text).unwrap();
-            let selecting: Vec<&str> = FACTORIES
-                .iter()
-                .filter(|f| f.selects(&resource))
-                .map(|f| f.kind())
-                .collect();
-            assert_eq!(selecting.len(), 1, "{text}: {selecting:?}");
-        }
-    }
-
-    #[test]
-    fn the_mock_factory_lists_the_names_it_opens_and_named_kinds_list_nothing() {
-        let listed = MockFactory.list().unwrap();
-        assert_eq!(listed.len(), 4);
-        for entry in &listed {
-            let resource = parse(&entry.resource).unwrap();
-            assert_eq!(factory_for(&resource).map(|f| f.kind()), Some("mock"));
-        }
-        assert_eq!(TCP_SOCKET.list(), Ok(Vec::new()));
-        assert_eq!(ReplayFactory.list(), Ok(Vec::new()));
-    }
 }

@@ -2,7 +2,7 @@
 //! then drive the mock over an in-memory link with the same driver a real scope of its dialect
 //! gets.
 
-use super::connect::{ConnectError, ConnectOptions, Connection};
+use super::connection::{ConnectError, ConnectOptions, Connection};
 use super::factory::{Listed, ScopeFactory};
 use crate::device::resource::Resource;
 use crate::device::scope::{Dialect, driver_for};
@@ -73,7 +73,13 @@ impl ScopeFactory for MockFactory {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::open::connect;
+    use crate::device::resource::parse;
+
+    /// Through the factory itself; that `connect` routes every listed mock here is the
+    /// registry's test.
+    fn open(text: &str, options: &ConnectOptions) -> Result<Connection, ConnectError> {
+        MockFactory.open(&parse(text)?, options)
+    }
 
     #[test]
     fn every_listed_mock_opens_and_together_they_speak_every_dialect() {
@@ -83,7 +89,7 @@ mod tests {
         };
         let mut dialects = Vec::new();
         for entry in MockFactory.list().unwrap() {
-            let connection = connect(&entry.resource, &options)
+            let connection = open(&entry.resource, &options)
                 .unwrap_or_else(|e| panic!("{}: {e}", entry.resource));
             assert_eq!(connection.resource, entry.resource);
             assert!(connection.simulated.is_some());
@@ -97,7 +103,7 @@ mod tests {
 
     #[test]
     fn an_unknown_mock_is_refused_with_the_listed_names() {
-        let Err(err) = connect("mock::nosuch", &ConnectOptions::default()) else {
+        let Err(err) = open("mock::nosuch", &ConnectOptions::default()) else {
             panic!("mock::nosuch opened");
         };
         let message = err.to_string();

@@ -6,7 +6,7 @@
 //! commands are accepted and ignored: the data are what was recorded with the settings in
 //! `capture.json`. Each `single` moves on to the next recorded shot.
 
-use super::connect::{ConnectError, ConnectOptions, Connection};
+use super::connection::{ConnectError, ConnectOptions, Connection};
 use super::factory::{Listed, ScopeFactory};
 use crate::capture::{Capture, CaptureError, read_capture};
 use crate::device::resource::Resource;

@@ -1,13 +1,9 @@
-//! `open::connect`: from a resource string to a ready [`Oscilloscope`], through the factory
-//! of its kind ([`super::factory::FACTORIES`]).
-//!
-//! `mock::NAME` builds a simulated scope in this process (rendering its scene first);
-//! `replay::PATH` opens a recorded capture; anything else is opened as a transport (TCP,
-//! serial, USBTMC), asked `*IDN?`, and given the driver of the dialect its maker speaks.
+//! What opening an instrument hands back and needs, shared by every factory and the registry:
+//! the options of a connection ([`ConnectOptions`]), the connected scope ([`Connection`]) and
+//! why it could not be opened ([`ConnectError`]).
 
-use super::factory::factory_for;
 use crate::capture::{CaptureError, Provenance};
-use crate::device::resource::{self, ResourceError};
+use crate::device::resource::ResourceError;
 use crate::device::scope::{Oscilloscope, ScopeError};
 use crate::device::scpi::Identity;
 use crate::mock::listed_mock_names;
@@ -77,16 +73,4 @@ pub enum ConnectError {
         resource: String,
         kind: &'static str,
     },
-}
-
-/// Open `resource` and identify the scope behind it.
-pub fn connect(text: &str, options: &ConnectOptions) -> Result<Connection, ConnectError> {
-    let parsed = resource::parse(text)?;
-    match factory_for(&parsed) {
-        Some(factory) => factory.open(&parsed, options),
-        None => Err(ConnectError::WrongFactory {
-            resource: parsed.to_string(),
-            kind: "known",
-        }),
-    }
 }
