@@ -1,11 +1,12 @@
 //! The eye: where it is and which way it looks, how it weighs incoming light, what its pixels see
 //! (see [`field_of_view`](super::field_of_view)) and the time bins it records into.
 
-use super::build::{Source, memory_fits, unit, vec3};
 use super::error::SceneError;
 use super::field_of_view::field_of_view;
 use super::file::*;
+use super::memory::memory_fits;
 use super::model::{Eye, Response};
+use super::source::{Source, unit, vec3};
 use crate::geometry::Vec3;
 use crate::json_file::JsonPath;
 use crate::tprf::TimeAxis;

@@ -1,10 +1,10 @@
 //! The eye's field of view: a cone, a frustum, a grid of zones, listed zones or an image, turned
 //! into the angular regions its pixels see and their layout.
 
-use super::build::Source;
 use super::error::SceneError;
 use super::file::*;
 use super::model::{Region, Response};
+use super::source::Source;
 use crate::json_file::JsonPath;
 use crate::tprf::PixelLayout;
 

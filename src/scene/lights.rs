@@ -1,10 +1,11 @@
 //! Lights: a scene file's point lights, lasers and area lights turned into [`Light`]s, each with
 //! its intensity or radiance from what the file gives and its emission in time checked.
 
-use super::build::{Parts, Source, unit, vec3};
 use super::error::SceneError;
 use super::file::*;
 use super::model::{Emission, Light};
+use super::shapes::Parts;
+use super::source::{Source, unit, vec3};
 use crate::geometry::{Primitive, Shape};
 use crate::json_file::JsonPath;
 use std::f64::consts::PI;

@@ -10,12 +10,16 @@ mod eye;
 mod field_of_view;
 pub mod file;
 mod lights;
+mod memory;
 mod mesh;
 mod model;
+mod shapes;
+mod source;
 mod values;
 
-pub use build::{DEFAULT_MAX_BOUNCES, DEFAULT_SAMPLES, MAX_BOUNCE_LAYERS, check_memory};
+pub use build::{DEFAULT_MAX_BOUNCES, DEFAULT_SAMPLES};
 pub use error::SceneError;
+pub use memory::{MAX_BOUNCE_LAYERS, check_memory};
 pub use model::{
     ConvexRegion, Emission, Eye, Light, Material, Region, RenderDefaults, Response, Scene,
 };
@@ -57,6 +61,6 @@ pub fn parse_with_limit(
     memory_limit_bytes: u64,
 ) -> Result<Scene, SceneError> {
     let scene_file: file::SceneFile = json_file::parse(file, text)?;
-    let source = build::Source { file, text };
+    let source = source::Source { file, text };
     build::build(scene_file, &source, text.as_bytes(), memory_limit_bytes)
 }
