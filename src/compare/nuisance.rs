@@ -236,8 +236,23 @@ fn fit_linear(
     if fit_background {
         b = b.max(floor);
     }
-    let model_of = |g: f64, b: f64| -> Vec<f64> { template.iter().map(|t| g * t + b).collect() };
-    let mut current = nll(measured, &model_of(g, b), noise, floor);
+    // The objective at (g, b) without building the model, None where an expectation would be
+    // negative (or zero with a count in the bin).
+    let objective = |g: f64, b: f64| -> Option<f64> {
+        let mut sum = 0.0;
+        for (&t, &h) in template.iter().zip(measured) {
+            let m = g * t + b;
+            if m < 0.0 || m == 0.0 && h > 0.0 {
+                return None;
+            }
+            let m = m.max(floor);
+            sum += m - h * m.ln();
+        }
+        Some(sum)
+    };
+    let Some(mut current) = objective(g, b) else {
+        return (g, b);
+    };
     for _ in 0..100 {
         let (mut gg, mut gb, mut hgg, mut hgb, mut hbb) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for (&t, &h) in template.iter().zip(measured) {
@@ -266,15 +281,14 @@ fn fit_linear(
         let mut improved = false;
         while step > 1e-6 {
             let (ng, nb) = (g + step * dg, b + step * db);
-            let model = model_of(ng, nb);
-            if ng >= 0.0 && model.iter().all(|&m| m > 0.0 || m == 0.0 && fit_background) {
-                let value = nll(measured, &model, noise, floor);
-                if value <= current {
-                    let done = (current - value).abs() <= 1e-12 * current.abs().max(1.0);
-                    (g, b, current) = (ng, nb, value);
-                    improved = !done;
-                    break;
-                }
+            if ng >= 0.0
+                && let Some(value) = objective(ng, nb)
+                && value <= current
+            {
+                let done = (current - value).abs() <= 1e-12 * current.abs().max(1.0);
+                (g, b, current) = (ng, nb, value);
+                improved = !done;
+                break;
             }
             step *= 0.5;
         }
@@ -283,6 +297,39 @@ fn fit_linear(
         }
     }
     (g, b)
+}
+
+/// The weighted least-squares misfit of the best (g, b) for a template: cheap (one pass, no
+/// iteration), used to scan for the offset's basin before the likelihood itself is refined.
+fn scan_misfit(measured: &[f64], template: &[f64], noise: NoiseModel, fit_background: bool) -> f64 {
+    let weight = |h: f64| match noise {
+        NoiseModel::Poisson => 1.0 / h.max(1.0),
+        NoiseModel::Gaussian { .. } => 1.0,
+    };
+    let (mut stt, mut st, mut s1, mut sth, mut sh, mut shh) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for (&t, &h) in template.iter().zip(measured) {
+        let w = weight(h);
+        stt += w * t * t;
+        st += w * t;
+        s1 += w;
+        sth += w * t * h;
+        sh += w * h;
+        shh += w * h * h;
+    }
+    // Residual sum of squares of the weighted regression of h on (t, 1), or on t alone.
+    if fit_background {
+        let det = stt * s1 - st * st;
+        if det.abs() <= 1e-300 {
+            return shh - sh * sh / s1;
+        }
+        let g = (sth * s1 - st * sh) / det;
+        let b = (stt * sh - st * sth) / det;
+        shh - g * sth - b * sh
+    } else if stt > 0.0 {
+        shh - sth * sth / stt
+    } else {
+        shh
+    }
 }
 
 /// The Fisher information of (gain, background, shift) for the model g x t(s) + b, given the
@@ -488,14 +535,16 @@ pub fn fit_nuisance(
         let model: Vec<f64> = template.iter().map(|t| g * t + b).collect();
         (nll(measured, &model, noise, floor), g, b)
     };
-    // Scan, then golden-section search in the best step's neighbourhood (the profile is smooth
-    // but can have several minima a few bins apart: the scan picks the deepest).
+    // Scan the weighted least-squares misfit (cheap) for the basin, then a golden-section search
+    // of the likelihood's profile in the best step's neighbourhood (the profile is smooth but can
+    // have several minima a few bins apart: the scan picks the deepest).
     let (lo, hi) = settings.shift_range_bins;
     let steps = ((hi - lo) / settings.scan_step_bins).ceil().max(1.0) as usize;
     let mut best = (f64::INFINITY, lo);
     for k in 0..=steps {
         let s = (lo + k as f64 * settings.scan_step_bins).min(hi);
-        let (value, _, _) = profile(s, &mut template, &mut derivative);
+        curve.shifted(s, &mut template, &mut derivative);
+        let value = scan_misfit(measured, &template, noise, settings.fit_background);
         if value < best.0 {
             best = (value, s);
         }
@@ -509,7 +558,9 @@ pub fn fit_nuisance(
     let mut d = a + ratio * (b - a);
     let mut fc = profile(c, &mut template, &mut derivative).0;
     let mut fd = profile(d, &mut template, &mut derivative).0;
-    while b - a > 1e-7 {
+    // 1e-6 bins: far below any offset's uncertainty (the Cramer-Rao sd of a 5000-count record is
+    // ~0.03 bins) and below the interpolation's own error.
+    while b - a > 1e-6 {
         if fc < fd {
             (b, d, fd) = (d, c, fc);
             c = b - ratio * (b - a);
@@ -520,11 +571,7 @@ pub fn fit_nuisance(
             fd = profile(d, &mut template, &mut derivative).0;
         }
     }
-    let shift = if best.0 < fc.min(fd) {
-        best.1
-    } else {
-        0.5 * (a + b)
-    };
+    let shift = 0.5 * (a + b);
     let (_, gain, background) = profile(shift, &mut template, &mut derivative);
     let model: Vec<f64> = template.iter().map(|t| gain * t + background).collect();
 
