@@ -202,31 +202,9 @@ fn fit_linear(
     fit_background: bool,
     floor: f64,
 ) -> (f64, f64) {
-    // Weighted least squares first (weights 1 / max(h, 1) for counts): the exact answer for
-    // Gaussian noise and the Newton start for Poisson.
-    let weight = |h: f64| match noise {
-        NoiseModel::Poisson => 1.0 / h.max(1.0),
-        NoiseModel::Gaussian { .. } => 1.0,
-    };
-    let (mut stt, mut st, mut s1, mut sth, mut sh) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for (&t, &h) in template.iter().zip(measured) {
-        let w = weight(h);
-        stt += w * t * t;
-        st += w * t;
-        s1 += w;
-        sth += w * t * h;
-        sh += w * h;
-    }
-    let (mut g, mut b) = if fit_background {
-        let det = stt * s1 - st * st;
-        if det.abs() <= 1e-300 {
-            (0.0, sh / s1)
-        } else {
-            ((sth * s1 - st * sh) / det, (stt * sh - st * sth) / det)
-        }
-    } else {
-        (if stt > 0.0 { sth / stt } else { 0.0 }, 0.0)
-    };
+    // Weighted least squares first: the exact answer for Gaussian noise and the Newton start for
+    // Poisson.
+    let (mut g, mut b, _) = WeightedRegression::of(measured, template, noise).solve(fit_background);
     if let NoiseModel::Gaussian { .. } = noise {
         return (g, b);
     }
@@ -299,37 +277,70 @@ fn fit_linear(
     (g, b)
 }
 
+/// Weighted sums for the regression of a measurement h on a template t (and a constant), with
+/// weights 1 / max(h, 1) for counts (the Poisson variance, floored) and 1 for Gaussian noise.
+struct WeightedRegression {
+    stt: f64,
+    st: f64,
+    s1: f64,
+    sth: f64,
+    sh: f64,
+    shh: f64,
+}
+
+impl WeightedRegression {
+    fn of(measured: &[f64], template: &[f64], noise: NoiseModel) -> Self {
+        let mut r = WeightedRegression {
+            stt: 0.0,
+            st: 0.0,
+            s1: 0.0,
+            sth: 0.0,
+            sh: 0.0,
+            shh: 0.0,
+        };
+        for (&t, &h) in template.iter().zip(measured) {
+            let w = match noise {
+                NoiseModel::Poisson => 1.0 / h.max(1.0),
+                NoiseModel::Gaussian { .. } => 1.0,
+            };
+            r.stt += w * t * t;
+            r.st += w * t;
+            r.s1 += w;
+            r.sth += w * t * h;
+            r.sh += w * h;
+            r.shh += w * h * h;
+        }
+        r
+    }
+
+    /// The best gain and background (background 0 when not fitted) and the weighted residual
+    /// sum of squares they leave.
+    fn solve(&self, fit_background: bool) -> (f64, f64, f64) {
+        let r = self;
+        if fit_background {
+            let det = r.stt * r.s1 - r.st * r.st;
+            if det.abs() <= 1e-300 {
+                let b = r.sh / r.s1;
+                return (0.0, b, r.shh - b * r.sh);
+            }
+            let g = (r.sth * r.s1 - r.st * r.sh) / det;
+            let b = (r.stt * r.sh - r.st * r.sth) / det;
+            (g, b, r.shh - g * r.sth - b * r.sh)
+        } else if r.stt > 0.0 {
+            let g = r.sth / r.stt;
+            (g, 0.0, r.shh - g * r.sth)
+        } else {
+            (0.0, 0.0, r.shh)
+        }
+    }
+}
+
 /// The weighted least-squares misfit of the best (g, b) for a template: cheap (one pass, no
 /// iteration), used to scan for the offset's basin before the likelihood itself is refined.
 fn scan_misfit(measured: &[f64], template: &[f64], noise: NoiseModel, fit_background: bool) -> f64 {
-    let weight = |h: f64| match noise {
-        NoiseModel::Poisson => 1.0 / h.max(1.0),
-        NoiseModel::Gaussian { .. } => 1.0,
-    };
-    let (mut stt, mut st, mut s1, mut sth, mut sh, mut shh) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    for (&t, &h) in template.iter().zip(measured) {
-        let w = weight(h);
-        stt += w * t * t;
-        st += w * t;
-        s1 += w;
-        sth += w * t * h;
-        sh += w * h;
-        shh += w * h * h;
-    }
-    // Residual sum of squares of the weighted regression of h on (t, 1), or on t alone.
-    if fit_background {
-        let det = stt * s1 - st * st;
-        if det.abs() <= 1e-300 {
-            return shh - sh * sh / s1;
-        }
-        let g = (sth * s1 - st * sh) / det;
-        let b = (stt * sh - st * sth) / det;
-        shh - g * sth - b * sh
-    } else if stt > 0.0 {
-        shh - sth * sth / stt
-    } else {
-        shh
-    }
+    WeightedRegression::of(measured, template, noise)
+        .solve(fit_background)
+        .2
 }
 
 /// The Fisher information of (gain, background, shift) for the model g x t(s) + b, given the
