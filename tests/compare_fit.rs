@@ -310,3 +310,42 @@ fn a_record_that_cannot_tell_gain_from_floor_says_so() {
     .unwrap();
     assert!(!fit.warnings.is_empty(), "no warning for a degenerate fit");
 }
+
+#[test]
+fn a_signal_lost_in_the_floor_is_flagged() {
+    // The pulse at a millionth of a count over a floor of 40: any offset fits, and the fit must
+    // say the record does not determine it (a test setup with this scale once fitted "perfectly"
+    // 2.6 bins off without a word).
+    let simulated = simulated_at(40.0);
+    let measured: Vec<f64> = pulse(40.5, 0.9, 1.5)
+        .iter()
+        .map(|v| 1e-6 * v + 40.0)
+        .collect();
+    let fit = fit_nuisance(
+        &measured,
+        &simulated,
+        FINE,
+        NoiseModel::Poisson,
+        &FitSettings::default(),
+    )
+    .unwrap();
+    assert!(
+        fit.warnings.iter().any(|w| w.contains("not significant")),
+        "{:?}",
+        fit.warnings
+    );
+    // A clear signal draws no such warning.
+    let clear: Vec<f64> = pulse(40.5, 0.9, 1.5)
+        .iter()
+        .map(|v| 5000.0 * v + 40.0)
+        .collect();
+    let fit = fit_nuisance(
+        &clear,
+        &simulated,
+        FINE,
+        NoiseModel::Poisson,
+        &FitSettings::default(),
+    )
+    .unwrap();
+    assert!(fit.warnings.is_empty(), "{:?}", fit.warnings);
+}

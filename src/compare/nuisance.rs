@@ -469,6 +469,11 @@ fn symmetric_eigenvalues(mut a: Vec<Vec<f64>>) -> Vec<f64> {
     (0..n).map(|i| a[i][i]).collect()
 }
 
+/// Fewer standard errors of gain than this: the record shows no signal to fit.
+pub const SIGNIFICANT_SIGMAS: f64 = 5.0;
+/// An offset uncertain by more than this many bins is reported as not determined.
+pub const UNDETERMINED_SHIFT_BINS: f64 = 1.0;
+
 /// A condition number beyond which the parameters cannot be told apart by this record.
 pub const ILL_CONDITIONED: f64 = 1e8;
 
@@ -641,6 +646,23 @@ pub fn fit_nuisance(
         warnings.push(
             "the fitted gain is not positive: the simulation does not explain the signal".into(),
         );
+    }
+    // A likelihood can fit a record perfectly at a wrong offset when the signal is lost in the
+    // floor or only its exponential tail is seen (gain and offset then trade); the correlation
+    // form's condition number need not show it, the standard errors do.
+    let se_gain = covariance[GAIN][GAIN].max(0.0).sqrt();
+    let se_shift = covariance[SHIFT][SHIFT].max(0.0).sqrt();
+    if gain > 0.0 && se_gain.is_finite() && gain < SIGNIFICANT_SIGMAS * se_gain {
+        warnings.push(format!(
+            "the signal is not significant in this record: gain {gain:.4e} +- {se_gain:.2e} \
+             (below {SIGNIFICANT_SIGMAS} standard errors), so the offset and shape are not \
+             determined"
+        ));
+    }
+    if se_shift.is_finite() && se_shift > UNDETERMINED_SHIFT_BINS {
+        warnings.push(format!(
+            "the offset is not determined by this record: {shift:.3} +- {se_shift:.2} bins"
+        ));
     }
     Ok(NuisanceFit {
         gain,
