@@ -330,8 +330,30 @@ fn a_signal_lost_in_the_floor_is_flagged() {
     )
     .unwrap();
     assert!(
-        fit.warnings.iter().any(|w| w.contains("not significant")),
+        fit.warnings.iter().any(|w| w.contains("not significant")
+            || w.contains("singular")
+            || w.contains("not positive")),
         "{:?}",
+        fit.warnings
+    );
+    // 20 counts of signal in all over the same floor: a gain is found, but it is not significant.
+    let faint: Vec<f64> = pulse(40.5, 0.9, 1.5)
+        .iter()
+        .map(|v| 20.0 * v + 40.0)
+        .collect();
+    let fit = fit_nuisance(
+        &faint,
+        &simulated,
+        FINE,
+        NoiseModel::Poisson,
+        &FitSettings::default(),
+    )
+    .unwrap();
+    assert!(
+        fit.warnings.iter().any(|w| w.contains("not significant")),
+        "gain {} +- {}: {:?}",
+        fit.gain,
+        fit.std_errors()[0],
         fit.warnings
     );
     // A clear signal draws no such warning.
