@@ -7,6 +7,7 @@ use super::eye_samples::eye_samples;
 use super::gather::{self, PixelGather};
 use super::grid::active_range;
 use super::kernel::DelayKernel;
+use super::leaves::quarters_of;
 use super::patches::{Side, Tessellation};
 use super::plan::{gather_fits, gather_grid};
 use super::second_bounce::second_bounce_from_point_lights;
@@ -44,7 +45,7 @@ impl EyeGathers {
         let quarters: Vec<Side> = if cx.area_lit {
             Vec::new()
         } else {
-            sides.iter().flat_map(|s| s.quarters()).collect()
+            sides.iter().flat_map(quarters_of).collect()
         };
         let fits = |senders: &[Side]| gather_fits(senders, &gather_samples, w, settings);
         let patch_points = fits(sides)

@@ -12,6 +12,23 @@
 use super::patches::Side;
 use crate::geometry::Vec3;
 
+/// The side cut in four equal quarters (a parallelogram's four, a triangle's three corners and
+/// its inverted middle), each facing the same way: the side's first split as leaves, as sides.
+pub fn quarters_of(side: &Side) -> [Side; 4] {
+    Leaf::of_side(side).split().map(|leaf| {
+        let (polygon, vertex_count) = leaf.polygon();
+        Side {
+            center: leaf.center(),
+            area: 0.25 * side.area,
+            polygon,
+            vertex_count,
+            edge_a: leaf.edge_a,
+            edge_b: leaf.edge_b,
+            ..side.clone()
+        }
+    })
+}
+
 /// A piece of a patch: a parallelogram (`base`, `base + edge_a`, `base + edge_a + edge_b`,
 /// `base + edge_b`) or a triangle (`base`, `base + edge_a`, `base + edge_b`).
 #[derive(Debug, Clone, Copy)]

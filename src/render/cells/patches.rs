@@ -28,23 +28,6 @@ impl Side {
         &self.polygon[..self.vertex_count]
     }
 
-    /// The side cut in four equal quarters (a parallelogram's four, a triangle's three corners
-    /// and its inverted middle), each facing the same way.
-    pub fn quarters(&self) -> [Side; 4] {
-        super::leaves::Leaf::of_side(self).split().map(|leaf| {
-            let (polygon, vertex_count) = leaf.polygon();
-            Side {
-                center: leaf.center(),
-                area: 0.25 * self.area,
-                polygon,
-                vertex_count,
-                edge_a: leaf.edge_a,
-                edge_b: leaf.edge_b,
-                ..self.clone()
-            }
-        })
-    }
-
     /// Half the largest extent: every point of the patch is within this of the centre.
     pub fn radius(&self) -> f64 {
         self.polygon()

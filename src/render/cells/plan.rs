@@ -6,6 +6,7 @@ use super::direct;
 use super::eye_samples::eye_samples;
 use super::gather;
 use super::grid::Grid;
+use super::leaves::quarters_of;
 use super::patches::{self, Side, Tessellation, check_supported, tessellate};
 use super::{BOUNCE2_ROOT_FACTOR, EYE_SPLITS, EyeSample, GATHER_GRID_MIN, GATHER_SPLITS};
 use crate::render::{RenderError, RenderSettings, RenderStats};
@@ -104,7 +105,7 @@ pub fn plan(scene: &Scene, settings: &RenderSettings) -> Result<CellsPlan, Rende
     let area_lit = scene.lights.iter().any(|l| matches!(l, Light::Area { .. }));
     let gather_kept = gather_fits(&tess.sides, &gather_samples, w, settings);
     let quarter_gather_kept = !area_lit && gather_kept && {
-        let quarters: Vec<Side> = tess.sides.iter().flat_map(|s| s.quarters()).collect();
+        let quarters: Vec<Side> = tess.sides.iter().flat_map(quarters_of).collect();
         gather_fits(&quarters, &gather_samples, w, settings)
     };
     Ok(CellsPlan {
