@@ -91,20 +91,7 @@ pub fn model_histogram(
 
 /// Gain and ambient minimising sum (h - g m - a)^2 / max(h, 1).
 pub fn fit_gain_ambient(model: &[f64], measured: &[f64]) -> (f64, f64) {
-    let (mut smm, mut sm, mut s1, mut smh, mut sh) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for (m, h) in model.iter().zip(measured) {
-        let w = 1.0 / h.max(1.0);
-        smm += w * m * m;
-        sm += w * m;
-        s1 += w;
-        smh += w * m * h;
-        sh += w * h;
-    }
-    let det = smm * s1 - sm * sm;
-    if det.abs() < 1e-300 {
-        return (0.0, sh / s1.max(1e-300));
-    }
-    ((smh * s1 - sm * sh) / det, (smm * sh - sm * smh) / det)
+    crate::compare::nuisance::weighted_gain_floor(measured, model)
 }
 
 // The peak and correlation scores are the comparison's own, shared with `tprf compare`.

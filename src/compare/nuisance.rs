@@ -173,12 +173,19 @@ pub fn baseline_sigma(baseline: &[f64]) -> Option<(f64, usize)> {
 const POISSON_FLOOR: f64 = 1e-12;
 
 /// The negative log-likelihood (up to a data-only constant) of the measurement under `model`.
-fn nll(measured: &[f64], model: &[f64], noise: NoiseModel, floor: f64) -> f64 {
+fn nll(
+    measured: &[f64],
+    template: &[f64],
+    (gain, background): (f64, f64),
+    noise: NoiseModel,
+    floor: f64,
+) -> f64 {
+    let model = template.iter().map(|t| gain * t + background);
     match noise {
         NoiseModel::Poisson => measured
             .iter()
             .zip(model)
-            .map(|(&h, &m)| {
+            .map(|(&h, m)| {
                 let m = m.max(floor);
                 m - h * m.ln()
             })
@@ -187,11 +194,20 @@ fn nll(measured: &[f64], model: &[f64], noise: NoiseModel, floor: f64) -> f64 {
             measured
                 .iter()
                 .zip(model)
-                .map(|(&h, &m)| (h - m) * (h - m))
+                .map(|(&h, m)| (h - m) * (h - m))
                 .sum::<f64>()
                 / (2.0 * sigma * sigma)
         }
     }
+}
+
+/// Gain and floor of `template` to `measured` by least squares weighted by the Poisson variance
+/// (1 / max(h, 1)): one pass, no iteration. The Poisson fit's starting point, and the TMF8820
+/// calibration's per-record fit.
+pub fn weighted_gain_floor(measured: &[f64], template: &[f64]) -> (f64, f64) {
+    let (gain, floor, _) =
+        WeightedRegression::of(measured, template, NoiseModel::Poisson).solve(true);
+    (gain, floor)
 }
 
 /// Gain and background for a fixed template, maximising the likelihood.
@@ -214,19 +230,14 @@ fn fit_linear(
     if fit_background {
         b = b.max(floor);
     }
-    // The objective at (g, b) without building the model, None where an expectation would be
-    // negative (or zero with a count in the bin).
+    // The objective at (g, b), None where an expectation would be negative (or zero with a
+    // count in the bin).
     let objective = |g: f64, b: f64| -> Option<f64> {
-        let mut sum = 0.0;
-        for (&t, &h) in template.iter().zip(measured) {
+        let feasible = template.iter().zip(measured).all(|(&t, &h)| {
             let m = g * t + b;
-            if m < 0.0 || m == 0.0 && h > 0.0 {
-                return None;
-            }
-            let m = m.max(floor);
-            sum += m - h * m.ln();
-        }
-        Some(sum)
+            m > 0.0 || m == 0.0 && h == 0.0
+        });
+        feasible.then(|| nll(measured, template, (g, b), noise, floor))
     };
     let Some(mut current) = objective(g, b) else {
         return (g, b);
@@ -548,8 +559,7 @@ pub fn fit_nuisance(
     let profile = |s: f64, template: &mut [f64], derivative: &mut [f64]| -> (f64, f64, f64) {
         curve.shifted(s, template, derivative);
         let (g, b) = fit_linear(measured, template, noise, settings.fit_background, floor);
-        let model: Vec<f64> = template.iter().map(|t| g * t + b).collect();
-        (nll(measured, &model, noise, floor), g, b)
+        (nll(measured, template, (g, b), noise, floor), g, b)
     };
     // Scan the weighted least-squares misfit (cheap) for the basin, then a golden-section search
     // of the likelihood's profile in the best step's neighbourhood (the profile is smooth but can
