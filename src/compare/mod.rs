@@ -7,4 +7,5 @@
 pub mod metrics;
 pub mod nuisance;
 pub mod record;
+pub mod report;
 pub mod shift;

@@ -36,4 +36,12 @@ pub enum SceneError {
         requested: usize,
         max: usize,
     },
+
+    /// A template override whose pointer names nothing in the template.
+    #[error("{file}: override {pointer}: {problem}")]
+    Override {
+        file: PathBuf,
+        pointer: String,
+        problem: String,
+    },
 }

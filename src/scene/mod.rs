@@ -15,6 +15,7 @@ mod mesh;
 mod model;
 mod shapes;
 mod source;
+pub mod template;
 mod values;
 
 pub use build::{DEFAULT_MAX_BOUNCES, DEFAULT_SAMPLES};
