@@ -7,7 +7,7 @@ use std::io::Write;
 use std::path::Path;
 
 /// Write `bytes` to `dir/name` atomically.
-pub(crate) fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), CaptureError> {
+pub fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), CaptureError> {
     let target = dir.join(name);
     // A leading dot and the process id: never mistaken for a data file, never shared by two writers.
     let temporary = dir.join(format!(".{name}.partial-{}", std::process::id()));

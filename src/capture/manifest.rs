@@ -50,6 +50,24 @@ pub struct Provenance {
     /// The scope's noise model (absent in bundles from before it followed the scale).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scope_noise: Option<ScopeNoise>,
+    /// What the simulated rig hid from the user (a cable delay, a gain, a DC offset), when it
+    /// was asked to: the truth a comparison's fit should recover.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rig: Option<MockRig>,
+}
+
+/// The unknowns of a simulated rig, as a real one has them: the trigger's cable delay, a gain
+/// nobody calibrated (detector responsivity, amplifier, attenuator), and a DC offset at the
+/// scope input.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MockRig {
+    /// The light arrives this much later than the scene alone says, seconds.
+    pub cable_delay_s: f64,
+    /// Factor on the whole signal.
+    pub gain: f64,
+    /// Added to every sample of the lit channel, volts.
+    pub offset_v: f64,
 }
 
 /// The numbers of the mock's small front-end model, recorded in captures of simulated scenes.
@@ -120,6 +138,6 @@ mod tests {
             "bandwidth_hz":3.5e8,"noise_v_rms":0.002,"seed":1}}"#;
         let p: Provenance = serde_json::from_str(old).unwrap();
         assert_eq!(p.signal_model.map(|m| m.pulse_fwhm_s), Some(1e-9));
-        assert_eq!((p.sensor, p.scope_noise), (None, None));
+        assert_eq!((p.sensor, p.scope_noise, p.rig), (None, None, None));
     }
 }

@@ -12,9 +12,10 @@ mod manifest;
 mod reader;
 mod writer;
 
+pub use atomic::write_file as write_file_atomically;
 pub use clock::utc_now_rfc3339;
 pub use manifest::{
-    FORMAT_NAME, FORMAT_VERSION, Manifest, Provenance, ScopeNoise, ShotRecord, SignalModel,
+    FORMAT_NAME, FORMAT_VERSION, Manifest, MockRig, Provenance, ScopeNoise, ShotRecord, SignalModel,
 };
 pub use reader::{Capture, Shot, parse_manifest, parse_waveform_csv, read_capture};
 pub use writer::CaptureWriter;

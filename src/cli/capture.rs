@@ -67,84 +67,20 @@ pub fn run(args: CaptureArgs) -> Result<()> {
         ));
     }
     let trigger_timeout = Duration::from_secs_f64(args.trigger_timeout_s.min(86_400.0));
-
-    // Ctrl-C stops the capture between shots, keeping every shot taken.
-    super::interrupt::poll_instead();
-
     let options = ConnectOptions {
         mock_scene: args.scene.clone(),
         mock_record_points: args.points as usize,
         ..ConnectOptions::default()
     };
-    let mut connection = connect(&args.device, &options)
-        .map_err(|e| anyhow!("{e}"))
-        .fail_as(connect_failure(&args.device))?;
-    eprintln!(
-        "connected: {} ({})",
-        connection.identity, connection.resource
-    );
-    if args.volts_per_div.is_none() {
-        settings.vertical.volts_per_div = connection
-            .scope
-            .read_volts_per_div(args.channel)
-            .map_err(|e| {
-                anyhow!("reading the scope's vertical scale (or give --volts-per-div): {e}")
-            })
-            .fail_as(Failure::Device)?;
-        settings.validate()?;
-    }
-    connection
-        .scope
-        .configure(&settings)
-        .map_err(|e| anyhow!("applying the settings: {e}"))
-        .fail_as(Failure::Device)?;
-    let mut writer = CaptureWriter::create(
-        &args.output,
-        &connection.resource,
-        connection.identity.clone(),
-        connection.scope.dialect(),
+    let manifest = record(&Recording {
+        device: &args.device,
+        options: &options,
         settings,
-        args.shots,
-        connection.simulated.clone(),
-    )?;
-
-    let bar = ProgressBar::new(u64::from(args.shots));
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} shots")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    for shot in 1..=args.shots {
-        if super::interrupt::requested() {
-            bar.abandon();
-            let kept = shot - 1;
-            writer.abandon(&format!("interrupted (Ctrl-C) after {kept} shots"))?;
-            return Err(anyhow!(
-                "interrupted: {kept} of {} shots kept in {} (complete: false)",
-                args.shots,
-                args.output.display()
-            ))
-            .fail_as(Failure::Interrupted);
-        }
-        let result = connection.scope.acquire(args.channel, trigger_timeout);
-        match result {
-            Ok(waveform) => writer.add_shot(&waveform)?,
-            Err(err) => {
-                bar.abandon();
-                let kept = shot - 1;
-                writer.abandon(&format!("device fault at shot {shot}: {err}"))?;
-                // A device fault, whatever its io kind (a socket's BrokenPipe included: only
-                // standard output's own broken pipe, marked by `stdout::Marked`, ends quietly).
-                return Err(anyhow!(
-                    "shot {shot}: {err}; {kept} earlier shots kept in {} (complete: false)",
-                    args.output.display()
-                ))
-                .fail_as(Failure::Device);
-            }
-        }
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
-    let manifest = writer.finish()?;
+        read_scale: args.volts_per_div.is_none(),
+        shots: args.shots,
+        trigger_timeout,
+        output: &args.output,
+    })?;
     let mut out = super::stdout::stdout();
     let first = manifest.shots.first();
     writeln!(
@@ -157,6 +93,98 @@ pub fn run(args: CaptureArgs) -> Result<()> {
         args.output.display()
     )?;
     Ok(())
+}
+
+/// What to record and where.
+pub(super) struct Recording<'a> {
+    pub device: &'a str,
+    pub options: &'a ConnectOptions,
+    pub settings: ScopeSettings,
+    /// Read the scope's own vertical scale instead of setting one.
+    pub read_scale: bool,
+    pub shots: u32,
+    pub trigger_timeout: Duration,
+    pub output: &'a std::path::Path,
+}
+
+/// Connect, configure and record `shots` into a new bundle, shot by shot: a fault or Ctrl-C
+/// keeps every shot already taken (`complete: false`).
+pub(super) fn record(r: &Recording) -> Result<tprf::capture::Manifest> {
+    let mut settings = r.settings;
+    // Ctrl-C stops the capture between shots, keeping every shot taken.
+    super::interrupt::poll_instead();
+
+    let mut connection = connect(&r.device, r.options)
+        .map_err(|e| anyhow!("{e}"))
+        .fail_as(connect_failure(&r.device))?;
+    eprintln!(
+        "connected: {} ({})",
+        connection.identity, connection.resource
+    );
+    if r.read_scale {
+        settings.vertical.volts_per_div = connection
+            .scope
+            .read_volts_per_div(settings.channel)
+            .map_err(|e| {
+                anyhow!("reading the scope's vertical scale (or give --volts-per-div): {e}")
+            })
+            .fail_as(Failure::Device)?;
+        settings.validate()?;
+    }
+    connection
+        .scope
+        .configure(&settings)
+        .map_err(|e| anyhow!("applying the settings: {e}"))
+        .fail_as(Failure::Device)?;
+    let mut writer = CaptureWriter::create(
+        r.output,
+        &connection.resource,
+        connection.identity.clone(),
+        connection.scope.dialect(),
+        settings,
+        r.shots,
+        connection.simulated.clone(),
+    )?;
+
+    let bar = ProgressBar::new(u64::from(r.shots));
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} shots")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    for shot in 1..=r.shots {
+        if super::interrupt::requested() {
+            bar.abandon();
+            let kept = shot - 1;
+            writer.abandon(&format!("interrupted (Ctrl-C) after {kept} shots"))?;
+            return Err(anyhow!(
+                "interrupted: {kept} of {} shots kept in {} (complete: false)",
+                r.shots,
+                r.output.display()
+            ))
+            .fail_as(Failure::Interrupted);
+        }
+        let result = connection
+            .scope
+            .acquire(settings.channel, r.trigger_timeout);
+        match result {
+            Ok(waveform) => writer.add_shot(&waveform)?,
+            Err(err) => {
+                bar.abandon();
+                let kept = shot - 1;
+                writer.abandon(&format!("device fault at shot {shot}: {err}"))?;
+                // A device fault, whatever its io kind (a socket's BrokenPipe included: only
+                // standard output's own broken pipe, marked by `stdout::Marked`, ends quietly).
+                return Err(anyhow!(
+                    "shot {shot}: {err}; {kept} earlier shots kept in {} (complete: false)",
+                    r.output.display()
+                ))
+                .fail_as(Failure::Device);
+            }
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(writer.finish()?)
 }
 
 /// How a failure to open `device` counts: a malformed resource string, or a simulated or replayed

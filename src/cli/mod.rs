@@ -3,6 +3,7 @@
 mod calibrate;
 mod capture;
 mod check;
+mod compare;
 mod convergence;
 mod devices;
 mod exit;
@@ -43,6 +44,10 @@ enum Command {
     /// Run the numerical stability suite: stiff and extreme cases with the invariant each must
     /// keep, printed as a table.
     Stability(stability::StabilityArgs),
+    /// Put a capture beside its simulation: render what each record can see, run it through the
+    /// sensor model, fit gain, floor and time offset, and write report.json and report.html.
+    /// With no --capture, first records one from the built-in mock rig.
+    Compare(compare::CompareArgs),
     /// Fit a sensor's calibration to a real capture and score the forward model against it.
     Calibrate(calibrate::CalibrateArgs),
     /// Run a rendered TPRF (JSON) through a sensor model and write what the sensor reports.
@@ -69,6 +74,7 @@ pub fn main() -> ExitCode {
         Command::Check(args) => check::run(args),
         Command::Convergence(args) => convergence::run(args),
         Command::Stability(args) => stability::run(args),
+        Command::Compare(args) => compare::run(args),
         Command::Calibrate(args) => calibrate::run(args),
         Command::Sense(args) => sense::run(args),
         Command::MockScope(args) => mock_scope::run(args),

@@ -4,8 +4,11 @@
 //! ([`shift`]); how well the fitted simulation then explains the record ([`metrics`]); and a
 //! histogram record against a rendered TPRF through the sensor model ([`record`]).
 
+pub mod channel;
+pub mod expected;
 pub mod metrics;
 pub mod nuisance;
 pub mod record;
 pub mod report;
+pub mod run;
 pub mod shift;

@@ -25,6 +25,18 @@ pub enum CompareError {
     Fit { channel: usize, source: FitError },
     #[error(transparent)]
     Sensor(#[from] SensorError),
+    #[error("the scene: {0}")]
+    Scene(Box<crate::scene::SceneError>),
+    #[error("rendering the scene: {0}")]
+    Render(#[from] crate::render::RenderError),
+    #[error("{0}")]
+    Record(String),
+}
+
+impl From<crate::scene::SceneError> for CompareError {
+    fn from(e: crate::scene::SceneError) -> Self {
+        CompareError::Scene(Box::new(e))
+    }
 }
 
 /// The histogram sensor with every bin cut into `per_bin` (its zero offsets counted in the

@@ -9,6 +9,7 @@
 
 use crate::capture::SignalModel;
 use crate::random::SampleRng;
+use crate::sensor::VoltageTrace;
 
 /// The small model's standard numbers (its struct is the capture manifest's record of them).
 impl Default for SignalModel {
@@ -24,15 +25,13 @@ impl Default for SignalModel {
     }
 }
 
-/// The noiseless voltage at the scope input on a fine uniform grid: linear between the grid's
-/// values, zero before the first and falling linearly to zero one step after the last.
+/// The noiseless voltage at the scope input (the sensor's [`VoltageTrace`]), and how the mock
+/// samples it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AnalogSignal {
-    pub start_s: f64,
-    pub step_s: f64,
-    pub volts: Vec<f64>,
-    /// `cumulative[k]`: the integral from the first value to value k, in volt-steps.
-    cumulative: Vec<f64>,
+    pub trace: VoltageTrace,
+    /// A DC offset the lit channel sees on top of the light (a simulated rig's unknown).
+    pub offset_v: f64,
 }
 
 /// What one acquisition's noise is drawn from.
@@ -93,95 +92,41 @@ impl AnalogSignal {
 
     /// The signal with values `volts` every `step_s` from `start_s`.
     pub fn new(start_s: f64, step_s: f64, volts: Vec<f64>) -> Self {
-        let mut cumulative = Vec::with_capacity(volts.len() + 1);
-        let mut sum = 0.0;
-        cumulative.push(0.0);
-        for (k, &v) in volts.iter().enumerate() {
-            let next = volts.get(k + 1).copied().unwrap_or(0.0);
-            sum += 0.5 * (v + next);
-            cumulative.push(sum);
-        }
         AnalogSignal {
-            start_s,
-            step_s,
-            volts,
-            cumulative,
+            trace: VoltageTrace::new(start_s, step_s, volts),
+            offset_v: 0.0,
         }
-    }
-
-    /// The largest value, volts (what an autoscale looks at).
-    pub fn peak_v(&self) -> f64 {
-        self.volts.iter().copied().fold(0.0, |m, v| m.max(v.abs()))
-    }
-
-    /// The integral of the signal from its start to `t_s`, volt-seconds: exact for the
-    /// piecewise-linear signal.
-    fn integral_to(&self, t_s: f64) -> f64 {
-        let x = (t_s - self.start_s) / self.step_s;
-        if x.is_nan() || x <= 0.0 {
-            return 0.0;
-        }
-        let n = self.volts.len();
-        if x >= n as f64 {
-            return self.cumulative[n] * self.step_s;
-        }
-        let k = x.floor() as usize;
-        let f = x - k as f64;
-        let a = self.volts[k];
-        let b = self.volts.get(k + 1).copied().unwrap_or(0.0);
-        (self.cumulative[k] + a * f + 0.5 * (b - a) * f * f) * self.step_s
-    }
-
-    /// The mean of the signal over `from_s..to_s` (its value there when the span is empty).
-    pub fn mean_over(&self, from_s: f64, to_s: f64) -> f64 {
-        let span = to_s - from_s;
-        if span.is_nan() || span <= 0.0 {
-            return self.at(from_s);
-        }
-        (self.integral_to(to_s) - self.integral_to(from_s)) / span
     }
 
     /// Build the signal through a sensor's scope front end (see
-    /// [`Sensor::scope_input_volts`](crate::sensor::Sensor::scope_input_volts)).
+    /// [`Sensor::scope_trace`](crate::sensor::Sensor::scope_trace)).
     pub fn from_sensor(
         start_s: f64,
         width_s: f64,
         energy_per_bin: &[f64],
         sensor: &crate::sensor::Sensor,
     ) -> Result<Self, crate::sensor::SensorError> {
-        // Room after the light for the filter's decay (a few time constants per section).
-        let tail = match &sensor.readout {
-            crate::sensor::Readout::Scope { lowpass, .. } => {
-                10.0 * lowpass.section_tau_s() * lowpass.order.max(1) as f64
-            }
-            _ => 0.0,
-        };
-        let pad = ((tail / width_s).ceil() as usize).min(crate::sensor::pipeline::MAX_SIGNAL_BINS);
-        let mut bins = energy_per_bin.to_vec();
-        bins.resize(energy_per_bin.len() + pad, 0.0);
-        let grid = crate::tprf::TimeAxis::from_seconds(start_s, width_s, bins.len());
-        let (extended, volts) = sensor.scope_input_volts(&bins, &grid)?;
-        // Values are at bin ends: the first one belongs to the end of the first bin.
-        Ok(AnalogSignal::new(
-            extended.start_s() + extended.width_s(),
-            extended.width_s(),
-            volts,
-        ))
+        Ok(AnalogSignal {
+            trace: sensor.scope_trace(start_s, width_s, energy_per_bin)?,
+            offset_v: 0.0,
+        })
     }
 
-    /// The noiseless voltage at `t_s`, linearly interpolated.
-    pub fn at(&self, t_s: f64) -> f64 {
-        let x = (t_s - self.start_s) / self.step_s;
-        // Before the grid, or not a number at all.
-        if x.is_nan() || x < 0.0 {
-            return 0.0;
-        }
-        let i = x.floor() as usize;
-        let f = x - i as f64;
-        match (self.volts.get(i), self.volts.get(i + 1)) {
-            (Some(&a), Some(&b)) => a + (b - a) * f,
-            (Some(&a), None) => a * (1.0 - f),
-            _ => 0.0,
+    /// The largest value, volts (what an autoscale looks at).
+    pub fn peak_v(&self) -> f64 {
+        self.trace.peak_v() + self.offset_v.abs()
+    }
+
+    /// The signal as a rig with `rig`'s unknowns delivers it: delayed, scaled and offset.
+    pub fn through_rig(self, rig: &crate::capture::MockRig) -> Self {
+        let t = self.trace;
+        AnalogSignal {
+            trace: VoltageTrace::new(
+                t.start_s + rig.cable_delay_s,
+                t.step_s,
+                t.volts.iter().map(|v| v * rig.gain).collect(),
+            ),
+            offset_v: self.offset_v + rig.offset_v,
         }
     }
 
@@ -204,7 +149,7 @@ impl AnalogSignal {
             .map(|i| {
                 let t = t0_s + i as f64 * dt_s;
                 let clean = if lit {
-                    self.mean_over(t - 0.5 * dt_s, t + 0.5 * dt_s)
+                    self.trace.mean_over(t - 0.5 * dt_s, t + 0.5 * dt_s) + self.offset_v
                 } else {
                     0.0
                 };
@@ -234,16 +179,16 @@ mod tests {
         let s = AnalogSignal::from_tprf(0.0, 1e-11, &bins, model);
         // Area under volts (V s) = energy * pulse energy * area * responsivity * gain: the pulse
         // and the filter both keep area; the padding holds the tails.
-        let area: f64 = s.volts.iter().sum::<f64>() * s.step_s;
+        let area: f64 = s.trace.volts.iter().sum::<f64>() * s.trace.step_s;
         let expected = 1e-2 * 1e-6 * 1e-6 * 0.5 * 1e4;
         assert!((area / expected - 1.0).abs() < 1e-3, "{area} vs {expected}");
         // The filter delays the peak, never advances it.
-        let peak = (0..s.volts.len())
-            .max_by(|&a, &b| s.volts[a].total_cmp(&s.volts[b]))
+        let peak = (0..s.trace.volts.len())
+            .max_by(|&a, &b| s.trace.volts[a].total_cmp(&s.trace.volts[b]))
             .unwrap();
-        assert!(s.start_s + peak as f64 * s.step_s >= 50.0 * 1e-11);
-        assert_eq!(s.at(-1.0), 0.0);
-        assert_eq!(s.at(1.0), 0.0);
+        assert!(s.trace.start_s + peak as f64 * s.trace.step_s >= 50.0 * 1e-11);
+        assert_eq!(s.trace.at(-1.0), 0.0);
+        assert_eq!(s.trace.at(1.0), 0.0);
     }
 
     #[test]
@@ -266,14 +211,14 @@ mod tests {
             * sensor.cycles
             * crate::sensor::pipeline::ELEMENTARY_CHARGE_C
             * transimpedance_ohm;
-        let area: f64 = s.volts.iter().sum::<f64>() * s.step_s;
+        let area: f64 = s.trace.volts.iter().sum::<f64>() * s.trace.step_s;
         assert!((area / expected - 1.0).abs() < 1e-3, "{area} vs {expected}");
         // The pulse is centred 2 ns after the bin (5 ns): nothing long before it, next to
         // nothing (its Gaussian flank) just before it, the peak after it.
-        let peak = s.volts.iter().copied().fold(0.0, f64::max);
-        assert_eq!(s.at(1e-9), 0.0);
-        assert!(s.at(4.5e-9) < 1e-9 * peak);
-        assert!(s.at(7.5e-9) > 0.1 * peak);
+        let peak = s.trace.volts.iter().copied().fold(0.0, f64::max);
+        assert_eq!(s.trace.at(1e-9), 0.0);
+        assert!(s.trace.at(4.5e-9) < 1e-9 * peak);
+        assert!(s.trace.at(7.5e-9) > 0.1 * peak);
     }
 
     #[test]
@@ -302,7 +247,7 @@ mod tests {
         bins[101] = 5e-3;
         let s = AnalogSignal::from_tprf(0.0, 1e-11, &bins, model);
         // The integral of the piecewise-linear signal: trapezoids, the last falling to zero.
-        let area = (s.volts.iter().sum::<f64>() - 0.5 * s.volts[0]) * s.step_s;
+        let area = (s.trace.volts.iter().sum::<f64>() - 0.5 * s.trace.volts[0]) * s.trace.step_s;
         let quiet = Noise {
             v_rms: 0.0,
             seed: 0,
@@ -320,9 +265,16 @@ mod tests {
             );
         }
         // On the grid's own scale, a mean over one step is within 1% of the peak of the value.
-        let fine = s.acquire(s.start_s, s.step_s, s.volts.len(), quiet, 1, true);
+        let fine = s.acquire(
+            s.trace.start_s,
+            s.trace.step_s,
+            s.trace.volts.len(),
+            quiet,
+            1,
+            true,
+        );
         let peak = s.peak_v();
-        for (i, (&m, &v)) in fine.iter().zip(&s.volts).enumerate() {
+        for (i, (&m, &v)) in fine.iter().zip(&s.trace.volts).enumerate() {
             assert!((m - v).abs() < 1e-2 * peak, "{i}: {m} vs {v}");
         }
     }

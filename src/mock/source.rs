@@ -6,7 +6,7 @@
 
 use super::hardware::SCOPE_NOISE;
 use super::signal::AnalogSignal;
-use crate::capture::{Provenance, SignalModel};
+use crate::capture::{MockRig, Provenance, SignalModel};
 use crate::render::{Method, RenderSettings, render};
 use crate::sensor::preset::LoadedSensor;
 use std::path::Path;
@@ -121,8 +121,21 @@ impl MockSource {
                 signal_model,
                 sensor,
                 scope_noise: Some(SCOPE_NOISE),
+                rig: None,
             },
             seed,
         })
+    }
+
+    /// The source as a rig with unknowns delivers it (see [`MockRig`]); the provenance keeps
+    /// them, as the truth a comparison can be checked against.
+    pub fn with_rig(self, rig: MockRig) -> MockSource {
+        let mut provenance = self.provenance;
+        provenance.rig = Some(rig);
+        MockSource {
+            signal: self.signal.through_rig(&rig),
+            provenance,
+            seed: self.seed,
+        }
     }
 }

@@ -22,6 +22,8 @@ pub struct ConnectOptions {
     pub mock_record_points: usize,
     pub mock_seed: u64,
     pub mock_volts_per_div: Option<f64>,
+    /// The unknowns a mock rig hides (cable delay, gain, offset); none by default.
+    pub mock_rig: Option<crate::capture::MockRig>,
 }
 
 impl Default for ConnectOptions {
@@ -32,6 +34,7 @@ impl Default for ConnectOptions {
             mock_record_points: 10_000,
             mock_seed: 1,
             mock_volts_per_div: None,
+            mock_rig: None,
         }
     }
 }

@@ -47,10 +47,11 @@ impl ScopeFactory for MockFactory {
             .into_iter()
             .find(|d| lower.starts_with(d.name()))
             .ok_or_else(|| ConnectError::UnknownMock { name: name.clone() })?;
-        let source = Arc::new(MockSource::from_scene(
-            options.mock_scene.as_deref(),
-            options.mock_seed,
-        )?);
+        let mut source = MockSource::from_scene(options.mock_scene.as_deref(), options.mock_seed)?;
+        if let Some(rig) = options.mock_rig {
+            source = source.with_rig(rig);
+        }
+        let source = Arc::new(source);
         let provenance = source.provenance.clone();
         let mut scope = MockScope::new(dialect, source, options.mock_record_points);
         if let Some(v) = options.mock_volts_per_div {

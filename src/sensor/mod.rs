@@ -17,11 +17,13 @@ pub mod preset;
 pub mod sensitivity;
 pub mod spad;
 pub mod special;
+pub mod trace;
 
 pub use light::LightEnvelope;
 pub use measurement::Measurement;
 pub use pipeline::{NoiseSettings, Readout, Sensor};
 pub use preset::{PresetError, load_sensor, preset_names};
+pub use trace::VoltageTrace;
 
 /// A sensor setting that cannot be used, named by the field it came from.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

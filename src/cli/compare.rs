@@ -1,0 +1,351 @@
+//! `tprf compare`: a capture beside its simulation. Reads (or, with no `--capture`, records from
+//! the built-in mock rig) a capture, renders its scene for each record over only the window the
+//! record can see, runs it through the sensor model, fits what the user cannot know (gain,
+//! floor, time offset), and writes `report.json` and `report.html` with a short summary.
+
+use super::capture::{Recording, record};
+use super::exit::{FailAs, Failure};
+use anyhow::{Context, Result, anyhow};
+use clap::Args;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+use tprf::capture::{Capture, MockRig, Provenance, read_capture};
+use tprf::compare::nuisance::FitSettings;
+use tprf::compare::report::{CompareReport, HeadlineFigure, ReportProvenance};
+use tprf::compare::run::{CompareSettings, RecordOutcome, SceneTemplate, compare_scope_record};
+use tprf::device::scope::ScopeSettings;
+use tprf::open::ConnectOptions;
+use tprf::render::Method;
+
+/// The unknowns the built-in mock rig hides when `tprf compare` records its own capture: a
+/// cable delay, an uncalibrated gain and a DC offset, as a real bench has them. The comparison
+/// is not told them; the report sets them beside what the fit recovered.
+pub const BUILT_IN_RIG: MockRig = MockRig {
+    cable_delay_s: 2.7e-9,
+    gain: 0.85,
+    offset_v: 4e-4,
+};
+
+#[derive(Args)]
+pub struct CompareArgs {
+    /// The capture folder. Without it, a capture is first recorded from `--device` (the built-in
+    /// mock rig by default) into OUTPUT/capture.
+    #[arg(long)]
+    capture: Option<PathBuf>,
+    /// Where to record when no --capture is given.
+    #[arg(long, default_value = "mock::rigol")]
+    device: String,
+    /// The scene the capture was taken of; by default the one a simulated capture records.
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// The sensor model (preset or file); by default the one the capture records.
+    #[arg(long)]
+    sensor: Option<String>,
+    /// The report folder (created if missing; report.json and report.html are replaced).
+    #[arg(short, long, default_value = "compare-report")]
+    output: PathBuf,
+    #[arg(long, value_enum, default_value = "path")]
+    method: super::render::MethodArg,
+    /// Samples per pixel (path tracer); the scene's own by default.
+    #[arg(long)]
+    samples: Option<u64>,
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Largest time offset the fit considers, in record bins either way.
+    #[arg(long, default_value_t = 10.0)]
+    max_offset_bins: f64,
+    /// Fine bins per record bin that the simulation is read at.
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u64).range(1..=256))]
+    per_bin: u64,
+    /// Print the report as JSON instead of the summary.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: CompareArgs) -> Result<()> {
+    let began = Instant::now();
+    if !(args.max_offset_bins.is_finite() && args.max_offset_bins > 0.0) {
+        return Err(anyhow!("--max-offset-bins must be a positive number"));
+    }
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("{}: cannot create the report folder", args.output.display()))?;
+    let capture_dir = match &args.capture {
+        Some(dir) => dir.clone(),
+        None => record_built_in(&args)?,
+    };
+    let capture = read_capture(&capture_dir)
+        .map_err(anyhow::Error::from)
+        .fail_as(Failure::Verification)?;
+    let provenance = capture.manifest.simulated.clone();
+    let (scene_path, scene_text) = scene_of(&args, provenance.as_ref())?;
+    let sensor_name = match (
+        &args.sensor,
+        provenance.as_ref().and_then(|p| p.sensor.clone()),
+    ) {
+        (Some(s), _) => s.clone(),
+        (None, Some(s)) => s,
+        (None, None) => {
+            return Err(anyhow!(
+                "{}: the capture does not say which sensor took it; give --sensor (e.g. scope-photodiode)",
+                capture_dir.display()
+            ));
+        }
+    };
+    let loaded = tprf::sensor::load_sensor(&sensor_name)
+        .with_context(|| format!("loading the sensor {sensor_name:?}"))?;
+    let settings = CompareSettings {
+        method: match args.method {
+            super::render::MethodArg::Path => Method::Path,
+            super::render::MethodArg::Cells => Method::Cells,
+        },
+        samples: args.samples,
+        seed: args.seed,
+        per_bin: args.per_bin as usize,
+        fit: FitSettings {
+            shift_range_bins: (-args.max_offset_bins, args.max_offset_bins),
+            ..FitSettings::default()
+        },
+        ..CompareSettings::default()
+    };
+    let template = SceneTemplate {
+        path: &scene_path,
+        text: &scene_text,
+    };
+    let mut outcomes = Vec::new();
+    for shot in &capture.shots {
+        let volts: Vec<f64> = shot.waveform.volts.iter().map(|&v| f64::from(v)).collect();
+        let outcome = compare_scope_record(
+            format!("shot {}", shot.record.index),
+            BTreeMap::new(),
+            format!("CH{}", shot.record.channel),
+            &volts,
+            shot.waveform.t0_s,
+            shot.waveform.dt_s,
+            template,
+            &[],
+            &loaded.sensor,
+            &settings,
+        )
+        .with_context(|| format!("{}: shot {}", capture_dir.display(), shot.record.index))?;
+        outcomes.push(outcome);
+    }
+    if outcomes.is_empty() {
+        return Err(anyhow!(
+            "{}: the capture holds no shots",
+            capture_dir.display()
+        ))
+        .fail_as(Failure::Verification);
+    }
+    let report = assemble(
+        &capture,
+        &capture_dir,
+        &scene_path,
+        &sensor_name,
+        &settings,
+        outcomes,
+        began,
+    )?;
+    let json = serde_json::to_string_pretty(&report)?;
+    tprf::capture::write_file_atomically(&args.output, "report.json", json.as_bytes())?;
+    let mut out = super::stdout::stdout();
+    if args.json {
+        writeln!(out, "{json}")?;
+        return Ok(());
+    }
+    writeln!(out, "{}", report.title)?;
+    for h in &report.headline {
+        writeln!(out, "  {:<34} {:>12.6} {}", h.label, h.value, h.unit)?;
+    }
+    for w in &report.warnings {
+        writeln!(out, "  warning: {w}")?;
+    }
+    writeln!(
+        out,
+        "report     {}",
+        args.output.join("report.json").display()
+    )?;
+    Ok(())
+}
+
+/// Record the built-in capture: the mock rig with its hidden unknowns, into OUTPUT/capture
+/// (replaced if a previous run left one).
+fn record_built_in(args: &CompareArgs) -> Result<PathBuf> {
+    let dir = args.output.join("capture");
+    if dir.join(tprf::capture::MANIFEST_FILE).exists() {
+        std::fs::remove_dir_all(&dir)
+            .with_context(|| format!("{}: cannot replace the previous capture", dir.display()))?;
+    }
+    let mock = args.device.starts_with("mock::");
+    let options = ConnectOptions {
+        mock_scene: args.scene.clone(),
+        mock_rig: mock.then_some(BUILT_IN_RIG),
+        ..ConnectOptions::default()
+    };
+    eprintln!(
+        "recording a capture from {}{} into {}",
+        args.device,
+        if mock {
+            " (with a cable delay, gain and offset the comparison is not told)"
+        } else {
+            ""
+        },
+        dir.display()
+    );
+    record(&Recording {
+        device: &args.device,
+        options: &options,
+        settings: ScopeSettings::time_of_flight(1, 1),
+        read_scale: true,
+        shots: 1,
+        trigger_timeout: Duration::from_secs(10),
+        output: &dir,
+    })?;
+    Ok(dir)
+}
+
+/// The scene file and its text: `--scene`, or the one a simulated capture names (the mock's
+/// built-in plane included).
+fn scene_of(args: &CompareArgs, provenance: Option<&Provenance>) -> Result<(PathBuf, String)> {
+    let path = match (&args.scene, provenance) {
+        (Some(p), _) => p.clone(),
+        (None, Some(p)) if p.scene == tprf::mock::source::DEFAULT_SCENE_NAME => {
+            return Ok((
+                PathBuf::from(p.scene.clone()),
+                tprf::mock::source::DEFAULT_SCENE_JSON.to_string(),
+            ));
+        }
+        (None, Some(p)) => PathBuf::from(&p.scene),
+        (None, None) => {
+            return Err(anyhow!(
+                "the capture is of real light: give the --scene it was taken of"
+            ));
+        }
+    };
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("{}: cannot read the scene", path.display()))
+        .fail_as(Failure::Input)?;
+    Ok((path, text))
+}
+
+fn sha256_file(path: &Path) -> String {
+    use sha2::Digest;
+    std::fs::read(path)
+        .map(|b| {
+            sha2::Sha256::digest(&b)
+                .iter()
+                .map(|x| format!("{x:02x}"))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The report of a comparison: provenance, the records, the headline figures.
+fn assemble(
+    capture: &Capture,
+    capture_dir: &Path,
+    scene_path: &Path,
+    sensor: &str,
+    settings: &CompareSettings,
+    outcomes: Vec<RecordOutcome>,
+    began: Instant,
+) -> Result<CompareReport> {
+    let first = &outcomes[0];
+    let sim = &first.simulated;
+    let render_seconds: f64 = outcomes.iter().map(|o| o.simulated.seconds).sum();
+    let effort = match settings.method {
+        Method::Path => format!("{} samples per pixel, seed {}", sim.samples, sim.seed),
+        Method::Cells => format!(
+            "cell size {} m, eye grid {}",
+            settings.render.cell_size_m, settings.render.eye_grid
+        ),
+    };
+    let total = sim.tprf.total_sum();
+    let render_error = if total > 0.0 {
+        format!(
+            "relative standard error of the rendered window total {:.2e}",
+            sim.tprf.total_sum_variance().sqrt() / total
+        )
+    } else {
+        "the render saw no light in the window".into()
+    };
+    let provenance = ReportProvenance {
+        capture_path: capture_dir.display().to_string(),
+        capture_sha256: sha256_file(&capture_dir.join(tprf::capture::MANIFEST_FILE)),
+        capture_kind: "scope".into(),
+        scene_path: scene_path.display().to_string(),
+        scene_sha256: sim.scene_sha256.clone(),
+        sensor: sensor.to_string(),
+        method: settings.method.name().into(),
+        effort,
+        render_error,
+        left_out: sim.tprf.left_out.note.clone(),
+        noise_model: "Gaussian, sigma estimated from the record's own baseline".into(),
+        render_seconds,
+        compare_seconds: 0.0,
+        created_utc: tprf::capture::utc_now_rfc3339(),
+    };
+    let mut report = CompareReport::new(
+        format!(
+            "{} beside {} through {}",
+            capture_dir.display(),
+            scene_path.display(),
+            sensor
+        ),
+        provenance,
+    );
+    let fit = &first.fits[0];
+    let channel = &first.report.channels[0];
+    let hw = fit.half_widths_95();
+    let dt = channel.axis.width_s;
+    let figure = |label: &str, value: f64, unit: &str| HeadlineFigure {
+        label: label.into(),
+        value,
+        unit: unit.into(),
+    };
+    report.headline = vec![
+        figure("Pearson r", channel.metrics.pearson_r, ""),
+        figure("normalised RMSE", channel.metrics.nrmse, ""),
+        figure("chi-square per dof", channel.metrics.goodness_per_dof, ""),
+        figure("peak time error", channel.metrics.peak_error_ps, "ps"),
+        figure("fitted delay", fit.shift_bins * dt * 1e9, "ns"),
+        figure("  95% half-width", hw[2] * dt * 1e9, "ns"),
+        figure("fitted gain", fit.gain, ""),
+        figure("  95% half-width", hw[0], ""),
+        figure("fitted offset", fit.background * 1e3, "mV"),
+        figure("  95% half-width", hw[1] * 1e3, "mV"),
+    ];
+    if let Some(rig) = capture.manifest.simulated.as_ref().and_then(|p| p.rig) {
+        report.headline.extend([
+            figure("mock's hidden delay", rig.cable_delay_s * 1e9, "ns"),
+            figure("mock's hidden gain", rig.gain, ""),
+            figure("mock's hidden offset", rig.offset_v * 1e3, "mV"),
+        ]);
+    }
+    for o in &outcomes {
+        for c in &o.report.channels {
+            for w in &c.warnings {
+                report
+                    .warnings
+                    .push(format!("{} {}: {w}", o.report.label, c.name));
+            }
+        }
+        report.warnings.extend(
+            o.simulated
+                .tprf
+                .left_out
+                .paths_at_depth_cap
+                .gt(&0)
+                .then(|| {
+                    format!(
+                        "{}: {} paths stopped at the depth cap",
+                        o.report.label, o.simulated.tprf.left_out.paths_at_depth_cap
+                    )
+                }),
+        );
+    }
+    report.records = outcomes.into_iter().map(|o| o.report).collect();
+    report.provenance.compare_seconds = began.elapsed().as_secs_f64();
+    Ok(report)
+}
