@@ -393,6 +393,7 @@ mod tests {
                 signal_model: Some(model),
                 sensor: None,
                 scope_noise: None,
+                rig: None,
             },
             seed: 0,
         })
