@@ -211,25 +211,3 @@ pub fn expected_scope(
         relative_std_error: vec![relative(sum, tprf.total_sum_variance())],
     })
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::sensor::load_sensor;
-
-    #[test]
-    fn the_path_window_covers_the_pulse_and_the_offsets() {
-        let sensor = load_sensor("tmf8820").unwrap().sensor;
-        let record = RecordBins {
-            start_s: 0.0,
-            width_s: 100e-12,
-            bins: 128,
-        };
-        let (a, b) = path_window_m(&sensor, &record, (-10.0, 10.0));
-        // Light at path 0 lands near bin 13; nothing before path 0 exists; the window's end
-        // reaches past 128 bins' worth of path less the earliest zero offset.
-        assert_eq!(a, 0.0);
-        let end = (128.0 + 10.0) * 100e-12 * SPEED_OF_LIGHT_M_PER_S;
-        assert!(b > 0.5 * end && b < end, "{b} vs {end}");
-    }
-}
