@@ -16,6 +16,7 @@ pub mod capture;
 pub mod compare;
 pub mod device;
 pub mod geometry;
+pub mod import;
 pub mod json_file;
 pub mod mock;
 pub mod open;

@@ -85,19 +85,35 @@ fn capture_over_tcp_then_replay_gives_back_the_same_bytes() {
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("captured 3 shots of 4000 points"));
     let capture = read_capture(&first).unwrap();
-    assert!(capture.manifest.complete);
-    assert_eq!(capture.manifest.instrument.manufacturer, "TEKTRONIX");
-    assert_eq!(capture.manifest.settings.averages, 2);
-    assert_eq!(capture.shots.len(), 3);
+    assert!(capture.manifest.complete());
+    assert_eq!(
+        capture.scope_manifest().unwrap().instrument.manufacturer,
+        "TEKTRONIX"
+    );
+    assert_eq!(
+        capture.scope_manifest().unwrap().settings.unwrap().averages,
+        2
+    );
+    assert_eq!(capture.shots().len(), 3);
     // Over TCP the mock says what it simulated, and the capture's scale is the mock's autoscale.
     let simulated = capture
-        .manifest
+        .scope_manifest()
+        .unwrap()
         .simulated
         .as_ref()
         .expect("the mock's provenance");
     assert_eq!(simulated.sensor.as_deref(), Some("scope-photodiode"));
     assert!(simulated.scope_noise.is_some());
-    assert_eq!(capture.manifest.settings.vertical.volts_per_div, 5e-4);
+    assert_eq!(
+        capture
+            .scope_manifest()
+            .unwrap()
+            .settings
+            .unwrap()
+            .vertical
+            .volts_per_div,
+        5e-4
+    );
 
     // Re-export through the replay device, and capture from `replay::` like from any scope.
     let exported = dir.path().join("exported");
@@ -247,7 +263,7 @@ fn wait_for_first_shot(dir: &Path) {
     let started = Instant::now();
     while started.elapsed() < Duration::from_secs(60) {
         if let Ok(c) = read_capture(dir)
-            && !c.shots.is_empty()
+            && !c.shots().is_empty()
         {
             return;
         }
@@ -288,7 +304,7 @@ fn ctrl_c_and_a_vanished_instrument_keep_every_shot_taken() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("interrupted"), "{stderr}");
     let kept = read_capture(&bundle).unwrap();
-    assert!(!kept.manifest.complete);
+    assert!(!kept.manifest.complete());
     assert!(
         kept.manifest
             .interruption
@@ -296,7 +312,7 @@ fn ctrl_c_and_a_vanished_instrument_keep_every_shot_taken() {
             .unwrap_or("")
             .contains("Ctrl-C")
     );
-    assert!(!kept.shots.is_empty() && kept.shots.len() < 100_000);
+    assert!(!kept.shots().is_empty() && kept.shots().len() < 100_000);
     drop(server);
 
     // The instrument goes away mid-capture.
@@ -326,8 +342,8 @@ fn ctrl_c_and_a_vanished_instrument_keep_every_shot_taken() {
         "{stderr}"
     );
     let kept = read_capture(&bundle).unwrap();
-    assert!(!kept.manifest.complete);
-    assert!(!kept.shots.is_empty());
+    assert!(!kept.manifest.complete());
+    assert!(!kept.shots().is_empty());
     // No temporary file is left that could pass for data.
     for entry in std::fs::read_dir(&bundle).unwrap() {
         let name = entry.unwrap().file_name().to_string_lossy().to_string();
@@ -431,7 +447,8 @@ fn a_simulated_capture_records_its_scene_and_sensor_model() {
     );
     let capture = read_capture(&bundle).unwrap();
     let simulated = capture
-        .manifest
+        .scope_manifest()
+        .unwrap()
         .simulated
         .expect("scene and sensor recorded");
     assert!(simulated.scene.contains("plane.json"));
@@ -440,7 +457,10 @@ fn a_simulated_capture_records_its_scene_and_sensor_model() {
     assert_eq!(simulated.sensor.as_deref(), Some("scope-photodiode"));
     assert_eq!(simulated.signal_model, None);
     assert!(simulated.scope_noise.is_some());
-    assert_eq!(capture.manifest.resource, "mock::siglent");
+    assert_eq!(capture.scope_manifest().unwrap().resource, "mock::siglent");
     // Two shots, two noise draws of the same light.
-    assert_ne!(capture.shots[0].waveform.raw, capture.shots[1].waveform.raw);
+    assert_ne!(
+        capture.shots()[0].waveform.raw,
+        capture.shots()[1].waveform.raw
+    );
 }

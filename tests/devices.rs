@@ -215,8 +215,8 @@ fn a_capture_through_a_serial_pseudo_terminal_replays_bit_exact() {
     stop.store(true, Ordering::Relaxed);
     server.join().unwrap();
     let capture = read_capture(&bundle).unwrap();
-    assert!(capture.manifest.complete);
-    for (shot, w) in capture.shots.iter().zip(&taken) {
+    assert!(capture.manifest.complete());
+    for (shot, w) in capture.shots().iter().zip(&taken) {
         assert_eq!(shot.waveform.raw, w.raw);
         assert_eq!(shot.waveform.volts, w.volts);
     }
@@ -290,8 +290,12 @@ fn capture_through(
     let error = run().err();
     let shots = if dir.join("capture.json").exists() {
         let capture = read_capture(dir).unwrap_or_else(|e| panic!("{fault:?}: {e}"));
-        assert_eq!(capture.manifest.complete, error.is_none(), "{fault:?}");
-        capture.shots.into_iter().map(|s| s.waveform.raw).collect()
+        assert_eq!(capture.manifest.complete(), error.is_none(), "{fault:?}");
+        capture
+            .shots()
+            .iter()
+            .map(|s| s.waveform.raw.clone())
+            .collect()
     } else {
         Vec::new()
     };

@@ -1,18 +1,134 @@
-//! `capture.json`: the typed record of a capture, written after every shot, with the record of
-//! what was simulated when the instrument was a mock ([`Provenance`]).
+//! `capture.json` of a scope capture: the typed record written after every shot, with the
+//! record of what was simulated when the instrument was a mock ([`Provenance`]), and the header
+//! every kind shares (format, version, [`CaptureKind`], where an imported capture came from).
 
+use super::histogram::HistogramManifest;
 use crate::device::scope::{Dialect, SampleEncoding, ScopeSettings, VoltsFormula};
 use crate::device::scpi::Identity;
 use serde::{Deserialize, Serialize};
 
 pub const FORMAT_NAME: &str = "tprf-capture";
-pub const FORMAT_VERSION: u32 = 1;
+/// Version 2 added `kind` (scope or histogram) and imported captures; version 1 (scope only,
+/// no `kind`) is still read.
+pub const FORMAT_VERSION: u32 = 2;
+pub const OLDEST_FORMAT_VERSION: u32 = 1;
 
+/// What a capture holds: scope shots (volts against time) or histogram frames (counts per bin).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CaptureKind {
+    Scope,
+    Histogram,
+}
+
+impl CaptureKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            CaptureKind::Scope => "scope",
+            CaptureKind::Histogram => "histogram",
+        }
+    }
+}
+
+/// A version-1 bundle has no `kind`: it is a scope capture.
+fn scope_kind() -> CaptureKind {
+    CaptureKind::Scope
+}
+
+/// Where an imported capture came from: the importer and the source file's name and SHA-256
+/// (the bundle keeps a copy of the source, `source_copy`, so nothing is lost in the import).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Imported {
+    /// `tmf8820-json`, `ams-text`, `sigrok-csv`, `sigrok-sr` or `csv`.
+    pub importer: String,
+    /// The source file as it was named on the command line.
+    pub source: String,
+    pub source_sha256: String,
+    pub source_bytes: u64,
+    /// The copy of the source inside the bundle (`source.<ext>`), checksummed like any data file.
+    pub source_copy: String,
+}
+
+/// The importers a bundle may name, each with the fixed name of its source's copy (names fixed
+/// by the importer, so a manifest cannot point outside its folder).
+pub const IMPORTERS: [(&str, &str); 5] = [
+    ("tmf8820-json", "source.json"),
+    ("ams-text", "source.txt"),
+    ("sigrok-csv", "source.csv"),
+    ("sigrok-sr", "source.sr"),
+    ("csv", "source.csv"),
+];
+
+/// The name of `importer`'s source copy, if it is an importer.
+pub(crate) fn source_copy_name(importer: &str) -> Option<&'static str> {
+    IMPORTERS
+        .iter()
+        .find(|(name, _)| *name == importer)
+        .map(|(_, copy)| *copy)
+}
+
+/// `capture.json` of either kind.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Manifest {
+    Scope(ScopeManifest),
+    Histogram(HistogramManifest),
+}
+
+impl Manifest {
+    pub fn kind(&self) -> CaptureKind {
+        match self {
+            Manifest::Scope(_) => CaptureKind::Scope,
+            Manifest::Histogram(_) => CaptureKind::Histogram,
+        }
+    }
+    pub fn format_version(&self) -> u32 {
+        match self {
+            Manifest::Scope(m) => m.format_version,
+            Manifest::Histogram(m) => m.format_version,
+        }
+    }
+    /// True only once every requested shot or frame is on disk.
+    pub fn complete(&self) -> bool {
+        match self {
+            Manifest::Scope(m) => m.complete,
+            Manifest::Histogram(m) => m.complete,
+        }
+    }
+    pub fn interruption(&self) -> Option<&str> {
+        match self {
+            Manifest::Scope(m) => m.interruption.as_deref(),
+            Manifest::Histogram(m) => m.interruption.as_deref(),
+        }
+    }
+    pub fn imported(&self) -> Option<&Imported> {
+        match self {
+            Manifest::Scope(m) => m.imported.as_ref(),
+            Manifest::Histogram(m) => m.imported.as_ref(),
+        }
+    }
+    pub fn as_scope(&self) -> Option<&ScopeManifest> {
+        match self {
+            Manifest::Scope(m) => Some(m),
+            Manifest::Histogram(_) => None,
+        }
+    }
+    pub fn as_histogram(&self) -> Option<&HistogramManifest> {
+        match self {
+            Manifest::Histogram(m) => Some(m),
+            Manifest::Scope(_) => None,
+        }
+    }
+}
+
+/// `capture.json` of a scope capture (the whole format in version 1, `kind: "scope"` in 2).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Manifest {
+pub struct ScopeManifest {
     pub format: String,
     pub format_version: u32,
+    #[serde(default = "scope_kind")]
+    pub kind: CaptureKind,
     pub tool_version: String,
     /// True only once every requested shot is on disk.
     pub complete: bool,
@@ -23,10 +139,17 @@ pub struct Manifest {
     pub ended_utc: Option<String>,
     pub resource: String,
     pub instrument: Identity,
-    pub dialect: Dialect,
-    pub settings: ScopeSettings,
+    /// The instrument's dialect and the settings it was given; absent only in imported
+    /// captures, whose source does not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dialect: Option<Dialect>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings: Option<ScopeSettings>,
     /// Scene and sensor model, when the instrument was simulated in this process.
     pub simulated: Option<Provenance>,
+    /// The source, when the capture was imported rather than recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imported: Option<Imported>,
     pub shots: Vec<ShotRecord>,
 }
 
@@ -91,8 +214,12 @@ pub struct ShotRecord {
     pub encoding: SampleEncoding,
     /// The vendor formula and scale factors that turn the raw codes into `units`.
     pub formula: VoltsFormula,
-    /// The preamble exactly as the instrument sent it.
+    /// The preamble exactly as the instrument sent it (for an import, the source's own
+    /// description of the channel: a sigrok session's metadata, a CSV's header).
     pub preamble: String,
+    /// The channel's name in an imported source (sigrok's `CH1`, a CSV column's header).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub channel_name: Option<String>,
     pub csv: String,
     pub csv_sha256: String,
     pub bin: String,

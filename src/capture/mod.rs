@@ -1,22 +1,36 @@
 //! The capture bundle on disk, `captures/NAME/`: `capture.json` (what was measured, how, and a
-//! SHA-256 of every data file), one `waveform-NNNN.csv` (`t_s,value_v`) and one
-//! `waveform-NNNN.bin` (the instrument's own sample bytes) per shot.
+//! SHA-256 of every data file) and the data files of its kind. A scope capture has one
+//! `waveform-NNNN.csv` (`t_s,value_v`) and one `waveform-NNNN.bin` (the instrument's own sample
+//! bytes) per shot; a histogram capture one `histogram-NNNN.csv` (counts per bin per zone) per
+//! frame, with `histogram-NNNN.raw.txt` (the source's lines) where the source had lines and
+//! `gap-NNNN.raw.txt` for stretches that made no frame. An imported capture keeps a copy of its
+//! source (`source.<ext>`).
 //!
-//! Writing ([`CaptureWriter`]) is atomic shot by shot, so an interrupted capture keeps every shot
-//! already taken and says `complete: false`; reading ([`read_capture`]) checks every checksum and
-//! every row, and names the file and what is wrong with it.
+//! Writing ([`CaptureWriter`], [`HistogramWriter`]) is atomic shot by shot and frame by frame,
+//! so an interrupted capture keeps everything already taken and says `complete: false`; reading
+//! ([`read_capture`]) checks every checksum and every row, and names the file and what is wrong.
 
 mod atomic;
 mod clock;
+mod histogram;
+mod histogram_csv;
+mod histogram_writer;
 mod manifest;
 mod reader;
 mod writer;
 
 pub use clock::utc_now_rfc3339;
-pub use manifest::{
-    FORMAT_NAME, FORMAT_VERSION, Manifest, Provenance, ScopeNoise, ShotRecord, SignalModel,
+pub use histogram::{
+    BinWidth, ChipFrameInfo, FrameRecord, GapRecord, HistogramCapture, HistogramFrame,
+    HistogramManifest, OnChipResult, POSE_TOLERANCE, RecordParameters, check_pose,
 };
-pub use reader::{Capture, Shot, parse_manifest, parse_waveform_csv, read_capture};
+pub use histogram_csv::parse_frame_csv;
+pub use histogram_writer::{FrameSource, HistogramHeader, HistogramWriter};
+pub use manifest::{
+    CaptureKind, FORMAT_NAME, FORMAT_VERSION, IMPORTERS, Imported, Manifest, OLDEST_FORMAT_VERSION,
+    Provenance, ScopeManifest, ScopeNoise, ShotRecord, SignalModel,
+};
+pub use reader::{Capture, CaptureData, Shot, parse_manifest, parse_waveform_csv, read_capture};
 pub use writer::CaptureWriter;
 
 use std::path::PathBuf;
@@ -38,6 +52,9 @@ pub enum CaptureError {
     Manifest(crate::json_file::JsonError),
     #[error("{path}: {problem}")]
     Corrupt { path: PathBuf, problem: String },
+    /// What a writer was asked to record does not fit the capture (nothing was written).
+    #[error("{path}: {problem}")]
+    Refused { path: PathBuf, problem: String },
 }
 
 fn sha256_hex(bytes: &[u8]) -> String {

@@ -1,10 +1,20 @@
-//! Reading a capture back: the manifest parsed strictly, every data file checked against its
-//! SHA-256, the raw bytes decoded and compared with the CSV row by row.
+//! Reading a capture back: the manifest parsed strictly (version 1 and 2, either kind), every
+//! data file checked against its SHA-256, the raw bytes decoded and compared with the CSV row by
+//! row, a histogram frame's counts parsed and its shape checked.
 
-use super::manifest::{FORMAT_NAME, FORMAT_VERSION, Manifest, ShotRecord, shot_file_names};
+use super::histogram::{
+    BinWidth, HistogramCapture, HistogramFrame, HistogramManifest, MAX_BINS, MAX_ZONES, check_pose,
+    frame_file_names, gap_file_name,
+};
+use super::histogram_csv::parse_frame_csv;
+use super::manifest::{
+    CaptureKind, FORMAT_NAME, FORMAT_VERSION, Imported, Manifest, OLDEST_FORMAT_VERSION,
+    ScopeManifest, ShotRecord, shot_file_names, source_copy_name,
+};
 use super::{CaptureError, MANIFEST_FILE, sha256_hex};
 use crate::device::scope::{MAX_POINTS, Preamble, Waveform};
 use crate::json_file;
+use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 /// One shot as recorded.
@@ -14,58 +24,225 @@ pub struct Shot {
     pub waveform: Waveform,
 }
 
-/// A whole capture, every file verified.
+/// What a capture holds, by kind.
+#[derive(Debug, Clone)]
+pub enum CaptureData {
+    Scope(Vec<Shot>),
+    Histogram(HistogramCapture),
+}
+
+/// A whole capture, every file verified. `manifest` and `data` are of the same kind.
 #[derive(Debug, Clone)]
 pub struct Capture {
     pub dir: PathBuf,
     pub manifest: Manifest,
-    pub shots: Vec<Shot>,
+    pub data: CaptureData,
 }
 
-/// Parse and check `capture.json`'s bytes; `path` names it in errors.
+impl Capture {
+    /// The shots of a scope capture; none for a histogram capture.
+    pub fn shots(&self) -> &[Shot] {
+        match &self.data {
+            CaptureData::Scope(shots) => shots,
+            CaptureData::Histogram(_) => &[],
+        }
+    }
+
+    pub fn scope_manifest(&self) -> Option<&ScopeManifest> {
+        self.manifest.as_scope()
+    }
+
+    pub fn histogram(&self) -> Option<&HistogramCapture> {
+        match &self.data {
+            CaptureData::Histogram(h) => Some(h),
+            CaptureData::Scope(_) => None,
+        }
+    }
+}
+
+/// The fields that say how to read the rest: format, version and (from version 2) kind.
+#[derive(Deserialize)]
+struct Probe {
+    format: String,
+    format_version: u32,
+    #[serde(default)]
+    kind: Option<CaptureKind>,
+}
+
+/// Parse and check `capture.json`'s bytes, of any version read and either kind; `path` names
+/// it in errors.
 pub fn parse_manifest(bytes: &[u8], path: &Path) -> Result<Manifest, CaptureError> {
     let corrupt = |problem: String| CaptureError::Corrupt {
         path: path.to_path_buf(),
         problem,
     };
-    let manifest: Manifest = json_file::parse_bytes(path, bytes).map_err(CaptureError::Manifest)?;
-    if manifest.format != FORMAT_NAME || manifest.format_version != FORMAT_VERSION {
+    let probe: Probe = json_file::parse_bytes(path, bytes).map_err(CaptureError::Manifest)?;
+    if probe.format != FORMAT_NAME
+        || !(OLDEST_FORMAT_VERSION..=FORMAT_VERSION).contains(&probe.format_version)
+    {
         return Err(corrupt(format!(
-            "format {:?} version {} is not {FORMAT_NAME:?} version {FORMAT_VERSION}",
-            manifest.format, manifest.format_version
+            "format {:?} version {} is not {FORMAT_NAME:?} version {OLDEST_FORMAT_VERSION} to {FORMAT_VERSION}",
+            probe.format, probe.format_version
         )));
     }
+    let kind = match (probe.format_version, probe.kind) {
+        (1, None) => CaptureKind::Scope,
+        (1, Some(_)) => {
+            return Err(corrupt(
+                "version 1 has no `kind` (it came with version 2)".to_string(),
+            ));
+        }
+        (_, Some(kind)) => kind,
+        (version, None) => {
+            return Err(corrupt(format!(
+                "version {version} must say its `kind` (\"scope\" or \"histogram\")"
+            )));
+        }
+    };
+    let manifest = match kind {
+        CaptureKind::Scope => {
+            let m: ScopeManifest =
+                json_file::parse_bytes(path, bytes).map_err(CaptureError::Manifest)?;
+            check_scope(&m).map_err(corrupt)?;
+            Manifest::Scope(m)
+        }
+        CaptureKind::Histogram => {
+            let m: HistogramManifest =
+                json_file::parse_bytes(path, bytes).map_err(CaptureError::Manifest)?;
+            check_histogram(&m).map_err(corrupt)?;
+            Manifest::Histogram(m)
+        }
+    };
+    if let Some(imported) = manifest.imported() {
+        check_imported(imported).map_err(corrupt)?;
+    }
+    Ok(manifest)
+}
+
+fn check_scope(manifest: &ScopeManifest) -> Result<(), String> {
     if manifest.complete && manifest.shots.len() as u64 != u64::from(manifest.shots_requested) {
-        return Err(corrupt(format!(
+        return Err(format!(
             "says complete with {} of {} shots",
             manifest.shots.len(),
             manifest.shots_requested
-        )));
+        ));
+    }
+    if manifest.imported.is_none() && (manifest.dialect.is_none() || manifest.settings.is_none()) {
+        return Err("a recorded (not imported) capture must have its dialect and settings".into());
     }
     for (i, shot) in manifest.shots.iter().enumerate() {
         let index = i as u32 + 1;
         // Names are fixed by the index: a manifest cannot point outside its folder.
         let (csv, bin) = shot_file_names(index);
         if shot.index != index || shot.csv != csv || shot.bin != bin {
-            return Err(corrupt(format!(
+            return Err(format!(
                 "shot {} is listed as index {} with files {:?} and {:?}; expected {csv} and {bin}",
                 i + 1,
                 shot.index,
                 shot.csv,
                 shot.bin
-            )));
+            ));
         }
         if shot.points == 0 || shot.points > MAX_POINTS {
-            return Err(corrupt(format!("shot {index}: {} points", shot.points)));
+            return Err(format!("shot {index}: {} points", shot.points));
         }
         if !(shot.dt_s.is_finite() && shot.dt_s > 0.0 && shot.t0_s.is_finite()) {
-            return Err(corrupt(format!(
+            return Err(format!(
                 "shot {index}: time axis t0_s {} dt_s {} is not usable",
                 shot.t0_s, shot.dt_s
-            )));
+            ));
         }
     }
-    Ok(manifest)
+    Ok(())
+}
+
+fn check_histogram(m: &HistogramManifest) -> Result<(), String> {
+    if m.bins == 0 || m.bins > MAX_BINS {
+        return Err(format!("{} bins (1 to {MAX_BINS})", m.bins));
+    }
+    if m.zones == 0 || m.zones > MAX_ZONES {
+        return Err(format!("{} zones (1 to {MAX_ZONES})", m.zones));
+    }
+    if let Some([rows, columns]) = m.zone_grid
+        && rows.checked_mul(columns) != Some(m.zones)
+    {
+        return Err(format!(
+            "zone_grid {rows} x {columns} does not hold its {} zones",
+            m.zones
+        ));
+    }
+    if let BinWidth::Reported { seconds } = m.bin_width
+        && !(seconds.is_finite() && seconds > 0.0)
+    {
+        return Err(format!("bin width {seconds} s is not a positive duration"));
+    }
+    if let Some(requested) = m.frames_requested
+        && m.complete
+        && m.frames.len() as u64 != u64::from(requested)
+    {
+        return Err(format!(
+            "says complete with {} of {requested} frames",
+            m.frames.len()
+        ));
+    }
+    for (i, frame) in m.frames.iter().enumerate() {
+        let index = i as u32 + 1;
+        let (csv, raw) = frame_file_names(index);
+        let raw_ok = match (&frame.raw, &frame.raw_sha256) {
+            (None, None) => true,
+            (Some(name), Some(_)) => *name == raw,
+            _ => false,
+        };
+        if frame.index != index || frame.csv != csv || !raw_ok {
+            return Err(format!(
+                "frame {index} is listed as index {} with files {:?} and {:?}; expected {csv} \
+                 (and {raw} with its SHA-256, if any)",
+                frame.index, frame.csv, frame.raw
+            ));
+        }
+        if let Some(pose) = &frame.parameters.pose {
+            check_pose(pose).map_err(|e| format!("frame {index}: {e}"))?;
+        }
+        if let Some((name, v)) = frame.parameters.values.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(format!("frame {index}: value {name} is {v}"));
+        }
+        if let Some(r) = frame
+            .on_chip
+            .iter()
+            .find(|r| r.zone == 0 || r.zone as usize > m.zones)
+        {
+            return Err(format!(
+                "frame {index}: an on-chip result for zone {} of {}",
+                r.zone, m.zones
+            ));
+        }
+    }
+    for (i, gap) in m.gaps.iter().enumerate() {
+        let index = i as u32 + 1;
+        let raw = gap_file_name(index);
+        if gap.index != index || gap.raw != raw || gap.after_frame as usize > m.frames.len() {
+            return Err(format!(
+                "gap {index} is listed as index {} with file {:?} after frame {}; expected {raw} \
+                 after at most frame {}",
+                gap.index,
+                gap.raw,
+                gap.after_frame,
+                m.frames.len()
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn check_imported(imported: &Imported) -> Result<(), String> {
+    match source_copy_name(&imported.importer) {
+        Some(copy) if copy == imported.source_copy => Ok(()),
+        Some(copy) => Err(format!(
+            "the {} source's copy is {:?}; expected {copy}",
+            imported.importer, imported.source_copy
+        )),
+        None => Err(format!("{:?} is not an importer", imported.importer)),
+    }
 }
 
 /// Parse a `t_s,value_v` CSV; errors give the line.
@@ -136,8 +313,24 @@ fn check_sha(path: &Path, bytes: &[u8], expected: &str) -> Result<(), CaptureErr
 pub fn read_capture(dir: &Path) -> Result<Capture, CaptureError> {
     let manifest_path = dir.join(MANIFEST_FILE);
     let manifest = parse_manifest(&read(&manifest_path)?, &manifest_path)?;
-    let mut shots = Vec::with_capacity(manifest.shots.len());
-    for record in &manifest.shots {
+    if let Some(imported) = manifest.imported() {
+        let copy = dir.join(&imported.source_copy);
+        check_sha(&copy, &read(&copy)?, &imported.source_sha256)?;
+    }
+    let data = match &manifest {
+        Manifest::Scope(m) => CaptureData::Scope(read_shots(dir, &m.shots)?),
+        Manifest::Histogram(m) => CaptureData::Histogram(read_frames(dir, m)?),
+    };
+    Ok(Capture {
+        dir: dir.to_path_buf(),
+        manifest,
+        data,
+    })
+}
+
+fn read_shots(dir: &Path, records: &[ShotRecord]) -> Result<Vec<Shot>, CaptureError> {
+    let mut shots = Vec::with_capacity(records.len());
+    for record in records {
         let bin_path = dir.join(&record.bin);
         let raw = read(&bin_path)?;
         check_sha(&bin_path, &raw, &record.bin_sha256)?;
@@ -195,10 +388,39 @@ pub fn read_capture(dir: &Path) -> Result<Capture, CaptureError> {
             waveform,
         });
     }
-    Ok(Capture {
-        dir: dir.to_path_buf(),
-        manifest,
-        shots,
+    Ok(shots)
+}
+
+fn read_frames(dir: &Path, m: &HistogramManifest) -> Result<HistogramCapture, CaptureError> {
+    let mut frames = Vec::with_capacity(m.frames.len());
+    for record in &m.frames {
+        let csv_path = dir.join(&record.csv);
+        let csv = read(&csv_path)?;
+        check_sha(&csv_path, &csv, &record.csv_sha256)?;
+        if let (Some(raw), Some(sha)) = (&record.raw, &record.raw_sha256) {
+            let raw_path = dir.join(raw);
+            check_sha(&raw_path, &read(&raw_path)?, sha)?;
+        }
+        let (zones, reference) = parse_frame_csv(&csv, &csv_path, m.zones, m.reference, m.bins)?;
+        frames.push(HistogramFrame {
+            index: record.index,
+            acquired_utc: record.acquired_utc.clone(),
+            zones,
+            reference,
+            on_chip: record.on_chip.clone(),
+            temperature_c: record.temperature_c,
+            parameters: record.parameters.clone(),
+        });
+    }
+    for gap in &m.gaps {
+        let path = dir.join(&gap.raw);
+        check_sha(&path, &read(&path)?, &gap.raw_sha256)?;
+    }
+    Ok(HistogramCapture {
+        sensor_model: m.sensor_model.clone(),
+        bin_width: m.bin_width,
+        zone_grid: m.zone_grid,
+        frames,
     })
 }
 

@@ -1,9 +1,11 @@
-//! Recording a capture shot by shot: data files first, then `capture.json` naming them, each
-//! written atomically, so the bundle on disk is valid after every step.
+//! Recording a scope capture shot by shot: data files first, then `capture.json` naming them,
+//! each written atomically, so the bundle on disk is valid after every step; and the steps every
+//! kind of bundle shares (starting the folder, the copy of an imported source, the manifest).
 
 use super::atomic::write_file;
 use super::manifest::{
-    FORMAT_NAME, FORMAT_VERSION, Manifest, Provenance, ShotRecord, shot_file_names,
+    CaptureKind, FORMAT_NAME, FORMAT_VERSION, Imported, Provenance, ScopeManifest, ShotRecord,
+    shot_file_names, source_copy_name,
 };
 use super::{CaptureError, MANIFEST_FILE, sha256_hex, utc_now_rfc3339};
 use crate::device::scope::{Dialect, ScopeSettings, Waveform};
@@ -13,7 +15,52 @@ use std::path::{Path, PathBuf};
 
 pub struct CaptureWriter {
     dir: PathBuf,
-    manifest: Manifest,
+    manifest: ScopeManifest,
+}
+
+/// Create the bundle's folder, refusing one that already holds a capture.
+pub(crate) fn start_bundle(dir: &Path) -> Result<(), CaptureError> {
+    if dir.join(MANIFEST_FILE).exists() {
+        return Err(CaptureError::Exists {
+            path: dir.to_path_buf(),
+        });
+    }
+    std::fs::create_dir_all(dir).map_err(|source| CaptureError::Io {
+        path: dir.to_path_buf(),
+        action: "creating the capture folder",
+        source,
+    })
+}
+
+/// Write the copy of an imported source (`source.<ext>`, named by the importer) and return its
+/// record with the copy's name filled in.
+pub(crate) fn write_source_copy(
+    dir: &Path,
+    mut imported: Imported,
+    bytes: &[u8],
+) -> Result<Imported, CaptureError> {
+    let name = source_copy_name(&imported.importer).ok_or_else(|| CaptureError::Refused {
+        path: dir.to_path_buf(),
+        problem: format!("{:?} is not an importer", imported.importer),
+    })?;
+    write_file(dir, name, bytes)?;
+    imported.source_sha256 = sha256_hex(bytes);
+    imported.source_bytes = bytes.len() as u64;
+    imported.source_copy = name.to_string();
+    Ok(imported)
+}
+
+/// `capture.json`: pretty JSON and a final newline, written atomically.
+pub(crate) fn write_manifest_json<T: serde::Serialize>(
+    dir: &Path,
+    manifest: &T,
+) -> Result<(), CaptureError> {
+    let mut text = serde_json::to_string_pretty(manifest).map_err(|e| CaptureError::Corrupt {
+        path: dir.join(MANIFEST_FILE),
+        problem: format!("cannot encode the manifest: {e}"),
+    })?;
+    text.push('\n');
+    write_file(dir, MANIFEST_FILE, text.as_bytes())
 }
 
 impl CaptureWriter {
@@ -28,19 +75,11 @@ impl CaptureWriter {
         shots_requested: u32,
         simulated: Option<Provenance>,
     ) -> Result<CaptureWriter, CaptureError> {
-        if dir.join(MANIFEST_FILE).exists() {
-            return Err(CaptureError::Exists {
-                path: dir.to_path_buf(),
-            });
-        }
-        std::fs::create_dir_all(dir).map_err(|source| CaptureError::Io {
-            path: dir.to_path_buf(),
-            action: "creating the capture folder",
-            source,
-        })?;
-        let manifest = Manifest {
+        start_bundle(dir)?;
+        let manifest = ScopeManifest {
             format: FORMAT_NAME.to_string(),
             format_version: FORMAT_VERSION,
+            kind: CaptureKind::Scope,
             tool_version: env!("CARGO_PKG_VERSION").to_string(),
             complete: false,
             interruption: None,
@@ -49,9 +88,10 @@ impl CaptureWriter {
             ended_utc: None,
             resource: resource.to_string(),
             instrument,
-            dialect,
-            settings,
+            dialect: Some(dialect),
+            settings: Some(settings),
             simulated,
+            imported: None,
             shots: Vec::new(),
         };
         let writer = CaptureWriter {
@@ -62,7 +102,44 @@ impl CaptureWriter {
         Ok(writer)
     }
 
-    pub fn manifest(&self) -> &Manifest {
+    /// Start the bundle of an imported scope capture: the source's copy first, then a
+    /// `capture.json` with no shots. The source names no dialect or settings, so there are none.
+    pub fn create_imported(
+        dir: &Path,
+        instrument: Identity,
+        imported: Imported,
+        source_bytes: &[u8],
+        shots_requested: u32,
+    ) -> Result<CaptureWriter, CaptureError> {
+        start_bundle(dir)?;
+        let imported = write_source_copy(dir, imported, source_bytes)?;
+        let manifest = ScopeManifest {
+            format: FORMAT_NAME.to_string(),
+            format_version: FORMAT_VERSION,
+            kind: CaptureKind::Scope,
+            tool_version: env!("CARGO_PKG_VERSION").to_string(),
+            complete: false,
+            interruption: None,
+            shots_requested,
+            started_utc: utc_now_rfc3339(),
+            ended_utc: None,
+            resource: format!("import:{}:{}", imported.importer, imported.source),
+            instrument,
+            dialect: None,
+            settings: None,
+            simulated: None,
+            imported: Some(imported),
+            shots: Vec::new(),
+        };
+        let writer = CaptureWriter {
+            dir: dir.to_path_buf(),
+            manifest,
+        };
+        writer.write_manifest()?;
+        Ok(writer)
+    }
+
+    pub fn manifest(&self) -> &ScopeManifest {
         &self.manifest
     }
 
@@ -72,6 +149,15 @@ impl CaptureWriter {
 
     /// Add one shot: its CSV and raw bytes, then the manifest that lists them.
     pub fn add_shot(&mut self, waveform: &Waveform) -> Result<(), CaptureError> {
+        self.add_named_shot(waveform, None)
+    }
+
+    /// [`add_shot`](Self::add_shot) for an imported channel with a name of its own.
+    pub fn add_named_shot(
+        &mut self,
+        waveform: &Waveform,
+        channel_name: Option<String>,
+    ) -> Result<(), CaptureError> {
         let index = self.manifest.shots.len() as u32 + 1;
         let (csv_name, bin_name) = shot_file_names(index);
         let csv = waveform_csv(waveform);
@@ -89,6 +175,7 @@ impl CaptureWriter {
             encoding: waveform.encoding,
             formula: waveform.formula,
             preamble: waveform.preamble_text.clone(),
+            channel_name,
             csv_sha256: sha256_hex(csv.as_bytes()),
             csv: csv_name,
             bin_sha256: sha256_hex(&waveform.raw),
@@ -98,7 +185,7 @@ impl CaptureWriter {
     }
 
     /// Mark the capture complete (every requested shot taken) and close it.
-    pub fn finish(mut self) -> Result<Manifest, CaptureError> {
+    pub fn finish(mut self) -> Result<ScopeManifest, CaptureError> {
         self.manifest.complete = self.manifest.shots.len() as u32 == self.manifest.shots_requested;
         if !self.manifest.complete {
             self.manifest.interruption = Some(format!(
@@ -113,7 +200,7 @@ impl CaptureWriter {
     }
 
     /// Close an interrupted capture: every shot so far kept, `complete: false`, and why.
-    pub fn abandon(mut self, why: &str) -> Result<Manifest, CaptureError> {
+    pub fn abandon(mut self, why: &str) -> Result<ScopeManifest, CaptureError> {
         self.manifest.complete = false;
         self.manifest.interruption = Some(why.to_string());
         self.manifest.ended_utc = Some(utc_now_rfc3339());
@@ -122,13 +209,7 @@ impl CaptureWriter {
     }
 
     fn write_manifest(&self) -> Result<(), CaptureError> {
-        let mut text =
-            serde_json::to_string_pretty(&self.manifest).map_err(|e| CaptureError::Corrupt {
-                path: self.dir.join(MANIFEST_FILE),
-                problem: format!("cannot encode the manifest: {e}"),
-            })?;
-        text.push('\n');
-        write_file(&self.dir, MANIFEST_FILE, text.as_bytes())
+        write_manifest_json(&self.dir, &self.manifest)
     }
 }
 

@@ -6,6 +6,7 @@ mod check;
 mod convergence;
 mod devices;
 mod exit;
+mod import;
 mod interrupt;
 mod mock_scope;
 mod preflight;
@@ -54,6 +55,9 @@ enum Command {
     Capture(capture::CaptureArgs),
     /// Verify a recorded capture and summarise it, or re-export it through the replay device.
     Replay(replay::ReplayArgs),
+    /// Turn a measurement from another tool (TMF8820 JSON, ams TMF882x text log, sigrok CSV or
+    /// .sr, plain CSV) into a capture bundle.
+    Import(import::ImportArgs),
     /// List the instruments this machine can reach (USB, serial, simulated) with the resource
     /// strings that open them.
     Devices(devices::DevicesArgs),
@@ -74,6 +78,7 @@ pub fn main() -> ExitCode {
         Command::MockScope(args) => mock_scope::run(args),
         Command::Capture(args) => capture::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Import(args) => import::run(args),
         Command::Devices(args) => devices::run(args),
     };
     match result {

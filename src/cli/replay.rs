@@ -1,13 +1,16 @@
-//! `tprf replay PATH`: verify a recorded capture and summarise it, or re-export it through the
-//! replay device into a new bundle.
+//! `tprf replay PATH`: verify a capture of either kind and summarise it, or re-export a recorded
+//! scope capture through the replay device into a new bundle.
 
 use super::exit::Failure;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
-use tprf::capture::CaptureWriter;
+use tprf::capture::{
+    BinWidth, CaptureData, CaptureError, CaptureWriter, HistogramCapture, HistogramManifest,
+    Imported, MANIFEST_FILE, Manifest, ScopeManifest, Shot, read_capture,
+};
 use tprf::device::scope::Oscilloscope;
 use tprf::open::ReplayScope;
 
@@ -24,50 +27,76 @@ pub struct ReplayArgs {
 }
 
 pub fn run(args: ReplayArgs) -> Result<()> {
-    let mut scope = ReplayScope::open(&args.path).map_err(|e| {
-        // Data files that are missing or do not match capture.json's checksums and rows failed
-        // verification; a folder without a readable capture.json is an input error.
-        use tprf::capture::{CaptureError, MANIFEST_FILE};
-        let kind = match &e {
-            CaptureError::Corrupt { .. } => Failure::Verification,
-            CaptureError::Io { path, .. } if !path.ends_with(MANIFEST_FILE) => {
-                Failure::Verification
-            }
-            _ => Failure::Input,
-        };
-        super::exit::mark(e.into(), kind)
-    })?;
-    let manifest = scope.capture().manifest.clone();
-    let mut out = super::stdout::stdout();
     if let Some(target) = &args.export {
-        let channel = manifest.settings.channel;
-        let mut writer = CaptureWriter::create(
-            target,
-            &format!("replay::{}", args.path.display()),
-            manifest.instrument.clone(),
-            manifest.dialect,
-            manifest.settings,
-            manifest.shots.len() as u32,
-            manifest.simulated.clone(),
-        )?;
-        for _ in &manifest.shots {
-            let waveform = scope
-                .acquire(channel, Duration::from_secs(1))
-                .context("replaying")?;
-            writer.add_shot(&waveform)?;
-        }
-        let exported = writer.finish()?;
-        writeln!(
-            out,
-            "exported {} shots to {}",
-            exported.shots.len(),
-            target.display()
-        )?;
-        return Ok(());
+        return export(&args.path, target);
     }
-    let shots: Vec<serde_json::Value> = scope
+    let capture = read_capture(&args.path).map_err(capture_failure)?;
+    let mut out = super::stdout::stdout();
+    match (&capture.manifest, &capture.data) {
+        (Manifest::Scope(manifest), CaptureData::Scope(shots)) => {
+            summarise_scope(&mut out, &args, manifest, shots)
+        }
+        (Manifest::Histogram(manifest), CaptureData::Histogram(data)) => {
+            summarise_histogram(&mut out, &args, manifest, data)
+        }
+        _ => unreachable!("read_capture returns data of its manifest's kind"),
+    }
+}
+
+/// How a capture that does not read counts: data files that are missing or do not match
+/// capture.json's checksums and rows failed verification; a folder without a readable
+/// capture.json is an input error.
+fn capture_failure(e: CaptureError) -> anyhow::Error {
+    let kind = match &e {
+        CaptureError::Corrupt { .. } => Failure::Verification,
+        CaptureError::Io { path, .. } if !path.ends_with(MANIFEST_FILE) => Failure::Verification,
+        _ => Failure::Input,
+    };
+    super::exit::mark(e.into(), kind)
+}
+
+/// Serve every shot through the replay device into a new bundle (recorded scope captures only).
+fn export(path: &Path, target: &Path) -> Result<()> {
+    let mut scope = ReplayScope::open(path).map_err(capture_failure)?;
+    let (dialect, settings) = scope.recorded_as();
+    let manifest = scope
         .capture()
-        .shots
+        .scope_manifest()
+        .expect("the replay device serves scope captures only")
+        .clone();
+    let mut writer = CaptureWriter::create(
+        target,
+        &format!("replay::{}", path.display()),
+        manifest.instrument.clone(),
+        dialect,
+        settings,
+        manifest.shots.len() as u32,
+        manifest.simulated.clone(),
+    )?;
+    for _ in &manifest.shots {
+        let waveform = scope
+            .acquire(settings.channel, Duration::from_secs(1))
+            .context("replaying")?;
+        writer.add_shot(&waveform)?;
+    }
+    let exported = writer.finish()?;
+    let mut out = super::stdout::stdout();
+    writeln!(
+        out,
+        "exported {} shots to {}",
+        exported.shots.len(),
+        target.display()
+    )?;
+    Ok(())
+}
+
+fn summarise_scope(
+    out: &mut impl Write,
+    args: &ReplayArgs,
+    manifest: &ScopeManifest,
+    recorded: &[Shot],
+) -> Result<()> {
+    let shots: Vec<serde_json::Value> = recorded
         .iter()
         .map(|shot| {
             let w = &shot.waveform;
@@ -93,7 +122,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
         })
         .collect();
     if args.json {
-        let doc = serde_json::json!({
+        let mut doc = serde_json::json!({
             "path": args.path.display().to_string(),
             "complete": manifest.complete,
             "interruption": manifest.interruption,
@@ -103,15 +132,21 @@ pub fn run(args: ReplayArgs) -> Result<()> {
             "shots_requested": manifest.shots_requested,
             "shots": shots,
         });
+        if let Some(imported) = &manifest.imported {
+            doc["imported"] = serde_json::to_value(imported)?;
+        }
         writeln!(out, "{}", serde_json::to_string_pretty(&doc)?)?;
         return Ok(());
     }
     writeln!(out, "capture    {}", args.path.display())?;
-    writeln!(
-        out,
-        "instrument {} via {}",
-        manifest.instrument, manifest.resource
-    )?;
+    match &manifest.imported {
+        Some(imported) => writeln!(out, "{}", imported_line(imported))?,
+        None => writeln!(
+            out,
+            "instrument {} via {}",
+            manifest.instrument, manifest.resource
+        )?,
+    }
     writeln!(
         out,
         "complete   {}{}",
@@ -138,6 +173,146 @@ pub fn run(args: ReplayArgs) -> Result<()> {
             s["min_v"].as_f64().unwrap_or(0.0),
             s["max_v"].as_f64().unwrap_or(0.0),
             s["peak_time_s"].as_f64().unwrap_or(0.0) * 1e9
+        )?;
+    }
+    Ok(())
+}
+
+fn imported_line(imported: &Imported) -> String {
+    format!(
+        "imported   {} by {} (SHA-256 {}, {} bytes, copy kept as {})",
+        imported.source,
+        imported.importer,
+        imported.source_sha256,
+        imported.source_bytes,
+        imported.source_copy
+    )
+}
+
+/// Total counts and peak bin of each frame (over all zones), its temperature and parameters.
+fn summarise_histogram(
+    out: &mut impl Write,
+    args: &ReplayArgs,
+    manifest: &HistogramManifest,
+    data: &HistogramCapture,
+) -> Result<()> {
+    let frames: Vec<serde_json::Value> = data
+        .frames
+        .iter()
+        .map(|f| {
+            let bins = manifest.bins;
+            let summed: Vec<f64> = (0..bins)
+                .map(|b| f.zones.iter().map(|z| z[b]).sum())
+                .collect();
+            let peak = (0..bins).fold(0, |best, b| if summed[b] > summed[best] { b } else { best });
+            serde_json::json!({
+                "index": f.index,
+                "total_counts": summed.iter().sum::<f64>(),
+                "peak_bin": peak,
+                "temperature_c": f.temperature_c,
+                "on_chip_results": f.on_chip.len(),
+                "pose": f.parameters.pose.is_some(),
+                "values": f.parameters.values,
+            })
+        })
+        .collect();
+    let bin_width = match manifest.bin_width {
+        BinWidth::Reported { seconds } => format!("{:.3} ps (reported)", seconds * 1e12),
+        BinWidth::Uncalibrated => "uncalibrated".to_string(),
+    };
+    if args.json {
+        let doc = serde_json::json!({
+            "path": args.path.display().to_string(),
+            "kind": "histogram",
+            "complete": manifest.complete,
+            "interruption": manifest.interruption,
+            "resource": manifest.resource,
+            "imported": manifest.imported,
+            "sensor_model": manifest.sensor_model,
+            "bins": manifest.bins,
+            "bin_width": manifest.bin_width,
+            "zones": manifest.zones,
+            "zone_grid": manifest.zone_grid,
+            "reference": manifest.reference,
+            "gaps": manifest.gaps.iter().map(|g| serde_json::json!({
+                "after_frame": g.after_frame,
+                "source_position": g.source_position,
+                "problem": g.problem,
+            })).collect::<Vec<_>>(),
+            "frames": frames,
+        });
+        writeln!(out, "{}", serde_json::to_string_pretty(&doc)?)?;
+        return Ok(());
+    }
+    writeln!(out, "capture    {}", args.path.display())?;
+    match &manifest.imported {
+        Some(imported) => writeln!(out, "{}", imported_line(imported))?,
+        None => writeln!(out, "source     {}", manifest.resource)?,
+    }
+    writeln!(
+        out,
+        "sensor     {}: {} zones{}, {} bins of {bin_width}{}",
+        manifest.sensor_model,
+        manifest.zones,
+        manifest
+            .zone_grid
+            .map(|[r, c]| format!(" ({r} x {c})"))
+            .unwrap_or_default(),
+        manifest.bins,
+        if manifest.reference {
+            ", with the optical reference"
+        } else {
+            ""
+        }
+    )?;
+    writeln!(
+        out,
+        "complete   {}{}",
+        manifest.complete,
+        manifest
+            .interruption
+            .as_deref()
+            .map(|why| format!(" ({why})"))
+            .unwrap_or_default()
+    )?;
+    writeln!(
+        out,
+        "frames     {}{}, every checksum verified",
+        manifest.frames.len(),
+        manifest
+            .frames_requested
+            .map(|r| format!(" of {r} requested"))
+            .unwrap_or_default()
+    )?;
+    writeln!(out, "gaps       {}", manifest.gaps.len())?;
+    for g in &manifest.gaps {
+        writeln!(
+            out,
+            "  gap after frame {} ({}): {}",
+            g.after_frame, g.source_position, g.problem
+        )?;
+    }
+    for f in &frames {
+        let values = f["values"]
+            .as_object()
+            .map(|v| {
+                v.iter()
+                    .map(|(k, x)| format!(" {k}={x}"))
+                    .collect::<String>()
+            })
+            .unwrap_or_default();
+        writeln!(
+            out,
+            "  frame {:>4}: {} counts, peak at bin {}, {}{}{}",
+            f["index"].as_u64().unwrap_or(0),
+            f["total_counts"].as_f64().unwrap_or(0.0),
+            f["peak_bin"],
+            f["temperature_c"]
+                .as_f64()
+                .map(|t| format!("{t} C"))
+                .unwrap_or_else(|| "no temperature".to_string()),
+            if f["pose"] == true { ", posed" } else { "" },
+            values
         )?;
     }
     Ok(())

@@ -13,7 +13,7 @@ mod read;
 
 pub use error::{JsonError, LoadError};
 pub use path::{JsonPath, Segment};
-pub use read::{JsonKind, read_text};
+pub use read::{JsonKind, read_bytes, read_text};
 
 use serde::de::DeserializeOwned;
 use serde_json::error::Category;

@@ -16,6 +16,17 @@ pub struct JsonKind {
 
 /// The text of `file`, refusing files larger than `kind.max_bytes`.
 pub fn read_text(file: &Path, kind: &JsonKind) -> Result<String, LoadError> {
+    let bytes = read_bytes(file, kind)?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let valid = e.utf8_error().valid_up_to();
+        not_utf8(file, &e.as_bytes()[..valid])
+    })?;
+    Ok(text)
+}
+
+/// The bytes of `file`, refusing files larger than `kind.max_bytes` (for sources that are not
+/// all text, such as the importers' zip files).
+pub fn read_bytes(file: &Path, kind: &JsonKind) -> Result<Vec<u8>, LoadError> {
     let read_error = |source| LoadError::Read {
         file: file.to_path_buf(),
         what: kind.what,
@@ -36,11 +47,7 @@ pub fn read_text(file: &Path, kind: &JsonKind) -> Result<String, LoadError> {
             max_bytes: kind.max_bytes,
         });
     }
-    let text = String::from_utf8(bytes).map_err(|e| {
-        let valid = e.utf8_error().valid_up_to();
-        not_utf8(file, &e.as_bytes()[..valid])
-    })?;
-    Ok(text)
+    Ok(bytes)
 }
 
 /// `bytes` as text, or the located error at the first byte that is not UTF-8.

@@ -4,14 +4,17 @@
 //!
 //! The capture is read and verified (checksums, rows) when the replay device is opened. Settings
 //! commands are accepted and ignored: the data are what was recorded with the settings in
-//! `capture.json`. Each `single` moves on to the next recorded shot.
+//! `capture.json`. Each `single` moves on to the next recorded shot. Only a recorded scope
+//! capture can be served: a histogram capture has no waveforms, and an imported one has no
+//! dialect or settings to answer with.
 
 use super::connection::{ConnectError, ConnectOptions, Connection};
 use super::factory::{Listed, ScopeFactory};
-use crate::capture::{Capture, CaptureError, read_capture};
+use crate::capture::{Capture, CaptureError, Manifest, read_capture};
 use crate::device::resource::Resource;
 use crate::device::scope::{
-    ChannelSetup, Dialect, Oscilloscope, Preamble, ScopeError, Timebase, Trigger, Waveform,
+    ChannelSetup, Dialect, Oscilloscope, Preamble, ScopeError, ScopeSettings, Timebase, Trigger,
+    Waveform,
 };
 use crate::device::scpi::Identity;
 use std::path::Path;
@@ -19,6 +22,9 @@ use std::time::Duration;
 
 pub struct ReplayScope {
     capture: Capture,
+    dialect: Dialect,
+    settings: ScopeSettings,
+    instrument: Identity,
     /// Shots armed so far; shot `armed - 1` is the one being read.
     armed: usize,
     name: String,
@@ -27,9 +33,33 @@ pub struct ReplayScope {
 impl ReplayScope {
     pub fn open(path: &Path) -> Result<ReplayScope, CaptureError> {
         let capture = read_capture(path)?;
+        let scope = capture.scope_manifest();
+        let instrument = scope.map(|m| m.instrument.clone());
+        let (Some(dialect), Some(settings), Some(instrument)) = (
+            scope.and_then(|m| m.dialect),
+            scope.and_then(|m| m.settings),
+            instrument,
+        ) else {
+            let what = match &capture.manifest {
+                Manifest::Histogram(_) => "a histogram capture, not scope shots".to_string(),
+                Manifest::Scope(m) => format!(
+                    "imported ({}), with no scope dialect or settings",
+                    m.imported.as_ref().map_or("?", |i| i.importer.as_str())
+                ),
+            };
+            return Err(CaptureError::Refused {
+                path: path.to_path_buf(),
+                problem: format!(
+                    "{what}: `tprf replay PATH` reads and verifies it, but it cannot be served as a replay:: scope"
+                ),
+            });
+        };
         Ok(ReplayScope {
             name: format!("replay::{}", path.display()),
             capture,
+            dialect,
+            settings,
+            instrument,
             armed: 0,
         })
     }
@@ -38,36 +68,41 @@ impl ReplayScope {
         &self.capture
     }
 
+    /// The dialect and settings the capture was recorded with.
+    pub fn recorded_as(&self) -> (Dialect, ScopeSettings) {
+        (self.dialect, self.settings)
+    }
+
     fn current(&self) -> Result<&Waveform, ScopeError> {
         // Reading before any single shot gives the first record, as a scope shows its last.
         let index = self.armed.max(1) - 1;
         self.capture
-            .shots
+            .shots()
             .get(index)
             .map(|s| &s.waveform)
             .ok_or_else(|| ScopeError::ReplayExhausted {
                 device: self.name.clone(),
-                shots: self.capture.shots.len(),
+                shots: self.capture.shots().len(),
             })
     }
 }
 
 impl Oscilloscope for ReplayScope {
     fn dialect(&self) -> Dialect {
-        self.capture.manifest.dialect
+        self.dialect
     }
     fn describe(&self) -> String {
         self.name.clone()
     }
     fn identify(&mut self) -> Result<Identity, ScopeError> {
-        Ok(self.capture.manifest.instrument.clone())
+        Ok(self.instrument.clone())
     }
     fn set_channel(&mut self, _: u8, _: &ChannelSetup) -> Result<(), ScopeError> {
         Ok(())
     }
     /// The scale the capture was recorded at.
     fn read_volts_per_div(&mut self, _: u8) -> Result<f64, ScopeError> {
-        Ok(self.capture.manifest.settings.vertical.volts_per_div)
+        Ok(self.settings.vertical.volts_per_div)
     }
     fn set_timebase(&mut self, _: &Timebase) -> Result<(), ScopeError> {
         Ok(())
@@ -79,10 +114,10 @@ impl Oscilloscope for ReplayScope {
         Ok(())
     }
     fn single(&mut self) -> Result<(), ScopeError> {
-        if self.armed >= self.capture.shots.len() {
+        if self.armed >= self.capture.shots().len() {
             return Err(ScopeError::ReplayExhausted {
                 device: self.name.clone(),
-                shots: self.capture.shots.len(),
+                shots: self.capture.shots().len(),
             });
         }
         self.armed += 1;

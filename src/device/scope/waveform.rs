@@ -15,6 +15,9 @@ pub enum SampleEncoding {
     I16Be,
     /// Two bytes, unsigned, least significant first (Rigol WORD).
     U16Le,
+    /// Four bytes, an IEEE 754 single-precision value, least significant first: the values
+    /// themselves, not codes (sigrok's analog samples, in imported captures).
+    F32Le,
 }
 
 impl SampleEncoding {
@@ -22,10 +25,12 @@ impl SampleEncoding {
         match self {
             SampleEncoding::U8 | SampleEncoding::I8 => 1,
             SampleEncoding::I16Be | SampleEncoding::U16Le => 2,
+            SampleEncoding::F32Le => 4,
         }
     }
 
-    /// The integer code of sample `i` of `raw`; `raw` must hold it.
+    /// The integer code of sample `i` of `raw`; `raw` must hold it. A float sample has no code:
+    /// its value rounded towards zero stands in.
     #[inline]
     pub fn code(self, raw: &[u8], i: usize) -> i32 {
         match self {
@@ -33,6 +38,7 @@ impl SampleEncoding {
             SampleEncoding::I8 => i32::from(raw[i] as i8),
             SampleEncoding::I16Be => i32::from(i16::from_be_bytes([raw[2 * i], raw[2 * i + 1]])),
             SampleEncoding::U16Le => i32::from(u16::from_le_bytes([raw[2 * i], raw[2 * i + 1]])),
+            SampleEncoding::F32Le => float_sample(raw, i) as i32,
         }
     }
 }
@@ -61,6 +67,14 @@ pub enum VoltsFormula {
         y_off: f64,
         y_zero: f64,
     },
+    /// The samples are the values (float samples of an imported capture).
+    Direct,
+}
+
+/// Sample `i` of float32 little-endian `raw`; `raw` must hold it.
+#[inline]
+fn float_sample(raw: &[u8], i: usize) -> f32 {
+    f32::from_le_bytes([raw[4 * i], raw[4 * i + 1], raw[4 * i + 2], raw[4 * i + 3]])
 }
 
 /// Codes per vertical division on a Siglent X-E (the screen's 8 divisions span 200 codes).
@@ -89,6 +103,7 @@ impl VoltsFormula {
                 y_off,
                 y_zero,
             } => (code - y_off) * y_mult + y_zero,
+            VoltsFormula::Direct => code,
         }
     }
 
@@ -115,6 +130,7 @@ impl VoltsFormula {
                 y_off,
                 y_zero,
             } => (volts - y_zero) / y_mult + y_off,
+            VoltsFormula::Direct => volts,
         }
     }
 }
@@ -233,6 +249,15 @@ pub fn decode_volts_into(
         SampleEncoding::I16Be | SampleEncoding::U16Le => volts.extend(
             (0..raw.len() / 2).map(|i| formula.volts(f64::from(encoding.code(raw, i))) as f32),
         ),
+        // Values, not codes: only the direct formula applies, and the bits are kept as they are.
+        SampleEncoding::F32Le => {
+            if *formula != VoltsFormula::Direct {
+                return Err(
+                    "float32 samples are values; only the direct formula reads them".into(),
+                );
+            }
+            volts.extend((0..raw.len() / 4).map(|i| float_sample(raw, i)));
+        }
     }
     Ok(())
 }

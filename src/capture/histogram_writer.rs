@@ -1,0 +1,323 @@
+//! Recording a histogram capture frame by frame: each frame's counts (and raw source lines) first,
+//! then `capture.json` naming them, each written atomically, so the bundle on disk is valid after
+//! every frame and an interrupted capture keeps every frame already written.
+
+use super::atomic::write_file;
+use super::histogram::{
+    BinWidth, ChipFrameInfo, FrameRecord, GapRecord, HistogramFrame, HistogramManifest, MAX_BINS,
+    MAX_ZONES, check_pose, frame_file_names, gap_file_name,
+};
+use super::histogram_csv::frame_csv;
+use super::manifest::{CaptureKind, FORMAT_NAME, FORMAT_VERSION, Imported};
+use super::writer::{start_bundle, write_source_copy};
+use super::{CaptureError, sha256_hex, utc_now_rfc3339};
+use std::path::{Path, PathBuf};
+
+/// What every frame of a histogram capture shares.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HistogramHeader {
+    /// The device, or `import:KIND:FILE`.
+    pub resource: String,
+    pub sensor_model: String,
+    pub bins: usize,
+    pub bin_width: BinWidth,
+    pub zones: usize,
+    pub zone_grid: Option<[usize; 2]>,
+    pub reference: bool,
+    /// Frames asked for, for a live capture.
+    pub frames_requested: Option<u32>,
+}
+
+/// What a frame's source says about it besides the frame itself.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FrameSource {
+    pub chip: Option<ChipFrameInfo>,
+    pub source_time: Option<f64>,
+    pub source_position: Option<String>,
+    /// The source lines that made the frame, exactly as received.
+    pub raw: Option<String>,
+}
+
+pub struct HistogramWriter {
+    dir: PathBuf,
+    manifest: HistogramManifest,
+}
+
+impl HistogramWriter {
+    /// Start a bundle in `dir` (created if needed; refused if it already holds a capture), with
+    /// the copy of an imported source when there is one, and write its `capture.json` with no
+    /// frames, `complete: false`.
+    pub fn create(
+        dir: &Path,
+        header: HistogramHeader,
+        imported: Option<(Imported, &[u8])>,
+    ) -> Result<HistogramWriter, CaptureError> {
+        let refuse = |problem: String| CaptureError::Refused {
+            path: dir.to_path_buf(),
+            problem,
+        };
+        if header.bins == 0 || header.bins > MAX_BINS {
+            return Err(refuse(format!("{} bins per histogram", header.bins)));
+        }
+        if header.zones == 0 || header.zones > MAX_ZONES {
+            return Err(refuse(format!("{} zones per frame", header.zones)));
+        }
+        if let Some([rows, columns]) = header.zone_grid
+            && rows * columns != header.zones
+        {
+            return Err(refuse(format!(
+                "a {rows} x {columns} zone grid does not hold {} zones",
+                header.zones
+            )));
+        }
+        if let BinWidth::Reported { seconds } = header.bin_width
+            && !(seconds.is_finite() && seconds > 0.0)
+        {
+            return Err(refuse(format!("bin width {seconds} s")));
+        }
+        start_bundle(dir)?;
+        let imported = match imported {
+            Some((imported, bytes)) => Some(write_source_copy(dir, imported, bytes)?),
+            None => None,
+        };
+        let manifest = HistogramManifest {
+            format: FORMAT_NAME.to_string(),
+            format_version: FORMAT_VERSION,
+            kind: CaptureKind::Histogram,
+            tool_version: env!("CARGO_PKG_VERSION").to_string(),
+            complete: false,
+            interruption: None,
+            frames_requested: header.frames_requested,
+            started_utc: utc_now_rfc3339(),
+            ended_utc: None,
+            resource: header.resource,
+            imported,
+            sensor_model: header.sensor_model,
+            bins: header.bins,
+            bin_width: header.bin_width,
+            zones: header.zones,
+            zone_grid: header.zone_grid,
+            reference: header.reference,
+            frames: Vec::new(),
+            gaps: Vec::new(),
+        };
+        let writer = HistogramWriter {
+            dir: dir.to_path_buf(),
+            manifest,
+        };
+        writer.write_manifest()?;
+        Ok(writer)
+    }
+
+    pub fn manifest(&self) -> &HistogramManifest {
+        &self.manifest
+    }
+
+    /// Add one frame (its `index` is ignored: frames are numbered in the order added). Refused,
+    /// with nothing written, when its shape does not match the header or a pose is not rigid.
+    pub fn add_frame(
+        &mut self,
+        frame: &HistogramFrame,
+        source: FrameSource,
+    ) -> Result<(), CaptureError> {
+        let index = self.manifest.frames.len() as u32 + 1;
+        let (csv_name, raw_name) = frame_file_names(index);
+        let refuse = |problem: String| CaptureError::Refused {
+            path: self.dir.join(&csv_name),
+            problem: format!("frame {index}: {problem}"),
+        };
+        let m = &self.manifest;
+        if frame.zones.len() != m.zones || frame.zones.iter().any(|z| z.len() != m.bins) {
+            return Err(refuse(format!(
+                "the capture has {} zones of {} bins",
+                m.zones, m.bins
+            )));
+        }
+        match &frame.reference {
+            Some(r) if !m.reference || r.len() != m.bins => {
+                return Err(refuse(format!(
+                    "a reference of {} bins where the capture has {}",
+                    r.len(),
+                    if m.reference { "that many" } else { "none" }
+                )));
+            }
+            None if m.reference => return Err(refuse("no reference channel".to_string())),
+            _ => {}
+        }
+        let counts = frame
+            .zones
+            .iter()
+            .flatten()
+            .chain(frame.reference.iter().flatten());
+        if let Some(bad) = counts.copied().find(|c| !c.is_finite()) {
+            return Err(refuse(format!("a count of {bad}")));
+        }
+        if let Some(pose) = &frame.parameters.pose {
+            check_pose(pose).map_err(refuse)?;
+        }
+        if let Some((name, v)) = frame.parameters.values.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(refuse(format!("value {name} is {v}")));
+        }
+        let csv = frame_csv(&frame.zones, frame.reference.as_deref(), m.bins);
+        write_file(&self.dir, &csv_name, csv.as_bytes())?;
+        let (raw, raw_sha256) = match &source.raw {
+            Some(text) => {
+                write_file(&self.dir, &raw_name, text.as_bytes())?;
+                (Some(raw_name), Some(sha256_hex(text.as_bytes())))
+            }
+            None => (None, None),
+        };
+        self.manifest.frames.push(FrameRecord {
+            index,
+            acquired_utc: frame.acquired_utc.clone(),
+            source_time: source.source_time,
+            source_position: source.source_position,
+            temperature_c: frame.temperature_c,
+            chip: source.chip,
+            on_chip: frame.on_chip.clone(),
+            parameters: frame.parameters.clone(),
+            csv_sha256: sha256_hex(csv.as_bytes()),
+            csv: csv_name,
+            raw,
+            raw_sha256,
+        });
+        self.write_manifest()
+    }
+
+    /// Record a stretch of the source that made no frame, its lines kept in `gap-NNNN.raw.txt`.
+    pub fn add_gap(
+        &mut self,
+        source_position: String,
+        problem: String,
+        raw: &str,
+    ) -> Result<(), CaptureError> {
+        let index = self.manifest.gaps.len() as u32 + 1;
+        let name = gap_file_name(index);
+        write_file(&self.dir, &name, raw.as_bytes())?;
+        self.manifest.gaps.push(GapRecord {
+            index,
+            after_frame: self.manifest.frames.len() as u32,
+            source_position,
+            problem,
+            raw_sha256: sha256_hex(raw.as_bytes()),
+            raw: name,
+        });
+        self.write_manifest()
+    }
+
+    /// Close the capture: complete when every requested frame was taken (for an import, when
+    /// the whole source was read, which is what calling this says).
+    pub fn finish(mut self) -> Result<HistogramManifest, CaptureError> {
+        let taken = self.manifest.frames.len() as u32;
+        match self.manifest.frames_requested {
+            Some(requested) if taken != requested => {
+                self.manifest.complete = false;
+                self.manifest.interruption = Some(format!("{taken} of {requested} frames taken"));
+            }
+            _ => self.manifest.complete = true,
+        }
+        self.manifest.ended_utc = Some(utc_now_rfc3339());
+        self.write_manifest()?;
+        Ok(self.manifest)
+    }
+
+    /// Close an interrupted capture: every frame so far kept, `complete: false`, and why.
+    pub fn abandon(mut self, why: &str) -> Result<HistogramManifest, CaptureError> {
+        self.manifest.complete = false;
+        self.manifest.interruption = Some(why.to_string());
+        self.manifest.ended_utc = Some(utc_now_rfc3339());
+        self.write_manifest()?;
+        Ok(self.manifest)
+    }
+
+    fn write_manifest(&self) -> Result<(), CaptureError> {
+        super::writer::write_manifest_json(&self.dir, &self.manifest)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::capture::histogram::RecordParameters;
+    use crate::capture::{CaptureData, read_capture};
+
+    fn header() -> HistogramHeader {
+        HistogramHeader {
+            resource: "test".to_string(),
+            sensor_model: "tmf8820".to_string(),
+            bins: 4,
+            bin_width: BinWidth::Uncalibrated,
+            zones: 2,
+            zone_grid: Some([1, 2]),
+            reference: true,
+            frames_requested: Some(3),
+        }
+    }
+
+    fn frame(scale: f64) -> HistogramFrame {
+        HistogramFrame {
+            index: 0,
+            acquired_utc: None,
+            zones: vec![vec![scale, 2.0, 3.0, 4.0], vec![5.0, 6.0, 7.0, scale * 8.0]],
+            reference: Some(vec![1.0, 0.0, 0.0, 0.0]),
+            on_chip: Vec::new(),
+            temperature_c: Some(24.0),
+            parameters: RecordParameters::default(),
+        }
+    }
+
+    #[test]
+    fn an_interrupted_capture_keeps_its_frames_and_a_bad_frame_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let bundle = dir.path().join("h");
+        let mut writer = HistogramWriter::create(&bundle, header(), None).unwrap();
+        writer
+            .add_frame(&frame(1.0), FrameSource::default())
+            .unwrap();
+        let mut skewed = frame(2.0);
+        skewed.parameters.pose = Some([
+            [2.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ]);
+        let err = writer
+            .add_frame(&skewed, FrameSource::default())
+            .unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("frame 2: pose's rotation is not orthonormal"),
+            "{err}"
+        );
+        assert!(!bundle.join("histogram-0002.csv").exists());
+        writer
+            .add_frame(&frame(3.0), FrameSource::default())
+            .unwrap();
+        // Read back mid-capture, as after a crash: every frame so far, complete false.
+        let read = read_capture(&bundle).unwrap();
+        assert!(!read.manifest.complete());
+        let CaptureData::Histogram(h) = &read.data else {
+            panic!("a histogram capture")
+        };
+        assert_eq!(h.frames.len(), 2);
+        assert_eq!(h.frames[1].zones[1][3], 24.0);
+        let closed = writer.finish().unwrap();
+        assert_eq!(closed.interruption.as_deref(), Some("2 of 3 frames taken"));
+        assert!(!closed.complete);
+    }
+
+    #[test]
+    fn a_header_that_cannot_hold_its_zones_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut h = header();
+        h.zone_grid = Some([3, 3]);
+        let err = HistogramWriter::create(&dir.path().join("h"), h, None)
+            .err()
+            .unwrap();
+        assert!(
+            err.to_string()
+                .contains("3 x 3 zone grid does not hold 2 zones"),
+            "{err}"
+        );
+    }
+}
