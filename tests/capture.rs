@@ -307,8 +307,7 @@ fn ctrl_c_and_a_vanished_instrument_keep_every_shot_taken() {
     assert!(!kept.manifest.complete());
     assert!(
         kept.manifest
-            .interruption
-            .as_deref()
+            .interruption()
             .unwrap_or("")
             .contains("Ctrl-C")
     );
@@ -450,6 +449,7 @@ fn a_simulated_capture_records_its_scene_and_sensor_model() {
         .scope_manifest()
         .unwrap()
         .simulated
+        .as_ref()
         .expect("scene and sensor recorded");
     assert!(simulated.scene.contains("plane.json"));
     assert_eq!(simulated.scene_sha256.len(), 64);

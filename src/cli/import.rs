@@ -52,9 +52,8 @@ pub fn run(args: ImportArgs) -> Result<()> {
         Some(ps) if !(ps.is_finite() && ps > 0.0) => {
             bail!("--bin-width-ps {ps} is not a positive number of picoseconds")
         }
-        Some(ps) => BinWidth::Reported {
-            seconds: ps * 1e-12,
-        },
+        // Divided, not multiplied by 1e-12: 92 ps gives the double nearest 92e-12.
+        Some(ps) => BinWidth::Reported { seconds: ps / 1e12 },
         None => BinWidth::Uncalibrated,
     };
     let mut out = super::stdout::stdout();

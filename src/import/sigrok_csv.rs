@@ -104,9 +104,14 @@ pub fn parse(bytes: &[u8], file: &Path, units: &str) -> Result<ScopeImport, Impo
                 .ok()
                 .filter(|v: &f64| v.is_finite())
                 .ok_or_else(|| {
+                    let column = labels
+                        .as_ref()
+                        .and_then(|l| l.get(c))
+                        .map(|l| format!(" ({l})"))
+                        .unwrap_or_default();
                     ImportError::at(
                         file,
-                        format!("line {number}, field {}", c + 1),
+                        format!("line {number}, field {}{column}", c + 1),
                         format!("{f:?} is not a finite number"),
                     )
                 })?;
