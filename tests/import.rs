@@ -246,7 +246,7 @@ fn a_damaged_stream_gives_the_documented_frames_and_gaps() {
         "{}",
         problems[2]
     );
-    assert!(problems[3].contains("field 4 (d0) \"x"), "{}", problems[3]);
+    assert!(problems[3].contains("field 3 (d0) \"x"), "{}", problems[3]);
     assert_eq!(problems[4], "no #Obj line closes the frame");
     assert_eq!(problems[5], "the log ends mid-frame");
     assert_eq!(log.skipped_lines, 1);

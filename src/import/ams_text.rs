@@ -6,7 +6,8 @@
 //! The parser is a pure function of the bytes. It resynchronises when the log starts mid-frame,
 //! and a frame with a missing, repeated or malformed line is refused whole and kept as a gap
 //! (its lines and the reason), never merged into a neighbour. Lines that are neither `#Raw` nor
-//! `#Obj` between frames (the driver's other prints) are skipped and counted.
+//! `#Obj` between frames (the driver's other prints) are skipped and counted. Fields are
+//! numbered from 0, the `#Raw` or `#Obj` tag itself, as in `docs/instruments.md`.
 
 use super::{ImportError, imported};
 use crate::capture::{
@@ -92,7 +93,7 @@ struct ObjLine {
 fn number<T: std::str::FromStr>(fields: &[&str], i: usize, name: &str) -> Result<T, String> {
     let f = fields[i].trim();
     f.parse()
-        .map_err(|_| format!("field {} ({name}) {f:?} is not a whole number", i + 1))
+        .map_err(|_| format!("field {i} ({name}) {f:?} is not a whole number"))
 }
 
 fn parse_raw(line: &str) -> Result<RawLine, String> {
@@ -107,7 +108,7 @@ fn parse_raw(line: &str) -> Result<RawLine, String> {
     let subpacket: usize = number(&fields, 2, "sub-packet")?;
     if subpacket >= SUBPACKETS {
         return Err(format!(
-            "field 3 (sub-packet) {subpacket} is not 0 to {}",
+            "field 2 (sub-packet) {subpacket} is not 0 to {}",
             SUBPACKETS - 1
         ));
     }
@@ -115,7 +116,7 @@ fn parse_raw(line: &str) -> Result<RawLine, String> {
     for i in 3..RAW_FIELDS {
         let v: u32 = number(&fields, i, &format!("d{}", i - 3))?;
         if v > 255 {
-            return Err(format!("field {} (d{}) {v} is not a byte", i + 1, i - 3));
+            return Err(format!("field {i} (d{}) {v} is not a byte", i - 3));
         }
         bytes.push(v);
     }
@@ -439,4 +440,53 @@ pub fn encode_frame(
     }
     out.push('\n');
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn obj_fields() -> [u64; OBJ_FIELDS - 1] {
+        let mut f = [0u64; OBJ_FIELDS - 1];
+        f[0] = 65; // address
+        f[1] = 7; // measurement number
+        f[2] = 25; // temperature
+        f[5] = 240; // zone 1 first target, mm
+        f[6] = 255; // its confidence
+        f
+    }
+
+    #[test]
+    fn an_encoded_frame_parses_back_with_24_bit_counts() {
+        let reference: Vec<f64> = (0..BINS).map(|b| (b * 70_001) as f64).collect();
+        let zones: Vec<Vec<f64>> = (0..9)
+            .map(|z| {
+                (0..BINS)
+                    .map(|b| ((z + 1) * 131_071 + b) as f64 % 16_777_216.0)
+                    .collect()
+            })
+            .collect();
+        let text = encode_frame(65, &reference, &zones, &obj_fields());
+        let log = parse(text.as_bytes());
+        let frames: Vec<_> = log.frames().collect();
+        assert_eq!(frames.len(), 1, "{:?}", log.gaps().collect::<Vec<_>>());
+        assert_eq!(frames[0].frame.zones, zones);
+        assert_eq!(frames[0].frame.reference.as_deref(), Some(&reference[..]));
+        assert_eq!(frames[0].frame.temperature_c, Some(25.0));
+        assert_eq!(frames[0].frame.on_chip[0].distance_m, 0.24);
+        assert_eq!(frames[0].chip.measurement_number, 7);
+    }
+
+    proptest! {
+        #[test]
+        fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
+            let _ = parse(&bytes);
+        }
+
+        #[test]
+        fn garbled_protocol_lines_never_panic(text in "((#Raw|#Obj),[0-9,x]{0,40}\n|\n){0,40}") {
+            let _ = parse(text.as_bytes());
+        }
+    }
 }
