@@ -109,7 +109,7 @@ pub(super) struct Recording<'a> {
 
 /// Connect, configure and record `shots` into a new bundle, shot by shot: a fault or Ctrl-C
 /// keeps every shot already taken (`complete: false`).
-pub(super) fn record(r: &Recording) -> Result<tprf::capture::Manifest> {
+pub(super) fn record(r: &Recording) -> Result<tprf::capture::ScopeManifest> {
     let mut settings = r.settings;
     // Ctrl-C stops the capture between shots, keeping every shot taken.
     super::interrupt::poll_instead();

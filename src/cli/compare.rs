@@ -11,10 +11,14 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use tprf::capture::{Capture, MockRig, Provenance, read_capture};
+use tprf::capture::{
+    BinWidth, Capture, CaptureData, HistogramCapture, MockRig, Provenance, read_capture,
+};
 use tprf::compare::nuisance::FitSettings;
 use tprf::compare::report::{CompareReport, HeadlineFigure, ReportProvenance};
-use tprf::compare::run::{CompareSettings, RecordOutcome, SceneTemplate, compare_scope_record};
+use tprf::compare::run::{
+    CompareSettings, RecordOutcome, SceneTemplate, compare_histogram_record, compare_scope_record,
+};
 use tprf::device::scope::ScopeSettings;
 use tprf::open::ConnectOptions;
 use tprf::render::Method;
@@ -78,7 +82,10 @@ pub fn run(args: CompareArgs) -> Result<()> {
     let capture = read_capture(&capture_dir)
         .map_err(anyhow::Error::from)
         .fail_as(Failure::Verification)?;
-    let provenance = capture.manifest.simulated.clone();
+    let provenance = capture
+        .manifest
+        .as_scope()
+        .and_then(|m| m.simulated.clone());
     let (scene_path, scene_text) = scene_of(&args, provenance.as_ref())?;
     let sensor_name = match (
         &args.sensor,
@@ -113,24 +120,14 @@ pub fn run(args: CompareArgs) -> Result<()> {
         path: &scene_path,
         text: &scene_text,
     };
-    let mut outcomes = Vec::new();
-    for shot in &capture.shots {
-        let volts: Vec<f64> = shot.waveform.volts.iter().map(|&v| f64::from(v)).collect();
-        let outcome = compare_scope_record(
-            format!("shot {}", shot.record.index),
-            BTreeMap::new(),
-            format!("CH{}", shot.record.channel),
-            &volts,
-            shot.waveform.t0_s,
-            shot.waveform.dt_s,
-            template,
-            &[],
-            &loaded.sensor,
-            &settings,
-        )
-        .with_context(|| format!("{}: shot {}", capture_dir.display(), shot.record.index))?;
-        outcomes.push(outcome);
-    }
+    let outcomes = match &capture.data {
+        CaptureData::Scope(shots) => {
+            compare_shots(shots, template, &loaded.sensor, &settings, &capture_dir)?
+        }
+        CaptureData::Histogram(h) => {
+            compare_frames(h, template, &loaded.sensor, &settings, &capture_dir)?
+        }
+    };
     if outcomes.is_empty() {
         return Err(anyhow!(
             "{}: the capture holds no shots",
@@ -169,6 +166,79 @@ pub fn run(args: CompareArgs) -> Result<()> {
     Ok(())
 }
 
+/// Every shot of a scope capture against its simulation.
+fn compare_shots(
+    shots: &[tprf::capture::Shot],
+    template: SceneTemplate,
+    sensor: &tprf::sensor::Sensor,
+    settings: &CompareSettings,
+    capture_dir: &Path,
+) -> Result<Vec<RecordOutcome>> {
+    shots
+        .iter()
+        .map(|shot| {
+            let volts: Vec<f64> = shot.waveform.volts.iter().map(|&v| f64::from(v)).collect();
+            compare_scope_record(
+                format!("shot {}", shot.record.index),
+                BTreeMap::new(),
+                format!("CH{}", shot.record.channel),
+                &volts,
+                shot.waveform.t0_s,
+                shot.waveform.dt_s,
+                template,
+                &[],
+                sensor,
+                settings,
+            )
+            .with_context(|| format!("{}: shot {}", capture_dir.display(), shot.record.index))
+        })
+        .collect()
+}
+
+/// The histogram sensor with the capture's bin width where the capture reports one; whether
+/// the width is calibrated.
+fn with_bin_width(sensor: &tprf::sensor::Sensor, width: BinWidth) -> (tprf::sensor::Sensor, bool) {
+    let mut s = sensor.clone();
+    match width {
+        BinWidth::Reported { seconds } => {
+            if let tprf::sensor::Readout::Histogram { bin_width_s, .. } = &mut s.readout {
+                *bin_width_s = seconds;
+            }
+            (s, true)
+        }
+        BinWidth::Uncalibrated => (s, false),
+    }
+}
+
+/// Every frame of a histogram capture against its simulation.
+fn compare_frames(
+    capture: &HistogramCapture,
+    template: SceneTemplate,
+    sensor: &tprf::sensor::Sensor,
+    settings: &CompareSettings,
+    capture_dir: &Path,
+) -> Result<Vec<RecordOutcome>> {
+    let (sensor, calibrated) = with_bin_width(sensor, capture.bin_width);
+    capture
+        .frames
+        .iter()
+        .map(|frame| {
+            compare_histogram_record(
+                format!("frame {}", frame.index),
+                frame.parameters.values.clone(),
+                &frame.zones,
+                capture.zone_grid,
+                calibrated,
+                template,
+                &[],
+                &sensor,
+                settings,
+            )
+            .with_context(|| format!("{}: frame {}", capture_dir.display(), frame.index))
+        })
+        .collect()
+}
+
 /// Record the built-in capture: the mock rig with its hidden unknowns, into OUTPUT/capture
 /// (replaced if a previous run left one).
 fn record_built_in(args: &CompareArgs) -> Result<PathBuf> {
@@ -196,7 +266,7 @@ fn record_built_in(args: &CompareArgs) -> Result<PathBuf> {
     record(&Recording {
         device: &args.device,
         options: &options,
-        settings: ScopeSettings::time_of_flight(1, 1),
+        settings: ScopeSettings::time_of_flight(1, 16),
         read_scale: true,
         shots: 1,
         trigger_timeout: Duration::from_secs(10),
@@ -241,6 +311,104 @@ fn sha256_file(path: &Path) -> String {
         .unwrap_or_default()
 }
 
+/// The figures the summary prints: for one record of one channel (a scope shot) its fit and
+/// agreement; for several channels or records, medians over all of them and the centre
+/// channel's (the middle of a zone grid) apart.
+fn headline(
+    outcomes: &[RecordOutcome],
+    figure: impl Fn(&str, f64, &str) -> HeadlineFigure,
+) -> Vec<HeadlineFigure> {
+    let channels: Vec<(
+        &tprf::compare::report::ChannelReport,
+        &tprf::compare::nuisance::NuisanceFit,
+    )> = outcomes
+        .iter()
+        .flat_map(|o| o.report.channels.iter().zip(&o.fits))
+        .collect();
+    let (first, fit) = channels[0];
+    let dt = first.axis.width_s;
+    if channels.len() == 1 && first.unit == "V" {
+        let hw = fit.half_widths_95();
+        return vec![
+            figure("Pearson r", first.metrics.pearson_r, ""),
+            figure("normalised RMSE", first.metrics.nrmse, ""),
+            figure("chi-square per dof", first.metrics.goodness_per_dof, ""),
+            figure("peak time error", first.metrics.peak_error_ps, "ps"),
+            figure("fitted delay", fit.shift_bins * dt * 1e9, "ns"),
+            figure("  95% half-width", hw[2] * dt * 1e9, "ns"),
+            figure("fitted gain", fit.gain, ""),
+            figure("  95% half-width", hw[0], ""),
+            figure("fitted offset", fit.background * 1e3, "mV"),
+            figure("  95% half-width", hw[1] * 1e3, "mV"),
+        ];
+    }
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        }
+    };
+    let all = |f: &dyn Fn(&tprf::compare::report::ChannelReport) -> f64| {
+        median(channels.iter().map(|(c, _)| f(c)).collect())
+    };
+    let mut figures = vec![
+        figure("records", outcomes.len() as f64, ""),
+        figure(
+            "median Pearson r, all channels",
+            all(&|c| c.metrics.pearson_r),
+            "",
+        ),
+        figure(
+            "median |peak error|, all channels",
+            all(&|c| c.metrics.peak_error_bins.abs()),
+            "bins",
+        ),
+        figure(
+            "median deviance per dof",
+            all(&|c| c.metrics.goodness_per_dof),
+            "",
+        ),
+        figure(
+            "median fitted offset",
+            median(channels.iter().map(|(_, f)| f.shift_bins).collect()),
+            "bins",
+        ),
+    ];
+    // The centre of a zone grid (zone 5 of 3x3), when there is one.
+    let centre = first.grid_position.and(
+        outcomes[0]
+            .report
+            .channels
+            .len()
+            .checked_sub(1)
+            .map(|n| n / 2),
+    );
+    if let Some(c) = centre {
+        let in_centre: Vec<_> = outcomes.iter().map(|o| &o.report.channels[c]).collect();
+        figures.extend([
+            figure(
+                &format!("median Pearson r, {}", in_centre[0].name),
+                median(in_centre.iter().map(|c| c.metrics.pearson_r).collect()),
+                "",
+            ),
+            figure(
+                &format!("median |peak error|, {}", in_centre[0].name),
+                median(
+                    in_centre
+                        .iter()
+                        .map(|c| c.metrics.peak_error_bins.abs())
+                        .collect(),
+                ),
+                "bins",
+            ),
+        ]);
+    }
+    figures
+}
+
 /// The report of a comparison: provenance, the records, the headline figures.
 fn assemble(
     capture: &Capture,
@@ -273,7 +441,7 @@ fn assemble(
     let provenance = ReportProvenance {
         capture_path: capture_dir.display().to_string(),
         capture_sha256: sha256_file(&capture_dir.join(tprf::capture::MANIFEST_FILE)),
-        capture_kind: "scope".into(),
+        capture_kind: capture.manifest.kind().name().into(),
         scene_path: scene_path.display().to_string(),
         scene_sha256: sim.scene_sha256.clone(),
         sensor: sensor.to_string(),
@@ -281,7 +449,11 @@ fn assemble(
         effort,
         render_error,
         left_out: sim.tprf.left_out.note.clone(),
-        noise_model: "Gaussian, sigma estimated from the record's own baseline".into(),
+        noise_model: match capture.data {
+            CaptureData::Scope(_) => "Gaussian, sigma estimated from the record's own baseline",
+            CaptureData::Histogram(_) => "Poisson (deviance)",
+        }
+        .into(),
         render_seconds,
         compare_seconds: 0.0,
         created_utc: tprf::capture::utc_now_rfc3339(),
@@ -295,28 +467,18 @@ fn assemble(
         ),
         provenance,
     );
-    let fit = &first.fits[0];
-    let channel = &first.report.channels[0];
-    let hw = fit.half_widths_95();
-    let dt = channel.axis.width_s;
     let figure = |label: &str, value: f64, unit: &str| HeadlineFigure {
         label: label.into(),
         value,
         unit: unit.into(),
     };
-    report.headline = vec![
-        figure("Pearson r", channel.metrics.pearson_r, ""),
-        figure("normalised RMSE", channel.metrics.nrmse, ""),
-        figure("chi-square per dof", channel.metrics.goodness_per_dof, ""),
-        figure("peak time error", channel.metrics.peak_error_ps, "ps"),
-        figure("fitted delay", fit.shift_bins * dt * 1e9, "ns"),
-        figure("  95% half-width", hw[2] * dt * 1e9, "ns"),
-        figure("fitted gain", fit.gain, ""),
-        figure("  95% half-width", hw[0], ""),
-        figure("fitted offset", fit.background * 1e3, "mV"),
-        figure("  95% half-width", hw[1] * 1e3, "mV"),
-    ];
-    if let Some(rig) = capture.manifest.simulated.as_ref().and_then(|p| p.rig) {
+    report.headline = headline(&outcomes, figure);
+    if let Some(rig) = capture
+        .manifest
+        .as_scope()
+        .and_then(|m| m.simulated.as_ref())
+        .and_then(|p| p.rig)
+    {
         report.headline.extend([
             figure("mock's hidden delay", rig.cable_delay_s * 1e9, "ns"),
             figure("mock's hidden gain", rig.gain, ""),
