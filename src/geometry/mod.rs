@@ -5,12 +5,14 @@
 
 mod aabb;
 mod bvh;
+mod pose;
 mod primitive;
 mod ray;
 mod transform;
 
 pub use aabb::Aabb;
 pub use bvh::Bvh;
+pub use pose::{POSE_TOLERANCE, Pose, rigid_pose};
 pub use primitive::{Hit, Primitive, Shape};
 pub use ray::{Ray, surface_offset};
 pub use transform::{Transform, TransformStep};

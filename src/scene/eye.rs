@@ -7,7 +7,7 @@ use super::file::*;
 use super::memory::memory_fits;
 use super::model::{Eye, Response};
 use super::source::{Source, unit, vec3};
-use crate::geometry::Vec3;
+use crate::geometry::{Vec3, rigid_pose};
 use crate::json_file::JsonPath;
 use crate::tprf::TimeAxis;
 use crate::units::path_m_from_s;
@@ -64,7 +64,8 @@ fn pixel_count(fov: &FieldOfViewFile) -> u128 {
     }
 }
 
-/// The eye's position and its right-handed frame: looking along `forward`, `up` in the image.
+/// The eye's position and the frame its zone and pixel angles are measured in: it looks along
+/// `forward`, a positive x angle turns towards `right` and a positive y angle towards `up`.
 struct Orientation {
     position: Vec3,
     forward: Vec3,
@@ -72,10 +73,53 @@ struct Orientation {
     up: Vec3,
 }
 
+/// The eye's placement: by `pose`, or by `position`, a look direction and `up`.
 fn orientation(src: &Source, path: &JsonPath, e: &EyeFile) -> Result<Orientation, SceneError> {
-    let position = vec3(e.position);
+    match (e.pose, e.position) {
+        (Some(pose), None) => {
+            if let Some(name) = [
+                ("look_at", e.look_at.is_some()),
+                ("direction", e.direction.is_some()),
+                ("up", e.up.is_some()),
+            ]
+            .iter()
+            .find_map(|&(name, given)| given.then_some(name))
+            {
+                return Err(src.error(&path.key(name), format!("`{name}` cannot be given with `pose`: the pose already says where the eye looks and which way is up")));
+            }
+            posed(src, path, &pose)
+        }
+        (Some(_), Some(_)) => Err(src.error(&path.key("position"), "give the eye's `pose` or its `position` (with `look_at` or `direction`, and `up`), not both")),
+        (None, Some(position)) => aimed(src, path, e, position),
+        (None, None) => Err(src.error(path, "place the eye: give `position` with `look_at` or `direction` and `up`, or a 4x4 `pose`")),
+    }
+}
+
+/// The eye of a rigid sensor-to-world pose: the sensor frame as the robot reports it, so a
+/// right-handed frame gives a right-handed (x, y, view) triple, unlike `up` with `look_at`.
+fn posed(src: &Source, path: &JsonPath, pose: &PoseFile) -> Result<Orientation, SceneError> {
+    let p = rigid_pose(pose).map_err(|message| src.error(&path.key("pose"), message))?;
+    // Normalised again so the directions the renderer builds are unit to f64 precision even when
+    // the reported columns are unit only to the pose tolerance.
+    Ok(Orientation {
+        position: p.position,
+        forward: p.z.normalize(),
+        right: p.x.normalize(),
+        up: p.y.normalize(),
+    })
+}
+
+/// The eye at `position` looking at `look_at` or along `direction`, with `right = forward x up`
+/// and `up` made perpendicular: (right, up, forward) is then a left-handed triple (a camera that
+/// looks along -z with x to the right and y up in a right-handed world).
+fn aimed(
+    src: &Source,
+    path: &JsonPath,
+    e: &EyeFile,
+    position: Vec3File,
+) -> Result<Orientation, SceneError> {
     for (name, v) in [
-        ("position", Some(e.position)),
+        ("position", Some(position)),
         ("look_at", e.look_at),
         ("direction", e.direction),
     ] {
@@ -85,6 +129,7 @@ fn orientation(src: &Source, path: &JsonPath, e: &EyeFile) -> Result<Orientation
             }
         }
     }
+    let position = vec3(position);
     let forward = match (e.look_at, e.direction) {
         (Some(target), None) => {
             let d = vec3(target) - position;
@@ -104,7 +149,12 @@ fn orientation(src: &Source, path: &JsonPath, e: &EyeFile) -> Result<Orientation
             ));
         }
     };
-    let up_hint = vec3(e.up);
+    let Some(up_hint) = e.up.map(vec3) else {
+        return Err(src.error(
+            path,
+            "missing `up`: the direction that is up in the eye's view (or place the eye by `pose`)",
+        ));
+    };
     let right = forward.cross(up_hint);
     if !(right.length() > 1e-9 * up_hint.length()) {
         return Err(src.error(

@@ -7,6 +7,8 @@ use serde::Deserialize;
 use std::collections::BTreeMap;
 
 pub type Vec3File = [f64; 3];
+/// A 4x4 matrix, row-major.
+pub type PoseFile = [[f64; 4]; 4];
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -210,11 +212,15 @@ impl Default for EmissionFile {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EyeFile {
-    pub position: Vec3File,
-    /// Give `look_at` (a point) or `direction`, not both.
+    /// Placed by `position`, one of `look_at` (a point) and `direction`, and `up`; or by `pose`.
+    pub position: Option<Vec3File>,
     pub look_at: Option<Vec3File>,
     pub direction: Option<Vec3File>,
-    pub up: Vec3File,
+    pub up: Option<Vec3File>,
+    /// Sensor-to-world 4x4 matrix, row-major (`pose[row][col]`), as robot arms report it: the eye
+    /// looks along its z column, zone and pixel x along its x column, y along its y column, and
+    /// sits at its translation (column 3).
+    pub pose: Option<PoseFile>,
     pub field_of_view: FieldOfViewFile,
     pub response: ResponseFile,
     pub bins: BinsFile,
