@@ -37,6 +37,15 @@ pub enum SceneError {
         max: usize,
     },
 
+    /// A record's scene that cannot be made from the template: a value the record lacks, a
+    /// pointer that names nothing, a pose that is missing or not rigid.
+    #[error("{file}: {record}: {problem}")]
+    Record {
+        file: PathBuf,
+        record: String,
+        problem: String,
+    },
+
     /// A template override whose pointer names nothing in the template.
     #[error("{file}: override {pointer}: {problem}")]
     Override {

@@ -15,6 +15,7 @@ mod mesh;
 mod model;
 mod shapes;
 mod source;
+pub mod sweep;
 pub mod template;
 mod values;
 

@@ -1,8 +1,13 @@
 //! A scene file used as a template: values replaced at JSON pointers (RFC 6901, e.g.
 //! `/shapes/0/corner/2`) before the scene is validated, so one file serves every record of a
 //! sweep (a plane moved to each measured distance, an eye placed at each recorded pose).
+//!
+//! [`Override`] is one fixed replacement; a [`RecordTemplate`] says how a record's parameters
+//! (its pose, its named values such as `distance_m`) become overrides, so each record of a
+//! capture gets its own scene.
 
 use super::error::SceneError;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// One replacement: the value at `pointer` becomes `value`. The pointer must name a value that
@@ -26,19 +31,38 @@ pub fn apply_overrides(
     }
     let mut doc: serde_json::Value =
         crate::json_file::parse(file, text).map_err(SceneError::Json)?;
+    replace_at_pointers(&mut doc, overrides).map_err(|(pointer, problem)| {
+        SceneError::Override {
+            file: file.to_path_buf(),
+            pointer,
+            problem,
+        }
+    })?;
+    Ok(pretty(&doc))
+}
+
+fn pretty(doc: &serde_json::Value) -> String {
+    serde_json::to_string_pretty(doc).expect("a JSON value always serialises")
+}
+
+/// Replace each override's value in `doc`, in order; a pointer naming nothing is refused with
+/// the pointer and why.
+fn replace_at_pointers(
+    doc: &mut serde_json::Value,
+    overrides: &[Override],
+) -> Result<(), (String, String)> {
     for o in overrides {
-        let slot = doc
-            .pointer_mut(&o.pointer)
-            .ok_or_else(|| SceneError::Override {
-                file: file.to_path_buf(),
-                pointer: o.pointer.clone(),
-                problem: "names no value in the template (a pointer must name an existing \
-                          value, e.g. /shapes/0/corner/2)"
-                    .into(),
-            })?;
+        let slot = doc.pointer_mut(&o.pointer).ok_or_else(|| {
+            (
+                o.pointer.clone(),
+                "names no value in the template (a pointer must name an existing \
+                 value, e.g. /shapes/0/corner/2)"
+                    .to_string(),
+            )
+        })?;
         *slot = o.value.clone();
     }
-    Ok(serde_json::to_string_pretty(&doc).expect("a JSON value always serialises"))
+    Ok(())
 }
 
 /// Parse the template with `overrides` applied into a validated scene.
@@ -49,6 +73,166 @@ pub fn parse_with_overrides(
 ) -> Result<super::Scene, SceneError> {
     let text = apply_overrides(file, text, overrides)?;
     super::parse(file, &text)
+}
+
+/// Where a record override's value comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OverrideValue {
+    /// A value given once for every record (any JSON value).
+    Fixed(serde_json::Value),
+    /// `scale * value + offset`, where `value` is the record's named value `name` (e.g. the
+    /// plane's corner z = -1 x `distance_m`).
+    FromRecord {
+        name: String,
+        scale: f64,
+        offset: f64,
+    },
+}
+
+/// One replacement whose value may depend on the record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordOverride {
+    pub pointer: String,
+    pub value: OverrideValue,
+}
+
+/// How a record's parameters give its scene from the template: the eye placed at the record's
+/// pose (when `pose_from_record`), then the overrides applied in order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RecordTemplate {
+    pub pose_from_record: bool,
+    pub overrides: Vec<RecordOverride>,
+}
+
+/// The scene parameters one record was taken at, as a capture holds them. `label` names the
+/// record in errors (e.g. `captures/tmf8820-plane-sweep record 12`).
+#[derive(Debug, Clone, Copy)]
+pub struct Record<'a> {
+    pub label: &'a str,
+    pub pose: Option<&'a [[f64; 4]; 4]>,
+    pub values: &'a BTreeMap<String, f64>,
+}
+
+/// The eye fields a pose replaces; an override of one of them would be thrown away.
+const PLACEMENT_FIELDS: [&str; 5] = ["position", "look_at", "direction", "up", "pose"];
+
+/// Whether `pointer` names the eye's placement (which a record's pose replaces).
+pub fn names_eye_placement(pointer: &str) -> bool {
+    PLACEMENT_FIELDS.iter().any(|f| {
+        let at = format!("/eye/{f}");
+        pointer == at || pointer.starts_with(&format!("{at}/"))
+    })
+}
+
+impl RecordOverride {
+    /// The fixed replacement this override makes for `record`.
+    fn resolve(&self, record: &Record) -> Result<Override, String> {
+        let value = match &self.value {
+            OverrideValue::Fixed(v) => v.clone(),
+            OverrideValue::FromRecord {
+                name,
+                scale,
+                offset,
+            } => {
+                let Some(&x) = record.values.get(name) else {
+                    let has: Vec<&str> = record.values.keys().map(String::as_str).collect();
+                    let has = if has.is_empty() {
+                        "none".to_string()
+                    } else {
+                        has.join(", ")
+                    };
+                    return Err(format!(
+                        "override {}: the record has no value `{name}` (it has: {has})",
+                        self.pointer
+                    ));
+                };
+                let y = scale * x + offset;
+                serde_json::Number::from_f64(y)
+                    .map(serde_json::Value::Number)
+                    .ok_or_else(|| {
+                        format!(
+                            "override {}: {scale} x `{name}` ({x}) + {offset} is not a finite number",
+                            self.pointer
+                        )
+                    })?
+            }
+        };
+        Ok(Override {
+            pointer: self.pointer.clone(),
+            value,
+        })
+    }
+}
+
+impl RecordTemplate {
+    /// The template's text as `record`'s scene: the record's pose in place of the eye's
+    /// placement (position, look_at, direction, up), then every override. Errors name the
+    /// template, the record and the pointer.
+    pub fn scene_text(
+        &self,
+        file: &Path,
+        text: &str,
+        record: &Record,
+    ) -> Result<String, SceneError> {
+        let fail = |problem: String| SceneError::Record {
+            file: file.to_path_buf(),
+            record: record.label.to_string(),
+            problem,
+        };
+        let mut doc: serde_json::Value =
+            crate::json_file::parse(file, text).map_err(SceneError::Json)?;
+        let overrides = self
+            .overrides
+            .iter()
+            .map(|o| {
+                if self.pose_from_record && names_eye_placement(&o.pointer) {
+                    return Err(format!("override {}: the eye is placed by the record's pose, which replaces this value", o.pointer));
+                }
+                o.resolve(record)
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(fail)?;
+        if self.pose_from_record {
+            let pose = record.pose.ok_or_else(|| {
+                fail(
+                    "the record has no pose, but its scene takes the eye's pose from the record"
+                        .into(),
+                )
+            })?;
+            crate::geometry::rigid_pose(pose)
+                .map_err(|e| fail(format!("the record's pose: {e}")))?;
+            let Some(eye) = doc.get_mut("eye").and_then(|e| e.as_object_mut()) else {
+                return Err(fail(
+                    "the template has no `eye` object to place at the record's pose".into(),
+                ));
+            };
+            for f in PLACEMENT_FIELDS {
+                eye.remove(f);
+            }
+            eye.insert("pose".into(), serde_json::json!(pose));
+        }
+        replace_at_pointers(&mut doc, &overrides)
+            .map_err(|(pointer, problem)| fail(format!("override {pointer}: {problem}")))?;
+        Ok(pretty(&doc))
+    }
+
+    /// `record`'s scene, validated. An error in the resulting scene is reported with the
+    /// record's name; its line numbers are those of the template as rewritten.
+    pub fn scene(
+        &self,
+        file: &Path,
+        text: &str,
+        record: &Record,
+    ) -> Result<super::Scene, SceneError> {
+        let text = self.scene_text(file, text, record)?;
+        super::parse(file, &text).map_err(|e| SceneError::Record {
+            file: file.to_path_buf(),
+            record: record.label.to_string(),
+            problem: format!(
+                "with this record's pose and overrides the template is not a valid scene (lines as rewritten): {e}"
+            ),
+        })
+    }
 }
 
 #[cfg(test)]
@@ -88,6 +272,146 @@ mod tests {
         .to_string();
         assert!(
             err.contains("/eye/positon/2") && err.contains("tmf8820-plane.json"),
+            "{err}"
+        );
+    }
+
+    fn from_distance(pointer: &str, scale: f64, offset: f64) -> RecordOverride {
+        RecordOverride {
+            pointer: pointer.into(),
+            value: OverrideValue::FromRecord {
+                name: "distance_m".into(),
+                scale,
+                offset,
+            },
+        }
+    }
+
+    fn values(distance_m: f64) -> BTreeMap<String, f64> {
+        BTreeMap::from([("distance_m".to_string(), distance_m)])
+    }
+
+    /// The TMF8820 plane's sensor looking straight down from 0.3 m, its x column along world -y
+    /// (as the robot rig of the plane sweep reports it).
+    const DOWN: [[f64; 4]; 4] = [
+        [0.0, -1.0, 0.0, 0.1],
+        [-1.0, 0.0, 0.0, -0.6],
+        [0.0, 0.0, -1.0, 0.3],
+        [0.0, 0.0, 0.0, 1.0],
+    ];
+
+    #[test]
+    fn a_record_value_moves_the_plane_through_an_affine_map() {
+        let file = Path::new("scenes/tmf8820-plane.json");
+        let t = RecordTemplate {
+            pose_from_record: false,
+            overrides: vec![from_distance("/shapes/0/corner/2", -1.0, 0.05)],
+        };
+        let v = values(0.25);
+        let record = Record {
+            label: "record 7",
+            pose: None,
+            values: &v,
+        };
+        let scene = t.scene(file, PLANE, &record).unwrap();
+        let crate::geometry::Shape::Parallelogram { corner, .. } = scene.primitives[0].shape else {
+            panic!("the plane is a parallelogram");
+        };
+        assert!((corner.z - (-0.25 + 0.05)).abs() < 1e-15, "{corner}");
+        assert_eq!(corner.x, -1.0);
+    }
+
+    #[test]
+    fn a_record_pose_replaces_the_eye_placement() {
+        let file = Path::new("scenes/tmf8820-plane.json");
+        let t = RecordTemplate {
+            pose_from_record: true,
+            overrides: vec![],
+        };
+        let v = BTreeMap::new();
+        let record = Record {
+            label: "record 0",
+            pose: Some(&DOWN),
+            values: &v,
+        };
+        let eye = t.scene(file, PLANE, &record).unwrap().eye;
+        use crate::geometry::Vec3;
+        assert_eq!(eye.position, Vec3::new(0.1, -0.6, 0.3));
+        assert_eq!(eye.forward, Vec3::new(0.0, 0.0, -1.0));
+        assert_eq!(eye.right, Vec3::new(0.0, -1.0, 0.0));
+        assert_eq!(eye.up, Vec3::new(-1.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn record_errors_name_template_record_and_pointer() {
+        let file = Path::new("scenes/tmf8820-plane.json");
+        let none = BTreeMap::new();
+        let bare = Record {
+            label: "captures/x record 3",
+            pose: None,
+            values: &none,
+        };
+        let moved = RecordTemplate {
+            pose_from_record: false,
+            overrides: vec![from_distance("/shapes/0/corner/2", -1.0, 0.0)],
+        };
+        let err = moved.scene(file, PLANE, &bare).unwrap_err().to_string();
+        for part in [
+            "tmf8820-plane.json",
+            "captures/x record 3",
+            "/shapes/0/corner/2",
+            "no value `distance_m`",
+        ] {
+            assert!(err.contains(part), "{part} missing from: {err}");
+        }
+
+        let posed = RecordTemplate {
+            pose_from_record: true,
+            overrides: vec![],
+        };
+        let err = posed.scene(file, PLANE, &bare).unwrap_err().to_string();
+        assert!(err.contains("record 3") && err.contains("no pose"), "{err}");
+
+        let mut scaled = DOWN;
+        scaled[2][2] = -2.0;
+        let with_bad_pose = Record {
+            pose: Some(&scaled),
+            ..bare
+        };
+        let err = posed
+            .scene(file, PLANE, &with_bad_pose)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("record 3") && err.contains("z column has length 2"),
+            "{err}"
+        );
+
+        let both = RecordTemplate {
+            pose_from_record: true,
+            overrides: vec![from_distance("/eye/position/2", 1.0, 0.0)],
+        };
+        let v = values(0.2);
+        let full = Record {
+            label: "record 4",
+            pose: Some(&DOWN),
+            values: &v,
+        };
+        let err = both.scene(file, PLANE, &full).unwrap_err().to_string();
+        assert!(
+            err.contains("/eye/position/2") && err.contains("record's pose"),
+            "{err}"
+        );
+
+        let missing = RecordTemplate {
+            pose_from_record: false,
+            overrides: vec![from_distance("/shapes/1/corner/2", 1.0, 0.0)],
+        };
+        let err = missing.scene(file, PLANE, &full).unwrap_err().to_string();
+        assert!(
+            err.contains("record 4")
+                && err.contains("/shapes/1/corner/2")
+                && err.contains("names no value"),
             "{err}"
         );
     }
