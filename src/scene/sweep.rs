@@ -75,7 +75,9 @@ impl RecordSelection {
                 let mut chosen = Vec::new();
                 for (k, (index, values)) in records.iter().enumerate() {
                     let Some(&x) = values.get(value) else {
-                        return Err(format!("record {index} has no value `{value}`, which the sweep selects records by"));
+                        return Err(format!(
+                            "record {index} has no value `{value}`, which the sweep selects records by"
+                        ));
                     };
                     if min.is_none_or(|m| x >= m) && max.is_none_or(|m| x <= m) {
                         chosen.push(k);
@@ -101,7 +103,9 @@ impl SweepGroup {
         let mut all = own.clone();
         for (name, &v) in &self.values {
             if let Some(&mine) = own.get(name) {
-                return Err(format!("the record carries `{name}` = {mine} and the sweep file gives it {v}: keep one"));
+                return Err(format!(
+                    "the record carries `{name}` = {mine} and the sweep file gives it {v}: keep one"
+                ));
             }
             all.insert(name.clone(), v);
         }
@@ -205,21 +209,34 @@ fn plan(file: &Path, text: &str, read_template: bool) -> Result<SweepPlan, Sweep
         }
         (None, None, Some(entries)) => {
             if entries.is_empty() {
-                return Err(at(&root.key("entries"), "the sweep lists no entries".into()));
+                return Err(at(
+                    &root.key("entries"),
+                    "the sweep lists no entries".into(),
+                ));
             }
             let mut groups = Vec::with_capacity(entries.len());
             for (k, e) in entries.into_iter().enumerate() {
                 let path = root.key("entries").index(k);
                 let mut all = shared.clone();
-                all.extend(overrides(&e.overrides, &path.key("overrides"), &rules, &at)?);
+                all.extend(overrides(
+                    &e.overrides,
+                    &path.key("overrides"),
+                    &rules,
+                    &at,
+                )?);
                 for (name, v) in &e.values {
                     if !v.is_finite() {
-                        return Err(at(&path.key("values").key(name), format!("expected a finite number, got {v}")));
+                        return Err(at(
+                            &path.key("values").key(name),
+                            format!("expected a finite number, got {v}"),
+                        ));
                     }
                 }
                 groups.push(SweepGroup {
                     capture: base.join(e.capture),
-                    records: e.record.map_or(RecordSelection::All, |i| RecordSelection::Indices(vec![i])),
+                    records: e
+                        .record
+                        .map_or(RecordSelection::All, |i| RecordSelection::Indices(vec![i])),
                     scene: RecordTemplate {
                         pose_from_record,
                         overrides: all,
@@ -230,10 +247,17 @@ fn plan(file: &Path, text: &str, read_template: bool) -> Result<SweepPlan, Sweep
             groups
         }
         (Some(_), _, Some(_)) => {
-            return Err(at(&root.key("entries"), "give `capture` (with `records`) or a list of `entries`, not both".into()));
+            return Err(at(
+                &root.key("entries"),
+                "give `capture` (with `records`) or a list of `entries`, not both".into(),
+            ));
         }
         (None, Some(_), _) => {
-            return Err(at(&root.key("records"), "`records` selects records of `capture`: give the capture too (or list `entries`)".into()));
+            return Err(at(
+                &root.key("records"),
+                "`records` selects records of `capture`: give the capture too (or list `entries`)"
+                    .into(),
+            ));
         }
         (None, None, None) => {
             return Err(at(&root, "say which records the sweep takes: `capture` (with `records`) or a list of `entries`".into()));
@@ -317,15 +341,34 @@ fn one_override(
     at: &At,
 ) -> Result<RecordOverride, SweepError> {
     if !o.pointer.starts_with('/') {
-        return Err(at(&path.key("pointer"), format!("expected a JSON pointer starting with `/` (e.g. /shapes/0/corner/2), got \"{}\"", o.pointer)));
+        return Err(at(
+            &path.key("pointer"),
+            format!(
+                "expected a JSON pointer starting with `/` (e.g. /shapes/0/corner/2), got \"{}\"",
+                o.pointer
+            ),
+        ));
     }
     if let Some((template, doc)) = rules.template {
         if doc.pointer(&o.pointer).is_none() {
-            return Err(at(&path.key("pointer"), format!("{} names no value in the template {} (a pointer must name an existing value)", o.pointer, template.display())));
+            return Err(at(
+                &path.key("pointer"),
+                format!(
+                    "{} names no value in the template {} (a pointer must name an existing value)",
+                    o.pointer,
+                    template.display()
+                ),
+            ));
         }
     }
     if rules.pose_from_record && names_eye_placement(&o.pointer) {
-        return Err(at(&path.key("pointer"), format!("{} is replaced by the record's pose (`\"pose\": \"from-record\"`): drop the override or the pose", o.pointer)));
+        return Err(at(
+            &path.key("pointer"),
+            format!(
+                "{} is replaced by the record's pose (`\"pose\": \"from-record\"`): drop the override or the pose",
+                o.pointer
+            ),
+        ));
     }
     let value = match (&o.value, &o.from) {
         (Some(v), None) => {
@@ -338,7 +381,10 @@ fn one_override(
             let (scale, offset) = (o.scale.unwrap_or(1.0), o.offset.unwrap_or(0.0));
             for (field, x) in [("scale", scale), ("offset", offset)] {
                 if !x.is_finite() {
-                    return Err(at(&path.key(field), format!("expected a finite number, got {x}")));
+                    return Err(at(
+                        &path.key(field),
+                        format!("expected a finite number, got {x}"),
+                    ));
                 }
             }
             OverrideValue::FromRecord {
@@ -357,9 +403,14 @@ fn one_override(
     })
 }
 
-fn selection(v: &serde_json::Value, path: &JsonPath, at: &At) -> Result<RecordSelection, SweepError> {
+fn selection(
+    v: &serde_json::Value,
+    path: &JsonPath,
+    at: &At,
+) -> Result<RecordSelection, SweepError> {
     use serde_json::Value;
-    let expected = "expected \"all\", a list of record indices or {\"value\": NAME, \"min\": .., \"max\": ..}";
+    let expected =
+        "expected \"all\", a list of record indices or {\"value\": NAME, \"min\": .., \"max\": ..}";
     match v {
         Value::String(s) if s == "all" => Ok(RecordSelection::All),
         Value::Array(items) => {
@@ -369,7 +420,10 @@ fn selection(v: &serde_json::Value, path: &JsonPath, at: &At) -> Result<RecordSe
             let mut indices = Vec::with_capacity(items.len());
             for (k, item) in items.iter().enumerate() {
                 let Some(i) = item.as_u64().and_then(|i| u32::try_from(i).ok()) else {
-                    return Err(at(&path.index(k), format!("expected a record index (a whole number from 0), got {item}")));
+                    return Err(at(
+                        &path.index(k),
+                        format!("expected a record index (a whole number from 0), got {item}"),
+                    ));
                 };
                 if indices.contains(&i) {
                     return Err(at(&path.index(k), format!("record {i} is listed twice")));
@@ -379,22 +433,38 @@ fn selection(v: &serde_json::Value, path: &JsonPath, at: &At) -> Result<RecordSe
             Ok(RecordSelection::Indices(indices))
         }
         Value::Object(map) => {
-            if let Some(unknown) = map.keys().find(|k| !["value", "min", "max"].contains(&k.as_str())) {
-                return Err(at(&path.key(unknown), format!("unknown field `{unknown}`, expected `value`, `min` or `max`")));
+            if let Some(unknown) = map
+                .keys()
+                .find(|k| !["value", "min", "max"].contains(&k.as_str()))
+            {
+                return Err(at(
+                    &path.key(unknown),
+                    format!("unknown field `{unknown}`, expected `value`, `min` or `max`"),
+                ));
             }
             let Some(name) = map.get("value").and_then(Value::as_str) else {
-                return Err(at(path, "a record range needs `value`: the name of the record value it filters on".into()));
+                return Err(at(
+                    path,
+                    "a record range needs `value`: the name of the record value it filters on"
+                        .into(),
+                ));
             };
             let bound = |key: &str| -> Result<Option<f64>, SweepError> {
                 match map.get(key) {
                     None | Some(Value::Null) => Ok(None),
-                    Some(b) => b.as_f64().map(Some).ok_or_else(|| at(&path.key(key), format!("expected a number, got {b}"))),
+                    Some(b) => b
+                        .as_f64()
+                        .map(Some)
+                        .ok_or_else(|| at(&path.key(key), format!("expected a number, got {b}"))),
                 }
             };
             let (min, max) = (bound("min")?, bound("max")?);
             match (min, max) {
                 (None, None) => Err(at(path, "a record range needs `min`, `max` or both".into())),
-                (Some(lo), Some(hi)) if lo > hi => Err(at(&path.key("max"), format!("`max` ({hi}) is below `min` ({lo}): the range is empty"))),
+                (Some(lo), Some(hi)) if lo > hi => Err(at(
+                    &path.key("max"),
+                    format!("`max` ({hi}) is below `min` ({lo}): the range is empty"),
+                )),
                 _ => Ok(RecordSelection::ValueRange {
                     value: name.to_string(),
                     min,
