@@ -44,7 +44,23 @@ where
     D: serde::Deserializer<'de>,
     T: Deserialize<'de>,
 {
-    struct Names<T>(std::marker::PhantomData<T>);
+    unique_keys(de, "each material needs its own name")
+}
+
+/// As [`unique_names`], for the names of a mesh's faces.
+fn unique_mesh_names<'de, D>(de: D) -> Result<BTreeMap<String, String>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    unique_keys(de, "each name of the mesh maps to one material")
+}
+
+fn unique_keys<'de, D, T>(de: D, rule: &'static str) -> Result<BTreeMap<String, T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    struct Names<T>(std::marker::PhantomData<T>, &'static str);
     impl<'de, T: Deserialize<'de>> serde::de::Visitor<'de> for Names<T> {
         type Value = BTreeMap<String, T>;
         fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
@@ -58,7 +74,8 @@ where
             while let Some(name) = map.next_key::<String>()? {
                 if out.contains_key(&name) {
                     return Err(serde::de::Error::custom(format!(
-                        "duplicate name `{name}`: each material needs its own name"
+                        "duplicate name `{name}`: {}",
+                        self.1
                     )));
                 }
                 let value = map.next_value()?;
@@ -67,7 +84,7 @@ where
             Ok(out)
         }
     }
-    de.deserialize_map(Names(std::marker::PhantomData))
+    de.deserialize_map(Names(std::marker::PhantomData, rule))
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]
@@ -115,9 +132,18 @@ pub enum ShapeFile {
         transform: Vec<TransformStepFile>,
     },
     /// A triangle mesh from an OBJ or STL (ASCII or binary) file, relative to the scene file.
+    /// `material` is the default; give `materials_by_name` (OBJ) or `material_boxes` for more.
     Mesh {
         file: String,
         material: String,
+        /// OBJ only: a face's name (the `usemtl` material in effect, else its `g` or `o` group)
+        /// to a scene material; faces without a name take `material`.
+        #[serde(default, deserialize_with = "unique_mesh_names")]
+        materials_by_name: BTreeMap<String, String>,
+        /// Boxes in the mesh file's own coordinates: a triangle takes the material of the first
+        /// box that holds its centroid, else `material`.
+        #[serde(default)]
+        material_boxes: Vec<MaterialBoxFile>,
         #[serde(default)]
         transform: Vec<TransformStepFile>,
     },
@@ -128,6 +154,16 @@ pub enum ShapeFile {
         #[serde(default)]
         transform: Vec<TransformStepFile>,
     },
+}
+
+/// An axis-aligned box `[min, max]` (bounds included) and the material of the mesh triangles
+/// whose centroid it holds.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialBoxFile {
+    pub min: Vec3File,
+    pub max: Vec3File,
+    pub material: String,
 }
 
 #[derive(Debug, Clone, Deserialize)]

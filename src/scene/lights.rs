@@ -118,6 +118,7 @@ fn area_light(
     let src = parts.src;
     let shape_path = path.key("shape");
     let (material, made) = parts.shape(&shape_path, shape)?;
+    let made = made.shapes;
     let (corner, u, v) = match made.as_slice() {
         [Shape::Parallelogram { corner, u, v }] => (*corner, *u, *v),
         _ => {

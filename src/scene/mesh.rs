@@ -1,12 +1,29 @@
-//! Triangle meshes from OBJ (via tobj) and STL (ASCII or binary, via stl_io) files.
+//! Triangle meshes from OBJ (via tobj) and STL (ASCII or binary, via stl_io) files, with the
+//! name each OBJ face carries (its `usemtl` material, else its group or object) and its line.
 
 use crate::geometry::Vec3;
+use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Triangles of a mesh file, in the file's coordinates, and the file's bytes (for the scene hash).
+/// Triangles of a mesh file, in the file's coordinates, the names its faces carry, and the
+/// file's bytes (for the scene hash).
 pub struct MeshData {
     pub triangles: Vec<[Vec3; 3]>,
+    /// For each triangle, the index in `names` of its face's name; `None` for an unnamed face
+    /// and for every face of an STL file (which has no names).
+    pub labels: Vec<Option<u32>>,
+    pub names: Vec<FaceName>,
     pub bytes: Vec<u8>,
+}
+
+/// A name faces of an OBJ file carry, and the statement that first gave it to a face.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FaceName {
+    pub name: String,
+    /// `usemtl`, `g` or `o`.
+    pub statement: &'static str,
+    /// 1-based line of that statement.
+    pub line: usize,
 }
 
 /// Read a mesh, choosing the format by extension (`.obj`, `.stl`, any case).
@@ -16,15 +33,79 @@ pub fn read_mesh(path: &Path) -> Result<MeshData, String> {
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    let triangles = match ext.as_deref() {
-        Some("obj") => read_obj(&bytes)?,
-        Some("stl") => read_stl(&bytes)?,
+    let (triangles, labels, names) = match ext.as_deref() {
+        Some("obj") => {
+            let triangles = read_obj(&bytes)?;
+            let (labels, names) = obj_face_names(&bytes, triangles.len())?;
+            (triangles, labels, names)
+        }
+        Some("stl") => {
+            let triangles = read_stl(&bytes)?;
+            let labels = vec![None; triangles.len()];
+            (triangles, labels, Vec::new())
+        }
         _ => return Err("unknown mesh format: expected a file ending in .obj or .stl".to_string()),
     };
     if triangles.is_empty() {
         return Err("the mesh has no triangles".to_string());
     }
-    Ok(MeshData { triangles, bytes })
+    Ok(MeshData {
+        triangles,
+        labels,
+        names,
+        bytes,
+    })
+}
+
+/// The name each triangle of an OBJ file carries, found by reading its statements in order as
+/// tobj does: a face of `k` vertices gives `k - 2` triangles (a fan), which tobj returns in file
+/// order. `triangles` is how many tobj read; a different count is refused rather than guessed.
+fn obj_face_names(
+    bytes: &[u8],
+    triangles: usize,
+) -> Result<(Vec<Option<u32>>, Vec<FaceName>), String> {
+    let text = std::str::from_utf8(bytes).map_err(|e| format!("the OBJ file is not UTF-8: {e}"))?;
+    let mut names: Vec<FaceName> = Vec::new();
+    let mut index_of: BTreeMap<String, u32> = BTreeMap::new();
+    let mut labels = Vec::with_capacity(triangles);
+    // The name statements in effect: (name, statement, line).
+    let mut group: Option<(&str, &'static str, usize)> = None;
+    let mut material: Option<(&str, &'static str, usize)> = None;
+    for (k, line) in text.lines().enumerate() {
+        let line = line.trim();
+        let mut words = line.split_whitespace();
+        let Some(keyword) = words.next() else {
+            continue;
+        };
+        let rest = line[keyword.len()..].trim();
+        match keyword {
+            "o" => group = (!rest.is_empty()).then_some((rest, "o", k + 1)),
+            "g" => group = (!rest.is_empty()).then_some((rest, "g", k + 1)),
+            "usemtl" => material = Some((rest, "usemtl", k + 1)),
+            "f" => {
+                let label = material.or(group).map(|(name, statement, line)| {
+                    *index_of.entry(name.to_string()).or_insert_with(|| {
+                        names.push(FaceName {
+                            name: name.to_string(),
+                            statement,
+                            line,
+                        });
+                        names.len() as u32 - 1
+                    })
+                });
+                let corners = words.count();
+                labels.extend(std::iter::repeat_n(label, corners.saturating_sub(2)));
+            }
+            _ => {}
+        }
+    }
+    if labels.len() != triangles {
+        return Err(format!(
+            "cannot tell which name each face carries: the faces give {} triangles but {triangles} were read",
+            labels.len()
+        ));
+    }
+    Ok((labels, names))
 }
 
 fn read_obj(bytes: &[u8]) -> Result<Vec<[Vec3; 3]>, String> {
@@ -119,5 +200,30 @@ mod tests {
     fn garbage_is_an_error_not_a_panic() {
         assert!(read_obj(b"f 1 2 3\n").is_err());
         assert!(read_stl(b"solid x\nfacet nonsense").is_err());
+    }
+
+    #[test]
+    fn obj_faces_carry_their_material_else_their_group() {
+        let obj = b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n\
+f 1 2 3\n\
+g table\nf 1 2 3 4\n\
+usemtl wood\ng object\nf 1 3 4\n\
+usemtl paint\nf 2 3 4\n";
+        let tris = read_obj(obj).unwrap();
+        let (labels, names) = obj_face_names(obj, tris.len()).unwrap();
+        let name = |l: Option<u32>| l.map(|i| names[i as usize].name.as_str());
+        let got: Vec<_> = labels.iter().map(|&l| name(l)).collect();
+        assert_eq!(
+            got,
+            [
+                None,
+                Some("table"),
+                Some("table"),
+                Some("wood"),
+                Some("paint")
+            ]
+        );
+        let wood = &names[labels[3].unwrap() as usize];
+        assert_eq!((wood.statement, wood.line), ("usemtl", 8));
     }
 }

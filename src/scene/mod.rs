@@ -12,6 +12,7 @@ pub mod file;
 mod lights;
 mod memory;
 mod mesh;
+mod mesh_materials;
 mod model;
 mod shapes;
 mod source;

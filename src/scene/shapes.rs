@@ -4,6 +4,7 @@
 use super::error::SceneError;
 use super::file::*;
 use super::mesh::read_mesh;
+use super::mesh_materials::{MeshMaterials, triangle_materials};
 use super::source::{Source, vec3};
 use crate::geometry::{Primitive, Shape, Transform, TransformStep, Vec3};
 use crate::json_file::JsonPath;
@@ -38,12 +39,13 @@ impl<'a> Parts<'a> {
         }
     }
 
-    /// The shape entry at `path` as geometry (meshes read and hashed), with its material's index.
+    /// The shape entry at `path` as geometry (meshes read and hashed), with its material's index
+    /// and, for a mesh that selects materials by name or box, each primitive's own.
     pub(super) fn shape(
         &mut self,
         path: &JsonPath,
         shape: &ShapeFile,
-    ) -> Result<(u32, Vec<Shape>), SceneError> {
+    ) -> Result<(u32, Made), SceneError> {
         let material =
             self.material_index
                 .resolve(self.src, path, material_and_transform(shape).0)?;
@@ -51,6 +53,8 @@ impl<'a> Parts<'a> {
             self.src,
             path,
             shape,
+            material,
+            &self.material_index,
             &self.base_dir,
             &mut self.hasher,
             &mut self.warnings,
@@ -70,13 +74,13 @@ pub(super) fn add_shapes(
         let first_primitive = parts.primitives.len() as u32;
         let path = JsonPath::root().key("shapes").index(i);
         let (material, made) = parts.shape(&path, shape)?;
-        if !made.iter().all(shape_is_finite) {
+        if !made.shapes.iter().all(shape_is_finite) {
             return Err(parts.src.error(&path, "the shape's coordinates overflow to infinity after its transform: use smaller numbers"));
         }
-        for s in made {
+        for (k, s) in made.shapes.into_iter().enumerate() {
             parts.primitives.push(Primitive {
                 shape: s,
-                material,
+                material: made.materials.as_ref().map_or(material, |m| m[k]),
                 emitter: None,
             });
         }
@@ -146,6 +150,16 @@ impl<'a> MaterialIndex<'a> {
 
     /// The index of material `name`, named by the shape at `shape_path`.
     fn resolve(&self, src: &Source, shape_path: &JsonPath, name: &str) -> Result<u32, SceneError> {
+        self.resolve_at(src, &shape_path.key("material"), name)
+    }
+
+    /// The index of material `name`, the value at `value_path`.
+    fn resolve_at(
+        &self,
+        src: &Source,
+        value_path: &JsonPath,
+        name: &str,
+    ) -> Result<u32, SceneError> {
         self.index_of.get(name).copied().ok_or_else(|| {
             let known = if self.names.is_empty() {
                 "none (add a `materials` entry)".to_string()
@@ -153,7 +167,7 @@ impl<'a> MaterialIndex<'a> {
                 self.names.join(", ")
             };
             src.error(
-                &shape_path.key("material"),
+                value_path,
                 format!("unknown material `{name}`; the scene defines: {known}"),
             )
         })
@@ -193,16 +207,50 @@ fn transform_of(
     Transform::from_steps(&steps).map_err(|e| src.error(&path.key("transform"), e.to_string()))
 }
 
-/// The primitives one shape entry makes, in world space.
+/// The primitives a shape entry makes, and for a mesh that selects materials, each one's own.
+pub(super) struct Made {
+    pub shapes: Vec<Shape>,
+    pub materials: Option<Vec<u32>>,
+}
+
+impl From<Vec<Shape>> for Made {
+    fn from(shapes: Vec<Shape>) -> Self {
+        Made {
+            shapes,
+            materials: None,
+        }
+    }
+}
+
+/// The primitives one shape entry makes, in world space; `material` is the entry's own.
+#[allow(clippy::too_many_arguments)]
 fn shapes_of(
     src: &Source,
     path: &JsonPath,
     shape: &ShapeFile,
+    material: u32,
+    material_index: &MaterialIndex,
     base_dir: &Path,
     hasher: &mut Sha256,
     warnings: &mut Vec<String>,
-) -> Result<Vec<Shape>, SceneError> {
+) -> Result<Made, SceneError> {
     let t = transform_of(src, path, material_and_transform(shape).1)?;
+    if let ShapeFile::Mesh {
+        file,
+        materials_by_name,
+        material_boxes,
+        ..
+    } = shape
+    {
+        let how = MeshMaterials {
+            default: material,
+            by_name: materials_by_name,
+            boxes: material_boxes,
+        };
+        let resolve = |at: &JsonPath, name: &str| material_index.resolve_at(src, at, name);
+        let mesh_path = base_dir.join(file);
+        return mesh_triangles(src, path, &t, &mesh_path, &how, &resolve, hasher, warnings);
+    }
     // A single flat primitive, refused if it has no area.
     let flat = |s: Shape, what: &str| {
         if s.is_degenerate() {
@@ -211,7 +259,7 @@ fn shapes_of(
             Ok(vec![s])
         }
     };
-    match shape {
+    let shapes = match shape {
         ShapeFile::Quad {
             corner,
             edge_u,
@@ -240,9 +288,7 @@ fn shapes_of(
         ShapeFile::Triangle { vertices, .. } => {
             flat(triangle(vertices.map(|v| t.point(vec3(v)))), "triangle")
         }
-        ShapeFile::Mesh { file, .. } => {
-            mesh_triangles(src, path, &t, &base_dir.join(file), hasher, warnings)
-        }
+        ShapeFile::Mesh { .. } => unreachable!("meshes are built above"),
         ShapeFile::Sphere { center, radius, .. } => {
             let Some(scale) = t.uniform_scale() else {
                 return Err(src.error(&path.key("transform"), "a sphere allows only rotations, translations and uniform scales (an ellipsoid is not a sphere)"));
@@ -252,7 +298,8 @@ fn shapes_of(
                 radius: radius.0 * scale,
             }])
         }
-    }
+    };
+    shapes.map(Made::from)
 }
 
 fn degenerate(src: &Source, path: &JsonPath, what: &str) -> SceneError {
@@ -300,31 +347,39 @@ fn cube_faces(t: &Transform) -> Vec<Shape> {
         .collect()
 }
 
-/// The triangles of the mesh file `mesh_path` under `t`, its bytes added to the scene's hash.
-/// Degenerate or non-finite triangles are skipped with a warning; a mesh of nothing else is an
-/// error.
+/// The triangles of the mesh file `mesh_path` under `t` with the materials `how` gives them,
+/// its bytes added to the scene's hash. Degenerate or non-finite triangles are skipped with a
+/// warning; a mesh of nothing else is an error.
+#[allow(clippy::too_many_arguments)]
 fn mesh_triangles(
     src: &Source,
     path: &JsonPath,
     t: &Transform,
     mesh_path: &Path,
+    how: &MeshMaterials,
+    resolve: &dyn Fn(&JsonPath, &str) -> Result<u32, SceneError>,
     hasher: &mut Sha256,
     warnings: &mut Vec<String>,
-) -> Result<Vec<Shape>, SceneError> {
+) -> Result<Made, SceneError> {
     let data = read_mesh(mesh_path).map_err(|message| {
         let mesh = mesh_path.display();
         src.error(&path.key("file"), format!("mesh `{mesh}`: {message}"))
     })?;
     hasher.update(&data.bytes);
+    let selected = triangle_materials(src, path, &data, mesh_path, how, resolve, warnings)?;
     let mut shapes = Vec::with_capacity(data.triangles.len());
+    let mut materials = Vec::new();
     let mut skipped = 0;
-    for tri in &data.triangles {
+    for (k, tri) in data.triangles.iter().enumerate() {
         let corners = tri.map(|v| t.point(v));
         let s = triangle(corners);
         if s.is_degenerate() || !corners.iter().all(|v| v.is_finite()) {
             skipped += 1;
         } else {
             shapes.push(s);
+            if let Some(m) = &selected {
+                materials.push(m[k]);
+            }
         }
     }
     if skipped > 0 {
@@ -336,5 +391,8 @@ fn mesh_triangles(
     if shapes.is_empty() {
         return Err(degenerate(src, path, "mesh (every triangle)"));
     }
-    Ok(shapes)
+    Ok(Made {
+        shapes,
+        materials: selected.map(|_| materials),
+    })
 }
