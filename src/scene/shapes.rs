@@ -235,22 +235,6 @@ fn shapes_of(
     warnings: &mut Vec<String>,
 ) -> Result<Made, SceneError> {
     let t = transform_of(src, path, material_and_transform(shape).1)?;
-    if let ShapeFile::Mesh {
-        file,
-        materials_by_name,
-        material_boxes,
-        ..
-    } = shape
-    {
-        let how = MeshMaterials {
-            default: material,
-            by_name: materials_by_name,
-            boxes: material_boxes,
-        };
-        let resolve = |at: &JsonPath, name: &str| material_index.resolve_at(src, at, name);
-        let mesh_path = base_dir.join(file);
-        return mesh_triangles(src, path, &t, &mesh_path, &how, &resolve, hasher, warnings);
-    }
     // A single flat primitive, refused if it has no area.
     let flat = |s: Shape, what: &str| {
         if s.is_degenerate() {
@@ -288,7 +272,22 @@ fn shapes_of(
         ShapeFile::Triangle { vertices, .. } => {
             flat(triangle(vertices.map(|v| t.point(vec3(v)))), "triangle")
         }
-        ShapeFile::Mesh { .. } => unreachable!("meshes are built above"),
+        ShapeFile::Mesh {
+            file,
+            materials_by_name,
+            material_boxes,
+            ..
+        } => {
+            let how = MeshMaterials {
+                default: material,
+                by_name: materials_by_name,
+                boxes: material_boxes,
+            };
+            let resolve = |at: &JsonPath, name: &str| material_index.resolve_at(src, at, name);
+            let mesh_path = base_dir.join(file);
+            // A mesh may give each triangle its own material, so it is made whole here.
+            return mesh_triangles(src, path, &t, &mesh_path, &how, &resolve, hasher, warnings);
+        }
         ShapeFile::Sphere { center, radius, .. } => {
             let Some(scale) = t.uniform_scale() else {
                 return Err(src.error(&path.key("transform"), "a sphere allows only rotations, translations and uniform scales (an ellipsoid is not a sphere)"));
