@@ -12,9 +12,11 @@ pub mod file;
 mod lights;
 mod memory;
 mod mesh;
+mod mesh_materials;
 mod model;
 mod shapes;
 mod source;
+pub mod sweep;
 pub mod template;
 mod values;
 
