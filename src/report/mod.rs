@@ -3,6 +3,7 @@
 //! Pure computation on strings and [`Tprf`](crate::tprf::Tprf)s: callers read and write the files.
 
 mod error;
+pub mod html;
 mod plane;
 mod plot;
 mod reference;
