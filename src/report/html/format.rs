@@ -86,6 +86,12 @@ pub fn quantity(value: f64, unit: &str, digits: usize) -> String {
     join_unit(&number, prefix, unit)
 }
 
+/// A quantity in exactly `unit`, no prefix (a swept distance reads "0.1025 m" like the axis
+/// it is plotted on).
+pub fn unprefixed(value: f64, unit: &str, digits: usize) -> String {
+    join_unit(&significant(value, digits), "", unit)
+}
+
 fn join_unit(number: &str, prefix: &str, unit: &str) -> String {
     if unit.is_empty() && prefix.is_empty() {
         number.to_string()
@@ -178,6 +184,7 @@ mod tests {
         assert_eq!(quantity(4213.0, "counts", 3), "4213 counts");
         assert_eq!(quantity(0.99812, "", 4), "0.9981");
         assert_eq!(quantity(f64::NAN, "V", 3), "n/a V");
+        assert_eq!(unprefixed(0.1025, "m", 4), "0.1025 m");
     }
 
     #[test]

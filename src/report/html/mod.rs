@@ -28,9 +28,9 @@ use std::fmt::Write;
 pub fn report_html(report: &CompareReport) -> String {
     let p = &report.provenance;
     let mut body = format!("<h1>{}</h1>", escape(&report.title));
-    let _ = write!(
+    let _ = writeln!(
         body,
-        "<p class=\"sub\">{} capture · sensor {} · {} render · {} · tprf {}</p>\n",
+        "<p class=\"sub\">{} capture · sensor {} · {} render · {} · tprf {}</p>",
         escape(&p.capture_kind),
         escape(&p.sensor),
         escape(&p.method),

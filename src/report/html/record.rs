@@ -3,7 +3,7 @@
 //! layer-share tables.
 
 use super::curves::{PanelSize, curve_panel, stack_legend, stack_panel};
-use super::format::{quantity, significant};
+use super::format::{significant, unprefixed};
 use super::grid::{legend_row, small_multiples};
 use super::page::escape;
 use super::palette;
@@ -21,7 +21,7 @@ fn parameters_line(record: &RecordReport, swept: Option<(&str, &str)>) -> String
         .iter()
         .map(|(name, &value)| match swept {
             Some((parameter, unit)) if parameter == name => {
-                format!("{name} = {}", quantity(value, unit, 4))
+                format!("{name} = {}", unprefixed(value, unit, 4))
             }
             _ => format!("{name} = {}", significant(value, 4)),
         })

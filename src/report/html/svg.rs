@@ -8,6 +8,7 @@ use super::page::escape;
 use super::palette::{self, Rgb};
 use super::ticks::AxisTicks;
 use std::fmt::Write;
+use std::ops::Range;
 
 /// A rectangle in SVG pixels.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -115,9 +116,11 @@ impl Axes {
                 text(out, self.px(t), f.y + f.h + 16.0, "middle", "tick", &label);
             }
         }
+        let mut widest_label = 0;
         if y.tick_labels {
             for &t in &self.y.ticks {
                 let label = tick_label(t / y.scale, self.y.step / y.scale);
+                widest_label = widest_label.max(label.chars().count());
                 text(out, f.x - 7.0, self.py(t) + 4.0, "end", "tick", &label);
             }
         }
@@ -133,7 +136,9 @@ impl Axes {
             );
         }
         if !y.title.is_empty() {
-            let (cx, cy) = (f.x - 44.0, f.y + f.h / 2.0);
+            // Clear of the widest tick label (about 6.3 px a character at 11 px).
+            let clearance = 7.0 + 6.3 * widest_label as f64 + 10.0;
+            let (cx, cy) = ((f.x - clearance).max(10.0), f.y + f.h / 2.0);
             let _ = write!(
                 out,
                 "<text transform=\"translate({cx:.1} {cy:.1}) rotate(-90)\" \
@@ -178,22 +183,33 @@ impl Axes {
 
     fn steps_path(&self, bins: Bins, values: &[f64]) -> String {
         let mut d = String::new();
-        let mut pen_down = false;
-        for (i, &v) in values.iter().enumerate() {
-            if !v.is_finite() {
-                pen_down = false;
-                continue;
+        for run in finite_runs(values.len(), |i| values[i].is_finite()) {
+            for (k, (x0, x1, y)) in self.segments(bins, values, run).into_iter().enumerate() {
+                if k == 0 {
+                    let _ = write!(d, "M{x0:.1} {y:.1}H{x1:.1}");
+                } else {
+                    let _ = write!(d, "V{y:.1}H{x1:.1}");
+                }
             }
-            let (x0, x1) = (self.px(bins.edge(i)), self.px(bins.edge(i + 1)));
-            let y = self.py(v);
-            if pen_down {
-                let _ = write!(d, "V{y:.1}H{x1:.1}");
-            } else {
-                let _ = write!(d, "M{x0:.1} {y:.1}H{x1:.1}");
-            }
-            pen_down = true;
         }
         d
+    }
+
+    /// The horizontal pieces (x from, x to, y) of a step curve over the bins in `run`, in
+    /// pixels at the 0.1 px the path is written with, neighbours at one height merged (a flat
+    /// floor is one piece, not 128), which keeps a long sweep's page small.
+    fn segments(&self, bins: Bins, values: &[f64], run: Range<usize>) -> Vec<(f64, f64, f64)> {
+        let tenth = |v: f64| (v * 10.0).round() / 10.0;
+        let mut pieces: Vec<(f64, f64, f64)> = Vec::new();
+        for i in run {
+            let y = tenth(self.py(values[i]));
+            let x1 = tenth(self.px(bins.edge(i + 1)));
+            match pieces.last_mut() {
+                Some(last) if last.2 == y => last.1 = x1,
+                _ => pieces.push((tenth(self.px(bins.edge(i))), x1, y)),
+            }
+        }
+        pieces
     }
 
     /// A vertical stem from `base` to each value at the bin centres (the residual strip).
@@ -220,33 +236,22 @@ impl Axes {
     pub fn step_band(&self, out: &mut String, bins: Bins, lower: &[f64], upper: &[f64], fill: Rgb) {
         let mut d = String::new();
         let n = lower.len().min(upper.len());
-        let mut i = 0;
-        while i < n {
-            // One polygon per run of finite bins.
-            if !(lower[i].is_finite() && upper[i].is_finite()) {
-                i += 1;
-                continue;
+        // One polygon per run of finite bins: along the top left to right, back along the
+        // bottom right to left.
+        for run in finite_runs(n, |i| lower[i].is_finite() && upper[i].is_finite()) {
+            for (k, (x0, x1, y)) in self
+                .segments(bins, upper, run.clone())
+                .into_iter()
+                .enumerate()
+            {
+                if k == 0 {
+                    let _ = write!(d, "M{x0:.1} {y:.1}H{x1:.1}");
+                } else {
+                    let _ = write!(d, "V{y:.1}H{x1:.1}");
+                }
             }
-            let start = i;
-            while i < n && lower[i].is_finite() && upper[i].is_finite() {
-                i += 1;
-            }
-            let _ = write!(
-                d,
-                "M{:.1} {:.1}",
-                self.px(bins.edge(start)),
-                self.py(upper[start])
-            );
-            for k in start..i {
-                let _ = write!(
-                    d,
-                    "V{:.1}H{:.1}",
-                    self.py(upper[k]),
-                    self.px(bins.edge(k + 1))
-                );
-            }
-            for k in (start..i).rev() {
-                let _ = write!(d, "V{:.1}H{:.1}", self.py(lower[k]), self.px(bins.edge(k)));
+            for (x0, _, y) in self.segments(bins, lower, run).into_iter().rev() {
+                let _ = write!(d, "V{y:.1}H{x0:.1}");
             }
             d.push('Z');
         }
@@ -319,6 +324,24 @@ impl Bins {
     pub fn centre(self, i: usize) -> f64 {
         self.start + (i as f64 + 0.5) * self.width
     }
+}
+
+/// The maximal runs of consecutive indices below `n` where `finite(i)` holds.
+fn finite_runs(n: usize, finite: impl Fn(usize) -> bool) -> Vec<Range<usize>> {
+    let mut runs = Vec::new();
+    let mut i = 0;
+    while i < n {
+        if !finite(i) {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < n && finite(i) {
+            i += 1;
+        }
+        runs.push(start..i);
+    }
+    runs
 }
 
 fn stroke_path(out: &mut String, d: &str, colour: Rgb, width: f64, dash: Option<&str>) {
@@ -417,6 +440,15 @@ mod tests {
         };
         axes().steps(&mut out, bins, &[0.0, 1.0], palette::MEASURED, 1.0);
         assert!(out.contains("d=\"M10.0 70.0H60.0V20.0H110.0\""), "{out}");
+        // Bins at one height are one piece; a missing value ends the curve.
+        let mut out = String::new();
+        let quarters = Bins {
+            start: 0.0,
+            width: 2.5,
+        };
+        let values = [0.0, 0.0, 1.0, f64::NAN];
+        axes().steps(&mut out, quarters, &values, palette::MEASURED, 1.0);
+        assert!(out.contains("d=\"M10.0 70.0H60.0V20.0H85.0\""), "{out}");
     }
 
     #[test]
@@ -428,7 +460,7 @@ mod tests {
         };
         axes().step_band(&mut out, bins, &[0.0, 0.0], &[1.0, 0.5], palette::layer(0));
         assert!(
-            out.contains("d=\"M10.0 20.0V20.0H60.0V45.0H110.0V70.0H60.0V70.0H10.0Z\""),
+            out.contains("d=\"M10.0 20.0H60.0V45.0H110.0V70.0H10.0Z\""),
             "{out}"
         );
     }

@@ -3,7 +3,7 @@
 //! global parameters and summary fitted in-sample, the held-out figures and the records
 //! reported apart each in their own table; and every row in a collapsible table.
 
-use super::format::{quantity, significant};
+use super::format::{significant, unprefixed};
 use super::grid::legend_row;
 use super::page::escape;
 use super::palette;
@@ -19,6 +19,8 @@ struct SweepFigure {
     value: fn(&SweepRow) -> f64,
     /// Draw a line at zero (signed figures).
     zero_line: bool,
+    /// Tick values are divided by this before they are printed (0.01 for a percentage).
+    label_scale: f64,
     /// The figure is in the channels' unit (counts, V), which its title then names.
     in_channel_unit: bool,
 }
@@ -28,42 +30,49 @@ const FIGURES: [SweepFigure; 7] = [
         title: "peak error (bins)",
         value: |r| r.metrics.peak_error_bins,
         zero_line: true,
+        label_scale: 1.0,
         in_channel_unit: false,
     },
     SweepFigure {
         title: "Pearson r",
         value: |r| r.metrics.pearson_r,
         zero_line: false,
+        label_scale: 1.0,
         in_channel_unit: false,
     },
     SweepFigure {
         title: "goodness per dof",
         value: |r| r.metrics.goodness_per_dof,
         zero_line: false,
+        label_scale: 1.0,
         in_channel_unit: false,
     },
     SweepFigure {
-        title: "NRMSE",
+        title: "NRMSE (%)",
         value: |r| r.metrics.nrmse,
         zero_line: false,
+        label_scale: 0.01,
         in_channel_unit: false,
     },
     SweepFigure {
         title: "EMD (bins)",
         value: |r| r.metrics.emd_bins,
         zero_line: false,
+        label_scale: 1.0,
         in_channel_unit: false,
     },
     SweepFigure {
         title: "gain",
         value: |r| r.gain,
         zero_line: false,
+        label_scale: 1.0,
         in_channel_unit: false,
     },
     SweepFigure {
         title: "floor",
         value: |r| r.floor,
         zero_line: false,
+        label_scale: 1.0,
         in_channel_unit: true,
     },
 ];
@@ -203,29 +212,53 @@ fn sweep_plot(
         },
         &AxisLabel {
             title,
-            scale: 1.0,
+            scale: figure.label_scale,
             tick_labels: true,
         },
     );
     svg::close(out);
 }
 
-/// Every row as a table (collapsed: a reader opens it when the plots raise a question).
-fn rows_table(sweep: &SweepReport, unit: &str) -> String {
+/// Up to this many rows the table lists every one; past it (a sweep of hundreds of records),
+/// the highlighted channel's, so the page stays small (report.json has every row).
+const ROWS_LISTED_UP_TO: usize = 1500;
+
+/// The rows as a table (collapsed: a reader opens it when the plots raise a question).
+fn rows_table(sweep: &SweepReport, unit: &str, highlight: Option<&str>) -> String {
+    let total = sweep.rows.len();
+    let listed: Vec<&SweepRow> = if total <= ROWS_LISTED_UP_TO {
+        sweep.rows.iter().collect()
+    } else {
+        sweep
+            .rows
+            .iter()
+            .filter(|r| Some(r.channel.as_str()) == highlight)
+            .take(ROWS_LISTED_UP_TO)
+            .collect()
+    };
+    let summary = if listed.len() == total {
+        format!("All {total} rows (record × channel)")
+    } else {
+        format!(
+            "{} of the {total} rows ({}; report.json holds every row)",
+            listed.len(),
+            highlight.unwrap_or("the first channel")
+        )
+    };
     let mut out = format!(
-        "<details><summary>All {} rows (record × channel)</summary><table><tr><th>record</th>\
+        "<details><summary>{}</summary><table><tr><th>record</th>\
          <th>{}</th><th>channel</th>{}<th>gain</th><th>floor</th></tr>",
-        sweep.rows.len(),
+        escape(&summary),
         escape(&sweep.parameter),
         metric_headers(unit)
     );
-    for r in &sweep.rows {
+    for r in listed {
         let _ = write!(
             out,
             "<tr><td>{}</td><td class=\"n\">{}</td><td>{}</td>{}<td class=\"n\">{}</td>\
              <td class=\"n\">{}</td></tr>",
             escape(&r.record),
-            escape(&quantity(r.value, &sweep.parameter_unit, 4)),
+            escape(&unprefixed(r.value, &sweep.parameter_unit, 4)),
             escape(&r.channel),
             metric_cells(&r.metrics, unit),
             escape(&significant(r.gain, 4)),
@@ -292,7 +325,7 @@ pub fn sweep_section(report: &CompareReport, sweep: &SweepReport) -> String {
         out.push_str("</figure>");
     }
     out.push_str("</div>");
-    out.push_str(&rows_table(sweep, &unit));
+    out.push_str(&rows_table(sweep, &unit, highlight.as_deref()));
     out.push_str(
         "<p class=\"note\">Peak error is the fitted simulation's peak minus the measured \
          one.</p>",
