@@ -515,6 +515,10 @@ fn curves_with_gaps_and_no_bins_still_make_a_page() {
         !html.contains("NaN") && !html.contains("inf"),
         "non-finite values are never printed"
     );
+    // A malformed axis (no bin width) must not put "NaN" coordinates in the SVG either.
+    let mut no_width = scope_report();
+    no_width.records[0].channels[0].axis.width_s = f64::NAN;
+    assert!(!report_html(&no_width).contains("NaN"));
     let mut empty = scope_report();
     let ch = &mut empty.records[0].channels[0];
     ch.measured.clear();
@@ -522,8 +526,14 @@ fn curves_with_gaps_and_no_bins_still_make_a_page() {
     ch.residual.clear();
     ch.layers.clear();
     let html = report_html(&empty);
-    assert!(html.contains("no bins in this channel"));
-    assert!(html.contains("no per-bounce split in this report"));
+    assert_eq!(
+        count(&html, "no bins in this channel"),
+        2,
+        "both plots say why they are empty"
+    );
+    let mut unsplit = scope_report();
+    unsplit.records[0].channels[0].layers.clear();
+    assert!(report_html(&unsplit).contains("no per-bounce split in this report"));
 }
 
 // ---- Headless Chromium: the page as a browser draws it ----

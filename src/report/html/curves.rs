@@ -65,6 +65,24 @@ impl PanelSize {
 /// keeps a readable scale when one bin is far off).
 const RESIDUAL_CLIP_SIGMA: f64 = 12.0;
 
+/// Whether the channel's axis can place its bins (a finite start and a positive finite width);
+/// a malformed report's curves are not drawn rather than drawn at made-up times.
+fn axis_usable(channel: &ChannelReport) -> bool {
+    let a = channel.axis;
+    a.start_s.is_finite() && a.width_s.is_finite() && a.width_s > 0.0
+}
+
+/// The note an empty plot area shows, if any: no bins, or an axis that cannot place them.
+fn empty_reason(channel: &ChannelReport) -> Option<&'static str> {
+    if !axis_usable(channel) {
+        Some("the time axis has no usable bin width")
+    } else if channel.measured.is_empty() {
+        Some("no bins in this channel")
+    } else {
+        None
+    }
+}
+
 /// The channel's bins, and the time axis over them labelled in a prefixed unit of seconds.
 fn time_axis(channel: &ChannelReport, ticks: usize) -> (Bins, AxisTicks, AxisLabel) {
     let bins = Bins {
@@ -138,12 +156,14 @@ pub fn curve_panel(out: &mut String, channel: &ChannelReport, size: PanelSize) {
         y: values,
     };
     curves.grid(out);
-    if channel.measured.is_empty() {
-        curves.empty_note(out, "no bins in this channel");
+    let reason = empty_reason(channel);
+    if let Some(reason) = reason {
+        curves.empty_note(out, reason);
+    } else {
+        curves.steps(out, bins, &channel.measured, palette::MEASURED, 1.3);
+        let centres = (0..channel.fitted.len()).map(|i| (bins.centre(i), channel.fitted[i]));
+        curves.line(out, centres, palette::FITTED, 2.0);
     }
-    curves.steps(out, bins, &channel.measured, palette::MEASURED, 1.3);
-    let centres = (0..channel.fitted.len()).map(|i| (bins.centre(i), channel.fitted[i]));
-    curves.line(out, centres, palette::FITTED, 2.0);
     let hidden_time = AxisLabel {
         title: String::new(),
         tick_labels: false,
@@ -182,7 +202,9 @@ pub fn curve_panel(out: &mut String, channel: &ChannelReport, size: PanelSize) {
         residuals.hline(out, guide, palette::AXIS, true);
     }
     residuals.hline(out, 0.0, palette::AXIS, false);
-    residuals.stems(out, bins, &channel.residual, 0.0, palette::RESIDUAL);
+    if reason.is_none() {
+        residuals.stems(out, bins, &channel.residual, 0.0, palette::RESIDUAL);
+    }
     residuals.frame_and_labels(
         out,
         &time_label,
@@ -263,13 +285,18 @@ pub fn stack_panel(out: &mut String, channel: &ChannelReport, size: PanelSize) {
         y: values,
     };
     axes.grid(out);
-    for (i, (lower, upper)) in bounds.iter().enumerate() {
-        axes.step_band(out, bins, lower, upper, band_colour(i));
+    match empty_reason(channel) {
+        Some(reason) => axes.empty_note(out, reason),
+        None => {
+            for (i, (lower, upper)) in bounds.iter().enumerate() {
+                axes.step_band(out, bins, lower, upper, band_colour(i));
+            }
+            if channel.layers.is_empty() {
+                axes.empty_note(out, "no per-bounce split in this report");
+            }
+            axes.steps(out, bins, &channel.measured, palette::MEASURED, 1.3);
+        }
     }
-    if channel.layers.is_empty() {
-        axes.empty_note(out, "no per-bounce split in this report");
-    }
-    axes.steps(out, bins, &channel.measured, palette::MEASURED, 1.3);
     axes.frame_and_labels(out, &time_label, &value_label);
     if d.legend {
         let names: Vec<&str> = channel.layers.iter().map(|l| l.name.as_str()).collect();

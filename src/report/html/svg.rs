@@ -65,14 +65,12 @@ pub fn text(out: &mut String, x: f64, y: f64, anchor: &str, class: &str, content
 impl Axes {
     /// The x pixel of data value `x`, clamped to the frame.
     pub fn px(&self, x: f64) -> f64 {
-        let t = (x - self.x.lo) / (self.x.hi - self.x.lo);
-        self.frame.x + t.clamp(0.0, 1.0) * self.frame.w
+        self.frame.x + unit_position(x, self.x.lo, self.x.hi) * self.frame.w
     }
 
     /// The y pixel of data value `y`, clamped to the frame (up is larger).
     pub fn py(&self, y: f64) -> f64 {
-        let t = (y - self.y.lo) / (self.y.hi - self.y.lo);
-        self.frame.y + (1.0 - t.clamp(0.0, 1.0)) * self.frame.h
+        self.frame.y + (1.0 - unit_position(y, self.y.lo, self.y.hi)) * self.frame.h
     }
 
     /// Gridlines at the ticks (drawn first, beneath the series).
@@ -324,6 +322,13 @@ impl Bins {
     pub fn centre(self, i: usize) -> f64 {
         self.start + (i as f64 + 0.5) * self.width
     }
+}
+
+/// Where `v` sits in [lo, hi] as a fraction clamped to [0, 1]; 0 for a value or range that is
+/// not a number (the callers skip those; this keeps "NaN" out of the SVG whatever happens).
+fn unit_position(v: f64, lo: f64, hi: f64) -> f64 {
+    let t = (v - lo) / (hi - lo);
+    if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) }
 }
 
 /// The maximal runs of consecutive indices below `n` where `finite(i)` holds.

@@ -44,7 +44,10 @@ pub fn extent(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
 /// A range widened where needed so it is never empty: a single value gets a unit (or 10%)
 /// either side.
 fn widened(lo: f64, hi: f64) -> (f64, f64) {
-    if hi > lo {
+    if !(lo.is_finite() && hi.is_finite()) {
+        // Only a malformed report gets here (a NaN bin width): show something, not "NaN".
+        (0.0, 1.0)
+    } else if hi > lo {
         (lo, hi)
     } else {
         let pad = if lo == 0.0 { 1.0 } else { lo.abs() * 0.1 };
@@ -129,5 +132,7 @@ mod tests {
             Some((-1.0, 2.0))
         );
         assert_eq!(extent([f64::NAN]), None);
+        let t = inside(f64::NAN, f64::INFINITY, 4);
+        assert_eq!((t.lo, t.hi), (0.0, 1.0));
     }
 }
