@@ -8,3 +8,4 @@ pub mod fit;
 pub mod held_out;
 pub mod plane;
 pub mod report;
+pub mod sweep;

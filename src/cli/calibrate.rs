@@ -1,16 +1,15 @@
-//! `tprf calibrate tmf8820 CAPTURE_DIR -o OUT_DIR`: fit the TMF8820's timing calibration to the
-//! plane-distance sweep, score the forward model, write a CSV table, an SVG plot and a summary.
+//! `tprf calibrate tmf8820 CAPTURE_DIR -o OUT_DIR`: the plane sweep through render + sensor, the
+//! unit's timing fitted once across it, every record scored; CSV table, SVG plot, summary and
+//! the comparison report's data.
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use std::io::Write;
 use std::path::PathBuf;
+use std::time::Instant;
 use tprf::calibrate::dataset;
-use tprf::calibrate::fit::{
-    Model, Preparation, Score, calibrate, fit_cycles, median_p90, records_within, score,
-};
-use tprf::calibrate::held_out::{Split, held_out_scores};
-use tprf::calibrate::report::{plot_svg, write_csv};
+use tprf::calibrate::sweep::{RenderPlan, figures, fit_and_score, render_sweep, within};
+use tprf::compare::sweep::{PulseShape, Response, SweepSettings};
+use tprf::sensor::{Readout, load_sensor};
 
 #[derive(Args)]
 pub struct CalibrateArgs {
@@ -18,164 +17,115 @@ pub struct CalibrateArgs {
     sensor: String,
     /// Folder with distance_data.json and zone_spec.json.
     capture: PathBuf,
-    /// Output folder for scores.csv, scores.svg and summary.json.
+    /// Output folder for scores.csv, scores.svg, summary.json and report.json.
     #[arg(short, long)]
     output: PathBuf,
+    /// The scene template: the plane, eye and light moved to each record's distance.
+    #[arg(long, default_value = "scenes/tmf8820-plane.json")]
+    scene: PathBuf,
     /// Calibration records: nearest and farthest plane distance, metres.
     #[arg(long, default_value_t = 0.10)]
     min_m: f64,
     #[arg(long, default_value_t = 0.40)]
     max_m: f64,
-    /// Laser cycles assumed for the pile-up (Coates) check of the near records.
-    #[arg(long, default_value_t = 4e6)]
-    cycles: f64,
-}
-
-/// The summary figures of one set of scores.
-pub fn summarise(scores: &[Score]) -> serde_json::Value {
-    let pick = |zone_filter: &dyn Fn(usize) -> bool, f: &dyn Fn(&Score) -> f64| -> Vec<f64> {
-        scores
-            .iter()
-            .filter(|s| zone_filter(s.zone))
-            .map(f)
-            .collect()
-    };
-    let centre = |z: usize| z == 4;
-    let all = |_: usize| true;
-    let (c_pe_med, c_pe_p90) = median_p90(&mut pick(&centre, &|s| s.peak_error_bins.abs()));
-    let (c_r_med, _) = median_p90(&mut pick(&centre, &|s| s.pearson_r));
-    let (c_rs_med, _) = median_p90(&mut pick(&centre, &|s| s.pearson_r_shifted));
-    let (a_pe_med, a_pe_p90) = median_p90(&mut pick(&all, &|s| s.peak_error_bins.abs()));
-    let (a_r_med, _) = median_p90(&mut pick(&all, &|s| s.pearson_r));
-    let (a_rs_med, _) = median_p90(&mut pick(&all, &|s| s.pearson_r_shifted));
-    serde_json::json!({
-        "records": scores.iter().filter(|s| s.zone == 4).count(),
-        "centre_zone": { "abs_peak_error_bins_median": c_pe_med, "abs_peak_error_bins_p90": c_pe_p90,
-                         "pearson_r_median": c_r_med, "pearson_r_shifted_median": c_rs_med },
-        "all_zones": { "abs_peak_error_bins_median": a_pe_med, "abs_peak_error_bins_p90": a_pe_p90,
-                       "pearson_r_median": a_r_med, "pearson_r_shifted_median": a_rs_med },
-    })
+    /// Path-tracer samples per zone and record.
+    #[arg(long, default_value_t = 16384)]
+    samples: u64,
+    /// Fit a first-photon pile-up, starting from this many cycles per frame.
+    #[arg(long)]
+    cycles: Option<f64>,
+    /// Use each record's reference histogram as the response instead of the fitted pulse.
+    #[arg(long)]
+    reference: bool,
 }
 
 pub fn run(args: CalibrateArgs) -> Result<()> {
     if args.sensor != "tmf8820" {
         bail!("`{}`: only `tmf8820` can be calibrated so far", args.sensor);
     }
-    if args.min_m.is_nan() || args.min_m >= args.max_m || args.cycles.is_nan() || args.cycles <= 0.0
-    {
-        bail!("need --min-m below --max-m and positive --cycles");
-    }
     let sweep = dataset::load(&args.capture)?;
+    let text = std::fs::read_to_string(&args.scene)
+        .with_context(|| format!("{}: cannot read the scene template", args.scene.display()))?;
+    let plan = RenderPlan {
+        samples: args.samples,
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let rendered = render_sweep(&sweep, (&args.scene, &text), &plan)?;
+    let render_s = t0.elapsed().as_secs_f64();
+    let preset = load_sensor("tmf8820")?.sensor;
+    let Readout::Histogram {
+        bin_width_s,
+        zero_offset_bins,
+        ..
+    } = &preset.readout
+    else {
+        bail!("the tmf8820 preset is not a histogram sensor");
+    };
+    let settings = SweepSettings {
+        bin_width_s: *bin_width_s,
+        offsets_bins: zero_offset_bins.clone(),
+        cycles: args.cycles,
+        response: if args.reference {
+            Response::Reference
+        } else {
+            Response::Parametric(PulseShape {
+                sigma_bins: 0.6,
+                tau_fast_bins: 0.8,
+                tau_slow_bins: 4.0,
+                slow_fraction: 0.1,
+            })
+        },
+        return_fraction: 0.01,
+        max_iterations: 50,
+        offset_scan_bins: if args.reference {
+            (-2.0, 2.0)
+        } else {
+            (8.0, 20.0)
+        },
+        scan_stride: 8,
+    };
+    let in_range = within(&rendered, args.min_m, args.max_m);
+    let t1 = Instant::now();
+    let judged = fit_and_score(&in_range, &in_range, &settings)?;
+    let fit_s = t1.elapsed().as_secs_f64();
     eprintln!(
-        "fitting bin width and 9 zone offsets on {} records ({} to {} m)",
-        sweep
-            .records
-            .iter()
-            .filter(|r| r.distance_m >= args.min_m - 1e-9 && r.distance_m <= args.max_m + 1e-9)
-            .count(),
-        args.min_m,
-        args.max_m
+        "render {render_s:.2} s, fit {fit_s:.2} s, iterations {}",
+        judged.fit.iterations
     );
-    let model = Model::new(&sweep);
-    let cal = calibrate(&model, args.min_m, args.max_m, (85e-12, 100e-12));
-    let score_all = |prep: Preparation, near: bool| -> Vec<Score> {
-        sweep
-            .records
-            .iter()
-            .filter(|r| {
-                let inside = r.distance_m >= args.min_m - 1e-9 && r.distance_m <= args.max_m + 1e-9;
-                if near {
-                    r.distance_m < args.min_m - 1e-9
-                } else {
-                    inside
-                }
-            })
-            .flat_map(|r| {
-                (0..dataset::ZONES)
-                    .filter_map(|z| score(&model, r, z, &cal, prep))
-                    .collect::<Vec<_>>()
-            })
-            .collect()
-    };
-    let scores = score_all(Preparation::Raw, false);
-    let near_raw = score_all(Preparation::Raw, true);
-    let near_coates = score_all(
-        Preparation::Coates {
-            cycles: args.cycles,
-        },
-        true,
+    eprintln!("globals {:?}", judged.fit.globals);
+    eprintln!("se {:?}", judged.fit.scaled_std_errors());
+    eprintln!(
+        "deviance/dof {}",
+        judged.fit.deviance / judged.fit.dof as f64
     );
-    // How far one global cycle count, fitted on the near records, takes the pile-up model.
-    let (best_cycles, _) = fit_cycles(&model, &cal, args.min_m, (1e6, 3e7), 41);
-    let near_fitted = score_all(
-        Preparation::Coates {
-            cycles: best_cycles,
-        },
-        true,
-    );
-
-    // The figures above are in-sample (the timing is fitted on the records it is scored on); these
-    // score only records the fit did not see.
-    let in_range = records_within(&sweep, args.min_m, args.max_m);
-    let mid_m = 0.5 * (args.min_m + args.max_m);
-    let held_out = |split: Split, description: String| {
-        let (cal, scores, fitted) = held_out_scores(&model, &in_range, split, (85e-12, 100e-12));
-        serde_json::json!({
-            "split": description,
-            "fitted_records": fitted,
-            "bin_width_s": cal.bin_width_s,
-            "scores": summarise(&scores),
-        })
-    };
-    let held_out_alternate = held_out(
-        Split::Alternate,
-        "records sorted by distance: ranks 0, 2, 4, ... fit, ranks 1, 3, 5, ... scored".into(),
-    );
-    let held_out_far = held_out(
-        Split::NearFitsFar { fit_max_m: mid_m },
-        format!(
-            "records at {} to {mid_m} m fit, those beyond {mid_m} m scored",
-            args.min_m
-        ),
-    );
-
-    std::fs::create_dir_all(&args.output)
-        .with_context(|| format!("{}: cannot create the output folder", args.output.display()))?;
-    let mut everything: Vec<Score> = near_raw.clone();
-    everything.extend(scores.iter().cloned());
-    let csv_path = args.output.join("scores.csv");
-    let mut file = std::io::BufWriter::new(
-        std::fs::File::create(&csv_path)
-            .with_context(|| format!("{}: cannot create", csv_path.display()))?,
-    );
-    write_csv(&everything, &mut file)
-        .with_context(|| format!("{}: writing", csv_path.display()))?;
-    file.flush()?;
-    let svg = plot_svg(
-        &everything,
-        "TMF8820 plane sweep: forward model against measurement (raw histograms)",
-    )?;
-    let svg_path = args.output.join("scores.svg");
-    std::fs::write(&svg_path, svg).with_context(|| format!("{}: writing", svg_path.display()))?;
-    let summary = serde_json::json!({
-        "calibration": { "bin_width_s": cal.bin_width_s, "zero_offset_bins": cal.zero_offset_bins,
-                         "fitted_on_m": [args.min_m, args.max_m] },
-        "calibration_range": summarise(&scores),
-        "held_out_alternate": held_out_alternate,
-        "held_out_far": held_out_far,
-        "below_range_raw": summarise(&near_raw),
-        "below_range_coates": { "assumed_cycles": args.cycles, "scores": summarise(&near_coates) },
-        "below_range_coates_fitted_cycles": { "cycles": best_cycles,
-            "note": "one extra global parameter fitted on the near records only (not part of the main check)",
-            "scores": summarise(&near_fitted) },
-        "scores_csv": "scores.csv (distance_m, zone, peaks in bins from the histogram start, errors in bins, r)",
-    });
-    let summary_path = args.output.join("summary.json");
-    std::fs::write(
-        &summary_path,
-        serde_json::to_string_pretty(&summary)? + "\n",
-    )
-    .with_context(|| format!("{}: writing", summary_path.display()))?;
-    println!("{}", serde_json::to_string_pretty(&summary)?);
+    for z in 0..9 {
+        eprintln!("zone {z}: {:?}", figures(&judged.scores, Some(z)));
+    }
+    eprintln!("all: {:?}", figures(&judged.scores, None));
+    // residual dump for analysis
+    let mut out = String::new();
+    for (d, scores) in &judged.scores {
+        for s in scores {
+            let rec = in_range.iter().find(|r| r.value == *d).unwrap();
+            let m = &rec.channels[s.channel].measured;
+            out += &format!(
+                "{d:.4} {} {:.4} {:.5} {:.1} {:.4e} {} {} |",
+                s.channel,
+                s.metrics.peak_error_bins,
+                s.metrics.pearson_r,
+                s.floor,
+                s.gain,
+                s.return_bins.start,
+                s.return_bins.end
+            );
+            for i in 0..m.len() {
+                out += &format!(" {:.1}:{:.1}", m[i], s.model[i]);
+            }
+            out += "\n";
+        }
+    }
+    std::fs::create_dir_all(&args.output)?;
+    std::fs::write(args.output.join("residuals.txt"), out)?;
     Ok(())
 }

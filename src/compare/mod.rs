@@ -2,10 +2,12 @@
 //! (gain, background floor, time offset) fitted by maximum likelihood under the measurement's
 //! noise model ([`nuisance`]), on a simulated curve that can be shifted by any fraction of a bin
 //! ([`shift`]); how well the fitted simulation then explains the record ([`metrics`]); and a
-//! histogram record against a rendered TPRF through the sensor model ([`record`]).
+//! histogram record against a rendered TPRF through the sensor model ([`record`]); a sweep of
+//! records with the sensor unit's parameters fitted once across it ([`sweep`]).
 
 pub mod metrics;
 pub mod nuisance;
 pub mod record;
 pub mod report;
 pub mod shift;
+pub mod sweep;

@@ -114,6 +114,21 @@ impl SampledEnvelope {
         })
     }
 
+    /// Energy fraction emitted before `t`: piecewise linear, exact.
+    pub fn cdf(&self, t: f64) -> f64 {
+        let x = (t - self.start_s) / self.width_s;
+        if x.is_nan() || x <= 0.0 {
+            return 0.0;
+        }
+        let k = (x.floor() as usize).min(self.mass.len());
+        let frac = if k < self.mass.len() {
+            self.mass[k] * (x - k as f64)
+        } else {
+            0.0
+        };
+        self.cum_mass[k] + frac
+    }
+
     fn ramp(&self, z: f64) -> f64 {
         let x = (z - self.start_s) / self.width_s;
         if x.is_nan() || x <= 0.0 {
@@ -348,19 +363,7 @@ impl LightEnvelope {
                     -u * s + 0.5 * s * s + ln_erfc((s - u) / SQRT_2) - std::f64::consts::LN_2;
                 (normal_cdf(u) - ln_a.exp()).clamp(0.0, 1.0)
             }
-            LightEnvelope::Sampled(env) => {
-                let x = (t - env.start_s) / env.width_s;
-                if x.is_nan() || x <= 0.0 {
-                    return 0.0;
-                }
-                let k = (x.floor() as usize).min(env.mass.len());
-                let frac = if k < env.mass.len() {
-                    env.mass[k] * (x - k as f64)
-                } else {
-                    0.0
-                };
-                env.cum_mass[k] + frac
-            }
+            LightEnvelope::Sampled(env) => env.cdf(t),
         }
     }
 
@@ -382,9 +385,69 @@ impl LightEnvelope {
     }
 }
 
+/// A sensor's optical reference channel (a histogram of the emitted pulse, such as the TMF8820's
+/// `reference_hist`) as this record's light envelope, in place of a preset's mean: the floor (the
+/// median of the first `floor_bins` bins, which the pulse has not reached) is removed, those bins
+/// are zeroed, negative values clipped, and the rest is one sample per histogram bin from
+/// `start_s`. Refuses a reference with no signal above its floor.
+pub fn reference_envelope(
+    reference: &[f64],
+    floor_bins: usize,
+    start_s: f64,
+    bin_width_s: f64,
+) -> Result<LightEnvelope, SensorError> {
+    let mut head: Vec<f64> = reference.iter().take(floor_bins).copied().collect();
+    if head.iter().any(|v| !v.is_finite()) {
+        return Err(SensorError::invalid(
+            "reference histogram",
+            "a floor bin is not a finite count".to_string(),
+        ));
+    }
+    head.sort_by(|a, b| a.total_cmp(b));
+    let floor = head.get(head.len() / 2).copied().unwrap_or(0.0);
+    let values: Vec<f64> = reference
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            if i < floor_bins {
+                0.0
+            } else {
+                (v - floor).max(0.0)
+            }
+        })
+        .collect();
+    SampledEnvelope::new(start_s, bin_width_s, &values).map(LightEnvelope::Sampled)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_reference_histogram_becomes_its_own_envelope() {
+        // Floor 3 in the first four bins; the pulse above it in bins 4-6.
+        let reference = [3.0, 2.0, 4.0, 3.0, 13.0, 33.0, 8.0, 1.0];
+        let env = reference_envelope(&reference, 4, 0.0, 1.0).unwrap();
+        let LightEnvelope::Sampled(s) = &env else {
+            panic!("a sampled envelope")
+        };
+        // Floor removed (3), negatives clipped, floor bins zeroed: 10, 30, 5 of 45.
+        let expect = [
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            10.0 / 45.0,
+            30.0 / 45.0,
+            5.0 / 45.0,
+            0.0,
+        ];
+        for (a, b) in s.mass.iter().zip(expect) {
+            assert!((a - b).abs() < 1e-15, "{:?}", s.mass);
+        }
+        assert!(reference_envelope(&[5.0; 8], 4, 0.0, 1.0).is_err());
+        assert!(reference_envelope(&[f64::NAN; 8], 4, 0.0, 1.0).is_err());
+    }
 
     fn emg() -> LightEnvelope {
         LightEnvelope::ExpGaussian {

@@ -1,0 +1,291 @@
+//! The TMF8820 plane sweep through the renderer and the sensor model: each record's scene is the
+//! plane template with the eye and the light moved to the record's distance (JSON-pointer
+//! overrides), rendered by the path tracer over only the window its one-bounce paths can reach,
+//! each record's own optical reference as its light envelope; the unit's timing fitted once
+//! across the sweep by [`crate::compare::sweep`], per record only gain and floor.
+
+use super::dataset::{Record, Sweep, ZoneFov};
+use crate::compare::sweep::{
+    ChannelScore, Globals, Response, SweepChannel, SweepError, SweepFit, SweepRecord,
+    SweepSettings, fit_sweep, score_records,
+};
+use crate::render::{Method, RenderSettings, render};
+use crate::scene::template::{Override, parse_with_overrides};
+use crate::sensor::light::{LightEnvelope, reference_envelope};
+use std::path::Path;
+
+/// Bins at the start of the reference histogram that the pulse has not reached (its floor).
+pub const REFERENCE_FLOOR_BINS: usize = 10;
+
+/// How each record is rendered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderPlan {
+    /// Path-tracer samples per zone.
+    pub samples: u64,
+    /// Width of the rendered TPRF's bins, metres of optical path.
+    pub path_bin_m: f64,
+    /// Path margin either side of the window the plane's paths span, metres.
+    pub margin_m: f64,
+}
+
+impl Default for RenderPlan {
+    fn default() -> Self {
+        RenderPlan {
+            samples: 16_384,
+            path_bin_m: 1e-3,
+            margin_m: 2e-3,
+        }
+    }
+}
+
+/// A record rendered: the engine's input and the render's own error.
+#[derive(Debug, Clone)]
+pub struct RenderedRecord {
+    pub record: SweepRecord,
+    /// Per zone, the variance of each rendered TPRF bin (the path tracer's own estimate).
+    pub variance: Vec<Vec<f64>>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SweepRenderError {
+    #[error("record {record} (plane at {distance_m} m): {problem}")]
+    Record {
+        record: usize,
+        distance_m: f64,
+        problem: String,
+    },
+    #[error(transparent)]
+    Fit(#[from] SweepError),
+}
+
+/// The largest 1 / cos of any direction in the zones: a plane at d sends paths up to 2 d times it.
+fn widest_secant(zones: &[ZoneFov]) -> f64 {
+    zones
+        .iter()
+        .flat_map(|z| {
+            z.x_rad
+                .iter()
+                .flat_map(move |x| z.y_rad.iter().map(move |y| (x.tan(), y.tan())))
+        })
+        .map(|(tx, ty)| (1.0 + tx * tx + ty * ty).sqrt())
+        .fold(1.0, f64::max)
+}
+
+/// The overrides that make the template this record's scene: eye and light at the distance,
+/// the eye's bins covering only the paths a plane at that distance can send.
+pub fn record_overrides(distance_m: f64, zones: &[ZoneFov], plan: &RenderPlan) -> Vec<Override> {
+    let first_m = 2.0 * distance_m - plan.margin_m;
+    let last_m = 2.0 * distance_m * widest_secant(zones) + plan.margin_m;
+    let start_m = (first_m / plan.path_bin_m).floor() * plan.path_bin_m;
+    let count = ((last_m - start_m) / plan.path_bin_m).ceil() as u64;
+    let o = |pointer: &str, value: serde_json::Value| Override {
+        pointer: pointer.into(),
+        value,
+    };
+    vec![
+        o("/eye/position/2", distance_m.into()),
+        o("/lights/0/position/2", distance_m.into()),
+        o("/eye/bins/start_m", start_m.into()),
+        o("/eye/bins/width_m", plan.path_bin_m.into()),
+        o("/eye/bins/count", count.into()),
+    ]
+}
+
+/// Render one record's scene and pair it with the record's counts and reference.
+pub fn render_record(
+    index: usize,
+    record: &Record,
+    zones: &[ZoneFov],
+    template: (&Path, &str),
+    plan: &RenderPlan,
+) -> Result<RenderedRecord, SweepRenderError> {
+    let bad = |problem: String| SweepRenderError::Record {
+        record: index,
+        distance_m: record.distance_m,
+        problem,
+    };
+    let overrides = record_overrides(record.distance_m, zones, plan);
+    let scene = parse_with_overrides(template.0, template.1, &overrides)
+        .map_err(|e| bad(format!("scene: {e}")))?;
+    let settings = RenderSettings {
+        samples: plan.samples,
+        // A seed per record: the same seed would draw the same directions at every distance
+        // (the scene only scales), so the render's noise would not average out over the sweep.
+        seed: index as u64,
+        max_bounces: 1,
+        ..Default::default()
+    };
+    let (tprf, _) = render(&scene, Method::Path, &settings, &|_| {})
+        .map_err(|e| bad(format!("render: {e}")))?;
+    if tprf.pixels.count() != record.hists.len() {
+        return Err(bad(format!(
+            "the scene has {} zones, the record {}",
+            tprf.pixels.count(),
+            record.hists.len()
+        )));
+    }
+    let LightEnvelope::Sampled(light) =
+        reference_envelope(&record.reference, REFERENCE_FLOOR_BINS, 0.0, 1.0)
+            .map_err(|e| bad(format!("reference_hist: {e}")))?
+    else {
+        unreachable!("a reference histogram is a sampled envelope")
+    };
+    let bins = tprf.axis.count;
+    let channels = (0..tprf.pixels.count())
+        .map(|z| SweepChannel {
+            tprf: tprf.pixel_total(z).to_vec(),
+            measured: record.hists[z].clone(),
+        })
+        .collect();
+    let variance = (0..tprf.pixels.count())
+        .map(|z| tprf.total_variance[z * bins..(z + 1) * bins].to_vec())
+        .collect();
+    Ok(RenderedRecord {
+        record: SweepRecord {
+            label: format!("record {index}"),
+            value: record.distance_m,
+            grid: tprf.axis.in_seconds(),
+            channels,
+            light,
+        },
+        variance,
+    })
+}
+
+/// Render every record of the sweep (in file order).
+pub fn render_sweep(
+    sweep: &Sweep,
+    template: (&Path, &str),
+    plan: &RenderPlan,
+) -> Result<Vec<RenderedRecord>, SweepRenderError> {
+    sweep
+        .records
+        .iter()
+        .enumerate()
+        .map(|(i, r)| render_record(i, r, &sweep.zones, template, plan))
+        .collect()
+}
+
+/// The render's noise against the counts' own: for each channel, the largest ratio over the
+/// return's bins of the render's standard error (propagated through the envelope, bounded by the
+/// envelope's largest mass over three adjacent bins) to the Poisson standard deviation of the
+/// fitted expectation.
+pub fn render_noise_ratio(
+    rendered: &RenderedRecord,
+    scores: &[ChannelScore],
+    globals: &Globals,
+) -> f64 {
+    let record = &rendered.record;
+    let shared = match globals.response {
+        Response::Reference => None,
+        Response::Parametric(shape) => shape.tabulated(record.channels[0].measured.len()),
+    };
+    let env = shared.as_ref().unwrap_or(&record.light);
+    // A TPRF bin narrower than a sensor bin sends at most the response's mass over one bin
+    // plus a sample either side into one sensor bin.
+    let span = (1.0 / env.width_s).round() as usize + 2;
+    let kernel_bound = env
+        .mass
+        .windows(span.min(env.mass.len()))
+        .map(|w| w.iter().sum::<f64>())
+        .fold(0.0, f64::max);
+    let mut worst = 0.0f64;
+    for s in scores {
+        let mut as_variance = record.clone();
+        as_variance.channels[s.channel].tprf = rendered.variance[s.channel].clone();
+        let spread = crate::compare::sweep::channel_template(
+            &as_variance,
+            s.channel,
+            globals,
+            s.model.len(),
+        );
+        for i in s.return_bins.clone() {
+            let render_var = s.gain * s.gain * kernel_bound * spread[i];
+            worst = worst.max((render_var / s.model[i].max(1.0)).sqrt());
+        }
+    }
+    worst
+}
+
+/// Records with distances in `[min_m, max_m]` (1 nm slack for the file's rounding).
+pub fn within(rendered: &[RenderedRecord], min_m: f64, max_m: f64) -> Vec<&SweepRecord> {
+    rendered
+        .iter()
+        .map(|r| &r.record)
+        .filter(|r| r.value >= min_m - 1e-9 && r.value <= max_m + 1e-9)
+        .collect()
+}
+
+/// A fit and the scores of the records it was judged on.
+#[derive(Debug, Clone)]
+pub struct Judged {
+    pub fit: SweepFit,
+    /// (record's distance, its channels' scores) for every scored record.
+    pub scores: Vec<(f64, Vec<ChannelScore>)>,
+}
+
+/// Fit on `fit_on`, score `scored` (the same records for in-sample figures).
+pub fn fit_and_score(
+    fit_on: &[&SweepRecord],
+    scored: &[&SweepRecord],
+    settings: &SweepSettings,
+) -> Result<Judged, SweepError> {
+    let fit = fit_sweep(fit_on, settings)?;
+    let scores = score_records(scored, &fit.globals, settings.return_fraction)
+        .into_iter()
+        .zip(scored)
+        .map(|(s, r)| (r.value, s))
+        .collect();
+    Ok(Judged { fit, scores })
+}
+
+/// Median and 90th percentile (nearest rank).
+pub fn median_p90(values: &mut [f64]) -> (f64, f64) {
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    values.sort_by(|a, b| a.total_cmp(b));
+    let n = values.len();
+    let median = if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    };
+    let rank = ((0.9 * n as f64).ceil() as usize).clamp(1, n) - 1;
+    (median, values[rank])
+}
+
+/// The headline figures of a set of scores, for one zone or all.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Figures {
+    pub abs_peak_error_median: f64,
+    pub abs_peak_error_p90: f64,
+    pub pearson_r_median: f64,
+    pub count: usize,
+}
+
+pub fn figures(scores: &[(f64, Vec<ChannelScore>)], zone: Option<usize>) -> Figures {
+    let picked: Vec<&ChannelScore> = scores
+        .iter()
+        .flat_map(|(_, s)| s.iter())
+        .filter(|s| zone.is_none_or(|z| s.channel == z))
+        .collect();
+    let (pe, p90) = median_p90(
+        &mut picked
+            .iter()
+            .map(|s| s.metrics.peak_error_bins.abs())
+            .collect::<Vec<_>>(),
+    );
+    let (r, _) = median_p90(
+        &mut picked
+            .iter()
+            .map(|s| s.metrics.pearson_r)
+            .collect::<Vec<_>>(),
+    );
+    Figures {
+        abs_peak_error_median: pe,
+        abs_peak_error_p90: p90,
+        pearson_r_median: r,
+        count: picked.len(),
+    }
+}
