@@ -1,27 +1,71 @@
-//! The calibration's outputs: a CSV table of every record's and zone's scores, and an SVG plot of
-//! peak error and shape correlation against distance (centre zone and the other zones).
+//! The calibration's outputs: a CSV table of every record's and zone's scores, an SVG plot of
+//! peak error and shape correlation against distance (centre zone and the other zones), and the
+//! comparison report's data (`compare::report`) of the sweep.
 
-use super::fit::Score;
+use super::sweep::{Judged, Outcome, figures};
+use crate::compare::metrics::sub_bin_peak;
+use crate::compare::report::{
+    ChannelReport, CompareReport, FittedParameter, HeadlineFigure, HeldOutReport, NamedCurve,
+    RecordReport, ReportAxis, ReportProvenance, SweepReport, SweepRow,
+};
+use crate::compare::sweep::{ChannelScore, SweepFit, SweepRecord};
 use plotters::prelude::*;
+use std::collections::BTreeMap;
 use std::io::Write;
 
-pub const CSV_HEADER: &str = "distance_m,zone,measured_peak_bins,model_peak_bins,peak_error_bins,pearson_r,pearson_r_shifted,gain,ambient_counts";
+/// One record's and zone's scores, as the table and the plot show them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Score {
+    pub distance_m: f64,
+    pub zone: usize,
+    pub measured_peak_bins: f64,
+    pub model_peak_bins: f64,
+    pub peak_error_bins: f64,
+    pub pearson_r: f64,
+    pub gain: f64,
+    pub floor: f64,
+}
+
+/// The table rows of scored records (`records` gives each distance's counts).
+pub fn table(scores: &[(f64, Vec<ChannelScore>)], records: &[&SweepRecord]) -> Vec<Score> {
+    scores
+        .iter()
+        .flat_map(|(d, channels)| {
+            let record = records.iter().find(|r| r.value == *d);
+            channels.iter().map(move |s| {
+                let measured =
+                    record.map_or(f64::NAN, |r| sub_bin_peak(&r.channels[s.channel].measured));
+                Score {
+                    distance_m: *d,
+                    zone: s.channel,
+                    measured_peak_bins: measured,
+                    model_peak_bins: sub_bin_peak(&s.model),
+                    peak_error_bins: s.metrics.peak_error_bins,
+                    pearson_r: s.metrics.pearson_r,
+                    gain: s.gain,
+                    floor: s.floor,
+                }
+            })
+        })
+        .collect()
+}
+
+pub const CSV_HEADER: &str = "distance_m,zone,measured_peak_bins,model_peak_bins,peak_error_bins,pearson_r,gain,floor_counts";
 
 pub fn write_csv(scores: &[Score], mut out: impl Write) -> std::io::Result<()> {
     writeln!(out, "{CSV_HEADER}")?;
     for s in scores {
         writeln!(
             out,
-            "{:.4},{},{:.4},{:.4},{:.4},{:.5},{:.5},{:.6e},{:.3}",
+            "{:.4},{},{:.4},{:.4},{:.4},{:.5},{:.6e},{:.3}",
             s.distance_m,
             s.zone,
             s.measured_peak_bins,
             s.model_peak_bins,
             s.peak_error_bins,
             s.pearson_r,
-            s.pearson_r_shifted,
             s.gain,
-            s.ambient
+            s.floor
         )?;
     }
     Ok(())
@@ -32,7 +76,7 @@ pub fn write_csv(scores: &[Score], mut out: impl Write) -> std::io::Result<()> {
 pub struct PlotError(String);
 
 /// Two panels over distance: peak error (bins) and Pearson r, centre zone in blue, the other
-/// eight zones in grey; dashed lines at the targets (+-0.1 bins, r = 0.99).
+/// eight zones in grey; dashed lines at the targets (+-0.05 bins, r = 0.998).
 pub fn plot_svg(scores: &[Score], title: &str) -> Result<String, PlotError> {
     let err = |e: &dyn std::fmt::Display| PlotError(e.to_string());
     let mut svg = String::new();
@@ -56,14 +100,14 @@ pub fn plot_svg(scores: &[Score], title: &str) -> Result<String, PlotError> {
             (
                 "peak error, model - measured (bins)",
                 |s| s.peak_error_bins,
-                (-1.0, 1.0),
-                0.1,
+                (-0.5, 0.5),
+                0.05,
             ),
             (
-                "Pearson r around the peak",
+                "Pearson r over the return",
                 |s| s.pearson_r,
-                (0.9, 1.0),
-                0.99,
+                (0.95, 1.0),
+                0.998,
             ),
         ];
         for (panel, (label, pick, (y0, y1), target)) in panels.iter().zip(specs) {
@@ -128,4 +172,190 @@ pub fn plot_svg(scores: &[Score], title: &str) -> Result<String, PlotError> {
         root.present().map_err(|e| err(&e))?;
     }
     Ok(svg)
+}
+
+/// A fit's global parameters as report rows: value, standard error scaled by the misfit (see
+/// `SweepFit::scaled_std_errors`) and the 95% interval from it.
+pub fn global_parameters(fit: &SweepFit) -> Vec<FittedParameter> {
+    fit.parameter_names()
+        .into_iter()
+        .zip(fit.parameter_values())
+        .zip(fit.scaled_std_errors())
+        .map(|(((name, unit), value), se)| FittedParameter {
+            name,
+            value,
+            std_error: se,
+            ci95: [value - 1.96 * se, value + 1.96 * se],
+            unit: unit.into(),
+        })
+        .collect()
+}
+
+/// The headline figures of scores: centre zone (4) and all zones.
+pub fn summary_figures(scores: &[(f64, Vec<ChannelScore>)]) -> Vec<HeadlineFigure> {
+    let f = |label: &str, value: f64, unit: &str| HeadlineFigure {
+        label: label.into(),
+        value,
+        unit: unit.into(),
+    };
+    let (c, a) = (figures(scores, Some(4)), figures(scores, None));
+    vec![
+        f(
+            "centre zone median |peak error|",
+            c.abs_peak_error_median,
+            "bins",
+        ),
+        f("centre zone p90 |peak error|", c.abs_peak_error_p90, "bins"),
+        f(
+            "centre zone median Pearson r over the return",
+            c.pearson_r_median,
+            "",
+        ),
+        f(
+            "all zones median |peak error|",
+            a.abs_peak_error_median,
+            "bins",
+        ),
+        f("all zones p90 |peak error|", a.abs_peak_error_p90, "bins"),
+        f(
+            "all zones median Pearson r over the return",
+            a.pearson_r_median,
+            "",
+        ),
+    ]
+}
+
+fn held_out(judged: &Judged, split: String) -> HeldOutReport {
+    HeldOutReport {
+        split,
+        global: global_parameters(&judged.fit),
+        summary: summary_figures(&judged.scores),
+    }
+}
+
+/// One record's channels in the report's shape: curves, fit, residuals, parameters.
+fn record_report(record: &SweepRecord, scores: &[ChannelScore], bin_width_s: f64) -> RecordReport {
+    let channels = scores
+        .iter()
+        .map(|s| {
+            let measured = record.channels[s.channel].measured.clone();
+            // Signed deviance residual of each bin.
+            let residual = measured
+                .iter()
+                .zip(&s.model)
+                .map(|(&h, &m)| {
+                    let m = m.max(1e-9);
+                    let d = 2.0 * (if h > 0.0 { h * (h / m).ln() } else { 0.0 } - (h - m));
+                    (h - m).signum() * d.max(0.0).sqrt()
+                })
+                .collect();
+            let param = |name: &str, value: f64, se: f64, unit: &str| FittedParameter {
+                name: name.into(),
+                value,
+                std_error: se,
+                ci95: [value - 1.96 * se, value + 1.96 * se],
+                unit: unit.into(),
+            };
+            ChannelReport {
+                name: format!("zone {}", s.channel),
+                grid_position: Some([s.channel / 3, s.channel % 3]),
+                axis: ReportAxis {
+                    start_s: 0.0,
+                    width_s: bin_width_s,
+                    calibrated: false,
+                },
+                unit: "counts".into(),
+                layers: vec![NamedCurve {
+                    name: "bounce 1 (the plane)".into(),
+                    values: s.model.iter().map(|m| m - s.floor).collect(),
+                }],
+                fitted: s.model.clone(),
+                measured,
+                residual,
+                floor: s.floor,
+                parameters: vec![
+                    param("gain", s.gain, s.gain_floor_std_errors[0], ""),
+                    param("floor", s.floor, s.gain_floor_std_errors[1], "counts"),
+                ],
+                metrics: s.metrics,
+                layer_shares: Vec::new(),
+                warnings: Vec::new(),
+            }
+        })
+        .collect();
+    RecordReport {
+        label: record.label.clone(),
+        parameters: BTreeMap::from([("distance_m".to_string(), record.value)]),
+        channels,
+    }
+}
+
+/// The sweep as `report.json` holds it: every in-range row, the globals, the in-sample and
+/// held-out figures, the near records apart, and the records at `shown_m` in full.
+pub fn compare_report(
+    outcome: &Outcome,
+    provenance: ReportProvenance,
+    shown_m: &[f64],
+) -> CompareReport {
+    let fit = &outcome.in_sample.fit;
+    let mut report = CompareReport::new(
+        "TMF8820 plane sweep: rendered plane through the sensor model against the measurement"
+            .into(),
+        provenance,
+    );
+    let records: Vec<&SweepRecord> = outcome.rendered.iter().map(|r| &r.record).collect();
+    let rows = outcome
+        .in_sample
+        .scores
+        .iter()
+        .flat_map(|(d, channels)| {
+            let label = records
+                .iter()
+                .find(|r| r.value == *d)
+                .map_or(String::new(), |r| r.label.clone());
+            channels.iter().map(move |s| SweepRow {
+                record: label.clone(),
+                value: *d,
+                channel: format!("zone {}", s.channel),
+                metrics: s.metrics,
+                gain: s.gain,
+                floor: s.floor,
+            })
+        })
+        .collect();
+    let summary = summary_figures(&outcome.in_sample.scores);
+    report.headline = summary.clone();
+    let mut apart = summary_figures(&outcome.near);
+    for f in &mut apart {
+        f.label = format!("below the range (pile-up): {}", f.label);
+    }
+    report.sweep = Some(SweepReport {
+        parameter: "distance_m".into(),
+        parameter_unit: "m".into(),
+        rows,
+        global: global_parameters(fit),
+        summary,
+        held_out: Some(held_out(
+            &outcome.alternate,
+            "records sorted by distance: ranks 0, 2, 4, ... fitted, ranks 1, 3, 5, ... scored"
+                .into(),
+        )),
+        apart,
+    });
+    for &d in shown_m {
+        let nearest = outcome
+            .in_sample
+            .scores
+            .iter()
+            .min_by(|a, b| (a.0 - d).abs().total_cmp(&(b.0 - d).abs()));
+        if let Some((value, scores)) = nearest
+            && let Some(record) = records.iter().find(|r| r.value == *value)
+        {
+            report
+                .records
+                .push(record_report(record, scores, fit.globals.bin_width_s));
+        }
+    }
+    report.warnings = fit.warnings.clone();
+    report
 }

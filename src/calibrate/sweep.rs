@@ -6,7 +6,7 @@
 
 use super::dataset::{Record, Sweep, ZoneFov};
 use crate::compare::sweep::{
-    ChannelScore, Globals, Response, SweepChannel, SweepError, SweepFit, SweepRecord,
+    ChannelScore, Globals, PulseShape, Response, SweepChannel, SweepError, SweepFit, SweepRecord,
     SweepSettings, fit_sweep, score_records,
 };
 use crate::render::{Method, RenderSettings, render};
@@ -287,5 +287,133 @@ pub fn figures(scores: &[(f64, Vec<ChannelScore>)], zone: Option<usize>) -> Figu
         abs_peak_error_p90: p90,
         pearson_r_median: r,
         count: picked.len(),
+    }
+}
+
+/// Everything `tprf calibrate tmf8820` fits and scores.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationSettings {
+    /// The records the global fit uses and the headline figures score, metres.
+    pub min_m: f64,
+    pub max_m: f64,
+    pub plan: RenderPlan,
+    /// The fit's starting point and switches.
+    pub start: SweepSettings,
+}
+
+/// The fits and scores of one calibration run.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub rendered: Vec<RenderedRecord>,
+    /// Fitted on every record in range, scored on the same.
+    pub in_sample: Judged,
+    /// Fitted on every other record by distance (ranks 0, 2, ...), scored on the rest.
+    pub alternate: Judged,
+    /// Fitted on the near half of the range, scored on the far half.
+    pub far: Judged,
+    /// The split point of `far`, metres.
+    pub far_split_m: f64,
+    /// The records below the range (pile-up), scored under the in-sample globals.
+    pub near: Vec<(f64, Vec<ChannelScore>)>,
+    /// The render's standard error over the counts' Poisson standard deviation, worst bin of
+    /// the return over every scored record and zone.
+    pub render_noise_ratio: f64,
+    /// Wall seconds: rendering every record, the in-sample global fit.
+    pub render_seconds: f64,
+    pub fit_seconds: f64,
+}
+
+/// Render the sweep and fit it: in sample, two held-out splits and the near records apart.
+pub fn calibrate_sweep(
+    sweep: &Sweep,
+    template: (&Path, &str),
+    settings: &CalibrationSettings,
+) -> Result<Outcome, SweepRenderError> {
+    let started = std::time::Instant::now();
+    let rendered = render_sweep(sweep, template, &settings.plan)?;
+    let render_seconds = started.elapsed().as_secs_f64();
+    let mut in_range = within(&rendered, settings.min_m, settings.max_m);
+    in_range.sort_by(|a, b| a.value.total_cmp(&b.value));
+    let started = std::time::Instant::now();
+    let in_sample = fit_and_score(&in_range, &in_range, &settings.start)?;
+    let fit_seconds = started.elapsed().as_secs_f64();
+    let even: Vec<&SweepRecord> = in_range.iter().step_by(2).copied().collect();
+    let odd: Vec<&SweepRecord> = in_range.iter().skip(1).step_by(2).copied().collect();
+    let alternate = fit_and_score(&even, &odd, &settings.start)?;
+    let far_split_m = 0.5 * (settings.min_m + settings.max_m);
+    let (close, distant): (Vec<&SweepRecord>, Vec<&SweepRecord>) =
+        in_range.iter().partition(|r| r.value <= far_split_m + 1e-9);
+    let far = fit_and_score(&close, &distant, &settings.start)?;
+    let near_records: Vec<&SweepRecord> = rendered
+        .iter()
+        .map(|r| &r.record)
+        .filter(|r| r.value < settings.min_m - 1e-9)
+        .collect();
+    let near = score_records(
+        &near_records,
+        &in_sample.fit.globals,
+        settings.start.return_fraction,
+    )
+    .into_iter()
+    .zip(&near_records)
+    .map(|(s, r)| (r.value, s))
+    .collect();
+    let render_noise_ratio = rendered
+        .iter()
+        .filter_map(|r| {
+            in_sample
+                .scores
+                .iter()
+                .find(|(d, _)| *d == r.record.value)
+                .map(|(_, s)| render_noise_ratio(r, s, &in_sample.fit.globals))
+        })
+        .fold(0.0, f64::max);
+    Ok(Outcome {
+        rendered,
+        in_sample,
+        alternate,
+        far,
+        far_split_m,
+        near,
+        render_noise_ratio,
+        render_seconds,
+        fit_seconds,
+    })
+}
+
+/// The starting pulse of the fitted response: a guess a few tenths of a bin wide with a tail,
+/// refined by the fit.
+const START_PULSE: PulseShape = PulseShape {
+    sigma_bins: 0.5,
+    tau_fast_bins: 1.0,
+    tau_slow_bins: 4.0,
+    slow_fraction: 0.2,
+};
+
+/// The fit's start for the TMF8820: the preset's width and offsets, moved by where the pulse's
+/// peak sits in the reference envelope the preset's offsets were written for (14 bins, the
+/// dataset's reference peak) when the response is the fitted pulse, which peaks near 0.
+pub fn tmf8820_start(
+    bin_width_s: f64,
+    zero_offset_bins: &[f64],
+    cycles: Option<f64>,
+    zone_scales: bool,
+    reference_response: bool,
+) -> SweepSettings {
+    let shift = if reference_response { 0.0 } else { 14.0 };
+    SweepSettings {
+        bin_width_s,
+        offsets_bins: zero_offset_bins.iter().map(|o| o + shift).collect(),
+        cycles,
+        scale_relative_to: zone_scales.then_some(4),
+        response: if reference_response {
+            Response::Reference
+        } else {
+            Response::Parametric(START_PULSE)
+        },
+        return_fraction: 0.01,
+        max_iterations: 50,
+        offset_scan_bins: (-3.0, 3.0),
+        scan_stride: 8,
     }
 }

@@ -1,14 +1,20 @@
 //! `tprf calibrate tmf8820 CAPTURE_DIR -o OUT_DIR`: the plane sweep through render + sensor, the
-//! unit's timing fitted once across it, every record scored; CSV table, SVG plot, summary and
-//! the comparison report's data.
+//! unit's timing and response fitted once across it, every record scored; writes scores.csv,
+//! scores.svg, summary.json and report.json (the `compare` report's data).
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use std::path::PathBuf;
-use std::time::Instant;
+use sha2::{Digest, Sha256};
+use std::io::Write;
+use std::path::{Path, PathBuf};
 use tprf::calibrate::dataset;
-use tprf::calibrate::sweep::{RenderPlan, figures, fit_and_score, render_sweep, within};
-use tprf::compare::sweep::{PulseShape, Response, SweepSettings};
+use tprf::calibrate::report::{
+    compare_report, global_parameters, plot_svg, summary_figures, table, write_csv,
+};
+use tprf::calibrate::sweep::{
+    CalibrationSettings, Judged, RenderPlan, calibrate_sweep, tmf8820_start,
+};
+use tprf::compare::report::{HeadlineFigure, ReportProvenance};
 use tprf::sensor::{Readout, load_sensor};
 
 #[derive(Args)]
@@ -20,10 +26,10 @@ pub struct CalibrateArgs {
     /// Output folder for scores.csv, scores.svg, summary.json and report.json.
     #[arg(short, long)]
     output: PathBuf,
-    /// The scene template: the plane, eye and light moved to each record's distance.
+    /// The scene template: its eye and light are moved to each record's distance.
     #[arg(long, default_value = "scenes/tmf8820-plane.json")]
     scene: PathBuf,
-    /// Calibration records: nearest and farthest plane distance, metres.
+    /// Records fitted and scored: nearest and farthest plane distance, metres.
     #[arg(long, default_value_t = 0.10)]
     min_m: f64,
     #[arg(long, default_value_t = 0.40)]
@@ -31,28 +37,61 @@ pub struct CalibrateArgs {
     /// Path-tracer samples per zone and record.
     #[arg(long, default_value_t = 16384)]
     samples: u64,
-    /// Fit a first-photon pile-up, starting from this many cycles per frame.
+    /// Starting laser cycles per frame of the fitted first-photon pile-up.
+    #[arg(long, default_value_t = 4e6)]
+    cycles: f64,
+    /// Leave pile-up out of the model.
     #[arg(long)]
-    cycles: Option<f64>,
-    /// Use each record's reference histogram as the response instead of the fitted pulse.
+    no_pile_up: bool,
+    /// Leave the per-zone time scales out (every zone's arrivals as simulated).
     #[arg(long)]
-    reference: bool,
+    no_zone_scales: bool,
+    /// Each record's own reference histogram as the response instead of the fitted pulse.
+    #[arg(long)]
+    reference_response: bool,
+}
+
+fn sha256_of(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    Ok(Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect())
+}
+
+fn figures_json(figures: &[HeadlineFigure]) -> serde_json::Value {
+    figures
+        .iter()
+        .map(|f| (f.label.clone(), serde_json::json!(f.value)))
+        .collect::<serde_json::Map<_, _>>()
+        .into()
+}
+
+fn judged_json(judged: &Judged, split: &str) -> serde_json::Value {
+    let g = &judged.fit.globals;
+    serde_json::json!({
+        "split": split,
+        "fitted_records": judged.fit.records,
+        "scored_records": judged.scores.len(),
+        "bin_width_s": g.bin_width_s,
+        "scores": figures_json(&summary_figures(&judged.scores)),
+    })
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("{}: writing", path.display()))
 }
 
 pub fn run(args: CalibrateArgs) -> Result<()> {
     if args.sensor != "tmf8820" {
         bail!("`{}`: only `tmf8820` can be calibrated so far", args.sensor);
     }
+    if !(args.min_m < args.max_m) || !(args.cycles > 0.0) || args.samples == 0 {
+        bail!("need --min-m below --max-m, positive --cycles and --samples");
+    }
     let sweep = dataset::load(&args.capture)?;
     let text = std::fs::read_to_string(&args.scene)
         .with_context(|| format!("{}: cannot read the scene template", args.scene.display()))?;
-    let plan = RenderPlan {
-        samples: args.samples,
-        ..Default::default()
-    };
-    let t0 = Instant::now();
-    let rendered = render_sweep(&sweep, (&args.scene, &text), &plan)?;
-    let render_s = t0.elapsed().as_secs_f64();
     let preset = load_sensor("tmf8820")?.sensor;
     let Readout::Histogram {
         bin_width_s,
@@ -62,70 +101,125 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     else {
         bail!("the tmf8820 preset is not a histogram sensor");
     };
-    let settings = SweepSettings {
-        bin_width_s: *bin_width_s,
-        offsets_bins: zero_offset_bins.clone(),
-        cycles: args.cycles,
-        response: if args.reference {
-            Response::Reference
-        } else {
-            Response::Parametric(PulseShape {
-                sigma_bins: 0.6,
-                tau_fast_bins: 0.8,
-                tau_slow_bins: 4.0,
-                slow_fraction: 0.1,
-            })
+    let reference = args.reference_response;
+    let settings = CalibrationSettings {
+        min_m: args.min_m,
+        max_m: args.max_m,
+        plan: RenderPlan {
+            samples: args.samples,
+            ..Default::default()
         },
-        return_fraction: 0.01,
-        max_iterations: 50,
-        offset_scan_bins: if args.reference {
-            (-2.0, 2.0)
-        } else {
-            (8.0, 20.0)
-        },
-        scan_stride: 8,
+        start: tmf8820_start(
+            *bin_width_s,
+            zero_offset_bins,
+            (!args.no_pile_up).then_some(args.cycles),
+            !args.no_zone_scales,
+            reference,
+        ),
     };
-    let in_range = within(&rendered, args.min_m, args.max_m);
-    let t1 = Instant::now();
-    let judged = fit_and_score(&in_range, &in_range, &settings)?;
-    let fit_s = t1.elapsed().as_secs_f64();
     eprintln!(
-        "render {render_s:.2} s, fit {fit_s:.2} s, iterations {}",
-        judged.fit.iterations
+        "rendering {} records ({} samples per zone), fitting the unit's timing on {} to {} m",
+        sweep.records.len(),
+        args.samples,
+        args.min_m,
+        args.max_m
     );
-    eprintln!("globals {:?}", judged.fit.globals);
-    eprintln!("se {:?}", judged.fit.scaled_std_errors());
+    let outcome = calibrate_sweep(&sweep, (&args.scene, &text), &settings)?;
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("{}: cannot create the output folder", args.output.display()))?;
+
+    let records: Vec<_> = outcome.rendered.iter().map(|r| &r.record).collect();
+    let mut rows = table(&outcome.near, &records);
+    rows.extend(table(&outcome.in_sample.scores, &records));
+    let csv_path = args.output.join("scores.csv");
+    let mut file = std::io::BufWriter::new(
+        std::fs::File::create(&csv_path)
+            .with_context(|| format!("{}: cannot create", csv_path.display()))?,
+    );
+    write_csv(&rows, &mut file).with_context(|| format!("{}: writing", csv_path.display()))?;
+    file.flush()?;
+    write(
+        &args.output.join("scores.svg"),
+        &plot_svg(
+            &rows,
+            "TMF8820 plane sweep: rendered plane through the sensor model against the measurement",
+        )?,
+    )?;
+
+    let fit = &outcome.in_sample.fit;
+    let globals: serde_json::Value = global_parameters(fit)
+        .iter()
+        .map(|p| {
+            (
+                p.name.clone(),
+                serde_json::json!({ "value": p.value, "std_error": p.std_error, "unit": p.unit }),
+            )
+        })
+        .collect::<serde_json::Map<_, _>>()
+        .into();
+    let summary = serde_json::json!({
+        "model": {
+            "render": format!("path tracer, {} samples per zone, seed = record index, one bounce, paths binned at {} mm", args.samples, settings.plan.path_bin_m * 1e3),
+            "response": if reference { "each record's reference_hist" } else { "fitted pulse: Gaussian x (two exponentials)" },
+            "pile_up": !args.no_pile_up,
+            "zone_time_scales": !args.no_zone_scales,
+            "per_record": "gain and floor per zone",
+            "return": format!("Pearson r over the bins where the fitted signal is >= {}% of its peak", settings.start.return_fraction * 100.0),
+        },
+        "global_fit": {
+            "fitted_on_m": [args.min_m, args.max_m],
+            "bin_width_s": fit.globals.bin_width_s,
+            "zero_offset_bins": fit.globals.offsets_bins,
+            "zone_time_scales": fit.globals.time_scales,
+            "cycles": fit.globals.cycles,
+            "parameters": globals,
+            "deviance_per_dof": fit.deviance / fit.dof.max(1) as f64,
+            "iterations": fit.iterations,
+            "warnings": fit.warnings,
+        },
+        "calibration_range": figures_json(&summary_figures(&outcome.in_sample.scores)),
+        "held_out_alternate": judged_json(&outcome.alternate, "records sorted by distance: ranks 0, 2, 4, ... fit, ranks 1, 3, 5, ... scored"),
+        "held_out_far": judged_json(&outcome.far, &format!("records at {} to {} m fit, those beyond scored", args.min_m, outcome.far_split_m)),
+        "below_range": { "records": outcome.near.len(), "scores": figures_json(&summary_figures(&outcome.near)),
+                         "note": "scored under the globals fitted on the range, not fitted themselves" },
+        "render_noise_over_poisson_sd_max": outcome.render_noise_ratio,
+        "scores_csv": "scores.csv (distance_m, zone, peaks in bins from the histogram start, errors in bins, r)",
+    });
+    let summary_text = serde_json::to_string_pretty(&summary)? + "\n";
+    write(&args.output.join("summary.json"), &summary_text)?;
+
+    let provenance = ReportProvenance {
+        capture_path: args.capture.display().to_string(),
+        capture_sha256: sha256_of(&args.capture.join("distance_data.json"))?,
+        capture_kind: "histogram".into(),
+        scene_path: args.scene.display().to_string(),
+        scene_sha256: sha256_of(&args.scene)?,
+        sensor: "tmf8820".into(),
+        method: "path".into(),
+        effort: format!(
+            "{} samples per zone, seed = record index, one bounce",
+            args.samples
+        ),
+        render_error: format!(
+            "render standard error at most {:.3} of the counts' Poisson sd in any bin of the return",
+            outcome.render_noise_ratio
+        ),
+        left_out: "bounces past the first (the plane alone cannot return them)".into(),
+        noise_model: "Poisson deviance".into(),
+        // Timing and the creation time would make the committed report change on every run.
+        render_seconds: 0.0,
+        compare_seconds: 0.0,
+        created_utc: String::new(),
+    };
+    let report = compare_report(&outcome, provenance, &[0.10, 0.25, 0.40]);
+    write(
+        &args.output.join("report.json"),
+        &(serde_json::to_string_pretty(&report)? + "\n"),
+    )?;
+    println!("{summary_text}");
     eprintln!(
-        "deviance/dof {}",
-        judged.fit.deviance / judged.fit.dof as f64
+        "render {:.2} s, global fit {:.2} s (wall)",
+        outcome.render_seconds, outcome.fit_seconds
     );
-    for z in 0..9 {
-        eprintln!("zone {z}: {:?}", figures(&judged.scores, Some(z)));
-    }
-    eprintln!("all: {:?}", figures(&judged.scores, None));
-    // residual dump for analysis
-    let mut out = String::new();
-    for (d, scores) in &judged.scores {
-        for s in scores {
-            let rec = in_range.iter().find(|r| r.value == *d).unwrap();
-            let m = &rec.channels[s.channel].measured;
-            out += &format!(
-                "{d:.4} {} {:.4} {:.5} {:.1} {:.4e} {} {} |",
-                s.channel,
-                s.metrics.peak_error_bins,
-                s.metrics.pearson_r,
-                s.floor,
-                s.gain,
-                s.return_bins.start,
-                s.return_bins.end
-            );
-            for i in 0..m.len() {
-                out += &format!(" {:.1}:{:.1}", m[i], s.model[i]);
-            }
-            out += "\n";
-        }
-    }
-    std::fs::create_dir_all(&args.output)?;
-    std::fs::write(args.output.join("residuals.txt"), out)?;
     Ok(())
 }

@@ -56,6 +56,10 @@ pub struct SweepSettings {
     pub cycles: Option<f64>,
     /// The system response the TPRF is convolved with.
     pub response: Response,
+    /// Fit a time scale per channel (its arrivals times a factor near 1: the channel's effective
+    /// obliquity when its real field of view differs from the simulated one), relative to this
+    /// channel, whose scale stays 1 (the bin width is the scale of that channel).
+    pub scale_relative_to: Option<usize>,
     /// Signal bins a Pearson r is taken over: where the fitted signal (model minus floor) is at
     /// least this fraction of its peak, the run of bins around the peak.
     pub return_fraction: f64,
@@ -107,6 +111,10 @@ fn scan_offsets(
 pub struct Globals {
     pub bin_width_s: f64,
     pub offsets_bins: Vec<f64>,
+    /// Per channel, the factor its simulated arrival times are multiplied by (all 1 unless
+    /// fitted), and the channel held at 1.
+    pub time_scales: Vec<f64>,
+    pub scale_relative_to: Option<usize>,
     pub cycles: Option<f64>,
     pub response: Response,
 }
@@ -131,6 +139,9 @@ pub struct PulseShape {
     pub tau_slow_bins: f64,
     pub slow_fraction: f64,
 }
+
+/// Parameters of a [`PulseShape`] in the fit.
+const SHAPE_PARAMETERS: usize = 4;
 
 /// Samples per bin of a tabulated parametric response (a 1/16-bin step, ~6 ps on a TMF8820).
 pub const RESPONSE_SAMPLES_PER_BIN: usize = 16;
@@ -169,7 +180,7 @@ impl PulseShape {
     }
 
     /// Parameters for the fit: logarithms of the three scales, the logit of the fraction.
-    fn to_vector(self) -> [f64; 4] {
+    fn to_vector(self) -> [f64; SHAPE_PARAMETERS] {
         let f = self.slow_fraction.clamp(1e-12, 1.0 - 1e-12);
         [
             self.sigma_bins.ln(),
@@ -190,7 +201,7 @@ impl PulseShape {
 }
 
 /// The global fit: the parameters, their covariance (order: bin width in s, offsets in bins,
-/// the response's parameters when fitted, then ln cycles when fitted), and how well the model explains the fitted records.
+/// the channels' time scales when fitted, the response's parameters when fitted, then ln cycles when fitted), and how well the model explains the fitted records.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepFit {
     pub globals: Globals,
@@ -210,6 +221,11 @@ impl SweepFit {
         let mut names = vec![("bin width".to_string(), "s")];
         for c in 0..self.globals.offsets_bins.len() {
             names.push((format!("offset, channel {c}"), "bins"));
+        }
+        if let Some(reference) = self.globals.scale_relative_to {
+            for c in (0..self.globals.offsets_bins.len()).filter(|&c| c != reference) {
+                names.push((format!("time scale, channel {c} / channel {reference}"), ""));
+            }
         }
         if let Response::Parametric(_) = self.globals.response {
             for n in [
@@ -231,6 +247,13 @@ impl SweepFit {
     pub fn parameter_values(&self) -> Vec<f64> {
         let mut v = vec![self.globals.bin_width_s];
         v.extend(&self.globals.offsets_bins);
+        if let Some(reference) = self.globals.scale_relative_to {
+            v.extend(
+                (0..self.globals.offsets_bins.len())
+                    .filter(|&c| c != reference)
+                    .map(|c| self.globals.time_scales[c]),
+            );
+        }
         if let Response::Parametric(shape) = self.globals.response {
             v.extend(shape.to_vector());
         }
@@ -297,6 +320,13 @@ const LN_CYCLES_STEP: f64 = 1e-3;
 fn check(records: &[&SweepRecord], settings: &SweepSettings) -> Result<usize, SweepError> {
     let first = records.first().ok_or(SweepError::Empty)?;
     let channels = settings.offsets_bins.len();
+    if let Some(c) = settings.scale_relative_to
+        && c >= channels
+    {
+        return Err(SweepError::Settings(format!(
+            "time scales relative to channel {c}, but there are {channels} channels"
+        )));
+    }
     if !(settings.bin_width_s.is_finite() && settings.bin_width_s > 0.0) {
         return Err(SweepError::Settings(format!(
             "the starting bin width {} s is not a positive number",
@@ -369,8 +399,7 @@ fn check(records: &[&SweepRecord], settings: &SweepSettings) -> Result<usize, Sw
 fn template(
     record: &SweepRecord,
     channel: usize,
-    bin_width_s: f64,
-    offset_bins: f64,
+    (bin_width_s, offset_bins, scale): (f64, f64, f64),
     env: &SampledEnvelope,
     bins: usize,
 ) -> Vec<f64> {
@@ -384,7 +413,7 @@ fn template(
         if energy == 0.0 {
             continue;
         }
-        let u = grid.centre_s(k) / bin_width_s + offset_bins;
+        let u = scale * grid.centre_s(k) / bin_width_s + offset_bins;
         // Edges j with F(j - u) strictly between 0 and 1 lie in (u + lo, u + hi); outside them
         // the differences vanish or the energy is past the window.
         let first = (u + lo).floor().max(0.0);
@@ -554,30 +583,51 @@ struct ChannelTerm {
 }
 
 /// Index of the globals: 0 the bin width (in units of the starting width, for conditioning),
-/// 1 + c channel c's offset, then the response's four parameters when fitted, then ln cycles.
+/// 1 + c channel c's offset, then the response's parameters when fitted, then ln cycles.
 struct Layout {
     channels: usize,
+    /// The channel whose time scale stays 1, when the others' are fitted.
+    scale_relative_to: Option<usize>,
     parametric: bool,
     pile_up: bool,
     width_unit_s: f64,
 }
 
 impl Layout {
+    fn scales(&self) -> usize {
+        if self.scale_relative_to.is_some() {
+            self.channels - 1
+        } else {
+            0
+        }
+    }
+
     fn len(&self) -> usize {
-        1 + self.channels + 4 * usize::from(self.parametric) + usize::from(self.pile_up)
+        self.cycles_index() + usize::from(self.pile_up)
+    }
+
+    /// Index of channel c's time scale, None for the channel held at 1 (or when not fitted).
+    fn scale_index(&self, c: usize) -> Option<usize> {
+        let reference = self.scale_relative_to?;
+        (c != reference).then(|| 1 + self.channels + if c < reference { c } else { c - 1 })
     }
 
     fn shape_index(&self) -> usize {
-        1 + self.channels
+        1 + self.channels + self.scales()
     }
 
     fn cycles_index(&self) -> usize {
-        1 + self.channels + 4 * usize::from(self.parametric)
+        self.shape_index() + SHAPE_PARAMETERS * usize::from(self.parametric)
     }
 
     fn vector(&self, g: &Globals) -> Vec<f64> {
         let mut v = vec![g.bin_width_s / self.width_unit_s];
         v.extend(&g.offsets_bins);
+        v.extend(
+            (0..self.channels)
+                .filter(|&c| self.scale_index(c).is_some())
+                .map(|c| g.time_scales[c]),
+        );
         if let Response::Parametric(shape) = g.response {
             v.extend(shape.to_vector());
         }
@@ -592,8 +642,12 @@ impl Layout {
         Globals {
             bin_width_s: v[0] * self.width_unit_s,
             offsets_bins: v[1..1 + self.channels].to_vec(),
+            time_scales: (0..self.channels)
+                .map(|c| self.scale_index(c).map_or(1.0, |i| v[i]))
+                .collect(),
+            scale_relative_to: self.scale_relative_to,
             response: if self.parametric {
-                Response::Parametric(PulseShape::from_vector(&v[s..s + 4]))
+                Response::Parametric(PulseShape::from_vector(&v[s..s + SHAPE_PARAMETERS]))
             } else {
                 Response::Reference
             },
@@ -604,7 +658,7 @@ impl Layout {
 
 /// Finite-difference step of each global in the layout's units (bin-width units, bins, logs).
 fn step_of(layout: &Layout, index: usize) -> f64 {
-    if index == 0 {
+    if index == 0 || (index > layout.channels && index < layout.shape_index()) {
         WIDTH_STEP
     } else if index <= layout.channels {
         OFFSET_STEP
@@ -614,7 +668,7 @@ fn step_of(layout: &Layout, index: usize) -> f64 {
 }
 
 /// The responses the model needs at `g`: the shared tabulated shape (None: each record's own)
-/// and, for derivatives, the shape moved by + and - one step in each of its four parameters.
+/// and, for derivatives, the shape moved by + and - one step in each of its parameters.
 struct Responses {
     shared: Option<SampledEnvelope>,
     moved: Vec<(SampledEnvelope, SampledEnvelope)>,
@@ -636,7 +690,7 @@ fn responses(
             let mut moved = Vec::new();
             if with_derivatives {
                 let base = shape.to_vector();
-                for q in 0..4 {
+                for q in 0..SHAPE_PARAMETERS {
                     let h = step_of(layout, layout.shape_index() + q);
                     let at = |delta: f64| {
                         let mut v = base;
@@ -665,8 +719,8 @@ fn channel_term(
 ) -> ChannelTerm {
     let measured = &record.channels[c].measured;
     let env = responses.shared.as_ref().unwrap_or(&record.light);
-    let (w, o) = (g.bin_width_s, g.offsets_bins[c]);
-    let t = template(record, c, w, o, env, bins);
+    let (w, o, sc) = (g.bin_width_s, g.offsets_bins[c], g.time_scales[c]);
+    let t = template(record, c, (w, o, sc), env, bins);
     let (gain, floor, m, _) = fit_gain_floor(measured, &t, g.cycles);
     let value = nll(measured, &m);
     let dev = deviance(measured, &m);
@@ -696,22 +750,30 @@ fn channel_term(
         along(&t, &m, &direct, g.cycles),
         along(&vec![1.0; bins], &m, &direct, g.cycles),
         column(
-            &template(record, c, w + dw, o, env, bins),
-            &template(record, c, w - dw, o, env, bins),
+            &template(record, c, (w + dw, o, sc), env, bins),
+            &template(record, c, (w - dw, o, sc), env, bins),
             WIDTH_STEP,
         ),
         column(
-            &template(record, c, w, o + OFFSET_STEP, env, bins),
-            &template(record, c, w, o - OFFSET_STEP, env, bins),
+            &template(record, c, (w, o + OFFSET_STEP, sc), env, bins),
+            &template(record, c, (w, o - OFFSET_STEP, sc), env, bins),
             OFFSET_STEP,
         ),
     ];
     let mut indices = vec![0, 1 + c];
+    if let Some(index) = layout.scale_index(c) {
+        columns.push(column(
+            &template(record, c, (w, o, sc + WIDTH_STEP), env, bins),
+            &template(record, c, (w, o, sc - WIDTH_STEP), env, bins),
+            WIDTH_STEP,
+        ));
+        indices.push(index);
+    }
     for (q, (plus, minus)) in responses.moved.iter().enumerate() {
         let index = layout.shape_index() + q;
         columns.push(column(
-            &template(record, c, w, o, plus, bins),
-            &template(record, c, w, o, minus, bins),
+            &template(record, c, (w, o, sc), plus, bins),
+            &template(record, c, (w, o, sc), minus, bins),
             step_of(layout, index),
         ));
         indices.push(index);
@@ -867,6 +929,7 @@ pub fn fit_sweep(
     let bins = check(records, settings)?;
     let layout = Layout {
         channels: settings.offsets_bins.len(),
+        scale_relative_to: settings.scale_relative_to,
         parametric: matches!(settings.response, Response::Parametric(_)),
         pile_up: settings.cycles.is_some(),
         width_unit_s: settings.bin_width_s,
@@ -874,6 +937,8 @@ pub fn fit_sweep(
     let mut globals = Globals {
         bin_width_s: settings.bin_width_s,
         offsets_bins: settings.offsets_bins.clone(),
+        time_scales: vec![1.0; settings.offsets_bins.len()],
+        scale_relative_to: settings.scale_relative_to,
         cycles: settings.cycles,
         response: settings.response,
     };
@@ -1098,8 +1163,11 @@ pub fn channel_template(
     template(
         record,
         channel,
-        globals.bin_width_s,
-        globals.offsets_bins[channel],
+        (
+            globals.bin_width_s,
+            globals.offsets_bins[channel],
+            globals.time_scales[channel],
+        ),
         shared.as_ref().unwrap_or(&record.light),
         bins,
     )
