@@ -26,7 +26,11 @@ pub struct ZoneDirections {
 
 impl ZoneDirections {
     pub fn new(zone: &ZoneFov) -> Self {
-        let n = DIRECTIONS_PER_SIDE;
+        Self::with_side(zone, DIRECTIONS_PER_SIDE)
+    }
+
+    /// The midpoint rule with `n` x `n` directions (a finer oracle than the default).
+    pub fn with_side(zone: &ZoneFov, n: usize) -> Self {
         let dx = (zone.x_rad[1] - zone.x_rad[0]) / n as f64;
         let dy = (zone.y_rad[1] - zone.y_rad[0]) / n as f64;
         let mut directions = Vec::with_capacity(n * n);

@@ -5,6 +5,7 @@
 //! across the sweep by [`crate::compare::sweep`], per record only gain and floor.
 
 use super::dataset::{Record, Sweep, ZoneFov};
+use crate::compare::sweep::expected_counts;
 use crate::compare::sweep::{
     ChannelScore, Globals, PulseShape, Response, SweepChannel, SweepError, SweepFit, SweepRecord,
     SweepSettings, fit_sweep, score_records,
@@ -98,6 +99,7 @@ pub fn render_record(
     zones: &[ZoneFov],
     template: (&Path, &str),
     plan: &RenderPlan,
+    seed: u64,
 ) -> Result<RenderedRecord, SweepRenderError> {
     let bad = |problem: String| SweepRenderError::Record {
         record: index,
@@ -109,9 +111,7 @@ pub fn render_record(
         .map_err(|e| bad(format!("scene: {e}")))?;
     let settings = RenderSettings {
         samples: plan.samples,
-        // A seed per record: the same seed would draw the same directions at every distance
-        // (the scene only scales), so the render's noise would not average out over the sweep.
-        seed: index as u64,
+        seed,
         max_bounces: 1,
         ..Default::default()
     };
@@ -162,50 +162,56 @@ pub fn render_sweep(
         .records
         .iter()
         .enumerate()
-        .map(|(i, r)| render_record(i, r, &sweep.zones, template, plan))
+        // A seed per record: the same seed would draw the same directions at every distance
+        // (the scene only scales), so the render's noise would not average out over the sweep.
+        .map(|(i, r)| render_record(i, r, &sweep.zones, template, plan, i as u64))
         .collect()
 }
 
-/// The render's noise against the counts' own: for each channel, the largest ratio over the
-/// return's bins of the render's standard error (propagated through the envelope, bounded by the
-/// envelope's largest mass over three adjacent bins) to the Poisson standard deviation of the
-/// fitted expectation.
+/// The render's noise against the counts' own, from a second render of the record with another
+/// seed: over the return's bins of every zone, the root-mean-square and the largest of
+/// |m1 - m2| / sqrt(2 m1), m1 and m2 the fitted expectations through the two renders (their
+/// difference has twice the variance of one render's).
 pub fn render_noise_ratio(
-    rendered: &RenderedRecord,
+    index: usize,
+    record: &Record,
+    zones: &[ZoneFov],
+    template: (&Path, &str),
+    plan: &RenderPlan,
+    first: &SweepRecord,
     scores: &[ChannelScore],
     globals: &Globals,
-) -> f64 {
-    let record = &rendered.record;
-    let shared = match globals.response {
-        Response::Reference => None,
-        Response::Parametric(shape) => shape.tabulated(record.channels[0].measured.len()),
-    };
-    let env = shared.as_ref().unwrap_or(&record.light);
-    // A TPRF bin narrower than a sensor bin sends at most the response's mass over one bin
-    // plus a sample either side into one sensor bin.
-    let span = (1.0 / env.width_s).round() as usize + 2;
-    let kernel_bound = env
-        .mass
-        .windows(span.min(env.mass.len()))
-        .map(|w| w.iter().sum::<f64>())
-        .fold(0.0, f64::max);
-    let mut worst = 0.0f64;
+) -> Result<(f64, f64), SweepRenderError> {
+    let mut second = render_record(
+        index,
+        record,
+        zones,
+        template,
+        plan,
+        SECOND_SEED + index as u64,
+    )?;
+    second.record.label = first.label.clone();
+    let (mut sum, mut count, mut worst) = (0.0, 0usize, 0.0f64);
     for s in scores {
-        let mut as_variance = record.clone();
-        as_variance.channels[s.channel].tprf = rendered.variance[s.channel].clone();
-        let spread = crate::compare::sweep::channel_template(
-            &as_variance,
+        let m2 = expected_counts(
+            &second.record,
             s.channel,
             globals,
+            (s.gain, s.floor),
             s.model.len(),
         );
         for i in s.return_bins.clone() {
-            let render_var = s.gain * s.gain * kernel_bound * spread[i];
-            worst = worst.max((render_var / s.model[i].max(1.0)).sqrt());
+            let z = (s.model[i] - m2[i]).abs() / (2.0 * s.model[i].max(1.0)).sqrt();
+            sum += z * z;
+            count += 1;
+            worst = worst.max(z);
         }
     }
-    worst
+    Ok(((sum / count.max(1) as f64).sqrt(), worst))
 }
+
+/// Seeds of the second renders start here (the first use the record's index).
+const SECOND_SEED: u64 = 1 << 32;
 
 /// Records with distances in `[min_m, max_m]` (1 nm slack for the file's rounding).
 pub fn within(rendered: &[RenderedRecord], min_m: f64, max_m: f64) -> Vec<&SweepRecord> {
@@ -290,6 +296,14 @@ pub fn figures(scores: &[(f64, Vec<ChannelScore>)], zone: Option<usize>) -> Figu
     }
 }
 
+/// The render's noise over the counts' Poisson standard deviation on the records checked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderNoise {
+    pub records: usize,
+    pub rms: f64,
+    pub max: f64,
+}
+
 /// Everything `tprf calibrate tmf8820` fits and scores.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibrationSettings {
@@ -315,9 +329,8 @@ pub struct Outcome {
     pub far_split_m: f64,
     /// The records below the range (pile-up), scored under the in-sample globals.
     pub near: Vec<(f64, Vec<ChannelScore>)>,
-    /// The render's standard error over the counts' Poisson standard deviation, worst bin of
-    /// the return over every scored record and zone.
-    pub render_noise_ratio: f64,
+    /// The render's own error against the counts' Poisson noise (see [`render_noise_ratio`]).
+    pub render_noise: RenderNoise,
     /// Wall seconds: rendering every record, the in-sample global fit.
     pub render_seconds: f64,
     pub fit_seconds: f64,
@@ -358,16 +371,35 @@ pub fn calibrate_sweep(
     .zip(&near_records)
     .map(|(s, r)| (r.value, s))
     .collect();
-    let render_noise_ratio = rendered
-        .iter()
-        .filter_map(|r| {
-            in_sample
-                .scores
-                .iter()
-                .find(|(d, _)| *d == r.record.value)
-                .map(|(_, s)| render_noise_ratio(r, s, &in_sample.fit.globals))
-        })
-        .fold(0.0, f64::max);
+    // The render's own error, from second renders of every tenth record in range.
+    let (mut rms_sum, mut checked, mut worst) = (0.0, 0usize, 0.0f64);
+    for (index, record) in sweep.records.iter().enumerate() {
+        let first = &rendered[index].record;
+        let Some((_, scores)) = in_sample.scores.iter().find(|(d, _)| *d == first.value) else {
+            continue;
+        };
+        if index % 10 != 0 {
+            continue;
+        }
+        let (rms, max) = render_noise_ratio(
+            index,
+            record,
+            &sweep.zones,
+            template,
+            &settings.plan,
+            first,
+            scores,
+            &in_sample.fit.globals,
+        )?;
+        rms_sum += rms * rms;
+        checked += 1;
+        worst = worst.max(max);
+    }
+    let render_noise = RenderNoise {
+        records: checked,
+        rms: (rms_sum / checked.max(1) as f64).sqrt(),
+        max: worst,
+    };
     Ok(Outcome {
         rendered,
         in_sample,
@@ -375,7 +407,7 @@ pub fn calibrate_sweep(
         far,
         far_split_m,
         near,
-        render_noise_ratio,
+        render_noise,
         render_seconds,
         fit_seconds,
     })

@@ -182,7 +182,8 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         "held_out_far": judged_json(&outcome.far, &format!("records at {} to {} m fit, those beyond scored", args.min_m, outcome.far_split_m)),
         "below_range": { "records": outcome.near.len(), "scores": figures_json(&summary_figures(&outcome.near)),
                          "note": "scored under the globals fitted on the range, not fitted themselves" },
-        "render_noise_over_poisson_sd_max": outcome.render_noise_ratio,
+        "render_noise_over_poisson_sd": { "records_rendered_twice": outcome.render_noise.records,
+            "rms_over_the_return": outcome.render_noise.rms, "max_over_the_return": outcome.render_noise.max },
         "scores_csv": "scores.csv (distance_m, zone, peaks in bins from the histogram start, errors in bins, r)",
     });
     let summary_text = serde_json::to_string_pretty(&summary)? + "\n";
@@ -201,8 +202,8 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
             args.samples
         ),
         render_error: format!(
-            "render standard error at most {:.3} of the counts' Poisson sd in any bin of the return",
-            outcome.render_noise_ratio
+            "render noise over the counts' Poisson sd in the return, from second renders of {} records: rms {:.3}, max {:.3}",
+            outcome.render_noise.records, outcome.render_noise.rms, outcome.render_noise.max
         ),
         left_out: "bounces past the first (the plane alone cannot return them)".into(),
         noise_model: "Poisson deviance".into(),

@@ -1172,3 +1172,17 @@ pub fn channel_template(
         bins,
     )
 }
+
+/// The expected counts of one channel under `globals` at a given gain and floor (pile-up
+/// included when the globals have it).
+pub fn expected_counts(
+    record: &SweepRecord,
+    channel: usize,
+    globals: &Globals,
+    (gain, floor): (f64, f64),
+    bins: usize,
+) -> Vec<f64> {
+    let t = channel_template(record, channel, globals, bins);
+    let lambda: Vec<f64> = t.iter().map(|v| gain * v + floor).collect();
+    expectation(&lambda, globals.cycles).0
+}
