@@ -77,7 +77,7 @@ fn the_rendered_zones_match_the_closed_form_plane_within_their_own_error() {
         "largest |z| {worst:.2}, chi-square per bin {:.3} over {n} bins",
         chi2 / n as f64
     );
-    assert!(worst < 5.0, "largest |z| {worst}");
+    assert!(worst < 4.5, "largest |z| {worst}");
     assert!(
         chi2 / (n as f64) < 1.5,
         "chi-square per bin {}",

@@ -1,0 +1,73 @@
+//! The whole TMF8820 plane sweep through render + sensor, timed: the 121 records at 0.10-0.40 m
+//! rendered by the path tracer (window and one bounce only, as `tprf calibrate tmf8820` renders
+//! them) and the unit's parameters fitted once across them (`compare::sweep::fit_sweep`), beside
+//! a baseline in the same run: one record's render alone.
+//!
+//! `cargo bench --bench sweep`: three runs of each, medians printed; written up in BENCHMARKS.md.
+
+use std::path::Path;
+use std::time::Instant;
+use tprf::calibrate::dataset;
+use tprf::calibrate::sweep::{RenderPlan, render_record, tmf8820_start, within};
+use tprf::compare::sweep::fit_sweep;
+use tprf::sensor::{Readout, load_sensor};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn main() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let sweep = dataset::load(&root.join("captures/tmf8820-plane-distance")).expect("capture");
+    let path = root.join("scenes/tmf8820-plane.json");
+    let text = std::fs::read_to_string(&path).expect("scene");
+    let preset = load_sensor("tmf8820").expect("preset").sensor;
+    let Readout::Histogram {
+        bin_width_s,
+        zero_offset_bins,
+        ..
+    } = &preset.readout
+    else {
+        unreachable!("tmf8820 is a histogram sensor")
+    };
+    let start = tmf8820_start(*bin_width_s, zero_offset_bins, Some(4e6), true, false);
+    let plan = RenderPlan::default();
+    let in_range: Vec<(usize, &dataset::Record)> = sweep
+        .records
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.distance_m >= 0.10 - 1e-9 && r.distance_m <= 0.40 + 1e-9)
+        .collect();
+    let (mut one, mut whole, mut renders) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..3 {
+        let t = Instant::now();
+        let (i, r) = in_range[in_range.len() / 2];
+        render_record(i, r, &sweep.zones, (&path, &text), &plan, i as u64).expect("render");
+        one.push(t.elapsed().as_secs_f64());
+
+        let t = Instant::now();
+        let rendered: Vec<_> = in_range
+            .iter()
+            .map(|&(i, r)| {
+                render_record(i, r, &sweep.zones, (&path, &text), &plan, i as u64).expect("render")
+            })
+            .collect();
+        renders.push(t.elapsed().as_secs_f64());
+        let records = within(&rendered, 0.10, 0.40);
+        let fit = fit_sweep(&records, &start).expect("fit");
+        whole.push(t.elapsed().as_secs_f64());
+        eprintln!(
+            "run: one record {:.3} s, 121 renders {:.2} s, renders + fit {:.2} s ({} iterations)",
+            one.last().unwrap(),
+            renders.last().unwrap(),
+            whole.last().unwrap(),
+            fit.iterations
+        );
+    }
+    let (one, renders, whole) = (median(one), median(renders), median(whole));
+    println!(
+        "median of 3: one record's render {one:.3} s; 121 renders {renders:.2} s; renders + global fit {whole:.2} s ({:.0} x one render)",
+        whole / one
+    );
+}
