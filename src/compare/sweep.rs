@@ -1,11 +1,13 @@
 //! A sweep of histogram records from one sensor unit fitted at once: the parameters that belong
-//! to the unit (bin width, one zero offset per channel, and optionally the cycle count of a
-//! first-photon pile-up) fitted once across the records, and per record and channel only a gain
-//! and a floor, by maximum likelihood under Poisson noise.
+//! to the unit (bin width, one zero offset per channel, and optionally a time scale per channel,
+//! a fitted pulse shape and the cycle count of a first-photon pile-up) fitted once across the
+//! records, and per record and channel only a gain and a floor, by maximum likelihood under
+//! Poisson noise.
 //!
-//! Model of channel c of record r, bin i (times in sensor bins): the rendered TPRF, its time axis
-//! divided by the bin width w and moved by the channel's offset o_c, convolved exactly with the
-//! record's light envelope (given on the bin scale, e.g. the record's own reference histogram),
+//! Model of channel c of record r, bin i (times in sensor bins): the rendered TPRF, its times
+//! multiplied by the channel's scale s_c, divided by the bin width w and moved by the channel's
+//! offset o_c, convolved with the response (the record's own light envelope given on the bin
+//! scale, e.g. its reference histogram, or one fitted [`PulseShape`] for the sweep) and
 //! integrated over bin i: t_i; then lambda_i = g t_i + b and, with pile-up, the first-photon
 //! expectation over C cycles, m_i = C (1 - e^(-lambda_i / C)) e^(-sum_(j<i) lambda_j / C).
 //!
