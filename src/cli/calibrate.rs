@@ -1,16 +1,21 @@
-//! `tprf calibrate tmf8820 CAPTURE_DIR -o OUT_DIR`: fit the TMF8820's timing calibration to the
-//! plane-distance sweep, score the forward model, write a CSV table, an SVG plot and a summary.
+//! `tprf calibrate tmf8820 CAPTURE_DIR -o OUT_DIR`: the plane sweep through render + sensor, the
+//! unit's timing and response fitted once across it, every record scored; writes scores.csv,
+//! scores.svg, summary.json and report.json (the `compare` report's data).
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use sha2::{Digest, Sha256};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use tprf::calibrate::dataset;
-use tprf::calibrate::fit::{
-    Model, Preparation, Score, calibrate, fit_cycles, median_p90, records_within, score,
+use tprf::calibrate::report::{
+    compare_report, global_parameters, plot_svg, summary_figures, table, write_csv,
 };
-use tprf::calibrate::held_out::{Split, held_out_scores};
-use tprf::calibrate::report::{plot_svg, write_csv};
+use tprf::calibrate::sweep::{
+    CalibrationSettings, Judged, RenderPlan, calibrate_sweep, tmf8820_start,
+};
+use tprf::compare::report::{HeadlineFigure, ReportProvenance};
+use tprf::sensor::{Readout, load_sensor};
 
 #[derive(Args)]
 pub struct CalibrateArgs {
@@ -18,164 +23,204 @@ pub struct CalibrateArgs {
     sensor: String,
     /// Folder with distance_data.json and zone_spec.json.
     capture: PathBuf,
-    /// Output folder for scores.csv, scores.svg and summary.json.
+    /// Output folder for scores.csv, scores.svg, summary.json and report.json.
     #[arg(short, long)]
     output: PathBuf,
-    /// Calibration records: nearest and farthest plane distance, metres.
+    /// The scene template: its eye and light are moved to each record's distance.
+    #[arg(long, default_value = "scenes/tmf8820-plane.json")]
+    scene: PathBuf,
+    /// Records fitted and scored: nearest and farthest plane distance, metres.
     #[arg(long, default_value_t = 0.10)]
     min_m: f64,
     #[arg(long, default_value_t = 0.40)]
     max_m: f64,
-    /// Laser cycles assumed for the pile-up (Coates) check of the near records.
+    /// Path-tracer samples per zone and record.
+    #[arg(long, default_value_t = 16384)]
+    samples: u64,
+    /// Starting laser cycles per frame of the fitted first-photon pile-up.
     #[arg(long, default_value_t = 4e6)]
     cycles: f64,
+    /// Leave pile-up out of the model.
+    #[arg(long)]
+    no_pile_up: bool,
+    /// Leave the per-zone time scales out (every zone's arrivals as simulated).
+    #[arg(long)]
+    no_zone_scales: bool,
+    /// Each record's own reference histogram as the response instead of the fitted pulse.
+    #[arg(long)]
+    reference_response: bool,
 }
 
-/// The summary figures of one set of scores.
-pub fn summarise(scores: &[Score]) -> serde_json::Value {
-    let pick = |zone_filter: &dyn Fn(usize) -> bool, f: &dyn Fn(&Score) -> f64| -> Vec<f64> {
-        scores
-            .iter()
-            .filter(|s| zone_filter(s.zone))
-            .map(f)
-            .collect()
-    };
-    let centre = |z: usize| z == 4;
-    let all = |_: usize| true;
-    let (c_pe_med, c_pe_p90) = median_p90(&mut pick(&centre, &|s| s.peak_error_bins.abs()));
-    let (c_r_med, _) = median_p90(&mut pick(&centre, &|s| s.pearson_r));
-    let (c_rs_med, _) = median_p90(&mut pick(&centre, &|s| s.pearson_r_shifted));
-    let (a_pe_med, a_pe_p90) = median_p90(&mut pick(&all, &|s| s.peak_error_bins.abs()));
-    let (a_r_med, _) = median_p90(&mut pick(&all, &|s| s.pearson_r));
-    let (a_rs_med, _) = median_p90(&mut pick(&all, &|s| s.pearson_r_shifted));
+fn sha256_of(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    Ok(Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect())
+}
+
+fn figures_json(figures: &[HeadlineFigure]) -> serde_json::Value {
+    figures
+        .iter()
+        .map(|f| (f.label.clone(), serde_json::json!(f.value)))
+        .collect::<serde_json::Map<_, _>>()
+        .into()
+}
+
+fn judged_json(judged: &Judged, split: &str) -> serde_json::Value {
+    let g = &judged.fit.globals;
     serde_json::json!({
-        "records": scores.iter().filter(|s| s.zone == 4).count(),
-        "centre_zone": { "abs_peak_error_bins_median": c_pe_med, "abs_peak_error_bins_p90": c_pe_p90,
-                         "pearson_r_median": c_r_med, "pearson_r_shifted_median": c_rs_med },
-        "all_zones": { "abs_peak_error_bins_median": a_pe_med, "abs_peak_error_bins_p90": a_pe_p90,
-                       "pearson_r_median": a_r_med, "pearson_r_shifted_median": a_rs_med },
+        "split": split,
+        "fitted_records": judged.fit.records,
+        "scored_records": judged.scores.len(),
+        "bin_width_s": g.bin_width_s,
+        "scores": figures_json(&summary_figures(&judged.scores)),
     })
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("{}: writing", path.display()))
 }
 
 pub fn run(args: CalibrateArgs) -> Result<()> {
     if args.sensor != "tmf8820" {
         bail!("`{}`: only `tmf8820` can be calibrated so far", args.sensor);
     }
-    if args.min_m.is_nan() || args.min_m >= args.max_m || args.cycles.is_nan() || args.cycles <= 0.0
-    {
-        bail!("need --min-m below --max-m and positive --cycles");
+    if !(args.min_m < args.max_m) || !(args.cycles > 0.0) || args.samples == 0 {
+        bail!("need --min-m below --max-m, positive --cycles and --samples");
     }
     let sweep = dataset::load(&args.capture)?;
+    let text = std::fs::read_to_string(&args.scene)
+        .with_context(|| format!("{}: cannot read the scene template", args.scene.display()))?;
+    let preset = load_sensor("tmf8820")?.sensor;
+    let Readout::Histogram {
+        bin_width_s,
+        zero_offset_bins,
+        ..
+    } = &preset.readout
+    else {
+        bail!("the tmf8820 preset is not a histogram sensor");
+    };
+    let reference = args.reference_response;
+    let settings = CalibrationSettings {
+        min_m: args.min_m,
+        max_m: args.max_m,
+        plan: RenderPlan {
+            samples: args.samples,
+            ..Default::default()
+        },
+        start: tmf8820_start(
+            *bin_width_s,
+            zero_offset_bins,
+            (!args.no_pile_up).then_some(args.cycles),
+            !args.no_zone_scales,
+            reference,
+        ),
+    };
     eprintln!(
-        "fitting bin width and 9 zone offsets on {} records ({} to {} m)",
-        sweep
-            .records
-            .iter()
-            .filter(|r| r.distance_m >= args.min_m - 1e-9 && r.distance_m <= args.max_m + 1e-9)
-            .count(),
+        "rendering {} records ({} samples per zone), fitting the unit's timing on {} to {} m",
+        sweep.records.len(),
+        args.samples,
         args.min_m,
         args.max_m
     );
-    let model = Model::new(&sweep);
-    let cal = calibrate(&model, args.min_m, args.max_m, (85e-12, 100e-12));
-    let score_all = |prep: Preparation, near: bool| -> Vec<Score> {
-        sweep
-            .records
-            .iter()
-            .filter(|r| {
-                let inside = r.distance_m >= args.min_m - 1e-9 && r.distance_m <= args.max_m + 1e-9;
-                if near {
-                    r.distance_m < args.min_m - 1e-9
-                } else {
-                    inside
-                }
-            })
-            .flat_map(|r| {
-                (0..dataset::ZONES)
-                    .filter_map(|z| score(&model, r, z, &cal, prep))
-                    .collect::<Vec<_>>()
-            })
-            .collect()
-    };
-    let scores = score_all(Preparation::Raw, false);
-    let near_raw = score_all(Preparation::Raw, true);
-    let near_coates = score_all(
-        Preparation::Coates {
-            cycles: args.cycles,
-        },
-        true,
-    );
-    // How far one global cycle count, fitted on the near records, takes the pile-up model.
-    let (best_cycles, _) = fit_cycles(&model, &cal, args.min_m, (1e6, 3e7), 41);
-    let near_fitted = score_all(
-        Preparation::Coates {
-            cycles: best_cycles,
-        },
-        true,
-    );
-
-    // The figures above are in-sample (the timing is fitted on the records it is scored on); these
-    // score only records the fit did not see.
-    let in_range = records_within(&sweep, args.min_m, args.max_m);
-    let mid_m = 0.5 * (args.min_m + args.max_m);
-    let held_out = |split: Split, description: String| {
-        let (cal, scores, fitted) = held_out_scores(&model, &in_range, split, (85e-12, 100e-12));
-        serde_json::json!({
-            "split": description,
-            "fitted_records": fitted,
-            "bin_width_s": cal.bin_width_s,
-            "scores": summarise(&scores),
-        })
-    };
-    let held_out_alternate = held_out(
-        Split::Alternate,
-        "records sorted by distance: ranks 0, 2, 4, ... fit, ranks 1, 3, 5, ... scored".into(),
-    );
-    let held_out_far = held_out(
-        Split::NearFitsFar { fit_max_m: mid_m },
-        format!(
-            "records at {} to {mid_m} m fit, those beyond {mid_m} m scored",
-            args.min_m
-        ),
-    );
-
+    let outcome = calibrate_sweep(&sweep, (&args.scene, &text), &settings)?;
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("{}: cannot create the output folder", args.output.display()))?;
-    let mut everything: Vec<Score> = near_raw.clone();
-    everything.extend(scores.iter().cloned());
+
+    let records: Vec<_> = outcome.rendered.iter().map(|r| &r.record).collect();
+    let mut rows = table(&outcome.near, &records);
+    rows.extend(table(&outcome.in_sample.scores, &records));
     let csv_path = args.output.join("scores.csv");
     let mut file = std::io::BufWriter::new(
         std::fs::File::create(&csv_path)
             .with_context(|| format!("{}: cannot create", csv_path.display()))?,
     );
-    write_csv(&everything, &mut file)
-        .with_context(|| format!("{}: writing", csv_path.display()))?;
+    write_csv(&rows, &mut file).with_context(|| format!("{}: writing", csv_path.display()))?;
     file.flush()?;
-    let svg = plot_svg(
-        &everything,
-        "TMF8820 plane sweep: forward model against measurement (raw histograms)",
+    write(
+        &args.output.join("scores.svg"),
+        &plot_svg(
+            &rows,
+            "TMF8820 plane sweep: rendered plane through the sensor model against the measurement",
+        )?,
     )?;
-    let svg_path = args.output.join("scores.svg");
-    std::fs::write(&svg_path, svg).with_context(|| format!("{}: writing", svg_path.display()))?;
+
+    let fit = &outcome.in_sample.fit;
+    let globals: serde_json::Value = global_parameters(fit)
+        .iter()
+        .map(|p| {
+            (
+                p.name.clone(),
+                serde_json::json!({ "value": p.value, "std_error": p.std_error, "unit": p.unit }),
+            )
+        })
+        .collect::<serde_json::Map<_, _>>()
+        .into();
     let summary = serde_json::json!({
-        "calibration": { "bin_width_s": cal.bin_width_s, "zero_offset_bins": cal.zero_offset_bins,
-                         "fitted_on_m": [args.min_m, args.max_m] },
-        "calibration_range": summarise(&scores),
-        "held_out_alternate": held_out_alternate,
-        "held_out_far": held_out_far,
-        "below_range_raw": summarise(&near_raw),
-        "below_range_coates": { "assumed_cycles": args.cycles, "scores": summarise(&near_coates) },
-        "below_range_coates_fitted_cycles": { "cycles": best_cycles,
-            "note": "one extra global parameter fitted on the near records only (not part of the main check)",
-            "scores": summarise(&near_fitted) },
+        "model": {
+            "render": format!("path tracer, {} samples per zone, seed = record index, one bounce, paths binned at {} mm", args.samples, settings.plan.path_bin_m * 1e3),
+            "response": if reference { "each record's reference_hist" } else { "fitted pulse: Gaussian x (two exponentials)" },
+            "pile_up": !args.no_pile_up,
+            "zone_time_scales": !args.no_zone_scales,
+            "per_record": "gain and floor per zone",
+            "return": format!("Pearson r over the bins where the fitted signal is >= {}% of its peak", settings.start.return_fraction * 100.0),
+        },
+        "global_fit": {
+            "fitted_on_m": [args.min_m, args.max_m],
+            "bin_width_s": fit.globals.bin_width_s,
+            "zero_offset_bins": fit.globals.offsets_bins,
+            "zone_time_scales": fit.globals.time_scales,
+            "cycles": fit.globals.cycles,
+            "parameters": globals,
+            "deviance_per_dof": fit.deviance / fit.dof.max(1) as f64,
+            "iterations": fit.iterations,
+            "warnings": fit.warnings,
+        },
+        "calibration_range": figures_json(&summary_figures(&outcome.in_sample.scores)),
+        "held_out_alternate": judged_json(&outcome.alternate, "records sorted by distance: ranks 0, 2, 4, ... fit, ranks 1, 3, 5, ... scored"),
+        "held_out_far": judged_json(&outcome.far, &format!("records at {} to {} m fit, those beyond scored", args.min_m, outcome.far_split_m)),
+        "below_range": { "records": outcome.near.len(), "scores": figures_json(&summary_figures(&outcome.near)),
+                         "note": "scored under the globals fitted on the range, not fitted themselves" },
+        "render_noise_over_poisson_sd": { "records_rendered_twice": outcome.render_noise.records,
+            "rms_over_the_return": outcome.render_noise.rms, "max_over_the_return": outcome.render_noise.max },
         "scores_csv": "scores.csv (distance_m, zone, peaks in bins from the histogram start, errors in bins, r)",
     });
-    let summary_path = args.output.join("summary.json");
-    std::fs::write(
-        &summary_path,
-        serde_json::to_string_pretty(&summary)? + "\n",
-    )
-    .with_context(|| format!("{}: writing", summary_path.display()))?;
-    println!("{}", serde_json::to_string_pretty(&summary)?);
+    let summary_text = serde_json::to_string_pretty(&summary)? + "\n";
+    write(&args.output.join("summary.json"), &summary_text)?;
+
+    let provenance = ReportProvenance {
+        capture_path: args.capture.display().to_string(),
+        capture_sha256: sha256_of(&args.capture.join("distance_data.json"))?,
+        capture_kind: "histogram".into(),
+        scene_path: args.scene.display().to_string(),
+        scene_sha256: sha256_of(&args.scene)?,
+        sensor: "tmf8820".into(),
+        method: "path".into(),
+        effort: format!(
+            "{} samples per zone, seed = record index, one bounce",
+            args.samples
+        ),
+        render_error: format!(
+            "render noise over the counts' Poisson sd in the return, from second renders of {} records: rms {:.3}, max {:.3}",
+            outcome.render_noise.records, outcome.render_noise.rms, outcome.render_noise.max
+        ),
+        left_out: "bounces past the first (the plane alone cannot return them)".into(),
+        noise_model: "Poisson deviance".into(),
+        // Timing and the creation time would make the committed report change on every run.
+        render_seconds: 0.0,
+        compare_seconds: 0.0,
+        created_utc: String::new(),
+    };
+    let report = compare_report(&outcome, provenance, &[0.10, 0.25, 0.40]);
+    write(
+        &args.output.join("report.json"),
+        &(serde_json::to_string_pretty(&report)? + "\n"),
+    )?;
+    println!("{summary_text}");
+    eprintln!(
+        "render {:.2} s, global fit {:.2} s (wall)",
+        outcome.render_seconds, outcome.fit_seconds
+    );
     Ok(())
 }

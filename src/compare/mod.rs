@@ -2,7 +2,8 @@
 //! (gain, background floor, time offset) fitted by maximum likelihood under the measurement's
 //! noise model ([`nuisance`]), on a simulated curve that can be shifted by any fraction of a bin
 //! ([`shift`]); how well the fitted simulation then explains the record ([`metrics`]); and a
-//! histogram record against a rendered TPRF through the sensor model ([`record`]).
+//! histogram record against a rendered TPRF through the sensor model ([`record`]); a sweep of
+//! records with the sensor unit's parameters fitted once across it ([`sweep`]).
 
 pub mod channel;
 pub mod expected;
@@ -12,3 +13,4 @@ pub mod record;
 pub mod report;
 pub mod run;
 pub mod shift;
+pub mod sweep;
