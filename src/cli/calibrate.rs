@@ -217,6 +217,10 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         &args.output.join("report.json"),
         &(serde_json::to_string_pretty(&report)? + "\n"),
     )?;
+    write(
+        &args.output.join("report.html"),
+        &tprf::report::html::report_html(&report),
+    )?;
     println!("{summary_text}");
     eprintln!(
         "render {:.2} s, global fit {:.2} s (wall)",

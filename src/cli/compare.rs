@@ -1,7 +1,7 @@
 //! `tprf compare`: a capture beside its simulation. Reads (or, with no `--capture`, records from
 //! the built-in mock rig) a capture, renders its scene for each record over only the window the
 //! record can see, runs it through the sensor model, fits what the user cannot know (gain,
-//! floor, time offset), and writes `report.json` and `report.html` with a short summary.
+//! floor, time offset), and writes `report.html` and `report.json` with a short summary.
 
 use super::capture::{Recording, record};
 use super::exit::{FailAs, Failure};
@@ -107,8 +107,12 @@ pub fn run(args: CompareArgs) -> Result<()> {
             super::render::MethodArg::Path => Method::Path,
             super::render::MethodArg::Cells => Method::Cells,
         },
-        samples: args.samples,
-        seed: args.seed,
+        // A simulated capture is compared at its own render's seed and samples unless told
+        // otherwise: its light came from that render, noise and all.
+        samples: args
+            .samples
+            .or(provenance.as_ref().map(|p| p.samples_per_pixel)),
+        seed: args.seed.or(provenance.as_ref().map(|p| p.render_seed)),
         per_bin: args.per_bin as usize,
         fit: FitSettings {
             shift_range_bins: (-args.max_offset_bins, args.max_offset_bins),
@@ -144,8 +148,10 @@ pub fn run(args: CompareArgs) -> Result<()> {
         outcomes,
         began,
     )?;
-    let json = serde_json::to_string_pretty(&report)?;
+    let json = tprf::report::html::report_json(&report);
     tprf::capture::write_file_atomically(&args.output, "report.json", json.as_bytes())?;
+    let html = tprf::report::html::report_html(&report);
+    tprf::capture::write_file_atomically(&args.output, "report.html", html.as_bytes())?;
     let mut out = super::stdout::stdout();
     if args.json {
         writeln!(out, "{json}")?;
@@ -160,8 +166,8 @@ pub fn run(args: CompareArgs) -> Result<()> {
     }
     writeln!(
         out,
-        "report     {}",
-        args.output.join("report.json").display()
+        "report     {} (data: report.json)",
+        args.output.join("report.html").display()
     )?;
     Ok(())
 }
@@ -479,10 +485,30 @@ fn assemble(
         .and_then(|m| m.simulated.as_ref())
         .and_then(|p| p.rig)
     {
+        // How far each fit lies from what the mock hid, in its own standard errors: within 2 in
+        // about 95 of 100 captures (tests/compare_mock.rs checks that coverage).
+        let fit = &outcomes[0].fits[0];
+        let se = fit.std_errors();
+        let dt = outcomes[0].report.channels[0].axis.width_s;
         report.headline.extend([
             figure("mock's hidden delay", rig.cable_delay_s * 1e9, "ns"),
+            figure(
+                "  fit - hidden, standard errors",
+                (fit.shift_bins - rig.cable_delay_s / dt) / se[2],
+                "",
+            ),
             figure("mock's hidden gain", rig.gain, ""),
+            figure(
+                "  fit - hidden, standard errors",
+                (fit.gain - rig.gain) / se[0],
+                "",
+            ),
             figure("mock's hidden offset", rig.offset_v * 1e3, "mV"),
+            figure(
+                "  fit - hidden, standard errors",
+                (fit.background - rig.offset_v) / se[1],
+                "",
+            ),
         ]);
     }
     for o in &outcomes {
