@@ -37,35 +37,39 @@ pub struct CompareArgs {
     /// The capture folder. Without it, a capture is first recorded from `--device` (the built-in
     /// mock rig by default) into OUTPUT/capture.
     #[arg(long)]
-    capture: Option<PathBuf>,
+    pub(super) capture: Option<PathBuf>,
     /// Where to record when no --capture is given.
     #[arg(long, default_value = "mock::rigol")]
-    device: String,
+    pub(super) device: String,
     /// The scene the capture was taken of; by default the one a simulated capture records.
     #[arg(long)]
-    scene: Option<PathBuf>,
+    pub(super) scene: Option<PathBuf>,
     /// The sensor model (preset or file); by default the one the capture records.
     #[arg(long)]
-    sensor: Option<String>,
+    pub(super) sensor: Option<String>,
     /// The report folder (created if missing; report.json and report.html are replaced).
     #[arg(short, long, default_value = "compare-report")]
-    output: PathBuf,
+    pub(super) output: PathBuf,
     #[arg(long, value_enum, default_value = "path")]
-    method: super::render::MethodArg,
+    pub(super) method: super::render::MethodArg,
     /// Samples per pixel (path tracer); the scene's own by default.
     #[arg(long)]
-    samples: Option<u64>,
+    pub(super) samples: Option<u64>,
     #[arg(long)]
-    seed: Option<u64>,
+    pub(super) seed: Option<u64>,
     /// Largest time offset the fit considers, in record bins either way.
     #[arg(long, default_value_t = 10.0)]
-    max_offset_bins: f64,
+    pub(super) max_offset_bins: f64,
     /// Fine bins per record bin that the simulation is read at.
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u64).range(1..=256))]
-    per_bin: u64,
+    pub(super) per_bin: u64,
+    /// A sweep file: records of one or more captures, each with its scene from a template
+    /// (scenes/sweeps/ has an example); replaces --capture and --scene.
+    #[arg(long, conflicts_with_all = ["capture", "scene"])]
+    pub(super) sweep: Option<PathBuf>,
     /// Print the report as JSON instead of the summary.
     #[arg(long)]
-    json: bool,
+    pub(super) json: bool,
 }
 
 pub fn run(args: CompareArgs) -> Result<()> {
@@ -75,6 +79,10 @@ pub fn run(args: CompareArgs) -> Result<()> {
     }
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("{}: cannot create the report folder", args.output.display()))?;
+    if let Some(sweep) = &args.sweep {
+        let report = super::compare_sweep::run(&args, sweep, began)?;
+        return write_and_print(&args, &report);
+    }
     let capture_dir = match &args.capture {
         Some(dir) => dir.clone(),
         None => record_built_in(&args)?,
@@ -87,39 +95,10 @@ pub fn run(args: CompareArgs) -> Result<()> {
         .as_scope()
         .and_then(|m| m.simulated.clone());
     let (scene_path, scene_text) = scene_of(&args, provenance.as_ref())?;
-    let sensor_name = match (
-        &args.sensor,
-        provenance.as_ref().and_then(|p| p.sensor.clone()),
-    ) {
-        (Some(s), _) => s.clone(),
-        (None, Some(s)) => s,
-        (None, None) => {
-            return Err(anyhow!(
-                "{}: the capture does not say which sensor took it; give --sensor (e.g. scope-photodiode)",
-                capture_dir.display()
-            ));
-        }
-    };
+    let sensor_name = sensor_of(&args, &capture, &capture_dir)?;
     let loaded = tprf::sensor::load_sensor(&sensor_name)
         .with_context(|| format!("loading the sensor {sensor_name:?}"))?;
-    let settings = CompareSettings {
-        method: match args.method {
-            super::render::MethodArg::Path => Method::Path,
-            super::render::MethodArg::Cells => Method::Cells,
-        },
-        // A simulated capture is compared at its own render's seed and samples unless told
-        // otherwise: its light came from that render, noise and all.
-        samples: args
-            .samples
-            .or(provenance.as_ref().map(|p| p.samples_per_pixel)),
-        seed: args.seed.or(provenance.as_ref().map(|p| p.render_seed)),
-        per_bin: args.per_bin as usize,
-        fit: FitSettings {
-            shift_range_bins: (-args.max_offset_bins, args.max_offset_bins),
-            ..FitSettings::default()
-        },
-        ..CompareSettings::default()
-    };
+    let settings = settings_of(&args, provenance.as_ref());
     let template = SceneTemplate {
         path: &scene_path,
         text: &scene_text,
@@ -134,7 +113,7 @@ pub fn run(args: CompareArgs) -> Result<()> {
     };
     if outcomes.is_empty() {
         return Err(anyhow!(
-            "{}: the capture holds no shots",
+            "{}: the capture holds no records",
             capture_dir.display()
         ))
         .fail_as(Failure::Verification);
@@ -148,9 +127,14 @@ pub fn run(args: CompareArgs) -> Result<()> {
         outcomes,
         began,
     )?;
-    let json = tprf::report::html::report_json(&report);
+    write_and_print(&args, &report)
+}
+
+/// Write report.json and report.html, then print the summary (or the JSON).
+fn write_and_print(args: &CompareArgs, report: &CompareReport) -> Result<()> {
+    let json = tprf::report::html::report_json(report);
     tprf::capture::write_file_atomically(&args.output, "report.json", json.as_bytes())?;
-    let html = tprf::report::html::report_html(&report);
+    let html = tprf::report::html::report_html(report);
     tprf::capture::write_file_atomically(&args.output, "report.html", html.as_bytes())?;
     let mut out = super::stdout::stdout();
     if args.json {
@@ -161,8 +145,17 @@ pub fn run(args: CompareArgs) -> Result<()> {
     for h in &report.headline {
         writeln!(out, "  {:<34} {:>12.6} {}", h.label, h.value, h.unit)?;
     }
-    for w in &report.warnings {
+    // A sweep can warn about hundreds of channels: the report lists them all.
+    const PRINTED_WARNINGS: usize = 8;
+    for w in report.warnings.iter().take(PRINTED_WARNINGS) {
         writeln!(out, "  warning: {w}")?;
+    }
+    if report.warnings.len() > PRINTED_WARNINGS {
+        writeln!(
+            out,
+            "  ... and {} more warnings in the report",
+            report.warnings.len() - PRINTED_WARNINGS
+        )?;
     }
     writeln!(
         out,
@@ -170,6 +163,46 @@ pub fn run(args: CompareArgs) -> Result<()> {
         args.output.join("report.html").display()
     )?;
     Ok(())
+}
+
+/// The sensor model: `--sensor`, else the one the capture records (a histogram capture's
+/// sensor model, a simulated scope capture's front end).
+pub(super) fn sensor_of(args: &CompareArgs, capture: &Capture, dir: &Path) -> Result<String> {
+    let recorded = match &capture.data {
+        CaptureData::Histogram(h) => Some(h.sensor_model.clone()),
+        CaptureData::Scope(_) => capture
+            .manifest
+            .as_scope()
+            .and_then(|m| m.simulated.as_ref())
+            .and_then(|p| p.sensor.clone()),
+    };
+    match (&args.sensor, recorded) {
+        (Some(s), _) => Ok(s.clone()),
+        (None, Some(s)) => Ok(s),
+        (None, None) => Err(anyhow!(
+            "{}: the capture does not say which sensor took it; give --sensor (e.g. scope-photodiode)",
+            dir.display()
+        )),
+    }
+}
+
+/// How records are simulated and fitted, from the command line (and, for a simulated capture,
+/// its own render's seed and samples: its light came from that render, noise and all).
+pub(super) fn settings_of(args: &CompareArgs, provenance: Option<&Provenance>) -> CompareSettings {
+    CompareSettings {
+        method: match args.method {
+            super::render::MethodArg::Path => Method::Path,
+            super::render::MethodArg::Cells => Method::Cells,
+        },
+        samples: args.samples.or(provenance.map(|p| p.samples_per_pixel)),
+        seed: args.seed.or(provenance.map(|p| p.render_seed)),
+        per_bin: args.per_bin as usize,
+        fit: FitSettings {
+            shift_range_bins: (-args.max_offset_bins, args.max_offset_bins),
+            ..FitSettings::default()
+        },
+        ..CompareSettings::default()
+    }
 }
 
 /// Every shot of a scope capture against its simulation.
@@ -203,7 +236,10 @@ fn compare_shots(
 
 /// The histogram sensor with the capture's bin width where the capture reports one; whether
 /// the width is calibrated.
-fn with_bin_width(sensor: &tprf::sensor::Sensor, width: BinWidth) -> (tprf::sensor::Sensor, bool) {
+pub(super) fn with_bin_width(
+    sensor: &tprf::sensor::Sensor,
+    width: BinWidth,
+) -> (tprf::sensor::Sensor, bool) {
     let mut s = sensor.clone();
     match width {
         BinWidth::Reported { seconds } => {
@@ -305,7 +341,7 @@ fn scene_of(args: &CompareArgs, provenance: Option<&Provenance>) -> Result<(Path
     Ok((path, text))
 }
 
-fn sha256_file(path: &Path) -> String {
+pub(super) fn sha256_file(path: &Path) -> String {
     use sha2::Digest;
     std::fs::read(path)
         .map(|b| {
@@ -320,7 +356,7 @@ fn sha256_file(path: &Path) -> String {
 /// The figures the summary prints: for one record of one channel (a scope shot) its fit and
 /// agreement; for several channels or records, medians over all of them and the centre
 /// channel's (the middle of a zone grid) apart.
-fn headline(
+pub(super) fn headline(
     outcomes: &[RecordOutcome],
     figure: impl Fn(&str, f64, &str) -> HeadlineFigure,
 ) -> Vec<HeadlineFigure> {

@@ -4,6 +4,7 @@ mod calibrate;
 mod capture;
 mod check;
 mod compare;
+mod compare_sweep;
 mod convergence;
 mod devices;
 mod exit;
