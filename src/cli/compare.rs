@@ -63,6 +63,10 @@ pub struct CompareArgs {
     /// Fine bins per record bin that the simulation is read at.
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u64).range(1..=256))]
     pub(super) per_bin: u64,
+    /// Histogram captures: take each record's light envelope from its own optical reference
+    /// channel (floor removed, as the preset's mean was made) instead of the preset's.
+    #[arg(long)]
+    pub(super) envelope_from_reference: bool,
     /// A sweep file: records of one or more captures, each with its scene from a template
     /// (scenes/sweeps/ has an example); replaces --capture and --scene.
     #[arg(long, conflicts_with_all = ["capture", "scene"])]
@@ -107,9 +111,14 @@ pub fn run(args: CompareArgs) -> Result<()> {
         CaptureData::Scope(shots) => {
             compare_shots(shots, template, &loaded.sensor, &settings, &capture_dir)?
         }
-        CaptureData::Histogram(h) => {
-            compare_frames(h, template, &loaded.sensor, &settings, &capture_dir)?
-        }
+        CaptureData::Histogram(h) => compare_frames(
+            h,
+            template,
+            &loaded.sensor,
+            &settings,
+            &capture_dir,
+            args.envelope_from_reference,
+        )?,
     };
     if outcomes.is_empty() {
         return Err(anyhow!(
@@ -252,6 +261,36 @@ pub(super) fn with_bin_width(
     }
 }
 
+/// The sensor for one histogram frame: its own reference channel as the light envelope when
+/// asked (and the frame has one), else the sensor as given.
+pub(super) fn sensor_for_frame(
+    sensor: &tprf::sensor::Sensor,
+    frame: &tprf::capture::HistogramFrame,
+    from_reference: bool,
+) -> Result<tprf::sensor::Sensor> {
+    if !from_reference {
+        return Ok(sensor.clone());
+    }
+    let Some(reference) = &frame.reference else {
+        return Err(anyhow!(
+            "frame {} has no reference channel: --envelope-from-reference needs one",
+            frame.index
+        ))
+        .fail_as(Failure::Input);
+    };
+    let tprf::sensor::Readout::Histogram { bin_width_s, .. } = sensor.readout else {
+        return Err(anyhow!(
+            "--envelope-from-reference needs a histogram sensor"
+        ));
+    };
+    // The preset's mean envelope was made the same way: floor from bins 0-9, one sample per
+    // histogram bin from time 0.
+    let mut s = sensor.clone();
+    s.light = tprf::sensor::light::reference_envelope(reference, 10, 0.0, bin_width_s)
+        .with_context(|| format!("frame {}: its reference channel", frame.index))?;
+    Ok(s)
+}
+
 /// Every frame of a histogram capture against its simulation.
 fn compare_frames(
     capture: &HistogramCapture,
@@ -259,12 +298,14 @@ fn compare_frames(
     sensor: &tprf::sensor::Sensor,
     settings: &CompareSettings,
     capture_dir: &Path,
+    from_reference: bool,
 ) -> Result<Vec<RecordOutcome>> {
     let (sensor, calibrated) = with_bin_width(sensor, capture.bin_width);
     capture
         .frames
         .iter()
         .map(|frame| {
+            let sensor = sensor_for_frame(&sensor, frame, from_reference)?;
             compare_histogram_record(
                 format!("frame {}", frame.index),
                 frame.parameters.values.clone(),

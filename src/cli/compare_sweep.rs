@@ -2,7 +2,9 @@
 //! scene (the template placed at the record's pose and values), each fitted on its own, and
 //! each figure tabulated against the swept parameter.
 
-use super::compare::{CompareArgs, headline, sensor_of, settings_of, sha256_file, with_bin_width};
+use super::compare::{
+    CompareArgs, headline, sensor_for_frame, sensor_of, settings_of, sha256_file, with_bin_width,
+};
 use super::exit::{FailAs, Failure};
 use anyhow::{Context, Result, anyhow};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -94,6 +96,8 @@ pub(super) fn run(args: &CompareArgs, sweep: &Path, began: Instant) -> Result<Co
             let outcome = match &capture.data {
                 CaptureData::Histogram(h) => {
                     let (sensor, calibrated) = with_bin_width(&loaded.sensor, h.bin_width);
+                    let sensor =
+                        sensor_for_frame(&sensor, &h.frames[k], args.envelope_from_reference)?;
                     compare_histogram_record(
                         label.clone(),
                         values.clone(),

@@ -1,0 +1,182 @@
+//! `tprf compare` through the real binary: the README's main job on the built-in defaults, a
+//! histogram capture imported from the real TMF8820 data, a sweep, and refusals that name the
+//! file and record at fault.
+
+mod common;
+
+use common::repo_path;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn tprf() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tprf"))
+}
+
+fn ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn report(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("report.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+#[test]
+fn the_main_job_records_compares_and_recovers_what_the_mock_rig_hid() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tprf()
+        .args(["compare", "-o"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    ok(&out);
+    let html = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
+    assert!(
+        html.contains("<svg") && !html.contains("http"),
+        "a self-contained report"
+    );
+    let r = report(dir.path());
+    assert_eq!(r["provenance"]["capture_kind"], "scope");
+    let fit = &r["records"][0]["channels"][0]["parameters"];
+    let find = |name: &str, unit: &str| {
+        fit.as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == name && p["unit"] == unit)
+            .unwrap_or_else(|| panic!("{name} [{unit}] in {fit}"))
+            .clone()
+    };
+    // What the built-in rig hides (src/cli/compare.rs BUILT_IN_RIG): 2.7 ns, gain 0.85, 0.4 mV.
+    // The seeded capture is one draw: each fit is within 4 of its own standard errors (the
+    // coverage of the 95% intervals is tests/compare_mock.rs's; this checks the command).
+    let within = |p: &serde_json::Value, truth: f64| {
+        let (v, se) = (
+            p["value"].as_f64().unwrap(),
+            p["std_error"].as_f64().unwrap(),
+        );
+        assert!(se > 0.0 && (v - truth).abs() < 4.0 * se, "{p} vs {truth}");
+    };
+    within(&find("delay", "ps"), 2700.0);
+    within(&find("gain", "measured / simulated"), 0.85);
+    within(&find("floor", "V per bin"), 4e-4);
+    // The summary on stdout prints the report's headline figures.
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let r_value = r["headline"][0]["value"].as_f64().unwrap();
+    assert!(stdout.contains(&format!("{r_value:.6}")), "{stdout}");
+    assert!(stdout.contains("report.html"), "{stdout}");
+}
+
+/// The real TMF8820 sweep imported into a bundle (4 of its records, to stay quick).
+fn imported_sweep(dir: &Path) -> std::path::PathBuf {
+    let bundle = dir.join("tmf8820-plane-sweep");
+    let out = tprf()
+        .args(["import", "tmf8820-json"])
+        .arg(repo_path(
+            "captures/tmf8820-plane-distance/distance_data.json",
+        ))
+        .arg("-o")
+        .arg(&bundle)
+        .output()
+        .unwrap();
+    ok(&out);
+    bundle
+}
+
+#[test]
+fn a_sweep_of_real_tmf8820_records_is_tabulated_against_distance() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = imported_sweep(dir.path());
+    let sweep = dir.path().join("sweep.json");
+    let template = repo_path("scenes/tmf8820-plane.json");
+    std::fs::write(
+        &sweep,
+        serde_json::json!({
+            "description": "four records of the plane sweep",
+            "template": template,
+            "capture": bundle,
+            "records": [60, 100, 140, 159],
+            "parameter": "distance_m",
+            "overrides": [
+                { "pointer": "/eye/position/2", "from": "distance_m", "scale": 1, "offset": 0 },
+                { "pointer": "/lights/0/position/2", "from": "distance_m", "scale": 1, "offset": 0 }
+            ],
+            "pose": null
+        })
+        .to_string(),
+    )
+    .unwrap();
+    let report_dir = dir.path().join("report");
+    let out = tprf()
+        .args(["compare", "--sweep"])
+        .arg(&sweep)
+        .arg("-o")
+        .arg(&report_dir)
+        .args(["--samples", "16384"])
+        .output()
+        .unwrap();
+    ok(&out);
+    let r = report(&report_dir);
+    let rows = r["sweep"]["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4 * 9, "four records of nine zones");
+    // The rows carry each record's distance, and the model explains the real returns: the
+    // centre zone's peak within half a bin and r above 0.95 with the preset's mean envelope
+    // (the unit's timing fitted once is tprf calibrate's, with tighter figures).
+    for row in rows.iter().filter(|row| row["channel"] == "zone 5") {
+        let d = row["value"].as_f64().unwrap();
+        assert!((0.1..=0.4).contains(&d), "{row}");
+        let m = &row["metrics"];
+        assert!(m["peak_error_bins"].as_f64().unwrap().abs() < 0.5, "{row}");
+        assert!(m["pearson_r"].as_f64().unwrap() > 0.95, "{row}");
+    }
+}
+
+#[test]
+fn a_capture_against_a_scene_with_other_zones_is_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = imported_sweep(dir.path());
+    // The one-pixel plane scene cannot explain nine zones.
+    let out = tprf()
+        .args(["compare", "--capture"])
+        .arg(&bundle)
+        .arg("--scene")
+        .arg(repo_path("scenes/plane.json"))
+        .arg("-o")
+        .arg(dir.path().join("report"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("tmf8820-plane-sweep") && err.contains("frame 1") && err.contains("9"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_real_capture_without_a_scene_and_a_missing_sweep_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = imported_sweep(dir.path());
+    let out = tprf()
+        .args(["compare", "--capture"])
+        .arg(&bundle)
+        .arg("-o")
+        .arg(dir.path().join("report"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--scene"));
+    let out = tprf()
+        .args(["compare", "--sweep"])
+        .arg(dir.path().join("no-such-sweep.json"))
+        .arg("-o")
+        .arg(dir.path().join("report"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no-such-sweep.json"));
+}
