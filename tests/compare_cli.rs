@@ -180,3 +180,36 @@ fn a_real_capture_without_a_scene_and_a_missing_sweep_are_refused() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no-such-sweep.json"));
 }
+
+#[test]
+fn calibrate_reads_the_records_with_the_importers_parser_and_locates_a_bad_one() {
+    // Eight zones where the TMF8820 has nine: refused at the record's line, column and field.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        repo_path("captures/tmf8820-plane-distance/zone_spec.json"),
+        dir.path().join("zone_spec.json"),
+    )
+    .unwrap();
+    let zeros = vec![0; 128];
+    let records = serde_json::json!([{
+        "dist_to_plane": 0.2,
+        "hists": vec![zeros.clone(); 8],
+        "reference_hist": zeros,
+    }]);
+    std::fs::write(dir.path().join("distance_data.json"), records.to_string()).unwrap();
+    let out = tprf()
+        .args(["calibrate", "tmf8820"])
+        .arg(dir.path())
+        .arg("-o")
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("distance_data.json:1:")
+            && err.contains("[0].hists")
+            && err.contains("8 zones"),
+        "{err}"
+    );
+}

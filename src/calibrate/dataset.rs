@@ -14,6 +14,9 @@ pub enum DatasetError {
     /// A file cannot be read, is not JSON, or has a field of the wrong type or missing.
     #[error(transparent)]
     Load(#[from] LoadError),
+    /// The records file is not the robot rig's record format (the importer's located error).
+    #[error(transparent)]
+    Records(#[from] crate::import::ImportError),
     #[error("{file}: record {record}: {message}")]
     Record {
         file: PathBuf,
@@ -43,15 +46,7 @@ pub struct Sweep {
     pub zones: Vec<ZoneFov>,
 }
 
-// Only the fields used are declared; the files carry more (pose, joint angles, chip distances),
-// so these structs ignore unknown fields on purpose: the files are someone else's format.
-#[derive(Deserialize)]
-struct RecordFile {
-    dist_to_plane: f64,
-    hists: Vec<Vec<f64>>,
-    reference_hist: Vec<f64>,
-}
-
+// zone_spec.json is someone else's format: only the fields used are declared, others ignored.
 #[derive(Deserialize)]
 struct ZoneSpecFile {
     center: [f64; 2],
@@ -73,7 +68,10 @@ fn read_json<T: serde::de::DeserializeOwned>(file: &Path) -> Result<T, DatasetEr
 pub fn load(folder: &Path) -> Result<Sweep, DatasetError> {
     let data_file = folder.join("distance_data.json");
     let zone_file = folder.join("zone_spec.json");
-    let raw: Vec<RecordFile> = read_json(&data_file)?;
+    // The records are the robot rig's JSON, read by the one parser of that format (the
+    // `tmf8820-json` importer), which checks counts, shapes and poses.
+    let bytes = json_file::read_bytes(&data_file, &CAPTURE_FILE)?;
+    let parsed = crate::import::tmf8820_json::parse(&bytes, &data_file)?;
     let specs: Vec<ZoneSpecFile> = read_json(&zone_file)?;
     if specs.len() != ZONES {
         return Err(DatasetError::Record {
@@ -89,29 +87,30 @@ pub fn load(folder: &Path) -> Result<Sweep, DatasetError> {
             y_rad: [z.center[1] - 0.5 * z.height, z.center[1] + 0.5 * z.height],
         })
         .collect();
-    let mut records = Vec::with_capacity(raw.len());
-    for (i, r) in raw.into_iter().enumerate() {
+    let mut records = Vec::with_capacity(parsed.len());
+    for (i, r) in parsed.into_iter().enumerate() {
         let bad = |message: String| DatasetError::Record {
             file: data_file.clone(),
             record: i,
             message,
         };
-        if !(r.dist_to_plane.is_finite() && r.dist_to_plane > 0.0) {
+        let frame = r.frame;
+        let distance_m = frame.parameters.values.get("distance_m").copied();
+        let Some(distance_m) = distance_m.filter(|d| d.is_finite() && *d > 0.0) else {
             return Err(bad(format!(
-                "dist_to_plane {} is not a positive distance",
-                r.dist_to_plane
+                "dist_to_plane {distance_m:?} is not a positive distance (the calibration needs the plane's distance of every record)"
             )));
-        }
-        if r.hists.len() != ZONES || r.hists.iter().any(|h| h.len() != BINS) {
+        };
+        if frame.zones.len() != ZONES || frame.zones.iter().any(|h| h.len() != BINS) {
             return Err(bad(format!("hists must be {ZONES} x {BINS} counts")));
         }
-        if r.reference_hist.len() != BINS {
+        let Some(reference) = frame.reference.filter(|r| r.len() == BINS) else {
             return Err(bad(format!("reference_hist must have {BINS} counts")));
-        }
+        };
         records.push(Record {
-            distance_m: r.dist_to_plane,
-            hists: r.hists,
-            reference: r.reference_hist,
+            distance_m,
+            hists: frame.zones,
+            reference,
         });
     }
     Ok(Sweep { records, zones })
