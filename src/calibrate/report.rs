@@ -2,13 +2,15 @@
 //! peak error and shape correlation against distance (centre zone and the other zones), and the
 //! comparison report's data (`compare::report`) of the sweep.
 
-use super::sweep::{Judged, Outcome, figures};
+use super::sweep::{Judged, Outcome};
 use crate::compare::metrics::sub_bin_peak;
 use crate::compare::report::{
-    ChannelReport, CompareReport, FittedParameter, HeadlineFigure, HeldOutReport, NamedCurve,
-    RecordReport, ReportAxis, ReportProvenance, SweepReport, SweepRow,
+    CompareReport, HeadlineFigure, HeldOutReport, NamedCurve, RecordReport, ReportAxis,
+    ReportProvenance, SweepReport, SweepRow,
 };
-use crate::compare::sweep::{ChannelScore, SweepFit, SweepRecord};
+use crate::compare::sweep::{ChannelScore, SweepRecord};
+pub use crate::compare::unit_report::global_parameters;
+use crate::compare::unit_report::{self, FigureNames, channel_report, held_out_report};
 use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -174,63 +176,21 @@ pub fn plot_svg(scores: &[Score], title: &str) -> Result<String, PlotError> {
     Ok(svg)
 }
 
-/// A fit's global parameters as report rows: value, standard error scaled by the misfit (see
-/// `SweepFit::scaled_std_errors`) and the 95% interval from it.
-pub fn global_parameters(fit: &SweepFit) -> Vec<FittedParameter> {
-    fit.parameter_names()
-        .into_iter()
-        .zip(fit.parameter_values())
-        .zip(fit.scaled_std_errors())
-        .map(|(((name, unit), value), se)| FittedParameter {
-            name,
-            value,
-            std_error: se,
-            ci95: [value - 1.96 * se, value + 1.96 * se],
-            unit: unit.into(),
-        })
-        .collect()
+/// The calibration's headline names: zone 4 (the centre of the 3 x 3 grid) apart, all zones.
+fn names() -> FigureNames {
+    FigureNames {
+        apart: Some((4, "centre zone".into())),
+        all: "all zones".into(),
+    }
 }
 
 /// The headline figures of scores: centre zone (4) and all zones.
 pub fn summary_figures(scores: &[(f64, Vec<ChannelScore>)]) -> Vec<HeadlineFigure> {
-    let f = |label: &str, value: f64, unit: &str| HeadlineFigure {
-        label: label.into(),
-        value,
-        unit: unit.into(),
-    };
-    let (c, a) = (figures(scores, Some(4)), figures(scores, None));
-    vec![
-        f(
-            "centre zone median |peak error|",
-            c.abs_peak_error_median,
-            "bins",
-        ),
-        f("centre zone p90 |peak error|", c.abs_peak_error_p90, "bins"),
-        f(
-            "centre zone median Pearson r over the return",
-            c.pearson_r_median,
-            "",
-        ),
-        f(
-            "all zones median |peak error|",
-            a.abs_peak_error_median,
-            "bins",
-        ),
-        f("all zones p90 |peak error|", a.abs_peak_error_p90, "bins"),
-        f(
-            "all zones median Pearson r over the return",
-            a.pearson_r_median,
-            "",
-        ),
-    ]
+    unit_report::summary_figures(scores, &names())
 }
 
 fn held_out(judged: &Judged, split: String) -> HeldOutReport {
-    HeldOutReport {
-        split,
-        global: global_parameters(&judged.fit),
-        summary: summary_figures(&judged.scores),
-    }
+    held_out_report(judged, split, &names())
 }
 
 /// One record's channels in the report's shape: curves, fit, residuals, parameters.
@@ -238,49 +198,21 @@ fn record_report(record: &SweepRecord, scores: &[ChannelScore], bin_width_s: f64
     let channels = scores
         .iter()
         .map(|s| {
-            let measured = record.channels[s.channel].measured.clone();
-            // Signed deviance residual of each bin.
-            let residual = measured
-                .iter()
-                .zip(&s.model)
-                .map(|(&h, &m)| {
-                    let m = m.max(1e-9);
-                    let d = 2.0 * (if h > 0.0 { h * (h / m).ln() } else { 0.0 } - (h - m));
-                    (h - m).signum() * d.max(0.0).sqrt()
-                })
-                .collect();
-            let param = |name: &str, value: f64, se: f64, unit: &str| FittedParameter {
-                name: name.into(),
-                value,
-                std_error: se,
-                ci95: [value - 1.96 * se, value + 1.96 * se],
-                unit: unit.into(),
-            };
-            ChannelReport {
-                name: format!("zone {}", s.channel),
-                grid_position: Some([s.channel / 3, s.channel % 3]),
-                axis: ReportAxis {
+            channel_report(
+                record,
+                s,
+                format!("zone {}", s.channel),
+                Some([s.channel / 3, s.channel % 3]),
+                ReportAxis {
                     start_s: 0.0,
                     width_s: bin_width_s,
                     calibrated: false,
                 },
-                unit: "counts".into(),
-                layers: vec![NamedCurve {
+                vec![NamedCurve {
                     name: "bounce 1 (the plane)".into(),
                     values: s.model.iter().map(|m| m - s.floor).collect(),
                 }],
-                fitted: s.model.clone(),
-                measured,
-                residual,
-                floor: s.floor,
-                parameters: vec![
-                    param("gain", s.gain, s.gain_floor_std_errors[0], ""),
-                    param("floor", s.floor, s.gain_floor_std_errors[1], "counts"),
-                ],
-                metrics: s.metrics,
-                layer_shares: Vec::new(),
-                warnings: Vec::new(),
-            }
+            )
         })
         .collect();
     RecordReport {

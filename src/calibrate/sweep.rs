@@ -7,9 +7,11 @@
 use super::dataset::{Record, Sweep, ZoneFov};
 use crate::compare::sweep::expected_counts;
 use crate::compare::sweep::{
-    ChannelScore, Globals, PulseShape, Response, SweepChannel, SweepError, SweepFit, SweepRecord,
-    SweepSettings, fit_sweep, score_records,
+    ChannelScore, Globals, Response, SweepChannel, SweepError, SweepRecord,
+    SweepSettings, score_records,
 };
+pub use crate::compare::unit_fit::{Figures, Judged, figures, fit_and_score, median_p90};
+use crate::compare::unit_fit::START_PULSE;
 use crate::render::{Method, RenderSettings, render};
 use crate::scene::template::{Override, parse_with_overrides};
 use crate::sensor::light::{LightEnvelope, reference_envelope};
@@ -222,80 +224,6 @@ pub fn within(rendered: &[RenderedRecord], min_m: f64, max_m: f64) -> Vec<&Sweep
         .collect()
 }
 
-/// A fit and the scores of the records it was judged on.
-#[derive(Debug, Clone)]
-pub struct Judged {
-    pub fit: SweepFit,
-    /// (record's distance, its channels' scores) for every scored record.
-    pub scores: Vec<(f64, Vec<ChannelScore>)>,
-}
-
-/// Fit on `fit_on`, score `scored` (the same records for in-sample figures).
-pub fn fit_and_score(
-    fit_on: &[&SweepRecord],
-    scored: &[&SweepRecord],
-    settings: &SweepSettings,
-) -> Result<Judged, SweepError> {
-    let fit = fit_sweep(fit_on, settings)?;
-    let scores = score_records(scored, &fit.globals, settings.return_fraction)
-        .into_iter()
-        .zip(scored)
-        .map(|(s, r)| (r.value, s))
-        .collect();
-    Ok(Judged { fit, scores })
-}
-
-/// Median and 90th percentile (nearest rank).
-pub fn median_p90(values: &mut [f64]) -> (f64, f64) {
-    if values.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    values.sort_by(|a, b| a.total_cmp(b));
-    let n = values.len();
-    let median = if n % 2 == 1 {
-        values[n / 2]
-    } else {
-        0.5 * (values[n / 2 - 1] + values[n / 2])
-    };
-    let rank = ((0.9 * n as f64).ceil() as usize).clamp(1, n) - 1;
-    (median, values[rank])
-}
-
-/// The headline figures of a set of scores, for one zone or all.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Figures {
-    pub abs_peak_error_median: f64,
-    pub abs_peak_error_p90: f64,
-    pub pearson_r_median: f64,
-    pub count: usize,
-}
-
-pub fn figures(scores: &[(f64, Vec<ChannelScore>)], zone: Option<usize>) -> Figures {
-    let picked: Vec<&ChannelScore> = scores
-        .iter()
-        .flat_map(|(_, s)| s.iter())
-        .filter(|s| zone.is_none_or(|z| s.channel == z))
-        .collect();
-    let (pe, p90) = median_p90(
-        &mut picked
-            .iter()
-            .map(|s| s.metrics.peak_error_bins.abs())
-            .collect::<Vec<_>>(),
-    );
-    let (r, _) = median_p90(
-        &mut picked
-            .iter()
-            .map(|s| s.metrics.pearson_r)
-            .collect::<Vec<_>>(),
-    );
-    Figures {
-        abs_peak_error_median: pe,
-        abs_peak_error_p90: p90,
-        pearson_r_median: r,
-        count: picked.len(),
-    }
-}
-
 /// The render's noise over the counts' Poisson standard deviation on the records checked.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RenderNoise {
@@ -412,15 +340,6 @@ pub fn calibrate_sweep(
         fit_seconds,
     })
 }
-
-/// The starting pulse of the fitted response: a guess a few tenths of a bin wide with a tail,
-/// refined by the fit.
-const START_PULSE: PulseShape = PulseShape {
-    sigma_bins: 0.5,
-    tau_fast_bins: 1.0,
-    tau_slow_bins: 4.0,
-    slow_fraction: 0.2,
-};
 
 /// The fit's start for the TMF8820: the preset's width and offsets, moved by where the pulse's
 /// peak sits in the reference envelope the preset's offsets were written for (14 bins, the

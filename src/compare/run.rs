@@ -27,6 +27,10 @@ pub struct CompareSettings {
     pub samples: Option<u64>,
     pub seed: Option<u64>,
     pub max_bounces: Option<usize>,
+    /// Added to the seed (given or the scene's): a sweep renders record k at seed + k, since
+    /// one seed at every record would draw the same directions in scenes that only move or
+    /// scale, and the render's noise would not average out over the sweep.
+    pub seed_offset: u64,
     /// Fine bins per record bin (sub-bin offsets are read from these).
     pub per_bin: usize,
     pub fit: FitSettings,
@@ -40,6 +44,7 @@ impl Default for CompareSettings {
             samples: None,
             seed: None,
             max_bounces: None,
+            seed_offset: 0,
             per_bin: 16,
             fit: FitSettings::default(),
         }
@@ -95,7 +100,10 @@ pub fn render_for_record(
     let scene = parse_with_overrides(template.path, template.text, &all)?;
     let render_settings = RenderSettings {
         samples: settings.samples.unwrap_or(scene.defaults.samples),
-        seed: settings.seed.unwrap_or(scene.defaults.seed),
+        seed: settings
+            .seed
+            .unwrap_or(scene.defaults.seed)
+            .wrapping_add(settings.seed_offset),
         max_bounces: settings.max_bounces.unwrap_or(scene.defaults.max_bounces),
         ..settings.render.clone()
     };
