@@ -87,6 +87,86 @@ fn imported_sweep(dir: &Path) -> std::path::PathBuf {
     bundle
 }
 
+/// A sweep file over `records` of the imported plane sweep, the plane scene moved to each
+/// record's distance.
+fn plane_sweep_file(dir: &Path, bundle: &Path, records: &[u32]) -> std::path::PathBuf {
+    let sweep = dir.join("sweep.json");
+    let template = repo_path("scenes/tmf8820-plane.json");
+    std::fs::write(
+        &sweep,
+        serde_json::json!({
+            "description": "records of the plane sweep",
+            "template": template,
+            "capture": bundle,
+            "records": records,
+            "parameter": "distance_m",
+            "overrides": [
+                { "pointer": "/eye/position/2", "from": "distance_m", "scale": 1, "offset": 0 },
+                { "pointer": "/lights/0/position/2", "from": "distance_m", "scale": 1, "offset": 0 }
+            ],
+            "pose": null
+        })
+        .to_string(),
+    )
+    .unwrap();
+    sweep
+}
+
+#[test]
+fn the_sensor_unit_is_fitted_once_across_a_real_tmf8820_sweep_and_scored_held_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = imported_sweep(dir.path());
+    // Twelve records from 0.10 to 0.40 m (records 39, 50, ..., 149 and 159 of the file).
+    let records: Vec<u32> = (0..11).map(|k| 39 + 11 * k).chain([159]).collect();
+    let sweep = plane_sweep_file(dir.path(), &bundle, &records);
+    let report_dir = dir.path().join("report");
+    let out = tprf()
+        .args(["compare", "--sweep"])
+        .arg(&sweep)
+        .arg("-o")
+        .arg(&report_dir)
+        .args(["--samples", "16384"])
+        .output()
+        .unwrap();
+    ok(&out);
+    let r = report(&report_dir);
+    let s = &r["sweep"];
+    assert_eq!(s["rows"].as_array().unwrap().len(), 12 * 9);
+    // The unit's parameters, fitted once: the bin width near the preset's 94.9 ps (it was
+    // calibrated on the same data), with a standard error.
+    let globals = s["global"].as_array().unwrap();
+    let width = globals.iter().find(|g| g["name"] == "bin width").unwrap();
+    let (w, se) = (width["value"].as_f64().unwrap(), width["std_error"].as_f64().unwrap());
+    assert!(se > 0.0 && (80e-12..110e-12).contains(&w), "{width}");
+    assert!(globals.iter().any(|g| g["name"] == "ln cycles"), "pile-up fitted");
+    // Scored held out: every other record by distance fitted, the rest scored.
+    let held = &s["held_out"];
+    assert!(held["split"].as_str().unwrap().contains("ranks 1, 3, 5"), "{held}");
+    let figure = |list: &serde_json::Value, label: &str| {
+        list.as_array()
+            .unwrap()
+            .iter()
+            .find(|f| f["label"] == label)
+            .unwrap_or_else(|| panic!("{label} in {list}"))["value"]
+            .as_f64()
+            .unwrap()
+    };
+    // The real returns explained to a tenth of a bin at the centre, in sample and held out
+    // (tprf calibrate gets 0.03 bins over all 121 records).
+    for list in [&s["summary"], &held["summary"]] {
+        assert!(figure(list, "centre zone (zone 5) median |peak error|") < 0.1, "{list}");
+        assert!(figure(list, "centre zone (zone 5) median Pearson r over the return") > 0.99, "{list}");
+    }
+    // Three records in full (nearest, middle, farthest), each zone's bounce 1 under the fit.
+    let shown = r["records"].as_array().unwrap();
+    assert_eq!(shown.len(), 3);
+    let zone = &shown[0]["channels"][4];
+    assert_eq!(zone["name"], "zone 5");
+    assert!(zone["layers"][0]["name"].as_str().unwrap().starts_with("bounce 1"), "{zone}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("fitted bin width") && stdout.contains("held out (alternate)"), "{stdout}");
+}
+
 #[test]
 fn a_sweep_of_real_tmf8820_records_is_tabulated_against_distance() {
     let dir = tempfile::tempdir().unwrap();
@@ -116,7 +196,7 @@ fn a_sweep_of_real_tmf8820_records_is_tabulated_against_distance() {
         .arg(&sweep)
         .arg("-o")
         .arg(&report_dir)
-        .args(["--samples", "16384"])
+        .args(["--samples", "16384", "--per-record"])
         .output()
         .unwrap();
     ok(&out);

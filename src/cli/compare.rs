@@ -71,9 +71,38 @@ pub struct CompareArgs {
     /// (scenes/sweeps/ has an example); replaces --capture and --scene.
     #[arg(long, conflicts_with_all = ["capture", "scene"])]
     pub(super) sweep: Option<PathBuf>,
+    /// With --sweep: fit every record on its own (gain, floor and offset per record and zone)
+    /// instead of the sensor unit once across the sweep. Scope sweeps are always per record.
+    #[arg(long, requires = "sweep")]
+    pub(super) per_record: bool,
+    /// With --sweep: the held-out check of the unit fit. alternate: fit every other record by
+    /// the swept parameter, score the rest; far: fit the lower half of its range, score the
+    /// upper; none.
+    #[arg(long, value_enum, default_value = "alternate")]
+    pub(super) held_out: HeldOutArg,
+    /// With --sweep: the unit's response. fitted: one pulse shape fitted across the sweep;
+    /// reference: each record's own reference channel (the sensor's envelope where a record
+    /// has none), nothing fitted.
+    #[arg(long, value_enum, default_value = "fitted")]
+    pub(super) unit_response: UnitResponseArg,
     /// Print the report as JSON instead of the summary.
     #[arg(long)]
     pub(super) json: bool,
+}
+
+/// `--held-out`: which records the unit fit's held-out check fits and scores.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum HeldOutArg {
+    None,
+    Alternate,
+    Far,
+}
+
+/// `--unit-response`: the system response of a sweep's unit fit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum UnitResponseArg {
+    Fitted,
+    Reference,
 }
 
 pub fn run(args: CompareArgs) -> Result<()> {

@@ -1,6 +1,8 @@
-//! `tprf compare --sweep FILE`: every selected record of the sweep's captures beside its own
-//! scene (the template placed at the record's pose and values), each fitted on its own, and
-//! each figure tabulated against the swept parameter.
+//! `tprf compare --sweep FILE`: the sweep file's captures and records planned (each record's
+//! scene from the template at the record's pose and values), then compared either with the
+//! sensor unit fitted once across the sweep (histogram captures, the default; see
+//! [`super::compare_sweep_unit`]) or each record fitted on its own (`--per-record`, and every
+//! scope sweep), each figure tabulated against the swept parameter.
 
 use super::compare::{
     CompareArgs, headline, sensor_for_frame, sensor_of, settings_of, sha256_file, with_bin_width,
@@ -9,30 +11,126 @@ use super::exit::{FailAs, Failure};
 use anyhow::{Context, Result, anyhow};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::PathBuf;
 use std::time::Instant;
-use tprf::capture::{CaptureData, read_capture};
+use tprf::capture::{Capture, CaptureData, read_capture};
 use tprf::compare::report::{
     CompareReport, HeadlineFigure, ReportProvenance, SweepReport, SweepRow,
 };
 use tprf::compare::run::{
-    RecordOutcome, SceneTemplate, compare_histogram_record, compare_scope_record,
+    CompareSettings, RecordOutcome, SceneTemplate, compare_histogram_record, compare_scope_record,
 };
+use tprf::scene::sweep::SweepPlan;
 use tprf::scene::template::Record;
 
+/// One capture of the sweep, read, with the sensor model and settings its records go through.
+pub(super) struct Group {
+    pub capture_dir: PathBuf,
+    pub capture: Capture,
+    pub sensor_name: String,
+    pub sensor: tprf::sensor::Sensor,
+    pub settings: CompareSettings,
+}
+
+/// One record the sweep selects: where it is, its values and its own scene text.
+pub(super) struct Planned {
+    pub group: usize,
+    /// The record's position in its capture (frame or shot).
+    pub k: usize,
+    pub label: String,
+    pub values: BTreeMap<String, f64>,
+    /// The swept parameter's value (the record's index when the parameter is not set).
+    pub x: f64,
+    pub scene_text: String,
+}
+
+/// The sweep file read and every record it selects planned.
+pub(super) struct Sweep {
+    pub plan: SweepPlan,
+    /// The swept parameter's name ("record" when the sweep names none).
+    pub parameter: String,
+    pub groups: Vec<Group>,
+    pub records: Vec<Planned>,
+}
+
+impl Sweep {
+    pub fn template<'a>(&'a self, record: &'a Planned) -> SceneTemplate<'a> {
+        SceneTemplate {
+            path: &self.plan.template,
+            text: &record.scene_text,
+        }
+    }
+
+    /// The parameter's unit, from its name's suffix.
+    pub fn parameter_unit(&self) -> String {
+        if self.parameter.ends_with("_m") {
+            "m".into()
+        } else {
+            String::new()
+        }
+    }
+
+    /// Every capture's path, for the report.
+    pub fn capture_paths(&self) -> String {
+        self.plan
+            .groups
+            .iter()
+            .map(|g| g.capture.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    pub fn sensor_names(&self) -> String {
+        self.groups
+            .iter()
+            .map(|g| g.sensor_name.clone())
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The scene's path as the report names it.
+    pub fn scene_path(&self) -> String {
+        format!(
+            "{} (template, per record from {})",
+            self.plan.template.display(),
+            self.plan.file.display()
+        )
+    }
+}
+
 /// Compare every record the sweep selects; the report, not yet written.
-pub(super) fn run(args: &CompareArgs, sweep: &Path, began: Instant) -> Result<CompareReport> {
-    let plan = tprf::scene::sweep::load(sweep)
+pub(super) fn run(args: &CompareArgs, sweep_file: &std::path::Path, began: Instant) -> Result<CompareReport> {
+    let sweep = plan(args, sweep_file)?;
+    let scope_groups = sweep
+        .groups
+        .iter()
+        .filter(|g| matches!(g.capture.data, CaptureData::Scope(_)))
+        .count();
+    if args.per_record || scope_groups > 0 {
+        let mut report = per_record(args, &sweep, began)?;
+        if !args.per_record {
+            report.warnings.insert(
+                0,
+                format!("{scope_groups} of the sweep's captures are scope captures: a sensor unit is fitted across histogram sweeps only, so every record here is fitted on its own"),
+            );
+        }
+        return Ok(report);
+    }
+    super::compare_sweep_unit::run(args, &sweep, began)
+}
+
+/// Read the sweep file, its template and captures, and select its records.
+fn plan(args: &CompareArgs, sweep_file: &std::path::Path) -> Result<Sweep> {
+    let plan = tprf::scene::sweep::load(sweep_file)
         .map_err(anyhow::Error::from)
         .fail_as(Failure::Input)?;
     let template_text = std::fs::read_to_string(&plan.template)
         .with_context(|| format!("{}: cannot read the template", plan.template.display()))
         .fail_as(Failure::Input)?;
     let parameter = plan.parameter.clone().unwrap_or_else(|| "record".into());
-    let mut outcomes: Vec<(f64, RecordOutcome)> = Vec::new();
-    let mut sensors = Vec::new();
-    let mut first_capture = None;
-    for group in &plan.groups {
+    let mut groups = Vec::new();
+    let mut records = Vec::new();
+    for (g, group) in plan.groups.iter().enumerate() {
         let capture = read_capture(&group.capture)
             .map_err(anyhow::Error::from)
             .fail_as(Failure::Verification)?;
@@ -45,7 +143,7 @@ pub(super) fn run(args: &CompareArgs, sweep: &Path, began: Instant) -> Result<Co
             .and_then(|m| m.simulated.clone());
         let settings = settings_of(args, provenance.as_ref());
         // (index, values, pose) of each record, in the capture's order.
-        let records: Vec<(u32, BTreeMap<String, f64>, Option<[[f64; 4]; 4]>)> = match &capture.data
+        let listed: Vec<(u32, BTreeMap<String, f64>, Option<[[f64; 4]; 4]>)> = match &capture.data
         {
             CaptureData::Histogram(h) => h
                 .frames
@@ -57,22 +155,15 @@ pub(super) fn run(args: &CompareArgs, sweep: &Path, began: Instant) -> Result<Co
                 .map(|s| (s.record.index, BTreeMap::new(), None))
                 .collect(),
         };
-        let listed: Vec<(u32, &BTreeMap<String, f64>)> =
-            records.iter().map(|(i, v, _)| (*i, v)).collect();
+        let by_index: Vec<(u32, &BTreeMap<String, f64>)> =
+            listed.iter().map(|(i, v, _)| (*i, v)).collect();
         let chosen = group
             .records
-            .select(&listed)
+            .select(&by_index)
             .map_err(|e| anyhow!("{}: {}: {e}", plan.file.display(), group.capture.display()))
             .fail_as(Failure::Input)?;
-        let bar = ProgressBar::new(chosen.len() as u64);
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} records",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
         for k in chosen {
-            let (index, own, pose) = &records[k];
+            let (index, own, pose) = &listed[k];
             let label = format!("{} record {index}", group.capture.display());
             let values = group
                 .record_values(own)
@@ -83,61 +174,100 @@ pub(super) fn run(args: &CompareArgs, sweep: &Path, began: Instant) -> Result<Co
                 pose: pose.as_ref(),
                 values: &values,
             };
-            let text = group
+            let scene_text = group
                 .scene
                 .scene_text(&plan.template, &template_text, &record)
                 .map_err(anyhow::Error::from)
                 .fail_as(Failure::Input)?;
-            let template = SceneTemplate {
-                path: &plan.template,
-                text: &text,
-            };
             let x = values.get(&parameter).copied().unwrap_or(f64::from(*index));
-            let outcome = match &capture.data {
-                CaptureData::Histogram(h) => {
-                    let (sensor, calibrated) = with_bin_width(&loaded.sensor, h.bin_width);
-                    let sensor =
-                        sensor_for_frame(&sensor, &h.frames[k], args.envelope_from_reference)?;
-                    compare_histogram_record(
-                        label.clone(),
-                        values.clone(),
-                        &h.frames[k].zones,
-                        h.zone_grid,
-                        calibrated,
-                        template,
-                        &[],
-                        &sensor,
-                        &settings,
-                    )
-                }
-                CaptureData::Scope(shots) => {
-                    let shot = &shots[k];
-                    let volts: Vec<f64> =
-                        shot.waveform.volts.iter().map(|&v| f64::from(v)).collect();
-                    compare_scope_record(
-                        label.clone(),
-                        values.clone(),
-                        format!("CH{}", shot.record.channel),
-                        &volts,
-                        shot.waveform.t0_s,
-                        shot.waveform.dt_s,
-                        template,
-                        &[],
-                        &loaded.sensor,
-                        &settings,
-                    )
-                }
-            }
-            .with_context(|| label.clone())?;
-            outcomes.push((x, outcome));
-            bar.inc(1);
+            records.push(Planned {
+                group: g,
+                k,
+                label,
+                values,
+                x,
+                scene_text,
+            });
         }
-        bar.finish_and_clear();
-        sensors.push(sensor_name);
-        first_capture.get_or_insert((group.capture.clone(), capture, settings));
+        groups.push(Group {
+            capture_dir: group.capture.clone(),
+            capture,
+            sensor_name,
+            sensor: loaded.sensor,
+            settings,
+        });
     }
-    let (capture_dir, capture, settings) = first_capture
-        .ok_or_else(|| anyhow!("{}: the sweep selects no records", plan.file.display()))?;
+    if records.is_empty() {
+        return Err(anyhow!("{}: the sweep selects no records", plan.file.display()))
+            .fail_as(Failure::Input);
+    }
+    Ok(Sweep {
+        plan,
+        parameter,
+        groups,
+        records,
+    })
+}
+
+/// A progress bar over the sweep's records.
+pub(super) fn records_bar(count: usize, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(count as u64);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{spinner}} [{{elapsed_precise}}] {{wide_bar}} {{pos}}/{{len}} {what}"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// Every record fitted on its own: gain, floor and offset per channel and record.
+fn per_record(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<CompareReport> {
+    let bar = records_bar(sweep.records.len(), "records");
+    let mut outcomes: Vec<(f64, RecordOutcome)> = Vec::new();
+    for p in &sweep.records {
+        let group = &sweep.groups[p.group];
+        let template = sweep.template(p);
+        let outcome = match &group.capture.data {
+            CaptureData::Histogram(h) => {
+                let (sensor, calibrated) = with_bin_width(&group.sensor, h.bin_width);
+                let sensor =
+                    sensor_for_frame(&sensor, &h.frames[p.k], args.envelope_from_reference)?;
+                compare_histogram_record(
+                    p.label.clone(),
+                    p.values.clone(),
+                    &h.frames[p.k].zones,
+                    h.zone_grid,
+                    calibrated,
+                    template,
+                    &[],
+                    &sensor,
+                    &group.settings,
+                )
+            }
+            CaptureData::Scope(shots) => {
+                let shot = &shots[p.k];
+                let volts: Vec<f64> = shot.waveform.volts.iter().map(|&v| f64::from(v)).collect();
+                compare_scope_record(
+                    p.label.clone(),
+                    p.values.clone(),
+                    format!("CH{}", shot.record.channel),
+                    &volts,
+                    shot.waveform.t0_s,
+                    shot.waveform.dt_s,
+                    template,
+                    &[],
+                    &group.sensor,
+                    &group.settings,
+                )
+            }
+        }
+        .with_context(|| p.label.clone())?;
+        outcomes.push((p.x, outcome));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let first_group = &sweep.groups[sweep.records[0].group];
     let figure = |label: &str, value: f64, unit: &str| HeadlineFigure {
         label: label.into(),
         value,
@@ -165,22 +295,17 @@ pub(super) fn run(args: &CompareArgs, sweep: &Path, began: Instant) -> Result<Co
     let first = &only[0].simulated;
     let render_seconds: f64 = only.iter().map(|o| o.simulated.seconds).sum();
     let provenance = ReportProvenance {
-        capture_path: plan
-            .groups
-            .iter()
-            .map(|g| g.capture.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", "),
-        capture_sha256: sha256_file(&capture_dir.join(tprf::capture::MANIFEST_FILE)),
-        capture_kind: capture.manifest.kind().name().into(),
-        scene_path: format!("{} (template, per record from {})", plan.template.display(), plan.file.display()),
+        capture_path: sweep.capture_paths(),
+        capture_sha256: sha256_file(&first_group.capture_dir.join(tprf::capture::MANIFEST_FILE)),
+        capture_kind: first_group.capture.manifest.kind().name().into(),
+        scene_path: sweep.scene_path(),
         scene_sha256: first.scene_sha256.clone(),
-        sensor: sensors.join(", "),
-        method: settings.method.name().into(),
+        sensor: sweep.sensor_names(),
+        method: first_group.settings.method.name().into(),
         effort: format!("{} samples per pixel, seed {}", first.samples, first.seed),
         render_error: "per record: see each channel's warnings when the render's noise is not small against the record's".into(),
         left_out: first.tprf.left_out.note.clone(),
-        noise_model: match capture.data {
+        noise_model: match first_group.capture.data {
             CaptureData::Scope(_) => "Gaussian, sigma estimated from each record's own baseline",
             CaptureData::Histogram(_) => "Poisson (deviance)",
         }
@@ -191,16 +316,16 @@ pub(super) fn run(args: &CompareArgs, sweep: &Path, began: Instant) -> Result<Co
     };
     let mut report = CompareReport::new(
         format!(
-            "{}: {} records against {}",
-            plan.file.display(),
+            "{}: {} records against {}, each fitted on its own",
+            sweep.plan.file.display(),
             only.len(),
-            plan.template.display()
+            sweep.plan.template.display()
         ),
         provenance,
     );
     report.headline = head.clone();
     report.warnings.push(
-        "each record's gain, floor and offset are fitted on its own here; the parameters of the sensor unit (bin width, zone offsets, response) fitted once across a sweep are what `tprf calibrate tmf8820` does for the TMF8820 plane sweep".into(),
+        "each record's gain, floor and offset are fitted on its own here (--per-record); without --per-record a histogram sweep fits the sensor unit (bin width, zone offsets, response) once across its records".into(),
     );
     for o in &only {
         for c in &o.report.channels {
@@ -212,12 +337,8 @@ pub(super) fn run(args: &CompareArgs, sweep: &Path, began: Instant) -> Result<Co
         }
     }
     report.sweep = Some(SweepReport {
-        parameter: parameter.clone(),
-        parameter_unit: if parameter.ends_with("_m") {
-            "m".into()
-        } else {
-            String::new()
-        },
+        parameter: sweep.parameter.clone(),
+        parameter_unit: sweep.parameter_unit(),
         rows,
         global: Vec::new(),
         summary: head,

@@ -5,6 +5,7 @@ mod capture;
 mod check;
 mod compare;
 mod compare_sweep;
+mod compare_sweep_unit;
 mod convergence;
 mod devices;
 mod exit;

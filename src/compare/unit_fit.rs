@@ -7,6 +7,7 @@ use super::sweep::{
     ChannelScore, PulseShape, Response, SweepError, SweepFit, SweepRecord, SweepSettings,
     fit_sweep, score_records,
 };
+use crate::sensor::light::{LightEnvelope, SampledEnvelope};
 use crate::sensor::{Readout, Sensor};
 
 /// A fit and the scores of the records it was judged on.
@@ -208,6 +209,7 @@ pub fn unit_start(
     response: UnitResponse,
 ) -> Result<SweepSettings, UnitStartError> {
     let Readout::Histogram {
+        start_s,
         bin_width_s,
         zero_offset_bins,
         pile_up,
@@ -220,8 +222,10 @@ pub fn unit_start(
         UnitResponse::Reference => 0.0,
         UnitResponse::Fitted => envelope_peak_bins(sensor, *bin_width_s).ok_or(UnitStartError::NoPeak)?,
     };
+    // The sensor puts a zero-length path `offset - start / width` bins into its histogram.
+    let origin_bins = start_s / bin_width_s;
     let offsets_bins = (0..channels)
-        .map(|c| zero_offset_bins.get(c).copied().unwrap_or(0.0) + shift)
+        .map(|c| zero_offset_bins.get(c).copied().unwrap_or(0.0) - origin_bins + shift)
         .collect();
     Ok(SweepSettings {
         bin_width_s: *bin_width_s,
@@ -258,4 +262,26 @@ fn envelope_peak_bins(sensor: &Sensor, bin_width_s: f64) -> Option<f64> {
         }
     }
     at.filter(|_| best > 0.0)
+}
+
+/// A light envelope on the bin scale a sweep record's response is read on (times in bins of
+/// `bin_width_s`), sampled in eighths of a bin over its support: what a record without a
+/// reference channel of its own takes as its [`Response::Reference`] envelope. None when the
+/// width is not positive or the envelope has no finite support.
+pub fn envelope_in_bins(light: &LightEnvelope, bin_width_s: f64) -> Option<SampledEnvelope> {
+    let (lo, hi) = light.support_s();
+    if !(lo.is_finite() && hi.is_finite() && hi >= lo && bin_width_s > 0.0) {
+        return None;
+    }
+    let step = bin_width_s / 8.0;
+    // Half a step either side, so an impulse (zero-width support) keeps its energy.
+    let lo = lo - 0.5 * step;
+    let steps = (((hi - lo) / step).ceil() as usize + 1).clamp(1, 1 << 20);
+    let mass: Vec<f64> = (0..steps)
+        .map(|k| {
+            let a = lo + k as f64 * step;
+            light.cdf(a + step) - light.cdf(a)
+        })
+        .collect();
+    SampledEnvelope::new(lo / bin_width_s, 0.125, &mass).ok()
 }

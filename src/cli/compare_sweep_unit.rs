@@ -1,0 +1,422 @@
+//! `tprf compare --sweep FILE` on histogram captures: every record rendered through its own
+//! scene, then the sensor unit (bin width, per-zone offsets and time scales, pile-up, the
+//! response) fitted once across the sweep from the sensor model's own calibration as the
+//! start, per record only gain and floor; scored in sample and on records the fit did not see.
+
+use super::compare::{CompareArgs, sha256_file, with_bin_width};
+use super::compare_sweep::{Planned, Sweep, records_bar};
+use super::exit::{FailAs, Failure};
+use anyhow::{Context, Result, anyhow};
+use std::time::Instant;
+use tprf::capture::{CaptureData, HistogramCapture};
+use tprf::compare::expected::RecordBins;
+use tprf::compare::report::{
+    CompareReport, HeadlineFigure, NamedCurve, RecordReport, ReportAxis, ReportProvenance,
+    SweepReport, SweepRow,
+};
+use tprf::compare::run::{CompareSettings, Simulated, render_for_record};
+use tprf::compare::sweep::{ChannelScore, Globals, SweepChannel, SweepRecord, channel_template};
+use tprf::compare::unit_fit::{HeldOut, UnitResponse, envelope_in_bins, fit_unit, unit_start};
+use tprf::compare::unit_report::{
+    FigureNames, channel_report, global_parameters, held_out_report, summary_figures,
+};
+use tprf::sensor::Readout;
+use tprf::sensor::light::{LightEnvelope, SampledEnvelope, reference_envelope};
+
+/// Bins at the start of a reference histogram the pulse has not reached (its floor), as the
+/// TMF8820 preset's mean envelope was made.
+const REFERENCE_FLOOR_BINS: usize = 10;
+
+/// Records shown in full in the report: the nearest, middle and farthest by the parameter (the
+/// table has every record; three keep report.json small).
+const SHOWN_RECORDS: usize = 3;
+
+/// A record rendered for the unit fit: the fit's input and the render it came from.
+struct Rendered {
+    record: SweepRecord,
+    simulated: Simulated,
+    /// The relative standard error of each zone's rendered window total.
+    relative_error: Vec<f64>,
+}
+
+pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<CompareReport> {
+    let first_group = &sweep.groups[sweep.records[0].group];
+    if let Some(other) = sweep
+        .groups
+        .iter()
+        .find(|g| g.sensor_name != first_group.sensor_name)
+    {
+        return Err(anyhow!(
+            "{}: a unit fit needs one sensor model across the sweep, but the captures name {:?} and {:?}: give --sensor, or --per-record",
+            sweep.plan.file.display(),
+            first_group.sensor_name,
+            other.sensor_name
+        ))
+        .fail_as(Failure::Input);
+    }
+    let response = match args.unit_response {
+        super::compare::UnitResponseArg::Fitted => UnitResponse::Fitted,
+        super::compare::UnitResponseArg::Reference => UnitResponse::Reference,
+    };
+    let held_out = match args.held_out {
+        super::compare::HeldOutArg::None => HeldOut::None,
+        super::compare::HeldOutArg::Alternate => HeldOut::Alternate,
+        super::compare::HeldOutArg::Far => HeldOut::Far,
+    };
+    let render_began = Instant::now();
+    let bar = records_bar(sweep.records.len(), "records rendered");
+    let mut rendered = Vec::with_capacity(sweep.records.len());
+    for (ordinal, p) in sweep.records.iter().enumerate() {
+        rendered.push(render_one(sweep, p, ordinal, response).with_context(|| p.label.clone())?);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let render_seconds = render_began.elapsed().as_secs_f64();
+    let zones = rendered[0].record.channels.len();
+    if let Some((r, p)) = rendered
+        .iter()
+        .zip(&sweep.records)
+        .find(|(r, _)| r.record.channels.len() != zones)
+    {
+        return Err(anyhow!(
+            "{}: has {} zones, the sweep's first record {zones}: a unit fit needs one zone layout",
+            p.label,
+            r.record.channels.len()
+        ))
+        .fail_as(Failure::Input);
+    }
+    let first_h = histogram_of(sweep, &sweep.records[0])?;
+    let (sensor, calibrated) = with_bin_width(&first_group.sensor, first_h.bin_width);
+    let centre = centre_zone(first_h.zone_grid, zones);
+    let mut start = unit_start(&sensor, zones, centre, response)
+        .map_err(|e| anyhow!("{}: {e}", first_group.sensor_name))
+        .fail_as(Failure::Input)?;
+    start.offset_scan_bins = (-args.max_offset_bins, args.max_offset_bins);
+    // Sorted by the parameter, as the fit sorts them, so that its scores pair with these.
+    let mut order: Vec<usize> = (0..rendered.len()).collect();
+    order.sort_by(|&a, &b| rendered[a].record.value.total_cmp(&rendered[b].record.value));
+    let sorted: Vec<&SweepRecord> = order.iter().map(|&i| &rendered[i].record).collect();
+    let fit_began = Instant::now();
+    let outcome = fit_unit(&sorted, &start, held_out)
+        .map_err(|e| anyhow!("{}: the unit fit: {e}", sweep.plan.file.display()))?;
+    let fit_seconds = fit_began.elapsed().as_secs_f64();
+    let fit = &outcome.in_sample.fit;
+    let names = FigureNames {
+        apart: centre.map(|c| (c, format!("centre zone (zone {})", c + 1))),
+        all: "all zones".into(),
+    };
+    let zone_name = |c: usize| format!("zone {}", c + 1);
+    let rows: Vec<SweepRow> = outcome
+        .in_sample
+        .scores
+        .iter()
+        .zip(&sorted)
+        .flat_map(|((value, scores), record)| {
+            scores.iter().map(move |s| SweepRow {
+                record: record.label.clone(),
+                value: *value,
+                channel: zone_name(s.channel),
+                metrics: s.metrics,
+                gain: s.gain,
+                floor: s.floor,
+            })
+        })
+        .collect();
+    let summary = summary_figures(&outcome.in_sample.scores, &names);
+    let mut head = summary.clone();
+    let figure = |label: String, value: f64, unit: &str| HeadlineFigure {
+        label,
+        value,
+        unit: unit.into(),
+    };
+    head.push(figure(
+        "fitted bin width".into(),
+        fit.globals.bin_width_s * 1e12,
+        "ps",
+    ));
+    head.push(figure(
+        "deviance per dof".into(),
+        fit.deviance / fit.dof.max(1) as f64,
+        "",
+    ));
+    let held_out_section = outcome.held_out.as_ref().map(|(how, split, judged)| {
+        let all = tprf::compare::unit_fit::figures(&judged.scores, None);
+        head.push(figure(
+            format!("held out ({}): all zones median |peak error|", how.name()),
+            all.abs_peak_error_median,
+            "bins",
+        ));
+        head.push(figure(
+            format!("held out ({}): all zones median Pearson r", how.name()),
+            all.pearson_r_median,
+            "",
+        ));
+        held_out_report(judged, split.clone(), &names)
+    });
+    let mut errors: Vec<f64> = rendered
+        .iter()
+        .flat_map(|r| r.relative_error.iter().copied())
+        .filter(|e| e.is_finite())
+        .collect();
+    let (median_error, worst_error) = (
+        tprf::compare::unit_fit::median_p90(&mut errors).0,
+        errors.iter().copied().fold(0.0, f64::max),
+    );
+    let first = &rendered[0].simulated;
+    let provenance = ReportProvenance {
+        capture_path: sweep.capture_paths(),
+        capture_sha256: sha256_file(&first_group.capture_dir.join(tprf::capture::MANIFEST_FILE)),
+        capture_kind: first_group.capture.manifest.kind().name().into(),
+        scene_path: sweep.scene_path(),
+        scene_sha256: first.scene_sha256.clone(),
+        sensor: sweep.sensor_names(),
+        method: first_group.settings.method.name().into(),
+        effort: format!(
+            "{} samples per pixel, seed {} + the record's position in the sweep",
+            first.samples, first.seed
+        ),
+        render_error: format!(
+            "relative standard error of each zone's rendered window total: median {:.3}%, largest {:.3}% ({} records x {zones} zones)",
+            100.0 * median_error,
+            100.0 * worst_error,
+            rendered.len()
+        ),
+        left_out: first.tprf.left_out.note.clone(),
+        noise_model: "Poisson (deviance)".into(),
+        render_seconds,
+        compare_seconds: began.elapsed().as_secs_f64(),
+        created_utc: tprf::capture::utc_now_rfc3339(),
+    };
+    let mut report = CompareReport::new(
+        format!(
+            "{}: the sensor unit fitted across {} records against {}",
+            sweep.plan.file.display(),
+            rendered.len(),
+            sweep.plan.template.display()
+        ),
+        provenance,
+    );
+    report.headline = head;
+    report.warnings.push(format!(
+        "the sensor unit (bin width, zone offsets and time scales, pile-up, the response: {}) is fitted once across the sweep, starting from {}'s calibration; per record only gain and floor (--per-record fits each record on its own); render {render_seconds:.1} s, fits {fit_seconds:.1} s",
+        match response {
+            UnitResponse::Fitted => "one pulse shape",
+            UnitResponse::Reference => "each record's own reference envelope",
+        },
+        first_group.sensor_name
+    ));
+    if !calibrated {
+        report.warnings.push(
+            "the capture's bin width is uncalibrated: the start is the sensor model's; the fitted width is in the headline".into(),
+        );
+    }
+    report.warnings.extend(fit.warnings.iter().cloned());
+    if let Some((how, _, judged)) = &outcome.held_out {
+        report.warnings.extend(
+            judged
+                .fit
+                .warnings
+                .iter()
+                .map(|w| format!("held-out fit ({}): {w}", how.name())),
+        );
+    }
+    report.sweep = Some(SweepReport {
+        parameter: sweep.parameter.clone(),
+        parameter_unit: sweep.parameter_unit(),
+        rows,
+        global: global_parameters(fit),
+        summary,
+        held_out: held_out_section,
+        apart: Vec::new(),
+    });
+    for rank in shown_ranks(sorted.len()) {
+        let index = order[rank];
+        let planned = &sweep.records[index];
+        let (_, scores) = &outcome.in_sample.scores[rank];
+        report.records.push(record_report(
+            &rendered[index],
+            planned,
+            scores,
+            &fit.globals,
+            first_h.zone_grid,
+            calibrated,
+        ));
+    }
+    Ok(report)
+}
+
+/// The histogram capture a planned record comes from.
+fn histogram_of<'a>(sweep: &'a Sweep, p: &Planned) -> Result<&'a HistogramCapture> {
+    match &sweep.groups[p.group].capture.data {
+        CaptureData::Histogram(h) => Ok(h),
+        CaptureData::Scope(_) => Err(anyhow!("{}: a scope record in a unit fit", p.label)),
+    }
+}
+
+/// Render one record over the window its bins can see, as the fit's input.
+fn render_one(
+    sweep: &Sweep,
+    p: &Planned,
+    ordinal: usize,
+    response: UnitResponse,
+) -> Result<Rendered> {
+    let group = &sweep.groups[p.group];
+    let h = histogram_of(sweep, p)?;
+    let frame = &h.frames[p.k];
+    let (sensor, _) = with_bin_width(&group.sensor, h.bin_width);
+    let Readout::Histogram {
+        start_s,
+        bin_width_s,
+        bins,
+        ..
+    } = sensor.readout
+    else {
+        return Err(anyhow!(
+            "the sensor {:?} is not a histogram sensor: a unit fit needs counts in bins",
+            group.sensor_name
+        ))
+        .fail_as(Failure::Input);
+    };
+    if let Some(z) = frame.zones.iter().position(|z| z.len() != bins) {
+        return Err(anyhow!(
+            "zone {} has {} bins; the sensor reads {bins}",
+            z + 1,
+            frame.zones[z].len()
+        ))
+        .fail_as(Failure::Input);
+    }
+    let settings = CompareSettings {
+        seed_offset: ordinal as u64,
+        ..group.settings.clone()
+    };
+    let record_bins = RecordBins {
+        start_s,
+        width_s: bin_width_s,
+        bins,
+    };
+    let simulated = render_for_record(sweep.template(p), &[], &sensor, &record_bins, &settings)?;
+    let tprf = &simulated.tprf;
+    if tprf.pixels.count() != frame.zones.len() {
+        return Err(anyhow!(
+            "the record has {} zones, its scene {} pixels",
+            frame.zones.len(),
+            tprf.pixels.count()
+        ))
+        .fail_as(Failure::Input);
+    }
+    let light = match response {
+        // Not read: the fitted pulse is the response.
+        UnitResponse::Fitted => SampledEnvelope::new(0.0, 1.0, &[1.0])?,
+        UnitResponse::Reference => match &frame.reference {
+            Some(reference) => {
+                match reference_envelope(reference, REFERENCE_FLOOR_BINS, 0.0, 1.0)
+                    .context("its reference channel")?
+                {
+                    LightEnvelope::Sampled(s) => s,
+                    other => envelope_in_bins(&other, 1.0)
+                        .ok_or_else(|| anyhow!("its reference channel has no envelope"))?,
+                }
+            }
+            None => envelope_in_bins(&sensor.light, bin_width_s).ok_or_else(|| {
+                anyhow!("the sensor's light envelope cannot be put on the bin scale")
+            })?,
+        },
+    };
+    let channels: Vec<SweepChannel> = (0..tprf.pixels.count())
+        .map(|z| SweepChannel {
+            tprf: tprf.pixel_total(z).to_vec(),
+            measured: frame.zones[z].clone(),
+        })
+        .collect();
+    let relative_error = (0..tprf.pixels.count())
+        .map(|z| {
+            let total: f64 = tprf.pixel_total(z).iter().sum();
+            tprf.pixel_sum_variance[z].sqrt() / total
+        })
+        .collect();
+    Ok(Rendered {
+        record: SweepRecord {
+            label: p.label.clone(),
+            value: p.x,
+            grid: tprf.axis.in_seconds(),
+            channels,
+            light,
+        },
+        simulated,
+        relative_error,
+    })
+}
+
+/// The middle zone of a grid with an odd number of rows and columns (the sensor's axis).
+fn centre_zone(grid: Option<[usize; 2]>, zones: usize) -> Option<usize> {
+    match grid {
+        Some([rows, columns]) if rows % 2 == 1 && columns % 2 == 1 && rows * columns == zones => {
+            Some((rows / 2) * columns + columns / 2)
+        }
+        _ => None,
+    }
+}
+
+/// The ranks (in parameter order) of the records shown in full: first, middle, last.
+fn shown_ranks(count: usize) -> Vec<usize> {
+    let mut ranks: Vec<usize> = match count {
+        0 => Vec::new(),
+        n if n <= SHOWN_RECORDS => (0..n).collect(),
+        n => vec![0, n / 2, n - 1],
+    };
+    ranks.dedup();
+    ranks
+}
+
+/// One record in full: every zone's counts, fit, deviance residuals and, under the fit, each
+/// bounce's share through the fitted unit (before pile-up, which does not split by bounce).
+fn record_report(
+    rendered: &Rendered,
+    planned: &Planned,
+    scores: &[ChannelScore],
+    globals: &Globals,
+    grid: Option<[usize; 2]>,
+    calibrated: bool,
+) -> RecordReport {
+    let tprf = &rendered.simulated.tprf;
+    let channels = scores
+        .iter()
+        .map(|s| {
+            let bins = s.model.len();
+            let layers = (0..tprf.layer_count())
+                .filter(|&l| tprf.pixel_layer(l, s.channel).iter().any(|&v| v != 0.0))
+                .map(|l| {
+                    let mut one = rendered.record.clone();
+                    one.channels[s.channel].tprf = tprf.pixel_layer(l, s.channel).to_vec();
+                    let values = channel_template(&one, s.channel, globals, bins)
+                        .into_iter()
+                        .map(|v| s.gain * v)
+                        .collect();
+                    let name = if l == tprf.beyond_layer() {
+                        format!("more than {} bounces (before pile-up)", tprf.max_bounce)
+                    } else {
+                        format!("bounce {l} (before pile-up)")
+                    };
+                    NamedCurve { name, values }
+                })
+                .collect();
+            channel_report(
+                &rendered.record,
+                s,
+                format!("zone {}", s.channel + 1),
+                grid.map(|[_, columns]| [s.channel / columns, s.channel % columns]),
+                ReportAxis {
+                    start_s: 0.0,
+                    width_s: globals.bin_width_s,
+                    calibrated,
+                },
+                layers,
+            )
+        })
+        .collect();
+    RecordReport {
+        label: planned.label.clone(),
+        parameters: planned.values.clone(),
+        channels,
+    }
+}
