@@ -21,6 +21,7 @@ use tprf::compare::unit_report::{
     FigureNames, channel_report, global_parameters, held_out_report, summary_figures,
 };
 use tprf::sensor::Readout;
+use tprf::tprf::TimeAxis;
 use tprf::sensor::light::{LightEnvelope, SampledEnvelope, reference_envelope};
 
 /// Bins at the start of a reference histogram the pulse has not reached (its floor), as the
@@ -35,6 +36,8 @@ const SHOWN_RECORDS: usize = 3;
 struct Rendered {
     record: SweepRecord,
     simulated: Simulated,
+    /// The rendered bins the record keeps: from the first to the last that any zone reached.
+    kept: std::ops::Range<usize>,
     /// The relative standard error of each zone's rendered window total.
     relative_error: Vec<f64>,
 }
@@ -322,9 +325,22 @@ fn render_one(
             })?,
         },
     };
+    // The window is the record's whole span at any offset the fit may try; the fit's cost grows
+    // with the bins it carries, so only those any zone's light reached are kept (exactly: the
+    // others hold no energy).
+    let reached = |k: &usize| (0..tprf.pixels.count()).any(|z| tprf.pixel_total(z)[*k] != 0.0);
+    let first = (0..tprf.axis.count).find(reached).unwrap_or(0);
+    let last = (0..tprf.axis.count).rev().find(reached).map_or(first + 1, |k| k + 1);
+    let kept = first..last;
+    let axis = tprf.axis.in_seconds();
+    let grid = TimeAxis::from_seconds(
+        axis.start_s() + first as f64 * axis.width_s(),
+        axis.width_s(),
+        kept.len(),
+    );
     let channels: Vec<SweepChannel> = (0..tprf.pixels.count())
         .map(|z| SweepChannel {
-            tprf: tprf.pixel_total(z).to_vec(),
+            tprf: tprf.pixel_total(z)[kept.clone()].to_vec(),
             measured: frame.zones[z].clone(),
         })
         .collect();
@@ -338,11 +354,12 @@ fn render_one(
         record: SweepRecord {
             label: p.label.clone(),
             value: p.x,
-            grid: tprf.axis.in_seconds(),
+            grid,
             channels,
             light,
         },
         simulated,
+        kept,
         relative_error,
     })
 }
@@ -387,7 +404,8 @@ fn record_report(
                 .filter(|&l| tprf.pixel_layer(l, s.channel).iter().any(|&v| v != 0.0))
                 .map(|l| {
                     let mut one = rendered.record.clone();
-                    one.channels[s.channel].tprf = tprf.pixel_layer(l, s.channel).to_vec();
+                    one.channels[s.channel].tprf =
+                        tprf.pixel_layer(l, s.channel)[rendered.kept.clone()].to_vec();
                     let values = channel_template(&one, s.channel, globals, bins)
                         .into_iter()
                         .map(|v| s.gain * v)
