@@ -89,7 +89,12 @@ fn imported_sweep(dir: &Path) -> std::path::PathBuf {
 
 /// A sweep file over `records` of the imported plane sweep, the plane scene moved to each
 /// record's distance.
-fn plane_sweep_file(dir: &Path, bundle: &Path, records: &[u32]) -> std::path::PathBuf {
+fn plane_sweep_file(
+    dir: &Path,
+    bundle: &Path,
+    records: &[u32],
+    scored_apart: &[u32],
+) -> std::path::PathBuf {
     let sweep = dir.join("sweep.json");
     let template = repo_path("scenes/tmf8820-plane.json");
     std::fs::write(
@@ -99,6 +104,7 @@ fn plane_sweep_file(dir: &Path, bundle: &Path, records: &[u32]) -> std::path::Pa
             "template": template,
             "capture": bundle,
             "records": records,
+            "scored_apart": scored_apart,
             "parameter": "distance_m",
             "overrides": [
                 { "pointer": "/eye/position/2", "from": "distance_m", "scale": 1, "offset": 0 },
@@ -118,7 +124,8 @@ fn the_sensor_unit_is_fitted_once_across_a_real_tmf8820_sweep_and_scored_held_ou
     let bundle = imported_sweep(dir.path());
     // Twelve records from 0.10 to 0.40 m (records 39, 50, ..., 149 and 159 of the file).
     let records: Vec<u32> = (0..11).map(|k| 39 + 11 * k).chain([159]).collect();
-    let sweep = plane_sweep_file(dir.path(), &bundle, &records);
+    // Two records nearer than 0.1 m (pile-up) scored under the unit, not fitted.
+    let sweep = plane_sweep_file(dir.path(), &bundle, &records, &[10, 25]);
     let report_dir = dir.path().join("report");
     let out = tprf()
         .args(["compare", "--sweep"])
@@ -131,7 +138,19 @@ fn the_sensor_unit_is_fitted_once_across_a_real_tmf8820_sweep_and_scored_held_ou
     ok(&out);
     let r = report(&report_dir);
     let s = &r["sweep"];
-    assert_eq!(s["rows"].as_array().unwrap().len(), 12 * 9);
+    let rows = s["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), (12 + 2) * 9);
+    let apart_rows = rows
+        .iter()
+        .filter(|row| row["record"].as_str().unwrap().ends_with("(scored apart)"))
+        .count();
+    assert_eq!(apart_rows, 2 * 9);
+    let apart = s["apart"].as_array().unwrap();
+    assert!(
+        apart.iter().any(|f| f["label"]
+            == "scored apart (2 records): all zones median |peak error|"),
+        "{apart:?}"
+    );
     // The unit's parameters, fitted once: the bin width near the preset's 94.9 ps (it was
     // calibrated on the same data), with a standard error.
     let globals = s["global"].as_array().unwrap();

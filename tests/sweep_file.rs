@@ -30,6 +30,14 @@ fn the_tmf8820_sweep_reads_into_its_plan() {
             max: Some(0.4)
         }
     );
+    assert_eq!(
+        g.scored_apart,
+        Some(RecordSelection::ValueRange {
+            value: "distance_m".into(),
+            min: None,
+            max: Some(0.099)
+        })
+    );
     assert!(!g.scene.pose_from_record);
     let maps: Vec<(&str, f64, f64)> = g
         .scene
@@ -182,6 +190,8 @@ const MALFORMED: &[Case] = &[
     ("capture and entries", "{\n \"template\": \"t.json\", \"capture\": \"c\",\n \"entries\": [ { \"capture\": \"d\" } ]\n}", 3, "entries", &["not both"]),
     ("records without capture", "{\n \"template\": \"t.json\",\n \"records\": \"all\"\n}", 3, "records", &["give the capture"]),
     ("no records at all", "{\n \"template\": \"t.json\"\n}", 1, "(document root)", &["`capture`", "`entries`"]),
+    ("scored apart with entries", "{\n \"template\": \"t.json\",\n \"scored_apart\": \"all\",\n \"entries\": [ { \"capture\": \"d\" } ]\n}", 3, "scored_apart", &["selects records of `capture`"]),
+    ("scored apart word", "{\n \"template\": \"t.json\", \"capture\": \"c\",\n \"scored_apart\": \"near\"\n}", 3, "scored_apart", &["expected \"all\""]),
     ("unknown field", "{\n \"template\": \"t.json\", \"capture\": \"c\",\n \"overides\": []\n}", 3, "overides", &["unknown field `overides`"]),
     ("placement under a record pose", "{\n \"template\": \"t.json\", \"pose\": \"from-record\",\n \"entries\": [ { \"capture\": \"c\",\n  \"overrides\": [ { \"pointer\": \"/eye/look_at/0\", \"value\": 1 } ] } ]\n}", 4, "entries[0].overrides[0].pointer", &["/eye/look_at/0", "record's pose"]),
 ];

@@ -42,6 +42,9 @@ pub(super) struct Planned {
     /// The swept parameter's value (the record's index when the parameter is not set).
     pub x: f64,
     pub scene_text: String,
+    /// Scored under the unit fitted on the others, not fitted itself (the sweep's
+    /// `scored_apart`).
+    pub apart: bool,
 }
 
 /// The sweep file read and every record it selects planned.
@@ -162,7 +165,33 @@ fn plan(args: &CompareArgs, sweep_file: &std::path::Path) -> Result<Sweep> {
             .select(&by_index)
             .map_err(|e| anyhow!("{}: {}: {e}", plan.file.display(), group.capture.display()))
             .fail_as(Failure::Input)?;
-        for k in chosen {
+        let apart = match &group.scored_apart {
+            None => Vec::new(),
+            Some(selection) => selection
+                .select(&by_index)
+                .map_err(|e| {
+                    anyhow!(
+                        "{}: {}: scored_apart: {e}",
+                        plan.file.display(),
+                        group.capture.display()
+                    )
+                })
+                .fail_as(Failure::Input)?,
+        };
+        if let Some(k) = apart.iter().find(|k| chosen.contains(k)) {
+            return Err(anyhow!(
+                "{}: {}: record {} is selected both by `records` and by `scored_apart`",
+                plan.file.display(),
+                group.capture.display(),
+                listed[*k].0
+            ))
+            .fail_as(Failure::Input);
+        }
+        let marked = chosen
+            .into_iter()
+            .map(|k| (k, false))
+            .chain(apart.into_iter().map(|k| (k, true)));
+        for (k, apart) in marked {
             let (index, own, pose) = &listed[k];
             let label = format!("{} record {index}", group.capture.display());
             let values = group
@@ -187,6 +216,7 @@ fn plan(args: &CompareArgs, sweep_file: &std::path::Path) -> Result<Sweep> {
                 values,
                 x,
                 scene_text,
+                apart,
             });
         }
         groups.push(Group {
@@ -225,7 +255,8 @@ pub(super) fn records_bar(count: usize, what: &str) -> ProgressBar {
 fn per_record(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<CompareReport> {
     let bar = records_bar(sweep.records.len(), "records");
     let mut outcomes: Vec<(f64, RecordOutcome)> = Vec::new();
-    for p in &sweep.records {
+    let skipped = sweep.records.iter().filter(|p| p.apart).count();
+    for p in sweep.records.iter().filter(|p| !p.apart) {
         let group = &sweep.groups[p.group];
         let template = sweep.template(p);
         let outcome = match &group.capture.data {
@@ -267,7 +298,10 @@ fn per_record(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<Compa
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let first_group = &sweep.groups[sweep.records[0].group];
+    let Some(first_record) = sweep.records.iter().find(|p| !p.apart) else {
+        return Err(anyhow!("{}: the sweep selects no records to fit", sweep.plan.file.display()));
+    };
+    let first_group = &sweep.groups[first_record.group];
     let figure = |label: &str, value: f64, unit: &str| HeadlineFigure {
         label: label.into(),
         value,
@@ -324,6 +358,11 @@ fn per_record(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<Compa
         provenance,
     );
     report.headline = head.clone();
+    if skipped > 0 {
+        report.warnings.push(format!(
+            "the {skipped} records the sweep scores apart are not compared here: with --per-record there is no unit fit to score them under"
+        ));
+    }
     report.warnings.push(
         "each record's gain, floor and offset are fitted on its own here (--per-record); without --per-record a histogram sweep fits the sensor unit (bin width, zone offsets, response) once across its records".into(),
     );

@@ -15,7 +15,9 @@ use tprf::compare::report::{
     SweepReport, SweepRow,
 };
 use tprf::compare::run::{CompareSettings, Simulated, render_for_record};
-use tprf::compare::sweep::{ChannelScore, Globals, SweepChannel, SweepRecord, channel_template};
+use tprf::compare::sweep::{
+    ChannelScore, Globals, SweepChannel, SweepRecord, channel_template, score_records,
+};
 use tprf::compare::unit_fit::{HeldOut, UnitResponse, envelope_in_bins, fit_unit, unit_start};
 use tprf::compare::unit_report::{
     FigureNames, channel_report, global_parameters, held_out_report, summary_figures,
@@ -96,7 +98,9 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
         .fail_as(Failure::Input)?;
     start.offset_scan_bins = (-args.max_offset_bins, args.max_offset_bins);
     // Sorted by the parameter, as the fit sorts them, so that its scores pair with these.
-    let mut order: Vec<usize> = (0..rendered.len()).collect();
+    let mut order: Vec<usize> = (0..rendered.len())
+        .filter(|&i| !sweep.records[i].apart)
+        .collect();
     order.sort_by(|&a, &b| rendered[a].record.value.total_cmp(&rendered[b].record.value));
     let sorted: Vec<&SweepRecord> = order.iter().map(|&i| &rendered[i].record).collect();
     let fit_began = Instant::now();
@@ -125,6 +129,38 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
             })
         })
         .collect();
+    // The records scored apart, under the unit fitted on the others.
+    let mut apart_order: Vec<usize> = (0..rendered.len())
+        .filter(|&i| sweep.records[i].apart)
+        .collect();
+    apart_order.sort_by(|&a, &b| rendered[a].record.value.total_cmp(&rendered[b].record.value));
+    let apart_records: Vec<&SweepRecord> =
+        apart_order.iter().map(|&i| &rendered[i].record).collect();
+    let apart_scores: Vec<(f64, Vec<ChannelScore>)> =
+        score_records(&apart_records, &fit.globals, start.return_fraction)
+            .into_iter()
+            .zip(&apart_records)
+            .map(|(s, r)| (r.value, s))
+            .collect();
+    let mut rows = rows;
+    rows.extend(apart_scores.iter().zip(&apart_records).flat_map(|((value, scores), record)| {
+        scores.iter().map(move |s| SweepRow {
+            record: format!("{} (scored apart)", record.label),
+            value: *value,
+            channel: zone_name(s.channel),
+            metrics: s.metrics,
+            gain: s.gain,
+            floor: s.floor,
+        })
+    }));
+    let mut apart = if apart_scores.is_empty() {
+        Vec::new()
+    } else {
+        summary_figures(&apart_scores, &names)
+    };
+    for f in &mut apart {
+        f.label = format!("scored apart ({} records): {}", apart_records.len(), f.label);
+    }
     let summary = summary_figures(&outcome.in_sample.scores, &names);
     let mut head = summary.clone();
     let figure = |label: String, value: f64, unit: &str| HeadlineFigure {
@@ -156,6 +192,19 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
         ));
         held_out_report(judged, split.clone(), &names)
     });
+    if !apart_scores.is_empty() {
+        let all = tprf::compare::unit_fit::figures(&apart_scores, None);
+        head.push(figure(
+            "scored apart: all zones median |peak error|".into(),
+            all.abs_peak_error_median,
+            "bins",
+        ));
+        head.push(figure(
+            "scored apart: all zones median Pearson r".into(),
+            all.pearson_r_median,
+            "",
+        ));
+    }
     let mut errors: Vec<f64> = rendered
         .iter()
         .flat_map(|r| r.relative_error.iter().copied())
@@ -194,7 +243,7 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
         format!(
             "{}: the sensor unit fitted across {} records against {}",
             sweep.plan.file.display(),
-            rendered.len(),
+            sorted.len(),
             sweep.plan.template.display()
         ),
         provenance,
@@ -230,7 +279,7 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
         global: global_parameters(fit),
         summary,
         held_out: held_out_section,
-        apart: Vec::new(),
+        apart,
     });
     for rank in shown_ranks(sorted.len()) {
         let index = order[rank];

@@ -5,7 +5,7 @@
 //! `{"template": "../x.json", "capture": "../../captures/NAME", "records": "all" | [0, 3] |
 //! {"value": "distance_m", "min": 0.1, "max": 0.4}, "parameter": "distance_m", "overrides":
 //! [{"pointer": "/eye/position/2", "from": "distance_m", "scale": 1, "offset": 0}],
-//! "pose": "from-record" | null}`; or a list of entries, each a capture with an optional record
+//! "pose": "from-record" | null, "scored_apart": (a selection as `records`)}`; or a list of entries, each a capture with an optional record
 //! index, its own overrides and named values: `{"template": .., "entries": [{"capture": ..,
 //! "record": 2, "values": {"distance_m": 0.2}, "overrides": [..]}]}` (the top-level `overrides`
 //! and `pose` apply to every entry, before its own). Paths are relative to the sweep file. No
@@ -37,6 +37,9 @@ pub struct SweepGroup {
     /// The capture bundle's folder (resolved from the sweep file).
     pub capture: PathBuf,
     pub records: RecordSelection,
+    /// Records scored under the unit fitted on `records` but not fitted themselves (e.g. the
+    /// near, piled-up records of a distance sweep), reported apart.
+    pub scored_apart: Option<RecordSelection>,
     pub scene: RecordTemplate,
     /// Named values the sweep file gives these records, beside those the records carry.
     pub values: BTreeMap<String, f64>,
@@ -197,9 +200,15 @@ fn plan(file: &Path, text: &str, read_template: bool) -> Result<SweepPlan, Sweep
                 None => RecordSelection::All,
                 Some(r) => selection(&r, &root.key("records"), &at)?,
             };
+            let scored_apart = raw
+                .scored_apart
+                .as_ref()
+                .map(|v| selection(v, &root.key("scored_apart"), &at))
+                .transpose()?;
             vec![SweepGroup {
                 capture: base.join(capture),
                 records,
+                scored_apart,
                 scene: RecordTemplate {
                     pose_from_record,
                     overrides: shared,
@@ -208,6 +217,13 @@ fn plan(file: &Path, text: &str, read_template: bool) -> Result<SweepPlan, Sweep
             }]
         }
         (None, None, Some(entries)) => {
+            if raw.scored_apart.is_some() {
+                return Err(at(
+                    &root.key("scored_apart"),
+                    "`scored_apart` selects records of `capture`; a list of entries has none"
+                        .into(),
+                ));
+            }
             if entries.is_empty() {
                 return Err(at(
                     &root.key("entries"),
@@ -237,6 +253,7 @@ fn plan(file: &Path, text: &str, read_template: bool) -> Result<SweepPlan, Sweep
                     records: e
                         .record
                         .map_or(RecordSelection::All, |i| RecordSelection::Indices(vec![i])),
+                    scored_apart: None,
                     scene: RecordTemplate {
                         pose_from_record,
                         overrides: all,
@@ -290,6 +307,9 @@ struct SweepFileJson {
     /// Read as JSON and checked by hand: `"all"`, a list of indices or a value range.
     #[serde(default)]
     records: Option<serde_json::Value>,
+    /// The same forms as `records`: records scored under the unit fitted on `records`.
+    #[serde(default)]
+    scored_apart: Option<serde_json::Value>,
     #[serde(default)]
     entries: Option<Vec<EntryJson>>,
 }
