@@ -96,25 +96,22 @@ fn plane_sweep_file(
     scored_apart: &[u32],
 ) -> std::path::PathBuf {
     let sweep = dir.join("sweep.json");
-    let template = repo_path("scenes/tmf8820-plane.json");
-    std::fs::write(
-        &sweep,
-        serde_json::json!({
-            "description": "records of the plane sweep",
-            "template": template,
-            "capture": bundle,
-            "records": records,
-            "scored_apart": scored_apart,
-            "parameter": "distance_m",
-            "overrides": [
-                { "pointer": "/eye/position/2", "from": "distance_m", "scale": 1, "offset": 0 },
-                { "pointer": "/lights/0/position/2", "from": "distance_m", "scale": 1, "offset": 0 }
-            ],
-            "pose": null
-        })
-        .to_string(),
-    )
-    .unwrap();
+    let mut text = serde_json::json!({
+        "description": "records of the plane sweep",
+        "template": repo_path("scenes/tmf8820-plane.json"),
+        "capture": bundle,
+        "records": records,
+        "parameter": "distance_m",
+        "overrides": [
+            { "pointer": "/eye/position/2", "from": "distance_m", "scale": 1, "offset": 0 },
+            { "pointer": "/lights/0/position/2", "from": "distance_m", "scale": 1, "offset": 0 }
+        ],
+        "pose": null
+    });
+    if !scored_apart.is_empty() {
+        text["scored_apart"] = scored_apart.into();
+    }
+    std::fs::write(&sweep, text.to_string()).unwrap();
     sweep
 }
 
@@ -190,25 +187,7 @@ fn the_sensor_unit_is_fitted_once_across_a_real_tmf8820_sweep_and_scored_held_ou
 fn a_sweep_of_real_tmf8820_records_is_tabulated_against_distance() {
     let dir = tempfile::tempdir().unwrap();
     let bundle = imported_sweep(dir.path());
-    let sweep = dir.path().join("sweep.json");
-    let template = repo_path("scenes/tmf8820-plane.json");
-    std::fs::write(
-        &sweep,
-        serde_json::json!({
-            "description": "four records of the plane sweep",
-            "template": template,
-            "capture": bundle,
-            "records": [60, 100, 140, 159],
-            "parameter": "distance_m",
-            "overrides": [
-                { "pointer": "/eye/position/2", "from": "distance_m", "scale": 1, "offset": 0 },
-                { "pointer": "/lights/0/position/2", "from": "distance_m", "scale": 1, "offset": 0 }
-            ],
-            "pose": null
-        })
-        .to_string(),
-    )
-    .unwrap();
+    let sweep = plane_sweep_file(dir.path(), &bundle, &[60, 100, 140, 159], &[]);
     let report_dir = dir.path().join("report");
     let out = tprf()
         .args(["compare", "--sweep"])
