@@ -188,11 +188,11 @@ fn the_unit_hidden_in_a_synthetic_sweep_comes_back_through_the_binary() {
     };
     z(value("bin width"), true_width, "bin width");
     for (c, truth) in true_offsets.iter().enumerate() {
-        z(value(&format!("offset, channel {c}")), *truth, &format!("zone {} offset", c + 1));
+        z(value(&format!("offset, zone {}", c + 1)), *truth, &format!("zone {} offset", c + 1));
     }
     for c in [0, 1, 2, 3, 5, 6, 7, 8] {
         z(
-            value(&format!("time scale, channel {c} / channel 4")),
+            value(&format!("time scale, zone {} / zone 5", c + 1)),
             1.0,
             &format!("zone {} time scale", c + 1),
         );

@@ -181,6 +181,7 @@ fn names() -> FigureNames {
     FigureNames {
         apart: Some((4, "centre zone".into())),
         all: "all zones".into(),
+        channel: |c| format!("channel {c}"),
     }
 }
 

@@ -20,7 +20,7 @@ use tprf::compare::sweep::{
 };
 use tprf::compare::unit_fit::{HeldOut, UnitResponse, envelope_in_bins, fit_unit, unit_start};
 use tprf::compare::unit_report::{
-    FigureNames, channel_report, global_parameters, held_out_report, summary_figures,
+    FigureNames, channel_report, held_out_report, named_global_parameters, summary_figures,
 };
 use tprf::sensor::Readout;
 use tprf::tprf::TimeAxis;
@@ -111,6 +111,7 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
     let names = FigureNames {
         apart: centre.map(|c| (c, format!("centre zone (zone {})", c + 1))),
         all: "all zones".into(),
+        channel: |c| format!("zone {}", c + 1),
     };
     let zone_name = |c: usize| format!("zone {}", c + 1);
     let rows: Vec<SweepRow> = outcome
@@ -276,7 +277,7 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
         parameter: sweep.parameter.clone(),
         parameter_unit: sweep.parameter_unit(),
         rows,
-        global: global_parameters(fit),
+        global: named_global_parameters(fit, names.channel),
         summary,
         held_out: held_out_section,
         apart,

@@ -218,15 +218,26 @@ pub struct SweepFit {
 }
 
 impl SweepFit {
-    /// Names and units of the globals in covariance order.
+    /// Names and units of the globals in covariance order, channels named "channel 0", ...
     pub fn parameter_names(&self) -> Vec<(String, &'static str)> {
+        self.parameter_names_with(|c| format!("channel {c}"))
+    }
+
+    /// The same with each channel named by `channel` (e.g. "zone 1" for channel 0).
+    pub fn parameter_names_with(
+        &self,
+        channel: impl Fn(usize) -> String,
+    ) -> Vec<(String, &'static str)> {
         let mut names = vec![("bin width".to_string(), "s")];
         for c in 0..self.globals.offsets_bins.len() {
-            names.push((format!("offset, channel {c}"), "bins"));
+            names.push((format!("offset, {}", channel(c)), "bins"));
         }
         if let Some(reference) = self.globals.scale_relative_to {
             for c in (0..self.globals.offsets_bins.len()).filter(|&c| c != reference) {
-                names.push((format!("time scale, channel {c} / channel {reference}"), ""));
+                names.push((
+                    format!("time scale, {} / {}", channel(c), channel(reference)),
+                    "",
+                ));
             }
         }
         if let Response::Parametric(_) = self.globals.response {

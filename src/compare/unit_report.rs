@@ -9,7 +9,15 @@ use super::unit_fit::{Judged, figures};
 /// A fit's global parameters as report rows: value, standard error scaled by the misfit (see
 /// `SweepFit::scaled_std_errors`) and the 95% interval from it.
 pub fn global_parameters(fit: &SweepFit) -> Vec<FittedParameter> {
-    fit.parameter_names()
+    named_global_parameters(fit, |c| format!("channel {c}"))
+}
+
+/// The same with each channel named by `channel`.
+pub fn named_global_parameters(
+    fit: &SweepFit,
+    channel: impl Fn(usize) -> String,
+) -> Vec<FittedParameter> {
+    fit.parameter_names_with(channel)
         .into_iter()
         .zip(fit.parameter_values())
         .zip(fit.scaled_std_errors())
@@ -29,10 +37,12 @@ fn parameter(name: &str, value: f64, se: f64, unit: &str) -> FittedParameter {
 
 /// How the headline figures name what they summarise: one channel apart (its index and name,
 /// e.g. the centre of a zone grid) and all channels together.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct FigureNames {
     pub apart: Option<(usize, String)>,
     pub all: String,
+    /// How a channel is named in the fitted parameters' rows.
+    pub channel: fn(usize) -> String,
 }
 
 /// The headline figures of scores: median and p90 absolute peak error and median Pearson r over
@@ -68,7 +78,7 @@ pub fn summary_figures(
 pub fn held_out_report(judged: &Judged, split: String, names: &FigureNames) -> HeldOutReport {
     HeldOutReport {
         split,
-        global: global_parameters(&judged.fit),
+        global: named_global_parameters(&judged.fit, names.channel),
         summary: summary_figures(&judged.scores, names),
     }
 }
