@@ -1,0 +1,653 @@
+//! Hostile inputs and races through the real binary (and the capture writer in process): planted
+//! links at temporary names, concurrent writers, a disk that fills, signals mid-write, inputs
+//! that are FIFOs, devices or sockets, bundles made of links or holding values that cannot be
+//! true, and meshes that are cut short or hold NaN. Every case must end in a clear error or a
+//! correct result, never a hang, a panic, unbounded memory or a file outside its target touched.
+//!
+//! Each run of the binary is bounded: `ulimit -v` (address space, so a read that grows without
+//! end fails instead of taking the machine) and a wall-clock deadline after which it is killed
+//! and the case fails.
+#![cfg(unix)]
+
+use std::ffi::OsStr;
+use std::io::Read;
+use std::os::unix::fs::symlink;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const TPRF: &str = env!("CARGO_BIN_EXE_tprf");
+/// Address space for one run: far above what any case needs (about 0.3 GiB measured for a
+/// capture), far below what an unbounded read would take.
+const MEMORY_KIB: u64 = 2 * 1024 * 1024;
+const DEADLINE: Duration = Duration::from_secs(30);
+
+fn repo(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
+}
+
+/// How a bounded run of the binary ended.
+#[derive(Debug)]
+struct Ran {
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+    timed_out: bool,
+}
+
+impl Ran {
+    /// Ended by itself with `code`, not a signal or the deadline.
+    fn assert_code(&self, code: i32) -> &Self {
+        assert!(!self.timed_out, "timed out after {DEADLINE:?}: {self:?}");
+        assert_eq!(self.code, Some(code), "{self:?}");
+        self
+    }
+
+    fn assert_stderr_has(&self, words: &[&str]) -> &Self {
+        for w in words {
+            assert!(self.stderr.contains(w), "stderr lacks {w:?}: {self:?}");
+        }
+        self
+    }
+}
+
+/// Options of a bounded run: extra shell set-up before the binary starts.
+struct Limits {
+    /// `ulimit -f` in 512-byte blocks: writes past it fail (EFBIG), as on a full disk.
+    file_blocks: Option<u64>,
+}
+
+const PLAIN: Limits = Limits { file_blocks: None };
+
+fn run_in(dir: &Path, args: &[&OsStr], limits: &Limits) -> Ran {
+    let mut setup = format!("ulimit -v {MEMORY_KIB}; ");
+    if let Some(blocks) = limits.file_blocks {
+        // Ignored, SIGXFSZ does not kill the process: the write fails and tprf must say so.
+        setup.push_str(&format!("trap '' XFSZ; ulimit -f {blocks}; "));
+    }
+    setup.push_str("exec \"$0\" \"$@\"");
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg(setup)
+        .arg(TPRF)
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = child.stdout.take().unwrap();
+    let mut err = child.stderr.take().unwrap();
+    let out_thread = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = out.read_to_string(&mut s);
+        s
+    });
+    let err_thread = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = err.read_to_string(&mut s);
+        s
+    });
+    let started = Instant::now();
+    let (status, timed_out) = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break (status, false);
+        }
+        if started.elapsed() > DEADLINE {
+            let _ = child.kill();
+            break (child.wait().unwrap(), true);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    Ran {
+        code: status.code(),
+        stdout: out_thread.join().unwrap(),
+        stderr: err_thread.join().unwrap(),
+        timed_out,
+    }
+}
+
+fn run(dir: &Path, args: &[&str]) -> Ran {
+    let args: Vec<&OsStr> = args.iter().map(OsStr::new).collect();
+    run_in(dir, &args, &PLAIN)
+}
+
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+fn mkfifo(path: &Path) {
+    let status = Command::new("mkfifo").arg(path).status().unwrap();
+    assert!(status.success(), "mkfifo {}", path.display());
+}
+
+/// A small render of the plane (a few thousand paths, under a second).
+const QUICK: [&str; 4] = ["--samples", "2000", "--max-bounces", "1"];
+
+fn quick_render(dir: &Path, output: &str) -> Ran {
+    let plane = repo("scenes/plane.json");
+    let mut args = vec!["render", plane.to_str().unwrap(), "-o", output];
+    args.extend(QUICK);
+    run(dir, &args)
+}
+
+// ---- 1. Outputs -------------------------------------------------------------------------------
+
+#[test]
+fn a_link_planted_at_the_old_temporary_name_does_not_redirect_a_render() {
+    let dir = tempfile::tempdir().unwrap();
+    let victim = dir.path().join("victim.txt");
+    std::fs::write(&victim, "precious\n").unwrap();
+    symlink(&victim, dir.path().join("out.csv.partial")).unwrap();
+    quick_render(dir.path(), "out.csv").assert_code(0);
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious\n");
+    let csv = std::fs::read_to_string(dir.path().join("out.csv")).unwrap();
+    assert!(csv.starts_with("t_start_s,t_end_s,total,"), "{csv:.200}");
+}
+
+#[test]
+fn a_link_planted_at_a_capture_files_temporary_name_does_not_redirect_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let victim = dir.path().join("victim.txt");
+    std::fs::write(&victim, "precious\n").unwrap();
+    // Every name a writer in this process could predict: the fixed ones earlier versions used.
+    let pid = std::process::id();
+    for planted in [
+        format!(".waveform-0001.bin.partial-{pid}"),
+        "waveform-0001.bin.partial".to_string(),
+        ".waveform-0001.bin.partial".to_string(),
+    ] {
+        symlink(&victim, dir.path().join(planted)).unwrap();
+    }
+    tprf::capture::write_file_atomically(dir.path(), "waveform-0001.bin", b"shot bytes").unwrap();
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious\n");
+    assert_eq!(
+        std::fs::read(dir.path().join("waveform-0001.bin")).unwrap(),
+        b"shot bytes"
+    );
+}
+
+#[test]
+fn concurrent_writers_to_one_file_each_rename_a_whole_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("capture.json");
+    std::fs::write(&target, vec![b'0'; 1 << 18]).unwrap();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    // A reader that looks at the file all along: every version it sees must be one writer's.
+    let reader = {
+        let (target, stop) = (target.clone(), stop.clone());
+        std::thread::spawn(move || {
+            let mut seen = 0;
+            while !stop.load(std::sync::atomic::Ordering::SeqCst) {
+                let bytes = std::fs::read(&target).unwrap();
+                assert_eq!(bytes.len(), 1 << 18, "a file of the wrong length");
+                assert!(bytes.iter().all(|&b| b == bytes[0]), "a spliced file");
+                seen += 1;
+            }
+            seen
+        })
+    };
+    let writers: Vec<_> = (0..4u8)
+        .map(|w| {
+            let dir = dir.path().to_path_buf();
+            std::thread::spawn(move || {
+                for _ in 0..25 {
+                    tprf::capture::write_file_atomically(
+                        &dir,
+                        "capture.json",
+                        &vec![b'a' + w; 1 << 18],
+                    )
+                    .unwrap();
+                }
+            })
+        })
+        .collect();
+    for w in writers {
+        w.join().expect("every write succeeds");
+    }
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    assert!(reader.join().expect("no spliced file seen") > 0);
+    let bytes = std::fs::read(&target).unwrap();
+    assert!((b'a'..=b'd').contains(&bytes[0]) && bytes.iter().all(|&b| b == bytes[0]));
+    assert_eq!(names_in(dir.path()), ["capture.json"]);
+}
+
+#[test]
+fn a_render_that_cannot_finish_writing_keeps_the_old_output_and_no_temporary() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("out.csv"), "old\n").unwrap();
+    let plane = repo("scenes/plane.json");
+    let mut args = vec!["render", plane.to_str().unwrap(), "-o", "out.csv"];
+    args.extend(QUICK);
+    let args: Vec<&OsStr> = args.iter().map(OsStr::new).collect();
+    // 4 KiB of file: the CSV (220 rows) does not fit, as on a disk that fills.
+    let ran = run_in(dir.path(), &args, &Limits { file_blocks: Some(8) });
+    ran.assert_code(1).assert_stderr_has(&["out.csv"]);
+    assert_eq!(names_in(dir.path()), ["out.csv"]);
+    assert_eq!(std::fs::read_to_string(dir.path().join("out.csv")).unwrap(), "old\n");
+}
+
+#[test]
+fn a_measurement_that_cannot_be_written_keeps_the_old_one_and_no_temporary() {
+    let dir = tempfile::tempdir().unwrap();
+    quick_render(dir.path(), "t.json").assert_code(0);
+    std::fs::write(dir.path().join("m.csv"), "old\n").unwrap();
+    std::fs::write(dir.path().join("m.sensor.json"), "old\n").unwrap();
+    let args: Vec<&OsStr> = ["sense", "t.json", "--sensor", "scope-photodiode", "-o", "m.csv"]
+        .iter()
+        .map(OsStr::new)
+        .collect();
+    // t.json is read, not written: the limit only stops the outputs.
+    let ran = run_in(dir.path(), &args, &Limits { file_blocks: Some(2) });
+    ran.assert_code(1).assert_stderr_has(&["m.csv"]);
+    assert_eq!(names_in(dir.path()), ["m.csv", "m.sensor.json", "t.json"]);
+    assert_eq!(std::fs::read_to_string(dir.path().join("m.csv")).unwrap(), "old\n");
+}
+
+#[test]
+fn sigterm_during_a_render_removes_its_temporary_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let plane = repo("scenes/plane.json");
+    // Billions of paths: minutes of work, stopped long before.
+    let mut child = Command::new(TPRF)
+        .args(["render", plane.to_str().unwrap(), "-o", "out.json"])
+        .args(["--samples", "100000000000", "--yes", "--threads", "1"])
+        .current_dir(dir.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    // The temporary output is created before the render starts.
+    while names_in(dir.path()).is_empty() {
+        assert!(started.elapsed() < DEADLINE, "no temporary output");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let sent = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let deadline = Instant::now() + DEADLINE;
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("still running after SIGTERM");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let mut stderr = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
+    assert_eq!(status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert_eq!(names_in(dir.path()), Vec::<String>::new());
+}
+
+#[test]
+fn a_link_planted_at_the_port_files_temporary_name_does_not_redirect_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let victim = dir.path().join("victim.txt");
+    std::fs::write(&victim, "precious\n").unwrap();
+    symlink(&victim, dir.path().join("port.partial")).unwrap();
+    let mut child = Command::new(TPRF)
+        .args(["mock-scope", "--listen", "127.0.0.1:0", "--port-file", "port"])
+        .current_dir(dir.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let port_file = dir.path().join("port");
+    let started = Instant::now();
+    while !port_file.exists() && started.elapsed() < DEADLINE {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious\n");
+    let port = std::fs::read_to_string(&port_file).unwrap();
+    assert!(port.trim().parse::<u16>().is_ok_and(|p| p > 0), "{port:?}");
+}
+
+// ---- 2. Inputs that are not regular files ---------------------------------------------------
+
+/// A scene whose only shape is the mesh `file` (relative to the scene).
+fn mesh_scene(dir: &Path, name: &str, file: &str) -> PathBuf {
+    let plane = std::fs::read_to_string(repo("scenes/plane.json")).unwrap();
+    let quad = plane
+        .lines()
+        .find(|l| l.contains("\"type\": \"quad\""))
+        .unwrap()
+        .trim()
+        .trim_end_matches(',');
+    let text = plane.replacen(
+        quad,
+        &format!(r#"{{ "type": "mesh", "file": "{file}", "material": "paper" }}"#),
+        1,
+    );
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+const TRIANGLE_OBJ: &str = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n";
+
+#[test]
+fn inputs_that_are_not_regular_files_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    mkfifo(&d.join("fifo.json"));
+    mkfifo(&d.join("fifo.obj"));
+    symlink("/dev/zero", d.join("zero.json")).unwrap();
+    symlink("/dev/zero", d.join("zero.obj")).unwrap();
+    symlink("/dev/urandom", d.join("random.stl")).unwrap();
+    let _socket = std::os::unix::net::UnixListener::bind(d.join("socket.json")).unwrap();
+    mesh_scene(d, "fifo-mesh.json", "fifo.obj");
+    mesh_scene(d, "zero-mesh.json", "zero.obj");
+    mesh_scene(d, "random-mesh.json", "random.stl");
+    quick_render(d, "t.json").assert_code(0);
+    std::fs::create_dir(d.join("fifo-bundle")).unwrap();
+    mkfifo(&d.join("fifo-bundle/capture.json"));
+
+    let cases: [(&[&str], &str, &str); 9] = [
+        (&["check", "fifo.json"], "fifo.json", "FIFO"),
+        (&["check", "zero.json"], "zero.json", "character device"),
+        (&["check", "socket.json"], "socket.json", "socket"),
+        (&["check", "fifo-mesh.json"], "fifo.obj", "FIFO"),
+        (&["check", "zero-mesh.json"], "zero.obj", "character device"),
+        (&["check", "random-mesh.json"], "random.stl", "character device"),
+        (
+            &["sense", "t.json", "--sensor", "fifo.json", "-o", "-"],
+            "fifo.json",
+            "FIFO",
+        ),
+        (
+            &["sense", "fifo.json", "--sensor", "scope-photodiode", "-o", "-"],
+            "fifo.json",
+            "FIFO",
+        ),
+        (&["replay", "fifo-bundle"], "capture.json", "FIFO"),
+    ];
+    for (args, file, kind) in cases {
+        let ran = run(d, args);
+        assert!(!ran.timed_out, "{args:?} hung: {ran:?}");
+        assert!(
+            matches!(ran.code, Some(1) | Some(3)),
+            "{args:?} did not end with an error of its own: {ran:?}"
+        );
+        assert!(
+            ran.stderr.contains(file) && ran.stderr.contains(kind),
+            "{args:?}: the error does not name {file} as a {kind}: {}",
+            ran.stderr
+        );
+    }
+}
+
+// ---- 3. Bundles stay inside themselves --------------------------------------------------------
+
+/// A two-shot capture from the built-in mock, made once per test in `dir/name`.
+fn bundle(dir: &Path, name: &str) -> PathBuf {
+    run(
+        dir,
+        &["capture", "--device", "mock::siglent", "--points", "2000", "--shots", "2", "-o", name],
+    )
+    .assert_code(0);
+    dir.join(name)
+}
+
+fn copy_bundle(from: &Path, to: &Path) -> PathBuf {
+    std::fs::create_dir(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), to.join(entry.file_name())).unwrap();
+    }
+    to.to_path_buf()
+}
+
+fn edit_manifest(bundle: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
+    let path = bundle.join("capture.json");
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    edit(&mut doc);
+    std::fs::write(&path, serde_json::to_string_pretty(&doc).unwrap()).unwrap();
+}
+
+#[test]
+fn bundle_files_that_are_links_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let good = bundle(d, "good");
+    // A bundle made of links to another: it "verified" before.
+    std::fs::create_dir(d.join("links")).unwrap();
+    for name in names_in(&good) {
+        symlink(good.join(&name), d.join("links").join(&name)).unwrap();
+    }
+    run(d, &["replay", "links"])
+        .assert_code(3)
+        .assert_stderr_has(&["symbolic link"]);
+    // One data file linked to a copy outside the bundle.
+    let outside = copy_bundle(&good, &d.join("outside"));
+    let one = copy_bundle(&good, &d.join("one-link"));
+    std::fs::remove_file(one.join("waveform-0002.csv")).unwrap();
+    symlink(outside.join("waveform-0002.csv"), one.join("waveform-0002.csv")).unwrap();
+    run(d, &["replay", "one-link"])
+        .assert_code(3)
+        .assert_stderr_has(&["waveform-0002.csv", "symbolic link"]);
+    let ran = run(d, &["replay", "one-link", "--export", "exported"]);
+    ran.assert_code(3).assert_stderr_has(&["waveform-0002.csv"]);
+    assert!(!d.join("exported").exists());
+}
+
+#[test]
+fn a_bin_file_longer_than_its_points_is_refused_without_reading_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    bundle(d, "huge");
+    // 16 GiB of holes: reading it would take the memory limit and minutes.
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(d.join("huge/waveform-0001.bin"))
+        .unwrap()
+        .set_len(16 << 30)
+        .unwrap();
+    let started = Instant::now();
+    run(d, &["replay", "huge"])
+        .assert_code(3)
+        .assert_stderr_has(&["waveform-0001.bin", "bytes"]);
+    assert!(started.elapsed() < Duration::from_secs(10), "{:?}", started.elapsed());
+}
+
+#[test]
+fn values_that_cannot_be_true_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let good = bundle(d, "good");
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(&str, Edit, &str); 5] = [
+        (
+            "rate0",
+            |m| m["shots"][0]["sample_rate_hz"] = 0.0.into(),
+            "sample_rate_hz",
+        ),
+        (
+            "dt",
+            |m| {
+                let dt = m["shots"][0]["dt_s"].as_f64().unwrap();
+                m["shots"][0]["dt_s"] = (dt * 3.0).into();
+            },
+            "dt_s",
+        ),
+        (
+            "formula",
+            |m| {
+                m["shots"][0]["formula"] = serde_json::json!({
+                    "vendor": "rigol", "y_increment": 0.01, "y_origin": 0.0, "y_reference": 0.0
+                })
+            },
+            "formula",
+        ),
+        (
+            "instrument",
+            |m| m["instrument"]["model"] = "x".repeat(1 << 20).into(),
+            "instrument",
+        ),
+        (
+            "preamble",
+            |m| m["shots"][1]["preamble"] = "p".repeat(4 << 20).into(),
+            "preamble",
+        ),
+    ];
+    for (name, edit, field) in cases {
+        let copy = copy_bundle(&good, &d.join(name));
+        edit_manifest(&copy, edit);
+        let ran = run(d, &["replay", name]);
+        assert_eq!(ran.code, Some(3), "{name}: {ran:?}");
+        assert!(
+            ran.stderr.contains("capture.json") && ran.stderr.contains(field),
+            "{name}: {}",
+            ran.stderr
+        );
+    }
+}
+
+#[test]
+fn unlisted_and_temporary_files_in_a_bundle_are_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let b = bundle(d, "b");
+    // A shot written but not yet recorded when the capture was killed, and a writer's leftover.
+    std::fs::copy(b.join("waveform-0002.csv"), b.join("waveform-0003.csv")).unwrap();
+    std::fs::write(b.join(".capture.json.partial-4242"), "{").unwrap();
+    let ran = run(d, &["replay", "b"]);
+    ran.assert_code(0)
+        .assert_stderr_has(&["waveform-0003.csv", "not listed", ".capture.json.partial-4242"]);
+    let ran = run(d, &["replay", "b", "--json"]);
+    ran.assert_code(0);
+    let doc: serde_json::Value = serde_json::from_str(&ran.stdout).unwrap();
+    assert_eq!(doc["unlisted_files"], serde_json::json!(["waveform-0003.csv"]));
+    assert_eq!(
+        doc["temporary_files"],
+        serde_json::json!([".capture.json.partial-4242"])
+    );
+}
+
+/// The good bundle cut to its first shot and marked interrupted.
+fn interrupted(good: &Path, to: &Path) -> PathBuf {
+    let b = copy_bundle(good, to);
+    std::fs::remove_file(b.join("waveform-0002.csv")).unwrap();
+    std::fs::remove_file(b.join("waveform-0002.bin")).unwrap();
+    edit_manifest(&b, |m| {
+        m["shots"].as_array_mut().unwrap().truncate(1);
+        m["complete"] = false.into();
+        m["interruption"] = "interrupted by Ctrl-C after 1 of 2 shots".into();
+    });
+    b
+}
+
+#[test]
+fn an_incomplete_or_empty_bundle_fails_replay_unless_accepted() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let good = bundle(d, "good");
+    interrupted(&good, &d.join("cut"));
+    let empty = copy_bundle(&good, &d.join("empty"));
+    for name in ["waveform-0001.csv", "waveform-0001.bin", "waveform-0002.csv", "waveform-0002.bin"] {
+        std::fs::remove_file(empty.join(name)).unwrap();
+    }
+    edit_manifest(&empty, |m| {
+        m["shots"] = serde_json::json!([]);
+        m["complete"] = false.into();
+    });
+    run(d, &["replay", "cut"])
+        .assert_code(5)
+        .assert_stderr_has(&["incomplete", "1 of 2", "--accept-incomplete"]);
+    run(d, &["replay", "empty"])
+        .assert_code(5)
+        .assert_stderr_has(&["no shots"]);
+    let ran = run(d, &["replay", "cut", "--accept-incomplete"]);
+    ran.assert_code(0);
+    assert!(ran.stdout.contains("shots      1 of 2 requested"), "{}", ran.stdout);
+    run(d, &["replay", "good"]).assert_code(0);
+}
+
+#[test]
+fn export_of_an_interrupted_capture_keeps_what_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let good = bundle(d, "good");
+    interrupted(&good, &d.join("cut"));
+    run(d, &["replay", "cut", "--export", "again", "--accept-incomplete"]).assert_code(0);
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("again/capture.json")).unwrap())
+            .unwrap();
+    assert_eq!(doc["complete"], false);
+    assert_eq!(doc["shots_requested"], 2);
+    assert_eq!(doc["shots"].as_array().unwrap().len(), 1);
+    assert_eq!(doc["interruption"], "interrupted by Ctrl-C after 1 of 2 shots");
+    // The export is itself a bundle that replays as incomplete.
+    run(d, &["replay", "again"]).assert_code(5);
+}
+
+// ---- 6. Meshes and scenes ---------------------------------------------------------------------
+
+#[test]
+fn a_truncated_obj_face_is_an_error_with_its_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("cut.obj"), "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nv 0 2 0\nf 1 2 3\nf 2 3\n")
+        .unwrap();
+    mesh_scene(d, "scene.json", "cut.obj");
+    run(d, &["check", "scene.json"])
+        .assert_code(1)
+        .assert_stderr_has(&["cut.obj", "line 6", "2 vertices"]);
+}
+
+#[test]
+fn nan_and_infinite_vertices_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (name, value, word) in [("nan.obj", "nan", "NaN"), ("inf.obj", "inf", "infinite")] {
+        std::fs::write(
+            d.join(name),
+            format!("v -1 -1 0\nv 1 {value} 0\nv 0 1 0\nf 1 2 3\n"),
+        )
+        .unwrap();
+        mesh_scene(d, "scene.json", name);
+        run(d, &["check", "scene.json"])
+            .assert_code(1)
+            .assert_stderr_has(&[name, "line 2", "vertex 2", word]);
+    }
+}
+
+#[test]
+fn check_says_where_a_mesh_outside_the_scene_folder_resolved() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::create_dir_all(d.join("scenes")).unwrap();
+    std::fs::create_dir_all(d.join("shared")).unwrap();
+    std::fs::write(d.join("shared/tri.obj"), TRIANGLE_OBJ).unwrap();
+    mesh_scene(&d.join("scenes"), "scene.json", "../shared/tri.obj");
+    let ran = run(d, &["check", "scenes/scene.json"]);
+    ran.assert_code(0);
+    let resolved = std::fs::canonicalize(d.join("shared/tri.obj")).unwrap();
+    let all = format!("{}{}", ran.stdout, ran.stderr);
+    assert!(
+        all.contains("outside the scene's folder") && all.contains(&resolved.display().to_string()),
+        "{all}"
+    );
+    // Inside the folder, nothing is said.
+    std::fs::write(d.join("scenes/tri.obj"), TRIANGLE_OBJ).unwrap();
+    mesh_scene(&d.join("scenes"), "inside.json", "tri.obj");
+    let ran = run(d, &["check", "scenes/inside.json"]);
+    ran.assert_code(0);
+    assert!(!format!("{}{}", ran.stdout, ran.stderr).contains("outside the scene's folder"));
+}
