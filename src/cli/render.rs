@@ -7,7 +7,7 @@ use super::summary::{describe_result, describe_scene};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tprf::output::{Provenance, to_json, write_csv, write_npy, write_npz};
@@ -151,18 +151,12 @@ pub fn run(args: RenderArgs) -> Result<()> {
     }
     // Open the output before rendering, under a temporary name renamed into place once it is
     // complete: a bad path fails at once, and a failed write never leaves a file that looks whole.
-    let partial = match &args.output {
-        Some(path) => {
-            let mut name = path.as_os_str().to_owned();
-            name.push(".partial");
-            let partial = PathBuf::from(name);
-            let file = std::fs::File::create(&partial)
-                .with_context(|| format!("{}: cannot create the output file", path.display()))?;
-            super::interrupt::unfinished(partial.clone());
-            Some((partial, file))
-        }
-        None => None,
-    };
+    let output = args
+        .output
+        .as_deref()
+        .map(tprf::files::AtomicFile::create)
+        .transpose()
+        .context("-o")?;
 
     let total_samples = settings
         .samples
@@ -183,8 +177,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let wall = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
 
-    if let (Some(path), Some(format), Some((partial, file))) = (&args.output, format, partial) {
-        let mut w = BufWriter::new(file);
+    if let (Some(path), Some(format), Some(file)) = (&args.output, format, output) {
+        let mut w = file;
         let provenance = Provenance {
             scene_file: args.scene.display().to_string(),
             scene_sha256: scene.sha256.clone(),
@@ -204,16 +198,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             Format::Npz => write_npz(&tprf, &mut w)
                 .with_context(|| format!("{}: writing .npz", path.display()))?,
         }
-        w.flush()
-            .with_context(|| format!("{}: writing", path.display()))?;
-        drop(w);
-        std::fs::rename(&partial, path).with_context(|| {
-            format!(
-                "{}: cannot move the finished output into place",
-                path.display()
-            )
-        })?;
-        super::interrupt::finished(&partial);
+        w.commit()?;
     }
 
     if let Some(loaded) = &sensor {

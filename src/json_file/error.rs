@@ -77,6 +77,9 @@ pub enum LoadError {
         what: &'static str,
         max_bytes: u64,
     },
+    /// Not a regular file (a FIFO, a device, a socket, a folder).
+    #[error(transparent)]
+    Input(crate::files::InputError),
     #[error(transparent)]
     Json(#[from] JsonError),
 }

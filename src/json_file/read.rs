@@ -1,9 +1,8 @@
 //! Reading a JSON file's text: bounded in size, and checked to be UTF-8 with the position of the
-//! first bad byte. The one place files are opened for JSON, so checks on what may be read (the
-//! size here; the kind of file, for instance) belong here.
+//! first bad byte. The file is opened by [`crate::files::read_input`], which refuses what is not
+//! a regular file.
 
 use super::error::{JsonError, LoadError};
-use std::io::Read;
 use std::path::Path;
 
 /// What a file is called in messages and the most bytes it may have.
@@ -27,27 +26,20 @@ pub fn read_text(file: &Path, kind: &JsonKind) -> Result<String, LoadError> {
 /// The bytes of `file`, refusing files larger than `kind.max_bytes` (for sources that are not
 /// all text, such as the importers' zip files).
 pub fn read_bytes(file: &Path, kind: &JsonKind) -> Result<Vec<u8>, LoadError> {
-    let read_error = |source| LoadError::Read {
-        file: file.to_path_buf(),
-        what: kind.what,
-        source,
-    };
-    let handle = std::fs::File::open(file).map_err(read_error)?;
-    let expected = handle.metadata().map(|m| m.len()).unwrap_or(0);
-    let mut bytes = Vec::with_capacity(expected.min(kind.max_bytes) as usize);
-    // One byte past the limit at most, so a file that grows while read cannot exhaust memory.
-    handle
-        .take(kind.max_bytes.saturating_add(1))
-        .read_to_end(&mut bytes)
-        .map_err(read_error)?;
-    if bytes.len() as u64 > kind.max_bytes {
-        return Err(LoadError::Oversized {
+    use crate::files::InputError;
+    crate::files::read_input(file, kind.what, kind.max_bytes, true).map_err(|e| match e {
+        InputError::Read { source, .. } => LoadError::Read {
+            file: file.to_path_buf(),
+            what: kind.what,
+            source,
+        },
+        InputError::Oversized { .. } => LoadError::Oversized {
             file: file.to_path_buf(),
             what: kind.what,
             max_bytes: kind.max_bytes,
-        });
-    }
-    Ok(bytes)
+        },
+        other => LoadError::Input(other),
+    })
 }
 
 /// `bytes` as text, or the located error at the first byte that is not UTF-8.
