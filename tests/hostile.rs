@@ -227,10 +227,19 @@ fn a_render_that_cannot_finish_writing_keeps_the_old_output_and_no_temporary() {
     args.extend(QUICK);
     let args: Vec<&OsStr> = args.iter().map(OsStr::new).collect();
     // 4 KiB of file: the CSV (220 rows) does not fit, as on a disk that fills.
-    let ran = run_in(dir.path(), &args, &Limits { file_blocks: Some(8) });
+    let ran = run_in(
+        dir.path(),
+        &args,
+        &Limits {
+            file_blocks: Some(8),
+        },
+    );
     ran.assert_code(1).assert_stderr_has(&["out.csv"]);
     assert_eq!(names_in(dir.path()), ["out.csv"]);
-    assert_eq!(std::fs::read_to_string(dir.path().join("out.csv")).unwrap(), "old\n");
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("out.csv")).unwrap(),
+        "old\n"
+    );
 }
 
 #[test]
@@ -239,15 +248,31 @@ fn a_measurement_that_cannot_be_written_keeps_the_old_one_and_no_temporary() {
     quick_render(dir.path(), "t.json").assert_code(0);
     std::fs::write(dir.path().join("m.csv"), "old\n").unwrap();
     std::fs::write(dir.path().join("m.sensor.json"), "old\n").unwrap();
-    let args: Vec<&OsStr> = ["sense", "t.json", "--sensor", "scope-photodiode", "-o", "m.csv"]
-        .iter()
-        .map(OsStr::new)
-        .collect();
+    let args: Vec<&OsStr> = [
+        "sense",
+        "t.json",
+        "--sensor",
+        "scope-photodiode",
+        "-o",
+        "m.csv",
+    ]
+    .iter()
+    .map(OsStr::new)
+    .collect();
     // t.json is read, not written: the limit only stops the outputs.
-    let ran = run_in(dir.path(), &args, &Limits { file_blocks: Some(2) });
+    let ran = run_in(
+        dir.path(),
+        &args,
+        &Limits {
+            file_blocks: Some(2),
+        },
+    );
     ran.assert_code(1).assert_stderr_has(&["m.csv"]);
     assert_eq!(names_in(dir.path()), ["m.csv", "m.sensor.json", "t.json"]);
-    assert_eq!(std::fs::read_to_string(dir.path().join("m.csv")).unwrap(), "old\n");
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("m.csv")).unwrap(),
+        "old\n"
+    );
 }
 
 #[test]
@@ -287,7 +312,12 @@ fn sigterm_during_a_render_removes_its_temporary_file() {
         std::thread::sleep(Duration::from_millis(10));
     };
     let mut stderr = String::new();
-    child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut stderr)
+        .unwrap();
     assert_eq!(status.code(), Some(130), "{stderr}");
     assert!(stderr.contains("interrupted"), "{stderr}");
     assert_eq!(names_in(dir.path()), Vec::<String>::new());
@@ -300,7 +330,13 @@ fn a_link_planted_at_the_port_files_temporary_name_does_not_redirect_it() {
     std::fs::write(&victim, "precious\n").unwrap();
     symlink(&victim, dir.path().join("port.partial")).unwrap();
     let mut child = Command::new(TPRF)
-        .args(["mock-scope", "--listen", "127.0.0.1:0", "--port-file", "port"])
+        .args([
+            "mock-scope",
+            "--listen",
+            "127.0.0.1:0",
+            "--port-file",
+            "port",
+        ])
         .current_dir(dir.path())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -364,14 +400,25 @@ fn inputs_that_are_not_regular_files_are_refused_by_name() {
         (&["check", "socket.json"], "socket.json", "socket"),
         (&["check", "fifo-mesh.json"], "fifo.obj", "FIFO"),
         (&["check", "zero-mesh.json"], "zero.obj", "character device"),
-        (&["check", "random-mesh.json"], "random.stl", "character device"),
+        (
+            &["check", "random-mesh.json"],
+            "random.stl",
+            "character device",
+        ),
         (
             &["sense", "t.json", "--sensor", "fifo.json", "-o", "-"],
             "fifo.json",
             "FIFO",
         ),
         (
-            &["sense", "fifo.json", "--sensor", "scope-photodiode", "-o", "-"],
+            &[
+                "sense",
+                "fifo.json",
+                "--sensor",
+                "scope-photodiode",
+                "-o",
+                "-",
+            ],
             "fifo.json",
             "FIFO",
         ),
@@ -398,7 +445,17 @@ fn inputs_that_are_not_regular_files_are_refused_by_name() {
 fn bundle(dir: &Path, name: &str) -> PathBuf {
     run(
         dir,
-        &["capture", "--device", "mock::siglent", "--points", "2000", "--shots", "2", "-o", name],
+        &[
+            "capture",
+            "--device",
+            "mock::siglent",
+            "--points",
+            "2000",
+            "--shots",
+            "2",
+            "-o",
+            name,
+        ],
     )
     .assert_code(0);
     dir.join(name)
@@ -438,7 +495,11 @@ fn bundle_files_that_are_links_are_refused() {
     let outside = copy_bundle(&good, &d.join("outside"));
     let one = copy_bundle(&good, &d.join("one-link"));
     std::fs::remove_file(one.join("waveform-0002.csv")).unwrap();
-    symlink(outside.join("waveform-0002.csv"), one.join("waveform-0002.csv")).unwrap();
+    symlink(
+        outside.join("waveform-0002.csv"),
+        one.join("waveform-0002.csv"),
+    )
+    .unwrap();
     run(d, &["replay", "one-link"])
         .assert_code(3)
         .assert_stderr_has(&["waveform-0002.csv", "symbolic link"]);
@@ -463,7 +524,11 @@ fn a_bin_file_longer_than_its_points_is_refused_without_reading_it() {
     run(d, &["replay", "huge"])
         .assert_code(3)
         .assert_stderr_has(&["waveform-0001.bin", "bytes"]);
-    assert!(started.elapsed() < Duration::from_secs(10), "{:?}", started.elapsed());
+    assert!(
+        started.elapsed() < Duration::from_secs(10),
+        "{:?}",
+        started.elapsed()
+    );
 }
 
 #[test]
@@ -528,12 +593,18 @@ fn unlisted_and_temporary_files_in_a_bundle_are_reported() {
     std::fs::copy(b.join("waveform-0002.csv"), b.join("waveform-0003.csv")).unwrap();
     std::fs::write(b.join(".capture.json.partial-4242"), "{").unwrap();
     let ran = run(d, &["replay", "b"]);
-    ran.assert_code(0)
-        .assert_stderr_has(&["waveform-0003.csv", "not listed", ".capture.json.partial-4242"]);
+    ran.assert_code(0).assert_stderr_has(&[
+        "waveform-0003.csv",
+        "not listed",
+        ".capture.json.partial-4242",
+    ]);
     let ran = run(d, &["replay", "b", "--json"]);
     ran.assert_code(0);
     let doc: serde_json::Value = serde_json::from_str(&ran.stdout).unwrap();
-    assert_eq!(doc["unlisted_files"], serde_json::json!(["waveform-0003.csv"]));
+    assert_eq!(
+        doc["unlisted_files"],
+        serde_json::json!(["waveform-0003.csv"])
+    );
     assert_eq!(
         doc["temporary_files"],
         serde_json::json!([".capture.json.partial-4242"])
@@ -560,7 +631,12 @@ fn an_incomplete_or_empty_bundle_fails_replay_unless_accepted() {
     let good = bundle(d, "good");
     interrupted(&good, &d.join("cut"));
     let empty = copy_bundle(&good, &d.join("empty"));
-    for name in ["waveform-0001.csv", "waveform-0001.bin", "waveform-0002.csv", "waveform-0002.bin"] {
+    for name in [
+        "waveform-0001.csv",
+        "waveform-0001.bin",
+        "waveform-0002.csv",
+        "waveform-0002.bin",
+    ] {
         std::fs::remove_file(empty.join(name)).unwrap();
     }
     edit_manifest(&empty, |m| {
@@ -575,7 +651,11 @@ fn an_incomplete_or_empty_bundle_fails_replay_unless_accepted() {
         .assert_stderr_has(&["no shots"]);
     let ran = run(d, &["replay", "cut", "--accept-incomplete"]);
     ran.assert_code(0);
-    assert!(ran.stdout.contains("shots      1 of 2 requested"), "{}", ran.stdout);
+    assert!(
+        ran.stdout.contains("shots      1 of 2 requested"),
+        "{}",
+        ran.stdout
+    );
     run(d, &["replay", "good"]).assert_code(0);
 }
 
@@ -585,14 +665,21 @@ fn export_of_an_interrupted_capture_keeps_what_it_was() {
     let d = dir.path();
     let good = bundle(d, "good");
     interrupted(&good, &d.join("cut"));
-    run(d, &["replay", "cut", "--export", "again", "--accept-incomplete"]).assert_code(0);
+    run(
+        d,
+        &["replay", "cut", "--export", "again", "--accept-incomplete"],
+    )
+    .assert_code(0);
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("again/capture.json")).unwrap())
             .unwrap();
     assert_eq!(doc["complete"], false);
     assert_eq!(doc["shots_requested"], 2);
     assert_eq!(doc["shots"].as_array().unwrap().len(), 1);
-    assert_eq!(doc["interruption"], "interrupted by Ctrl-C after 1 of 2 shots");
+    assert_eq!(
+        doc["interruption"],
+        "interrupted by Ctrl-C after 1 of 2 shots"
+    );
     // The export is itself a bundle that replays as incomplete.
     run(d, &["replay", "again"]).assert_code(5);
 }
@@ -603,8 +690,11 @@ fn export_of_an_interrupted_capture_keeps_what_it_was() {
 fn a_truncated_obj_face_is_an_error_with_its_line() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    std::fs::write(d.join("cut.obj"), "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nv 0 2 0\nf 1 2 3\nf 2 3\n")
-        .unwrap();
+    std::fs::write(
+        d.join("cut.obj"),
+        "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nv 0 2 0\nf 1 2 3\nf 2 3\n",
+    )
+    .unwrap();
     mesh_scene(d, "scene.json", "cut.obj");
     run(d, &["check", "scene.json"])
         .assert_code(1)

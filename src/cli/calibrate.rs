@@ -5,7 +5,6 @@
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use sha2::{Digest, Sha256};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use tprf::calibrate::dataset;
 use tprf::calibrate::report::{
@@ -78,8 +77,9 @@ fn judged_json(judged: &Judged, split: &str) -> serde_json::Value {
     })
 }
 
+/// Every output through the one atomic writer: whole or not at all, never through a link.
 fn write(path: &Path, text: &str) -> Result<()> {
-    std::fs::write(path, text).with_context(|| format!("{}: writing", path.display()))
+    Ok(tprf::files::write_atomically(path, text.as_bytes())?)
 }
 
 pub fn run(args: CalibrateArgs) -> Result<()> {
@@ -132,12 +132,9 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     let mut rows = table(&outcome.near, &records);
     rows.extend(table(&outcome.in_sample.scores, &records));
     let csv_path = args.output.join("scores.csv");
-    let mut file = std::io::BufWriter::new(
-        std::fs::File::create(&csv_path)
-            .with_context(|| format!("{}: cannot create", csv_path.display()))?,
-    );
+    let mut file = tprf::files::AtomicFile::create(&csv_path)?;
     write_csv(&rows, &mut file).with_context(|| format!("{}: writing", csv_path.display()))?;
-    file.flush()?;
+    file.commit()?;
     write(
         &args.output.join("scores.svg"),
         &plot_svg(

@@ -6,7 +6,7 @@ use super::preflight;
 use super::shared_args::{MemoryArgs, ThreadArgs, ToleranceArgs};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tprf::output::{Provenance, to_json};
@@ -181,16 +181,15 @@ pub fn run(args: ConvergenceArgs) -> Result<()> {
         }
     );
 
-    // Each row is written as its render finishes: an interrupted study keeps every row done.
-    let mut table = std::fs::File::create(&csv_path)
-        .with_context(|| format!("{}: cannot create the table", csv_path.display()))?;
+    // Each row is written as its render finishes: the whole table so far, through the one
+    // atomic writer, so an interrupted study keeps every row done and the file is never half a
+    // row (the table is small; rewriting it is nothing beside a render).
+    let mut table = convergence_header() + "\n";
     let mut write_table = |text: &str| {
-        table
-            .write_all(text.as_bytes())
-            .and_then(|()| table.flush())
-            .with_context(|| format!("{}: cannot write the table", csv_path.display()))
+        table.push_str(text);
+        tprf::files::write_atomically(&csv_path, table.as_bytes()).context("cannot write the table")
     };
-    write_table(&(convergence_header() + "\n"))?;
+    write_table("")?;
     let mut rows = Vec::with_capacity(runs.len());
     for r in &runs {
         let (tprf, wall) = pool.install(|| {
@@ -261,8 +260,7 @@ pub fn run(args: ConvergenceArgs) -> Result<()> {
         reference.noise_rel_l1,
         (1000, 640),
     )?;
-    std::fs::write(&svg_path, svg)
-        .with_context(|| format!("{}: cannot write the plot", svg_path.display()))?;
+    tprf::files::write_atomically(&svg_path, svg.as_bytes()).context("cannot write the plot")?;
     let mut out = super::stdout::stdout();
     // The figure BENCHMARKS.md asks for: how long each method takes to reach 1% and 0.1%.
     for target in TIME_TO_ERROR_TARGETS {
@@ -313,12 +311,10 @@ fn load_reference(
             wall_seconds: wall,
             stats,
         };
-        let file = std::fs::File::create(path)
-            .with_context(|| format!("{}: cannot create the reference file", path.display()))?;
-        let mut w = BufWriter::new(file);
+        let mut w = tprf::files::AtomicFile::create(path)?;
         serde_json::to_writer(&mut w, &to_json(&tprf, &provenance))
-            .and_then(|()| w.flush().map_err(serde_json::Error::io))
             .with_context(|| format!("{}: writing the reference", path.display()))?;
+        w.commit()?;
         eprintln!("reference  written to {} in {wall:.2} s", path.display());
         let reference = Reference::from_tprf(
             &tprf,

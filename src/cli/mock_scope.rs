@@ -122,12 +122,9 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
         .with_context(|| format!("{}: cannot listen", args.listen))?;
     let bound = listener.local_addr()?;
     if let Some(path) = &args.port_file {
-        let mut partial = path.as_os_str().to_owned();
-        partial.push(".partial");
-        let partial = PathBuf::from(partial);
-        std::fs::write(&partial, format!("{}\n", bound.port()))
-            .and_then(|()| std::fs::rename(&partial, path))
-            .with_context(|| format!("{}: cannot write the port file", path.display()))?;
+        // Whole or absent, so a script polling for it never reads half a number.
+        tprf::files::write_atomically(path, format!("{}\n", bound.port()).as_bytes())
+            .context("cannot write the port file")?;
     }
     {
         let mut out = super::stdout::stdout();

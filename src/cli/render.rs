@@ -155,8 +155,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         .output
         .as_deref()
         .map(tprf::files::AtomicFile::create)
-        .transpose()
-        .context("-o")?;
+        .transpose()?;
 
     let total_samples = settings
         .samples

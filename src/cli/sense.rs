@@ -113,17 +113,18 @@ pub fn write_outputs(
         write_measurement_csv(m, &mut out)?;
         return Ok(());
     }
-    let mut file = std::io::BufWriter::new(
-        std::fs::File::create(output)
-            .with_context(|| format!("{}: cannot create", output.display()))?,
-    );
+    // Both files through the one atomic writer, renamed into place only once both are whole:
+    // a write that fails (a full disk) leaves the old pair as it was and no temporary file.
+    let side = output.with_extension("sensor.json");
+    let mut file = tprf::files::AtomicFile::create(output)?;
     write_measurement_csv(m, &mut file)
         .with_context(|| format!("{}: writing", output.display()))?;
-    file.flush()
-        .with_context(|| format!("{}: writing", output.display()))?;
-    let side = output.with_extension("sensor.json");
-    std::fs::write(&side, serde_json::to_string_pretty(&meta)? + "\n")
+    let mut sidecar = tprf::files::AtomicFile::create(&side)?;
+    sidecar
+        .write_all((serde_json::to_string_pretty(&meta)? + "\n").as_bytes())
         .with_context(|| format!("{}: writing", side.display()))?;
+    file.commit()?;
+    sidecar.commit()?;
     eprintln!("written    {} and {}", output.display(), side.display());
     Ok(())
 }

@@ -64,13 +64,11 @@ impl AtomicFile {
         // is shared as any file the user writes.
         #[cfg(unix)]
         builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
-        let file = builder
-            .tempfile_in(folder)
-            .map_err(|source| WriteError {
-                path: target.to_path_buf(),
-                action: "cannot create a temporary file beside it",
-                source,
-            })?;
+        let file = builder.tempfile_in(folder).map_err(|source| WriteError {
+            path: target.to_path_buf(),
+            action: "cannot create a temporary file beside it",
+            source,
+        })?;
         let temporary = file.path().to_path_buf();
         list.push(temporary.clone());
         drop(list);
@@ -93,13 +91,14 @@ impl AtomicFile {
             action,
             source,
         };
-        let writer = self.file.take().expect("an uncommitted file has its writer");
+        let writer = self
+            .file
+            .take()
+            .expect("an uncommitted file has its writer");
         let file = writer
             .into_inner()
             .map_err(|e| error("writing", e.into_error()))?;
-        file.as_file()
-            .sync_all()
-            .map_err(|e| error("writing", e))?;
+        file.as_file().sync_all().map_err(|e| error("writing", e))?;
         let mut list = unfinished();
         let persisted = file.persist(&self.target);
         list.retain(|p| *p != self.temporary);
