@@ -44,6 +44,27 @@ pub enum InputError {
     },
 }
 
+impl InputError {
+    /// The path the error is about.
+    pub fn path(&self) -> &Path {
+        match self {
+            InputError::Read { path, .. }
+            | InputError::NotRegular { path, .. }
+            | InputError::Link { path, .. }
+            | InputError::Oversized { path, .. } => path,
+        }
+    }
+
+    /// The message without its leading `PATH: `, for callers that name the file themselves.
+    pub fn problem(&self) -> String {
+        let text = self.to_string();
+        let prefix = format!("{}: ", self.path().display());
+        text.strip_prefix(&prefix)
+            .map(str::to_string)
+            .unwrap_or(text)
+    }
+}
+
 fn links_to(target: &Option<PathBuf>) -> String {
     target
         .as_ref()
@@ -60,7 +81,11 @@ pub struct Opened {
 
 /// Open `path` (called a `what` in errors, e.g. "mesh file") for reading if it is a regular
 /// file. With `follow_links` false a symbolic link is refused, not followed.
-pub fn open_input(path: &Path, what: &'static str, follow_links: bool) -> Result<Opened, InputError> {
+pub fn open_input(
+    path: &Path,
+    what: &'static str,
+    follow_links: bool,
+) -> Result<Opened, InputError> {
     let read_error = |source| InputError::Read {
         path: path.to_path_buf(),
         what,
@@ -84,9 +109,7 @@ pub fn open_input(path: &Path, what: &'static str, follow_links: bool) -> Result
         Err(e) => return Err(describe(path, what, follow_links).unwrap_or_else(|| read_error(e))),
     };
     #[cfg(not(unix))]
-    if !follow_links
-        && std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink())
-    {
+    if !follow_links && std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) {
         return Err(link_error(path, what));
     }
     let metadata = file.metadata().map_err(read_error)?;
@@ -217,19 +240,28 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let link = dir.path().join("zero.obj");
         std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
-        let err = read_input(&link, "mesh file", 1 << 20, true).unwrap_err().to_string();
+        let err = read_input(&link, "mesh file", 1 << 20, true)
+            .unwrap_err()
+            .to_string();
         assert!(
             err.contains("zero.obj: the mesh file is a character device, not a regular file (it links to /dev/zero)"),
             "{err}"
         );
-        let err = read_input(dir.path(), "scene file", 10, true).unwrap_err().to_string();
+        let err = read_input(dir.path(), "scene file", 10, true)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("the scene file is a folder"), "{err}");
         let data = dir.path().join("data.csv");
         std::fs::write(&data, b"1").unwrap();
         let linked = dir.path().join("linked.csv");
         std::os::unix::fs::symlink(&data, &linked).unwrap();
         assert_eq!(read_input(&linked, "data file", 10, true).unwrap(), b"1");
-        let err = read_input(&linked, "data file", 10, false).unwrap_err().to_string();
-        assert!(err.contains("linked.csv: the data file is a symbolic link"), "{err}");
+        let err = read_input(&linked, "data file", 10, false)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("linked.csv: the data file is a symbolic link"),
+            "{err}"
+        );
     }
 }

@@ -26,21 +26,33 @@ pub struct FaceName {
     pub line: usize,
 }
 
-/// Read a mesh, choosing the format by extension (`.obj`, `.stl`, any case).
+/// The largest mesh file read: far beyond any mesh the renderer handles in memory (a binary
+/// STL of 1 GiB is 20 million triangles), so a link to a device or a runaway file is refused
+/// before it is read.
+pub const MAX_MESH_BYTES: u64 = 1 << 30;
+
+/// Read a mesh, choosing the format by extension (`.obj`, `.stl`, any case). Only a regular
+/// file is read (a FIFO would hang, a device never end).
 pub fn read_mesh(path: &Path) -> Result<MeshData, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read the file: {e}"))?;
+    use crate::files::{InputError, read_input};
+    let bytes = read_input(path, "mesh file", MAX_MESH_BYTES, true).map_err(|e| match e {
+        InputError::Read { source, .. } => format!("cannot read the file: {source}"),
+        other => other.problem(),
+    })?;
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
     let (triangles, labels, names) = match ext.as_deref() {
         Some("obj") => {
+            check_obj_statements(&bytes)?;
             let triangles = read_obj(&bytes)?;
             let (labels, names) = obj_face_names(&bytes, triangles.len())?;
             (triangles, labels, names)
         }
         Some("stl") => {
             let triangles = read_stl(&bytes)?;
+            check_stl_vertices(&triangles)?;
             let labels = vec![None; triangles.len()];
             (triangles, labels, Vec::new())
         }
@@ -106,6 +118,73 @@ fn obj_face_names(
         ));
     }
     Ok((labels, names))
+}
+
+/// What tobj would pass over in silence, refused with its line: a face of fewer than three
+/// vertices (tobj drops it, so a truncated file would lose faces unnoticed) and a vertex with a
+/// NaN or infinite coordinate (which would otherwise surface as a "degenerate" triangle).
+fn check_obj_statements(bytes: &[u8]) -> Result<(), String> {
+    // Not UTF-8 is reported by the name pass with its position; nothing to check here then.
+    let Ok(text) = std::str::from_utf8(bytes) else {
+        return Ok(());
+    };
+    let mut vertices = 0usize;
+    for (k, line) in text.lines().enumerate() {
+        let number = k + 1;
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                vertices += 1;
+                for (axis, word) in ["x", "y", "z"].iter().zip(words.by_ref().take(3)) {
+                    // A word that is not a number is tobj's to refuse.
+                    let Ok(value) = word.parse::<f64>() else {
+                        continue;
+                    };
+                    let what = if value.is_nan() {
+                        "a NaN"
+                    } else if value.is_infinite() {
+                        "an infinite"
+                    } else {
+                        continue;
+                    };
+                    return Err(format!(
+                        "line {number}: vertex {vertices} has {what} coordinate ({axis} = {word}); every coordinate must be a finite number"
+                    ));
+                }
+            }
+            Some("f") => {
+                let corners = words.count();
+                if corners < 3 {
+                    let noun = if corners == 1 { "vertex" } else { "vertices" };
+                    return Err(format!(
+                        "line {number}: a face of {corners} {noun}; a face needs at least 3 (is the file cut short?)"
+                    ));
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// An STL vertex with a NaN or infinite coordinate, named by its facet (STL has no lines).
+fn check_stl_vertices(triangles: &[[Vec3; 3]]) -> Result<(), String> {
+    for (facet, corners) in triangles.iter().enumerate() {
+        for (corner, v) in corners.iter().enumerate() {
+            if !v.is_finite() {
+                let what = if v.is_nan() { "a NaN" } else { "an infinite" };
+                return Err(format!(
+                    "facet {}: vertex {} has {what} coordinate ({}, {}, {}); every coordinate must be a finite number",
+                    facet + 1,
+                    corner + 1,
+                    v.x,
+                    v.y,
+                    v.z
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn read_obj(bytes: &[u8]) -> Result<Vec<[Vec3; 3]>, String> {
@@ -194,6 +273,29 @@ mod tests {
         let b = read_stl(&binary).unwrap();
         assert_eq!(a, b);
         assert_eq!(a[0][2], Vec3::new(0.0, 1.0, 0.0));
+    }
+
+    #[test]
+    fn short_faces_and_non_finite_vertices_are_named_with_their_line() {
+        let err = check_obj_statements(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2\n").unwrap_err();
+        assert!(err.starts_with("line 5: a face of 2 vertices"), "{err}");
+        let err = check_obj_statements(b"v 0 0 0\nv 1 0 0\nv 0 -inf 0\n").unwrap_err();
+        assert!(
+            err.starts_with("line 3: vertex 3 has an infinite coordinate (y = -inf)"),
+            "{err}"
+        );
+        let err = check_obj_statements(b"# c\nv NaN 0 0\n").unwrap_err();
+        assert!(
+            err.starts_with("line 2: vertex 1 has a NaN coordinate (x = NaN)"),
+            "{err}"
+        );
+        assert!(check_obj_statements(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").is_ok());
+        let nan = [[Vec3::ZERO, Vec3::X, Vec3::new(0.0, f64::NAN, 0.0)]];
+        assert!(
+            check_stl_vertices(&nan)
+                .unwrap_err()
+                .contains("facet 1: vertex 3 has a NaN")
+        );
     }
 
     #[test]

@@ -286,7 +286,15 @@ fn shapes_of(
             let resolve = |at: &JsonPath, name: &str| material_index.resolve_at(src, at, name);
             let mesh_path = base_dir.join(file);
             // A mesh may give each triangle its own material, so it is made whole here.
-            return mesh_triangles(src, path, &t, &mesh_path, &how, &resolve, hasher, warnings);
+            let made = mesh_triangles(src, path, &t, &mesh_path, &how, &resolve, hasher, warnings)?;
+            if let Some(resolved) = outside_scene_folder(base_dir, &mesh_path) {
+                warnings.push(format!(
+                    "{}: the mesh `{file}` is outside the scene's folder: it resolved to {}",
+                    path.key("file"),
+                    resolved.display()
+                ));
+            }
+            return Ok(made);
         }
         ShapeFile::Sphere { center, radius, .. } => {
             let Some(scale) = t.uniform_scale() else {
@@ -299,6 +307,20 @@ fn shapes_of(
         }
     };
     shapes.map(Made::from)
+}
+
+/// Where a mesh outside the scene's folder resolved (through `..`, an absolute path or a link):
+/// allowed, since meshes are shared between scenes, but said, so that a scene reaching elsewhere
+/// is seen before it is trusted.
+fn outside_scene_folder(base_dir: &Path, mesh_path: &Path) -> Option<PathBuf> {
+    let folder = if base_dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        base_dir
+    };
+    let folder = std::fs::canonicalize(folder).ok()?;
+    let resolved = std::fs::canonicalize(mesh_path).ok()?;
+    (!resolved.starts_with(&folder)).then_some(resolved)
 }
 
 fn degenerate(src: &Source, path: &JsonPath, what: &str) -> SceneError {

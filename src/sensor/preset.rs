@@ -330,7 +330,13 @@ fn read_values(file: &Path, json_path: &str, envelope: &Path) -> Result<Vec<f64>
         envelope: envelope.to_path_buf(),
         message,
     };
-    let text = std::fs::read_to_string(envelope).map_err(|e| fail(e.to_string()))?;
+    // Regular files only, and bounded: a sampled envelope is thousands of lines, not gigabytes.
+    let bytes = crate::files::read_input(envelope, "envelope file", 1 << 28, true)
+        .map_err(|e| fail(e.problem()))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        fail(format!("not UTF-8 text (byte {at})"))
+    })?;
     let mut values = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();
