@@ -1,5 +1,6 @@
 //! The exit codes README.md's table promises, each produced through the real binary: 0 success,
-//! 1 input error, 2 usage error, 3 verification failed, 4 device fault, 130 Ctrl-C.
+//! 1 input error, 2 usage error, 3 verification failed, 4 device fault, 5 incomplete capture,
+//! 130 Ctrl-C.
 
 mod common;
 
@@ -138,13 +139,25 @@ fn ctrl_c_exits_130_keeping_what_was_finished() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let partial = dir.path().join("big.csv.partial");
-    wait_for(&partial, &mut child);
+    // The output's temporary file (a random name beside it) appears before the render starts.
+    let started = Instant::now();
+    while names_in(dir.path()).is_empty() {
+        if started.elapsed() > Duration::from_secs(120) {
+            let _ = child.kill();
+            panic!("no temporary output appeared");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
     interrupt(&child);
     let o = child.wait_with_output().unwrap();
     assert_eq!(code(&o), Some(130), "{}", stderr(&o));
     assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
-    assert!(!partial.exists() && !out.exists());
+    assert_eq!(
+        names_in(dir.path()),
+        Vec::<String>::new(),
+        "a file left behind"
+    );
+    assert!(!out.exists());
 
     // A capture stops between shots and keeps the shots taken.
     let bundle = dir.path().join("cap");
@@ -157,7 +170,26 @@ fn ctrl_c_exits_130_keeping_what_was_finished() {
     interrupt(&child);
     let o = child.wait_with_output().unwrap();
     assert_eq!(code(&o), Some(130), "{}", stderr(&o));
+    // Verified, but a capture that stopped early is not the measurement asked for: code 5
+    // unless accepted.
     let o = tprf().arg("replay").arg(&bundle).output().unwrap();
+    assert_eq!(code(&o), Some(5), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--accept-incomplete"), "{}", stderr(&o));
+    let o = tprf()
+        .arg("replay")
+        .arg(&bundle)
+        .arg("--accept-incomplete")
+        .output()
+        .unwrap();
     assert_eq!(code(&o), Some(0), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("complete   false"));
+}
+
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
 }

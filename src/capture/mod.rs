@@ -56,6 +56,10 @@ pub enum CaptureError {
     /// What a writer was asked to record does not fit the capture (nothing was written).
     #[error("{path}: {problem}")]
     Refused { path: PathBuf, problem: String },
+    /// A bundle file that is not a regular file of the bundle's own folder (a symbolic link, a
+    /// FIFO, a device), or larger than it can be.
+    #[error(transparent)]
+    Input(#[from] crate::files::InputError),
 }
 
 fn sha256_hex(bytes: &[u8]) -> String {

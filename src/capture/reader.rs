@@ -12,10 +12,26 @@ use super::manifest::{
     ScopeManifest, ShotRecord, shot_file_names, source_copy_name,
 };
 use super::{CaptureError, MANIFEST_FILE, sha256_hex};
-use crate::device::scope::{MAX_POINTS, Preamble, Waveform};
+use crate::device::scope::{Dialect, MAX_POINTS, Preamble, VoltsFormula, Waveform};
+use crate::files::{InputError, Opened, open_input};
 use crate::json_file;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
+
+/// The most a `capture.json` may be: thousands of shots of a few kilobytes each fit many
+/// times over; a larger one is refused before it is read.
+const MAX_MANIFEST_BYTES: u64 = 256 << 20;
+/// The longest text field of a manifest (an identity field, a unit, a time stamp, a resource).
+const MAX_TEXT_BYTES: usize = 4096;
+/// The longest preamble: an instrument's is a few hundred bytes, an imported source's channel
+/// description a few kilobytes.
+const MAX_PREAMBLE_BYTES: usize = 64 << 10;
+/// The longest number in a data CSV (`-1.2345678901234567e-308` is 24 bytes), with its comma.
+const MAX_NUMBER_BYTES: u64 = 32;
+/// The longest row of a waveform CSV: two numbers and a newline.
+const MAX_CSV_ROW_BYTES: u64 = 2 * MAX_NUMBER_BYTES;
+/// A frame's or gap's raw source lines (no size is recorded for them).
+const MAX_RAW_TEXT_BYTES: u64 = 64 << 20;
 
 /// One shot as recorded.
 #[derive(Debug, Clone)]
@@ -37,6 +53,11 @@ pub struct Capture {
     pub dir: PathBuf,
     pub manifest: Manifest,
     pub data: CaptureData,
+    /// Files in the folder the manifest does not list (a shot written but not yet recorded
+    /// when the capture was killed), sorted; temporary files are in `temporary_files`.
+    pub unlisted_files: Vec<String>,
+    /// Temporary files a writer left behind (killed before renaming them into place), sorted.
+    pub temporary_files: Vec<String>,
 }
 
 impl Capture {
@@ -130,6 +151,22 @@ fn check_scope(manifest: &ScopeManifest) -> Result<(), String> {
     if manifest.imported.is_none() && (manifest.dialect.is_none() || manifest.settings.is_none()) {
         return Err("a recorded (not imported) capture must have its dialect and settings".into());
     }
+    let identity = &manifest.instrument;
+    for (name, value) in [
+        ("tool_version", &manifest.tool_version),
+        ("started_utc", &manifest.started_utc),
+        ("resource", &manifest.resource),
+        ("instrument.manufacturer", &identity.manufacturer),
+        ("instrument.model", &identity.model),
+        ("instrument.serial", &identity.serial),
+        ("instrument.firmware", &identity.firmware),
+    ]
+    .into_iter()
+    .chain(manifest.ended_utc.iter().map(|v| ("ended_utc", v)))
+    .chain(manifest.interruption.iter().map(|v| ("interruption", v)))
+    {
+        check_text_size(name, value, MAX_TEXT_BYTES)?;
+    }
     for (i, shot) in manifest.shots.iter().enumerate() {
         let index = i as u32 + 1;
         // Names are fixed by the index: a manifest cannot point outside its folder.
@@ -152,11 +189,84 @@ fn check_scope(manifest: &ScopeManifest) -> Result<(), String> {
                 shot.t0_s, shot.dt_s
             ));
         }
+        // Written as 1 / dt_s in shortest round-trip form: anything else was changed.
+        if !(shot.sample_rate_hz.is_finite()
+            && shot.sample_rate_hz > 0.0
+            && (shot.sample_rate_hz * shot.dt_s - 1.0).abs() <= 1e-9)
+        {
+            return Err(format!(
+                "shot {index}: sample_rate_hz {} does not match dt_s {} (1 / dt_s is {})",
+                shot.sample_rate_hz,
+                shot.dt_s,
+                1.0 / shot.dt_s
+            ));
+        }
+        if let Some(dialect) = manifest.dialect
+            && formula_dialect(&shot.formula) != Some(dialect)
+        {
+            return Err(format!(
+                "shot {index}: the formula is {}'s, but the capture was recorded in the {} dialect",
+                formula_vendor(&shot.formula),
+                dialect.name()
+            ));
+        }
+        for (name, value, max) in [
+            ("preamble", &shot.preamble, MAX_PREAMBLE_BYTES),
+            ("units", &shot.units, MAX_TEXT_BYTES),
+            ("acquired_utc", &shot.acquired_utc, MAX_TEXT_BYTES),
+        ]
+        .into_iter()
+        .chain(
+            shot.channel_name
+                .iter()
+                .map(|v| ("channel_name", v, MAX_TEXT_BYTES)),
+        ) {
+            check_text_size(name, value, max).map_err(|e| format!("shot {index}: {e}"))?;
+        }
     }
     Ok(())
 }
 
+/// Refuse a text field longer than any instrument or importer writes: a manifest of megabyte
+/// strings was made by hand, and every reader would carry them.
+fn check_text_size(name: &str, value: &str, max_bytes: usize) -> Result<(), String> {
+    if value.len() > max_bytes {
+        return Err(format!(
+            "{name} is {} bytes long; at most {max_bytes} are allowed",
+            value.len()
+        ));
+    }
+    Ok(())
+}
+
+/// The dialect whose driver writes `formula`; none for the float samples of an import.
+fn formula_dialect(formula: &VoltsFormula) -> Option<Dialect> {
+    match formula {
+        VoltsFormula::Rigol { .. } => Some(Dialect::Rigol),
+        VoltsFormula::Keysight { .. } => Some(Dialect::Keysight),
+        VoltsFormula::Siglent { .. } => Some(Dialect::Siglent),
+        VoltsFormula::Tektronix { .. } => Some(Dialect::Tektronix),
+        VoltsFormula::Direct => None,
+    }
+}
+
+fn formula_vendor(formula: &VoltsFormula) -> &'static str {
+    formula_dialect(formula).map_or("direct (an import)", Dialect::name)
+}
+
 fn check_histogram(m: &HistogramManifest) -> Result<(), String> {
+    for (name, value) in [
+        ("tool_version", &m.tool_version),
+        ("started_utc", &m.started_utc),
+        ("resource", &m.resource),
+        ("sensor_model", &m.sensor_model),
+    ]
+    .into_iter()
+    .chain(m.ended_utc.iter().map(|v| ("ended_utc", v)))
+    .chain(m.interruption.iter().map(|v| ("interruption", v)))
+    {
+        check_text_size(name, value, MAX_TEXT_BYTES)?;
+    }
     if m.bins == 0 || m.bins > MAX_BINS {
         return Err(format!("{} bins (1 to {MAX_BINS})", m.bins));
     }
@@ -288,12 +398,51 @@ pub fn parse_waveform_csv(bytes: &[u8], path: &Path) -> Result<(Vec<f64>, Vec<f3
     Ok((times, values))
 }
 
-fn read(path: &Path) -> Result<Vec<u8>, CaptureError> {
-    std::fs::read(path).map_err(|source| CaptureError::Io {
-        path: path.to_path_buf(),
-        action: "reading",
-        source,
-    })
+/// The bytes of the bundle file `path`, a `what` in messages: a regular file of the bundle's
+/// own folder (a symbolic link is refused, not followed, so a bundle cannot reach outside
+/// itself), refused unread when larger than `max_bytes`.
+fn read(path: &Path, what: &'static str, max_bytes: u64) -> Result<Vec<u8>, CaptureError> {
+    crate::files::read_input(path, what, max_bytes, false).map_err(|e| io_or_input(path, e))
+}
+
+/// A plain read error stays [`CaptureError::Io`] (a missing file is told apart by its path);
+/// what the file is, or its size, is [`CaptureError::Input`].
+fn io_or_input(path: &Path, e: InputError) -> CaptureError {
+    match e {
+        InputError::Read { source, .. } => CaptureError::Io {
+            path: path.to_path_buf(),
+            action: "reading",
+            source,
+        },
+        other => other.into(),
+    }
+}
+
+/// The raw sample file of a shot: exactly `points` samples of `width` bytes, its size checked
+/// before anything is read (a sparse file of 16 GiB is refused at once, not read).
+fn read_raw_samples(path: &Path, points: usize, width: usize) -> Result<Vec<u8>, CaptureError> {
+    use std::io::Read;
+    let expected = (points as u64).saturating_mul(width as u64);
+    let Opened { file, metadata } =
+        open_input(path, "raw sample file", false).map_err(|e| io_or_input(path, e))?;
+    if metadata.len() != expected {
+        return Err(CaptureError::Corrupt {
+            path: path.to_path_buf(),
+            problem: format!(
+                "{} bytes, but {points} points of {width} bytes were recorded",
+                metadata.len()
+            ),
+        });
+    }
+    let mut raw = Vec::with_capacity(expected as usize);
+    file.take(expected.saturating_add(1))
+        .read_to_end(&mut raw)
+        .map_err(|source| CaptureError::Io {
+            path: path.to_path_buf(),
+            action: "reading",
+            source,
+        })?;
+    Ok(raw)
 }
 
 fn check_sha(path: &Path, bytes: &[u8], expected: &str) -> Result<(), CaptureError> {
@@ -312,42 +461,94 @@ fn check_sha(path: &Path, bytes: &[u8], expected: &str) -> Result<(), CaptureErr
 /// Read and verify the capture in `dir`.
 pub fn read_capture(dir: &Path) -> Result<Capture, CaptureError> {
     let manifest_path = dir.join(MANIFEST_FILE);
-    let manifest = parse_manifest(&read(&manifest_path)?, &manifest_path)?;
+    let manifest = parse_manifest(
+        &read(&manifest_path, "manifest", MAX_MANIFEST_BYTES)?,
+        &manifest_path,
+    )?;
     if let Some(imported) = manifest.imported() {
         let copy = dir.join(&imported.source_copy);
-        check_sha(&copy, &read(&copy)?, &imported.source_sha256)?;
+        // The manifest records the copy's size: nothing past it is read.
+        let bytes = read(&copy, "source copy", imported.source_bytes)?;
+        check_sha(&copy, &bytes, &imported.source_sha256)?;
     }
     let data = match &manifest {
         Manifest::Scope(m) => CaptureData::Scope(read_shots(dir, &m.shots)?),
         Manifest::Histogram(m) => CaptureData::Histogram(read_frames(dir, m)?),
     };
+    let (unlisted_files, temporary_files) = unlisted_files(dir, &manifest)?;
     Ok(Capture {
         dir: dir.to_path_buf(),
         manifest,
         data,
+        unlisted_files,
+        temporary_files,
     })
+}
+
+/// The files in `dir` that `manifest` does not list, sorted: data files not (yet) recorded (a
+/// shot written when the capture was killed before its manifest), and apart from them the
+/// temporary files a writer left behind ([`crate::files::is_temporary_name`]).
+fn unlisted_files(
+    dir: &Path,
+    manifest: &Manifest,
+) -> Result<(Vec<String>, Vec<String>), CaptureError> {
+    let mut listed: Vec<String> = vec![MANIFEST_FILE.to_string()];
+    if let Some(imported) = manifest.imported() {
+        listed.push(imported.source_copy.clone());
+    }
+    match manifest {
+        Manifest::Scope(m) => {
+            for shot in &m.shots {
+                listed.push(shot.csv.clone());
+                listed.push(shot.bin.clone());
+            }
+        }
+        Manifest::Histogram(m) => {
+            for frame in &m.frames {
+                listed.push(frame.csv.clone());
+                listed.extend(frame.raw.clone());
+            }
+            listed.extend(m.gaps.iter().map(|g| g.raw.clone()));
+        }
+    }
+    let entries = std::fs::read_dir(dir).map_err(|source| CaptureError::Io {
+        path: dir.to_path_buf(),
+        action: "listing the capture folder",
+        source,
+    })?;
+    let (mut unlisted, mut temporary) = (Vec::new(), Vec::new());
+    for entry in entries {
+        let entry = entry.map_err(|source| CaptureError::Io {
+            path: dir.to_path_buf(),
+            action: "listing the capture folder",
+            source,
+        })?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if listed.contains(&name) {
+            continue;
+        }
+        if crate::files::is_temporary_name(&name) {
+            temporary.push(name);
+        } else {
+            unlisted.push(name);
+        }
+    }
+    unlisted.sort();
+    temporary.sort();
+    Ok((unlisted, temporary))
 }
 
 fn read_shots(dir: &Path, records: &[ShotRecord]) -> Result<Vec<Shot>, CaptureError> {
     let mut shots = Vec::with_capacity(records.len());
     for record in records {
         let bin_path = dir.join(&record.bin);
-        let raw = read(&bin_path)?;
+        let width = record.encoding.bytes_per_sample();
+        let raw = read_raw_samples(&bin_path, record.points, width)?;
         check_sha(&bin_path, &raw, &record.bin_sha256)?;
         let csv_path = dir.join(&record.csv);
-        let csv = read(&csv_path)?;
+        let csv_limit = 64 + (record.points as u64).saturating_mul(MAX_CSV_ROW_BYTES);
+        let csv = read(&csv_path, "waveform CSV", csv_limit)?;
         check_sha(&csv_path, &csv, &record.csv_sha256)?;
-        let width = record.encoding.bytes_per_sample();
-        if raw.len() != record.points * width {
-            return Err(CaptureError::Corrupt {
-                path: bin_path,
-                problem: format!(
-                    "{} bytes, but {} points of {width} bytes were recorded",
-                    raw.len(),
-                    record.points
-                ),
-            });
-        }
         let preamble = Preamble {
             points: record.points,
             encoding: record.encoding,
@@ -391,15 +592,26 @@ fn read_shots(dir: &Path, records: &[ShotRecord]) -> Result<Vec<Shot>, CaptureEr
     Ok(shots)
 }
 
+/// The largest a frame's CSV can be for the manifest's bins and zones: a header of the zones'
+/// names, then one row per bin of at most [`MAX_NUMBER_BYTES`] per column.
+fn frame_csv_limit(m: &HistogramManifest) -> u64 {
+    let columns = m.zones as u64 + 2;
+    64 + columns * 16 + (m.bins as u64) * columns * MAX_NUMBER_BYTES
+}
+
 fn read_frames(dir: &Path, m: &HistogramManifest) -> Result<HistogramCapture, CaptureError> {
     let mut frames = Vec::with_capacity(m.frames.len());
     for record in &m.frames {
         let csv_path = dir.join(&record.csv);
-        let csv = read(&csv_path)?;
+        let csv = read(&csv_path, "histogram CSV", frame_csv_limit(m))?;
         check_sha(&csv_path, &csv, &record.csv_sha256)?;
         if let (Some(raw), Some(sha)) = (&record.raw, &record.raw_sha256) {
             let raw_path = dir.join(raw);
-            check_sha(&raw_path, &read(&raw_path)?, sha)?;
+            check_sha(
+                &raw_path,
+                &read(&raw_path, "raw text", MAX_RAW_TEXT_BYTES)?,
+                sha,
+            )?;
         }
         let (zones, reference) = parse_frame_csv(&csv, &csv_path, m.zones, m.reference, m.bins)?;
         frames.push(HistogramFrame {
@@ -414,7 +626,11 @@ fn read_frames(dir: &Path, m: &HistogramManifest) -> Result<HistogramCapture, Ca
     }
     for gap in &m.gaps {
         let path = dir.join(&gap.raw);
-        check_sha(&path, &read(&path)?, &gap.raw_sha256)?;
+        check_sha(
+            &path,
+            &read(&path, "raw text", MAX_RAW_TEXT_BYTES)?,
+            &gap.raw_sha256,
+        )?;
     }
     Ok(HistogramCapture {
         sensor_model: m.sensor_model.clone(),

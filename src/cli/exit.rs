@@ -8,7 +8,8 @@
 //! | 2 | usage error: the command line does not parse (clap's own code, kept) |
 //! | 3 | verification failed: `replay` found data that does not match `capture.json`, or `stability` found a failing case |
 //! | 4 | device fault: an instrument could not be reached, or failed or vanished mid-command |
-//! | 130 | interrupted by Ctrl-C (SIGINT), after keeping what was finished |
+//! | 5 | incomplete capture: `replay` verified a capture that stopped early or holds no shots (`--accept-incomplete` accepts it) |
+//! | 130 | interrupted by Ctrl-C (SIGINT) or a termination signal (SIGTERM, SIGHUP), after keeping what was finished |
 
 use std::fmt;
 
@@ -18,6 +19,7 @@ pub enum Failure {
     Input,
     Verification,
     Device,
+    Incomplete,
     Interrupted,
 }
 
@@ -27,6 +29,7 @@ impl Failure {
             Failure::Input => 1,
             Failure::Verification => 3,
             Failure::Device => 4,
+            Failure::Incomplete => 5,
             Failure::Interrupted => 130,
         }
     }
@@ -143,10 +146,11 @@ mod tests {
             Failure::Input,
             Failure::Verification,
             Failure::Device,
+            Failure::Incomplete,
             Failure::Interrupted,
         ]
         .map(Failure::code);
-        assert_eq!(codes, [1, 3, 4, 130]);
+        assert_eq!(codes, [1, 3, 4, 5, 130]);
         // 2 stays clap's, for a command line that does not parse.
         assert!(!codes.contains(&2));
     }

@@ -8,10 +8,11 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 use tprf::capture::{
-    BinWidth, CaptureData, CaptureError, CaptureWriter, HistogramCapture, HistogramManifest,
-    Imported, MANIFEST_FILE, Manifest, ScopeManifest, Shot, read_capture,
+    BinWidth, Capture, CaptureData, CaptureError, CaptureWriter, HistogramCapture,
+    HistogramManifest, Imported, MANIFEST_FILE, Manifest, ScopeManifest, Shot, read_capture,
 };
 use tprf::device::scope::Oscilloscope;
+use tprf::files::InputError;
 use tprf::open::ReplayScope;
 
 #[derive(Args)]
@@ -24,40 +25,108 @@ pub struct ReplayArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+    /// Accept a capture that stopped early or holds no shots: summarise (or export) it and exit
+    /// 0. Without it such a capture is verified and summarised, then exits 5.
+    #[arg(long)]
+    accept_incomplete: bool,
 }
 
 pub fn run(args: ReplayArgs) -> Result<()> {
     if let Some(target) = &args.export {
-        return export(&args.path, target);
+        return export(&args.path, target, args.accept_incomplete);
     }
     let capture = read_capture(&args.path).map_err(capture_failure)?;
-    let mut out = super::stdout::stdout();
-    match (&capture.manifest, &capture.data) {
-        (Manifest::Scope(manifest), CaptureData::Scope(shots)) => {
-            summarise_scope(&mut out, &args, manifest, shots)
+    report_strays(&args.path, &capture);
+    {
+        let mut out = super::stdout::stdout();
+        match (&capture.manifest, &capture.data) {
+            (Manifest::Scope(manifest), CaptureData::Scope(shots)) => {
+                summarise_scope(&mut out, &args, &capture, manifest, shots)?
+            }
+            (Manifest::Histogram(manifest), CaptureData::Histogram(data)) => {
+                summarise_histogram(&mut out, &args, &capture, manifest, data)?
+            }
+            _ => unreachable!("read_capture returns data of its manifest's kind"),
         }
-        (Manifest::Histogram(manifest), CaptureData::Histogram(data)) => {
-            summarise_histogram(&mut out, &args, manifest, data)
-        }
-        _ => unreachable!("read_capture returns data of its manifest's kind"),
+        out.flush()?;
     }
+    refuse_incomplete(&args.path, &capture.manifest, args.accept_incomplete)
 }
 
-/// How a capture that does not read counts: data files that are missing or do not match
-/// capture.json's checksums and rows failed verification; a folder without a readable
-/// capture.json is an input error.
+/// How a capture that does not read counts: data files that are missing, do not match
+/// capture.json's checksums and rows, are links or are larger than recorded failed
+/// verification; a folder without a readable capture.json is an input error.
 fn capture_failure(e: CaptureError) -> anyhow::Error {
     let kind = match &e {
         CaptureError::Corrupt { .. } => Failure::Verification,
         CaptureError::Io { path, .. } if !path.ends_with(MANIFEST_FILE) => Failure::Verification,
+        CaptureError::Input(input) => match input {
+            // A bundle that reaches outside itself, or claims less than it holds, is not the
+            // capture it says it is.
+            InputError::Link { .. } | InputError::Oversized { .. } => Failure::Verification,
+            other if !other.path().ends_with(MANIFEST_FILE) => Failure::Verification,
+            _ => Failure::Input,
+        },
         _ => Failure::Input,
     };
     super::exit::mark(e.into(), kind)
 }
 
+/// Say on standard error which files of the folder the manifest does not list (they were not
+/// verified) and which are temporary files a stopped writer left behind.
+fn report_strays(path: &Path, capture: &Capture) {
+    for name in &capture.unlisted_files {
+        eprintln!(
+            "warning: {}: not listed in {MANIFEST_FILE} and not verified (a shot written when the capture stopped, or a file added since)",
+            path.join(name).display()
+        );
+    }
+    for name in &capture.temporary_files {
+        eprintln!(
+            "warning: {}: a temporary file left behind by a writer that was stopped; not part of the capture",
+            path.join(name).display()
+        );
+    }
+}
+
+/// Fail with code 5 for a capture that stopped early or holds nothing, unless accepted: every
+/// file present verified, but a script must not take it for the whole measurement.
+fn refuse_incomplete(path: &Path, manifest: &Manifest, accept: bool) -> Result<()> {
+    let (held, requested, unit) = match manifest {
+        Manifest::Scope(m) => (m.shots.len(), Some(m.shots_requested), "shots"),
+        Manifest::Histogram(m) => (m.frames.len(), m.frames_requested, "frames"),
+    };
+    if accept || (manifest.complete() && held > 0) {
+        return Ok(());
+    }
+    let of = requested
+        .map(|r| format!(" of {r} requested"))
+        .unwrap_or_default();
+    let why = manifest
+        .interruption()
+        .map(|w| format!(" ({w})"))
+        .unwrap_or_default();
+    let what = if held == 0 {
+        format!("the capture holds no {unit} ({held}{of}){why}")
+    } else {
+        format!("the capture is incomplete: {held}{of} {unit}{why}")
+    };
+    Err(super::exit::mark(
+        anyhow::anyhow!(
+            "{}: {what}; pass --accept-incomplete to accept it",
+            path.display()
+        ),
+        Failure::Incomplete,
+    ))
+}
+
 /// Serve every shot through the replay device into a new bundle (recorded scope captures only).
-fn export(path: &Path, target: &Path) -> Result<()> {
+/// An interrupted capture stays one: the export keeps the shots requested, `complete: false`
+/// and the reason.
+fn export(path: &Path, target: &Path, accept_incomplete: bool) -> Result<()> {
     let mut scope = ReplayScope::open(path).map_err(capture_failure)?;
+    report_strays(path, scope.capture());
+    refuse_incomplete(path, &scope.capture().manifest, accept_incomplete)?;
     let (dialect, settings) = scope.recorded_as();
     let manifest = scope
         .capture()
@@ -70,7 +139,7 @@ fn export(path: &Path, target: &Path) -> Result<()> {
         manifest.instrument.clone(),
         dialect,
         settings,
-        manifest.shots.len() as u32,
+        manifest.shots_requested,
         manifest.simulated.clone(),
     )?;
     for _ in &manifest.shots {
@@ -79,7 +148,15 @@ fn export(path: &Path, target: &Path) -> Result<()> {
             .context("replaying")?;
         writer.add_shot(&waveform)?;
     }
-    let exported = writer.finish()?;
+    let exported = if manifest.complete {
+        writer.finish()?
+    } else {
+        let why = manifest
+            .interruption
+            .as_deref()
+            .unwrap_or("the capture replayed was incomplete and does not say why");
+        writer.abandon(why)?
+    };
     let mut out = super::stdout::stdout();
     writeln!(
         out,
@@ -93,6 +170,7 @@ fn export(path: &Path, target: &Path) -> Result<()> {
 fn summarise_scope(
     out: &mut impl Write,
     args: &ReplayArgs,
+    capture: &Capture,
     manifest: &ScopeManifest,
     recorded: &[Shot],
 ) -> Result<()> {
@@ -131,6 +209,8 @@ fn summarise_scope(
             "dialect": manifest.dialect,
             "shots_requested": manifest.shots_requested,
             "shots": shots,
+            "unlisted_files": capture.unlisted_files,
+            "temporary_files": capture.temporary_files,
         });
         if let Some(imported) = &manifest.imported {
             doc["imported"] = serde_json::to_value(imported)?;
@@ -193,6 +273,7 @@ fn imported_line(imported: &Imported) -> String {
 fn summarise_histogram(
     out: &mut impl Write,
     args: &ReplayArgs,
+    capture: &Capture,
     manifest: &HistogramManifest,
     data: &HistogramCapture,
 ) -> Result<()> {
@@ -240,6 +321,8 @@ fn summarise_histogram(
                 "problem": g.problem,
             })).collect::<Vec<_>>(),
             "frames": frames,
+            "unlisted_files": capture.unlisted_files,
+            "temporary_files": capture.temporary_files,
         });
         writeln!(out, "{}", serde_json::to_string_pretty(&doc)?)?;
         return Ok(());
