@@ -1,8 +1,9 @@
 //! Hostile inputs and races through the real binary (and the capture writer in process): planted
-//! links at temporary names, concurrent writers, a disk that fills, signals mid-write, inputs
-//! that are FIFOs, devices or sockets, bundles made of links or holding values that cannot be
-//! true, and meshes that are cut short or hold NaN. Every case must end in a clear error or a
-//! correct result, never a hang, a panic, unbounded memory or a file outside its target touched.
+//! links at temporary names, concurrent writers, a disk that fills, signals mid-write or
+//! mid-capture, inputs that are FIFOs, devices or sockets, bundles made of links or holding
+//! values that cannot be true, a capture folder that cannot be used, and meshes that are cut
+//! short or hold NaN. Every case must end in a clear error or a correct result, never a hang, a
+//! panic, unbounded memory or a file outside its target touched.
 //!
 //! Each run of the binary is bounded: `ulimit -v` (address space, so a read that grows without
 //! end fails instead of taking the machine) and a wall-clock deadline after which it is killed
@@ -682,6 +683,133 @@ fn export_of_an_interrupted_capture_keeps_what_it_was() {
     );
     // The export is itself a bundle that replays as incomplete.
     run(d, &["replay", "again"]).assert_code(5);
+}
+
+// ---- 4. Capture interruption reasons -----------------------------------------------------------
+
+fn manifest_of(bundle: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(bundle.join("capture.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn sigterm_during_a_capture_records_why_it_stopped() {
+    let dir = tempfile::tempdir().unwrap();
+    let cap = dir.path().join("cap");
+    let mut child = Command::new(TPRF)
+        .args(["capture", "--device", "mock::rigol", "--points", "2000"])
+        .args(["--shots", "1000000", "-o", "cap"])
+        .current_dir(dir.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while !cap.join("waveform-0002.csv").exists() {
+        if started.elapsed() > DEADLINE {
+            let _ = child.kill();
+            panic!("no shot recorded");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let sent = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let deadline = Instant::now() + DEADLINE;
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("still running after SIGTERM");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let mut stderr = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut stderr)
+        .unwrap();
+    assert_eq!(status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("SIGTERM"), "{stderr}");
+    let manifest = manifest_of(&cap);
+    assert_eq!(manifest["complete"], false);
+    let why = manifest["interruption"].as_str().unwrap();
+    assert!(why.starts_with("interrupted by SIGTERM after "), "{why}");
+    assert!(
+        !names_in(&cap)
+            .iter()
+            .any(|n| tprf::files::is_temporary_name(n)),
+        "{:?}",
+        names_in(&cap)
+    );
+}
+
+#[test]
+fn a_capture_that_cannot_write_a_shot_records_why() {
+    let dir = tempfile::tempdir().unwrap();
+    // 2000 points at 1 us/div: a CSV of about 50 kB; 8 KiB per file holds the manifest only,
+    // as a disk that fills during the first shot.
+    let args: Vec<&OsStr> = [
+        "capture",
+        "--device",
+        "mock::rigol",
+        "--seconds-per-div",
+        "1e-6",
+        "--points",
+        "2000",
+        "--shots",
+        "3",
+        "-o",
+        "cap",
+    ]
+    .iter()
+    .map(OsStr::new)
+    .collect();
+    let ran = run_in(
+        dir.path(),
+        &args,
+        &Limits {
+            file_blocks: Some(16),
+        },
+    );
+    ran.assert_code(1)
+        .assert_stderr_has(&["waveform-0001.csv", "0 earlier shots kept"]);
+    let cap = dir.path().join("cap");
+    assert_eq!(names_in(&cap), ["capture.json"]);
+    let manifest = manifest_of(&cap);
+    assert_eq!(manifest["complete"], false);
+    assert_eq!(manifest["shots"], serde_json::json!([]));
+    let why = manifest["interruption"].as_str().unwrap();
+    assert!(why.starts_with("writing shot 1 failed: "), "{why}");
+    assert!(why.contains("waveform-0001.csv"), "{why}");
+}
+
+#[test]
+fn the_capture_folder_is_checked_before_the_instrument_is_opened() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // Nothing listens on this port: opening it would be a device fault (4), not what is wrong.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let device = format!("TCPIP0::127.0.0.1::{port}::SOCKET");
+    std::fs::create_dir(d.join("taken")).unwrap();
+    std::fs::write(d.join("taken/capture.json"), "{}").unwrap();
+    std::fs::write(d.join("a-file"), "x").unwrap();
+    run(d, &["capture", "--device", &device, "-o", "taken"])
+        .assert_code(1)
+        .assert_stderr_has(&["taken", "already holds a capture"]);
+    run(d, &["capture", "--device", &device, "-o", "a-file/cap"])
+        .assert_code(1)
+        .assert_stderr_has(&["a-file", "is not a folder"]);
+    assert_eq!(names_in(d), ["a-file", "taken"]);
 }
 
 // ---- 6. Meshes and scenes ---------------------------------------------------------------------

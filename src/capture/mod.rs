@@ -32,7 +32,7 @@ pub use manifest::{
     OLDEST_FORMAT_VERSION, Provenance, ScopeManifest, ScopeNoise, ShotRecord, SignalModel,
 };
 pub use reader::{Capture, CaptureData, Shot, parse_manifest, parse_waveform_csv, read_capture};
-pub use writer::CaptureWriter;
+pub use writer::{CaptureWriter, check_bundle_target};
 
 use std::path::PathBuf;
 

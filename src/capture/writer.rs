@@ -18,6 +18,43 @@ pub struct CaptureWriter {
     manifest: ScopeManifest,
 }
 
+/// Check, before an instrument is opened, that `dir` can become a new bundle: it holds no
+/// capture yet, and the nearest folder that exists on the way to it is a folder where files can
+/// be created (a probe through the atomic writer, removed at once). Nothing is created.
+pub fn check_bundle_target(dir: &Path) -> Result<(), CaptureError> {
+    if dir.join(MANIFEST_FILE).exists() {
+        return Err(CaptureError::Exists {
+            path: dir.to_path_buf(),
+        });
+    }
+    let mut existing = dir;
+    while !existing.exists() {
+        match existing.parent() {
+            Some(parent) if !parent.as_os_str().is_empty() => existing = parent,
+            _ => {
+                existing = Path::new(".");
+                break;
+            }
+        }
+    }
+    if !existing.is_dir() {
+        return Err(CaptureError::Refused {
+            path: dir.to_path_buf(),
+            problem: format!(
+                "cannot be a capture folder: {} is not a folder",
+                existing.display()
+            ),
+        });
+    }
+    crate::files::AtomicFile::create(&existing.join(MANIFEST_FILE))
+        .map(drop)
+        .map_err(|e| CaptureError::Io {
+            path: dir.to_path_buf(),
+            action: "cannot create the capture's files",
+            source: e.source,
+        })
+}
+
 /// Create the bundle's folder, refusing one that already holds a capture.
 pub(crate) fn start_bundle(dir: &Path) -> Result<(), CaptureError> {
     if dir.join(MANIFEST_FILE).exists() {

@@ -111,8 +111,11 @@ pub(super) struct Recording<'a> {
 /// keeps every shot already taken (`complete: false`).
 pub(super) fn record(r: &Recording) -> Result<tprf::capture::ScopeManifest> {
     let mut settings = r.settings;
-    // Ctrl-C stops the capture between shots, keeping every shot taken.
+    // Ctrl-C (or SIGTERM, SIGHUP) stops the capture between shots, keeping every shot taken.
     super::interrupt::poll_instead();
+    // Before the instrument is opened: an output that cannot hold the capture fails at once,
+    // not after connecting and configuring a scope.
+    tprf::capture::check_bundle_target(r.output)?;
 
     let mut connection = connect(&r.device, r.options)
         .map_err(|e| anyhow!("{e}"))
@@ -155,9 +158,10 @@ pub(super) fn record(r: &Recording) -> Result<tprf::capture::ScopeManifest> {
         if super::interrupt::requested() {
             bar.abandon();
             let kept = shot - 1;
-            writer.abandon(&format!("interrupted (Ctrl-C) after {kept} shots"))?;
+            let signal = super::interrupt::signal_name();
+            writer.abandon(&format!("interrupted by {signal} after {kept} shots"))?;
             return Err(anyhow!(
-                "interrupted: {kept} of {} shots kept in {} (complete: false)",
+                "interrupted by {signal}: {kept} of {} shots kept in {} (complete: false)",
                 r.shots,
                 r.output.display()
             ))
@@ -167,7 +171,27 @@ pub(super) fn record(r: &Recording) -> Result<tprf::capture::ScopeManifest> {
             .scope
             .acquire(settings.channel, r.trigger_timeout);
         match result {
-            Ok(waveform) => writer.add_shot(&waveform)?,
+            Ok(waveform) => {
+                if let Err(err) = writer.add_shot(&waveform) {
+                    bar.abandon();
+                    let kept = shot - 1;
+                    // A full disk, say: the shot's files were not renamed into place. Record why
+                    // in the manifest if it can still be written (it is small); if not, the
+                    // manifest on disk is the last whole one, listing every shot kept.
+                    let recorded = writer
+                        .abandon(&format!("writing shot {shot} failed: {err}"))
+                        .is_ok();
+                    return Err(anyhow!(
+                        "{err}; {kept} earlier shots kept in {} (complete: false{})",
+                        r.output.display(),
+                        if recorded {
+                            ", the reason recorded"
+                        } else {
+                            "; the reason could not be recorded"
+                        }
+                    ));
+                }
+            }
             Err(err) => {
                 bar.abandon();
                 let kept = shot - 1;
