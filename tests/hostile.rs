@@ -812,6 +812,150 @@ fn the_capture_folder_is_checked_before_the_instrument_is_opened() {
     assert_eq!(names_in(d), ["a-file", "taken"]);
 }
 
+// ---- 5. The mock scope cannot be locked --------------------------------------------------------
+
+/// `tprf mock-scope` on a free loopback port; ended when dropped.
+struct MockScopeProcess {
+    child: std::process::Child,
+    port: u16,
+    _dir: tempfile::TempDir,
+}
+
+impl MockScopeProcess {
+    fn start() -> MockScopeProcess {
+        let dir = tempfile::tempdir().unwrap();
+        let mut child = Command::new(TPRF)
+            .args([
+                "mock-scope",
+                "--listen",
+                "127.0.0.1:0",
+                "--port-file",
+                "port",
+            ])
+            .current_dir(dir.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let port_file = dir.path().join("port");
+        let started = Instant::now();
+        while !port_file.exists() {
+            if started.elapsed() > DEADLINE {
+                let _ = child.kill();
+                panic!("the mock scope did not start");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let port = std::fs::read_to_string(&port_file)
+            .unwrap()
+            .trim()
+            .parse()
+            .unwrap();
+        MockScopeProcess {
+            child,
+            port,
+            _dir: dir,
+        }
+    }
+
+    fn connect(&self) -> std::net::TcpStream {
+        std::net::TcpStream::connect(("127.0.0.1", self.port)).unwrap()
+    }
+}
+
+impl Drop for MockScopeProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Ask `*IDN?` and read the reply line, within `within`.
+fn identify(stream: &mut std::net::TcpStream, within: Duration) -> std::io::Result<String> {
+    use std::io::Write;
+    stream.set_read_timeout(Some(within))?;
+    stream.write_all(b"*IDN?\n")?;
+    let mut reply = Vec::new();
+    let mut byte = [0u8; 1];
+    while !reply.ends_with(b"\n") {
+        if stream.read(&mut byte)? == 0 {
+            return Err(std::io::ErrorKind::UnexpectedEof.into());
+        }
+        reply.push(byte[0]);
+    }
+    Ok(String::from_utf8_lossy(&reply).into_owned())
+}
+
+#[test]
+fn idle_slowloris_and_non_reading_clients_cannot_lock_the_mock_scope() {
+    use std::io::Write;
+    let scope = MockScopeProcess::start();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let mut hostile = Vec::new();
+    // Every one of the 8 slots: 3 silent clients, 3 that send a command a byte at a time and
+    // never end it, 2 that ask for replies and never read them.
+    for _ in 0..3 {
+        hostile.push(scope.connect());
+    }
+    let mut slow = Vec::new();
+    for _ in 0..3 {
+        let mut s = scope.connect();
+        let stop = stop.clone();
+        slow.push(std::thread::spawn(move || {
+            while !stop.load(std::sync::atomic::Ordering::SeqCst) {
+                if s.write_all(b"A").is_err() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(200));
+            }
+        }));
+    }
+    for _ in 0..2 {
+        let mut s = scope.connect();
+        s.set_write_timeout(Some(Duration::from_secs(2))).unwrap();
+        // About 4 MB of replies queued, more than the socket buffers hold.
+        let _ = s.write_all(&b"*IDN?\n".repeat(80_000));
+        hostile.push(s);
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    // Well-behaved clients, one after another, each served within a few seconds.
+    for attempt in 0..3 {
+        let started = Instant::now();
+        let mut good = scope.connect();
+        let reply = identify(&mut good, Duration::from_secs(5))
+            .unwrap_or_else(|e| panic!("client {attempt} not served: {e}"));
+        assert!(reply.contains("MOCK-TPRF-"), "{reply}");
+        assert!(
+            started.elapsed() < Duration::from_secs(5),
+            "{:?}",
+            started.elapsed()
+        );
+    }
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    for t in slow {
+        t.join().unwrap();
+    }
+}
+
+#[test]
+fn a_command_line_left_unfinished_is_closed_after_its_deadline() {
+    use std::io::Write;
+    let scope = MockScopeProcess::start();
+    let mut s = scope.connect();
+    s.write_all(b"*ID").unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    let started = Instant::now();
+    let mut buf = [0u8; 16];
+    // The server closes the connection: a read returns 0 (or a reset), well before 20 s.
+    let ended = matches!(s.read(&mut buf), Ok(0) | Err(_));
+    assert!(ended);
+    let waited = started.elapsed();
+    assert!(
+        waited >= Duration::from_secs(4) && waited < Duration::from_secs(10),
+        "{waited:?}"
+    );
+}
+
 // ---- 6. Meshes and scenes ---------------------------------------------------------------------
 
 #[test]

@@ -7,7 +7,6 @@ use std::net::{SocketAddr, TcpListener};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::time::Duration;
 use tprf::device::scope::Dialect;
 use tprf::mock::server::{ServerLimits, serve};
 use tprf::mock::source::FrontEnd;
@@ -154,8 +153,7 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
     );
     let limits = ServerLimits {
         max_connections: args.max_connections as usize,
-        idle_timeout: Duration::from_secs(300),
-        write_timeout: Duration::from_secs(30),
+        ..ServerLimits::default()
     };
     serve(listener, make, limits, Arc::new(AtomicBool::new(false)))
         .context("serving the mock scope")?;

@@ -1,22 +1,34 @@
 //! A mock scope on a TCP port, as a raw SCPI socket (what port 5025 speaks): one simulated scope
-//! per connection, a bounded number of connections, an idle timeout, and every byte the client
-//! sends handled by the bounded [`MockScope`].
+//! per connection, a bounded number of connections, and every byte the client sends handled by
+//! the bounded [`MockScope`].
+//!
+//! No client can hold a slot it does not use: a command line begun must end within
+//! [`ServerLimits::line_deadline`] (a client sending a byte at a time is closed), a silent
+//! connection is closed after [`ServerLimits::idle_timeout`], a reply that makes no progress for
+//! [`ServerLimits::write_timeout`] (a client that never reads) drops the client, and when every
+//! slot is taken the connection stalled longest (silent, stuck in a partial line, or not reading
+//! its replies) for at least [`ServerLimits::evict_stalled_after`] is closed to serve the new one.
 
 use super::MockScope;
-use std::io::{self, Read, Write};
-use std::net::{TcpListener, TcpStream};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::time::Duration;
+use std::io::{self, IoSlice, Read, Write};
+use std::net::{Shutdown, SocketAddr, TcpListener, TcpStream};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
 
 #[derive(Debug, Clone, Copy)]
 pub struct ServerLimits {
-    /// Connections served at once; more are closed at once with a message on stderr.
+    /// Connections served at once; when all are taken, a stalled one makes room or the new
+    /// connection is closed at once with a message on stderr.
     pub max_connections: usize,
     /// A connection silent for this long is closed.
     pub idle_timeout: Duration,
-    /// A client that does not read its replies for this long is dropped.
+    /// A command line begun (bytes after the last newline) must be finished within this long.
+    pub line_deadline: Duration,
+    /// A reply that makes no progress for this long (the client does not read) drops the client.
     pub write_timeout: Duration,
+    /// When every slot is taken, a connection stalled this long may be closed for a new one.
+    pub evict_stalled_after: Duration,
 }
 
 impl Default for ServerLimits {
@@ -24,8 +36,49 @@ impl Default for ServerLimits {
         ServerLimits {
             max_connections: 8,
             idle_timeout: Duration::from_secs(300),
-            write_timeout: Duration::from_secs(30),
+            line_deadline: Duration::from_secs(5),
+            write_timeout: Duration::from_secs(10),
+            evict_stalled_after: Duration::from_secs(1),
         }
+    }
+}
+
+/// How often a connection waiting for bytes looks at its deadlines.
+const TICK: Duration = Duration::from_millis(200);
+
+/// What the accept loop knows of a connection being served.
+struct Connection {
+    id: u64,
+    peer: SocketAddr,
+    /// A second handle on the socket, to close it from the accept loop.
+    socket: TcpStream,
+    activity: Mutex<Activity>,
+}
+
+#[derive(Clone, Copy)]
+struct Activity {
+    /// The last byte read or written.
+    progress: Instant,
+    /// When the unfinished command line began, if one is pending.
+    partial_since: Option<Instant>,
+    /// A reply is being written.
+    writing: bool,
+}
+
+impl Connection {
+    fn activity(&self) -> std::sync::MutexGuard<'_, Activity> {
+        self.activity.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Since when the connection has done nothing useful: its partial line's start, else its
+    /// last byte in or out (also while a reply it does not read is stuck).
+    fn stalled_since(&self) -> Instant {
+        let a = *self.activity();
+        a.partial_since.unwrap_or(a.progress).min(a.progress)
+    }
+
+    fn note_progress(&self) {
+        self.activity().progress = Instant::now();
     }
 }
 
@@ -37,7 +90,8 @@ pub fn serve(
     limits: ServerLimits,
     stop: Arc<AtomicBool>,
 ) -> io::Result<()> {
-    let active = Arc::new(AtomicUsize::new(0));
+    let served: Arc<Mutex<Vec<Arc<Connection>>>> = Arc::new(Mutex::new(Vec::new()));
+    let next_id = AtomicU64::new(0);
     listener.set_nonblocking(true)?;
     while !stop.load(Ordering::Relaxed) {
         let (stream, peer) = match listener.accept() {
@@ -53,47 +107,187 @@ pub fn serve(
                 continue;
             }
         };
-        if active.load(Ordering::SeqCst) >= limits.max_connections {
+        let mut slots = served.lock().unwrap_or_else(PoisonError::into_inner);
+        if slots.len() >= limits.max_connections && !make_room(&mut slots, peer, &limits) {
             eprintln!(
-                "mock-scope: refusing {peer}: already serving {} connections",
+                "mock-scope: refusing {peer}: already serving {} connections, none stalled",
                 limits.max_connections
             );
             drop(stream);
             continue;
         }
-        active.fetch_add(1, Ordering::SeqCst);
-        let active = active.clone();
+        let Ok(socket) = stream.try_clone() else {
+            continue;
+        };
+        let now = Instant::now();
+        let connection = Arc::new(Connection {
+            id: next_id.fetch_add(1, Ordering::Relaxed),
+            peer,
+            socket,
+            activity: Mutex::new(Activity {
+                progress: now,
+                partial_since: None,
+                writing: false,
+            }),
+        });
+        slots.push(connection.clone());
+        drop(slots);
+        let served = served.clone();
         let scope = make_scope();
         std::thread::spawn(move || {
-            if let Err(e) = serve_one(stream, scope, limits) {
+            if let Err(e) = serve_connection(stream, scope, limits, &connection) {
                 eprintln!("mock-scope: connection from {peer} ended: {e}");
             }
-            active.fetch_sub(1, Ordering::SeqCst);
+            served
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .retain(|c| c.id != connection.id);
         });
     }
     Ok(())
 }
 
+/// Close the connection stalled longest, if stalled long enough, to serve `peer`.
+fn make_room(slots: &mut Vec<Arc<Connection>>, peer: SocketAddr, limits: &ServerLimits) -> bool {
+    let now = Instant::now();
+    let Some((index, stalled)) = slots
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (i, now.saturating_duration_since(c.stalled_since())))
+        .filter(|(_, stalled)| *stalled >= limits.evict_stalled_after)
+        .max_by_key(|(_, stalled)| *stalled)
+    else {
+        return false;
+    };
+    let evicted = slots.swap_remove(index);
+    let writing = evicted.activity().writing;
+    eprintln!(
+        "mock-scope: closing {} ({} for {:.1} s) to serve {peer}: every slot was taken",
+        evicted.peer,
+        if writing {
+            "not reading its replies"
+        } else {
+            "stalled"
+        },
+        stalled.as_secs_f64()
+    );
+    let _ = evicted.socket.shutdown(Shutdown::Both);
+    true
+}
+
 /// Serve one client: bytes in go to the scope, its replies go out as soon as they exist.
-pub fn serve_one(
+pub fn serve_one(stream: TcpStream, scope: MockScope, limits: ServerLimits) -> io::Result<()> {
+    let now = Instant::now();
+    let connection = Connection {
+        id: 0,
+        peer: stream.peer_addr()?,
+        socket: stream.try_clone()?,
+        activity: Mutex::new(Activity {
+            progress: now,
+            partial_since: None,
+            writing: false,
+        }),
+    };
+    serve_connection(stream, scope, limits, &connection)
+}
+
+fn serve_connection(
     mut stream: TcpStream,
     mut scope: MockScope,
     limits: ServerLimits,
+    connection: &Connection,
 ) -> io::Result<()> {
     stream.set_nonblocking(false)?;
-    stream.set_read_timeout(Some(limits.idle_timeout))?;
+    stream.set_read_timeout(Some(TICK))?;
     stream.set_write_timeout(Some(limits.write_timeout))?;
     stream.set_nodelay(true)?;
     let mut incoming = vec![0u8; 64 * 1024];
+    let mut last_read = Instant::now();
     loop {
-        let n = match stream.read(&mut incoming) {
+        match stream.read(&mut incoming) {
             Ok(0) => return Ok(()),
-            Ok(n) => n,
+            Ok(n) => {
+                let now = Instant::now();
+                last_read = now;
+                let chunk = &incoming[..n];
+                {
+                    let mut a = connection.activity();
+                    a.progress = now;
+                    a.partial_since = match chunk.iter().rposition(|&b| b == b'\n') {
+                        Some(end) if end + 1 == n => None,
+                        // A line ended here and another began after it.
+                        Some(_) => Some(now),
+                        None => Some(a.partial_since.unwrap_or(now)),
+                    };
+                }
+                scope.write_all(chunk)?;
+                connection.activity().writing = true;
+                // Straight from the scope's queue to the socket: no copy of a record here.
+                let written = scope.write_replies_to(&mut Progress {
+                    stream: &mut stream,
+                    connection,
+                });
+                connection.activity().writing = false;
+                written.map_err(|e| match e.kind() {
+                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut => io::Error::new(
+                        io::ErrorKind::TimedOut,
+                        format!(
+                            "the client read nothing of its reply for {} s",
+                            limits.write_timeout.as_secs_f64()
+                        ),
+                    ),
+                    _ => e,
+                })?;
+            }
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                ) => {}
             Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
             Err(e) => return Err(e),
-        };
-        scope.write_all(&incoming[..n])?;
-        // Straight from the scope's queue to the socket: no copy of a record into a buffer here.
-        scope.write_replies_to(&mut stream)?;
+        }
+        let partial_since = connection.activity().partial_since;
+        if let Some(since) = partial_since
+            && since.elapsed() > limits.line_deadline
+        {
+            return Err(io::Error::new(
+                io::ErrorKind::TimedOut,
+                format!(
+                    "a command line left unfinished for {} s",
+                    limits.line_deadline.as_secs_f64()
+                ),
+            ));
+        }
+        if last_read.elapsed() > limits.idle_timeout {
+            return Err(io::Error::new(
+                io::ErrorKind::TimedOut,
+                format!("silent for {} s", limits.idle_timeout.as_secs_f64()),
+            ));
+        }
+    }
+}
+
+/// The socket, noting every byte written as progress (a reply read slowly is not a stall).
+struct Progress<'a> {
+    stream: &'a mut TcpStream,
+    connection: &'a Connection,
+}
+
+impl Write for Progress<'_> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.stream.write(buf)?;
+        self.connection.note_progress();
+        Ok(n)
+    }
+
+    fn write_vectored(&mut self, bufs: &[IoSlice<'_>]) -> io::Result<usize> {
+        let n = self.stream.write_vectored(bufs)?;
+        self.connection.note_progress();
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.stream.flush()
     }
 }
