@@ -7,7 +7,6 @@ use std::net::{SocketAddr, TcpListener};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::time::Duration;
 use tprf::device::scope::Dialect;
 use tprf::mock::server::{ServerLimits, serve};
 use tprf::mock::source::FrontEnd;
@@ -122,12 +121,9 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
         .with_context(|| format!("{}: cannot listen", args.listen))?;
     let bound = listener.local_addr()?;
     if let Some(path) = &args.port_file {
-        let mut partial = path.as_os_str().to_owned();
-        partial.push(".partial");
-        let partial = PathBuf::from(partial);
-        std::fs::write(&partial, format!("{}\n", bound.port()))
-            .and_then(|()| std::fs::rename(&partial, path))
-            .with_context(|| format!("{}: cannot write the port file", path.display()))?;
+        // Whole or absent, so a script polling for it never reads half a number.
+        tprf::files::write_atomically(path, format!("{}\n", bound.port()).as_bytes())
+            .context("cannot write the port file")?;
     }
     {
         let mut out = super::stdout::stdout();
@@ -157,8 +153,7 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
     );
     let limits = ServerLimits {
         max_connections: args.max_connections as usize,
-        idle_timeout: Duration::from_secs(300),
-        write_timeout: Duration::from_secs(30),
+        ..ServerLimits::default()
     };
     serve(listener, make, limits, Arc::new(AtomicBool::new(false)))
         .context("serving the mock scope")?;
