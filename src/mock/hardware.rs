@@ -10,8 +10,10 @@
 
 use crate::capture::ScopeNoise;
 use crate::device::scope::Dialect;
+use crate::device::scope::limits::{Limits, limits};
 
-/// The instrument one dialect's mock stands for.
+/// The instrument one dialect's mock stands for: its settable range (the driver's
+/// [`Limits`], one table of facts for both) and how many points its screen readout has.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hardware {
     pub model: &'static str,
@@ -23,53 +25,31 @@ pub struct Hardware {
     pub max_volts_per_div: f64,
     /// Horizontal divisions the screen (and so the record) spans.
     pub divisions: f64,
+    pub limits: Limits,
+    /// Points of a screen readout (`:WAV:MODE NORM` on a DS1000Z: 1200, 100 per division, as
+    /// its programming guide's `:WAVeform:XINCrement` says; libsigrok's table agrees).
+    pub screen_points: usize,
 }
 
-/// The numbers are the data sheets' single-channel figures: DS1054Z 1 GSa/s and 24 Mpts (with
-/// the memory option; 12 Mpts without), 1 mV/div to 10 V/div, 12 divisions; SDS1202X-E
-/// 1 GSa/s, 14 Mpts, 500 uV/div to 10 V/div, 14 divisions; DSOX3024T 5 GSa/s (two channels
-/// interleaved), 4 Mpts, 1 mV/div to 5 V/div, 10 divisions; MSO44 6.25 GSa/s, 31.25 Mpts
-/// (standard record), 500 uV/div to 10 V/div, 10 divisions.
-///
-/// Sources: the SDS1000X-E figures (1 GSa/s per ADC; 14 Mpts with one channel of a pair on,
-/// 7 Mpts with both) as the family's data sheet gives them, quoted in the element14 community
-/// post "Siglent SDS1104X-E oscilloscope performance" (2020), and the memory depths 14k to 14M
-/// (7k to 7M with both channels of a pair) in an SDS1104X-E review (2018-02-21); the SDS1202X-E
-/// is the family's two-channel model. The DSOX3024T and MSO44 figures were not found in a data
-/// sheet among the references searched (December 2026) and are left as they were.
+/// The figures are [`limits`]'s: DS1054Z 1 GSa/s and 24 Mpts (with the memory option; 12 Mpts
+/// without), 1 mV/div to 10 V/div, 12 divisions; SDS1202X-E 1 GSa/s, 14 Mpts, 500 uV/div to
+/// 10 V/div, 14 divisions; DSOX3024T 5 GSa/s (two channels interleaved), 4 Mpts, 1 mV/div to
+/// 5 V/div, 10 divisions; MSO44 6.25 GSa/s, 31.25 Mpts (standard record), 500 uV/div to
+/// 10 V/div, 10 divisions (the sources and what is unconfirmed are listed there).
 pub fn hardware(dialect: Dialect) -> Hardware {
-    match dialect {
-        Dialect::Rigol => Hardware {
-            model: "DS1054Z",
-            max_sample_rate_hz: 1e9,
-            max_record_points: 24_000_000,
-            min_volts_per_div: 1e-3,
-            max_volts_per_div: 10.0,
-            divisions: 12.0,
-        },
-        Dialect::Siglent => Hardware {
-            model: "SDS1202X-E",
-            max_sample_rate_hz: 1e9,
-            max_record_points: 14_000_000,
-            min_volts_per_div: 5e-4,
-            max_volts_per_div: 10.0,
-            divisions: 14.0,
-        },
-        Dialect::Keysight => Hardware {
-            model: "DSOX3024T",
-            max_sample_rate_hz: 5e9,
-            max_record_points: 4_000_000,
-            min_volts_per_div: 1e-3,
-            max_volts_per_div: 5.0,
-            divisions: 10.0,
-        },
-        Dialect::Tektronix => Hardware {
-            model: "MSO44",
-            max_sample_rate_hz: 6.25e9,
-            max_record_points: 31_250_000,
-            min_volts_per_div: 5e-4,
-            max_volts_per_div: 10.0,
-            divisions: 10.0,
+    let l = limits(dialect);
+    Hardware {
+        model: l.model,
+        max_sample_rate_hz: l.max_sample_rate_hz,
+        max_record_points: l.max_record_points,
+        min_volts_per_div: l.min_volts_per_div,
+        max_volts_per_div: l.max_volts_per_div,
+        divisions: l.divisions,
+        limits: l,
+        screen_points: match dialect {
+            Dialect::Rigol => 1200,
+            // The others' screen readouts are not modelled: their data queries read the record.
+            _ => l.max_record_points,
         },
     }
 }
@@ -78,15 +58,7 @@ impl Hardware {
     /// Points of a record over `seconds_per_div` with memory depth `depth`: the screen's
     /// span at the fastest rate, if that is fewer than the depth (at least one point).
     pub fn record_points(&self, seconds_per_div: f64, depth: usize) -> usize {
-        let span_s = seconds_per_div * self.divisions;
-        // A hair of slack: 1 us/div x 10 div x 5 GSa/s is 49 999.99999... in floating point.
-        let at_max_rate = (span_s * self.max_sample_rate_hz * (1.0 + 1e-9)).floor();
-        let depth = depth.clamp(1, self.max_record_points);
-        if at_max_rate.is_finite() && at_max_rate < depth as f64 {
-            (at_max_rate as usize).max(1)
-        } else {
-            depth
-        }
+        self.limits.record_points(seconds_per_div, depth)
     }
 
     /// The 1-2-5 scale at which a pulse peaking at `peak_v` spans at most 3 divisions above

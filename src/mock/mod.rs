@@ -16,6 +16,7 @@ pub mod hardware;
 mod header;
 mod keysight;
 mod output;
+mod panel;
 mod rigol;
 pub mod server;
 mod siglent;
@@ -84,6 +85,8 @@ pub struct MockScope {
     /// Dropping the rest of an over-long line until its newline.
     discarding: bool,
     out: Output,
+    /// `*ESE`: which event status bits set the status byte's summary bit.
+    event_enable: u8,
 }
 
 impl MockScope {
@@ -130,6 +133,7 @@ impl MockScope {
             input: Vec::new(),
             discarding: false,
             out: Output::new(limits.max_pending_reply_bytes),
+            event_enable: 0,
         }
     }
 
@@ -216,6 +220,26 @@ impl MockScope {
             self.state = State::new(dialect, source, depth, scale);
         } else if c.matches("*CLS").is_some() {
             self.out.errors.clear();
+            self.out.event_status = 0;
+        } else if c.matches("*ESR").is_some() && c.query {
+            let esr = std::mem::take(&mut self.out.event_status);
+            self.reply(&esr.to_string());
+        } else if c.matches("*STB").is_some() && c.query {
+            // Bit 2: the error queue is not empty (SCPI-99); bit 5: an enabled event is set.
+            let stb = (u8::from(!self.out.errors.is_empty()) << 2)
+                | (u8::from(self.out.event_status & self.event_enable != 0) << 5);
+            self.reply(&stb.to_string());
+        } else if c.matches("*ESE").is_some() {
+            if c.query {
+                let ese = self.event_enable;
+                self.reply(&ese.to_string());
+            } else if let Some(v) = number_arg(&c.args).filter(|v| (0.0..=255.0).contains(v)) {
+                self.event_enable = v as u8;
+            }
+        } else if c.matches("*TST").is_some() && c.query {
+            self.reply("0");
+        } else if c.matches("SYSTem:VERSion").is_some() && c.query {
+            self.reply("1999.0");
         } else if c.matches("*WAI").is_some() {
             self.state.finish();
         } else if c.matches("TPRF:PROVenance").is_some() && c.query {
@@ -224,12 +248,10 @@ impl MockScope {
                 Ok(json) => self.reply(&json),
                 Err(e) => self.push_error(format!("-300,\"Device-specific error; {e}\"")),
             }
-        } else if c.matches("SYSTem:ERRor").is_some() && c.query {
-            let next = self
-                .out
-                .errors
-                .pop_front()
-                .unwrap_or_else(|| "0,\"No error\"".to_string());
+        } else if (c.matches("SYSTem:ERRor").is_some() || c.matches("SYSTem:ERRor:NEXT").is_some())
+            && c.query
+        {
+            let next = self.out.next_error();
             self.reply(&next);
         } else {
             return false;
@@ -267,10 +289,9 @@ pub(crate) fn setting(
     true
 }
 
-/// The ten-field preamble the Rigol and Keysight dialects share (format, type, points, count,
+/// The ten-field preamble of Keysight's `:WAVeform:PREamble?` (format, type, points, count,
 /// xincrement, xorigin, xreference, yincrement, yorigin, yreference) for the wave source's
-/// record; Keysight writes every number signed (`+0,+0,+1200,...`), Rigol plainly
-/// (`0,2,1200,...`, type 2 for its raw memory). `None` for a dialect without one.
+/// record, every number signed (`+0,+0,+1200,...`). `None` for another dialect's formula.
 pub(crate) fn ten_field_preamble(state: &State) -> Option<String> {
     let (points, dt, t0) = (state.record_points(), state.dt_s(), state.t0_s());
     match state.formula(state.wave_source) {
@@ -280,13 +301,6 @@ pub(crate) fn ten_field_preamble(state: &State) -> Option<String> {
             y_reference,
         } => Some(format!(
             "+0,+0,+{points},+1,{dt:+e},{t0:+e},+0,{y_increment:+e},{y_origin:+e},+{y_reference}"
-        )),
-        VoltsFormula::Rigol {
-            y_increment,
-            y_origin,
-            y_reference,
-        } => Some(format!(
-            "0,2,{points},1,{dt:e},{t0:e},0,{y_increment:e},{y_origin:e},{y_reference}"
         )),
         _ => None,
     }

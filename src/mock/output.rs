@@ -11,8 +11,13 @@ use std::io::{self, IoSlice, Write};
 use std::ops::Range;
 use std::sync::Arc;
 
-/// Errors kept for `SYSTem:ERRor?`, oldest first; older ones are dropped beyond this.
-const ERROR_QUEUE: usize = 16;
+/// Errors kept for `SYSTem:ERRor?`, oldest first. SCPI-99 (volume 2, the error queue) says a
+/// full queue keeps its oldest errors and replaces the newest with -350 "Queue overflow", so a
+/// client reading the queue learns both what went wrong first and that it lost some.
+pub(crate) const ERROR_QUEUE: usize = 16;
+
+/// The overflow entry SCPI-99 defines.
+pub(crate) const QUEUE_OVERFLOW: &str = "-350,\"Queue overflow\"";
 
 /// A stretch of one shot's codes: what a data query answers, without a copy.
 #[derive(Debug, Clone)]
@@ -53,6 +58,10 @@ pub(crate) struct Output {
     pending: usize,
     max_pending: usize,
     pub(crate) errors: VecDeque<String>,
+    /// The IEEE 488.2 standard event status register (`*ESR?` reads and clears it): the error
+    /// classes set bits 2 (query, -4xx), 3 (device-specific, -3xx), 4 (execution, -2xx) and
+    /// 5 (command, -1xx).
+    pub(crate) event_status: u8,
 }
 
 impl Output {
@@ -63,6 +72,7 @@ impl Output {
             pending: 0,
             max_pending,
             errors: VecDeque::new(),
+            event_status: 0,
         }
     }
 
@@ -70,11 +80,22 @@ impl Output {
         self.pending
     }
 
+    /// Queue an error (`code,"text"`), as SCPI-99 says: first in, first out; when the queue is
+    /// full the newest entry becomes -350 and later errors are lost until the client reads.
     pub fn push_error(&mut self, message: String) {
-        if self.errors.len() == ERROR_QUEUE {
-            self.errors.pop_front();
+        self.event_status |= event_bit(&message);
+        if self.errors.len() < ERROR_QUEUE {
+            self.errors.push_back(message);
+        } else if let Some(last) = self.errors.back_mut() {
+            *last = QUEUE_OVERFLOW.to_string();
         }
-        self.errors.push_back(message);
+    }
+
+    /// `SYSTem:ERRor?`: the oldest error, or `0,"No error"`.
+    pub fn next_error(&mut self) -> String {
+        self.errors
+            .pop_front()
+            .unwrap_or_else(|| "0,\"No error\"".to_string())
     }
 
     /// Queue a reply line.
@@ -89,6 +110,19 @@ impl Output {
     pub fn reply_block(&mut self, prefix: &str, payload: SharedCodes, terminator: &[u8]) {
         let count = payload.len().to_string();
         let header = format!("{prefix}#{}{count}", count.len());
+        if self.room_for(header.len() + payload.len() + terminator.len()) {
+            self.push_owned(header.as_bytes());
+            if payload.len() > 0 {
+                self.pending += payload.len();
+                self.segments.push_back(Segment::Shared(payload));
+            }
+            self.push_owned(terminator);
+        }
+    }
+
+    /// A block with the DS1000Z's header, always nine digits (`#9000001200`).
+    pub fn reply_block_padded(&mut self, payload: SharedCodes, terminator: &[u8]) {
+        let header = format!("#9{:09}", payload.len());
         if self.room_for(header.len() + payload.len() + terminator.len()) {
             self.push_owned(header.as_bytes());
             if payload.len() > 0 {
@@ -116,7 +150,8 @@ impl Output {
 
     fn room_for(&mut self, bytes: usize) -> bool {
         if self.pending + bytes > self.max_pending {
-            self.push_error("-350,\"Queue overflow: read the replies already asked for\"".into());
+            // IEEE 488.2's deadlock: the output queue is full and the client keeps asking.
+            self.push_error("-430,\"Query DEADLOCKED; read the replies already asked for\"".into());
             false
         } else {
             true
@@ -187,6 +222,22 @@ impl Output {
     }
 }
 
+/// The event status bit an error's class sets (IEEE 488.2, section 11.5.1).
+fn event_bit(message: &str) -> u8 {
+    let code: i32 = message
+        .split(',')
+        .next()
+        .and_then(|c| c.trim().parse().ok())
+        .unwrap_or(0);
+    match code {
+        -199..=-100 => 0x20,
+        -299..=-200 => 0x10,
+        -399..=-300 => 0x08,
+        -499..=-400 => 0x04,
+        _ => 0,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -252,5 +303,24 @@ mod tests {
         assert_eq!(out.errors.len(), 1);
         out.reply("ok");
         assert_eq!(out.pending(), 3);
+        assert!(out.next_error().starts_with("-430,"));
+    }
+
+    #[test]
+    fn the_error_queue_is_first_in_first_out_and_overflows_as_scpi_99_says() {
+        let mut out = Output::new(100);
+        assert_eq!(out.next_error(), "0,\"No error\"");
+        for i in 0..ERROR_QUEUE + 5 {
+            out.push_error(format!("-222,\"Data out of range; {i}\""));
+        }
+        // The oldest come first; the newest slot says the queue overflowed; the rest is lost.
+        for i in 0..ERROR_QUEUE - 1 {
+            assert_eq!(out.next_error(), format!("-222,\"Data out of range; {i}\""));
+        }
+        assert_eq!(out.next_error(), QUEUE_OVERFLOW);
+        assert_eq!(out.next_error(), "0,\"No error\"");
+        // Execution errors set bit 4 of the event status register, command errors bit 5.
+        out.push_error("-113,\"Undefined header\"".into());
+        assert_eq!(out.event_status, 0x30);
     }
 }

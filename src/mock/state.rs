@@ -6,14 +6,48 @@ use super::output::SharedCodes;
 use super::signal::Noise;
 use super::source::MockSource;
 use crate::device::scope::{Dialect, SampleEncoding, VoltsFormula};
+use std::collections::HashMap;
 use std::sync::Arc;
 
 pub(crate) const CHANNELS: usize = 4;
+
+/// SCPI's -222 for a value outside `lo..=hi` (a hair of slack for values written in decimal).
+fn out_of_range(what: &str, v: f64, lo: f64, hi: f64) -> Option<String> {
+    if v < lo * (1.0 - 1e-9) || v > hi * (1.0 + 1e-9) {
+        Some(format!(
+            "-222,\"Data out of range; {what} {v:e} outside {lo:e} to {hi:e}\""
+        ))
+    } else {
+        None
+    }
+}
 
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Channel {
     pub volts_per_div: f64,
     pub offset_v: f64,
+    /// Shown on screen (and so acquired); channel 1 alone at power-on, as on the DS1000Z.
+    pub displayed: bool,
+    /// The probe ratio the channel is set to: the mock's input is a 1X connection, so what it
+    /// reports is the input times this, as a real scope's is.
+    pub probe: f64,
+}
+
+/// How acquisitions make a record.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum AcquireType {
+    Normal,
+    Average,
+    Peak,
+    HighResolution,
+}
+
+/// How a Rigol `:WAV:DATA?` sends its points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum WaveFormat {
+    Byte,
+    Word,
+    Ascii,
 }
 
 /// Where an acquisition stands.
@@ -49,7 +83,17 @@ pub(crate) struct State {
     pub channels: [Channel; CHANNELS],
     pub seconds_per_div: f64,
     pub delay_s: f64,
+    /// Acquisitions averaged in the current record: `average_count` in average mode, else 1.
     pub averages: u32,
+    /// The count the average mode uses (kept while another mode is on, as scopes do).
+    pub average_count: u32,
+    pub acquire_type: AcquireType,
+    /// Run (free running, `:RUN`) or stopped (`:STOP`, or after a single shot).
+    pub running: bool,
+    /// The trigger: source channel, level (volts) and whether it fires on a rising edge.
+    pub trigger_source: u8,
+    pub trigger_level_v: f64,
+    pub trigger_rising: bool,
     pub acquisition: Acquisition,
     pub shot: u64,
     /// Volts of the current shot per channel, made when first read under the settings in its
@@ -63,6 +107,12 @@ pub(crate) struct State {
     pub wave_start: usize,
     pub wave_stop: usize,
     pub long_headers: bool,
+    /// Data queries read the screen (`:WAV:MODE NORM` on a DS1000Z, its power-on mode) rather
+    /// than the memory: [`Hardware::screen_points`] points across the screen.
+    pub screen_readout: bool,
+    pub wave_format: WaveFormat,
+    /// Settings kept only to be read back (see [`super::panel`]).
+    pub panel: HashMap<String, String>,
 }
 
 impl State {
@@ -79,13 +129,21 @@ impl State {
             source,
             memory_depth: memory_depth.clamp(1, hardware.max_record_points),
             power_on_volts_per_div,
-            channels: [Channel {
+            channels: std::array::from_fn(|i| Channel {
                 volts_per_div: power_on_volts_per_div,
                 offset_v: 0.0,
-            }; CHANNELS],
+                displayed: i == 0,
+                probe: 1.0,
+            }),
             seconds_per_div: 5e-9,
             delay_s: 20e-9,
             averages: 1,
+            average_count: 2,
+            acquire_type: AcquireType::Normal,
+            running: true,
+            trigger_source: 1,
+            trigger_level_v: 0.0,
+            trigger_rising: true,
             acquisition: Acquisition::Idle,
             shot: 0,
             records: Default::default(),
@@ -94,15 +152,81 @@ impl State {
             wave_start: 0,
             wave_stop: usize::MAX,
             long_headers: false,
+            screen_readout: dialect == Dialect::Rigol,
+            wave_format: WaveFormat::Byte,
+            panel: HashMap::new(),
         }
+    }
+
+    /// Channel `n`'s probe ratio: its scale keeps the same screen (so its number changes with
+    /// the ratio), as on the scopes. Returns false for a ratio outside 0.01..=1000.
+    pub fn set_probe(&mut self, n: u8, ratio: f64) -> bool {
+        if !(0.01..=1000.0).contains(&ratio) {
+            return false;
+        }
+        let index = usize::from(n.clamp(1, CHANNELS as u8)) - 1;
+        let c = &mut self.channels[index];
+        c.volts_per_div *= ratio / c.probe;
+        c.offset_v *= ratio / c.probe;
+        c.probe = ratio;
+        self.codes[index] = None;
+        true
+    }
+
+    /// The acquisition type, and with it how many acquisitions a record averages.
+    pub fn set_acquire_type(&mut self, kind: AcquireType) {
+        self.acquire_type = kind;
+        self.averages = if kind == AcquireType::Average {
+            self.average_count
+        } else {
+            1
+        };
+    }
+
+    /// The average count (rounded and clamped to the instrument's), used in average mode.
+    /// Returns the count applied.
+    pub fn set_average_count(&mut self, count: u32) -> u32 {
+        self.average_count = self.hardware.limits.applied_averages(count.max(2));
+        if self.acquire_type == AcquireType::Average {
+            self.averages = self.average_count;
+        }
+        self.average_count
+    }
+
+    /// Apply a time base as the instrument would: its step, clamped to its range; the error
+    /// a value outside the range puts in the queue (none inside it).
+    pub fn set_seconds_per_div(&mut self, v: f64) -> Option<String> {
+        let l = self.hardware.limits;
+        self.seconds_per_div = l.applied_seconds_per_div(v);
+        out_of_range("time base", v, l.min_seconds_per_div, l.max_seconds_per_div)
+    }
+
+    /// Apply a vertical scale as the instrument would (see [`Self::set_seconds_per_div`]); the
+    /// range scales with the probe ratio, as the scopes' does.
+    pub fn set_volts_per_div(&mut self, n: u8, v: f64) -> Option<String> {
+        let l = self.hardware.limits;
+        let index = usize::from(n.clamp(1, CHANNELS as u8)) - 1;
+        let probe = self.channels[index].probe;
+        let applied = l.applied_volts_per_div(v / probe) * probe;
+        self.channels[index].volts_per_div = applied;
+        out_of_range(
+            "vertical scale",
+            v,
+            l.min_volts_per_div * probe,
+            l.max_volts_per_div * probe,
+        )
     }
 
     pub fn channel(&mut self, n: u8) -> Option<&mut Channel> {
         self.channels.get_mut(usize::from(n).checked_sub(1)?)
     }
 
-    /// Points in the current record: the screen's span at the fastest rate, or the depth.
+    /// Points in the current record: the screen's span at the fastest rate, or the depth; a
+    /// screen readout has the screen's points whatever the time base.
     pub fn record_points(&self) -> usize {
+        if self.screen_readout {
+            return self.hardware.screen_points;
+        }
         self.hardware
             .record_points(self.seconds_per_div, self.memory_depth)
     }
@@ -151,7 +275,8 @@ impl State {
                 let y_increment = c.volts_per_div / 25.0;
                 VoltsFormula::Rigol {
                     y_increment,
-                    y_origin: c.offset_v / y_increment,
+                    // Whole codes, as the scope reports it (`:WAV:YOR?` is an integer).
+                    y_origin: (c.offset_v / y_increment).round(),
                     y_reference: 127.0,
                 }
             }
@@ -223,10 +348,11 @@ impl State {
                 Dialect::Rigol | Dialect::Keysight => SampleEncoding::U8,
                 Dialect::Siglent | Dialect::Tektronix => SampleEncoding::I8,
             };
+            let probe = self.channels[index].probe;
             let codes: Arc<[u8]> = volts
                 .iter()
                 .map(|&v| {
-                    let code = formula.code_for(f64::from(v)).round();
+                    let code = formula.code_for(f64::from(v) * probe).round();
                     match encoding {
                         SampleEncoding::U8 => code.clamp(0.0, 255.0) as u8,
                         _ => code.clamp(-128.0, 127.0) as i8 as u8,

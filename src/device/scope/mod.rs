@@ -9,6 +9,7 @@
 
 mod fields;
 pub mod keysight;
+pub mod limits;
 mod poll;
 pub mod rigol;
 mod scpi_scope;
