@@ -464,3 +464,169 @@ fn a_simulated_capture_records_its_scene_and_sensor_model() {
         capture.shots()[1].waveform.raw
     );
 }
+
+/// One line of a raw SCPI reply.
+fn read_reply_line(reader: &mut impl BufRead) -> String {
+    let mut line = String::new();
+    reader.read_line(&mut line).unwrap();
+    line.trim().to_string()
+}
+
+/// Needs Debian's sigrok-cli, which `cargo test` cannot install: ignored by default, and when
+/// run it fails if sigrok-cli is missing. `.ci/run` installs it and runs it with `--ignored`.
+#[test]
+#[ignore = "needs sigrok-cli (apt-get install sigrok-cli); run with --ignored"]
+fn sigrok_cli_captures_a_frame_whose_values_are_the_mocks_own() {
+    use std::io::{Read, Write};
+    let server = MockServer::start("rigol", 10_000);
+    let conn = format!("rigol-ds:conn=tcp-raw/127.0.0.1/{}", server.port);
+    let out = Command::new("sigrok-cli")
+        .args(["-d", &conn, "--frames", "1", "-O", "csv"])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run sigrok-cli ({e}): apt-get install sigrok-cli"));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    assert!(stdout.contains("Channels (1/4): CH1"), "{stdout}");
+    // libsigrok's CSV writes one value per line after the channel's unit; the frame's other
+    // lines (comments, `FRAME-END`, the `V` header) are not numbers.
+    let values: Vec<f64> = stdout
+        .lines()
+        .filter_map(|l| l.trim().parse::<f64>().ok())
+        .collect();
+    // libsigrok reads the DS1000Z's live (screen) waveform: 1200 points.
+    assert_eq!(values.len(), 1200, "{stdout}\n{stderr}");
+
+    // The mock's own record of that frame: a fresh connection's first shot is the same one
+    // (each connection gets a fresh scope), read as the scope sends it, with its own scale.
+    let stream = std::net::TcpStream::connect(("127.0.0.1", server.port)).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    let mut writer = stream.try_clone().unwrap();
+    let mut reader = BufReader::new(stream);
+    writer
+        .write_all(b":WAV:SOUR CHAN1\n:WAV:MODE NORM\n:WAV:FORM BYTE\n:WAV:YINC?\n:WAV:YOR?\n:WAV:YREF?\n")
+        .unwrap();
+    let y_increment: f64 = read_reply_line(&mut reader).parse().unwrap();
+    let y_origin: f64 = read_reply_line(&mut reader).parse().unwrap();
+    let y_reference: f64 = read_reply_line(&mut reader).parse().unwrap();
+    writer.write_all(b":WAV:DATA?\n").unwrap();
+    let mut header = [0u8; 11];
+    reader.read_exact(&mut header).unwrap();
+    assert_eq!(&header[..2], b"#9");
+    let length: usize = std::str::from_utf8(&header[2..]).unwrap().parse().unwrap();
+    let mut codes = vec![0u8; length];
+    reader.read_exact(&mut codes).unwrap();
+    assert_eq!(codes.len(), 1200);
+    let mut differing = 0;
+    for (i, (&code, &v)) in codes.iter().zip(&values).enumerate() {
+        let expected = (f64::from(code) - y_origin - y_reference) * y_increment;
+        // sigrok's CSV prints a float32 with a few digits: well within a tenth of a code.
+        if (v - expected).abs() > y_increment / 10.0 {
+            differing += 1;
+            eprintln!("point {i}: sigrok {v}, mock code {code} = {expected} V");
+        }
+    }
+    assert_eq!(differing, 0, "of 1200 points");
+    // And the frame is not flat: the pulse is in it.
+    let (lo, hi) = codes
+        .iter()
+        .fold((u8::MAX, 0), |(lo, hi), &c| (lo.min(c), hi.max(c)));
+    assert!(hi - lo > 10, "codes {lo}..{hi}");
+}
+
+/// The instrument's error queue after each shot: an entry that says nothing about the record
+/// (-310, device-specific) is kept in `capture.json` and the capture goes on; one that says a
+/// command was not carried out (-222, execution) stops it, kept in `capture.json` too.
+#[test]
+fn an_instrument_error_after_a_shot_is_recorded_or_refuses_the_capture() {
+    let dir = tempfile::tempdir().unwrap();
+    for dialect in ["rigol", "siglent", "keysight", "tektronix"] {
+        for (message, refuses) in [
+            ("-310,\"System error; injected\"", false),
+            ("-222,\"Data out of range; injected\"", true),
+        ] {
+            let mut child = tprf()
+                .args(["mock-scope", "--listen", "127.0.0.1:0", "--dialect", dialect])
+                .args(["--points", "1000", "--error-after-shot"])
+                .arg(format!("2:{message}"))
+                .stdout(Stdio::piped())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap();
+            let mut line = String::new();
+            BufReader::new(child.stdout.take().unwrap())
+                .read_line(&mut line)
+                .unwrap();
+            let server = MockServer {
+                child,
+                port: line.trim().parse().unwrap(),
+            };
+            let bundle = dir.path().join(format!("{dialect}-{refuses}"));
+            let out = tprf()
+                .args(["capture", "--device", &server.resource(), "--shots", "3", "-o"])
+                .arg(&bundle)
+                .output()
+                .unwrap();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            let text = std::fs::read_to_string(bundle.join("capture.json")).unwrap();
+            let manifest: serde_json::Value = serde_json::from_str(&text).unwrap();
+            let errors = manifest["instrument_errors"].as_array().unwrap();
+            assert_eq!(errors.len(), 1, "{dialect}: {text}");
+            assert_eq!(errors[0]["after_shot"], 2, "{dialect}");
+            assert_eq!(errors[0]["message"], message, "{dialect}");
+            let kept = read_capture(&bundle).unwrap();
+            if refuses {
+                assert!(!out.status.success(), "{dialect}: {stderr}");
+                assert!(stderr.contains("-222"), "{dialect}: {stderr}");
+                assert!(!kept.manifest.complete(), "{dialect}");
+                assert!(kept.manifest.interruption().unwrap().contains("-222"));
+                // The shot the error came with is not kept; the one before it is.
+                assert_eq!(kept.shots().len(), 1, "{dialect}");
+            } else {
+                assert!(out.status.success(), "{dialect}: {stderr}");
+                assert!(kept.manifest.complete(), "{dialect}");
+                assert_eq!(kept.shots().len(), 3, "{dialect}");
+            }
+        }
+    }
+}
+
+/// `--time` ends a capture after a duration, complete, with the shots it took; a setting the
+/// instrument cannot take is refused before anything is captured, naming the limit.
+#[test]
+fn a_timed_capture_ends_complete_and_an_impossible_time_base_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = MockServer::start("rigol", 1_000);
+    let bundle = dir.path().join("timed");
+    let started = Instant::now();
+    let out = tprf()
+        .args(["capture", "--device", &server.resource(), "--time", "1", "-o"])
+        .arg(&bundle)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(started.elapsed() >= Duration::from_secs(1));
+    let kept = read_capture(&bundle).unwrap();
+    assert!(kept.manifest.complete());
+    assert!(kept.shots().len() > 1, "{} shots", kept.shots().len());
+    let text = std::fs::read_to_string(bundle.join("capture.json")).unwrap();
+    let manifest: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(manifest["shots_requested"], kept.shots().len());
+
+    let refused = dir.path().join("refused");
+    let out = tprf()
+        .args(["capture", "--device", &server.resource()])
+        .args(["--seconds-per-div", "1e3", "-o"])
+        .arg(&refused)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("DS1054Z is at most 50 s/div"),
+        "{stderr}"
+    );
+    assert!(!refused.join("capture.json").exists());
+}

@@ -596,3 +596,111 @@ fn identical_chunks_of_a_clipped_record_are_read_after_one_sync_and_a_repeat_is_
     }
     assert!(errors > 0);
 }
+
+/// A mock whose received lines are kept, for checking what a driver sent.
+struct Recorded(MockScope, Arc<std::sync::Mutex<Vec<u8>>>);
+
+impl Write for Recorded {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.1.lock().unwrap().extend_from_slice(buf);
+        self.0.write(buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Read for Recorded {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        self.0.read(buf)
+    }
+}
+
+#[test]
+fn every_dialect_records_the_settings_the_instrument_applied() {
+    for dialect in Dialect::ALL {
+        let mut scope = mock_driver(dialect, 10_000);
+        let mut asked = ScopeSettings::time_of_flight(1, 3);
+        // Between two 1-2-5 steps: the DS1000Z and SDS X-E round to theirs, InfiniiVision
+        // and MSO4 keep a fine scale (to three digits here).
+        asked.timebase.seconds_per_div = 7.3e-9;
+        asked.vertical.volts_per_div = 0.0437;
+        asked.vertical.offset_v = -0.01;
+        asked.trigger.level_v = 0.002;
+        scope.configure(&asked).unwrap();
+        let applied = scope.read_back(&asked).unwrap();
+        let (time, volts, averages) = match dialect {
+            // 7.3 ns is nearer 10 ns (x 1.37) than 5 ns (/ 1.46) in ratio.
+            Dialect::Rigol => (10e-9, 0.05, 4),
+            Dialect::Siglent => (10e-9, 0.05, 4),
+            Dialect::Keysight | Dialect::Tektronix => (7.3e-9, 0.0437, 3),
+        };
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs();
+        assert!(
+            close(applied.timebase.seconds_per_div, time),
+            "{dialect}: {applied:?}"
+        );
+        assert!(
+            close(applied.vertical.volts_per_div, volts),
+            "{dialect}: {applied:?}"
+        );
+        assert_eq!(applied.averages, averages, "{dialect}");
+        assert!(close(applied.vertical.offset_v, -0.01), "{dialect}");
+        assert!(close(applied.trigger.level_v, 0.002), "{dialect}");
+        assert!(close(applied.timebase.delay_s, 20e-9), "{dialect}");
+        // The record follows the applied time base: its span is the screen's.
+        let w = scope.acquire(1, Duration::from_secs(1)).unwrap();
+        let h = hardware(dialect);
+        assert_eq!(w.len(), h.record_points(time, 10_000), "{dialect}");
+        assert!(scope.drain_errors().unwrap().is_empty(), "{dialect}");
+    }
+}
+
+#[test]
+fn an_impossible_setting_is_refused_before_anything_is_sent_naming_the_limit() {
+    let cases = [
+        (Dialect::Rigol, 1e3, 0.05, 1, "a DS1054Z is at most 50 s/div"),
+        (Dialect::Rigol, 5e-9, 20.0, 1, "a DS1054Z offers 1 mV to 10 V/div"),
+        (Dialect::Rigol, 5e-9, 0.05, 2048, "averages at most 1024"),
+        (Dialect::Siglent, 5e-10, 0.05, 1, "a SDS1202X-E is at fastest 1 ns/div"),
+        (Dialect::Keysight, 5e-9, 6.0, 1, "a DSOX3024T offers 1 mV to 5 V/div"),
+        (Dialect::Tektronix, 5e3, 0.05, 1, "a MSO44 is at most 1000 s/div"),
+    ];
+    for (dialect, seconds_per_div, volts_per_div, averages, limit) in cases {
+        let sent = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let scope = MockScope::new(dialect, plane_source(), 1_000);
+        let mut driver = driver_for(
+            dialect,
+            MemoryTransport::new(Recorded(scope, sent.clone()), "mock::recorded"),
+        );
+        let mut settings = ScopeSettings::time_of_flight(1, averages);
+        settings.timebase.seconds_per_div = seconds_per_div;
+        settings.vertical.volts_per_div = volts_per_div;
+        let error = driver.configure(&settings).unwrap_err().to_string();
+        assert!(error.contains(limit), "{dialect}: {error}");
+        assert!(sent.lock().unwrap().is_empty(), "{dialect}: something was sent");
+    }
+}
+
+#[test]
+fn the_error_queue_is_read_oldest_first_until_no_error() {
+    for dialect in Dialect::ALL {
+        let scope = MockScope::new(dialect, plane_source(), 1_000)
+            .with_error_after_shot(1, "-310,\"System error; injected\"".to_string());
+        let mut driver = driver_for(dialect, MemoryTransport::new(scope, "mock::errors"));
+        driver
+            .configure(&ScopeSettings::time_of_flight(1, 1))
+            .unwrap();
+        assert!(driver.drain_errors().unwrap().is_empty(), "{dialect}");
+        driver.acquire(1, Duration::from_secs(1)).unwrap();
+        // The driver's own commands raised none: only the injected entry is there.
+        let errors: Vec<i32> = driver
+            .drain_errors()
+            .unwrap()
+            .into_iter()
+            .map(|e| e.code)
+            .collect();
+        assert_eq!(errors, [-310], "{dialect}");
+        assert!(driver.drain_errors().unwrap().is_empty(), "{dialect}");
+    }
+}

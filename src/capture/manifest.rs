@@ -145,6 +145,13 @@ pub struct ScopeManifest {
     pub dialect: Option<Dialect>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settings: Option<ScopeSettings>,
+    /// What the capture asked for, when the instrument applied something else (a scale
+    /// rounded to its steps): `settings` are then the values read back from the instrument.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub requested_settings: Option<ScopeSettings>,
+    /// Entries of the instrument's error queue, read after each shot, oldest first.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub instrument_errors: Vec<RecordedError>,
     /// Scene and sensor model, when the instrument was simulated in this process.
     pub simulated: Option<Provenance>,
     /// The source, when the capture was imported rather than recorded.
@@ -214,6 +221,18 @@ pub struct SignalModel {
 pub struct ScopeNoise {
     pub divisions_rms: f64,
     pub floor_v_rms: f64,
+}
+
+/// An instrument error and the shot after which the queue held it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordedError {
+    /// The shot (1-based) whose acquisition the error was read after; the first shot's
+    /// drain also holds any error the settings raised.
+    pub after_shot: u32,
+    pub code: i32,
+    /// The queue's entry as the instrument sent it (`-222,"Data out of range"`).
+    pub message: String,
 }
 
 /// One shot: its files, their checksums, and how to read the raw bytes.

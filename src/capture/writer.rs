@@ -4,11 +4,11 @@
 
 use super::atomic::write_file;
 use super::manifest::{
-    CaptureKind, FORMAT_NAME, FORMAT_VERSION, Imported, Provenance, ScopeManifest, ShotRecord,
+    CaptureKind, FORMAT_NAME, FORMAT_VERSION, Imported, Provenance, RecordedError, ScopeManifest, ShotRecord,
     shot_file_names, source_copy_name,
 };
 use super::{CaptureError, MANIFEST_FILE, sha256_hex, utc_now_rfc3339};
-use crate::device::scope::{Dialect, ScopeSettings, Waveform};
+use crate::device::scope::{Dialect, InstrumentError, ScopeSettings, Waveform};
 use crate::device::scpi::Identity;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -90,6 +90,8 @@ impl CaptureWriter {
             instrument,
             dialect: Some(dialect),
             settings: Some(settings),
+            requested_settings: None,
+            instrument_errors: Vec::new(),
             simulated,
             imported: None,
             shots: Vec::new(),
@@ -127,6 +129,8 @@ impl CaptureWriter {
             instrument,
             dialect: None,
             settings: None,
+            requested_settings: None,
+            instrument_errors: Vec::new(),
             simulated: None,
             imported: Some(imported),
             shots: Vec::new(),
@@ -182,6 +186,41 @@ impl CaptureWriter {
             bin: bin_name,
         });
         self.write_manifest()
+    }
+
+    /// Record what the capture asked for, when the instrument applied other settings (those
+    /// given to [`create`](Self::create)).
+    pub fn set_requested_settings(&mut self, requested: ScopeSettings) -> Result<(), CaptureError> {
+        if self.manifest.settings != Some(requested) {
+            self.manifest.requested_settings = Some(requested);
+            self.write_manifest()?;
+        }
+        Ok(())
+    }
+
+    /// Record the instrument's errors read after shot `after_shot`.
+    pub fn add_instrument_errors(
+        &mut self,
+        after_shot: u32,
+        errors: &[InstrumentError],
+    ) -> Result<(), CaptureError> {
+        if errors.is_empty() {
+            return Ok(());
+        }
+        self.manifest
+            .instrument_errors
+            .extend(errors.iter().map(|e| RecordedError {
+                after_shot,
+                code: e.code,
+                message: e.message.clone(),
+            }));
+        self.write_manifest()
+    }
+
+    /// The number of shots requested, for a capture whose length was not known when it began
+    /// (a duration, or until Ctrl-C): set to the shots taken when it ends.
+    pub fn set_shots_requested(&mut self, shots: u32) {
+        self.manifest.shots_requested = shots;
     }
 
     /// Mark the capture complete (every requested shot taken) and close it.

@@ -6,21 +6,30 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::Write;
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use tprf::capture::CaptureWriter;
 use tprf::device::scope::ScopeSettings;
 use tprf::open::{ConnectOptions, connect};
 
 #[derive(Args)]
 pub struct CaptureArgs {
-    /// The scope: TCPIP0::HOST::5025::SOCKET, ASRL/dev/ttyACM0::INSTR, mock::rigol-ds1000z,
+    /// The scope: TCPIP0::HOST::PORT::SOCKET (raw SCPI: DS1000Z 5555, SDS and InfiniiVision
+    /// 5025, MSO4/5/6 4000), ASRL/dev/ttyACM0::INSTR, mock::rigol-ds1000z,
     /// replay::PATH.
     #[arg(long)]
     device: String,
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=8))]
     channel: u8,
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
-    shots: u32,
+    /// Shots to take (default 1, or no count when --time or --continuous ends the capture).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    shots: Option<u32>,
+    /// Stop after this many seconds (checked between shots; the shot under way is finished).
+    #[arg(long)]
+    time: Option<f64>,
+    /// Capture until Ctrl-C (or --shots / --time, if given): Ctrl-C then ends the capture
+    /// complete, with every shot taken.
+    #[arg(long)]
+    continuous: bool,
     /// Acquisitions the scope averages per shot.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=65536))]
     average: u32,
@@ -33,6 +42,9 @@ pub struct CaptureArgs {
     volts_per_div: Option<f64>,
     #[arg(long, default_value_t = 0.0)]
     offset_v: f64,
+    /// Time base. The default, 5 ns/div, suits a pulse of a few ns but gives a short record:
+    /// the screen's span at the top rate, 60 points on a DS1054Z (12 div x 5 ns at 1 GSa/s);
+    /// 100e-9 gives 1200 points over 1.2 us there.
     #[arg(long, default_value_t = 5e-9)]
     seconds_per_div: f64,
     /// Time of the screen centre after the trigger.
@@ -67,6 +79,20 @@ pub fn run(args: CaptureArgs) -> Result<()> {
         ));
     }
     let trigger_timeout = Duration::from_secs_f64(args.trigger_timeout_s.min(86_400.0));
+    if let Some(t) = args.time
+        && !(t.is_finite() && t > 0.0 && t <= 1e7)
+    {
+        return Err(anyhow!(
+            "--time {t}: give a positive number of seconds (at most 1e7)"
+        ));
+    }
+    let until = Until {
+        shots: args
+            .shots
+            .or((args.time.is_none() && !args.continuous).then_some(1)),
+        time: args.time.map(Duration::from_secs_f64),
+        ctrl_c_ends: args.continuous,
+    };
     let options = ConnectOptions {
         mock_scene: args.scene.clone(),
         mock_record_points: args.points as usize,
@@ -77,12 +103,23 @@ pub fn run(args: CaptureArgs) -> Result<()> {
         options: &options,
         settings,
         read_scale: args.volts_per_div.is_none(),
-        shots: args.shots,
+        until,
         trigger_timeout,
         output: &args.output,
     })?;
     let mut out = super::stdout::stdout();
     let first = manifest.shots.first();
+    if let Some(shot) = first
+        && shot.points < SHORT_RECORD
+    {
+        eprintln!(
+            "note: {} points per shot: the record spans the screen ({}) at {:.4} GS/s; a slower \
+             --seconds-per-div gives more points at the same rate, up to the memory depth",
+            shot.points,
+            tprf::device::scope::limits::si(shot.points as f64 * shot.dt_s, "s"),
+            shot.sample_rate_hz / 1e9
+        );
+    }
     writeln!(
         out,
         "captured {} shots of {} points at {:.4} GS/s from {} into {}",
@@ -95,6 +132,28 @@ pub fn run(args: CaptureArgs) -> Result<()> {
     Ok(())
 }
 
+/// Fewer points than this per shot earn a note saying why, and how to get more.
+const SHORT_RECORD: usize = 500;
+
+/// When a capture ends: after `shots`, after `time`, or at Ctrl-C when `ctrl_c_ends` (else
+/// Ctrl-C interrupts it, `complete: false`); whichever comes first.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Until {
+    pub shots: Option<u32>,
+    pub time: Option<Duration>,
+    pub ctrl_c_ends: bool,
+}
+
+impl Until {
+    pub fn shots(n: u32) -> Until {
+        Until {
+            shots: Some(n),
+            time: None,
+            ctrl_c_ends: false,
+        }
+    }
+}
+
 /// What to record and where.
 pub(super) struct Recording<'a> {
     pub device: &'a str,
@@ -102,7 +161,7 @@ pub(super) struct Recording<'a> {
     pub settings: ScopeSettings,
     /// Read the scope's own vertical scale instead of setting one.
     pub read_scale: bool,
-    pub shots: u32,
+    pub until: Until,
     pub trigger_timeout: Duration,
     pub output: &'a std::path::Path,
 }
@@ -134,58 +193,144 @@ pub(super) fn record(r: &Recording) -> Result<tprf::capture::ScopeManifest> {
     connection
         .scope
         .configure(&settings)
-        .map_err(|e| anyhow!("applying the settings: {e}"))
+        .map_err(|e| {
+            // A setting beyond the instrument's limits is the user's to change, not a fault.
+            let kind = match e {
+                tprf::device::scope::ScopeError::BadSetting(_) => Failure::Input,
+                _ => Failure::Device,
+            };
+            (anyhow!("applying the settings: {e}"), kind)
+        })
+        .map_err(|(e, kind)| super::exit::mark(e, kind))?;
+    // What the instrument applied (a scale rounded to its steps) is what the capture records.
+    let applied = connection
+        .scope
+        .read_back(&settings)
+        .map_err(|e| anyhow!("reading back the applied settings: {e}"))
         .fail_as(Failure::Device)?;
+    let until = r.until;
     let mut writer = CaptureWriter::create(
         r.output,
         &connection.resource,
         connection.identity.clone(),
         connection.scope.dialect(),
-        settings,
-        r.shots,
+        applied,
+        until.shots.unwrap_or(0),
         connection.simulated.clone(),
     )?;
+    writer.set_requested_settings(settings)?;
+    if applied != settings {
+        eprintln!(
+            "the instrument applied {:e} V/div, {:e} s/div, {} averages (asked {:e}, {:e}, {})",
+            applied.vertical.volts_per_div,
+            applied.timebase.seconds_per_div,
+            applied.averages,
+            settings.vertical.volts_per_div,
+            settings.timebase.seconds_per_div,
+            settings.averages
+        );
+    }
 
-    let bar = ProgressBar::new(u64::from(r.shots));
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} shots")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    for shot in 1..=r.shots {
+    let bar = match until.shots {
+        Some(n) if until.time.is_none() => {
+            let bar = ProgressBar::new(u64::from(n));
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} shots",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            bar
+        }
+        _ => {
+            let bar = ProgressBar::new_spinner();
+            bar.set_style(
+                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {pos} shots")
+                    .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+            );
+            bar
+        }
+    };
+    let started = Instant::now();
+    let mut taken: u32 = 0;
+    loop {
+        if until.shots.is_some_and(|n| taken >= n) {
+            break;
+        }
+        if until.time.is_some_and(|t| started.elapsed() >= t) {
+            break;
+        }
+        if taken == MAX_SHOTS {
+            break;
+        }
         if super::interrupt::requested() {
+            if until.ctrl_c_ends {
+                eprintln!("Ctrl-C: the capture ends with {taken} shots");
+                break;
+            }
             bar.abandon();
-            let kept = shot - 1;
-            writer.abandon(&format!("interrupted (Ctrl-C) after {kept} shots"))?;
+            writer.abandon(&format!("interrupted (Ctrl-C) after {taken} shots"))?;
             return Err(anyhow!(
-                "interrupted: {kept} of {} shots kept in {} (complete: false)",
-                r.shots,
+                "interrupted: {taken} of {} shots kept in {} (complete: false)",
+                until.shots.unwrap_or(taken),
                 r.output.display()
             ))
             .fail_as(Failure::Interrupted);
         }
+        let shot = taken + 1;
         let result = connection
             .scope
-            .acquire(settings.channel, r.trigger_timeout);
+            .acquire(settings.channel, r.trigger_timeout)
+            .and_then(|waveform| {
+                let errors = connection.scope.drain_errors()?;
+                Ok((waveform, errors))
+            });
         match result {
-            Ok(waveform) => writer.add_shot(&waveform)?,
+            Ok((waveform, errors)) => {
+                writer.add_instrument_errors(shot, &errors)?;
+                if let Some(refusing) = errors.iter().find(|e| e.refuses_capture()) {
+                    bar.abandon();
+                    let why = format!(
+                        "the instrument reported {refusing} after shot {shot}: its record is not \
+                         the one asked for, so it is not kept"
+                    );
+                    writer.abandon(&why)?;
+                    return Err(anyhow!(
+                        "{why}; {taken} earlier shots kept in {} (complete: false)",
+                        r.output.display()
+                    ))
+                    .fail_as(Failure::Device);
+                }
+                for e in &errors {
+                    eprintln!("instrument error after shot {shot} (recorded): {e}");
+                }
+                writer.add_shot(&waveform)?;
+            }
             Err(err) => {
                 bar.abandon();
-                let kept = shot - 1;
                 writer.abandon(&format!("device fault at shot {shot}: {err}"))?;
                 // A device fault, whatever its io kind (a socket's BrokenPipe included: only
                 // standard output's own broken pipe, marked by `stdout::Marked`, ends quietly).
                 return Err(anyhow!(
-                    "shot {shot}: {err}; {kept} earlier shots kept in {} (complete: false)",
+                    "shot {shot}: {err}; {taken} earlier shots kept in {} (complete: false)",
                     r.output.display()
                 ))
                 .fail_as(Failure::Device);
             }
         }
+        taken = shot;
         bar.inc(1);
     }
     bar.finish_and_clear();
+    if until.shots != Some(taken) {
+        // Ended by time or by Ctrl-C, as asked: the shots taken are the ones requested.
+        writer.set_shots_requested(taken);
+    }
     Ok(writer.finish()?)
 }
+
+/// The most shots one capture takes (a bundle's numbering and `--shots`' own bound).
+const MAX_SHOTS: u32 = 1_000_000;
 
 /// How a failure to open `device` counts: a malformed resource string, or a simulated or replayed
 /// scope (which fail only on their input files), is an input error; anything else a device fault.

@@ -351,7 +351,7 @@ fn record_built_in(args: &CompareArgs) -> Result<PathBuf> {
         options: &options,
         settings: ScopeSettings::time_of_flight(1, 16),
         read_scale: true,
-        shots: 1,
+        until: super::capture::Until::shots(1),
         trigger_timeout: Duration::from_secs(10),
         output: &dir,
     })?;

@@ -1,4 +1,6 @@
-//! `tprf mock-scope`: a simulated oscilloscope on a TCP port, speaking raw SCPI like port 5025.
+//! `tprf mock-scope`: a simulated oscilloscope on a TCP port, speaking raw SCPI as the real
+//! instrument's LAN socket does (on its port by default: DS1000Z 5555, SDS and InfiniiVision
+//! 5025, MSO4/5/6 4000).
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -15,9 +17,11 @@ use tprf::mock::{MockScope, MockSource};
 
 #[derive(Args)]
 pub struct MockScopeArgs {
-    /// Address to listen on; port 0 picks a free port (printed on stdout).
-    #[arg(long, default_value = "127.0.0.1:5025")]
-    listen: SocketAddr,
+    /// Address to listen on (default: loopback on the real instrument's raw SCPI port, rigol
+    /// 5555, siglent and keysight 5025, tektronix 4000); port 0 picks a free port (printed on
+    /// stdout).
+    #[arg(long)]
+    listen: Option<SocketAddr>,
     /// Scene whose light the scope sees (default: the built-in scenes/plane.json).
     #[arg(long)]
     scene: Option<PathBuf>,
@@ -50,6 +54,21 @@ pub struct MockScopeArgs {
     /// Also write the bound port to this file (written whole, then renamed into place).
     #[arg(long)]
     port_file: Option<PathBuf>,
+    /// For testing a client's error checks: `N:CODE,"TEXT"` puts that entry in the error
+    /// queue of every connection once its shot N is armed (`1:-310,"System error"`).
+    #[arg(long, value_parser = parse_injected_error)]
+    error_after_shot: Option<(u64, String)>,
+}
+
+fn parse_injected_error(text: &str) -> Result<(u64, String), String> {
+    let problem = || format!("{text:?}: give SHOT:CODE,\"TEXT\", e.g. 1:-310,\"System error\"");
+    let (shot, message) = text.split_once(':').ok_or_else(problem)?;
+    let shot: u64 = shot.trim().parse().map_err(|_| problem())?;
+    let code = message.split(',').next().unwrap_or("").trim();
+    if shot == 0 || code.parse::<i32>().map_or(true, |c| c == 0) || !message.contains(',') {
+        return Err(problem());
+    }
+    Ok((shot, message.trim().to_string()))
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -76,17 +95,19 @@ fn parse_dialect(text: &str) -> Result<Dialect, String> {
 }
 
 pub fn run(args: MockScopeArgs) -> Result<()> {
-    if !args.listen.ip().is_loopback() {
+    let listen = args.listen.unwrap_or_else(|| {
+        SocketAddr::from(([127, 0, 0, 1], args.dialect.raw_socket_port()))
+    });
+    if !listen.ip().is_loopback() {
         if !args.allow_remote {
             bail!(
                 "{}: not a loopback address; the mock accepts commands from anyone who can reach it, \
                  so pass --allow-remote to listen there",
-                args.listen
+                listen
             );
         }
         eprintln!(
-            "warning: listening on {}: anyone who can reach this address can drive the mock scope",
-            args.listen
+            "warning: listening on {listen}: anyone who can reach this address can drive the mock scope"
         );
     }
     let hardware = tprf::mock::hardware::hardware(args.dialect);
@@ -118,8 +139,8 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
         )
         .context("preparing the mock scope's signal")?,
     );
-    let listener = TcpListener::bind(args.listen)
-        .with_context(|| format!("{}: cannot listen", args.listen))?;
+    let listener =
+        TcpListener::bind(listen).with_context(|| format!("{listen}: cannot listen"))?;
     let bound = listener.local_addr()?;
     if let Some(path) = &args.port_file {
         let mut partial = path.as_os_str().to_owned();
@@ -138,8 +159,12 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
     let points = args.points as usize;
     let scale = args.volts_per_div;
     let scene = source.provenance.scene.clone();
+    let injected = args.error_after_shot.clone();
     let make = Arc::new(move || {
-        let scope = MockScope::new(dialect, source.clone(), points);
+        let mut scope = MockScope::new(dialect, source.clone(), points);
+        if let Some((shot, message)) = &injected {
+            scope = scope.with_error_after_shot(*shot, message.clone());
+        }
         match scale {
             Scale::Auto => scope,
             Scale::VoltsPerDiv(v) => scope.with_power_on_scale(v),

@@ -54,7 +54,7 @@ enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Run a rendered TPRF (JSON) through a sensor model and write what the sensor reports.
     Sense(sense::SenseArgs),
-    /// Serve a simulated oscilloscope on a TCP port (raw SCPI, like port 5025), its waveform
+    /// Serve a simulated oscilloscope on a TCP port (raw SCPI, on the real instrument's port), its waveform
     /// rendered from a scene.
     MockScope(mock_scope::MockScopeArgs),
     /// Record shots from a scope into a capture bundle (capture.json, CSV and raw bytes per shot).

@@ -1,59 +1,186 @@
 //! The Keysight InfiniiVision dialect of the mock scope.
 
 use super::header::Command;
-use super::state::Acquisition;
-use super::state::State;
-use super::{Output, Takes, channel_arg, number_arg, setting, ten_field_preamble};
+use super::panel::{self, Entry, Kind, choose, flag_arg};
+use super::state::{Acquisition, AcquireType, State};
+use super::{
+    Output, Scale, channel_arg, number_arg, scale_setting, setting, ten_field_preamble,
+};
+
+/// Settings kept and reported but not modelled in the signal.
+const PANEL: &[Entry] = &[
+    Entry {
+        pattern: "CHANnel#:COUPling",
+        kind: Kind::Choice(&["DC", "AC"]),
+    },
+    Entry {
+        pattern: "CHANnel#:BWLimit",
+        kind: Kind::Flag {
+            default: false,
+            on: "1",
+            off: "0",
+        },
+    },
+    Entry {
+        pattern: "CHANnel#:IMPedance",
+        kind: Kind::Choice(&["ONEMeg", "FIFTy"]),
+    },
+    Entry {
+        pattern: "CHANnel#:PROBe",
+        kind: Kind::Number {
+            default: 1.0,
+            min: 0.001,
+            max: 10_000.0,
+        },
+    },
+    Entry {
+        pattern: "TIMebase:MODE",
+        kind: Kind::Choice(&["MAIN", "WINDow", "XY", "ROLL"]),
+    },
+    Entry {
+        pattern: "TIMebase:REFerence",
+        kind: Kind::Choice(&["CENTer", "LEFT", "RIGHt", "CUSTom"]),
+    },
+    Entry {
+        pattern: "TRIGger:MODE",
+        kind: Kind::Choice(&["EDGE", "GLITch", "PATTern", "TV", "DELay", "OR", "RUNT"]),
+    },
+    Entry {
+        pattern: "TRIGger:SWEep",
+        kind: Kind::Choice(&["AUTO", "NORMal"]),
+    },
+    Entry {
+        pattern: "TRIGger:EDGE:SLOPe",
+        kind: Kind::Choice(&["POSitive", "NEGative", "EITHer", "ALTernate"]),
+    },
+    Entry {
+        pattern: "TRIGger:EDGE:COUPling",
+        kind: Kind::Choice(&["DC", "AC", "LFReject"]),
+    },
+    Entry {
+        pattern: "WAVeform:FORMat",
+        kind: Kind::Choice(&["BYTE", "WORD", "ASCii"]),
+    },
+    Entry {
+        pattern: "WAVeform:UNSigned",
+        kind: Kind::Flag {
+            default: true,
+            on: "1",
+            off: "0",
+        },
+    },
+    Entry {
+        pattern: "WAVeform:POINts:MODE",
+        kind: Kind::Choice(&["NORMal", "MAXimum", "RAW"]),
+    },
+];
+
+/// A number as InfiniiVision writes it: signed, `+5.0E-09` in its form (`+5e-9` here).
+fn signed(v: f64) -> String {
+    format!("{v:+e}")
+}
 
 pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     let value = number_arg(&c.args);
-    let number = |out: &mut Output, v: f64| out.reply(&format!("{v:+e}"));
+    let number = |out: &mut Output, v: f64| out.reply(&signed(v));
     if let Some(n) = c.matches("CHANnel#:SCALe") {
-        let Some(ch) = state.channel(n) else {
-            return false;
-        };
-        return setting(c, out, &mut ch.volts_per_div, Takes::Positive, number);
+        return scale_setting(c, out, state, Scale::Volts(n), number);
     }
     if let Some(n) = c.matches("CHANnel#:OFFSet") {
         let Some(ch) = state.channel(n) else {
             return false;
         };
-        return setting(c, out, &mut ch.offset_v, Takes::Any, number);
+        return setting(c, out, &mut ch.offset_v, number);
+    }
+    if let Some(n) = c.matches("CHANnel#:DISPlay") {
+        let Some(ch) = state.channel(n) else {
+            return false;
+        };
+        if c.query {
+            out.reply(if ch.displayed { "1" } else { "0" });
+        } else if let Some(on) = flag_arg(&c.args) {
+            ch.displayed = on;
+        }
+        return true;
     }
     if c.matches("TIMebase:SCALe").is_some() {
-        return setting(c, out, &mut state.seconds_per_div, Takes::Positive, number);
+        return scale_setting(c, out, state, Scale::Time, number);
+    }
+    if c.matches("TIMebase:RANGe").is_some() {
+        let divisions = state.hardware.divisions;
+        if c.query {
+            number(out, state.seconds_per_div * divisions);
+        } else if let Some(v) = value.filter(|v| *v > 0.0) {
+            if let Some(e) = state.set_seconds_per_div(v / divisions) {
+                out.push_error(e);
+            }
+        }
+        return true;
     }
     if c.matches("TIMebase:POSition").is_some() {
-        return setting(c, out, &mut state.delay_s, Takes::Any, number);
+        return setting(c, out, &mut state.delay_s, number);
     }
-    for accepted in [
-        "CHANnel#:DISPlay",
-        "TRIGger:MODE",
-        "TRIGger:EDGE:SOURce",
-        "TRIGger:EDGE:SLOPe",
-        "TRIGger:EDGE:LEVel",
-        "WAVeform:FORMat",
-        "WAVeform:UNSigned",
-        "WAVeform:POINts:MODE",
-        "WAVeform:POINts",
-        "STOP",
-        "RUN",
-    ] {
-        if c.matches(accepted).is_some() && !c.query {
-            return true;
+    if c.matches("TRIGger:EDGE:SOURce").is_some() {
+        if c.query {
+            out.reply(&format!("CHAN{}", state.trigger_source));
+        } else if let Some(n) = channel_arg(&c.args) {
+            state.trigger_source = n;
         }
+        return true;
+    }
+    if c.matches("TRIGger:EDGE:LEVel").is_some() || c.matches("TRIGger:LEVel").is_some() {
+        return setting(c, out, &mut state.trigger_level_v, number);
     }
     if c.matches("ACQuire:TYPE").is_some() {
-        if c.args.to_ascii_uppercase().starts_with("NORM") {
-            state.averages = 1;
+        if c.query {
+            out.reply(match state.acquire_type {
+                AcquireType::Normal => "NORM",
+                AcquireType::Average => "AVER",
+                AcquireType::Peak => "PEAK",
+                AcquireType::HighResolution => "HRES",
+            });
+        } else {
+            match choose(&c.args, &["NORMal", "AVERage", "PEAK", "HRESolution"]) {
+                Some("NORMal") => state.set_acquire_type(AcquireType::Normal),
+                Some("AVERage") => state.set_acquire_type(AcquireType::Average),
+                Some("PEAK") => state.set_acquire_type(AcquireType::Peak),
+                Some(_) => state.set_acquire_type(AcquireType::HighResolution),
+                None => out.push_error("-224,\"Illegal parameter value; ACQuire:TYPE\"".into()),
+            }
         }
         return true;
     }
     if c.matches("ACQuire:COUNt").is_some() {
-        if let Some(v) = value.filter(|v| (1.0..=65536.0).contains(v)) {
-            state.averages = v as u32;
+        if c.query {
+            out.reply(&format!("+{}", state.average_count));
+        } else {
+            match value.filter(|v| (2.0..=65536.0).contains(v)) {
+                Some(v) => {
+                    state.set_average_count(v as u32);
+                }
+                None => out.push_error("-222,\"Data out of range; ACQuire:COUNt\"".into()),
+            }
         }
         return true;
+    }
+    if c.matches("ACQuire:SRATe").is_some() && c.query {
+        number(out, 1.0 / state.dt_s());
+        return true;
+    }
+    if c.matches("WAVeform:POINts").is_some() && c.query {
+        out.reply(&format!("+{}", state.record_points()));
+        return true;
+    }
+    if (c.matches("STOP").is_some() || c.matches("RUN").is_some()) && !c.query {
+        state.running = c.matches("RUN").is_some();
+        return true;
+    }
+    if c.matches("WAVeform:POINts").is_some() {
+        // The record is the memory's; a requested count is taken and not modelled.
+        return true;
+    }
+    if let Some(handled) = panel::handle(PANEL, &mut state.panel, out, c, &|out, _, v| out.reply(v), &signed) {
+        return handled;
     }
     if c.matches("SINGle").is_some() || c.matches("DIGitize").is_some() {
         state.arm();

@@ -87,6 +87,8 @@ pub struct MockScope {
     out: Output,
     /// `*ESE`: which event status bits set the status byte's summary bit.
     event_enable: u8,
+    /// An error to put in the queue once shot N is armed (for testing clients' error checks).
+    error_after_shot: Option<(u64, String)>,
 }
 
 impl MockScope {
@@ -134,7 +136,16 @@ impl MockScope {
             discarding: false,
             out: Output::new(limits.max_pending_reply_bytes),
             event_enable: 0,
+            error_after_shot: None,
         }
+    }
+
+    /// Put `message` (`code,"text"`) in the error queue once shot `shot` (1-based) is armed, as
+    /// an instrument reports a fault during an acquisition: what a client's check of the queue
+    /// after a capture must find.
+    pub fn with_error_after_shot(mut self, shot: u64, message: String) -> MockScope {
+        self.error_after_shot = Some((shot, message));
+        self
     }
 
     pub fn dialect(&self) -> Dialect {
@@ -198,6 +209,12 @@ impl MockScope {
             let name: String = c.header.chars().take(40).collect();
             self.push_error(format!("-113,\"Undefined header; {name}\""));
         }
+        if let Some((shot, _)) = &self.error_after_shot
+            && self.state.shot >= *shot
+            && let Some((_, message)) = self.error_after_shot.take()
+        {
+            self.push_error(message);
+        }
     }
 
     /// IEEE 488.2 common commands and the error queue, the same in every dialect.
@@ -260,31 +277,64 @@ impl MockScope {
     }
 }
 
-/// Which numbers a setting takes; any other is ignored, the setting kept.
-#[derive(Debug, Clone, Copy)]
-pub(crate) enum Takes {
-    /// A scale: strictly positive.
-    Positive,
-    /// An offset or a delay: any finite number.
-    Any,
-}
-
-/// A numeric setting kept in `slot`: the query answers with `reply(out, value)` in the
-/// dialect's own form, the command stores its number if `takes` allows it. The pattern every
-/// dialect's scale, offset, time base and delay share, written once.
+/// A numeric setting that takes any finite number (an offset, a delay, a level) kept in
+/// `slot`: the query answers with `reply(out, value)` in the dialect's own form, the command
+/// stores its number. The pattern every dialect's offset, delay and level share, written once
+/// (scales round and clamp: [`scale_setting`]).
 pub(crate) fn setting(
     c: &Command,
     out: &mut Output,
     slot: &mut f64,
-    takes: Takes,
     reply: impl FnOnce(&mut Output, f64),
 ) -> bool {
     if c.query {
         reply(out, *slot);
     } else if let Some(v) = number_arg(&c.args) {
-        if matches!(takes, Takes::Any) || v > 0.0 {
-            *slot = v;
+        *slot = v;
+    }
+    true
+}
+
+/// Which scale a [`scale_setting`] sets.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Scale {
+    /// Seconds per division.
+    Time,
+    /// Channel `n`'s volts per division.
+    Volts(u8),
+}
+
+/// A scale applied as the instrument applies it: rounded to its steps and clamped to its range,
+/// a value outside the range answered with -222 in the error queue (see
+/// [`State::set_seconds_per_div`]); the query answers with `reply(out, value)` in the dialect's
+/// form. `false` for a channel the scope does not have.
+pub(crate) fn scale_setting(
+    c: &Command,
+    out: &mut Output,
+    state: &mut State,
+    scale: Scale,
+    reply: impl FnOnce(&mut Output, f64),
+) -> bool {
+    let current = match scale {
+        Scale::Time => state.seconds_per_div,
+        Scale::Volts(n) => match state.channel(n) {
+            Some(ch) => ch.volts_per_div,
+            None => return false,
+        },
+    };
+    if c.query {
+        reply(out, current);
+    } else if let Some(v) = number_arg(&c.args).filter(|v| *v > 0.0) {
+        let error = match scale {
+            Scale::Time => state.set_seconds_per_div(v),
+            Scale::Volts(n) => state.set_volts_per_div(n, v),
+        };
+        if let Some(e) = error {
+            out.push_error(e);
         }
+    } else {
+        let name: String = c.header.chars().take(40).collect();
+        out.push_error(format!("-224,\"Illegal parameter value; {name}\""));
     }
     true
 }

@@ -5,9 +5,9 @@
 
 use super::header::Command;
 use super::output::SharedCodes;
-use super::state::Acquisition;
-use super::state::State;
-use super::{Output, Takes, setting};
+use super::panel::{self, Entry, Kind};
+use super::state::{Acquisition, AcquireType, State};
+use super::{Output, Scale, number_arg, scale_setting, setting};
 use crate::device::scope::wavedesc::{self, WaveDesc};
 use crate::device::scope::{SIGLENT_CODES_PER_DIV, VoltsFormula};
 use std::sync::Arc;
@@ -22,12 +22,59 @@ fn field(args: &str, key: &str) -> Option<usize> {
     parts.get(at + 1)?.parse().ok()
 }
 
+/// Settings kept and reported but not modelled in the signal; the X-E answers with the
+/// header it was asked (`C1:TRSL POS`).
+const PANEL: &[Entry] = &[
+    Entry {
+        pattern: "C#:TRA",
+        kind: Kind::Flag {
+            default: false,
+            on: "ON",
+            off: "OFF",
+        },
+    },
+    Entry {
+        pattern: "C#:CPL",
+        kind: Kind::Choice(&["D1M", "A1M", "GND"]),
+    },
+    Entry {
+        pattern: "C#:BWL",
+        kind: Kind::Flag {
+            default: false,
+            on: "ON",
+            off: "OFF",
+        },
+    },
+    Entry {
+        pattern: "C#:ATTN",
+        kind: Kind::Number {
+            default: 1.0,
+            min: 0.1,
+            max: 10_000.0,
+        },
+    },
+    Entry {
+        pattern: "C#:TRSL",
+        kind: Kind::Choice(&["POS", "NEG", "WINDow"]),
+    },
+    Entry {
+        pattern: "C#:TRCP",
+        kind: Kind::Choice(&["DC", "AC", "HFREJ", "LFREJ"]),
+    },
+    Entry {
+        pattern: "MSIZ",
+        kind: Kind::Choice(&["14M", "7M", "1.4M", "700K", "140K", "70K", "14K", "7K"]),
+    },
+];
+
+/// A panel setting's reply: the header as asked, then the value.
+fn answer(out: &mut Output, c: &Command, value: &str) {
+    out.reply(&format!("{} {value}", c.header));
+}
+
 pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     if let Some(n) = c.matches("C#:VDIV") {
-        let Some(ch) = state.channel(n) else {
-            return false;
-        };
-        return setting(c, out, &mut ch.volts_per_div, Takes::Positive, |out, v| {
+        return scale_setting(c, out, state, Scale::Volts(n), |out, v| {
             out.reply(&format!("C{n}:VDIV {v:E}V"))
         });
     }
@@ -35,21 +82,17 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         let Some(ch) = state.channel(n) else {
             return false;
         };
-        return setting(c, out, &mut ch.offset_v, Takes::Any, |out, v| {
+        return setting(c, out, &mut ch.offset_v, |out, v| {
             out.reply(&format!("C{n}:OFST {v:E}V"))
         });
     }
     if c.matches("TDIV").is_some() {
-        return setting(
-            c,
-            out,
-            &mut state.seconds_per_div,
-            Takes::Positive,
-            |out, v| out.reply(&format!("TDIV {v:E}S")),
-        );
+        return scale_setting(c, out, state, Scale::Time, |out, v| {
+            out.reply(&format!("TDIV {v:E}S"))
+        });
     }
     if c.matches("TRDL").is_some() {
-        return setting(c, out, &mut state.delay_s, Takes::Any, |out, v| {
+        return setting(c, out, &mut state.delay_s, |out, v| {
             out.reply(&format!("TRDL {v:E}S"))
         });
     }
@@ -64,18 +107,52 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         return true;
     }
     if c.matches("ACQW").is_some() {
+        if c.query {
+            let mode = match state.acquire_type {
+                AcquireType::Average => format!("AVERAGE,{}", state.average_count),
+                AcquireType::Peak => "PEAK_DETECT".to_string(),
+                AcquireType::HighResolution => "HIGH_RES".to_string(),
+                AcquireType::Normal => "SAMPLING".to_string(),
+            };
+            out.reply(&format!("ACQW {mode}"));
+            return true;
+        }
         let upper = c.args.to_ascii_uppercase();
-        state.averages = match upper.strip_prefix("AVERAGE,") {
-            Some(n) => n.trim().parse().unwrap_or(1).clamp(1, 1024),
-            None => 1,
-        };
+        match upper.split_once(',') {
+            Some(("AVERAGE", n)) => match n.trim().parse::<u32>() {
+                // The X-E's counts, as the driver lists them (no 8).
+                Ok(n) if [4, 16, 32, 64, 128, 256, 512, 1024].contains(&n) => {
+                    state.set_acquire_type(AcquireType::Average);
+                    state.set_average_count(n);
+                }
+                _ => out.push_error("-224,\"Illegal parameter value; ACQW AVERAGE\"".into()),
+            },
+            _ if upper.starts_with("SAMPLING") => state.set_acquire_type(AcquireType::Normal),
+            _ if upper.starts_with("PEAK_DETECT") => state.set_acquire_type(AcquireType::Peak),
+            _ if upper.starts_with("HIGH_RES") => {
+                state.set_acquire_type(AcquireType::HighResolution)
+            }
+            _ => out.push_error("-224,\"Illegal parameter value; ACQW\"".into()),
+        }
         return true;
     }
-    if c.matches("C#:TRA").is_some()
-        || c.matches("C#:TRSL").is_some()
-        || c.matches("C#:TRLV").is_some()
-        || c.matches("TRSE").is_some()
-    {
+    if let Some(n) = c.matches("C#:TRLV") {
+        if state.channel(n).is_none() {
+            return false;
+        }
+        if c.query {
+            out.reply(&format!("C{n}:TRLV {:E}V", state.trigger_level_v));
+        } else if let Some(v) = number_arg(&c.args) {
+            state.trigger_level_v = v;
+        }
+        return true;
+    }
+    if let Some(handled) = panel::handle(PANEL, &mut state.panel, out, c, &answer, &|v| {
+        format!("{v:E}")
+    }) {
+        return handled;
+    }
+    if c.matches("TRSE").is_some() {
         return !c.query;
     }
     if c.matches("TRMD").is_some() || c.matches("ARM").is_some() {

@@ -1,9 +1,90 @@
 //! The Tektronix dialect of the mock scope, with `HEADer` on or off as the client chooses.
 
 use super::header::Command;
-use super::state::State;
-use super::{Output, Takes, number_arg, setting};
+use super::panel::{self, Entry, Kind, choose};
+use super::state::{AcquireType, State};
+use super::{Output, Scale, number_arg, scale_setting, setting};
 use crate::device::scope::VoltsFormula;
+
+/// Settings kept and reported but not modelled in the signal.
+const PANEL: &[Entry] = &[
+    Entry {
+        pattern: "VERBose",
+        kind: Kind::Flag {
+            default: true,
+            on: "1",
+            off: "0",
+        },
+    },
+    Entry {
+        pattern: "SELect:CH#",
+        kind: Kind::Flag {
+            default: false,
+            on: "1",
+            off: "0",
+        },
+    },
+    Entry {
+        pattern: "CH#:COUPling",
+        kind: Kind::Choice(&["DC", "AC", "DCREJect"]),
+    },
+    Entry {
+        pattern: "CH#:TERmination",
+        kind: Kind::Number {
+            default: 1e6,
+            min: 50.0,
+            max: 1e6,
+        },
+    },
+    Entry {
+        pattern: "CH#:BANdwidth",
+        kind: Kind::Number {
+            default: 200e6,
+            min: 20e6,
+            max: 200e6,
+        },
+    },
+    Entry {
+        pattern: "HORizontal:DELay:MODe",
+        kind: Kind::Flag {
+            default: true,
+            on: "1",
+            off: "0",
+        },
+    },
+    Entry {
+        pattern: "TRIGger:A:TYPe",
+        kind: Kind::Choice(&["EDGe", "WIDth", "TIMEOut", "RUNt", "WINdow", "LOGIc", "SETHold"]),
+    },
+    Entry {
+        pattern: "TRIGger:A:EDGE:SLOpe",
+        kind: Kind::Choice(&["RISe", "FALL", "EITher"]),
+    },
+    Entry {
+        pattern: "TRIGger:A:EDGE:COUPling",
+        kind: Kind::Choice(&["DC", "HFRej", "LFRej", "NOISErej"]),
+    },
+    Entry {
+        pattern: "TRIGger:A:MODe",
+        kind: Kind::Choice(&["AUTO", "NORMal"]),
+    },
+    Entry {
+        pattern: "ACQuire:STOPAfter",
+        kind: Kind::Choice(&["RUNSTop", "SEQuence"]),
+    },
+    Entry {
+        pattern: "DATa:ENCdg",
+        kind: Kind::Choice(&["RIBinary", "RPBinary", "SRIbinary", "SRPbinary", "ASCIi"]),
+    },
+    Entry {
+        pattern: "DATa:WIDth",
+        kind: Kind::Number {
+            default: 1.0,
+            min: 1.0,
+            max: 2.0,
+        },
+    },
+];
 
 fn on(args: &str) -> bool {
     matches!(args.trim().to_ascii_uppercase().as_str(), "1" | "ON")
@@ -20,11 +101,8 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         }
     };
     if let Some(n) = c.matches("CH#:SCAle") {
-        let Some(ch) = state.channel(n) else {
-            return false;
-        };
         let header = format!("CH{n}:SCALE");
-        return setting(c, out, &mut ch.volts_per_div, Takes::Positive, |out, v| {
+        return scale_setting(c, out, state, Scale::Volts(n), |out, v| {
             answer(out, &header, format!("{v:E}"))
         });
     }
@@ -33,21 +111,17 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
             return false;
         };
         let header = format!("CH{n}:OFFSET");
-        return setting(c, out, &mut ch.offset_v, Takes::Any, |out, v| {
+        return setting(c, out, &mut ch.offset_v, |out, v| {
             answer(out, &header, format!("{v:E}"))
         });
     }
     if c.matches("HORizontal:SCAle").is_some() {
-        return setting(
-            c,
-            out,
-            &mut state.seconds_per_div,
-            Takes::Positive,
-            |out, v| answer(out, "HORIZONTAL:SCALE", format!("{v:E}")),
-        );
+        return scale_setting(c, out, state, Scale::Time, |out, v| {
+            answer(out, "HORIZONTAL:SCALE", format!("{v:E}"))
+        });
     }
     if c.matches("HORizontal:DELay:TIMe").is_some() {
-        return setting(c, out, &mut state.delay_s, Takes::Any, |out, v| {
+        return setting(c, out, &mut state.delay_s, |out, v| {
             answer(out, "HORIZONTAL:DELAY:TIME", format!("{v:E}"))
         });
     }
@@ -60,33 +134,73 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         state.long_headers = on(&c.args);
         return true;
     }
-    for accepted in [
-        "VERBose",
-        "SELect:CH#",
-        "HORizontal:DELay:MODe",
-        "TRIGger:A:TYPe",
-        "TRIGger:A:EDGE:SOUrce",
-        "TRIGger:A:EDGE:SLOpe",
-        "TRIGger:A:LEVel:CH#",
-        "ACQuire:STOPAfter",
-        "DATa:ENCdg",
-        "DATa:WIDth",
-    ] {
-        if c.matches(accepted).is_some() && !c.query {
-            return true;
+    if let Some(n) = c.matches("TRIGger:A:LEVel:CH#") {
+        if state.channel(n).is_none() {
+            return false;
         }
+        let header = format!("TRIGGER:A:LEVEL:CH{n}");
+        return setting(c, out, &mut state.trigger_level_v, |out, v| {
+            answer(out, &header, format!("{v:E}"))
+        });
+    }
+    if c.matches("TRIGger:A:EDGE:SOUrce").is_some() {
+        if c.query {
+            answer(out, "TRIGGER:A:EDGE:SOURCE", format!("CH{}", state.trigger_source));
+        } else if let Some(n) = c
+            .args
+            .to_ascii_uppercase()
+            .strip_prefix("CH")
+            .and_then(|d| d.parse::<u8>().ok())
+            .filter(|n| (1..=4).contains(n))
+        {
+            state.trigger_source = n;
+        }
+        return true;
     }
     if c.matches("ACQuire:MODe").is_some() {
-        if c.args.to_ascii_uppercase().starts_with("SAM") {
-            state.averages = 1;
+        if c.query {
+            let mode = match state.acquire_type {
+                AcquireType::Normal => "SAMPLE",
+                AcquireType::Average => "AVERAGE",
+                AcquireType::Peak => "PEAKDETECT",
+                AcquireType::HighResolution => "HIRES",
+            };
+            answer(out, "ACQUIRE:MODE", mode.to_string());
+        } else {
+            match choose(&c.args, &["SAMple", "AVErage", "PEAKdetect", "HIRes"]) {
+                Some("SAMple") => state.set_acquire_type(AcquireType::Normal),
+                Some("AVErage") => state.set_acquire_type(AcquireType::Average),
+                Some("PEAKdetect") => state.set_acquire_type(AcquireType::Peak),
+                Some(_) => state.set_acquire_type(AcquireType::HighResolution),
+                None => out.push_error("-224,\"Illegal parameter value; ACQuire:MODe\"".into()),
+            }
         }
         return true;
     }
     if c.matches("ACQuire:NUMAVg").is_some() {
-        if let Some(v) = value.filter(|v| (1.0..=10240.0).contains(v)) {
-            state.averages = v as u32;
+        if c.query {
+            answer(out, "ACQUIRE:NUMAVG", state.average_count.to_string());
+        } else {
+            match value.filter(|v| (2.0..=10240.0).contains(v)) {
+                Some(v) => {
+                    state.set_average_count(v as u32);
+                }
+                None => out.push_error("-222,\"Data out of range; ACQuire:NUMAVg\"".into()),
+            }
         }
         return true;
+    }
+    let reply = |out: &mut Output, c: &Command, v: &str| {
+        if headers {
+            out.reply(&format!(":{} {v}", c.header));
+        } else {
+            out.reply(v);
+        }
+    };
+    if let Some(handled) =
+        panel::handle(PANEL, &mut state.panel, out, c, &reply, &|v| format!("{v:E}"))
+    {
+        return handled;
     }
     if c.matches("ACQuire:STATE").is_some() {
         if c.query {

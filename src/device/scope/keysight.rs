@@ -7,7 +7,7 @@
 
 use super::fields::{PreambleError, nth, number, points, positive};
 use super::poll::{Status, poll_until_done};
-use super::scpi_scope::{ScpiDialect, ScpiScope};
+use super::scpi_scope::{ReadbackQueries, ScpiDialect, ScpiScope};
 use super::{
     ChannelSetup, Dialect, Preamble, SampleEncoding, ScopeError, Slope, Timebase, Trigger,
     VoltsFormula, nr3, preamble_error, read_chunks,
@@ -134,6 +134,17 @@ impl ScpiDialect for Commands {
 
     fn scale_query(channel: u8) -> String {
         format!(":CHANnel{channel}:SCALe?")
+    }
+
+    fn readback_queries(channel: u8, _trigger_channel: u8) -> ReadbackQueries {
+        ReadbackQueries {
+            volts_per_div: format!(":CHANnel{channel}:SCALe?"),
+            offset_v: format!(":CHANnel{channel}:OFFSet?"),
+            seconds_per_div: ":TIMebase:SCALe?".to_string(),
+            delay_s: ":TIMebase:POSition?".to_string(),
+            trigger_level_v: ":TRIGger:EDGE:LEVel?".to_string(),
+            averages: ":ACQuire:COUNt?".to_string(),
+        }
     }
 
     fn wait_for_trigger<T: Transport>(

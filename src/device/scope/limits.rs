@@ -300,7 +300,10 @@ mod tests {
         assert_eq!(si(1000.0, "s"), "1000 s");
         s.timebase.seconds_per_div = 50.0;
         l.check(&s).unwrap();
-        assert_eq!(l.applied_seconds_per_div(30.0), 50.0);
+        // Nearest in ratio: 30 s is 1.5 x 20 s and 50 s / 30 s is 1.67; 40 s goes up.
+        assert_eq!(l.applied_seconds_per_div(30.0), 20.0);
+        assert_eq!(l.applied_seconds_per_div(40.0), 50.0);
+        assert_eq!(l.applied_seconds_per_div(400.0), 50.0);
         assert_eq!(l.applied_averages(5), 8);
         assert_eq!(l.applied_averages(5000), 1024);
         assert_eq!(limits(Dialect::Keysight).applied_averages(5), 5);

@@ -8,6 +8,7 @@
 //! setting to those functions in one place.
 
 mod fields;
+pub mod instrument_error;
 pub mod keysight;
 pub mod limits;
 mod poll;
@@ -19,7 +20,8 @@ pub mod wavedesc;
 mod waveform;
 
 pub use fields::PreambleError;
-pub use scpi_scope::{ScpiDialect, ScpiScope};
+pub use instrument_error::InstrumentError;
+pub use scpi_scope::{ERROR_QUERY, ReadbackQueries, ScpiDialect, ScpiScope};
 pub use waveform::{
     MAX_POINTS, Preamble, SIGLENT_CODES_PER_DIV, SampleEncoding, VoltsFormula, Waveform,
     decode_volts, decode_volts_into,
@@ -60,6 +62,19 @@ impl Dialect {
         Dialect::ALL
             .into_iter()
             .find(|d| d.name().eq_ignore_ascii_case(name))
+    }
+
+    /// The TCP port of the instrument's raw SCPI socket as it ships: the DS1000Z listens on
+    /// 5555, the SDS X-E and InfiniiVision on 5025 (the port Keysight standardised its SCPI
+    /// sockets on), the MSO4/5/6 on 4000. The Keysight figure is from Keysight's manuals; the
+    /// others are the figures users report (issue 14), not confirmed in a programming guide
+    /// among the references searched (December 2026).
+    pub fn raw_socket_port(self) -> u16 {
+        match self {
+            Dialect::Rigol => 5555,
+            Dialect::Siglent | Dialect::Keysight => 5025,
+            Dialect::Tektronix => 4000,
+        }
     }
 
     /// The dialect of a scope from its `*IDN?` manufacturer field.
@@ -265,9 +280,30 @@ pub trait Oscilloscope: Send {
         })
     }
 
-    /// Apply every setting in `settings`, in the order scopes expect.
+    /// Refuse settings this instrument cannot take, naming its limit, before anything is
+    /// sent (a replayed or simulated-in-process scope has no limits of its own: it accepts).
+    fn check_limits(&self, settings: &ScopeSettings) -> Result<(), ScopeError> {
+        let _ = settings;
+        Ok(())
+    }
+
+    /// The settings as the instrument applied them (scopes round a scale to their own steps),
+    /// read back after [`configure`](Self::configure) sent `requested`. A scope that cannot
+    /// be asked (a replay) returns `requested`.
+    fn read_back(&mut self, requested: &ScopeSettings) -> Result<ScopeSettings, ScopeError> {
+        Ok(*requested)
+    }
+
+    /// Read the instrument's error queue until it says "No error", oldest first.
+    fn drain_errors(&mut self) -> Result<Vec<InstrumentError>, ScopeError> {
+        Ok(Vec::new())
+    }
+
+    /// Apply every setting in `settings`, in the order scopes expect, after checking them
+    /// against the instrument's limits.
     fn configure(&mut self, settings: &ScopeSettings) -> Result<(), ScopeError> {
         settings.validate()?;
+        self.check_limits(settings)?;
         self.set_channel(settings.channel, &settings.vertical)?;
         self.set_timebase(&settings.timebase)?;
         self.set_trigger(&settings.trigger)?;
@@ -297,6 +333,18 @@ impl<S: Oscilloscope + ?Sized> Oscilloscope for Box<S> {
     }
     fn read_volts_per_div(&mut self, channel: u8) -> Result<f64, ScopeError> {
         (**self).read_volts_per_div(channel)
+    }
+    fn check_limits(&self, settings: &ScopeSettings) -> Result<(), ScopeError> {
+        (**self).check_limits(settings)
+    }
+    fn read_back(&mut self, requested: &ScopeSettings) -> Result<ScopeSettings, ScopeError> {
+        (**self).read_back(requested)
+    }
+    fn drain_errors(&mut self) -> Result<Vec<InstrumentError>, ScopeError> {
+        (**self).drain_errors()
+    }
+    fn configure(&mut self, settings: &ScopeSettings) -> Result<(), ScopeError> {
+        (**self).configure(settings)
     }
     fn set_timebase(&mut self, timebase: &Timebase) -> Result<(), ScopeError> {
         (**self).set_timebase(timebase)
@@ -445,6 +493,29 @@ pub(crate) fn query_positive<T: crate::device::transport::Transport>(
             command: query.to_string(),
             reply: crate::device::scpi::preview(reply.as_bytes()),
             expected: "a positive number".to_string(),
+        }
+        .into()),
+    }
+}
+
+/// Query a finite number such as an offset or a level (any sign), read as [`query_positive`]
+/// reads a scale.
+pub(crate) fn query_number<T: crate::device::transport::Transport>(
+    port: &mut crate::device::scpi::ScpiPort<T>,
+    query: &str,
+) -> Result<f64, ScopeError> {
+    let reply = port.query(query)?;
+    let word = reply.split_whitespace().last().unwrap_or("");
+    // The last field of a list (`AVERAGE,16`), then a unit suffix (`V`, `S`, `Sa/s`).
+    let field = word.rsplit(',').next().unwrap_or("");
+    let number = field.trim_end_matches(|c: char| c.is_ascii_alphabetic() || c == '/');
+    match number.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(ScpiError::BadReply {
+            device: port.describe(),
+            command: query.to_string(),
+            reply: crate::device::scpi::preview(reply.as_bytes()),
+            expected: "a number".to_string(),
         }
         .into()),
     }

@@ -7,7 +7,7 @@
 
 use super::fields::{PreambleError, nth, number, points, positive};
 use super::poll::{Status, poll_until_done};
-use super::scpi_scope::{ScpiDialect, ScpiScope};
+use super::scpi_scope::{ReadbackQueries, ScpiDialect, ScpiScope};
 use super::{
     ChannelSetup, Dialect, Preamble, SampleEncoding, ScopeError, Slope, Timebase, Trigger,
     VoltsFormula, nr3, preamble_error, read_chunks, send_all,
@@ -136,6 +136,18 @@ impl ScpiDialect for Commands {
 
     fn scale_query(channel: u8) -> String {
         format!(":CHAN{channel}:SCAL?")
+    }
+
+    fn readback_queries(channel: u8, _trigger_channel: u8) -> ReadbackQueries {
+        ReadbackQueries {
+            volts_per_div: format!(":CHAN{channel}:SCAL?"),
+            offset_v: format!(":CHAN{channel}:OFFS?"),
+            seconds_per_div: ":TIM:MAIN:SCAL?".to_string(),
+            delay_s: ":TIM:MAIN:OFFS?".to_string(),
+            // The DS1000Z's edge trigger has one level, whichever its source.
+            trigger_level_v: ":TRIG:EDG:LEV?".to_string(),
+            averages: ":ACQ:AVER?".to_string(),
+        }
     }
 
     fn wait_for_trigger<T: Transport>(

@@ -24,7 +24,7 @@
 
 use super::fields::{PreambleError, number, points, positive};
 use super::poll::{Status, poll_until_done};
-use super::scpi_scope::{ScpiDialect, ScpiScope};
+use super::scpi_scope::{ReadbackQueries, ScpiDialect, ScpiScope};
 use super::wavedesc::{self, WAVEDESC_LEN, WaveDesc};
 use super::{
     ChannelSetup, Dialect, Preamble, SampleEncoding, ScopeError, Slope, Timebase, Trigger,
@@ -306,6 +306,18 @@ impl ScpiDialect for Commands {
 
     fn scale_query(channel: u8) -> String {
         format!("C{channel}:VDIV?")
+    }
+
+    fn readback_queries(channel: u8, trigger_channel: u8) -> ReadbackQueries {
+        ReadbackQueries {
+            volts_per_div: format!("C{channel}:VDIV?"),
+            offset_v: format!("C{channel}:OFST?"),
+            seconds_per_div: "TDIV?".to_string(),
+            delay_s: "TRDL?".to_string(),
+            trigger_level_v: format!("C{trigger_channel}:TRLV?"),
+            // `ACQW AVERAGE,16`: the count is the last field.
+            averages: "ACQW?".to_string(),
+        }
     }
 
     fn wait_for_trigger<T: Transport>(

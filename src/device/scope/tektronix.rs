@@ -7,7 +7,7 @@
 //! with `*OPC?` (docs/instruments.md, SCPI waveform readout).
 
 use super::fields::{PreambleError, number, points, positive};
-use super::scpi_scope::{ScpiDialect, ScpiScope};
+use super::scpi_scope::{ReadbackQueries, ScpiDialect, ScpiScope};
 use super::{
     ChannelSetup, Dialect, Preamble, SampleEncoding, ScopeError, Slope, Timebase, Trigger,
     VoltsFormula, nr3, preamble_error, read_chunks, send_all,
@@ -207,6 +207,17 @@ impl ScpiDialect for Commands {
 
     fn scale_query(channel: u8) -> String {
         format!("CH{channel}:SCAle?")
+    }
+
+    fn readback_queries(channel: u8, trigger_channel: u8) -> ReadbackQueries {
+        ReadbackQueries {
+            volts_per_div: format!("CH{channel}:SCAle?"),
+            offset_v: format!("CH{channel}:OFFSet?"),
+            seconds_per_div: "HORizontal:SCAle?".to_string(),
+            delay_s: "HORizontal:DELay:TIMe?".to_string(),
+            trigger_level_v: format!("TRIGger:A:LEVel:CH{trigger_channel}?"),
+            averages: "ACQuire:NUMAVg?".to_string(),
+        }
     }
 
     fn wait_for_trigger<T: Transport>(

@@ -27,7 +27,7 @@ pub enum TcpConnectError {
     #[error("the host `{host}` resolves to no address")]
     NoAddress { host: String },
     #[error(
-        "{resource}: nothing accepts connections on {address} (is the instrument on, its LAN socket / raw SCPI port enabled, and the port right? most use 5025)"
+        "{resource}: nothing accepts connections on {address} (is the instrument on, its LAN socket / raw SCPI port enabled, and the port right? a Rigol DS1000Z listens on 5555, Siglent SDS and Keysight InfiniiVision on 5025, Tektronix MSO4/5/6 on 4000)"
     )]
     Refused {
         resource: String,
