@@ -630,3 +630,35 @@ fn a_timed_capture_ends_complete_and_an_impossible_time_base_is_refused() {
     );
     assert!(!refused.join("capture.json").exists());
 }
+
+/// `--continuous` captures until Ctrl-C, which then ends it complete with every shot taken.
+#[cfg(unix)]
+#[test]
+fn a_continuous_capture_ends_complete_at_ctrl_c() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = MockServer::start("tektronix", 1_000);
+    let bundle = dir.path().join("continuous");
+    let capture = tprf()
+        .args(["capture", "--device", &server.resource(), "--continuous", "-o"])
+        .arg(&bundle)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_first_shot(&bundle);
+    let sent = Command::new("kill")
+        .args(["-INT", &capture.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let out = capture.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("Ctrl-C: the capture ends with"), "{stderr}");
+    let kept = read_capture(&bundle).unwrap();
+    assert!(kept.manifest.complete());
+    assert!(!kept.shots().is_empty());
+    let text = std::fs::read_to_string(bundle.join("capture.json")).unwrap();
+    let manifest: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(manifest["shots_requested"], kept.shots().len());
+}

@@ -704,3 +704,148 @@ fn the_error_queue_is_read_oldest_first_until_no_error() {
         assert!(driver.drain_errors().unwrap().is_empty(), "{dialect}");
     }
 }
+
+/// Send `query` to `scope` and read its one-line reply.
+fn ask(scope: &mut MockScope, query: &str) -> String {
+    scope.write_all(format!("{query}\n").as_bytes()).unwrap();
+    let mut reply = vec![0u8; scope.pending_reply_bytes()];
+    if !reply.is_empty() {
+        let n = scope.read(&mut reply).unwrap();
+        reply.truncate(n);
+    }
+    let text = String::from_utf8(reply).unwrap();
+    assert!(
+        text.ends_with('\n') && text.matches('\n').count() == 1,
+        "{query}: {text:?}"
+    );
+    text.trim_end().to_string()
+}
+
+#[test]
+fn every_mock_answers_the_queries_third_party_clients_send_at_connect() {
+    // What libsigrok's rigol-ds, ngscopeclient's drivers and PyVISA scripts ask when they
+    // connect (channel, time base, trigger, acquisition and waveform settings), each with the
+    // reply a scope at power-on gives where its form matters to them.
+    let rigol: &[(&str, Option<&str>)] = &[
+        (":CHAN1:DISP?", Some("1")),
+        (":CHAN2:DISP?", Some("0")),
+        (":CHAN1:COUP?", Some("DC")),
+        (":CHAN1:PROB?", Some("1.000000e+00")),
+        (":CHAN1:BWL?", Some("OFF")),
+        (":CHAN1:RANGE?", None),
+        (":CHAN1:SCAL?", None),
+        (":CHAN1:OFFS?", Some("0.000000e+00")),
+        (":CHAN1:INV?", Some("0")),
+        (":TIM:SCAL?", Some("5.000000e-09")),
+        (":TIM:MAIN:SCAL?", Some("5.000000e-09")),
+        (":TIM:OFFS?", Some("2.000000e-08")),
+        (":TIM:MODE?", Some("MAIN")),
+        (":TRIG:MODE?", Some("EDGE")),
+        (":TRIG:SWE?", Some("AUTO")),
+        (":TRIG:COUP?", Some("DC")),
+        (":TRIG:STAT?", Some("AUTO")),
+        (":TRIG:EDG:SOUR?", Some("CHAN1")),
+        (":TRIG:EDGE:SOUR?", Some("CHAN1")),
+        (":TRIG:EDGE:SLOP?", Some("POS")),
+        (":TRIG:EDGE:LEV?", Some("0.000000e+00")),
+        (":ACQ:TYPE?", Some("NORM")),
+        (":ACQ:AVER?", Some("2")),
+        (":ACQ:MDEP?", Some("1000")),
+        (":ACQ:SRAT?", None),
+        (":WAV:SOUR?", Some("CHAN1")),
+        (":WAV:MODE?", Some("NORM")),
+        (":WAV:FORM?", Some("BYTE")),
+        (":WAV:STAR?", Some("1")),
+        (":WAV:STOP?", Some("1200")),
+        (":WAV:PRE?", None),
+        (":WAV:XINC?", None),
+        (":WAV:XOR?", None),
+        (":WAV:XREF?", Some("0")),
+        (":WAV:YINC?", None),
+        (":WAV:YOR?", Some("0")),
+        (":WAV:YREF?", Some("127")),
+        ("*OPC?", Some("1")),
+        ("*ESR?", Some("0")),
+        ("*STB?", Some("0")),
+    ];
+    let siglent: &[(&str, Option<&str>)] = &[
+        ("C1:VDIV?", None),
+        ("C1:OFST?", Some("C1:OFST 0E0V")),
+        ("C1:TRA?", None),
+        ("C1:CPL?", Some("C1:CPL D1M")),
+        ("C1:BWL?", Some("C1:BWL OFF")),
+        ("C1:ATTN?", None),
+        ("TDIV?", Some("TDIV 5E-9S")),
+        ("TRDL?", None),
+        ("SARA?", None),
+        ("SANU? C1", None),
+        ("ACQW?", Some("ACQW SAMPLING")),
+        ("C1:TRSL?", Some("C1:TRSL POS")),
+        ("C1:TRLV?", Some("C1:TRLV 0E0V")),
+        ("MSIZ?", Some("MSIZ 14M")),
+        ("SAST?", None),
+    ];
+    let keysight: &[(&str, Option<&str>)] = &[
+        (":CHANnel1:SCALe?", None),
+        (":CHAN1:OFFS?", Some("+0e0")),
+        (":CHAN1:DISP?", Some("1")),
+        (":CHAN1:COUP?", Some("DC")),
+        (":CHAN1:BWL?", Some("0")),
+        (":CHAN1:IMP?", Some("ONEM")),
+        (":CHAN1:PROB?", None),
+        (":TIM:SCAL?", Some("+5e-9")),
+        (":TIM:RANG?", None),
+        (":TIM:POS?", Some("+2e-8")),
+        (":TIM:MODE?", Some("MAIN")),
+        (":TRIG:MODE?", Some("EDGE")),
+        (":TRIG:SWE?", Some("AUTO")),
+        (":TRIG:EDGE:SOUR?", Some("CHAN1")),
+        (":TRIG:EDGE:SLOP?", Some("POS")),
+        (":TRIG:EDGE:LEV?", Some("+0e0")),
+        (":ACQ:TYPE?", Some("NORM")),
+        (":ACQ:COUN?", Some("+2")),
+        (":ACQ:SRAT?", None),
+        (":WAV:SOUR?", Some("CHAN1")),
+        (":WAV:FORM?", Some("BYTE")),
+        (":WAV:POIN:MODE?", Some("NORM")),
+        (":WAV:POIN?", None),
+        (":WAV:PRE?", None),
+        (":OPER:COND?", Some("+0")),
+    ];
+    let tektronix: &[(&str, Option<&str>)] = &[
+        ("CH1:SCAle?", None),
+        ("CH1:OFFSet?", Some("0E0")),
+        ("CH1:COUPling?", Some("DC")),
+        ("SELect:CH1?", None),
+        ("HORizontal:SCAle?", Some("5E-9")),
+        ("HORizontal:DELay:TIMe?", Some("2E-8")),
+        ("HORizontal:RECOrdlength?", None),
+        ("TRIGger:A:TYPe?", Some("EDG")),
+        ("TRIGger:A:EDGE:SOUrce?", Some("CH1")),
+        ("TRIGger:A:EDGE:SLOpe?", Some("RIS")),
+        ("TRIGger:A:LEVel:CH1?", Some("0E0")),
+        ("ACQuire:MODe?", Some("SAMPLE")),
+        ("ACQuire:NUMAVg?", Some("2")),
+        ("ACQuire:STATE?", None),
+        ("ACQuire:STOPAfter?", Some("RUNST")),
+        ("DATa:SOUrce?", Some("CH1")),
+        ("DATa:ENCdg?", Some("RIB")),
+        ("WFMOutpre?", None),
+    ];
+    for (dialect, queries) in [
+        (Dialect::Rigol, rigol),
+        (Dialect::Siglent, siglent),
+        (Dialect::Keysight, keysight),
+        (Dialect::Tektronix, tektronix),
+    ] {
+        let mut scope = MockScope::new(dialect, plane_source(), 1_000);
+        for (query, expected) in queries {
+            let reply = ask(&mut scope, query);
+            if let Some(expected) = expected {
+                assert_eq!(&reply, expected, "{dialect} {query}");
+            }
+        }
+        // None of them put anything in the error queue.
+        assert_eq!(ask(&mut scope, ":SYST:ERR?"), "0,\"No error\"", "{dialect}");
+    }
+}

@@ -198,7 +198,9 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         return true;
     }
     if c.matches("WAVeform:SOURce").is_some() {
-        if let Some(n) = channel_arg(&c.args) {
+        if c.query {
+            out.reply(&format!("CHAN{}", state.wave_source));
+        } else if let Some(n) = channel_arg(&c.args) {
             state.wave_source = n;
         }
         return true;

@@ -212,7 +212,9 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         return true;
     }
     if c.matches("DATa:SOUrce").is_some() {
-        if let Some(n) = c
+        if c.query {
+            answer(out, "DATA:SOURCE", format!("CH{}", state.wave_source));
+        } else if let Some(n) = c
             .args
             .to_ascii_uppercase()
             .strip_prefix("CH")
@@ -224,13 +226,17 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         return true;
     }
     if c.matches("DATa:STARt").is_some() {
-        if let Some(v) = value.filter(|v| *v >= 1.0) {
+        if c.query {
+            answer(out, "DATA:START", (state.wave_start + 1).to_string());
+        } else if let Some(v) = value.filter(|v| *v >= 1.0) {
             state.wave_start = v as usize - 1;
         }
         return true;
     }
     if c.matches("DATa:STOP").is_some() {
-        if let Some(v) = value.filter(|v| *v >= 1.0) {
+        if c.query {
+            answer(out, "DATA:STOP", state.wave_stop.min(state.record_points()).to_string());
+        } else if let Some(v) = value.filter(|v| *v >= 1.0) {
             state.wave_stop = v.min(usize::MAX as f64) as usize;
         }
         return true;
