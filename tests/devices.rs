@@ -596,3 +596,256 @@ fn identical_chunks_of_a_clipped_record_are_read_after_one_sync_and_a_repeat_is_
     }
     assert!(errors > 0);
 }
+
+/// A mock whose received lines are kept, for checking what a driver sent.
+struct Recorded(MockScope, Arc<std::sync::Mutex<Vec<u8>>>);
+
+impl Write for Recorded {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.1.lock().unwrap().extend_from_slice(buf);
+        self.0.write(buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Read for Recorded {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        self.0.read(buf)
+    }
+}
+
+#[test]
+fn every_dialect_records_the_settings_the_instrument_applied() {
+    for dialect in Dialect::ALL {
+        let mut scope = mock_driver(dialect, 10_000);
+        let mut asked = ScopeSettings::time_of_flight(1, 3);
+        // Between two 1-2-5 steps: the DS1000Z and SDS X-E round to theirs, InfiniiVision
+        // and MSO4 keep a fine scale (to three digits here).
+        asked.timebase.seconds_per_div = 7.3e-9;
+        asked.vertical.volts_per_div = 0.0437;
+        asked.vertical.offset_v = -0.01;
+        asked.trigger.level_v = 0.002;
+        scope.configure(&asked).unwrap();
+        let applied = scope.read_back(&asked).unwrap();
+        let (time, volts, averages) = match dialect {
+            // 7.3 ns is nearer 10 ns (x 1.37) than 5 ns (/ 1.46) in ratio.
+            Dialect::Rigol => (10e-9, 0.05, 4),
+            Dialect::Siglent => (10e-9, 0.05, 4),
+            Dialect::Keysight | Dialect::Tektronix => (7.3e-9, 0.0437, 3),
+        };
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs();
+        assert!(
+            close(applied.timebase.seconds_per_div, time),
+            "{dialect}: {applied:?}"
+        );
+        assert!(
+            close(applied.vertical.volts_per_div, volts),
+            "{dialect}: {applied:?}"
+        );
+        assert_eq!(applied.averages, averages, "{dialect}");
+        assert!(close(applied.vertical.offset_v, -0.01), "{dialect}");
+        assert!(close(applied.trigger.level_v, 0.002), "{dialect}");
+        assert!(close(applied.timebase.delay_s, 20e-9), "{dialect}");
+        // The record follows the applied time base: its span is the screen's.
+        let w = scope.acquire(1, Duration::from_secs(1)).unwrap();
+        let h = hardware(dialect);
+        assert_eq!(w.len(), h.record_points(time, 10_000), "{dialect}");
+        assert!(scope.drain_errors().unwrap().is_empty(), "{dialect}");
+    }
+}
+
+#[test]
+fn an_impossible_setting_is_refused_before_anything_is_sent_naming_the_limit() {
+    let cases = [
+        (Dialect::Rigol, 1e3, 0.05, 1, "a DS1054Z is at most 50 s/div"),
+        (Dialect::Rigol, 5e-9, 20.0, 1, "a DS1054Z offers 1 mV to 10 V/div"),
+        (Dialect::Rigol, 5e-9, 0.05, 2048, "averages at most 1024"),
+        (Dialect::Siglent, 5e-10, 0.05, 1, "a SDS1202X-E is at fastest 1 ns/div"),
+        (Dialect::Keysight, 5e-9, 6.0, 1, "a DSOX3024T offers 1 mV to 5 V/div"),
+        (Dialect::Tektronix, 5e3, 0.05, 1, "a MSO44 is at most 1000 s/div"),
+    ];
+    for (dialect, seconds_per_div, volts_per_div, averages, limit) in cases {
+        let sent = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let scope = MockScope::new(dialect, plane_source(), 1_000);
+        let mut driver = driver_for(
+            dialect,
+            MemoryTransport::new(Recorded(scope, sent.clone()), "mock::recorded"),
+        );
+        let mut settings = ScopeSettings::time_of_flight(1, averages);
+        settings.timebase.seconds_per_div = seconds_per_div;
+        settings.vertical.volts_per_div = volts_per_div;
+        let error = driver.configure(&settings).unwrap_err().to_string();
+        assert!(error.contains(limit), "{dialect}: {error}");
+        assert!(sent.lock().unwrap().is_empty(), "{dialect}: something was sent");
+    }
+}
+
+#[test]
+fn the_error_queue_is_read_oldest_first_until_no_error() {
+    for dialect in Dialect::ALL {
+        let scope = MockScope::new(dialect, plane_source(), 1_000)
+            .with_error_after_shot(1, "-310,\"System error; injected\"".to_string());
+        let mut driver = driver_for(dialect, MemoryTransport::new(scope, "mock::errors"));
+        driver
+            .configure(&ScopeSettings::time_of_flight(1, 1))
+            .unwrap();
+        assert!(driver.drain_errors().unwrap().is_empty(), "{dialect}");
+        driver.acquire(1, Duration::from_secs(1)).unwrap();
+        // The driver's own commands raised none: only the injected entry is there.
+        let errors: Vec<i32> = driver
+            .drain_errors()
+            .unwrap()
+            .into_iter()
+            .map(|e| e.code)
+            .collect();
+        assert_eq!(errors, [-310], "{dialect}");
+        assert!(driver.drain_errors().unwrap().is_empty(), "{dialect}");
+    }
+}
+
+/// Send `query` to `scope` and read its one-line reply.
+fn ask(scope: &mut MockScope, query: &str) -> String {
+    scope.write_all(format!("{query}\n").as_bytes()).unwrap();
+    let mut reply = vec![0u8; scope.pending_reply_bytes()];
+    if !reply.is_empty() {
+        let n = scope.read(&mut reply).unwrap();
+        reply.truncate(n);
+    }
+    let text = String::from_utf8(reply).unwrap();
+    assert!(
+        text.ends_with('\n') && text.matches('\n').count() == 1,
+        "{query}: {text:?}"
+    );
+    text.trim_end().to_string()
+}
+
+#[test]
+fn every_mock_answers_the_queries_third_party_clients_send_at_connect() {
+    // What libsigrok's rigol-ds, ngscopeclient's drivers and PyVISA scripts ask when they
+    // connect (channel, time base, trigger, acquisition and waveform settings), each with the
+    // reply a scope at power-on gives where its form matters to them.
+    let rigol: &[(&str, Option<&str>)] = &[
+        (":CHAN1:DISP?", Some("1")),
+        (":CHAN2:DISP?", Some("0")),
+        (":CHAN1:COUP?", Some("DC")),
+        (":CHAN1:PROB?", Some("1.000000e+00")),
+        (":CHAN1:BWL?", Some("OFF")),
+        (":CHAN1:RANGE?", None),
+        (":CHAN1:SCAL?", None),
+        (":CHAN1:OFFS?", Some("0.000000e+00")),
+        (":CHAN1:INV?", Some("0")),
+        (":TIM:SCAL?", Some("5.000000e-09")),
+        (":TIM:MAIN:SCAL?", Some("5.000000e-09")),
+        (":TIM:OFFS?", Some("2.000000e-08")),
+        (":TIM:MODE?", Some("MAIN")),
+        (":TRIG:MODE?", Some("EDGE")),
+        (":TRIG:SWE?", Some("AUTO")),
+        (":TRIG:COUP?", Some("DC")),
+        (":TRIG:STAT?", Some("AUTO")),
+        (":TRIG:EDG:SOUR?", Some("CHAN1")),
+        (":TRIG:EDGE:SOUR?", Some("CHAN1")),
+        (":TRIG:EDGE:SLOP?", Some("POS")),
+        (":TRIG:EDGE:LEV?", Some("0.000000e+00")),
+        (":ACQ:TYPE?", Some("NORM")),
+        (":ACQ:AVER?", Some("2")),
+        (":ACQ:MDEP?", Some("1000")),
+        (":ACQ:SRAT?", None),
+        (":WAV:SOUR?", Some("CHAN1")),
+        (":WAV:MODE?", Some("NORM")),
+        (":WAV:FORM?", Some("BYTE")),
+        (":WAV:STAR?", Some("1")),
+        (":WAV:STOP?", Some("1200")),
+        (":WAV:PRE?", None),
+        (":WAV:XINC?", None),
+        (":WAV:XOR?", None),
+        (":WAV:XREF?", Some("0")),
+        (":WAV:YINC?", None),
+        (":WAV:YOR?", Some("0")),
+        (":WAV:YREF?", Some("127")),
+        ("*OPC?", Some("1")),
+        ("*ESR?", Some("0")),
+        ("*STB?", Some("0")),
+    ];
+    let siglent: &[(&str, Option<&str>)] = &[
+        ("C1:VDIV?", None),
+        ("C1:OFST?", Some("C1:OFST 0E0V")),
+        ("C1:TRA?", None),
+        ("C1:CPL?", Some("C1:CPL D1M")),
+        ("C1:BWL?", Some("C1:BWL OFF")),
+        ("C1:ATTN?", None),
+        ("TDIV?", Some("TDIV 5E-9S")),
+        ("TRDL?", None),
+        ("SARA?", None),
+        ("SANU? C1", None),
+        ("ACQW?", Some("ACQW SAMPLING")),
+        ("C1:TRSL?", Some("C1:TRSL POS")),
+        ("C1:TRLV?", Some("C1:TRLV 0E0V")),
+        ("MSIZ?", Some("MSIZ 14M")),
+        ("SAST?", None),
+    ];
+    let keysight: &[(&str, Option<&str>)] = &[
+        (":CHANnel1:SCALe?", None),
+        (":CHAN1:OFFS?", Some("+0e0")),
+        (":CHAN1:DISP?", Some("1")),
+        (":CHAN1:COUP?", Some("DC")),
+        (":CHAN1:BWL?", Some("0")),
+        (":CHAN1:IMP?", Some("ONEM")),
+        (":CHAN1:PROB?", None),
+        (":TIM:SCAL?", Some("+5e-9")),
+        (":TIM:RANG?", None),
+        (":TIM:POS?", Some("+2e-8")),
+        (":TIM:MODE?", Some("MAIN")),
+        (":TRIG:MODE?", Some("EDGE")),
+        (":TRIG:SWE?", Some("AUTO")),
+        (":TRIG:EDGE:SOUR?", Some("CHAN1")),
+        (":TRIG:EDGE:SLOP?", Some("POS")),
+        (":TRIG:EDGE:LEV?", Some("+0e0")),
+        (":ACQ:TYPE?", Some("NORM")),
+        (":ACQ:COUN?", Some("+2")),
+        (":ACQ:SRAT?", None),
+        (":WAV:SOUR?", Some("CHAN1")),
+        (":WAV:FORM?", Some("BYTE")),
+        (":WAV:POIN:MODE?", Some("NORM")),
+        (":WAV:POIN?", None),
+        (":WAV:PRE?", None),
+        (":OPER:COND?", Some("+0")),
+    ];
+    let tektronix: &[(&str, Option<&str>)] = &[
+        ("CH1:SCAle?", None),
+        ("CH1:OFFSet?", Some("0E0")),
+        ("CH1:COUPling?", Some("DC")),
+        ("SELect:CH1?", None),
+        ("HORizontal:SCAle?", Some("5E-9")),
+        ("HORizontal:DELay:TIMe?", Some("2E-8")),
+        ("HORizontal:RECOrdlength?", None),
+        ("TRIGger:A:TYPe?", Some("EDG")),
+        ("TRIGger:A:EDGE:SOUrce?", Some("CH1")),
+        ("TRIGger:A:EDGE:SLOpe?", Some("RIS")),
+        ("TRIGger:A:LEVel:CH1?", Some("0E0")),
+        ("ACQuire:MODe?", Some("SAMPLE")),
+        ("ACQuire:NUMAVg?", Some("2")),
+        ("ACQuire:STATE?", None),
+        ("ACQuire:STOPAfter?", Some("RUNST")),
+        ("DATa:SOUrce?", Some("CH1")),
+        ("DATa:ENCdg?", Some("RIB")),
+        ("WFMOutpre?", None),
+    ];
+    for (dialect, queries) in [
+        (Dialect::Rigol, rigol),
+        (Dialect::Siglent, siglent),
+        (Dialect::Keysight, keysight),
+        (Dialect::Tektronix, tektronix),
+    ] {
+        let mut scope = MockScope::new(dialect, plane_source(), 1_000);
+        for (query, expected) in queries {
+            let reply = ask(&mut scope, query);
+            if let Some(expected) = expected {
+                assert_eq!(&reply, expected, "{dialect} {query}");
+            }
+        }
+        // None of them put anything in the error queue.
+        assert_eq!(ask(&mut scope, ":SYST:ERR?"), "0,\"No error\"", "{dialect}");
+    }
+}

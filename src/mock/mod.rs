@@ -16,6 +16,7 @@ pub mod hardware;
 mod header;
 mod keysight;
 mod output;
+mod panel;
 mod rigol;
 pub mod server;
 mod siglent;
@@ -84,6 +85,10 @@ pub struct MockScope {
     /// Dropping the rest of an over-long line until its newline.
     discarding: bool,
     out: Output,
+    /// `*ESE`: which event status bits set the status byte's summary bit.
+    event_enable: u8,
+    /// An error to put in the queue once shot N is armed (for testing clients' error checks).
+    error_after_shot: Option<(u64, String)>,
 }
 
 impl MockScope {
@@ -130,7 +135,17 @@ impl MockScope {
             input: Vec::new(),
             discarding: false,
             out: Output::new(limits.max_pending_reply_bytes),
+            event_enable: 0,
+            error_after_shot: None,
         }
+    }
+
+    /// Put `message` (`code,"text"`) in the error queue once shot `shot` (1-based) is armed, as
+    /// an instrument reports a fault during an acquisition: what a client's check of the queue
+    /// after a capture must find.
+    pub fn with_error_after_shot(mut self, shot: u64, message: String) -> MockScope {
+        self.error_after_shot = Some((shot, message));
+        self
     }
 
     pub fn dialect(&self) -> Dialect {
@@ -194,6 +209,12 @@ impl MockScope {
             let name: String = c.header.chars().take(40).collect();
             self.push_error(format!("-113,\"Undefined header; {name}\""));
         }
+        if let Some((shot, _)) = &self.error_after_shot
+            && self.state.shot >= *shot
+            && let Some((_, message)) = self.error_after_shot.take()
+        {
+            self.push_error(message);
+        }
     }
 
     /// IEEE 488.2 common commands and the error queue, the same in every dialect.
@@ -216,6 +237,26 @@ impl MockScope {
             self.state = State::new(dialect, source, depth, scale);
         } else if c.matches("*CLS").is_some() {
             self.out.errors.clear();
+            self.out.event_status = 0;
+        } else if c.matches("*ESR").is_some() && c.query {
+            let esr = std::mem::take(&mut self.out.event_status);
+            self.reply(&esr.to_string());
+        } else if c.matches("*STB").is_some() && c.query {
+            // Bit 2: the error queue is not empty (SCPI-99); bit 5: an enabled event is set.
+            let stb = (u8::from(!self.out.errors.is_empty()) << 2)
+                | (u8::from(self.out.event_status & self.event_enable != 0) << 5);
+            self.reply(&stb.to_string());
+        } else if c.matches("*ESE").is_some() {
+            if c.query {
+                let ese = self.event_enable;
+                self.reply(&ese.to_string());
+            } else if let Some(v) = number_arg(&c.args).filter(|v| (0.0..=255.0).contains(v)) {
+                self.event_enable = v as u8;
+            }
+        } else if c.matches("*TST").is_some() && c.query {
+            self.reply("0");
+        } else if c.matches("SYSTem:VERSion").is_some() && c.query {
+            self.reply("1999.0");
         } else if c.matches("*WAI").is_some() {
             self.state.finish();
         } else if c.matches("TPRF:PROVenance").is_some() && c.query {
@@ -224,12 +265,10 @@ impl MockScope {
                 Ok(json) => self.reply(&json),
                 Err(e) => self.push_error(format!("-300,\"Device-specific error; {e}\"")),
             }
-        } else if c.matches("SYSTem:ERRor").is_some() && c.query {
-            let next = self
-                .out
-                .errors
-                .pop_front()
-                .unwrap_or_else(|| "0,\"No error\"".to_string());
+        } else if (c.matches("SYSTem:ERRor").is_some() || c.matches("SYSTem:ERRor:NEXT").is_some())
+            && c.query
+        {
+            let next = self.out.next_error();
             self.reply(&next);
         } else {
             return false;
@@ -238,39 +277,71 @@ impl MockScope {
     }
 }
 
-/// Which numbers a setting takes; any other is ignored, the setting kept.
-#[derive(Debug, Clone, Copy)]
-pub(crate) enum Takes {
-    /// A scale: strictly positive.
-    Positive,
-    /// An offset or a delay: any finite number.
-    Any,
-}
-
-/// A numeric setting kept in `slot`: the query answers with `reply(out, value)` in the
-/// dialect's own form, the command stores its number if `takes` allows it. The pattern every
-/// dialect's scale, offset, time base and delay share, written once.
+/// A numeric setting that takes any finite number (an offset, a delay, a level) kept in
+/// `slot`: the query answers with `reply(out, value)` in the dialect's own form, the command
+/// stores its number. The pattern every dialect's offset, delay and level share, written once
+/// (scales round and clamp: [`scale_setting`]).
 pub(crate) fn setting(
     c: &Command,
     out: &mut Output,
     slot: &mut f64,
-    takes: Takes,
     reply: impl FnOnce(&mut Output, f64),
 ) -> bool {
     if c.query {
         reply(out, *slot);
     } else if let Some(v) = number_arg(&c.args) {
-        if matches!(takes, Takes::Any) || v > 0.0 {
-            *slot = v;
-        }
+        *slot = v;
     }
     true
 }
 
-/// The ten-field preamble the Rigol and Keysight dialects share (format, type, points, count,
+/// Which scale a [`scale_setting`] sets.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Scale {
+    /// Seconds per division.
+    Time,
+    /// Channel `n`'s volts per division.
+    Volts(u8),
+}
+
+/// A scale applied as the instrument applies it: rounded to its steps and clamped to its range,
+/// a value outside the range answered with -222 in the error queue (see
+/// [`State::set_seconds_per_div`]); the query answers with `reply(out, value)` in the dialect's
+/// form. `false` for a channel the scope does not have.
+pub(crate) fn scale_setting(
+    c: &Command,
+    out: &mut Output,
+    state: &mut State,
+    scale: Scale,
+    reply: impl FnOnce(&mut Output, f64),
+) -> bool {
+    let current = match scale {
+        Scale::Time => state.seconds_per_div,
+        Scale::Volts(n) => match state.channel(n) {
+            Some(ch) => ch.volts_per_div,
+            None => return false,
+        },
+    };
+    if c.query {
+        reply(out, current);
+    } else if let Some(v) = number_arg(&c.args).filter(|v| *v > 0.0) {
+        let error = match scale {
+            Scale::Time => state.set_seconds_per_div(v),
+            Scale::Volts(n) => state.set_volts_per_div(n, v),
+        };
+        if let Some(e) = error {
+            out.push_error(e);
+        }
+    } else {
+        let name: String = c.header.chars().take(40).collect();
+        out.push_error(format!("-224,\"Illegal parameter value; {name}\""));
+    }
+    true
+}
+
+/// The ten-field preamble of Keysight's `:WAVeform:PREamble?` (format, type, points, count,
 /// xincrement, xorigin, xreference, yincrement, yorigin, yreference) for the wave source's
-/// record; Keysight writes every number signed (`+0,+0,+1200,...`), Rigol plainly
-/// (`0,2,1200,...`, type 2 for its raw memory). `None` for a dialect without one.
+/// record, every number signed (`+0,+0,+1200,...`). `None` for another dialect's formula.
 pub(crate) fn ten_field_preamble(state: &State) -> Option<String> {
     let (points, dt, t0) = (state.record_points(), state.dt_s(), state.t0_s());
     match state.formula(state.wave_source) {
@@ -280,13 +351,6 @@ pub(crate) fn ten_field_preamble(state: &State) -> Option<String> {
             y_reference,
         } => Some(format!(
             "+0,+0,+{points},+1,{dt:+e},{t0:+e},+0,{y_increment:+e},{y_origin:+e},+{y_reference}"
-        )),
-        VoltsFormula::Rigol {
-            y_increment,
-            y_origin,
-            y_reference,
-        } => Some(format!(
-            "0,2,{points},1,{dt:e},{t0:e},0,{y_increment:e},{y_origin:e},{y_reference}"
         )),
         _ => None,
     }
