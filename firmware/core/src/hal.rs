@@ -1,0 +1,29 @@
+//! What the core needs of the board: a pulse output that runs a burst by itself (PIO on the
+//! RP2040) and stops at once when told, and an interlock input.
+
+use tprf_protocol::{PulseConfig, TriggerConfig};
+
+/// One burst as the core hands it to the hardware, already checked against the safety limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Burst {
+    pub pulse: PulseConfig,
+    pub trigger: TriggerConfig,
+    /// Delay from the start of the burst to the first laser pulse (the trigger lead when a
+    /// trigger precedes it, else 0).
+    pub first_pulse_offset_ns: u32,
+}
+
+/// The laser pulse output.
+pub trait PulseOutput {
+    /// Starts `burst` now (`now` is for simulations; hardware ignores it). The hardware stops by
+    /// itself after `burst.pulse.count` pulses.
+    fn start(&mut self, burst: &Burst, now: crate::Instant);
+    /// Stops at once: output low, remaining pulses cancelled. Safe to call when idle.
+    fn stop(&mut self, now: crate::Instant);
+}
+
+/// The safety interlock (door switch, key switch, beam shutter): firing is allowed only while it
+/// reads closed. A disconnected input must read open (pull-down on a normally-open loop).
+pub trait Interlock {
+    fn is_closed(&mut self) -> bool;
+}
