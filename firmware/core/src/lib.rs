@@ -7,6 +7,7 @@
 pub mod firmware;
 pub mod hal;
 pub mod outbox;
+pub mod pulse_timing;
 pub mod queue;
 pub mod safety;
 pub mod sensor;

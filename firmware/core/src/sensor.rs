@@ -44,6 +44,34 @@ impl Sensor for NoSensor {
     }
 }
 
+/// A sensor that may be missing: a board finds out at power-up whether its TMF882x answered and
+/// its application runs, and reports `None` as "no sensor" (Identify, and StartStream refused).
+impl<S: Sensor> Sensor for Option<S> {
+    fn present(&self) -> bool {
+        self.as_ref().is_some_and(|s| s.present())
+    }
+
+    fn start(&mut self, spad_map: u8, period_ms: u16) -> Result<(), SensorFault> {
+        match self {
+            Some(s) => s.start(spad_map, period_ms),
+            None => Err(SensorFault::Bus),
+        }
+    }
+
+    fn stop(&mut self) {
+        if let Some(s) = self {
+            s.stop();
+        }
+    }
+
+    fn poll(&mut self) -> Result<Option<&[[u32; BINS]; CHANNELS]>, SensorFault> {
+        match self {
+            Some(s) => s.poll(),
+            None => Ok(None),
+        }
+    }
+}
+
 /// Iterations per measurement, in units of 1024: the smallest the ams sample configurations
 /// use, with their shortest period (33 ms).
 pub const KILO_ITERATIONS: u16 = 537;
