@@ -20,9 +20,10 @@ use crate::watchdog::Watchdog;
 /// Fastest histogram stream: the ams sample configurations' shortest period is 33 ms.
 pub const MAX_STREAM_HZ: u16 = 30;
 
-/// SPAD maps whose histograms are 10 channels of one 3x3 measurement (per the ams driver's map
-/// list: 1, 2, 3, 6, 11, 12). Time-multiplexed maps (4x4, 3x6) send two configurations per frame,
-/// which this firmware does not assemble.
+/// SPAD maps whose histograms are 10 channels of one 3x3 measurement: 1, 2, 3, 6, 11, 12, as
+/// third-party TMF882x drivers list the 3x3 maps (the ams source consulted does not list them).
+/// Time-multiplexed maps (4x4, 3x6) send two configurations per frame, which this firmware does
+/// not assemble.
 pub const SUPPORTED_SPAD_MAPS: [u8; 6] = [1, 2, 3, 6, 11, 12];
 
 /// What the firmware says of itself in Identify.

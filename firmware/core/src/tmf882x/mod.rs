@@ -2,8 +2,9 @@
 //! the driver (power-up, application download, configuration, measurement, histogram readout)
 //! and the assembly of 30 byte-slice sub-packets into one 10 x 128 histogram frame.
 //!
-//! The register protocol was taken from the ams open-source host driver (the Arduino
-//! `tmf8820_21_28_driver_arduino`); firmware/README.md lists what it confirms and what it does not.
+//! The register protocol was taken from the ams open-source host driver (the TMF8828 Arduino
+//! driver's `tmf8828.c` and register header, which also drive the TMF8820/21);
+//! firmware/README.md lists what those sources confirm and what they leave open.
 
 mod assembler;
 mod driver;

@@ -1,6 +1,7 @@
 //! TMF882x register addresses, commands and bit masks. Each value here appears in the ams
-//! open-source host driver (tmf8828.c / tmf8828.h of the ams Arduino driver, which serves the
-//! TMF8820/21 as well); nothing in this file is inferred.
+//! open-source host driver (tmf8828.c and the register header of the ams TMF8828 Arduino driver,
+//! which serves the TMF8820/21 as well); nothing in this file is inferred. The sub-packet layout
+//! is that driver's histogram read: 4 + 3 + 128 bytes from CONFIG_RESULT.
 
 /// Default 7-bit I2C address.
 pub const I2C_ADDRESS: u8 = 0x41;
