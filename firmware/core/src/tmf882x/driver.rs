@@ -62,6 +62,11 @@ impl<I2C: I2c, D: DelayNs> Tmf882x<I2C, D> {
         }
     }
 
+    /// The bus, for a simulation's inspection of the device behind it.
+    pub fn bus_mut(&mut self) -> &mut I2C {
+        &mut self.i2c
+    }
+
     /// Gives the bus back (tests check the mock's expectations through it).
     pub fn release(self) -> (I2C, D) {
         (self.i2c, self.delay)
