@@ -201,6 +201,7 @@ impl<P: PulseOutput, I: Interlock, S: Sensor, const Q: usize> Firmware<P, I, S, 
                     check_trigger_fits(&t, p)?;
                 }
                 self.trigger = t;
+                self.pulser.trigger_configured(&t);
                 ack
             }
             Request::Arm => {

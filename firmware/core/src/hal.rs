@@ -20,6 +20,9 @@ pub trait PulseOutput {
     fn start(&mut self, burst: &Burst, now: crate::Instant);
     /// Stops at once: output low, remaining pulses cancelled. Safe to call when idle.
     fn stop(&mut self, now: crate::Instant);
+    /// A new trigger configuration was accepted: a board sets the trigger output's idle level
+    /// (its polarity) now rather than at the next burst. Never touches the laser output.
+    fn trigger_configured(&mut self, _trigger: &TriggerConfig) {}
 }
 
 /// The safety interlock (door switch, key switch, beam shutter): firing is allowed only while it

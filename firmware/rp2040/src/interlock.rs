@@ -47,14 +47,23 @@ pub fn kill_outputs() {
 
 /// Gives the laser pin back to the PIO (after [`kill_outputs`]), and sets the trigger's polarity.
 pub fn release_outputs(laser_pin: u8, trigger_pin: u8, trigger_active_high: bool) {
-    // Safety: single read-modify-writes of the pins' own control registers.
+    // Safety: a single read-modify-write of the pin's own control register.
     unsafe {
         let io = &*pac::IO_BANK0::ptr();
         io.gpio(laser_pin as usize)
             .gpio_ctrl()
             .modify(|_, w| w.outover().normal());
+    }
+    set_trigger_polarity(trigger_pin, trigger_active_high);
+}
+
+/// An active-low trigger is the PIO's output inverted at the pad: idle high, pulses low.
+pub fn set_trigger_polarity(trigger_pin: u8, active_high: bool) {
+    // Safety: a single read-modify-write of the pin's own control register.
+    unsafe {
+        let io = &*pac::IO_BANK0::ptr();
         io.gpio(trigger_pin as usize).gpio_ctrl().modify(|_, w| {
-            if trigger_active_high {
+            if active_high {
                 w.outover().normal()
             } else {
                 w.outover().invert()

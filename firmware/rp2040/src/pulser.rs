@@ -183,4 +183,8 @@ impl PulseOutput for PioPulser {
     fn stop(&mut self, _now: Instant) {
         self.park();
     }
+
+    fn trigger_configured(&mut self, trigger: &tprf_protocol::TriggerConfig) {
+        crate::interlock::set_trigger_polarity(self.trigger_pin, trigger.active_high);
+    }
 }
