@@ -20,6 +20,14 @@ pub trait PulseOutput {
     fn start(&mut self, burst: &Burst, now: crate::Instant);
     /// Stops at once: output low, remaining pulses cancelled. Safe to call when idle.
     fn stop(&mut self, now: crate::Instant);
+    /// Whether a burst may start now as far as the hardware's own clock is concerned. The core
+    /// keeps the rate and duty limits between bursts on its estimate of when each pulse happened;
+    /// a board whose real pulses lag that estimate (by the CPU time between reading the clock and
+    /// starting the output) enforces the same hold-off on the pulses it really made here. Fire
+    /// is refused as `Busy` while this is false.
+    fn ready(&mut self) -> bool {
+        true
+    }
     /// A new trigger configuration was accepted: a board sets the trigger output's idle level
     /// (its polarity) now rather than at the next burst. Never touches the laser output.
     fn trigger_configured(&mut self, _trigger: &TriggerConfig) {}

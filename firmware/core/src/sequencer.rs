@@ -107,6 +107,10 @@ impl Sequencer {
                 return Err(ErrorCode::DutyCycleTooHigh);
             }
         }
+        // The core's own hold-off passed; the hardware's, on its own clock, must too.
+        if !out.ready() {
+            return Err(ErrorCode::Busy);
+        }
         out.start(&burst, now);
         self.running = Some(Running { start: now, burst });
         Ok(())

@@ -224,6 +224,19 @@ fn a_burst_in_progress_is_busy_and_disarm_stops_it() {
 }
 
 #[test]
+fn a_board_holding_off_refuses_fire_as_busy() {
+    let mut r = rig();
+    acked(r.fw.handle(Request::SetPulse(ok_pulse()), 0));
+    acked(r.fw.handle(Request::Arm, 0));
+    r.pulser.set_ready(false);
+    refused(ErrorCode::Busy)(r.fw.handle(Request::Fire, MS));
+    assert!(r.pulser.bursts().is_empty(), "nothing was started");
+    r.pulser.set_ready(true);
+    acked(r.fw.handle(Request::Fire, 2 * MS));
+    assert_eq!(r.pulser.bursts().len(), 1);
+}
+
+#[test]
 fn watchdog_disarms_a_silent_host() {
     let mut r = rig();
     acked(r.fw.handle(Request::SetPulse(ok_pulse()), 0));

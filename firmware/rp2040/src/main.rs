@@ -79,6 +79,7 @@ fn main() -> ! {
         board::LASER_PIN,
         board::TRIGGER_PIN,
         board::INTERLOCK_PIN,
+        timer,
     );
 
     let interlock_pin = pins.gpio6.into_pull_down_input();

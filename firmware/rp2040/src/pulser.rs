@@ -3,6 +3,12 @@
 //! from four words in its TX FIFO. Before every laser pulse the program tests the interlock pin
 //! (`jmp pin`), so no pulse starts with the interlock open even if the CPU is busy; the
 //! interlock's edge interrupt also stops both machines mid-pulse (see `interlock.rs`).
+//!
+//! Between bursts the pulser keeps its own hold-off on the hardware timer: after a burst's last
+//! pulse the program spends a full period low before it takes the next burst, and after a burst
+//! is cut short the next may not start until one of its periods has passed since the cut. The
+//! core's hold-off works on its estimate of pulse times, which lags the real ones by the CPU time
+//! between reading the clock and starting the machines; this one works on what was really made.
 
 use rp2040_hal as hal;
 
@@ -41,6 +47,11 @@ pub struct PioPulser {
     start: u8,
     laser_pin: u8,
     trigger_pin: u8,
+    timer: hal::Timer,
+    /// Timer reading (µs) before which no burst may start, and the period (µs, rounded up) of
+    /// the last burst started.
+    hold_until_us: u64,
+    last_period_us: u64,
 }
 
 impl PioPulser {
@@ -53,6 +64,7 @@ impl PioPulser {
         laser_pin: u8,
         trigger_pin: u8,
         interlock_pin: u8,
+        timer: hal::Timer,
     ) -> Self {
         // Words in: delay, count - 1, high, low (the low word stays in the OSR for the burst).
         let program = pio::pio_asm!(
@@ -106,6 +118,9 @@ impl PioPulser {
             start,
             laser_pin,
             trigger_pin,
+            timer,
+            hold_until_us: 0,
+            last_period_us: 0,
         };
         pulser.park();
         pulser
@@ -123,6 +138,10 @@ impl PioPulser {
             sm.park(self.start);
         }
         self.machines = Some(Machines::Stopped(laser.with(trigger)));
+    }
+
+    fn now_us(&self) -> u64 {
+        self.timer.get_counter().ticks()
     }
 
     fn load(tx: &mut Tx<impl hal::pio::ValidStateMachine>, train: &Train) {
@@ -182,6 +201,13 @@ impl PulseOutput for PioPulser {
 
     fn stop(&mut self, _now: Instant) {
         self.park();
+        // Cut short: the last real pulse was at most now; the next waits one period from here.
+        let cut = self.now_us() + self.last_period_us;
+        self.hold_until_us = self.hold_until_us.min(cut);
+    }
+
+    fn ready(&mut self) -> bool {
+        self.now_us() >= self.hold_until_us
     }
 
     fn trigger_configured(&mut self, trigger: &tprf_protocol::TriggerConfig) {

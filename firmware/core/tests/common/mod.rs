@@ -30,6 +30,8 @@ enum Event {
 #[derive(Clone, Default)]
 pub struct SimPulser {
     events: Rc<RefCell<Vec<Event>>>,
+    /// The board says it is not ready (its own hold-off), when set.
+    not_ready: Rc<Cell<bool>>,
 }
 
 impl SimPulser {
@@ -66,6 +68,10 @@ impl SimPulser {
         out
     }
 
+    pub fn set_ready(&self, ready: bool) {
+        self.not_ready.set(!ready);
+    }
+
     pub fn bursts(&self) -> Vec<(u64, Burst)> {
         self.events
             .borrow()
@@ -88,6 +94,10 @@ impl PulseOutput for SimPulser {
 
     fn stop(&mut self, now: u64) {
         self.events.borrow_mut().push(Event::Stop { at: now });
+    }
+
+    fn ready(&mut self) -> bool {
+        !self.not_ready.get()
     }
 }
 
