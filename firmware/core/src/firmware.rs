@@ -250,6 +250,11 @@ impl<P: PulseOutput, I: Interlock, S: Sensor, const Q: usize> Firmware<P, I, S, 
                 if !SUPPORTED_SPAD_MAPS.contains(&spad_map) {
                     return Err(ErrorCode::UnsupportedSpadMap);
                 }
+                // A new configuration is written with the sensor stopped.
+                if self.streaming {
+                    self.sensor.stop();
+                    self.streaming = false;
+                }
                 let period_ms = 1000u16.div_ceil(rate_hz);
                 self.sensor
                     .start(spad_map, period_ms)

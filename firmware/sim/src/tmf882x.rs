@@ -6,7 +6,8 @@
 //! Where the sensor's behaviour is not documented in the sources firmware/README.md lists, the
 //! simulation picks one and says so: measurement k starts at `start + k * period` and publishes
 //! its 30 sub-packets one at a time, the next when the previous page was read; a measurement that
-//! starts while sub-packets of the previous one are unread replaces them. Bus time is charged to
+//! starts while sub-packets of the previous one are unread replaces them; config page commands
+//! are refused while measuring. Bus time is charged to
 //! the clock at the configured I2C rate (9 bits per byte, plus start, stop and address).
 
 use embedded_hal::i2c::{ErrorKind, ErrorType, I2c, NoAcknowledgeSource, Operation};
@@ -219,6 +220,16 @@ impl<H: HistogramSource> SimTmf882x<H> {
 
     fn app_command(&mut self, cmd: u8) {
         let base = reg::CONFIG_RESULT as usize;
+        // The simulation's choice: config pages are refused while a measurement runs (the ams
+        // driver always stops before configuring).
+        let config_cmd = matches!(
+            cmd,
+            reg::CMD_LOAD_CONFIG_PAGE_COMMON | reg::CMD_WRITE_CONFIG_PAGE
+        );
+        if config_cmd && self.measuring.is_some() {
+            self.set_status(&[0x02]);
+            return;
+        }
         match cmd {
             reg::CMD_LOAD_CONFIG_PAGE_COMMON => {
                 self.regs[base] = reg::CMD_LOAD_CONFIG_PAGE_COMMON;

@@ -266,3 +266,36 @@ fn safety_rules_hold_through_the_byte_interface() {
         )]
     );
 }
+
+#[test]
+fn a_second_start_reconfigures_a_stopped_sensor() {
+    let mut rig = MockRig::new(Some((SyntheticPeak, true)), None, 0);
+    assert_eq!(
+        ask(
+            &mut rig,
+            Request::StartStream {
+                spad_map: 1,
+                rate_hz: 5
+            },
+            1
+        ),
+        Response::Ack { of: 0x07 }
+    );
+    for _ in 0..3_000 {
+        rig.step(100_000);
+    }
+    assert_eq!(
+        ask(
+            &mut rig,
+            Request::StartStream {
+                spad_map: 6,
+                rate_hz: 2
+            },
+            2
+        ),
+        Response::Ack { of: 0x07 }
+    );
+    let sensor = rig.sensor().unwrap().bus_mut();
+    assert_eq!((sensor.config.period_ms, sensor.config.spad_map), (500, 6));
+    assert!(sensor.is_measuring());
+}
