@@ -8,9 +8,9 @@
 
 mod board;
 mod interlock;
+mod panic;
 mod pulser;
 
-use panic_halt as _;
 use rp2040_hal as hal;
 
 use embedded_hal::delay::DelayNs;
