@@ -32,6 +32,10 @@ pub const CYCLES: CycleModel = CycleModel {
     low_overhead: 4,
 };
 
+/// Cycles from enabling a machine to its first rising edge besides the delay counter: the four
+/// `pull`s, three `mov`s, the last `jmp y--` of the delay and `jmp pin`.
+const START_CYCLES: u64 = 9;
+
 type LaserSm = (pac::PIO0, SM0);
 type TriggerSm = (pac::PIO0, SM1);
 
@@ -189,7 +193,15 @@ impl PulseOutput for PioPulser {
             self.trigger_pin,
             burst.trigger.active_high,
         );
-        Self::load(&mut self.laser_tx, &laser_train(burst, &CYCLES));
+        let laser = laser_train(burst, &CYCLES);
+        // The machine is busy until a full period after its last rising edge (1 µs margin).
+        let ns = CYCLES.ns_per_cycle as u64;
+        let period_cycles = laser.period_cycles(&CYCLES);
+        let busy_cycles =
+            START_CYCLES + laser.delay as u64 + (laser.count_minus_one as u64 + 1) * period_cycles;
+        self.last_period_us = (period_cycles * ns).div_ceil(1_000) + 1;
+        self.hold_until_us = self.now_us() + (busy_cycles * ns).div_ceil(1_000) + 1;
+        Self::load(&mut self.laser_tx, &laser);
         if let Some(t) = trigger_train(burst, &CYCLES) {
             Self::load(&mut self.trigger_tx, &t);
         }
