@@ -299,3 +299,38 @@ fn a_second_start_reconfigures_a_stopped_sensor() {
     assert_eq!((sensor.config.period_ms, sensor.config.spad_map), (500, 6));
     assert!(sensor.is_measuring());
 }
+
+/// Ten minutes of simulated time at 5 Hz through the whole core (not the soak over a
+/// pseudo-terminal at 30 frames per second, which is the host's): every one of the 3000
+/// measurements arrives, in order, count for count, and nothing is dropped or overrun (the
+/// 3000th starts 600 s after the start command and takes about 100 ms to read; the 3001st
+/// would start at 600.2 s).
+#[test]
+fn ten_simulated_minutes_lose_nothing() {
+    let mut rig = MockRig::new(Some((SyntheticPeak, true)), None, 0);
+    ask(
+        &mut rig,
+        Request::StartStream {
+            spad_map: 1,
+            rate_hz: 5,
+        },
+        1,
+    );
+    let mut reader = FrameReader::<MAX_FRAME_LEN>::new();
+    let mut next = 0u32;
+    while rig.clock.now() < 600_150 * MS {
+        for b in rig.step(MS) {
+            if let Some(f) = reader.push(b) {
+                if let (_, Response::Histogram(h)) = Response::decode(f.unwrap()).unwrap() {
+                    assert_eq!(h.sequence, next);
+                    assert!(h.counts == expected(next), "frame {next}");
+                    next += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(next, 3_000);
+    let status = rig.firmware.status();
+    assert_eq!((status.frames_produced, status.frames_dropped), (3_000, 0));
+    assert_eq!(rig.sensor().unwrap().bus_mut().measurements_overrun, 0);
+}
