@@ -126,7 +126,24 @@ pub struct HistogramManifest {
     pub reference: bool,
     pub frames: Vec<FrameRecord>,
     pub gaps: Vec<GapRecord>,
+    /// A live capture from a line stream: every byte the device sent, in arrival order.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stream_log: Option<StreamLog>,
 }
+
+/// The whole byte stream of a live capture (`stream.raw.txt`), appended as it arrives: its
+/// first `bytes` bytes are what this `capture.json` vouches for (a crash may leave more).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StreamLog {
+    pub file: String,
+    pub bytes: u64,
+    /// SHA-256 of the first `bytes` bytes.
+    pub sha256: String,
+}
+
+/// The name of a live capture's stream log.
+pub const STREAM_LOG_FILE: &str = "stream.raw.txt";
 
 /// A frame in memory: counts, reference and results, as `tprf compare` reads them.
 #[derive(Debug, Clone, PartialEq)]

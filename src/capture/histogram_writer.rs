@@ -1,17 +1,27 @@
 //! Recording a histogram capture frame by frame: each frame's counts (and raw source lines) first,
 //! then `capture.json` naming them, each written atomically, so the bundle on disk is valid after
 //! every frame and an interrupted capture keeps every frame already written.
+//!
+//! A live stream can ask for two more things: a stream log (`stream.raw.txt`, every byte as it
+//! arrived, appended; `capture.json` vouches for the prefix it names), and a pace for
+//! `capture.json` ([`HistogramWriter::pace_manifest`]): the manifest lists every frame, so
+//! rewriting it after each of thousands of frames costs time growing with the capture; paced,
+//! it is rewritten when the pause since the last write is long beside what that write cost,
+//! and always by `finish` and `abandon`. The frame files are written as each frame arrives.
 
 use super::atomic::write_file;
 use super::histogram::{
     BinWidth, ChipFrameInfo, FrameRecord, GapRecord, HistogramFrame, HistogramManifest, MAX_BINS,
-    MAX_ZONES, check_pose, frame_file_names, gap_file_name,
+    MAX_ZONES, STREAM_LOG_FILE, StreamLog, check_pose, frame_file_names, gap_file_name,
 };
 use super::histogram_csv::frame_csv;
 use super::manifest::{CaptureKind, FORMAT_NAME, FORMAT_VERSION, Imported};
 use super::writer::{start_bundle, write_source_copy};
 use super::{CaptureError, sha256_hex, utc_now_rfc3339};
+use sha2::Digest;
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 /// What every frame of a histogram capture shares.
 #[derive(Debug, Clone, PartialEq)]
@@ -41,6 +51,26 @@ pub struct FrameSource {
 pub struct HistogramWriter {
     dir: PathBuf,
     manifest: HistogramManifest,
+    log: Option<LogFile>,
+    pace: Option<Pace>,
+}
+
+/// The open stream log and the running checksum of what was appended.
+struct LogFile {
+    file: std::fs::File,
+    hash: sha2::Sha256,
+    bytes: u64,
+}
+
+/// When `capture.json` was last written and what that cost.
+struct Pace {
+    /// Never rewritten more often than this.
+    min_interval: Duration,
+    /// The pause after a write is at least this many times the write's own time.
+    cost_ratio: u32,
+    last: Option<(Instant, Duration)>,
+    /// Frames or gaps added since the last write.
+    unwritten: bool,
 }
 
 impl HistogramWriter {
@@ -100,10 +130,13 @@ impl HistogramWriter {
             reference: header.reference,
             frames: Vec::new(),
             gaps: Vec::new(),
+            stream_log: None,
         };
-        let writer = HistogramWriter {
+        let mut writer = HistogramWriter {
             dir: dir.to_path_buf(),
             manifest,
+            log: None,
+            pace: None,
         };
         writer.write_manifest()?;
         Ok(writer)
@@ -111,6 +144,88 @@ impl HistogramWriter {
 
     pub fn manifest(&self) -> &HistogramManifest {
         &self.manifest
+    }
+
+    /// Start the stream log (`stream.raw.txt`): every byte given to [`Self::append_stream`]
+    /// is kept, and each `capture.json` names how many and their SHA-256.
+    pub fn start_stream_log(&mut self) -> Result<(), CaptureError> {
+        let path = self.dir.join(STREAM_LOG_FILE);
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+            .map_err(|source| CaptureError::Io {
+                path,
+                action: "creating the stream log",
+                source,
+            })?;
+        self.log = Some(LogFile {
+            file,
+            hash: sha2::Sha256::new(),
+            bytes: 0,
+        });
+        self.manifest.stream_log = Some(StreamLog {
+            file: STREAM_LOG_FILE.to_string(),
+            bytes: 0,
+            sha256: super::sha256_hex(b""),
+        });
+        self.write_manifest()
+    }
+
+    /// Append bytes as they arrived to the stream log (refused when none was started).
+    pub fn append_stream(&mut self, bytes: &[u8]) -> Result<(), CaptureError> {
+        let path = self.dir.join(STREAM_LOG_FILE);
+        let Some(log) = &mut self.log else {
+            return Err(CaptureError::Refused {
+                path,
+                problem: "no stream log was started".to_string(),
+            });
+        };
+        log.file
+            .write_all(bytes)
+            .map_err(|source| CaptureError::Io {
+                path,
+                action: "appending to the stream log",
+                source,
+            })?;
+        log.hash.update(bytes);
+        log.bytes += bytes.len() as u64;
+        Ok(())
+    }
+
+    /// Rewrite `capture.json` after a frame or gap only when at least `min_interval` has
+    /// passed since the last write and the pause is at least `cost_ratio` times what the last
+    /// write took, so the manifest costs a bounded share of the time however long the capture
+    /// grows. `finish` and `abandon` always write it; so does [`Self::flush`].
+    pub fn pace_manifest(&mut self, min_interval: Duration, cost_ratio: u32) {
+        self.pace = Some(Pace {
+            min_interval,
+            cost_ratio,
+            last: None,
+            unwritten: false,
+        });
+    }
+
+    /// Write `capture.json` now if frames or gaps were added since it was last written.
+    pub fn flush(&mut self) -> Result<(), CaptureError> {
+        match &self.pace {
+            Some(p) if p.unwritten => self.write_manifest(),
+            _ => Ok(()),
+        }
+    }
+
+    /// After a frame or gap: write `capture.json` now, or leave it to the pace.
+    fn manifest_after_add(&mut self) -> Result<(), CaptureError> {
+        if let Some(p) = &mut self.pace {
+            p.unwritten = true;
+            if let Some((at, cost)) = p.last {
+                let wait = p.min_interval.max(cost * p.cost_ratio);
+                if at.elapsed() < wait {
+                    return Ok(());
+                }
+            }
+        }
+        self.write_manifest()
     }
 
     /// Add one frame (its `index` is ignored: frames are numbered in the order added). Refused,
@@ -181,7 +296,7 @@ impl HistogramWriter {
             raw,
             raw_sha256,
         });
-        self.write_manifest()
+        self.manifest_after_add()
     }
 
     /// Record a stretch of the source that made no frame, its lines kept in `gap-NNNN.raw.txt`.
@@ -202,7 +317,7 @@ impl HistogramWriter {
             raw_sha256: sha256_hex(raw.as_bytes()),
             raw: name,
         });
-        self.write_manifest()
+        self.manifest_after_add()
     }
 
     /// Close the capture: complete when every requested frame was taken (for an import, when
@@ -230,8 +345,28 @@ impl HistogramWriter {
         Ok(self.manifest)
     }
 
-    fn write_manifest(&self) -> Result<(), CaptureError> {
-        super::writer::write_manifest_json(&self.dir, &self.manifest)
+    /// Write `capture.json`, the stream log first made durable up to what it will vouch for.
+    fn write_manifest(&mut self) -> Result<(), CaptureError> {
+        let started = Instant::now();
+        if let Some(log) = &mut self.log {
+            let path = self.dir.join(STREAM_LOG_FILE);
+            log.file.sync_data().map_err(|source| CaptureError::Io {
+                path,
+                action: "syncing the stream log",
+                source,
+            })?;
+            self.manifest.stream_log = Some(StreamLog {
+                file: STREAM_LOG_FILE.to_string(),
+                bytes: log.bytes,
+                sha256: super::hex_string(&log.hash.clone().finalize()),
+            });
+        }
+        super::writer::write_manifest_json(&self.dir, &self.manifest)?;
+        if let Some(p) = &mut self.pace {
+            p.last = Some((Instant::now(), started.elapsed()));
+            p.unwritten = false;
+        }
+        Ok(())
     }
 }
 

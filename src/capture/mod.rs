@@ -3,8 +3,9 @@
 //! `waveform-NNNN.csv` (`t_s,value_v`) and one `waveform-NNNN.bin` (the instrument's own sample
 //! bytes) per shot; a histogram capture one `histogram-NNNN.csv` (counts per bin per zone) per
 //! frame, with `histogram-NNNN.raw.txt` (the source's lines) where the source had lines and
-//! `gap-NNNN.raw.txt` for stretches that made no frame. An imported capture keeps a copy of its
-//! source (`source.<ext>`).
+//! `gap-NNNN.raw.txt` for stretches that made no frame, and for a live line stream the whole
+//! stream as it arrived (`stream.raw.txt`). An imported capture keeps a copy of its source
+//! (`source.<ext>`).
 //!
 //! Writing ([`CaptureWriter`], [`HistogramWriter`]) is atomic shot by shot and frame by frame,
 //! so an interrupted capture keeps everything already taken and says `complete: false`; reading
@@ -23,7 +24,8 @@ pub use atomic::write_file as write_file_atomically;
 pub use clock::utc_now_rfc3339;
 pub use histogram::{
     BinWidth, ChipFrameInfo, FrameRecord, GapRecord, HistogramCapture, HistogramFrame,
-    HistogramManifest, OnChipResult, POSE_TOLERANCE, RecordParameters, check_pose,
+    HistogramManifest, OnChipResult, POSE_TOLERANCE, RecordParameters, STREAM_LOG_FILE, StreamLog,
+    check_pose,
 };
 pub use histogram_csv::parse_frame_csv;
 pub use histogram_writer::{FrameSource, HistogramHeader, HistogramWriter};
@@ -60,8 +62,10 @@ pub enum CaptureError {
 
 fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::Digest;
-    sha2::Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
+    hex_string(&sha2::Sha256::digest(bytes))
+}
+
+/// A digest in lower-case hex.
+fn hex_string(digest: &[u8]) -> String {
+    digest.iter().map(|b| format!("{b:02x}")).collect()
 }

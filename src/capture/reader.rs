@@ -3,7 +3,8 @@
 //! row, a histogram frame's counts parsed and its shape checked.
 
 use super::histogram::{
-    BinWidth, HistogramCapture, HistogramFrame, HistogramManifest, MAX_BINS, MAX_ZONES, check_pose,
+    BinWidth, HistogramCapture, HistogramFrame, HistogramManifest, MAX_BINS, MAX_ZONES, STREAM_LOG_FILE,
+    check_pose,
     frame_file_names, gap_file_name,
 };
 use super::histogram_csv::parse_frame_csv;
@@ -217,6 +218,14 @@ fn check_histogram(m: &HistogramManifest) -> Result<(), String> {
             ));
         }
     }
+    if let Some(log) = &m.stream_log
+        && log.file != STREAM_LOG_FILE
+    {
+        return Err(format!(
+            "the stream log is {:?}; expected {STREAM_LOG_FILE}",
+            log.file
+        ));
+    }
     for (i, gap) in m.gaps.iter().enumerate() {
         let index = i as u32 + 1;
         let raw = gap_file_name(index);
@@ -415,6 +424,24 @@ fn read_frames(dir: &Path, m: &HistogramManifest) -> Result<HistogramCapture, Ca
     for gap in &m.gaps {
         let path = dir.join(&gap.raw);
         check_sha(&path, &read(&path)?, &gap.raw_sha256)?;
+    }
+    if let Some(log) = &m.stream_log {
+        let path = dir.join(&log.file);
+        let bytes = read(&path)?;
+        // A crash after an append and before the next capture.json leaves more bytes than the
+        // manifest names: the prefix it vouches for is checked.
+        let vouched = usize::try_from(log.bytes)
+            .ok()
+            .and_then(|n| bytes.get(..n))
+            .ok_or_else(|| CaptureError::Corrupt {
+                path: path.clone(),
+                problem: format!(
+                    "{} bytes, capture.json vouches for {}",
+                    bytes.len(),
+                    log.bytes
+                ),
+            })?;
+        check_sha(&path, vouched, &log.sha256)?;
     }
     Ok(HistogramCapture {
         sensor_model: m.sensor_model.clone(),

@@ -3,7 +3,9 @@
 //! `#Raw,<addr>,<subpacket>,d0..d127` lines (the byte slices of 10 channels x 128 bins of 24-bit
 //! counts) and one `#Obj` line of the chip's results.
 //!
-//! The parser is a pure function of the bytes. It resynchronises when the log starts mid-frame,
+//! The parser ([`AmsParser`]) reads one line at a time and does no I/O, so a log file
+//! ([`parse`]) and a live serial port (`crate::stream::tmf882x_text`) go through the same code.
+//! It resynchronises when the log starts mid-frame,
 //! and a frame with a missing, repeated or malformed line is refused whole and kept as a gap
 //! (its lines and the reason), never merged into a neighbour. Lines that are neither `#Raw` nor
 //! `#Obj` between frames (the driver's other prints) are skipped and counted. Fields are
@@ -257,46 +259,73 @@ impl Pending {
     }
 }
 
-/// Parse a log of the text stream. Never fails: what is not a frame is a gap.
-pub fn parse(bytes: &[u8]) -> AmsLog {
-    let mut pieces = Vec::new();
-    let mut skipped_lines = 0;
-    let mut pending: Option<Pending> = None;
-    // Until the first frame boundary (a sub-packet 0 or an #Obj line), lines belong to a frame
-    // whose start was missed.
-    let mut synced = false;
-    for (i, line) in bytes.split(|&b| b == b'\n').enumerate() {
-        let number = i + 1;
+/// The text stream read one line at a time, as a log is read from a file or a serial port
+/// delivers it: every line goes through [`AmsParser::push_line`], which hands back a frame or a
+/// gap when a line completes one. [`parse`] and the live capture (`crate::stream`) both read
+/// the format through this one parser.
+#[derive(Default)]
+pub struct AmsParser {
+    /// Lines pushed so far (the number of the last one, 1-based).
+    line: usize,
+    pending: Option<Pending>,
+    /// Until the first frame boundary (a sub-packet 0 or an #Obj line), lines belong to a frame
+    /// whose start was missed.
+    synced: bool,
+    skipped_lines: usize,
+}
+
+impl AmsParser {
+    pub fn new() -> AmsParser {
+        AmsParser::default()
+    }
+
+    /// Lines between frames that were neither `#Raw` nor `#Obj`, skipped.
+    pub fn skipped_lines(&self) -> usize {
+        self.skipped_lines
+    }
+
+    /// Lines pushed so far.
+    pub fn lines(&self) -> usize {
+        self.line
+    }
+
+    /// Read one line (without its `\n`; a trailing `\r` is dropped). Returns the frame or gap
+    /// the line completes, if it completes one.
+    pub fn push_line(&mut self, line: &[u8]) -> Option<Piece> {
+        self.line += 1;
+        let number = self.line;
         let line = line.strip_suffix(b"\r").unwrap_or(line);
         let text = String::from_utf8_lossy(line);
         let is_raw = line.starts_with(b"#Raw,");
         let is_obj = line.starts_with(b"#Obj,");
         if !is_raw && !is_obj {
-            match &mut pending {
+            match &mut self.pending {
                 Some(p) if !line.is_empty() => {
                     p.push_text(number, &text);
                     p.fail(format!("line {number} is neither #Raw nor #Obj"));
                 }
-                _ => skipped_lines += usize::from(!line.is_empty()),
+                _ => self.skipped_lines += usize::from(!line.is_empty()),
             }
-            continue;
+            return None;
         }
         let parsed_text = std::str::from_utf8(line).map_err(|_| "not ASCII text".to_string());
         if is_raw {
             let raw = parsed_text.and_then(parse_raw);
             let starts_frame = matches!(&raw, Ok(r) if r.subpacket == 0);
+            let mut done = None;
             if starts_frame {
-                synced = true;
-                if let Some(p) = pending.take() {
+                self.synced = true;
+                if let Some(p) = self.pending.take() {
                     let problem = if p.closed {
                         "no #Obj line closes the frame".to_string()
                     } else {
                         "the frame ends before its sub-packets are complete".to_string()
                     };
-                    pieces.push(Piece::Gap(p.into_gap(Some(problem))));
+                    done = Some(Piece::Gap(p.into_gap(Some(problem))));
                 }
             }
-            let p = pending.get_or_insert_with(|| {
+            let synced = self.synced;
+            let p = self.pending.get_or_insert_with(|| {
                 let mut p = Pending::new(number);
                 if !synced {
                     p.fail("the log starts mid-frame".to_string());
@@ -320,9 +349,11 @@ pub fn parse(bytes: &[u8]) -> AmsLog {
                     p.slices[sub] = Some(r);
                 }
             }
+            done
         } else {
             let obj = parsed_text.and_then(parse_obj);
-            let mut p = pending.take().unwrap_or_else(|| {
+            let synced = self.synced;
+            let mut p = self.pending.take().unwrap_or_else(|| {
                 let mut p = Pending::new(number);
                 p.fail(if synced {
                     "an #Obj line without its #Raw lines".to_string()
@@ -332,24 +363,37 @@ pub fn parse(bytes: &[u8]) -> AmsLog {
                 p
             });
             p.push_text(number, &text);
-            synced = true;
-            match obj {
+            self.synced = true;
+            Some(match obj {
                 Err(e) => {
                     p.fail(format!("line {number}: {e}"));
-                    pieces.push(Piece::Gap(p.into_gap(None)));
+                    Piece::Gap(p.into_gap(None))
                 }
-                Ok(obj) => pieces.push(p.finish(obj)),
-            }
+                Ok(obj) => p.finish(obj),
+            })
         }
     }
-    if let Some(p) = pending {
-        pieces.push(Piece::Gap(
-            p.into_gap(Some("the log ends mid-frame".to_string())),
-        ));
+
+    /// The source ended: the frame being gathered, if any, is a gap; `why` says how it ended
+    /// ("the log ends mid-frame").
+    pub fn end(&mut self, why: &str) -> Option<Piece> {
+        self.pending
+            .take()
+            .map(|p| Piece::Gap(p.into_gap(Some(why.to_string()))))
     }
+}
+
+/// Parse a log of the text stream. Never fails: what is not a frame is a gap.
+pub fn parse(bytes: &[u8]) -> AmsLog {
+    let mut parser = AmsParser::new();
+    let mut pieces: Vec<Piece> = bytes
+        .split(|&b| b == b'\n')
+        .filter_map(|line| parser.push_line(line))
+        .collect();
+    pieces.extend(parser.end("the log ends mid-frame"));
     AmsLog {
         pieces,
-        skipped_lines,
+        skipped_lines: parser.skipped_lines,
     }
 }
 
