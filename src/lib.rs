@@ -27,6 +27,7 @@ pub mod report;
 pub mod scene;
 pub mod sensor;
 pub mod stability;
+pub mod stream;
 #[cfg(any(test, feature = "test-support"))]
 pub mod test_support;
 pub mod tprf;
