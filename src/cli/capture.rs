@@ -1,4 +1,6 @@
-//! `tprf capture`: record shots from a scope into a capture bundle, shot by shot.
+//! `tprf capture`: record shots from a scope into a capture bundle, shot by shot, or, with
+//! `--dialect tmf882x-text`, histogram frames from an ams TMF882x rig's text stream
+//! (`capture_text.rs`).
 
 use super::exit::{FailAs, Failure};
 use anyhow::{Result, anyhow};
@@ -14,9 +16,25 @@ use tprf::open::{ConnectOptions, connect};
 #[derive(Args)]
 pub struct CaptureArgs {
     /// The scope: TCPIP0::HOST::5025::SOCKET, ASRL/dev/ttyACM0::INSTR, mock::rigol-ds1000z,
-    /// replay::PATH.
+    /// replay::PATH; with --dialect tmf882x-text the rig's serial port,
+    /// ASRL/dev/ttyACM0::1000000::INSTR (1 000 000 baud when the resource gives none).
     #[arg(long)]
-    device: String,
+    pub(super) device: String,
+    /// What the device speaks: SCPI (a scope, found by *IDN?) unless told `tmf882x-text`, the
+    /// ams TMF882x Arduino driver's stream of #Raw and #Obj lines.
+    #[arg(long, value_parser = ["tmf882x-text"])]
+    pub(super) dialect: Option<String>,
+    /// --dialect tmf882x-text: the histogram frames to record.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000_000))]
+    pub(super) frames: Option<u32>,
+    /// --dialect tmf882x-text: end the capture (complete: false) when no frame has come for
+    /// this many seconds.
+    #[arg(long, default_value_t = 5.0)]
+    pub(super) frame_timeout_s: f64,
+    /// --dialect tmf882x-text: the bin width to record, picoseconds (the stream does not carry
+    /// it; default: uncalibrated).
+    #[arg(long)]
+    pub(super) bin_width_ps: Option<f64>,
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=8))]
     channel: u8,
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
@@ -26,7 +44,7 @@ pub struct CaptureArgs {
     average: u32,
     /// The capture folder to create.
     #[arg(short, long)]
-    output: PathBuf,
+    pub(super) output: PathBuf,
     /// Vertical scale; when not given, the scope's own (the front panel's, or a tprf mock's
     /// autoscale of its pulse) is read and kept.
     #[arg(long)]
@@ -52,6 +70,14 @@ pub struct CaptureArgs {
 }
 
 pub fn run(args: CaptureArgs) -> Result<()> {
+    if args.dialect.is_some() {
+        return super::capture_text::run(&args);
+    }
+    if args.frames.is_some() || args.bin_width_ps.is_some() {
+        return Err(anyhow!(
+            "--frames and --bin-width-ps are for --dialect tmf882x-text; a scope takes --shots"
+        ));
+    }
     let mut settings = ScopeSettings::time_of_flight(args.channel, args.average);
     if let Some(v) = args.volts_per_div {
         settings.vertical.volts_per_div = v;

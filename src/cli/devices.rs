@@ -74,6 +74,13 @@ pub fn run(args: DevicesArgs) -> Result<()> {
                 } else {
                     writeln!(out, "  {resource}  {}", port.kind)?;
                 }
+                if let Some(maker) = port.sensor_bridge_maker() {
+                    writeln!(
+                        out,
+                        "      a board by {maker}: if it runs the ams TMF882x driver, `tprf capture --device {} --dialect tmf882x-text --frames N -o DIR`",
+                        bridge_resource(&port.port)
+                    )?;
+                }
             }
         }
     }
@@ -83,6 +90,14 @@ pub fn run(args: DevicesArgs) -> Result<()> {
         writeln!(out, "  mock::{name}  {what}")?;
     }
     Ok(())
+}
+
+/// The resource that opens a sensor bridge's port at the ams driver's rate.
+fn bridge_resource(port: &str) -> String {
+    format!(
+        "ASRL{port}::{}::INSTR",
+        tprf::stream::tmf882x_text::DEFAULT_BAUD
+    )
 }
 
 fn as_json(found: &discovery::Discovery) -> serde_json::Value {
@@ -108,7 +123,14 @@ fn as_json(found: &discovery::Discovery) -> serde_json::Value {
         match &found.serial {
             Ok(list) => serde_json::json!(list
             .iter()
-            .map(|p| serde_json::json!({ "resource": p.resource().to_string(), "kind": p.kind }))
+            .map(|p| serde_json::json!({
+                "resource": p.resource().to_string(),
+                "kind": p.kind,
+                "sensor_bridge": p.sensor_bridge_maker().map(|maker| serde_json::json!({
+                    "maker": maker,
+                    "tmf882x_text_resource": bridge_resource(&p.port),
+                })),
+            }))
             .collect::<Vec<_>>()),
             Err(why) => serde_json::json!({ "error": why }),
         };

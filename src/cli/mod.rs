@@ -2,6 +2,7 @@
 
 mod calibrate;
 mod capture;
+mod capture_text;
 mod check;
 mod compare;
 mod compare_sweep;
@@ -10,6 +11,7 @@ mod devices;
 mod exit;
 mod import;
 mod interrupt;
+mod mock_rig;
 mod mock_scope;
 mod preflight;
 mod render;
@@ -57,7 +59,11 @@ enum Command {
     /// Serve a simulated oscilloscope on a TCP port (raw SCPI, like port 5025), its waveform
     /// rendered from a scene.
     MockScope(mock_scope::MockScopeArgs),
-    /// Record shots from a scope into a capture bundle (capture.json, CSV and raw bytes per shot).
+    /// Serve a simulated ams TMF882x rig on a pseudo-terminal (--text: the Arduino driver's
+    /// text stream), its histograms rendered from a scene; the terminal's path is printed.
+    MockRig(mock_rig::MockRigArgs),
+    /// Record shots from a scope into a capture bundle (capture.json, CSV and raw bytes per shot),
+    /// or histogram frames from an ams TMF882x rig's text stream (--dialect tmf882x-text).
     Capture(capture::CaptureArgs),
     /// Verify a recorded capture and summarise it, or re-export it through the replay device.
     Replay(replay::ReplayArgs),
@@ -83,6 +89,7 @@ pub fn main() -> ExitCode {
         Command::Calibrate(args) => calibrate::run(args),
         Command::Sense(args) => sense::run(args),
         Command::MockScope(args) => mock_scope::run(args),
+        Command::MockRig(args) => mock_rig::run(args),
         Command::Capture(args) => capture::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Import(args) => import::run(args),

@@ -11,6 +11,28 @@ pub struct SerialPortEntry {
     pub port: String,
     /// "USB 2341:0043 Arduino Uno (serial 75830)", "PCI", "Bluetooth", or empty.
     pub kind: String,
+    /// The USB vendor id, for a USB-serial port.
+    pub usb_vendor_id: Option<u16>,
+}
+
+/// USB vendor ids of the boards the ams TMF882x Arduino driver runs on: Arduino (0x2341, and
+/// 0x2A03 of the former arduino.org) and Raspberry Pi (0x2E8A, the RP2040 boards). Another
+/// board with the driver is not recognised; its port is still listed.
+pub const SENSOR_BRIDGE_VENDORS: &[(u16, &str)] = &[
+    (0x2341, "Arduino"),
+    (0x2A03, "Arduino"),
+    (0x2E8A, "Raspberry Pi (RP2040)"),
+];
+
+impl SerialPortEntry {
+    /// The board maker, when the port is on a board that may run the ams TMF882x driver.
+    pub fn sensor_bridge_maker(&self) -> Option<&'static str> {
+        let vid = self.usb_vendor_id?;
+        SENSOR_BRIDGE_VENDORS
+            .iter()
+            .find(|(v, _)| *v == vid)
+            .map(|(_, maker)| *maker)
+    }
 }
 
 impl SerialPortEntry {
@@ -48,6 +70,10 @@ pub fn list_serial_ports() -> Result<Vec<SerialPortEntry>, String> {
         .into_iter()
         .map(|info| SerialPortEntry {
             port: info.port_name,
+            usb_vendor_id: match &info.port_type {
+                serialport::SerialPortType::UsbPort(usb) => Some(usb.vid),
+                _ => None,
+            },
             kind: match info.port_type {
                 serialport::SerialPortType::UsbPort(usb) => {
                     let mut kind = format!("USB {:04x}:{:04x}", usb.vid, usb.pid);
@@ -73,6 +99,22 @@ pub fn list_serial_ports() -> Result<Vec<SerialPortEntry>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn arduino_and_rp2040_ports_are_named_as_possible_sensor_bridges() {
+        let entry = |vid| SerialPortEntry {
+            port: "/dev/ttyACM0".into(),
+            kind: String::new(),
+            usb_vendor_id: vid,
+        };
+        assert_eq!(entry(Some(0x2341)).sensor_bridge_maker(), Some("Arduino"));
+        assert_eq!(
+            entry(Some(0x2E8A)).sensor_bridge_maker(),
+            Some("Raspberry Pi (RP2040)")
+        );
+        assert_eq!(entry(Some(0x0403)).sensor_bridge_maker(), None);
+        assert_eq!(entry(None).sensor_bridge_maker(), None);
+    }
 
     #[test]
     fn discovery_on_a_machine_without_instruments_does_not_fail() {

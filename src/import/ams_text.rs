@@ -25,7 +25,7 @@ pub const BINS: usize = 128;
 /// Three byte slices (low, middle, high) of every channel.
 pub const SUBPACKETS: usize = 3 * CHANNELS;
 const RAW_FIELDS: usize = 3 + BINS;
-const OBJ_FIELDS: usize = 78;
+pub const OBJ_FIELDS: usize = 78;
 /// Fields 6..24 hold (distance mm, confidence) of the first target of zones 1-9, fields
 /// 42..60 those of the second target (3x3 mode).
 const FIRST_TARGETS: usize = 6;

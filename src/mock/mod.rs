@@ -11,11 +11,16 @@
 //! its replies, an empty read being `TimedOut` as a silent instrument is. Put it behind a
 //! `MemoryTransport`, a framed pipe, or the TCP [`server`]. Every byte written to it is untrusted:
 //! lines, queued replies and records are bounded, and nothing a client sends can make it panic.
+//!
+//! The mock ams TMF882x rig is here too: its text stream ([`tmf882x_text`]), the faults it can
+//! inject ([`text_faults`]), and its pseudo-terminal server ([`pty_rig`], Unix).
 
 pub mod hardware;
 mod header;
 mod keysight;
 mod output;
+#[cfg(unix)]
+pub mod pty_rig;
 mod rigol;
 pub mod server;
 mod siglent;
@@ -23,6 +28,8 @@ pub mod signal;
 pub mod source;
 mod state;
 mod tektronix;
+pub mod text_faults;
+pub mod tmf882x_text;
 
 pub use source::MockSource;
 

@@ -1,0 +1,140 @@
+//! `tprf mock-rig --text`: a simulated ams TMF882x rig on a pseudo-terminal, printing the ams
+//! Arduino driver's text stream of histograms rendered from a scene through the `tmf8820`
+//! preset; the terminal's path goes to standard output for other programs to open.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct MockRigArgs {
+    /// Speak the ams TMF882x Arduino text stream (`#Raw` and `#Obj` lines). The framed binary
+    /// protocol of tprf's own firmware is not served by this build.
+    #[arg(long)]
+    text: bool,
+    /// Scene the sensor sees, with 9 zones (default: the built-in scenes/tmf8820-plane.json).
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// The histogram sensor: a preset name or a sensor file with 128 bins and a sampled light.
+    #[arg(long, default_value = tprf::mock::tmf882x_text::DEFAULT_SENSOR)]
+    sensor: String,
+    /// Seed of the render and of every frame's shot noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Frames per second (the real driver at 1 000 000 baud manages about 6: a frame is about
+    /// 16 kB of text).
+    #[arg(long, default_value_t = 10.0)]
+    fps: f64,
+    /// Stop after this many frames, once the host has left (default: stream until stopped).
+    #[arg(long)]
+    frames: Option<u64>,
+    /// A fault to put in the stream, repeatable: start:LINE, drop:FRAME:LINE,
+    /// repeat:FRAME:LINE, corrupt:FRAME:LINE, garbage:FRAME:LINE, hang-up:FRAME:LINE (frames
+    /// from 1, lines 1-31, line 31 the #Obj line).
+    #[arg(long = "fault", value_parser = tprf::mock::text_faults::TextFault::parse)]
+    faults: Vec<tprf::mock::text_faults::TextFault>,
+    /// Milliseconds between a host opening the port and the first byte (a serial open flushes
+    /// the port, so bytes sent at once could be lost).
+    #[arg(long, default_value_t = 250)]
+    settle_ms: u64,
+    /// Also write the terminal's path to this file (written whole, then renamed into place).
+    #[arg(long)]
+    path_file: Option<PathBuf>,
+}
+
+#[cfg(not(unix))]
+pub fn run(_args: MockRigArgs) -> Result<()> {
+    bail!("tprf mock-rig needs a pseudo-terminal pair, which this build has only on Unix")
+}
+
+#[cfg(unix)]
+pub fn run(args: MockRigArgs) -> Result<()> {
+    use std::io::Write;
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicBool;
+    use std::time::Duration;
+    use tprf::mock::pty_rig::{Ended, Event, Pacing, PtyRig, serve_text};
+    use tprf::mock::text_faults::FaultPlan;
+    use tprf::mock::tmf882x_text::TextRig;
+
+    if !args.text {
+        bail!(
+            "give --text: only the ams TMF882x text stream is served by this build (the binary \
+             protocol of tprf's own firmware is not)"
+        );
+    }
+    if !(args.fps.is_finite() && args.fps > 0.0 && args.fps <= 1000.0) {
+        bail!("--fps {}: give a rate above 0 and at most 1000 frames per second", args.fps);
+    }
+    let sensor = tprf::sensor::load_sensor(&args.sensor)
+        .with_context(|| format!("loading the mock rig's sensor {:?}", args.sensor))?;
+    let rig = TextRig::render(args.scene.as_deref(), &sensor, args.seed)
+        .context("preparing the mock rig's histograms")?;
+    let mut pty = PtyRig::open().context("opening a pseudo-terminal pair")?;
+    if let Some(path) = &args.path_file {
+        let mut partial = path.as_os_str().to_owned();
+        partial.push(".partial");
+        let partial = PathBuf::from(partial);
+        std::fs::write(&partial, format!("{}\n", pty.path()))
+            .and_then(|()| std::fs::rename(&partial, path))
+            .with_context(|| format!("{}: cannot write the path file", path.display()))?;
+    }
+    {
+        let mut out = super::stdout::stdout();
+        writeln!(out, "{}", pty.path())?;
+        out.flush()?;
+    }
+    eprintln!(
+        "mock TMF882x rig (ams text stream, scene {}, sensor {}, seed {}, {} frames/s{}) on {}: \
+         open ASRL{}::1000000::INSTR",
+        rig.scene,
+        rig.sensor,
+        rig.seed,
+        args.fps,
+        if args.faults.is_empty() {
+            String::new()
+        } else {
+            format!(", {} faults", args.faults.len())
+        },
+        pty.path(),
+        pty.path()
+    );
+    // Ctrl-C ends the stream between frames; the pty closes as the process ends.
+    super::interrupt::poll_instead();
+    let stop = Arc::new(AtomicBool::new(false));
+    let watcher = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            while !super::interrupt::requested() {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            stop.store(true, std::sync::atomic::Ordering::SeqCst);
+        })
+    };
+    drop(watcher);
+    let pacing = Pacing {
+        frames_per_second: args.fps,
+        frames: args.frames,
+        settle: Duration::from_millis(args.settle_ms),
+    };
+    let ended = serve_text(
+        &mut pty,
+        &rig,
+        &FaultPlan::new(args.faults.clone()),
+        &pacing,
+        &stop,
+        &mut |event| match event {
+            Event::HostArrived { next_frame } => {
+                eprintln!("host connected: streaming from frame {next_frame}")
+            }
+            Event::HostLeft { frame } => eprintln!("host left during frame {frame}"),
+        },
+    )
+    .context("serving the mock rig")?;
+    match ended {
+        Ended::AllSent { frames } => eprintln!("sent {frames} frames; the host has left"),
+        Ended::HungUp { frame } => eprintln!("hung up after frame {frame}'s last line (--fault)"),
+        Ended::Stopped { frames } => eprintln!("stopped after {frames} frames"),
+    }
+    Ok(())
+}
