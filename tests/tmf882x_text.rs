@@ -60,12 +60,18 @@ impl Drop for Rig {
     }
 }
 
-fn capture(rig: &Rig, frames: u32, dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tprf"))
+fn capture_command(rig: &Rig, frames: u32, timeout_s: &str, dir: &Path) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_tprf"));
+    command
         .args(["capture", "--device", &rig.resource()])
         .args(["--dialect", "tmf882x-text", "--frames", &frames.to_string()])
-        .args(["--frame-timeout-s", "20", "-o"])
-        .arg(dir)
+        .args(["--frame-timeout-s", timeout_s, "-o"])
+        .arg(dir);
+    command
+}
+
+fn capture(rig: &Rig, frames: u32, dir: &Path) -> Output {
+    capture_command(rig, frames, "20", dir)
         .output()
         .expect("run tprf capture")
 }
@@ -134,13 +140,30 @@ fn capture_records_frames_from_the_mock_rig_over_a_pseudo_terminal() {
     // The #Obj results go with each frame.
     assert_eq!(frames[0].on_chip.len(), 18);
     assert_eq!(frames[0].temperature_c, Some(25.0));
+    // The live reader and `tprf import ams-text` of the kept stream write the same frames.
+    let imported = dir.path().join("imported");
+    let out = Command::new(env!("CARGO_BIN_EXE_tprf"))
+        .args(["import", "ams-text"])
+        .arg(bundle.join(&log.file))
+        .arg("-o")
+        .arg(&imported)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    for f in &m.frames {
+        for name in [f.csv.clone(), f.raw.clone().unwrap()] {
+            let live = std::fs::read(bundle.join(&name)).unwrap();
+            assert_eq!(live, std::fs::read(imported.join(&name)).unwrap(), "{name}");
+        }
+    }
 }
 
 #[test]
 fn a_faulty_stream_gives_one_gap_per_damaged_frame_and_never_a_merged_frame() {
     // Frame by frame: 1 begins at line 12; 3 loses sub-packet 11; 4 has sub-packet 6 twice;
     // 5 has a byte of 256; noise between 6 and 7 (skipped); noise inside 7; 8 loses its #Obj
-    // line; 9 has sub-packet 0 twice, whose first copy is cut off by the second (a frame start).
+    // line; 9 has sub-packet 0 twice, whose first copy is cut off by the second (a frame start);
+    // 10's #Obj line comes twice (the frame is whole; the copy alone is a gap).
     let faults = [
         "start:12",
         "drop:3:12",
@@ -150,6 +173,7 @@ fn a_faulty_stream_gives_one_gap_per_damaged_frame_and_never_a_merged_frame() {
         "garbage:7:10",
         "drop:8:31",
         "repeat:9:1",
+        "repeat:10:31",
     ];
     let mut args = vec!["--fps", "60"];
     for f in &faults {
@@ -170,7 +194,7 @@ fn a_faulty_stream_gives_one_gap_per_damaged_frame_and_never_a_merged_frame() {
         .iter()
         .map(|g| (g.after_frame, g.problem.as_str()))
         .collect();
-    let expected: [(u32, &str); 7] = [
+    let expected: [(u32, &str); 8] = [
         (0, "the log starts mid-frame"),
         (1, "sub-packet 11 is missing"),
         (1, "sub-packet 6 repeated"),
@@ -178,6 +202,7 @@ fn a_faulty_stream_gives_one_gap_per_damaged_frame_and_never_a_merged_frame() {
         (2, "is neither #Raw nor #Obj"),
         (2, "no #Obj line closes the frame"),
         (2, "the frame ends before its sub-packets are complete"),
+        (4, "an #Obj line without its #Raw lines"),
     ];
     assert_eq!(gaps.len(), expected.len(), "{gaps:#?}");
     for ((after, problem), (want_after, want)) in gaps.iter().zip(expected) {
@@ -192,7 +217,56 @@ fn a_faulty_stream_gives_one_gap_per_damaged_frame_and_never_a_merged_frame() {
             .lines()
             .count()
     };
-    assert_eq!((lines(0), lines(1), lines(6)), (20, 30, 1));
+    assert_eq!((lines(0), lines(1), lines(6), lines(7)), (20, 30, 1, 1));
+}
+
+#[test]
+fn a_stalled_stream_ends_the_capture_after_the_frame_timeout() {
+    // One frame every 10 s: the first comes at once, then nothing for longer than 1.5 s.
+    let rig = Rig::start(&["--fps", "0.1"]);
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = dir.path().join("stalled");
+    let out = capture_command(&rig, 3, "1.5", &bundle).output().unwrap();
+    assert_eq!(out.status.code(), Some(4), "{}", text(&out));
+    let (m, frames) = read(&bundle);
+    assert!(!m.complete);
+    let why = m.interruption.clone().unwrap_or_default();
+    assert!(why.contains("silent for 1.5 s") && why.contains("1 of 3 frames"), "{why}");
+    assert_eq!(numbers_checked(&sent(), &m, &frames), vec![1]);
+}
+
+#[test]
+fn ctrl_c_ends_the_capture_keeping_every_frame_taken() {
+    let rig = Rig::start(&["--fps", "10"]);
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = dir.path().join("interrupted");
+    let child = capture_command(&rig, 1000, "20", &bundle)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for a few frames on disk, then SIGINT this child (by its id).
+    let manifest = bundle.join("capture.json");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < deadline
+        && !std::fs::read_to_string(&manifest).is_ok_and(|t| t.contains("histogram-0003.csv"))
+    {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let sent_signal = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent_signal.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", text(&out));
+    let (m, frames) = read(&bundle);
+    assert!(!m.complete);
+    let why = m.interruption.clone().unwrap_or_default();
+    assert!(why.starts_with("interrupted (Ctrl-C)"), "{why}");
+    let numbers = numbers_checked(&sent(), &m, &frames);
+    assert!(numbers.len() >= 3, "{numbers:?}");
+    assert_eq!(numbers, (1..=numbers.len() as u64).collect::<Vec<_>>());
 }
 
 #[test]

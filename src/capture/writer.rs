@@ -55,12 +55,11 @@ pub(crate) fn write_manifest_json<T: serde::Serialize>(
     dir: &Path,
     manifest: &T,
 ) -> Result<(), CaptureError> {
-    let mut text = serde_json::to_string_pretty(manifest).map_err(|e| CaptureError::Corrupt {
-        path: dir.join(MANIFEST_FILE),
-        problem: format!("cannot encode the manifest: {e}"),
-    })?;
-    text.push('\n');
-    write_file(dir, MANIFEST_FILE, text.as_bytes())
+    // Streamed, not built as one string: a long live capture's manifest runs to tens of MB.
+    super::atomic::write_file_with(dir, MANIFEST_FILE, |out| {
+        serde_json::to_writer_pretty(&mut *out, manifest).map_err(std::io::Error::other)?;
+        std::io::Write::write_all(out, b"\n")
+    })
 }
 
 impl CaptureWriter {

@@ -102,16 +102,16 @@ pub fn run(args: MockRigArgs) -> Result<()> {
     // Ctrl-C ends the stream between frames; the pty closes as the process ends.
     super::interrupt::poll_instead();
     let stop = Arc::new(AtomicBool::new(false));
-    let watcher = {
+    {
+        // The flag the server polls, set from the process's one Ctrl-C flag.
         let stop = stop.clone();
         std::thread::spawn(move || {
             while !super::interrupt::requested() {
                 std::thread::sleep(Duration::from_millis(50));
             }
             stop.store(true, std::sync::atomic::Ordering::SeqCst);
-        })
-    };
-    drop(watcher);
+        });
+    }
     let pacing = Pacing {
         frames_per_second: args.fps,
         frames: args.frames,
