@@ -85,7 +85,11 @@ fn sent() -> TextRig {
 /// The capture read back with every checksum verified.
 fn read(dir: &Path) -> (HistogramManifest, Vec<HistogramFrame>) {
     let capture = read_capture(dir).unwrap_or_else(|e| panic!("{e}"));
-    let manifest = capture.manifest.as_histogram().expect("a histogram capture").clone();
+    let manifest = capture
+        .manifest
+        .as_histogram()
+        .expect("a histogram capture")
+        .clone();
     let frames = capture.histogram().expect("histogram data").frames.clone();
     (manifest, frames)
 }
@@ -98,10 +102,17 @@ fn numbers_checked(rig: &TextRig, m: &HistogramManifest, frames: &[HistogramFram
         .iter()
         .zip(frames)
         .map(|(record, frame)| {
-            let n = record.chip.expect("the #Obj line's chip fields").measurement_number;
+            let n = record
+                .chip
+                .expect("the #Obj line's chip fields")
+                .measurement_number;
             let sent = rig.frame(n);
             assert_eq!(frame.zones, sent.zones, "frame {n}'s zones");
-            assert_eq!(frame.reference.as_deref(), Some(&sent.reference[..]), "frame {n}");
+            assert_eq!(
+                frame.reference.as_deref(),
+                Some(&sent.reference[..]),
+                "frame {n}"
+            );
             n
         })
         .collect()
@@ -128,7 +139,10 @@ fn capture_records_frames_from_the_mock_rig_over_a_pseudo_terminal() {
     let (m, frames) = read(&bundle);
     assert!(m.complete);
     assert!(m.gaps.is_empty(), "{:?}", m.gaps);
-    assert_eq!(numbers_checked(&sent(), &m, &frames), (1..=8).collect::<Vec<u64>>());
+    assert_eq!(
+        numbers_checked(&sent(), &m, &frames),
+        (1..=8).collect::<Vec<u64>>()
+    );
     assert_eq!((m.zones, m.bins, m.reference), (9, 128, true));
     // Every byte the rig sent is kept, and each frame's own 31 lines beside it.
     let log = m.stream_log.as_ref().expect("a stream log");
@@ -231,7 +245,10 @@ fn a_stalled_stream_ends_the_capture_after_the_frame_timeout() {
     let (m, frames) = read(&bundle);
     assert!(!m.complete);
     let why = m.interruption.clone().unwrap_or_default();
-    assert!(why.contains("silent for 1.5 s") && why.contains("1 of 3 frames"), "{why}");
+    assert!(
+        why.contains("silent for 1.5 s") && why.contains("1 of 3 frames"),
+        "{why}"
+    );
     assert_eq!(numbers_checked(&sent(), &m, &frames), vec![1]);
 }
 
@@ -285,7 +302,9 @@ fn a_rig_that_hangs_up_mid_frame_leaves_the_frames_taken_and_a_gap() {
     assert_eq!(numbers_checked(&sent(), &m, &frames), vec![1, 2, 3]);
     assert_eq!(m.gaps.len(), 1);
     assert!(
-        m.gaps[0].problem.starts_with("the stream stopped mid-frame"),
+        m.gaps[0]
+            .problem
+            .starts_with("the stream stopped mid-frame"),
         "{}",
         m.gaps[0].problem
     );
@@ -305,7 +324,10 @@ fn a_second_host_picks_up_where_the_stream_is() {
     assert_eq!(numbers_checked(&rig_frames, &m1, &f1), vec![1, 2, 3]);
     let (m2, f2) = read(&two);
     let later = numbers_checked(&rig_frames, &m2, &f2);
-    assert!(later[0] > 3 && later.windows(2).all(|w| w[1] > w[0]), "{later:?}");
+    assert!(
+        later[0] > 3 && later.windows(2).all(|w| w[1] > w[0]),
+        "{later:?}"
+    );
 }
 
 /// Stream `seconds` at 30 frames per second and check that every frame arrives, in order,
@@ -347,7 +369,11 @@ fn soak(seconds: u32) {
         .iter()
         .map(|r| r.chip.unwrap().measurement_number)
         .collect();
-    assert_eq!(numbers, (1..=u64::from(frames)).collect::<Vec<_>>(), "no frame lost");
+    assert_eq!(
+        numbers,
+        (1..=u64::from(frames)).collect::<Vec<_>>(),
+        "no frame lost"
+    );
     // Spot-check the data of the first, a middle and the last frame.
     let rig_frames = sent();
     for i in [0, records.len() / 2, records.len() - 1] {
@@ -369,9 +395,15 @@ fn soak(seconds: u32) {
          peak {peak} kB (growth {growth_kib} kB, bound {allowed_kib} kB)",
         f64::from(frames) / wall
     );
-    assert!(growth_kib <= allowed_kib, "resident memory grew {growth_kib} kB");
+    assert!(
+        growth_kib <= allowed_kib,
+        "resident memory grew {growth_kib} kB"
+    );
     // It kept pace: the rig's 30 frames/s, not slower (plus the rig's settle and start-up).
-    assert!(wall < f64::from(seconds) * 1.1 + 5.0, "{wall} s for {frames} frames");
+    assert!(
+        wall < f64::from(seconds) * 1.1 + 5.0,
+        "{wall} s for {frames} frames"
+    );
 }
 
 #[test]

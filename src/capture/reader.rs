@@ -3,9 +3,8 @@
 //! row, a histogram frame's counts parsed and its shape checked.
 
 use super::histogram::{
-    BinWidth, HistogramCapture, HistogramFrame, HistogramManifest, MAX_BINS, MAX_ZONES, STREAM_LOG_FILE,
-    check_pose,
-    frame_file_names, gap_file_name,
+    BinWidth, HistogramCapture, HistogramFrame, HistogramManifest, MAX_BINS, MAX_ZONES,
+    STREAM_LOG_FILE, check_pose, frame_file_names, gap_file_name,
 };
 use super::histogram_csv::parse_frame_csv;
 use super::manifest::{

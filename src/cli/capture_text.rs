@@ -55,7 +55,10 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     let mut port = tprf::device::transport::open::open(&resource, Duration::from_millis(100))
         .map_err(|e| anyhow!("{e}"))
         .fail_as(Failure::Device)?;
-    eprintln!("reading the ams TMF882x text stream from {}", port.describe());
+    eprintln!(
+        "reading the ams TMF882x text stream from {}",
+        port.describe()
+    );
     let mut settings = TextCaptureSettings::new(frames);
     settings.frame_timeout = Duration::from_secs_f64(args.frame_timeout_s.min(86_400.0));
     settings.bin_width = bin_width;

@@ -119,21 +119,21 @@ fn as_json(found: &discovery::Discovery) -> serde_json::Value {
         ),
         Err(why) => serde_json::json!({ "error": why }),
     };
-    let serial =
-        match &found.serial {
-            Ok(list) => serde_json::json!(list
-            .iter()
-            .map(|p| serde_json::json!({
-                "resource": p.resource().to_string(),
-                "kind": p.kind,
-                "sensor_bridge": p.sensor_bridge_maker().map(|maker| serde_json::json!({
-                    "maker": maker,
-                    "tmf882x_text_resource": bridge_resource(&p.port),
-                })),
-            }))
-            .collect::<Vec<_>>()),
-            Err(why) => serde_json::json!({ "error": why }),
-        };
+    let serial = match &found.serial {
+        Ok(list) => serde_json::json!(
+            list.iter()
+                .map(|p| serde_json::json!({
+                    "resource": p.resource().to_string(),
+                    "kind": p.kind,
+                    "sensor_bridge": p.sensor_bridge_maker().map(|maker| serde_json::json!({
+                        "maker": maker,
+                        "tmf882x_text_resource": bridge_resource(&p.port),
+                    })),
+                }))
+                .collect::<Vec<_>>()
+        ),
+        Err(why) => serde_json::json!({ "error": why }),
+    };
     let mocks: Vec<_> = MOCK_DEVICES
         .iter()
         .map(|(name, what)| serde_json::json!({ "resource": format!("mock::{name}"), "description": what }))

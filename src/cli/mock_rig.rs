@@ -64,7 +64,10 @@ pub fn run(args: MockRigArgs) -> Result<()> {
         );
     }
     if !(args.fps.is_finite() && args.fps > 0.0 && args.fps <= 1000.0) {
-        bail!("--fps {}: give a rate above 0 and at most 1000 frames per second", args.fps);
+        bail!(
+            "--fps {}: give a rate above 0 and at most 1000 frames per second",
+            args.fps
+        );
     }
     let sensor = tprf::sensor::load_sensor(&args.sensor)
         .with_context(|| format!("loading the mock rig's sensor {:?}", args.sensor))?;

@@ -34,9 +34,9 @@ impl PtyRig {
     /// A new pair. The terminal side is closed at once, so that only a host holds it open.
     pub fn open() -> io::Result<PtyRig> {
         let (mut master, terminal) = TTYPort::pair().map_err(io::Error::from)?;
-        let path = terminal.name().ok_or_else(|| {
-            io::Error::other("the pseudo-terminal's terminal side has no path")
-        })?;
+        let path = terminal
+            .name()
+            .ok_or_else(|| io::Error::other("the pseudo-terminal's terminal side has no path"))?;
         drop(terminal);
         master.set_timeout(POLL).map_err(io::Error::from)?;
         Ok(PtyRig { master, path })
@@ -115,9 +115,13 @@ pub enum Ended {
 /// What the rig reports as it goes (for its standard error).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Event {
-    HostArrived { next_frame: u64 },
+    HostArrived {
+        next_frame: u64,
+    },
     /// The host left before frame `frame` was all sent.
-    HostLeft { frame: u64 },
+    HostLeft {
+        frame: u64,
+    },
 }
 
 /// Stream `rig`'s frames, with `faults`, to whatever host opens the terminal side.
@@ -135,9 +139,7 @@ pub fn serve_text(
         if !pty.wait_for_host(stop)? {
             return Ok(Ended::Stopped { frames: number - 1 });
         }
-        on_event(Event::HostArrived {
-            next_frame: number,
-        });
+        on_event(Event::HostArrived { next_frame: number });
         std::thread::sleep(pacing.settle);
         let start = Instant::now();
         let mut sent_to_this_host: u32 = 0;
@@ -153,7 +155,9 @@ pub fn serve_text(
                 }
                 return Ok(Ended::AllSent { frames: all });
             }
-            if let Some(wait) = (start + interval * sent_to_this_host).checked_duration_since(Instant::now()) {
+            if let Some(wait) =
+                (start + interval * sent_to_this_host).checked_duration_since(Instant::now())
+            {
                 std::thread::sleep(wait);
             }
             let frame = faults.apply(number, rig.lines(number));

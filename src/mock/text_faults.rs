@@ -106,7 +106,9 @@ impl FaultPlan {
                 let copies = 1 + self
                     .faults
                     .iter()
-                    .filter(|f| matches!(**f, TextFault::Repeat { frame, line } if here(frame, line)))
+                    .filter(
+                        |f| matches!(**f, TextFault::Repeat { frame, line } if here(frame, line)),
+                    )
                     .count();
                 for _ in 0..copies {
                     out.push(line.clone());
@@ -166,8 +168,16 @@ mod tests {
             Ok(TextFault::StartAt { line: 9 })
         );
         assert!(TextFault::parse("drop:0:3").unwrap_err().contains("frame"));
-        assert!(TextFault::parse("drop:1:32").unwrap_err().contains("1 to 31"));
-        assert!(TextFault::parse("melt:1:2").unwrap_err().contains("unknown fault"));
+        assert!(
+            TextFault::parse("drop:1:32")
+                .unwrap_err()
+                .contains("1 to 31")
+        );
+        assert!(
+            TextFault::parse("melt:1:2")
+                .unwrap_err()
+                .contains("unknown fault")
+        );
         assert!(TextFault::parse("drop").is_err());
     }
 

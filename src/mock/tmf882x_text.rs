@@ -14,9 +14,9 @@ use super::source::{MOCK_SAMPLES_PER_PIXEL, SourceError};
 use crate::import::ams_text::{self, BINS, CHANNELS, OBJ_FIELDS};
 use crate::random::{SampleRng, poisson};
 use crate::render::{Method, RenderSettings, render};
+use crate::sensor::SensorError;
 use crate::sensor::pipeline::Readout;
 use crate::sensor::preset::{LightFile, LoadedSensor};
-use crate::sensor::SensorError;
 use std::path::Path;
 
 /// `scenes/tmf8820-plane.json`, built in so the mock runs from any directory.
@@ -190,11 +190,7 @@ impl TextRig {
 
 /// Where a histogram peaks, with a parabola through the three bins around its largest.
 fn peak_bin(counts: &[f64]) -> f64 {
-    let Some((i, _)) = counts
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-    else {
+    let Some((i, _)) = counts.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)) else {
         return 0.0;
     };
     if i == 0 || i + 1 >= counts.len() {
@@ -253,12 +249,18 @@ mod tests {
     fn a_scene_without_nine_zones_is_refused_by_name() {
         let sensor = crate::sensor::load_sensor(DEFAULT_SENSOR).unwrap();
         let err = TextRig::render(
-            Some(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/plane.json"))),
+            Some(Path::new(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/scenes/plane.json"
+            ))),
             &sensor,
             1,
         )
         .unwrap_err()
         .to_string();
-        assert!(err.contains("plane.json") && err.contains("9 zones"), "{err}");
+        assert!(
+            err.contains("plane.json") && err.contains("9 zones"),
+            "{err}"
+        );
     }
 }

@@ -31,7 +31,8 @@ impl LineSplitter {
             };
             if !self.dropping {
                 let room = self.max_line - self.partial.len();
-                self.partial.extend_from_slice(&part[..part.len().min(room)]);
+                self.partial
+                    .extend_from_slice(&part[..part.len().min(room)]);
                 if part.len() > room {
                     each(&self.partial);
                     self.partial.clear();
@@ -77,7 +78,10 @@ mod tests {
     #[test]
     fn chunks_split_anywhere_give_the_same_lines() {
         let (lines, rest) = lines_of(&[b"ab", b"c\nde\n\nf", b"g\nh"], 100);
-        assert_eq!(lines, vec![b"abc".to_vec(), b"de".to_vec(), vec![], b"fg".to_vec()]);
+        assert_eq!(
+            lines,
+            vec![b"abc".to_vec(), b"de".to_vec(), vec![], b"fg".to_vec()]
+        );
         assert_eq!(rest, Some(b"h".to_vec()));
     }
 

@@ -138,7 +138,12 @@ pub fn record(
         }
         let n = match port.read(&mut buffer) {
             Ok(n) => n,
-            Err(e) if matches!(e.kind(), io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock) => {
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock
+                ) =>
+            {
                 continue;
             }
             Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
@@ -183,9 +188,10 @@ pub fn record(
                 recorder.put(piece)?;
             }
             let taken = recorder.taken;
-            recorder
-                .writer
-                .abandon(&format!("{why}; {taken} of {} frames taken", settings.frames))?
+            recorder.writer.abandon(&format!(
+                "{why}; {taken} of {} frames taken",
+                settings.frames
+            ))?
         }
     };
     Ok(TextCaptureOutcome {
