@@ -90,8 +90,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         bail!("need --min-m below --max-m, positive --cycles and --samples");
     }
     let sweep = dataset::load(&args.capture)?;
-    let text = std::fs::read_to_string(&args.scene)
-        .with_context(|| format!("{}: cannot read the scene template", args.scene.display()))?;
+    let text = tprf::scene::read_text(&args.scene).context("the scene template")?;
     let preset = load_sensor("tmf8820")?.sensor;
     let Readout::Histogram {
         bin_width_s,

@@ -376,9 +376,7 @@ fn scene_of(args: &CompareArgs, provenance: Option<&Provenance>) -> Result<(Path
             ));
         }
     };
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("{}: cannot read the scene", path.display()))
-        .fail_as(Failure::Input)?;
+    let text = tprf::scene::read_text(&path).fail_as(Failure::Input)?;
     Ok((path, text))
 }
 

@@ -25,8 +25,8 @@ pub(super) fn run(args: &CompareArgs, sweep: &Path, began: Instant) -> Result<Co
     let plan = tprf::scene::sweep::load(sweep)
         .map_err(anyhow::Error::from)
         .fail_as(Failure::Input)?;
-    let template_text = std::fs::read_to_string(&plan.template)
-        .with_context(|| format!("{}: cannot read the template", plan.template.display()))
+    let template_text = tprf::scene::read_text(&plan.template)
+        .context("the sweep's template")
         .fail_as(Failure::Input)?;
     let parameter = plan.parameter.clone().unwrap_or_else(|| "record".into());
     let mut outcomes: Vec<(f64, RecordOutcome)> = Vec::new();

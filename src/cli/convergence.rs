@@ -331,8 +331,12 @@ fn load_reference(
         return Ok((reference, "analytic".to_string()));
     }
     let path = Path::new(given);
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read the reference file", path.display()))?;
+    // A regular file only, bounded as a rendered TPRF is.
+    let reference_file = tprf::json_file::JsonKind {
+        what: "reference file",
+        max_bytes: 1 << 30,
+    };
+    let text = tprf::json_file::read_text(path, &reference_file)?;
     let reference = Reference::from_json(&text, &path.display().to_string(), scene)
         .with_context(|| format!("{}: not usable as the reference", path.display()))?;
     Ok((reference, file_name(path)))

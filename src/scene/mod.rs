@@ -46,6 +46,12 @@ const SCENE_FILE: JsonKind = JsonKind {
     max_bytes: 1 << 30,
 };
 
+/// A scene file's text as [`load`] reads it (a regular file only, bounded in size), for the
+/// commands that keep the text (a sweep's template, a comparison's scene).
+pub fn read_text(file: &Path) -> Result<String, json_file::LoadError> {
+    json_file::read_text(file, &SCENE_FILE)
+}
+
 /// As [`load`], refusing scenes whose result would need more than `memory_limit_bytes`.
 pub fn load_with_limit(file: &Path, memory_limit_bytes: u64) -> Result<Scene, SceneError> {
     let text = json_file::read_text(file, &SCENE_FILE)?;
