@@ -320,7 +320,14 @@ fn a_render_that_misses_caustics_says_so_and_bad_outputs_fail_before_rendering()
         .output()
         .unwrap();
     assert!(o.status.success());
-    assert!(good.exists() && !dir.path().join("out.csv.partial").exists());
+    assert!(good.exists());
+    // No temporary file of the writer (a random name beside the output) is left.
+    let left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|name| tprf::files::is_temporary_name(name))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
 }
 
 #[test]
