@@ -506,7 +506,9 @@ fn sigrok_cli_captures_a_frame_whose_values_are_the_mocks_own() {
     let mut writer = stream.try_clone().unwrap();
     let mut reader = BufReader::new(stream);
     writer
-        .write_all(b":WAV:SOUR CHAN1\n:WAV:MODE NORM\n:WAV:FORM BYTE\n:WAV:YINC?\n:WAV:YOR?\n:WAV:YREF?\n")
+        .write_all(
+            b":WAV:SOUR CHAN1\n:WAV:MODE NORM\n:WAV:FORM BYTE\n:WAV:YINC?\n:WAV:YOR?\n:WAV:YREF?\n",
+        )
         .unwrap();
     let y_increment: f64 = read_reply_line(&mut reader).parse().unwrap();
     let y_origin: f64 = read_reply_line(&mut reader).parse().unwrap();
@@ -548,7 +550,13 @@ fn an_instrument_error_after_a_shot_is_recorded_or_refuses_the_capture() {
             ("-222,\"Data out of range; injected\"", true),
         ] {
             let mut child = tprf()
-                .args(["mock-scope", "--listen", "127.0.0.1:0", "--dialect", dialect])
+                .args([
+                    "mock-scope",
+                    "--listen",
+                    "127.0.0.1:0",
+                    "--dialect",
+                    dialect,
+                ])
                 .args(["--points", "1000", "--error-after-shot"])
                 .arg(format!("2:{message}"))
                 .stdout(Stdio::piped())
@@ -565,7 +573,14 @@ fn an_instrument_error_after_a_shot_is_recorded_or_refuses_the_capture() {
             };
             let bundle = dir.path().join(format!("{dialect}-{refuses}"));
             let out = tprf()
-                .args(["capture", "--device", &server.resource(), "--shots", "3", "-o"])
+                .args([
+                    "capture",
+                    "--device",
+                    &server.resource(),
+                    "--shots",
+                    "3",
+                    "-o",
+                ])
                 .arg(&bundle)
                 .output()
                 .unwrap();
@@ -602,11 +617,22 @@ fn a_timed_capture_ends_complete_and_an_impossible_time_base_is_refused() {
     let bundle = dir.path().join("timed");
     let started = Instant::now();
     let out = tprf()
-        .args(["capture", "--device", &server.resource(), "--time", "1", "-o"])
+        .args([
+            "capture",
+            "--device",
+            &server.resource(),
+            "--time",
+            "1",
+            "-o",
+        ])
         .arg(&bundle)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(started.elapsed() >= Duration::from_secs(1));
     let kept = read_capture(&bundle).unwrap();
     assert!(kept.manifest.complete());
@@ -624,10 +650,7 @@ fn a_timed_capture_ends_complete_and_an_impossible_time_base_is_refused() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
-    assert!(
-        stderr.contains("DS1054Z is at most 50 s/div"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("DS1054Z is at most 50 s/div"), "{stderr}");
     assert!(!refused.join("capture.json").exists());
 }
 
@@ -639,7 +662,13 @@ fn a_continuous_capture_ends_complete_at_ctrl_c() {
     let server = MockServer::start("tektronix", 1_000);
     let bundle = dir.path().join("continuous");
     let capture = tprf()
-        .args(["capture", "--device", &server.resource(), "--continuous", "-o"])
+        .args([
+            "capture",
+            "--device",
+            &server.resource(),
+            "--continuous",
+            "-o",
+        ])
         .arg(&bundle)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())

@@ -659,12 +659,42 @@ fn every_dialect_records_the_settings_the_instrument_applied() {
 #[test]
 fn an_impossible_setting_is_refused_before_anything_is_sent_naming_the_limit() {
     let cases = [
-        (Dialect::Rigol, 1e3, 0.05, 1, "a DS1054Z is at most 50 s/div"),
-        (Dialect::Rigol, 5e-9, 20.0, 1, "a DS1054Z offers 1 mV to 10 V/div"),
+        (
+            Dialect::Rigol,
+            1e3,
+            0.05,
+            1,
+            "a DS1054Z is at most 50 s/div",
+        ),
+        (
+            Dialect::Rigol,
+            5e-9,
+            20.0,
+            1,
+            "a DS1054Z offers 1 mV to 10 V/div",
+        ),
         (Dialect::Rigol, 5e-9, 0.05, 2048, "averages at most 1024"),
-        (Dialect::Siglent, 5e-10, 0.05, 1, "a SDS1202X-E is at fastest 1 ns/div"),
-        (Dialect::Keysight, 5e-9, 6.0, 1, "a DSOX3024T offers 1 mV to 5 V/div"),
-        (Dialect::Tektronix, 5e3, 0.05, 1, "a MSO44 is at most 1000 s/div"),
+        (
+            Dialect::Siglent,
+            5e-10,
+            0.05,
+            1,
+            "a SDS1202X-E is at fastest 1 ns/div",
+        ),
+        (
+            Dialect::Keysight,
+            5e-9,
+            6.0,
+            1,
+            "a DSOX3024T offers 1 mV to 5 V/div",
+        ),
+        (
+            Dialect::Tektronix,
+            5e3,
+            0.05,
+            1,
+            "a MSO44 is at most 1000 s/div",
+        ),
     ];
     for (dialect, seconds_per_div, volts_per_div, averages, limit) in cases {
         let sent = Arc::new(std::sync::Mutex::new(Vec::new()));
@@ -678,7 +708,10 @@ fn an_impossible_setting_is_refused_before_anything_is_sent_naming_the_limit() {
         settings.vertical.volts_per_div = volts_per_div;
         let error = driver.configure(&settings).unwrap_err().to_string();
         assert!(error.contains(limit), "{dialect}: {error}");
-        assert!(sent.lock().unwrap().is_empty(), "{dialect}: something was sent");
+        assert!(
+            sent.lock().unwrap().is_empty(),
+            "{dialect}: something was sent"
+        );
     }
 }
 

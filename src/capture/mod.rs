@@ -29,7 +29,8 @@ pub use histogram_csv::parse_frame_csv;
 pub use histogram_writer::{FrameSource, HistogramHeader, HistogramWriter};
 pub use manifest::{
     CaptureKind, FORMAT_NAME, FORMAT_VERSION, IMPORTERS, Imported, Manifest, MockRig,
-    OLDEST_FORMAT_VERSION, Provenance, RecordedError, ScopeManifest, ScopeNoise, ShotRecord, SignalModel,
+    OLDEST_FORMAT_VERSION, Provenance, RecordedError, ScopeManifest, ScopeNoise, ShotRecord,
+    SignalModel,
 };
 pub use reader::{Capture, CaptureData, Shot, parse_manifest, parse_waveform_csv, read_capture};
 pub use writer::CaptureWriter;

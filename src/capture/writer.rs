@@ -4,8 +4,8 @@
 
 use super::atomic::write_file;
 use super::manifest::{
-    CaptureKind, FORMAT_NAME, FORMAT_VERSION, Imported, Provenance, RecordedError, ScopeManifest, ShotRecord,
-    shot_file_names, source_copy_name,
+    CaptureKind, FORMAT_NAME, FORMAT_VERSION, Imported, Provenance, RecordedError, ScopeManifest,
+    ShotRecord, shot_file_names, source_copy_name,
 };
 use super::{CaptureError, MANIFEST_FILE, sha256_hex, utc_now_rfc3339};
 use crate::device::scope::{Dialect, InstrumentError, ScopeSettings, Waveform};

@@ -95,9 +95,9 @@ fn parse_dialect(text: &str) -> Result<Dialect, String> {
 }
 
 pub fn run(args: MockScopeArgs) -> Result<()> {
-    let listen = args.listen.unwrap_or_else(|| {
-        SocketAddr::from(([127, 0, 0, 1], args.dialect.raw_socket_port()))
-    });
+    let listen = args
+        .listen
+        .unwrap_or_else(|| SocketAddr::from(([127, 0, 0, 1], args.dialect.raw_socket_port())));
     if !listen.ip().is_loopback() {
         if !args.allow_remote {
             bail!(
@@ -139,8 +139,7 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
         )
         .context("preparing the mock scope's signal")?,
     );
-    let listener =
-        TcpListener::bind(listen).with_context(|| format!("{listen}: cannot listen"))?;
+    let listener = TcpListener::bind(listen).with_context(|| format!("{listen}: cannot listen"))?;
     let bound = listener.local_addr()?;
     if let Some(path) = &args.port_file {
         let mut partial = path.as_os_str().to_owned();

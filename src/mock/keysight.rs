@@ -2,10 +2,8 @@
 
 use super::header::Command;
 use super::panel::{self, Entry, Kind, choose, flag_arg};
-use super::state::{Acquisition, AcquireType, State};
-use super::{
-    Output, Scale, channel_arg, number_arg, scale_setting, setting, ten_field_preamble,
-};
+use super::state::{AcquireType, Acquisition, State};
+use super::{Output, Scale, channel_arg, number_arg, scale_setting, setting, ten_field_preamble};
 
 /// Settings kept and reported but not modelled in the signal.
 const PANEL: &[Entry] = &[
@@ -179,7 +177,14 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
         // The record is the memory's; a requested count is taken and not modelled.
         return true;
     }
-    if let Some(handled) = panel::handle(PANEL, &mut state.panel, out, c, &|out, _, v| out.reply(v), &signed) {
+    if let Some(handled) = panel::handle(
+        PANEL,
+        &mut state.panel,
+        out,
+        c,
+        &|out, _, v| out.reply(v),
+        &signed,
+    ) {
         return handled;
     }
     if c.matches("SINGle").is_some() || c.matches("DIGitize").is_some() {

@@ -148,14 +148,9 @@ mod tests {
 
     fn run(values: &mut HashMap<String, String>, out: &mut Output, line: &str) {
         let c = Command::parse(line).unwrap();
-        let answered = handle(
-            TABLE,
-            values,
-            out,
-            &c,
-            &|out, _, v| out.reply(v),
-            &|v| format!("{v:e}"),
-        );
+        let answered = handle(TABLE, values, out, &c, &|out, _, v| out.reply(v), &|v| {
+            format!("{v:e}")
+        });
         assert_eq!(answered, Some(true), "{line}");
     }
 

@@ -14,7 +14,7 @@
 use super::header::Command;
 use super::output::SharedCodes;
 use super::panel::{self, Entry, Kind, choose, flag_arg};
-use super::state::{Acquisition, AcquireType, State, WaveFormat};
+use super::state::{AcquireType, Acquisition, State, WaveFormat};
 use super::{Output, channel_arg, number_arg};
 use crate::device::scope::VoltsFormula;
 use crate::device::scope::rigol::BYTE_CHUNK_POINTS;
@@ -318,9 +318,7 @@ fn acquisition(state: &mut State, out: &mut Output, c: &Command) -> Option<bool>
                 Some(v) => {
                     state.set_average_count(v as u32);
                 }
-                None => {
-                    out.push_error("-224,\"Illegal parameter value; ACQuire:AVERages\"".into())
-                }
+                None => out.push_error("-224,\"Illegal parameter value; ACQuire:AVERages\"".into()),
             }
         }
         return Some(true);
@@ -416,9 +414,7 @@ fn waveform(state: &mut State, out: &mut Output, c: &Command) -> Option<bool> {
                 Some("WORD") => state.wave_format = WaveFormat::Word,
                 Some("BYTE") => state.wave_format = WaveFormat::Byte,
                 Some(_) => state.wave_format = WaveFormat::Ascii,
-                None => {
-                    out.push_error("-224,\"Illegal parameter value; WAVeform:FORMat\"".into())
-                }
+                None => out.push_error("-224,\"Illegal parameter value; WAVeform:FORMat\"".into()),
             }
         }
         return Some(true);

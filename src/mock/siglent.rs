@@ -6,7 +6,7 @@
 use super::header::Command;
 use super::output::SharedCodes;
 use super::panel::{self, Entry, Kind};
-use super::state::{Acquisition, AcquireType, State};
+use super::state::{AcquireType, Acquisition, State};
 use super::{Output, Scale, number_arg, scale_setting, setting};
 use crate::device::scope::wavedesc::{self, WaveDesc};
 use crate::device::scope::{SIGLENT_CODES_PER_DIV, VoltsFormula};

@@ -54,7 +54,9 @@ const PANEL: &[Entry] = &[
     },
     Entry {
         pattern: "TRIGger:A:TYPe",
-        kind: Kind::Choice(&["EDGe", "WIDth", "TIMEOut", "RUNt", "WINdow", "LOGIc", "SETHold"]),
+        kind: Kind::Choice(&[
+            "EDGe", "WIDth", "TIMEOut", "RUNt", "WINdow", "LOGIc", "SETHold",
+        ]),
     },
     Entry {
         pattern: "TRIGger:A:EDGE:SLOpe",
@@ -145,7 +147,11 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     }
     if c.matches("TRIGger:A:EDGE:SOUrce").is_some() {
         if c.query {
-            answer(out, "TRIGGER:A:EDGE:SOURCE", format!("CH{}", state.trigger_source));
+            answer(
+                out,
+                "TRIGGER:A:EDGE:SOURCE",
+                format!("CH{}", state.trigger_source),
+            );
         } else if let Some(n) = c
             .args
             .to_ascii_uppercase()
@@ -197,9 +203,9 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
             out.reply(v);
         }
     };
-    if let Some(handled) =
-        panel::handle(PANEL, &mut state.panel, out, c, &reply, &|v| format!("{v:E}"))
-    {
+    if let Some(handled) = panel::handle(PANEL, &mut state.panel, out, c, &reply, &|v| {
+        format!("{v:E}")
+    }) {
         return handled;
     }
     if c.matches("ACQuire:STATE").is_some() {
@@ -235,7 +241,11 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     }
     if c.matches("DATa:STOP").is_some() {
         if c.query {
-            answer(out, "DATA:STOP", state.wave_stop.min(state.record_points()).to_string());
+            answer(
+                out,
+                "DATA:STOP",
+                state.wave_stop.min(state.record_points()).to_string(),
+            );
         } else if let Some(v) = value.filter(|v| *v >= 1.0) {
             state.wave_stop = v.min(usize::MAX as f64) as usize;
         }

@@ -97,7 +97,12 @@ mod tests {
         assert_eq!((e.code, e.class()), (-310, ErrorClass::DeviceSpecific));
         assert!(!e.refuses_capture());
         assert_eq!(e.message, "-310,\"System error\"");
-        assert!(!InstrumentError::parse("+12,\"Overload\"").unwrap().unwrap().refuses_capture());
+        assert!(
+            !InstrumentError::parse("+12,\"Overload\"")
+                .unwrap()
+                .unwrap()
+                .refuses_capture()
+        );
         assert!(InstrumentError::parse("1.000000e-03").is_err());
         assert!(InstrumentError::parse("").is_err());
     }

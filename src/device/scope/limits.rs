@@ -129,7 +129,13 @@ pub fn limits(dialect: Dialect) -> Limits {
 
 /// `v` with an SI prefix, as a front panel shows it: `5 ns`, `50 s`, `1 mV`.
 pub fn si(v: f64, unit: &str) -> String {
-    let prefixes = [(1e-12, "p"), (1e-9, "n"), (1e-6, "u"), (1e-3, "m"), (1.0, "")];
+    let prefixes = [
+        (1e-12, "p"),
+        (1e-9, "n"),
+        (1e-6, "u"),
+        (1e-3, "m"),
+        (1.0, ""),
+    ];
     let (scale, prefix) = prefixes
         .iter()
         .rev()
@@ -237,8 +243,7 @@ impl Limits {
             )));
         }
         let v = settings.vertical.volts_per_div;
-        if v < self.min_volts_per_div * (1.0 - 1e-9) || v > self.max_volts_per_div * (1.0 + 1e-9)
-        {
+        if v < self.min_volts_per_div * (1.0 - 1e-9) || v > self.max_volts_per_div * (1.0 + 1e-9) {
             return Err(ScopeError::BadSetting(format!(
                 "--volts-per-div {v:e}: a {model} offers {} to {}/div",
                 si(self.min_volts_per_div, "V"),
@@ -292,7 +297,10 @@ mod tests {
         let mut s = ScopeSettings::time_of_flight(1, 1);
         s.timebase.seconds_per_div = 1e3;
         let e = l.check(&s).unwrap_err().to_string();
-        assert!(e.contains("at most 50 s/div") && e.contains("DS1054Z"), "{e}");
+        assert!(
+            e.contains("at most 50 s/div") && e.contains("DS1054Z"),
+            "{e}"
+        );
         s.timebase.seconds_per_div = 1e-9;
         let e = l.check(&s).unwrap_err().to_string();
         assert!(e.contains("fastest 5 ns/div"), "{e}");
@@ -307,6 +315,9 @@ mod tests {
         assert_eq!(l.applied_averages(5), 8);
         assert_eq!(l.applied_averages(5000), 1024);
         assert_eq!(limits(Dialect::Keysight).applied_averages(5), 5);
-        assert_eq!(limits(Dialect::Keysight).applied_volts_per_div(0.0123456), 0.0123);
+        assert_eq!(
+            limits(Dialect::Keysight).applied_volts_per_div(0.0123456),
+            0.0123
+        );
     }
 }
