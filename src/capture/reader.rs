@@ -642,7 +642,13 @@ fn read_frames(dir: &Path, m: &HistogramManifest) -> Result<HistogramCapture, Ca
     }
     if let Some(log) = &m.stream_log {
         let path = dir.join(&log.file);
-        let bytes = read(&path)?;
+        // The log may run past what capture.json vouches for by the lines appended after it
+        // was last written: bounded by that much plus one raw text's limit.
+        let bytes = read(
+            &path,
+            "stream log",
+            log.bytes.saturating_add(MAX_RAW_TEXT_BYTES),
+        )?;
         // A crash after an append and before the next capture.json leaves more bytes than the
         // manifest names: the prefix it vouches for is checked.
         let vouched = usize::try_from(log.bytes)
