@@ -47,3 +47,58 @@ fn progress_arrives_while_the_render_runs() {
         "first report at {first:.4} s, reports spanning {span:.4} s of a {total:.4} s render"
     );
 }
+
+/// The cells method says each phase and bounce as it ends: the fixed phases first, in order,
+/// then every bounce the series computed (1, 2, ... as many as the note says), each before the
+/// render returns; and the bound it prints carries the TPRF's unit.
+#[test]
+fn the_cells_method_reports_its_phases_and_bounces_as_they_end() {
+    use tprf::render::{PhaseReport, render_reporting};
+    let scene = common::load("scenes/corner.json");
+    let settings = RenderSettings {
+        max_bounces: 4,
+        ..Default::default()
+    };
+    let reports: Mutex<Vec<(Instant, PhaseReport)>> = Mutex::new(Vec::new());
+    let (tprf, _) = render_reporting(&scene, Method::Cells, &settings, &|_| {}, &|r| {
+        reports.lock().unwrap().push((Instant::now(), r));
+    })
+    .unwrap();
+    let ended = Instant::now();
+    let reports = reports.into_inner().unwrap();
+    let names: Vec<&str> = reports
+        .iter()
+        .filter_map(|(_, r)| match r {
+            PhaseReport::Phase { name, .. } => Some(*name),
+            PhaseReport::Bounce { .. } => None,
+        })
+        .collect();
+    assert_eq!(
+        names[..4],
+        ["tessellation", "direct light", "links", "gather kernels"],
+        "{names:?}"
+    );
+    let bounces: Vec<usize> = reports
+        .iter()
+        .filter_map(|(_, r)| match r {
+            PhaseReport::Bounce { k } => Some(*k),
+            PhaseReport::Phase { .. } => None,
+        })
+        .collect();
+    assert!(!bounces.is_empty());
+    assert_eq!(bounces, (1..=bounces.len()).collect::<Vec<_>>());
+    let note = &tprf.left_out.note;
+    assert!(
+        note.contains(&format!("{} bounces computed", bounces.len())),
+        "{note}"
+    );
+    assert!(reports.iter().all(|(t, _)| *t <= ended));
+    // The first phase ends well before the render does: the reports are not one burst at the end.
+    assert!(reports[0].0 < reports.last().unwrap().0, "{reports:?}");
+    // The corner's transfer contracts, so the note states a bound, in the values' unit.
+    assert!(tprf.left_out.energy_bound.is_some(), "{note}");
+    assert!(
+        note.contains(&format!("{} inside the window", tprf.quantity.unit())),
+        "{note}"
+    );
+}

@@ -160,19 +160,52 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let total_samples = settings
         .samples
         .saturating_mul(scene.eye.layout.count() as u64);
-    // The cells method reports no progress: a bar would stand still at 0.
+    // The path tracer counts its samples; the cells method says each phase and bounce as it
+    // ends (its work per phase is not known ahead, so it has no bar to fill).
     let bar = match method {
-        Method::Path => ProgressBar::new(total_samples),
-        Method::Cells => ProgressBar::hidden(),
+        Method::Path => {
+            let bar = ProgressBar::new(total_samples);
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} paths, eta {eta}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            bar
+        }
+        Method::Cells => {
+            let bar = ProgressBar::new_spinner();
+            bar.set_style(
+                ProgressStyle::with_template("{spinner} [{elapsed_precise}] cells: {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+            );
+            bar.set_message("tessellating");
+            bar.enable_steady_tick(std::time::Duration::from_millis(200));
+            bar
+        }
     };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} paths, eta {eta}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let phase_started = Instant::now();
+    let phases = |report: tprf::render::PhaseReport| {
+        let line = match report {
+            tprf::render::PhaseReport::Phase { name, seconds } => {
+                format!("{name} done in {seconds:.2} s")
+            }
+            tprf::render::PhaseReport::Bounce { k } => format!("bounce {k} seen by the eye"),
+        };
+        // A line per phase on standard error, so a log shows where a long run is; the
+        // spinner (on a terminal) shows the latest.
+        bar.suspend(|| {
+            eprintln!(
+                "cells [{:.1} s]: {line}",
+                phase_started.elapsed().as_secs_f64()
+            )
+        });
+        bar.set_message(line);
+    };
     let started = Instant::now();
-    let (tprf, stats) = pool.install(|| render(&scene, method, &settings, &|n| bar.inc(n)))?;
+    let (tprf, stats) = pool.install(|| {
+        tprf::render::render_reporting(&scene, method, &settings, &|n| bar.inc(n), &phases)
+    })?;
     let wall = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
 

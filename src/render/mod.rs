@@ -123,23 +123,43 @@ impl Phases {
 }
 
 /// Times consecutive phases of a render into `Phases`.
-pub(crate) struct PhaseClock {
+pub(crate) struct PhaseClock<'a> {
     started: std::time::Instant,
+    /// Told of every phase as it ends, and of each bounce (see [`PhaseReport`]).
+    report: &'a (dyn Fn(PhaseReport) + Sync),
 }
 
-impl PhaseClock {
-    pub(crate) fn start() -> Self {
+impl<'a> PhaseClock<'a> {
+    pub(crate) fn start(report: &'a (dyn Fn(PhaseReport) + Sync)) -> Self {
         PhaseClock {
             started: std::time::Instant::now(),
+            report,
         }
     }
 
-    /// Book the time since the last lap (or the start) to `name`.
+    /// Book the time since the last lap (or the start) to `name`, and report it.
     pub(crate) fn lap(&mut self, phases: &mut Phases, name: &'static str) {
         let now = std::time::Instant::now();
-        phases.add(name, (now - self.started).as_secs_f64());
+        let seconds = (now - self.started).as_secs_f64();
+        phases.add(name, seconds);
         self.started = now;
+        (self.report)(PhaseReport::Phase { name, seconds });
     }
+
+    /// Report that bounce `k` has been scattered and seen by the eye.
+    pub(crate) fn bounce_done(&self, k: usize) {
+        (self.report)(PhaseReport::Bounce { k });
+    }
+}
+
+/// What a deterministic render (the cells method) reports while it runs, in order: each phase
+/// as it ends (tessellation, direct light, links, gather kernels, then per bounce its gathers
+/// and transfers) and each bounce as the eye has seen it. The series runs until its bound says
+/// the rest is within tolerance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PhaseReport {
+    Phase { name: &'static str, seconds: f64 },
+    Bounce { k: usize },
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -168,6 +188,18 @@ pub fn render(
     settings: &RenderSettings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<(Tprf, RenderStats), RenderError> {
+    render_reporting(scene, method, settings, progress, &|_| {})
+}
+
+/// [`render`], with the cells method's phases and bounces reported to `phases` as they end
+/// (the path tracer reports its samples to `progress` and no phases).
+pub fn render_reporting(
+    scene: &Scene,
+    method: Method,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u64) + Sync),
+    phases: &(dyn Fn(PhaseReport) + Sync),
+) -> Result<(Tprf, RenderStats), RenderError> {
     if settings.samples == 0 {
         return Err(RenderError::NoSamples);
     }
@@ -177,7 +209,7 @@ pub fn render(
             if !(settings.cell_size_m > 0.0) || settings.eye_grid == 0 {
                 return Err(RenderError::BadCells);
             }
-            cells::render(scene, settings)
+            cells::render(scene, settings, phases)
         }
     }
 }

@@ -143,13 +143,21 @@ impl Stop {
     /// the discretised transfer as the eye sees the patches' radiosity; the gathers of later
     /// bounces and the tessellation are outside it, and the note says so. Arguments: `sides` patch sides of at most
     /// `cell_size_m`, `culled` patches culled, and the transfer's `contraction`.
-    pub fn note(&self, sides: usize, cell_size_m: f64, culled: usize, contraction: f64) -> String {
+    /// `unit` is the TPRF's (the bound is in the values' own unit).
+    pub fn note(
+        &self,
+        sides: usize,
+        cell_size_m: f64,
+        culled: usize,
+        contraction: f64,
+        unit: &str,
+    ) -> String {
         let (iterations, bound) = (self.iterations, self.bound);
         if self.estimated {
             format!(
                 "deterministic: {} patch sides of at most {} m ({} patches culled), {} bounces computed; the transfer does not provably \
-                 contract here (factor {:.4} >= 1), so the {:.3e} left out inside the window is an estimate from the observed decay of the flux, not a bound",
-                sides, cell_size_m, culled, iterations, contraction, bound
+                 contract here (factor {:.4} >= 1), so the {:.3e} {} left out inside the window is an estimate from the observed decay of the flux, not a bound",
+                sides, cell_size_m, culled, iterations, contraction, bound, unit
             )
         } else if self.window_exhausted {
             format!(
@@ -158,10 +166,10 @@ impl Stop {
             )
         } else if bound.is_finite() {
             format!(
-                "deterministic: {} patch sides of at most {} m ({} patches culled: no light path through them arrives in the window), {} bounces computed; the bounces not computed add at most {:.3e} inside the window: \
+                "deterministic: {} patch sides of at most {} m ({} patches culled: no light path through them arrives in the window), {} bounces computed; the bounces not computed add at most {:.3e} {} inside the window: \
                  a bound on the remaining bounces of the discretised (tessellated) transfer (contraction {:.4}); the error of the gathers and of \
                  the tessellation is not bounded, compare a finer --cell-size and --eye-grid",
-                sides, cell_size_m, culled, iterations, bound, contraction
+                sides, cell_size_m, culled, iterations, bound, unit, contraction
             )
         } else {
             format!(

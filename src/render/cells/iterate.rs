@@ -60,6 +60,7 @@ pub(super) fn iterate(
             stats,
             clock,
         );
+        clock.bounce_done(k);
         if let Some(stop) = remainder.after_bounce(
             k,
             cx.sides,

@@ -153,9 +153,10 @@ impl Context<'_> {
 pub fn render(
     scene: &Scene,
     settings: &RenderSettings,
+    phases: &(dyn Fn(super::PhaseReport) + Sync),
 ) -> Result<(Tprf, RenderStats), RenderError> {
     check_supported(scene)?;
-    let mut clock = PhaseClock::start();
+    let mut clock = PhaseClock::start(phases);
     let mut stats = RenderStats::default();
     let plan::Prepared {
         tess,
@@ -214,6 +215,7 @@ pub fn render(
         settings.cell_size_m,
         tess.culled_patches,
         remainder.contraction(),
+        tprf.quantity.unit(),
     );
     Ok((tprf, stats))
 }
