@@ -101,7 +101,11 @@ fn compare_sweep_process(root: &Path) -> f64 {
         &std::fs::read_to_string(root.join("scenes/sweeps/tmf8820-plane.json")).expect("sweep"),
     )
     .expect("sweep JSON");
-    sweep["template"] = root.join("scenes/tmf8820-plane.json").display().to_string().into();
+    sweep["template"] = root
+        .join("scenes/tmf8820-plane.json")
+        .display()
+        .to_string()
+        .into();
     sweep["capture"] = bundle.display().to_string().into();
     if let Some(map) = sweep.as_object_mut() {
         map.remove("scored_apart");
@@ -119,7 +123,11 @@ fn compare_sweep_process(root: &Path) -> f64 {
             .output()
             .expect("tprf compare");
         times.push(t.elapsed().as_secs_f64());
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         eprintln!("run: tprf compare --sweep {:.2} s", times.last().unwrap());
     }
     let _ = std::fs::remove_dir_all(&dir);

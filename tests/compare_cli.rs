@@ -144,20 +144,30 @@ fn the_sensor_unit_is_fitted_once_across_a_real_tmf8820_sweep_and_scored_held_ou
     assert_eq!(apart_rows, 2 * 9);
     let apart = s["apart"].as_array().unwrap();
     assert!(
-        apart.iter().any(|f| f["label"]
-            == "scored apart (2 records): all zones median |peak error|"),
+        apart
+            .iter()
+            .any(|f| f["label"] == "scored apart (2 records): all zones median |peak error|"),
         "{apart:?}"
     );
     // The unit's parameters, fitted once: the bin width near the preset's 94.9 ps (it was
     // calibrated on the same data), with a standard error.
     let globals = s["global"].as_array().unwrap();
     let width = globals.iter().find(|g| g["name"] == "bin width").unwrap();
-    let (w, se) = (width["value"].as_f64().unwrap(), width["std_error"].as_f64().unwrap());
+    let (w, se) = (
+        width["value"].as_f64().unwrap(),
+        width["std_error"].as_f64().unwrap(),
+    );
     assert!(se > 0.0 && (80e-12..110e-12).contains(&w), "{width}");
-    assert!(globals.iter().any(|g| g["name"] == "ln cycles"), "pile-up fitted");
+    assert!(
+        globals.iter().any(|g| g["name"] == "ln cycles"),
+        "pile-up fitted"
+    );
     // Scored held out: every other record by distance fitted, the rest scored.
     let held = &s["held_out"];
-    assert!(held["split"].as_str().unwrap().contains("ranks 1, 3, 5"), "{held}");
+    assert!(
+        held["split"].as_str().unwrap().contains("ranks 1, 3, 5"),
+        "{held}"
+    );
     let figure = |list: &serde_json::Value, label: &str| {
         list.as_array()
             .unwrap()
@@ -170,17 +180,35 @@ fn the_sensor_unit_is_fitted_once_across_a_real_tmf8820_sweep_and_scored_held_ou
     // The real returns explained to a tenth of a bin at the centre, in sample and held out
     // (tprf calibrate gets 0.03 bins over all 121 records).
     for list in [&s["summary"], &held["summary"]] {
-        assert!(figure(list, "centre zone (zone 5) median |peak error|") < 0.1, "{list}");
-        assert!(figure(list, "centre zone (zone 5) median Pearson r over the return") > 0.99, "{list}");
+        assert!(
+            figure(list, "centre zone (zone 5) median |peak error|") < 0.1,
+            "{list}"
+        );
+        assert!(
+            figure(
+                list,
+                "centre zone (zone 5) median Pearson r over the return"
+            ) > 0.99,
+            "{list}"
+        );
     }
     // Three records in full (nearest, middle, farthest), each zone's bounce 1 under the fit.
     let shown = r["records"].as_array().unwrap();
     assert_eq!(shown.len(), 3);
     let zone = &shown[0]["channels"][4];
     assert_eq!(zone["name"], "zone 5");
-    assert!(zone["layers"][0]["name"].as_str().unwrap().starts_with("bounce 1"), "{zone}");
+    assert!(
+        zone["layers"][0]["name"]
+            .as_str()
+            .unwrap()
+            .starts_with("bounce 1"),
+        "{zone}"
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("fitted bin width") && stdout.contains("held out (alternate)"), "{stdout}");
+    assert!(
+        stdout.contains("fitted bin width") && stdout.contains("held out (alternate)"),
+        "{stdout}"
+    );
 }
 
 #[test]

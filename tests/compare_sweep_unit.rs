@@ -81,7 +81,10 @@ fn synthetic_sweep(dir: &Path, distances: &[f64]) -> (PathBuf, f64, Vec<f64>) {
         let overrides = [
             o("/eye/position/2", d.into()),
             o("/lights/0/position/2", d.into()),
-            o("/eye/bins", serde_json::json!({"start_m": 2.0 * d - 0.01, "width_m": 1e-3, "count": (0.9 * d / 1e-3) as usize + 20})),
+            o(
+                "/eye/bins",
+                serde_json::json!({"start_m": 2.0 * d - 0.01, "width_m": 1e-3, "count": (0.9 * d / 1e-3) as usize + 20}),
+            ),
         ];
         let scene = parse_with_overrides(&template, &text, &overrides).unwrap();
         // Seeds far from the comparison's own (the scene's seed plus the record's position).
@@ -149,7 +152,14 @@ fn the_unit_hidden_in_a_synthetic_sweep_comes_back_through_the_binary() {
         .arg(&sweep)
         .arg("-o")
         .arg(&report_dir)
-        .args(["--samples", "65536", "--unit-response", "reference", "--held-out", "far"])
+        .args([
+            "--samples",
+            "65536",
+            "--unit-response",
+            "reference",
+            "--held-out",
+            "far",
+        ])
         .output()
         .unwrap();
     assert!(
@@ -167,7 +177,10 @@ fn the_unit_hidden_in_a_synthetic_sweep_comes_back_through_the_binary() {
             .iter()
             .find(|g| g["name"] == name)
             .unwrap_or_else(|| panic!("{name} in {globals:?}"));
-        (g["value"].as_f64().unwrap(), g["std_error"].as_f64().unwrap())
+        (
+            g["value"].as_f64().unwrap(),
+            g["std_error"].as_f64().unwrap(),
+        )
     };
     // The truth is inside the model (its response is each record's reference), so the misfit
     // is the counts' Poisson noise and the render's: deviance per degree of freedom near 1.
@@ -184,11 +197,18 @@ fn the_unit_hidden_in_a_synthetic_sweep_comes_back_through_the_binary() {
     let z = |(v, se): (f64, f64), truth: f64, what: &str| {
         assert!(se > 0.0 && se.is_finite(), "{what}: standard error {se}");
         let score = (v - truth) / se;
-        assert!(score.abs() < 4.0, "{what}: {v} against {truth} (z {score:.2})");
+        assert!(
+            score.abs() < 4.0,
+            "{what}: {v} against {truth} (z {score:.2})"
+        );
     };
     z(value("bin width"), true_width, "bin width");
     for (c, truth) in true_offsets.iter().enumerate() {
-        z(value(&format!("offset, zone {}", c + 1)), *truth, &format!("zone {} offset", c + 1));
+        z(
+            value(&format!("offset, zone {}", c + 1)),
+            *truth,
+            &format!("zone {} offset", c + 1),
+        );
     }
     for c in [0, 1, 2, 3, 5, 6, 7, 8] {
         z(
@@ -199,7 +219,10 @@ fn the_unit_hidden_in_a_synthetic_sweep_comes_back_through_the_binary() {
     }
     // The far half scored under the near half's fit: the model extrapolates in distance.
     let held = &report["sweep"]["held_out"];
-    assert!(held["split"].as_str().unwrap().contains("at most"), "{held}");
+    assert!(
+        held["split"].as_str().unwrap().contains("at most"),
+        "{held}"
+    );
     let median_peak = held["summary"]
         .as_array()
         .unwrap()
@@ -208,5 +231,8 @@ fn the_unit_hidden_in_a_synthetic_sweep_comes_back_through_the_binary() {
         .unwrap()["value"]
         .as_f64()
         .unwrap();
-    assert!(median_peak < 0.1, "held-out median |peak error| {median_peak} bins");
+    assert!(
+        median_peak < 0.1,
+        "held-out median |peak error| {median_peak} bins"
+    );
 }

@@ -7,11 +7,11 @@
 use super::dataset::{Record, Sweep, ZoneFov};
 use crate::compare::sweep::expected_counts;
 use crate::compare::sweep::{
-    ChannelScore, Globals, Response, SweepChannel, SweepError, SweepRecord,
-    SweepSettings, score_records,
+    ChannelScore, Globals, Response, SweepChannel, SweepError, SweepRecord, SweepSettings,
+    score_records,
 };
-pub use crate::compare::unit_fit::{Figures, Judged, figures, fit_and_score, median_p90};
 use crate::compare::unit_fit::START_PULSE;
+pub use crate::compare::unit_fit::{Figures, Judged, figures, fit_and_score, median_p90};
 use crate::render::{Method, RenderSettings, render};
 use crate::scene::template::{Override, parse_with_overrides};
 use crate::sensor::light::{LightEnvelope, reference_envelope};

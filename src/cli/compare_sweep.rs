@@ -102,7 +102,11 @@ impl Sweep {
 }
 
 /// Compare every record the sweep selects; the report, not yet written.
-pub(super) fn run(args: &CompareArgs, sweep_file: &std::path::Path, began: Instant) -> Result<CompareReport> {
+pub(super) fn run(
+    args: &CompareArgs,
+    sweep_file: &std::path::Path,
+    began: Instant,
+) -> Result<CompareReport> {
     let sweep = plan(args, sweep_file)?;
     let scope_groups = sweep
         .groups
@@ -146,8 +150,7 @@ fn plan(args: &CompareArgs, sweep_file: &std::path::Path) -> Result<Sweep> {
             .and_then(|m| m.simulated.clone());
         let settings = settings_of(args, provenance.as_ref());
         // (index, values, pose) of each record, in the capture's order.
-        let listed: Vec<(u32, BTreeMap<String, f64>, Option<[[f64; 4]; 4]>)> = match &capture.data
-        {
+        let listed: Vec<(u32, BTreeMap<String, f64>, Option<[[f64; 4]; 4]>)> = match &capture.data {
             CaptureData::Histogram(h) => h
                 .frames
                 .iter()
@@ -228,8 +231,11 @@ fn plan(args: &CompareArgs, sweep_file: &std::path::Path) -> Result<Sweep> {
         });
     }
     if records.is_empty() {
-        return Err(anyhow!("{}: the sweep selects no records", plan.file.display()))
-            .fail_as(Failure::Input);
+        return Err(anyhow!(
+            "{}: the sweep selects no records",
+            plan.file.display()
+        ))
+        .fail_as(Failure::Input);
     }
     Ok(Sweep {
         plan,
@@ -299,7 +305,10 @@ fn per_record(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<Compa
     }
     bar.finish_and_clear();
     let Some(first_record) = sweep.records.iter().find(|p| !p.apart) else {
-        return Err(anyhow!("{}: the sweep selects no records to fit", sweep.plan.file.display()));
+        return Err(anyhow!(
+            "{}: the sweep selects no records to fit",
+            sweep.plan.file.display()
+        ));
     };
     let first_group = &sweep.groups[first_record.group];
     let figure = |label: &str, value: f64, unit: &str| HeadlineFigure {

@@ -23,8 +23,8 @@ use tprf::compare::unit_report::{
     FigureNames, channel_report, held_out_report, named_global_parameters, summary_figures,
 };
 use tprf::sensor::Readout;
-use tprf::tprf::TimeAxis;
 use tprf::sensor::light::{LightEnvelope, SampledEnvelope, reference_envelope};
+use tprf::tprf::TimeAxis;
 
 /// Bins at the start of a reference histogram the pulse has not reached (its floor), as the
 /// TMF8820 preset's mean envelope was made.
@@ -101,7 +101,12 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
     let mut order: Vec<usize> = (0..rendered.len())
         .filter(|&i| !sweep.records[i].apart)
         .collect();
-    order.sort_by(|&a, &b| rendered[a].record.value.total_cmp(&rendered[b].record.value));
+    order.sort_by(|&a, &b| {
+        rendered[a]
+            .record
+            .value
+            .total_cmp(&rendered[b].record.value)
+    });
     let sorted: Vec<&SweepRecord> = order.iter().map(|&i| &rendered[i].record).collect();
     let fit_began = Instant::now();
     let outcome = fit_unit(&sorted, &start, held_out)
@@ -134,7 +139,12 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
     let mut apart_order: Vec<usize> = (0..rendered.len())
         .filter(|&i| sweep.records[i].apart)
         .collect();
-    apart_order.sort_by(|&a, &b| rendered[a].record.value.total_cmp(&rendered[b].record.value));
+    apart_order.sort_by(|&a, &b| {
+        rendered[a]
+            .record
+            .value
+            .total_cmp(&rendered[b].record.value)
+    });
     let apart_records: Vec<&SweepRecord> =
         apart_order.iter().map(|&i| &rendered[i].record).collect();
     let apart_scores: Vec<(f64, Vec<ChannelScore>)> =
@@ -144,23 +154,32 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
             .map(|(s, r)| (r.value, s))
             .collect();
     let mut rows = rows;
-    rows.extend(apart_scores.iter().zip(&apart_records).flat_map(|((value, scores), record)| {
-        scores.iter().map(move |s| SweepRow {
-            record: format!("{} (scored apart)", record.label),
-            value: *value,
-            channel: zone_name(s.channel),
-            metrics: s.metrics,
-            gain: s.gain,
-            floor: s.floor,
-        })
-    }));
+    rows.extend(
+        apart_scores
+            .iter()
+            .zip(&apart_records)
+            .flat_map(|((value, scores), record)| {
+                scores.iter().map(move |s| SweepRow {
+                    record: format!("{} (scored apart)", record.label),
+                    value: *value,
+                    channel: zone_name(s.channel),
+                    metrics: s.metrics,
+                    gain: s.gain,
+                    floor: s.floor,
+                })
+            }),
+    );
     let mut apart = if apart_scores.is_empty() {
         Vec::new()
     } else {
         summary_figures(&apart_scores, &names)
     };
     for f in &mut apart {
-        f.label = format!("scored apart ({} records): {}", apart_records.len(), f.label);
+        f.label = format!(
+            "scored apart ({} records): {}",
+            apart_records.len(),
+            f.label
+        );
     }
     let summary = summary_figures(&outcome.in_sample.scores, &names);
     let mut head = summary.clone();
@@ -380,7 +399,10 @@ fn render_one(
     // others hold no energy).
     let reached = |k: &usize| (0..tprf.pixels.count()).any(|z| tprf.pixel_total(z)[*k] != 0.0);
     let first = (0..tprf.axis.count).find(reached).unwrap_or(0);
-    let last = (0..tprf.axis.count).rev().find(reached).map_or(first + 1, |k| k + 1);
+    let last = (0..tprf.axis.count)
+        .rev()
+        .find(reached)
+        .map_or(first + 1, |k| k + 1);
     let kept = first..last;
     let axis = tprf.axis.in_seconds();
     let grid = TimeAxis::from_seconds(

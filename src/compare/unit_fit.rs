@@ -220,7 +220,9 @@ pub fn unit_start(
     };
     let shift = match response {
         UnitResponse::Reference => 0.0,
-        UnitResponse::Fitted => envelope_peak_bins(sensor, *bin_width_s).ok_or(UnitStartError::NoPeak)?,
+        UnitResponse::Fitted => {
+            envelope_peak_bins(sensor, *bin_width_s).ok_or(UnitStartError::NoPeak)?
+        }
     };
     // The sensor puts a zero-length path `offset - start / width` bins into its histogram.
     let origin_bins = start_s / bin_width_s;

@@ -2,7 +2,9 @@
 //! headline figures of scored records (one channel apart and all channels), a held-out check,
 //! and a scored channel as the report draws it (measured, fitted, deviance residuals, layers).
 
-use super::report::{ChannelReport, FittedParameter, HeadlineFigure, HeldOutReport, NamedCurve, ReportAxis};
+use super::report::{
+    ChannelReport, FittedParameter, HeadlineFigure, HeldOutReport, NamedCurve, ReportAxis,
+};
 use super::sweep::{ChannelScore, SweepFit, SweepRecord};
 use super::unit_fit::{Judged, figures};
 
@@ -59,8 +61,16 @@ pub fn summary_figures(
     let mut out = Vec::new();
     let mut add = |name: &str, zone: Option<usize>| {
         let g = figures(scores, zone);
-        out.push(f(format!("{name} median |peak error|"), g.abs_peak_error_median, "bins"));
-        out.push(f(format!("{name} p90 |peak error|"), g.abs_peak_error_p90, "bins"));
+        out.push(f(
+            format!("{name} median |peak error|"),
+            g.abs_peak_error_median,
+            "bins",
+        ));
+        out.push(f(
+            format!("{name} p90 |peak error|"),
+            g.abs_peak_error_p90,
+            "bins",
+        ));
         out.push(f(
             format!("{name} median Pearson r over the return"),
             g.pearson_r_median,
@@ -120,7 +130,12 @@ pub fn channel_report(
         floor: score.floor,
         parameters: vec![
             parameter("gain", score.gain, score.gain_floor_std_errors[0], ""),
-            parameter("floor", score.floor, score.gain_floor_std_errors[1], "counts"),
+            parameter(
+                "floor",
+                score.floor,
+                score.gain_floor_std_errors[1],
+                "counts",
+            ),
         ],
         metrics: score.metrics,
         layer_shares: Vec::new(),
