@@ -18,7 +18,8 @@ use tprf::compare::report::{
     CompareReport, HeadlineFigure, ReportProvenance, SweepReport, SweepRow,
 };
 use tprf::compare::run::{
-    CompareSettings, RecordOutcome, SceneTemplate, compare_histogram_record, compare_scope_record,
+    CompareSettings, RecordOutcome, SceneTemplate, Simulated, compare_histogram_record,
+    compare_scope_record,
 };
 use tprf::scene::sweep::SweepPlan;
 use tprf::scene::template::Record;
@@ -89,6 +90,41 @@ impl Sweep {
             .map(|g| g.sensor_name.clone())
             .collect::<Vec<_>>()
             .join(", ")
+    }
+
+    /// The report's provenance: what both ways of comparing a sweep share, with the render's
+    /// effort and error as each states them (`first` is the first record's render).
+    pub fn provenance(
+        &self,
+        group: &Group,
+        first: &Simulated,
+        effort: String,
+        render_error: String,
+        render_seconds: f64,
+        began: Instant,
+    ) -> ReportProvenance {
+        ReportProvenance {
+            capture_path: self.capture_paths(),
+            capture_sha256: sha256_file(&group.capture_dir.join(tprf::capture::MANIFEST_FILE)),
+            capture_kind: group.capture.manifest.kind().name().into(),
+            scene_path: self.scene_path(),
+            scene_sha256: first.scene_sha256.clone(),
+            sensor: self.sensor_names(),
+            method: group.settings.method.name().into(),
+            effort,
+            render_error,
+            left_out: first.tprf.left_out.note.clone(),
+            noise_model: match group.capture.data {
+                CaptureData::Scope(_) => {
+                    "Gaussian, sigma estimated from each record's own baseline"
+                }
+                CaptureData::Histogram(_) => "Poisson (deviance)",
+            }
+            .into(),
+            render_seconds,
+            compare_seconds: began.elapsed().as_secs_f64(),
+            created_utc: tprf::capture::utc_now_rfc3339(),
+        }
     }
 
     /// The scene's path as the report names it.
@@ -337,26 +373,14 @@ fn per_record(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<Compa
         .collect();
     let first = &only[0].simulated;
     let render_seconds: f64 = only.iter().map(|o| o.simulated.seconds).sum();
-    let provenance = ReportProvenance {
-        capture_path: sweep.capture_paths(),
-        capture_sha256: sha256_file(&first_group.capture_dir.join(tprf::capture::MANIFEST_FILE)),
-        capture_kind: first_group.capture.manifest.kind().name().into(),
-        scene_path: sweep.scene_path(),
-        scene_sha256: first.scene_sha256.clone(),
-        sensor: sweep.sensor_names(),
-        method: first_group.settings.method.name().into(),
-        effort: format!("{} samples per pixel, seed {}", first.samples, first.seed),
-        render_error: "per record: see each channel's warnings when the render's noise is not small against the record's".into(),
-        left_out: first.tprf.left_out.note.clone(),
-        noise_model: match first_group.capture.data {
-            CaptureData::Scope(_) => "Gaussian, sigma estimated from each record's own baseline",
-            CaptureData::Histogram(_) => "Poisson (deviance)",
-        }
-        .into(),
+    let provenance = sweep.provenance(
+        first_group,
+        first,
+        format!("{} samples per pixel, seed {}", first.samples, first.seed),
+        "per record: see each channel's warnings when the render's noise is not small against the record's".into(),
         render_seconds,
-        compare_seconds: began.elapsed().as_secs_f64(),
-        created_utc: tprf::capture::utc_now_rfc3339(),
-    };
+        began,
+    );
     let mut report = CompareReport::new(
         format!(
             "{}: {} records against {}, each fitted on its own",

@@ -3,7 +3,7 @@
 //! response) fitted once across the sweep from the sensor model's own calibration as the
 //! start, per record only gain and floor; scored in sample and on records the fit did not see.
 
-use super::compare::{CompareArgs, sha256_file, with_bin_width};
+use super::compare::{CompareArgs, with_bin_width};
 use super::compare_sweep::{Planned, Sweep, records_bar};
 use super::exit::{FailAs, Failure};
 use anyhow::{Context, Result, anyhow};
@@ -11,8 +11,7 @@ use std::time::Instant;
 use tprf::capture::{CaptureData, HistogramCapture};
 use tprf::compare::expected::RecordBins;
 use tprf::compare::report::{
-    CompareReport, HeadlineFigure, NamedCurve, RecordReport, ReportAxis, ReportProvenance,
-    SweepReport, SweepRow,
+    CompareReport, HeadlineFigure, NamedCurve, RecordReport, ReportAxis, SweepReport, SweepRow,
 };
 use tprf::compare::run::{CompareSettings, Simulated, render_for_record};
 use tprf::compare::sweep::{
@@ -235,30 +234,22 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
         errors.iter().copied().fold(0.0, f64::max),
     );
     let first = &rendered[0].simulated;
-    let provenance = ReportProvenance {
-        capture_path: sweep.capture_paths(),
-        capture_sha256: sha256_file(&first_group.capture_dir.join(tprf::capture::MANIFEST_FILE)),
-        capture_kind: first_group.capture.manifest.kind().name().into(),
-        scene_path: sweep.scene_path(),
-        scene_sha256: first.scene_sha256.clone(),
-        sensor: sweep.sensor_names(),
-        method: first_group.settings.method.name().into(),
-        effort: format!(
+    let provenance = sweep.provenance(
+        first_group,
+        first,
+        format!(
             "{} samples per pixel, seed {} + the record's position in the sweep",
             first.samples, first.seed
         ),
-        render_error: format!(
+        format!(
             "relative standard error of each zone's rendered window total: median {:.3}%, largest {:.3}% ({} records x {zones} zones)",
             100.0 * median_error,
             100.0 * worst_error,
             rendered.len()
         ),
-        left_out: first.tprf.left_out.note.clone(),
-        noise_model: "Poisson (deviance)".into(),
         render_seconds,
-        compare_seconds: began.elapsed().as_secs_f64(),
-        created_utc: tprf::capture::utc_now_rfc3339(),
-    };
+        began,
+    );
     let mut report = CompareReport::new(
         format!(
             "{}: the sensor unit fitted across {} records against {}",
