@@ -91,6 +91,7 @@ fn sweep_records() -> Vec<SweepRecord> {
                 grid: grid.in_seconds(),
                 channels,
                 light: light.clone(),
+                geometry: Vec::new(),
             }
         })
         .collect()
@@ -107,6 +108,7 @@ fn settings() -> SweepSettings {
         max_iterations: 50,
         offset_scan_bins: (-2.0, 2.0),
         scan_stride: 1,
+        geometry_parameters: 0,
     }
 }
 

@@ -149,6 +149,7 @@ pub fn render_record(
             grid: tprf.axis.in_seconds(),
             channels,
             light,
+            geometry: Vec::new(),
         },
         variance,
     })
@@ -366,5 +367,6 @@ pub fn tmf8820_start(
         max_iterations: 50,
         offset_scan_bins: (-3.0, 3.0),
         scan_stride: 8,
+        geometry_parameters: 0,
     }
 }

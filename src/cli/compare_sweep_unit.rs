@@ -420,6 +420,7 @@ fn render_one(
             grid,
             channels,
             light,
+            geometry: Vec::new(),
         },
         simulated,
         kept,

@@ -7,9 +7,12 @@
 //! sensor model and judged in sample and held out ([`unit_fit`], [`unit_report`]).
 
 pub mod channel;
+pub mod eigen;
 pub mod expected;
 pub mod metrics;
+pub mod mounting;
 pub mod nuisance;
+pub mod observability;
 pub mod record;
 pub mod report;
 pub mod run;
@@ -17,3 +20,4 @@ pub mod shift;
 pub mod sweep;
 pub mod unit_fit;
 pub mod unit_report;
+pub mod zone_paths;

@@ -428,7 +428,7 @@ fn invert(f: &[[f64; 3]; 3], active: &[usize]) -> Option<([[f64; 3]; 3], f64)> {
             inv[i][k] = x[i];
         }
     }
-    let eigen = symmetric_eigenvalues(m);
+    let eigen = super::eigen::symmetric_eigen(m).0;
     let (smallest, largest) = eigen.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
         (lo.min(e), hi.max(e))
     });
@@ -440,44 +440,6 @@ fn invert(f: &[[f64; 3]; 3], active: &[usize]) -> Option<([[f64; 3]; 3], f64)> {
         }
     }
     Some((out, condition))
-}
-
-/// Eigenvalues of a small symmetric matrix by cyclic Jacobi rotations (n <= 3 here, so a few
-/// sweeps reach rounding).
-fn symmetric_eigenvalues(mut a: Vec<Vec<f64>>) -> Vec<f64> {
-    let n = a.len();
-    for _ in 0..50 {
-        let off: f64 = (0..n)
-            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i][j] * a[i][j])
-            .sum();
-        if off < 1e-30 {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                if a[p][q].abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
-            }
-        }
-    }
-    (0..n).map(|i| a[i][i]).collect()
 }
 
 /// Fewer standard errors of gain than this: the record shows no signal to fit.

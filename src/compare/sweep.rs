@@ -46,6 +46,10 @@ pub struct SweepRecord {
     /// sampled at the sensor's own bins whatever their width in seconds). Used when the
     /// response is [`Response::Reference`].
     pub light: SampledEnvelope,
+    /// Per channel, the shift of its arrivals (seconds) per unit of each geometry parameter
+    /// the sweep fits (e.g. directions of a sensor's mounting on a robot arm, linearised at the
+    /// pose the record was rendered at); empty when none are fitted.
+    pub geometry: Vec<Vec<f64>>,
 }
 
 /// What the fit varies and where it starts.
@@ -70,6 +74,10 @@ pub struct SweepSettings {
     /// (bins, in quarter-bin steps) on every `scan_stride`-th record, for the likelihood's basin.
     pub offset_scan_bins: (f64, f64),
     pub scan_stride: usize,
+    /// Geometry parameters fitted once across the sweep, each moving every record's channels
+    /// by [`SweepRecord::geometry`] per unit (starting at 0: the pose the records were rendered
+    /// at).
+    pub geometry_parameters: usize,
 }
 
 /// Step of the offsets' starting scan, bins.
@@ -119,6 +127,22 @@ pub struct Globals {
     pub scale_relative_to: Option<usize>,
     pub cycles: Option<f64>,
     pub response: Response,
+    /// The geometry parameters (see [`SweepSettings::geometry_parameters`]).
+    pub geometry: Vec<f64>,
+}
+
+impl Globals {
+    /// Channel `c` of `record`'s arrival shift (seconds) the geometry parameters make.
+    fn geometry_shift_s(&self, record: &SweepRecord, c: usize) -> f64 {
+        match record.geometry.get(c) {
+            Some(per_unit) => per_unit
+                .iter()
+                .zip(&self.geometry)
+                .map(|(j, p)| j * p)
+                .sum(),
+            None => 0.0,
+        }
+    }
 }
 
 /// The system response (laser pulse, detector jitter, electronics) on the bin scale.
@@ -253,6 +277,9 @@ impl SweepFit {
         if self.globals.cycles.is_some() {
             names.push(("ln cycles".to_string(), ""));
         }
+        for k in 0..self.globals.geometry.len() {
+            names.push((format!("geometry parameter {}", k + 1), ""));
+        }
         names
     }
 
@@ -273,6 +300,7 @@ impl SweepFit {
         if let Some(c) = self.globals.cycles {
             v.push(c.ln());
         }
+        v.extend(&self.globals.geometry);
         v
     }
 
@@ -412,7 +440,7 @@ fn check(records: &[&SweepRecord], settings: &SweepSettings) -> Result<usize, Sw
 fn template(
     record: &SweepRecord,
     channel: usize,
-    (bin_width_s, offset_bins, scale): (f64, f64, f64),
+    (bin_width_s, offset_bins, scale, shift_s): (f64, f64, f64, f64),
     env: &SampledEnvelope,
     bins: usize,
 ) -> Vec<f64> {
@@ -426,7 +454,7 @@ fn template(
         if energy == 0.0 {
             continue;
         }
-        let u = scale * grid.centre_s(k) / bin_width_s + offset_bins;
+        let u = scale * (grid.centre_s(k) + shift_s) / bin_width_s + offset_bins;
         // Edges j with F(j - u) strictly between 0 and 1 lie in (u + lo, u + hi); outside them
         // the differences vanish or the energy is past the window.
         let first = (u + lo).floor().max(0.0);
@@ -604,6 +632,7 @@ struct Layout {
     parametric: bool,
     pile_up: bool,
     width_unit_s: f64,
+    geometry: usize,
 }
 
 impl Layout {
@@ -616,7 +645,12 @@ impl Layout {
     }
 
     fn len(&self) -> usize {
-        self.cycles_index() + usize::from(self.pile_up)
+        self.geometry_index(0) + self.geometry
+    }
+
+    /// Index of geometry parameter k (after everything else).
+    fn geometry_index(&self, k: usize) -> usize {
+        self.cycles_index() + usize::from(self.pile_up) + k
     }
 
     /// Index of channel c's time scale, None for the channel held at 1 (or when not fitted).
@@ -647,6 +681,7 @@ impl Layout {
         if let Some(c) = g.cycles {
             v.push(c.ln());
         }
+        v.extend(&g.geometry);
         v
     }
 
@@ -665,6 +700,7 @@ impl Layout {
                 Response::Reference
             },
             cycles: self.pile_up.then(|| v[self.cycles_index()].exp()),
+            geometry: v[self.geometry_index(0)..self.len()].to_vec(),
         }
     }
 }
@@ -732,8 +768,13 @@ fn channel_term(
 ) -> ChannelTerm {
     let measured = &record.channels[c].measured;
     let env = responses.shared.as_ref().unwrap_or(&record.light);
-    let (w, o, sc) = (g.bin_width_s, g.offsets_bins[c], g.time_scales[c]);
-    let t = template(record, c, (w, o, sc), env, bins);
+    let (w, o, sc, d) = (
+        g.bin_width_s,
+        g.offsets_bins[c],
+        g.time_scales[c],
+        g.geometry_shift_s(record, c),
+    );
+    let t = template(record, c, (w, o, sc, d), env, bins);
     let (gain, floor, m, _) = fit_gain_floor(measured, &t, g.cycles);
     let value = nll(measured, &m);
     let dev = deviance(measured, &m);
@@ -763,21 +804,35 @@ fn channel_term(
         along(&t, &m, &direct, g.cycles),
         along(&vec![1.0; bins], &m, &direct, g.cycles),
         column(
-            &template(record, c, (w + dw, o, sc), env, bins),
-            &template(record, c, (w - dw, o, sc), env, bins),
+            &template(record, c, (w + dw, o, sc, d), env, bins),
+            &template(record, c, (w - dw, o, sc, d), env, bins),
             WIDTH_STEP,
         ),
         column(
-            &template(record, c, (w, o + OFFSET_STEP, sc), env, bins),
-            &template(record, c, (w, o - OFFSET_STEP, sc), env, bins),
+            &template(record, c, (w, o + OFFSET_STEP, sc, d), env, bins),
+            &template(record, c, (w, o - OFFSET_STEP, sc, d), env, bins),
             OFFSET_STEP,
         ),
     ];
     let mut indices = vec![0, 1 + c];
+    // A geometry parameter moves the channel's arrivals by J seconds per unit: through
+    // u = s (t + shift) / w + o, its column is the offset's times s J / w.
+    let offset_column = columns[3].clone();
+    for k in 0..layout.geometry {
+        let per_unit = record
+            .geometry
+            .get(c)
+            .and_then(|j| j.get(k))
+            .copied()
+            .unwrap_or(0.0);
+        let factor = sc * per_unit / w;
+        columns.push(offset_column.iter().map(|v| v * factor).collect());
+        indices.push(layout.geometry_index(k));
+    }
     if let Some(index) = layout.scale_index(c) {
         columns.push(column(
-            &template(record, c, (w, o, sc + WIDTH_STEP), env, bins),
-            &template(record, c, (w, o, sc - WIDTH_STEP), env, bins),
+            &template(record, c, (w, o, sc + WIDTH_STEP, d), env, bins),
+            &template(record, c, (w, o, sc - WIDTH_STEP, d), env, bins),
             WIDTH_STEP,
         ));
         indices.push(index);
@@ -785,8 +840,8 @@ fn channel_term(
     for (q, (plus, minus)) in responses.moved.iter().enumerate() {
         let index = layout.shape_index() + q;
         columns.push(column(
-            &template(record, c, (w, o, sc), plus, bins),
-            &template(record, c, (w, o, sc), minus, bins),
+            &template(record, c, (w, o, sc, d), plus, bins),
+            &template(record, c, (w, o, sc, d), minus, bins),
             step_of(layout, index),
         ));
         indices.push(index);
@@ -946,6 +1001,7 @@ pub fn fit_sweep(
         parametric: matches!(settings.response, Response::Parametric(_)),
         pile_up: settings.cycles.is_some(),
         width_unit_s: settings.bin_width_s,
+        geometry: settings.geometry_parameters,
     };
     let mut globals = Globals {
         bin_width_s: settings.bin_width_s,
@@ -954,6 +1010,7 @@ pub fn fit_sweep(
         scale_relative_to: settings.scale_relative_to,
         cycles: settings.cycles,
         response: settings.response,
+        geometry: vec![0.0; settings.geometry_parameters],
     };
     let scanned: Vec<&SweepRecord> = records
         .iter()
@@ -1180,6 +1237,7 @@ pub fn channel_template(
             globals.bin_width_s,
             globals.offsets_bins[channel],
             globals.time_scales[channel],
+            globals.geometry_shift_s(record, channel),
         ),
         shared.as_ref().unwrap_or(&record.light),
         bins,

@@ -242,6 +242,7 @@ pub fn unit_start(
         max_iterations: 50,
         offset_scan_bins: (-3.0, 3.0),
         scan_stride: 8,
+        geometry_parameters: 0,
     })
 }
 

@@ -6,6 +6,7 @@ pub mod analytic;
 mod cells;
 mod emission;
 mod eye;
+pub use eye::{EyeSample, eye_direction};
 mod path;
 pub mod sampling;
 

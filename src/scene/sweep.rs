@@ -29,6 +29,25 @@ pub struct SweepPlan {
     /// The record value the sweep runs over (tables and plots put it on their x axis).
     pub parameter: Option<String>,
     pub groups: Vec<SweepGroup>,
+    /// Geometry fitted once across the sweep (the sensor's mounting, scene lengths), if asked.
+    pub geometry: Option<GeometryFit>,
+}
+
+/// What of the geometry a sweep fits once across its records: the sensor's mounting on the
+/// arm (a small rigid correction applied after each record's pose: eye = pose x mounting) and
+/// lengths of the scene named by pointers (e.g. the height of the table the poses are measured
+/// above, which a robot's frame does not record).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeometryFit {
+    pub mounting: bool,
+    pub scene: Vec<SceneLength>,
+}
+
+/// A length in the template (metres) fitted across the sweep, starting at the template's value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneLength {
+    pub pointer: String,
+    pub name: String,
 }
 
 /// Records of one capture bundle that share how their scene is made.
@@ -194,6 +213,12 @@ fn plan(file: &Path, text: &str, read_template: bool) -> Result<SweepPlan, Sweep
         template: doc.as_ref().map(|d| (template.as_path(), d)),
     };
     let shared = overrides(&raw.overrides, &root.key("overrides"), &rules, &at)?;
+    let lights_at_eye = lights_at_eye(&raw.lights_at_eye, doc.as_ref(), &root, &at)?;
+    let geometry = raw
+        .fit_geometry
+        .as_ref()
+        .map(|g| geometry_fit(g, pose_from_record, &rules, &shared, &root, &at))
+        .transpose()?;
     let groups = match (raw.capture, raw.records, raw.entries) {
         (Some(capture), records, None) => {
             let records = match records {
@@ -212,6 +237,7 @@ fn plan(file: &Path, text: &str, read_template: bool) -> Result<SweepPlan, Sweep
                 scene: RecordTemplate {
                     pose_from_record,
                     overrides: shared,
+                    lights_at_eye: lights_at_eye.clone(),
                 },
                 values: BTreeMap::new(),
             }]
@@ -257,6 +283,7 @@ fn plan(file: &Path, text: &str, read_template: bool) -> Result<SweepPlan, Sweep
                     scene: RecordTemplate {
                         pose_from_record,
                         overrides: all,
+                        lights_at_eye: lights_at_eye.clone(),
                     },
                     values: e.values,
                 });
@@ -286,6 +313,116 @@ fn plan(file: &Path, text: &str, read_template: bool) -> Result<SweepPlan, Sweep
         template,
         parameter: raw.parameter,
         groups,
+        geometry,
+    })
+}
+
+/// The lights placed at the eye, checked against the template's lights when it was read.
+fn lights_at_eye(
+    list: &[usize],
+    doc: Option<&serde_json::Value>,
+    root: &JsonPath,
+    at: &At,
+) -> Result<Vec<usize>, SweepError> {
+    for (k, &i) in list.iter().enumerate() {
+        let path = root.key("lights_at_eye").index(k);
+        if list[..k].contains(&i) {
+            return Err(at(&path, format!("light {i} is listed twice")));
+        }
+        if let Some(doc) = doc {
+            let light = doc.pointer(&format!("/lights/{i}"));
+            let Some(light) = light else {
+                let count = doc
+                    .get("lights")
+                    .and_then(|l| l.as_array())
+                    .map_or(0, Vec::len);
+                return Err(at(
+                    &path,
+                    format!("the template has {count} lights, so there is no light {i}"),
+                ));
+            };
+            if light.get("position").is_none() {
+                return Err(at(
+                    &path,
+                    format!(
+                        "light {i} of the template has no `position` to put at the eye (area lights cannot ride with the sensor)"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(list.to_vec())
+}
+
+/// `fit_geometry` checked: the mounting needs the records' poses; each scene length must name a
+/// number in the template that no override already sets.
+fn geometry_fit(
+    raw: &FitGeometryJson,
+    pose_from_record: bool,
+    rules: &OverrideRules,
+    shared: &[RecordOverride],
+    root: &JsonPath,
+    at: &At,
+) -> Result<GeometryFit, SweepError> {
+    let path = root.key("fit_geometry");
+    if raw.mounting && !pose_from_record {
+        return Err(at(
+            &path.key("mounting"),
+            "the mounting is a correction to each record's pose: set `\"pose\": \"from-record\"` too".into(),
+        ));
+    }
+    if !raw.mounting && raw.scene.is_empty() {
+        return Err(at(
+            &path,
+            "nothing to fit: set `mounting` to true or list `scene` lengths".into(),
+        ));
+    }
+    let mut scene = Vec::with_capacity(raw.scene.len());
+    for (k, length) in raw.scene.iter().enumerate() {
+        let here = path.key("scene").index(k).key("pointer");
+        if !length.pointer.starts_with('/') || names_eye_placement(&length.pointer) {
+            return Err(at(
+                &here,
+                format!(
+                    "expected a JSON pointer to a length of the scene (not the eye's placement), got \"{}\"",
+                    length.pointer
+                ),
+            ));
+        }
+        if shared.iter().any(|o| o.pointer == length.pointer) {
+            return Err(at(
+                &here,
+                format!(
+                    "{} is also set by an override: fit it or set it, not both",
+                    length.pointer
+                ),
+            ));
+        }
+        if let Some((template, doc)) = rules.template
+            && !doc
+                .pointer(&length.pointer)
+                .is_some_and(|v| v.is_f64() || v.is_i64() || v.is_u64())
+        {
+            return Err(at(
+                &here,
+                format!(
+                    "{} names no number in the template {}",
+                    length.pointer,
+                    template.display()
+                ),
+            ));
+        }
+        scene.push(SceneLength {
+            pointer: length.pointer.clone(),
+            name: length
+                .name
+                .clone()
+                .unwrap_or_else(|| length.pointer.clone()),
+        });
+    }
+    Ok(GeometryFit {
+        mounting: raw.mounting,
+        scene,
     })
 }
 
@@ -312,6 +449,29 @@ struct SweepFileJson {
     scored_apart: Option<serde_json::Value>,
     #[serde(default)]
     entries: Option<Vec<EntryJson>>,
+    /// Point or laser lights (indices in the template) placed at each record's eye position: the
+    /// emitter rides with the sensor.
+    #[serde(default)]
+    lights_at_eye: Vec<usize>,
+    #[serde(default)]
+    fit_geometry: Option<FitGeometryJson>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FitGeometryJson {
+    #[serde(default)]
+    mounting: bool,
+    #[serde(default)]
+    scene: Vec<SceneLengthJson>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneLengthJson {
+    pointer: String,
+    #[serde(default)]
+    name: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]

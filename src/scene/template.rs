@@ -102,6 +102,8 @@ pub struct RecordOverride {
 pub struct RecordTemplate {
     pub pose_from_record: bool,
     pub overrides: Vec<RecordOverride>,
+    /// Lights (indices) put at the eye's position: an emitter that rides with the sensor.
+    pub lights_at_eye: Vec<usize>,
 }
 
 /// The scene parameters one record was taken at, as a capture holds them. `label` names the
@@ -111,6 +113,69 @@ pub struct Record<'a> {
     pub label: &'a str,
     pub pose: Option<&'a [[f64; 4]; 4]>,
     pub values: &'a BTreeMap<String, f64>,
+}
+
+/// Put the eye of scene `doc` at `pose` (its placement fields replaced by the matrix) and each
+/// light of `lights_at_eye` at the pose's origin.
+fn place_eye(
+    doc: &mut serde_json::Value,
+    pose: &[[f64; 4]; 4],
+    lights_at_eye: &[usize],
+) -> Result<(), String> {
+    let Some(eye) = doc.get_mut("eye").and_then(|e| e.as_object_mut()) else {
+        return Err("the template has no `eye` object to place at the record's pose".into());
+    };
+    for f in PLACEMENT_FIELDS {
+        eye.remove(f);
+    }
+    eye.insert("pose".into(), serde_json::json!(pose));
+    let origin = [pose[0][3], pose[1][3], pose[2][3]];
+    for &i in lights_at_eye {
+        let Some(light) = doc
+            .pointer_mut(&format!("/lights/{i}"))
+            .and_then(|l| l.as_object_mut())
+        else {
+            return Err(format!("the template has no light {i} to put at the eye"));
+        };
+        light.insert("position".into(), serde_json::json!(origin));
+    }
+    Ok(())
+}
+
+/// A record's scene text (as [`RecordTemplate::scene_text`] made it) with its eye moved to
+/// `pose` (and the lights that ride with it) and numbers set at pointers: the same record under
+/// other values of the geometry a sweep fits. Errors say which pointer or light.
+pub fn regeometry(
+    file: &Path,
+    text: &str,
+    pose: Option<&[[f64; 4]; 4]>,
+    lights_at_eye: &[usize],
+    numbers: &[(String, f64)],
+) -> Result<String, SceneError> {
+    let fail = |problem: String| SceneError::Record {
+        file: file.to_path_buf(),
+        record: "(geometry fit)".into(),
+        problem,
+    };
+    let mut doc: serde_json::Value =
+        crate::json_file::parse(file, text).map_err(SceneError::Json)?;
+    if let Some(pose) = pose {
+        place_eye(&mut doc, pose, lights_at_eye).map_err(fail)?;
+    }
+    let overrides = numbers
+        .iter()
+        .map(|(pointer, v)| {
+            serde_json::Number::from_f64(*v)
+                .map(|n| Override {
+                    pointer: pointer.clone(),
+                    value: serde_json::Value::Number(n),
+                })
+                .ok_or_else(|| fail(format!("{pointer}: {v} is not a finite number")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    replace_at_pointers(&mut doc, &overrides)
+        .map_err(|(pointer, problem)| fail(format!("override {pointer}: {problem}")))?;
+    Ok(pretty(&doc))
 }
 
 /// The eye fields a pose replaces; an override of one of them would be thrown away.
@@ -201,15 +266,7 @@ impl RecordTemplate {
             })?;
             crate::geometry::rigid_pose(pose)
                 .map_err(|e| fail(format!("the record's pose: {e}")))?;
-            let Some(eye) = doc.get_mut("eye").and_then(|e| e.as_object_mut()) else {
-                return Err(fail(
-                    "the template has no `eye` object to place at the record's pose".into(),
-                ));
-            };
-            for f in PLACEMENT_FIELDS {
-                eye.remove(f);
-            }
-            eye.insert("pose".into(), serde_json::json!(pose));
+            place_eye(&mut doc, pose, &self.lights_at_eye).map_err(fail)?;
         }
         replace_at_pointers(&mut doc, &overrides)
             .map_err(|(pointer, problem)| fail(format!("override {pointer}: {problem}")))?;
@@ -304,6 +361,7 @@ mod tests {
     fn a_record_value_moves_the_plane_through_an_affine_map() {
         let file = Path::new("scenes/tmf8820-plane.json");
         let t = RecordTemplate {
+            lights_at_eye: vec![],
             pose_from_record: false,
             overrides: vec![from_distance("/shapes/0/corner/2", -1.0, 0.05)],
         };
@@ -322,9 +380,63 @@ mod tests {
     }
 
     #[test]
+    fn a_light_at_the_eye_rides_with_the_pose_and_regeometry_moves_both() {
+        let file = Path::new("scenes/tmf8820-plane.json");
+        let t = RecordTemplate {
+            pose_from_record: true,
+            overrides: vec![],
+            lights_at_eye: vec![0],
+        };
+        let v = BTreeMap::new();
+        let record = Record {
+            label: "record 0",
+            pose: Some(&DOWN),
+            values: &v,
+        };
+        let text = t.scene_text(file, PLANE, &record).unwrap();
+        let scene = crate::scene::parse(file, &text).unwrap();
+        use crate::geometry::Vec3;
+        let crate::scene::Light::Point { position, .. } = scene.lights[0] else {
+            panic!("the template's light is a point")
+        };
+        assert_eq!(position, Vec3::new(0.1, -0.6, 0.3));
+        let mut moved = DOWN;
+        moved[2][3] = 0.35;
+        let again = regeometry(
+            file,
+            &text,
+            Some(&moved),
+            &[0],
+            &[("/shapes/0/corner/2".into(), -0.01)],
+        )
+        .unwrap();
+        let scene = crate::scene::parse(file, &again).unwrap();
+        let crate::scene::Light::Point { position, .. } = scene.lights[0] else {
+            panic!("the template's light is a point")
+        };
+        assert_eq!(position, Vec3::new(0.1, -0.6, 0.35));
+        assert_eq!(scene.eye.position, Vec3::new(0.1, -0.6, 0.35));
+        let crate::geometry::Shape::Parallelogram { corner, .. } = scene.primitives[0].shape else {
+            panic!("the plane is a parallelogram");
+        };
+        assert_eq!(corner.z, -0.01);
+        let err = regeometry(
+            file,
+            &text,
+            None,
+            &[],
+            &[("/shapes/9/corner/2".into(), 0.0)],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("/shapes/9/corner/2"), "{err}");
+    }
+
+    #[test]
     fn a_record_pose_replaces_the_eye_placement() {
         let file = Path::new("scenes/tmf8820-plane.json");
         let t = RecordTemplate {
+            lights_at_eye: vec![],
             pose_from_record: true,
             overrides: vec![],
         };
@@ -352,6 +464,7 @@ mod tests {
             values: &none,
         };
         let moved = RecordTemplate {
+            lights_at_eye: vec![],
             pose_from_record: false,
             overrides: vec![from_distance("/shapes/0/corner/2", -1.0, 0.0)],
         };
@@ -366,6 +479,7 @@ mod tests {
         }
 
         let posed = RecordTemplate {
+            lights_at_eye: vec![],
             pose_from_record: true,
             overrides: vec![],
         };
@@ -388,6 +502,7 @@ mod tests {
         );
 
         let both = RecordTemplate {
+            lights_at_eye: vec![],
             pose_from_record: true,
             overrides: vec![from_distance("/eye/position/2", 1.0, 0.0)],
         };
@@ -404,6 +519,7 @@ mod tests {
         );
 
         let missing = RecordTemplate {
+            lights_at_eye: vec![],
             pose_from_record: false,
             overrides: vec![from_distance("/shapes/1/corner/2", 1.0, 0.0)],
         };
