@@ -7,13 +7,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use tprf::capture::{
-    BinWidth, FrameSource, HistogramFrame, HistogramHeader, HistogramWriter, RecordParameters,
-};
+mod synthetic_tmf8820;
+
+use tprf::capture::{FrameSource, HistogramWriter};
 use tprf::render::{Method, RenderSettings, render};
 use tprf::scene::template::{Override, parse_with_overrides};
-use tprf::sensor::Readout;
-use tprf::sensor::light::{LightEnvelope, SampledEnvelope};
 
 fn repo_path(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
@@ -25,30 +23,8 @@ const OFFSET_SHIFT_BINS: f64 = 0.6;
 /// The rendered plane's energy scale, for returns of a few thousand counts at the peak.
 const SIGNAL_SCALE: f64 = 8.0;
 
-/// The preset's sensor with the truth's width and offsets, its light envelope the preset's
-/// sampled one on the truth's bins (so a reference histogram of it is the same envelope on the
-/// bin scale); and the envelope's masses.
 fn true_sensor() -> (tprf::sensor::Sensor, f64, Vec<f64>, Vec<f64>) {
-    let mut sensor = tprf::sensor::load_sensor("tmf8820").unwrap().sensor;
-    let LightEnvelope::Sampled(light) = &sensor.light else {
-        panic!("the preset's light is sampled")
-    };
-    let mass = light.mass.clone();
-    let Readout::Histogram {
-        bin_width_s,
-        zero_offset_bins,
-        ..
-    } = &mut sensor.readout
-    else {
-        panic!("the preset is a histogram sensor")
-    };
-    *bin_width_s *= WIDTH_FACTOR;
-    for o in zero_offset_bins.iter_mut() {
-        *o += OFFSET_SHIFT_BINS;
-    }
-    let (width, offsets) = (*bin_width_s, zero_offset_bins.clone());
-    sensor.light = LightEnvelope::Sampled(SampledEnvelope::new(0.0, width, &mass).unwrap());
-    (sensor, width, offsets, mass)
+    synthetic_tmf8820::reference_sensor(WIDTH_FACTOR, OFFSET_SHIFT_BINS)
 }
 
 /// Render and sense the plane at each distance through the true sensor; write the capture.
@@ -57,21 +33,7 @@ fn synthetic_sweep(dir: &Path, distances: &[f64]) -> (PathBuf, f64, Vec<f64>) {
     let template = repo_path("scenes/tmf8820-plane.json");
     let text = std::fs::read_to_string(&template).unwrap();
     let bundle = dir.join("synthetic");
-    let mut writer = HistogramWriter::create(
-        &bundle,
-        HistogramHeader {
-            resource: "test:synthetic".into(),
-            sensor_model: "tmf8820".into(),
-            bins: 128,
-            bin_width: BinWidth::Uncalibrated,
-            zones: 9,
-            zone_grid: Some([3, 3]),
-            reference: true,
-            frames_requested: None,
-        },
-        None,
-    )
-    .unwrap();
+    let mut writer = HistogramWriter::create(&bundle, synthetic_tmf8820::header(), None).unwrap();
     for (k, &d) in distances.iter().enumerate() {
         let o = |pointer: &str, value: serde_json::Value| Override {
             pointer: pointer.into(),
@@ -105,18 +67,12 @@ fn synthetic_sweep(dir: &Path, distances: &[f64]) -> (PathBuf, f64, Vec<f64>) {
             zones[4].iter().copied().fold(0.0, f64::max) > 300.0,
             "the synthetic return is well above the noise"
         );
-        let frame = HistogramFrame {
-            index: 0,
-            acquired_utc: None,
+        let frame = synthetic_tmf8820::frame(
             zones,
-            reference: Some(mass.iter().map(|m| (m * 1e5).round()).collect()),
-            on_chip: Vec::new(),
-            temperature_c: None,
-            parameters: RecordParameters {
-                pose: None,
-                values: BTreeMap::from([("distance_m".to_string(), d)]),
-            },
-        };
+            &mass,
+            None,
+            BTreeMap::from([("distance_m".to_string(), d)]),
+        );
         writer.add_frame(&frame, FrameSource::default()).unwrap();
     }
     writer.finish().unwrap();

@@ -331,6 +331,7 @@ fn sweep_of(records: usize) -> CompareReport {
             value: 0.61,
             unit: "bins".into(),
         }],
+        geometry: None,
     });
     report
 }

@@ -193,6 +193,11 @@ const MALFORMED: &[Case] = &[
     ("scored apart with entries", "{\n \"template\": \"t.json\",\n \"scored_apart\": \"all\",\n \"entries\": [ { \"capture\": \"d\" } ]\n}", 3, "scored_apart", &["selects records of `capture`"]),
     ("scored apart word", "{\n \"template\": \"t.json\", \"capture\": \"c\",\n \"scored_apart\": \"near\"\n}", 3, "scored_apart", &["expected \"all\""]),
     ("unknown field", "{\n \"template\": \"t.json\", \"capture\": \"c\",\n \"overides\": []\n}", 3, "overides", &["unknown field `overides`"]),
+    ("mounting without poses", "{\n \"template\": \"t.json\", \"capture\": \"c\",\n \"fit_geometry\": { \"mounting\": true }\n}", 3, "fit_geometry.mounting", &["correction to each record's pose", "from-record"]),
+    ("nothing to fit", "{\n \"template\": \"t.json\", \"capture\": \"c\",\n \"fit_geometry\": { }\n}", 3, "fit_geometry", &["nothing to fit"]),
+    ("fitted length set by an override", "{\n \"template\": \"t.json\", \"capture\": \"c\",\n \"overrides\": [ { \"pointer\": \"/shapes/0/corner/2\", \"value\": 0 } ],\n \"fit_geometry\": { \"scene\": [ { \"pointer\": \"/shapes/0/corner/2\" } ] }\n}", 4, "fit_geometry.scene[0].pointer", &["also set by an override"]),
+    ("fitted eye placement", "{\n \"template\": \"t.json\", \"capture\": \"c\",\n \"fit_geometry\": { \"scene\": [ { \"pointer\": \"/eye/position/2\" } ] }\n}", 3, "fit_geometry.scene[0].pointer", &["not the eye's placement"]),
+    ("a light listed twice at the eye", "{\n \"template\": \"t.json\", \"capture\": \"c\",\n \"lights_at_eye\": [0, 0]\n}", 3, "lights_at_eye[1]", &["listed twice"]),
     ("placement under a record pose", "{\n \"template\": \"t.json\", \"pose\": \"from-record\",\n \"entries\": [ { \"capture\": \"c\",\n  \"overrides\": [ { \"pointer\": \"/eye/look_at/0\", \"value\": 1 } ] } ]\n}", 4, "entries[0].overrides[0].pointer", &["/eye/look_at/0", "record's pose"]),
 ];
 
@@ -272,4 +277,35 @@ fn a_pointer_that_names_nothing_in_the_template_is_refused_on_load() {
         err.contains("t.json: template:") && err.contains("nowhere.json"),
         "{err}"
     );
+}
+
+#[test]
+fn the_posed_sweep_fits_the_mounting_and_table_and_refuses_a_light_the_template_lacks() {
+    let file = common::repo_path("scenes/sweeps/tmf8820-plane-posed.json");
+    let plan = sweep::load(&file).unwrap_or_else(|e| panic!("{e}"));
+    let g = &plan.groups[0];
+    assert!(g.scene.pose_from_record);
+    assert_eq!(g.scene.lights_at_eye, vec![0]);
+    let geometry = plan.geometry.expect("the posed sweep fits its geometry");
+    assert!(geometry.mounting);
+    assert_eq!(geometry.scene.len(), 1);
+    assert_eq!(geometry.scene[0].pointer, "/shapes/0/corner/2");
+    assert_eq!(geometry.scene[0].start_m, Some(-0.15));
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        common::repo_path("scenes/tmf8820-plane.json"),
+        dir.path().join("plane.json"),
+    )
+    .unwrap();
+    let bad = dir.path().join("s.json");
+    let text = "{\n \"template\": \"plane.json\", \"capture\": \"c\",\n \"lights_at_eye\": [3]\n}";
+    std::fs::write(&bad, text).unwrap();
+    let case: Case = (
+        "no such light",
+        text,
+        3,
+        "lights_at_eye[0]",
+        &["has 1 lights, so there is no light 3"],
+    );
+    check(&bad, sweep::load(&bad), &case).unwrap();
 }

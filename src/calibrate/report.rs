@@ -274,6 +274,7 @@ pub fn compare_report(
                 .into(),
         )),
         apart,
+        geometry: None,
     });
     for &d in shown_m {
         let nearest = outcome

@@ -43,6 +43,8 @@ pub(super) struct Planned {
     /// The swept parameter's value (the record's index when the parameter is not set).
     pub x: f64,
     pub scene_text: String,
+    /// The pose the record carries (sensor to world), if any.
+    pub pose: Option<[[f64; 4]; 4]>,
     /// Scored under the unit fitted on the others, not fitted itself (the sweep's
     /// `scored_apart`).
     pub apart: bool,
@@ -255,6 +257,7 @@ fn plan(args: &CompareArgs, sweep_file: &std::path::Path) -> Result<Sweep> {
                 values,
                 x,
                 scene_text,
+                pose: *pose,
                 apart,
             });
         }
@@ -416,6 +419,7 @@ fn per_record(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<Compa
         summary: head,
         held_out: None,
         apart: Vec::new(),
+        geometry: None,
     });
     report.records = only.into_iter().map(|o| o.report).collect();
     Ok(report)

@@ -5,6 +5,7 @@
 
 use super::compare::{CompareArgs, with_bin_width};
 use super::compare_sweep::{Planned, Sweep, records_bar};
+use super::compare_sweep_geometry::Geometry;
 use super::exit::{FailAs, Failure};
 use anyhow::{Context, Result, anyhow};
 use std::time::Instant;
@@ -13,7 +14,7 @@ use tprf::compare::expected::RecordBins;
 use tprf::compare::report::{
     CompareReport, HeadlineFigure, NamedCurve, RecordReport, ReportAxis, SweepReport, SweepRow,
 };
-use tprf::compare::run::{CompareSettings, Simulated, render_for_record};
+use tprf::compare::run::{CompareSettings, SceneTemplate, Simulated, render_for_record};
 use tprf::compare::sweep::{
     ChannelScore, Globals, SweepChannel, SweepRecord, channel_template, score_records,
 };
@@ -28,6 +29,10 @@ use tprf::tprf::TimeAxis;
 /// Bins at the start of a reference histogram the pulse has not reached (its floor), as the
 /// TMF8820 preset's mean envelope was made.
 const REFERENCE_FLOOR_BINS: usize = 10;
+
+/// Renders of a sweep that fits its geometry: at the start, then again at the geometry the first
+/// fit found (the shifts are linearised, so the second pass checks and refines the first).
+const GEOMETRY_PASSES: usize = 2;
 
 /// Records shown in full in the report: the nearest, middle and farthest by the parameter (the
 /// table has every record; three keep report.json small).
@@ -67,16 +72,80 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
         super::compare::HeldOutArg::Alternate => HeldOut::Alternate,
         super::compare::HeldOutArg::Far => HeldOut::Far,
     };
+    let first_h = histogram_of(sweep, &sweep.records[0])?;
+    let zones = first_h.frames[sweep.records[0].k].zones.len();
+    let (sensor, calibrated) = with_bin_width(&first_group.sensor, first_h.bin_width);
+    let centre = centre_zone(first_h.zone_grid, zones);
+    let mut start = unit_start(&sensor, zones, centre, response)
+        .map_err(|e| anyhow!("{}: {e}", first_group.sensor_name))
+        .fail_as(Failure::Input)?;
+    start.offset_scan_bins = (-args.max_offset_bins, args.max_offset_bins);
     let render_began = Instant::now();
-    let bar = records_bar(sweep.records.len(), "records rendered");
-    let mut rendered = Vec::with_capacity(sweep.records.len());
-    for (ordinal, p) in sweep.records.iter().enumerate() {
-        rendered.push(render_one(sweep, p, ordinal, response).with_context(|| p.label.clone())?);
-        bar.inc(1);
+    let mut geometry = Geometry::of(sweep).fail_as(Failure::Input)?;
+    let passes = if geometry.is_some() {
+        GEOMETRY_PASSES
+    } else {
+        1
+    };
+    let mut texts: Vec<String> = match &geometry {
+        Some(g) => sweep
+            .records
+            .iter()
+            .map(|p| g.scene_text(sweep, p, &g.values))
+            .collect::<Result<_>>()?,
+        None => sweep.records.iter().map(|p| p.scene_text.clone()).collect(),
+    };
+    let mut rendered: Vec<Rendered> = Vec::new();
+    let mut geometry_steps: Vec<f64> = Vec::new();
+    for pass in 0..passes {
+        let what = if passes > 1 {
+            format!("records rendered (geometry pass {} of {passes})", pass + 1)
+        } else {
+            "records rendered".into()
+        };
+        let bar = records_bar(sweep.records.len(), &what);
+        rendered.clear();
+        for (ordinal, (p, text)) in sweep.records.iter().zip(&texts).enumerate() {
+            rendered.push(
+                render_one(sweep, p, text, ordinal, response).with_context(|| p.label.clone())?,
+            );
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        let Some(g) = geometry.as_mut() else {
+            break;
+        };
+        let paths = sweep
+            .records
+            .iter()
+            .map(|p| g.zone_paths(sweep, p).with_context(|| p.label.clone()))
+            .collect::<Result<Vec<_>>>()?;
+        let fitted: Vec<bool> = sweep.records.iter().map(|p| !p.apart).collect();
+        let mut records: Vec<&mut SweepRecord> =
+            rendered.iter_mut().map(|r| &mut r.record).collect();
+        let scales = start.scale_relative_to.is_some();
+        start.geometry_parameters = g.linearise(&mut records, &paths, &fitted, scales);
+        // Nothing to fit: the renders at the start are final.
+        if pass + 1 == passes || start.geometry_parameters == 0 {
+            break;
+        }
+        // An intermediate pass: fit, move the geometry, render again there.
+        let sorted: Vec<&SweepRecord> = rendered
+            .iter()
+            .zip(&sweep.records)
+            .filter(|(_, p)| !p.apart)
+            .map(|(r, _)| &r.record)
+            .collect();
+        let outcome = fit_unit(&sorted, &start, HeldOut::None)
+            .map_err(|e| anyhow!("{}: the unit fit: {e}", sweep.plan.file.display()))?;
+        geometry_steps.push(g.step(&outcome.in_sample.fit));
+        texts = sweep
+            .records
+            .iter()
+            .map(|p| g.scene_text(sweep, p, &g.values))
+            .collect::<Result<Vec<_>>>()?;
     }
-    bar.finish_and_clear();
     let render_seconds = render_began.elapsed().as_secs_f64();
-    let zones = rendered[0].record.channels.len();
     if let Some((r, p)) = rendered
         .iter()
         .zip(&sweep.records)
@@ -89,13 +158,6 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
         ))
         .fail_as(Failure::Input);
     }
-    let first_h = histogram_of(sweep, &sweep.records[0])?;
-    let (sensor, calibrated) = with_bin_width(&first_group.sensor, first_h.bin_width);
-    let centre = centre_zone(first_h.zone_grid, zones);
-    let mut start = unit_start(&sensor, zones, centre, response)
-        .map_err(|e| anyhow!("{}: {e}", first_group.sensor_name))
-        .fail_as(Failure::Input)?;
-    start.offset_scan_bins = (-args.max_offset_bins, args.max_offset_bins);
     // Sorted by the parameter, as the fit sorts them, so that its scores pair with these.
     let mut order: Vec<usize> = (0..rendered.len())
         .filter(|&i| !sweep.records[i].apart)
@@ -283,14 +345,45 @@ pub(super) fn run(args: &CompareArgs, sweep: &Sweep, began: Instant) -> Result<C
                 .map(|w| format!("held-out fit ({}): {w}", how.name())),
         );
     }
+    let mut global = named_global_parameters(fit, names.channel);
+    let geometry_report = geometry.as_ref().and_then(|g| g.report(fit));
+    if let Some(g) = geometry.as_mut() {
+        // The fitted directions' own rows give way to the parameters they move.
+        global.truncate(global.len() - fit.globals.geometry.len());
+        let last_step = g.step(fit);
+        global.extend(g.report_rows(fit));
+        report.warnings.extend(g.notes());
+        let steps: Vec<String> = geometry_steps
+            .iter()
+            .chain([&last_step])
+            .map(|s| format!("{s:.2}"))
+            .collect();
+        report.warnings.push(format!(
+            "geometry: {} render passes; the largest step of a fitted direction in each pass, in its standard errors: {} (the shifts are linearised at each pass's render: a last step well under 1 means the passes agree)",
+            geometry_steps.len() + 1,
+            steps.join(", ")
+        ));
+        if g.capped > 0 {
+            report.warnings.push(format!(
+                "geometry: {} steps were longer than a pass may take and were cut to it: the geometry is far from its start or poorly determined",
+                g.capped
+            ));
+        }
+        if last_step > 1.0 {
+            report.warnings.push(format!(
+                "geometry: the last pass still moved a direction by {last_step:.1} standard errors: the geometry has not settled; its values are the linearised estimate"
+            ));
+        }
+    }
     report.sweep = Some(SweepReport {
         parameter: sweep.parameter.clone(),
         parameter_unit: sweep.parameter_unit(),
         rows,
-        global: named_global_parameters(fit, names.channel),
+        global,
         summary,
         held_out: held_out_section,
         apart,
+        geometry: geometry_report,
     });
     for rank in shown_ranks(sorted.len()) {
         let index = order[rank];
@@ -320,6 +413,7 @@ fn histogram_of<'a>(sweep: &'a Sweep, p: &Planned) -> Result<&'a HistogramCaptur
 fn render_one(
     sweep: &Sweep,
     p: &Planned,
+    scene_text: &str,
     ordinal: usize,
     response: UnitResponse,
 ) -> Result<Rendered> {
@@ -357,7 +451,11 @@ fn render_one(
         width_s: bin_width_s,
         bins,
     };
-    let simulated = render_for_record(sweep.template(p), &[], &sensor, &record_bins, &settings)?;
+    let template = SceneTemplate {
+        path: &sweep.plan.template,
+        text: scene_text,
+    };
+    let simulated = render_for_record(template, &[], &sensor, &record_bins, &settings)?;
     let tprf = &simulated.tprf;
     if tprf.pixels.count() != frame.zones.len() {
         return Err(anyhow!(

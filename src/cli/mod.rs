@@ -6,6 +6,7 @@ mod capture_text;
 mod check;
 mod compare;
 mod compare_sweep;
+mod compare_sweep_geometry;
 mod compare_sweep_unit;
 mod convergence;
 mod devices;

@@ -20,7 +20,9 @@ pub const MIN_RETAINED: f64 = 1e-4;
 
 /// Per unit of a parameter, a direction moving every row by less than this RMS path (metres)
 /// has no effect: a micrometre per millimetre or milliradian, where finite-difference rounding
-/// of ray-cast paths lives.
+/// of ray-cast paths lives. The part of a direction's effect the unit cannot absorb must reach
+/// it too for the direction to be fitted (a direction 99.5% absorbed whose rest moves returns
+/// by 0.3 um per mm would be fitted to noise and model misfit, metres away).
 pub const NO_EFFECT_RMS_M: f64 = 1e-6;
 
 /// A direction in geometry-parameter space (unit length) and the share of its effect the unit
@@ -142,7 +144,9 @@ pub fn analyse(geometry: &[Vec<f64>], unit: &[Vec<f64>], weights: &[f64]) -> Obs
             retained: mu.clamp(0.0, 1.0),
             rms_effect_m: (effect.max(0.0) / total_weight).sqrt(),
         };
-        if mu >= MIN_RETAINED {
+        // Fitted when enough of its effect is its own and that part itself moves the returns.
+        let own_rms = direction.rms_effect_m * direction.retained.sqrt();
+        if mu >= MIN_RETAINED && own_rms >= NO_EFFECT_RMS_M {
             fitted.push(direction);
         } else {
             held.push(direction);

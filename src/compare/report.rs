@@ -169,6 +169,33 @@ pub struct SweepReport {
     pub held_out: Option<HeldOutReport>,
     /// Records outside the scored range reported apart (e.g. the near, piled-up records).
     pub apart: Vec<HeadlineFigure>,
+    /// The geometry fitted across a posed sweep (its directions, fitted and held), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub geometry: Option<GeometryReport>,
+}
+
+/// How a sweep's geometry parameters were split into directions it fits and directions it holds
+/// (see `compare::observability`); the parameters' own values are in the sweep's `global`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GeometryReport {
+    /// Names of the parameters, in the order of every direction's vector.
+    pub parameters: Vec<String>,
+    pub fitted: Vec<GeometryDirection>,
+    pub held: Vec<GeometryDirection>,
+}
+
+/// A unit direction in geometry-parameter space; for a fitted one, the last pass's step along
+/// it and that step's standard error.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GeometryDirection {
+    pub vector: Vec<f64>,
+    /// Share of its effect on arrival times the unit's parameters cannot absorb.
+    pub retained: f64,
+    pub rms_effect_path_mm: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub std_error: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -48,6 +48,8 @@ pub struct GeometryFit {
 pub struct SceneLength {
     pub pointer: String,
     pub name: String,
+    /// Where the fit starts (metres), when not at the template's value.
+    pub start_m: Option<f64>,
 }
 
 /// Records of one capture bundle that share how their scene is made.
@@ -412,12 +414,21 @@ fn geometry_fit(
                 ),
             ));
         }
+        if let Some(v) = length.start_m
+            && !v.is_finite()
+        {
+            return Err(at(
+                &path.key("scene").index(k).key("start_m"),
+                format!("expected a finite number of metres, got {v}"),
+            ));
+        }
         scene.push(SceneLength {
             pointer: length.pointer.clone(),
             name: length
                 .name
                 .clone()
                 .unwrap_or_else(|| length.pointer.clone()),
+            start_m: length.start_m,
         });
     }
     Ok(GeometryFit {
@@ -472,6 +483,8 @@ struct SceneLengthJson {
     pointer: String,
     #[serde(default)]
     name: Option<String>,
+    #[serde(default)]
+    start_m: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
