@@ -51,7 +51,7 @@ pub struct CompareArgs {
     #[arg(short, long, default_value = "compare-report")]
     pub(super) output: PathBuf,
     #[arg(long, value_enum, default_value = "path")]
-    pub(super) method: super::render::MethodArg,
+    pub(super) method: CompareMethodArg,
     /// Samples per pixel (path tracer); the scene's own by default.
     #[arg(long)]
     pub(super) samples: Option<u64>,
@@ -88,6 +88,19 @@ pub struct CompareArgs {
     /// Print the report as JSON instead of the summary.
     #[arg(long)]
     pub(super) json: bool,
+}
+
+/// `--method` of `compare`: a render method, or the choice of one per record's scene.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CompareMethodArg {
+    /// Time-resolved Monte Carlo path tracing (the default: at the sensor windows compare
+    /// renders, the fastest today).
+    Path,
+    /// The seed's deterministic procedure on tessellated patches (Lambertian scenes).
+    Cells,
+    /// The cells solver where it can solve the record's scene (Lambertian surfaces, impulse
+    /// emission), the path tracer otherwise; the report names the method each used.
+    Auto,
 }
 
 /// `--held-out`: which records the unit fit's held-out check fits and scores.
@@ -168,6 +181,17 @@ pub fn run(args: CompareArgs) -> Result<()> {
     write_and_print(&args, &report)
 }
 
+/// The methods that rendered a comparison's records, each named once, in order of first use.
+pub(super) fn method_names(used: impl Iterator<Item = Method>) -> String {
+    let mut names: Vec<&str> = Vec::new();
+    for m in used {
+        if !names.contains(&m.name()) {
+            names.push(m.name());
+        }
+    }
+    names.join(", ")
+}
+
 /// Write report.json and report.html, then print the summary (or the JSON).
 fn write_and_print(args: &CompareArgs, report: &CompareReport) -> Result<()> {
     let json = tprf::report::html::report_json(report);
@@ -229,9 +253,10 @@ pub(super) fn sensor_of(args: &CompareArgs, capture: &Capture, dir: &Path) -> Re
 pub(super) fn settings_of(args: &CompareArgs, provenance: Option<&Provenance>) -> CompareSettings {
     CompareSettings {
         method: match args.method {
-            super::render::MethodArg::Path => Method::Path,
-            super::render::MethodArg::Cells => Method::Cells,
+            CompareMethodArg::Cells => Method::Cells,
+            CompareMethodArg::Path | CompareMethodArg::Auto => Method::Path,
         },
+        auto_method: args.method == CompareMethodArg::Auto,
         samples: args.samples.or(provenance.map(|p| p.samples_per_pixel)),
         seed: args.seed.or(provenance.map(|p| p.render_seed)),
         per_bin: args.per_bin as usize,
@@ -532,7 +557,7 @@ fn assemble(
     let first = &outcomes[0];
     let sim = &first.simulated;
     let render_seconds: f64 = outcomes.iter().map(|o| o.simulated.seconds).sum();
-    let effort = match settings.method {
+    let effort = match sim.method {
         Method::Path => format!("{} samples per pixel, seed {}", sim.samples, sim.seed),
         Method::Cells => format!(
             "cell size {} m, eye grid {}",
@@ -555,7 +580,7 @@ fn assemble(
         scene_path: scene_path.display().to_string(),
         scene_sha256: sim.scene_sha256.clone(),
         sensor: sensor.to_string(),
-        method: settings.method.name().into(),
+        method: method_names(outcomes.iter().map(|o| o.simulated.method)),
         effort,
         render_error,
         left_out: sim.tprf.left_out.note.clone(),

@@ -112,7 +112,7 @@ impl Sweep {
             scene_path: self.scene_path(),
             scene_sha256: first.scene_sha256.clone(),
             sensor: self.sensor_names(),
-            method: group.settings.method.name().into(),
+            method: super::compare::method_names(std::iter::once(first.method)),
             effort,
             render_error,
             left_out: first.tprf.left_out.note.clone(),

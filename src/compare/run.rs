@@ -20,6 +20,8 @@ use std::time::Instant;
 #[derive(Debug, Clone)]
 pub struct CompareSettings {
     pub method: Method,
+    /// Choose per scene: the cells solver where it can solve the scene, `method` otherwise.
+    pub auto_method: bool,
     /// The cells solver's settings and the path tracer's depth cap; samples, seed and bounces
     /// come from the fields below.
     pub render: RenderSettings,
@@ -40,6 +42,7 @@ impl Default for CompareSettings {
     fn default() -> Self {
         CompareSettings {
             method: Method::Path,
+            auto_method: false,
             render: RenderSettings::default(),
             samples: None,
             seed: None,
@@ -69,6 +72,8 @@ pub struct Simulated {
     pub seed: u64,
     /// The optical path rendered, metres.
     pub window_m: (f64, f64),
+    /// The method that rendered it (with `auto_method`, the one chosen for the scene).
+    pub method: Method,
 }
 
 /// The record and every channel's fit.
@@ -107,8 +112,13 @@ pub fn render_for_record(
         max_bounces: settings.max_bounces.unwrap_or(scene.defaults.max_bounces),
         ..settings.render.clone()
     };
+    let method = if settings.auto_method && crate::render::cells_supported(&scene).is_ok() {
+        Method::Cells
+    } else {
+        settings.method
+    };
     let began = Instant::now();
-    let (tprf, stats) = render(&scene, settings.method, &render_settings, &|_| {})?;
+    let (tprf, stats) = render(&scene, method, &render_settings, &|_| {})?;
     Ok(Simulated {
         tprf,
         stats,
@@ -117,6 +127,7 @@ pub fn render_for_record(
         samples: render_settings.samples,
         seed: render_settings.seed,
         window_m: (start_m, start_m + count as f64 * width_m),
+        method,
     })
 }
 
