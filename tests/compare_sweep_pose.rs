@@ -10,13 +10,9 @@
 
 mod synthetic_tmf8820;
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use tprf::capture::{FrameSource, HistogramWriter};
-use tprf::compare::mounting::{compose, correction_matrix};
-use tprf::render::{Method, RenderSettings, render};
-use tprf::scene::template::{Override, parse_with_overrides, regeometry};
+use tprf::compare::mounting::correction_matrix;
 
 fn repo_path(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
@@ -26,71 +22,13 @@ fn repo_path(p: &str) -> PathBuf {
 const TRUE_ROTATION_MRAD: [f64; 3] = [6.0, -4.0, 10.0];
 const TRUE_OFFSET_MM: [f64; 3] = [3.0, -2.0, 5.0];
 const TRUE_PLANE_MM: f64 = 4.0;
-const SIGNAL_SCALE: f64 = 8.0;
 const RECORDS: usize = 16;
 
-/// The arm's reported pose of record k: the sensor looking down, tilted about its x and y,
-/// turned about the vertical, at a height rising through the sweep.
-fn arm_pose(k: usize) -> [[f64; 4]; 4] {
-    let deg = |d: f64| d.to_radians() * 1e3;
-    let tilt_x = [-15.0, -5.0, 5.0, 15.0][k % 4];
-    let tilt_y = [-12.0, -4.0, 4.0, 12.0][k / 4];
-    let yaw = 37.0 * k as f64;
-    let height = 0.15 + 0.012 * k as f64;
-    let place = correction_matrix([0.0, 0.0, deg(yaw)], [0.0, 0.0, height * 1e3]);
-    let down = correction_matrix([deg(180.0), 0.0, 0.0], [0.0; 3]);
-    let tilt = compose(
-        &correction_matrix([deg(tilt_x), 0.0, 0.0], [0.0; 3]),
-        &correction_matrix([0.0, deg(tilt_y), 0.0], [0.0; 3]),
-    );
-    compose(&compose(&place, &down), &tilt)
-}
-
 fn synthetic_posed_sweep(dir: &Path) -> PathBuf {
-    let (mut sensor, _, _, mass) = synthetic_tmf8820::reference_sensor(1.0, 0.0);
-    let template = repo_path("scenes/tmf8820-plane.json");
-    let text = std::fs::read_to_string(&template).unwrap();
     let bundle = dir.join("posed");
-    let mut writer = HistogramWriter::create(&bundle, synthetic_tmf8820::header(), None).unwrap();
+    let poses: Vec<_> = (0..RECORDS).map(synthetic_tmf8820::arm_pose).collect();
     let mounting = correction_matrix(TRUE_ROTATION_MRAD, TRUE_OFFSET_MM);
-    for k in 0..RECORDS {
-        let pose = arm_pose(k);
-        let eye = compose(&pose, &mounting);
-        let truth = regeometry(
-            &template,
-            &text,
-            Some(&eye),
-            &[0],
-            &[("/shapes/0/corner/2".into(), TRUE_PLANE_MM * 1e-3)],
-        )
-        .unwrap();
-        // A window from before the nearest return to past the farthest (1 mm bins).
-        let window = Override {
-            pointer: "/eye/bins".into(),
-            value: serde_json::json!({"start_m": 0.2, "width_m": 1e-3, "count": 700}),
-        };
-        let scene = parse_with_overrides(&template, &truth, &[window]).unwrap();
-        let settings = RenderSettings {
-            samples: 65_536,
-            seed: 1_000 + k as u64,
-            max_bounces: 1,
-            ..Default::default()
-        };
-        let (mut tprf, _) = render(&scene, Method::Path, &settings, &|_| {}).unwrap();
-        for v in &mut tprf.total {
-            *v *= SIGNAL_SCALE;
-        }
-        sensor.noise.seed = 7 + k as u64;
-        let measured = sensor.sense(&tprf).unwrap();
-        assert!(
-            measured.values[4].iter().copied().fold(0.0, f64::max) > 300.0,
-            "record {k}: the synthetic return is well above the noise"
-        );
-        let frame =
-            synthetic_tmf8820::frame(measured.values.clone(), &mass, Some(pose), BTreeMap::new());
-        writer.add_frame(&frame, FrameSource::default()).unwrap();
-    }
-    writer.finish().unwrap();
+    synthetic_tmf8820::write_posed_capture(&bundle, &poses, &mounting, TRUE_PLANE_MM * 1e-3, 1_000);
     bundle
 }
 

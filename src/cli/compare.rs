@@ -68,8 +68,10 @@ pub struct CompareArgs {
     #[arg(long)]
     pub(super) envelope_from_reference: bool,
     /// A sweep file: records of one or more captures, each with its scene from a template
-    /// (scenes/sweeps/ has an example); replaces --capture and --scene.
-    #[arg(long, conflicts_with_all = ["capture", "scene"])]
+    /// (scenes/sweeps/ has examples); or a folder of capture bundles, every record of each
+    /// against --scene (or the scene a simulated capture records), at its pose when it has one.
+    /// Replaces --capture.
+    #[arg(long, conflicts_with = "capture")]
     pub(super) sweep: Option<PathBuf>,
     /// With --sweep: fit every record on its own (gain, floor and offset per record and zone)
     /// instead of the sensor unit once across the sweep. Scope sweeps are always per record.
@@ -414,7 +416,10 @@ fn record_built_in(args: &CompareArgs) -> Result<PathBuf> {
 
 /// The scene file and its text: `--scene`, or the one a simulated capture names (the mock's
 /// built-in plane included).
-fn scene_of(args: &CompareArgs, provenance: Option<&Provenance>) -> Result<(PathBuf, String)> {
+pub(super) fn scene_of(
+    args: &CompareArgs,
+    provenance: Option<&Provenance>,
+) -> Result<(PathBuf, String)> {
     let path = match (&args.scene, provenance) {
         (Some(p), _) => p.clone(),
         (None, Some(p)) if p.scene == tprf::mock::source::DEFAULT_SCENE_NAME => {

@@ -145,7 +145,24 @@ pub(super) fn run(
     sweep_file: &std::path::Path,
     began: Instant,
 ) -> Result<CompareReport> {
-    let sweep = plan(args, sweep_file)?;
+    let sweep = if sweep_file.is_dir() {
+        plan_folder(args, sweep_file)?
+    } else {
+        if let Some(scene) = &args.scene {
+            return Err(anyhow!(
+                "--scene {}: a sweep file names its own template; --scene goes with a folder of captures",
+                scene.display()
+            ))
+            .fail_as(Failure::Input);
+        }
+        let plan = tprf::scene::sweep::load(sweep_file)
+            .map_err(anyhow::Error::from)
+            .fail_as(Failure::Input)?;
+        let template_text = tprf::scene::read_text(&plan.template)
+            .context("the sweep's template")
+            .fail_as(Failure::Input)?;
+        plan_records(args, plan, &template_text, false)?
+    };
     let scope_groups = sweep
         .groups
         .iter()
@@ -164,14 +181,128 @@ pub(super) fn run(
     super::compare_sweep_unit::run(args, &sweep, began)
 }
 
-/// Read the sweep file, its template and captures, and select its records.
-fn plan(args: &CompareArgs, sweep_file: &std::path::Path) -> Result<Sweep> {
-    let plan = tprf::scene::sweep::load(sweep_file)
-        .map_err(anyhow::Error::from)
+/// A folder of capture bundles as a sweep: every record of every bundle (its subfolders holding
+/// a capture.json, in name order) against one scene (`--scene`, or the scene the captures'
+/// simulation records), each record's eye at its pose when every record of its capture has
+/// one (with the point lights the template puts at the eye); the swept parameter is a value every record carries (the first by name), else the
+/// record's index. What a folder cannot say (overrides, which lights ride with a pose, geometry
+/// to fit) needs a sweep file.
+fn plan_folder(args: &CompareArgs, dir: &std::path::Path) -> Result<Sweep> {
+    let entries = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot list the folder of captures", dir.display()))
         .fail_as(Failure::Input)?;
-    let template_text = tprf::scene::read_text(&plan.template)
-        .context("the sweep's template")
-        .fail_as(Failure::Input)?;
+    let mut captures = Vec::new();
+    for entry in entries {
+        let entry = entry.with_context(|| format!("{}: cannot list", dir.display()))?;
+        let path = entry.path();
+        let kind = entry
+            .file_type()
+            .with_context(|| format!("{}: cannot stat", path.display()))?;
+        if kind.is_symlink() {
+            return Err(anyhow!(
+                "{}: a link in a folder of captures (each bundle must be a folder inside it)",
+                path.display()
+            ))
+            .fail_as(Failure::Input);
+        }
+        if kind.is_dir() && path.join(tprf::capture::MANIFEST_FILE).exists() {
+            captures.push(path);
+        }
+    }
+    captures.sort();
+    if captures.is_empty() {
+        return Err(anyhow!(
+            "{}: no capture bundles here (folders holding {}); give a folder of captures or a sweep file",
+            dir.display(),
+            tprf::capture::MANIFEST_FILE
+        ))
+        .fail_as(Failure::Input);
+    }
+    let (template, template_text) = match &args.scene {
+        Some(scene) => {
+            let text = tprf::scene::read_text(scene).fail_as(Failure::Input)?;
+            (scene.clone(), text)
+        }
+        None => {
+            let first = read_capture(&captures[0])
+                .map_err(anyhow::Error::from)
+                .fail_as(Failure::Verification)?;
+            let provenance = first.manifest.as_scope().and_then(|m| m.simulated.clone());
+            super::compare::scene_of(args, provenance.as_ref())
+                .with_context(|| format!("{}: the folder's first capture", captures[0].display()))?
+        }
+    };
+    // A point light the template puts at the eye rides with it when a record's pose moves it
+    // (a co-located emitter, as in a time-of-flight sensor).
+    let scene = tprf::scene::parse(&template, &template_text).fail_as(Failure::Input)?;
+    let lights_at_eye: Vec<usize> = scene
+        .lights
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| match l {
+            tprf::scene::Light::Point { position, .. }
+            | tprf::scene::Light::Laser { position, .. } => {
+                (*position - scene.eye.position).length() <= 1e-9 * (1.0 + position.length())
+            }
+            _ => false,
+        })
+        .map(|(i, _)| i)
+        .collect();
+    let plan = SweepPlan {
+        file: dir.to_path_buf(),
+        description: format!("the captures in {}", dir.display()),
+        template,
+        parameter: None,
+        groups: captures
+            .into_iter()
+            .map(|capture| tprf::scene::sweep::SweepGroup {
+                capture,
+                records: tprf::scene::sweep::RecordSelection::All,
+                scored_apart: None,
+                scene: tprf::scene::template::RecordTemplate {
+                    lights_at_eye: lights_at_eye.clone(),
+                    ..Default::default()
+                },
+                values: BTreeMap::new(),
+            })
+            .collect(),
+        geometry: None,
+    };
+    plan_records(args, plan, &template_text, true)
+}
+
+/// Read the plan's captures and select its records. `from_folder`: the plan was made from a
+/// folder, so each capture's records are placed at their poses when all have one, and the swept
+/// parameter is a value every record carries.
+fn plan_records(
+    args: &CompareArgs,
+    mut plan: SweepPlan,
+    template_text: &str,
+    from_folder: bool,
+) -> Result<Sweep> {
+    if from_folder {
+        let mut shared: Option<std::collections::BTreeSet<String>> = None;
+        for group in &mut plan.groups {
+            let capture = read_capture(&group.capture)
+                .map_err(anyhow::Error::from)
+                .fail_as(Failure::Verification)?;
+            if let CaptureData::Histogram(h) = &capture.data {
+                group.scene.pose_from_record =
+                    !h.frames.is_empty() && h.frames.iter().all(|f| f.parameters.pose.is_some());
+                for f in &h.frames {
+                    let names: std::collections::BTreeSet<String> =
+                        f.parameters.values.keys().cloned().collect();
+                    shared = Some(match shared {
+                        None => names,
+                        Some(s) => s.intersection(&names).cloned().collect(),
+                    });
+                }
+            } else {
+                shared = Some(Default::default());
+            }
+        }
+        plan.parameter = shared.and_then(|s| s.into_iter().next());
+    }
     let parameter = plan.parameter.clone().unwrap_or_else(|| "record".into());
     let mut groups = Vec::new();
     let mut records = Vec::new();
@@ -246,7 +377,7 @@ fn plan(args: &CompareArgs, sweep_file: &std::path::Path) -> Result<Sweep> {
             };
             let scene_text = group
                 .scene
-                .scene_text(&plan.template, &template_text, &record)
+                .scene_text(&plan.template, template_text, &record)
                 .map_err(anyhow::Error::from)
                 .fail_as(Failure::Input)?;
             let x = values.get(&parameter).copied().unwrap_or(f64::from(*index));

@@ -1,10 +1,19 @@
 //! A TMF8820 for synthetic sweeps, shared by the tests that hide a truth in one: the preset with
 //! its bin width and zone offsets moved, its light envelope the preset's sampled one on the
 //! truth's bins (so a reference histogram of it is the same envelope on the bin scale), and the
-//! capture header and frames such a sweep is written with.
+//! capture header and frames such a sweep is written with, and a posed sweep over a plane.
+
+// Each test that includes this module uses a part of it.
+#![allow(dead_code)]
 
 use std::collections::BTreeMap;
-use tprf::capture::{BinWidth, HistogramFrame, HistogramHeader, RecordParameters};
+use std::path::Path;
+use tprf::capture::{
+    BinWidth, FrameSource, HistogramFrame, HistogramHeader, HistogramWriter, RecordParameters,
+};
+use tprf::compare::mounting::{compose, correction_matrix};
+use tprf::render::{Method, RenderSettings, render};
+use tprf::scene::template::{Override, parse_with_overrides, regeometry};
 use tprf::sensor::Readout;
 use tprf::sensor::light::{LightEnvelope, SampledEnvelope};
 
@@ -66,4 +75,77 @@ pub fn frame(
         temperature_c: None,
         parameters: RecordParameters { pose, values },
     }
+}
+
+/// The rendered plane's energy scale, for returns of a few thousand counts at the peak.
+const SIGNAL_SCALE: f64 = 8.0;
+
+/// The arm's reported pose of record k: the sensor looking down, tilted about its x and y,
+/// turned about the vertical, at a height rising through the sweep.
+pub fn arm_pose(k: usize) -> [[f64; 4]; 4] {
+    let deg = |d: f64| d.to_radians() * 1e3;
+    let tilt_x = [-15.0, -5.0, 5.0, 15.0][k % 4];
+    let tilt_y = [-12.0, -4.0, 4.0, 12.0][k / 4];
+    let yaw = 37.0 * k as f64;
+    let height = 0.15 + 0.012 * k as f64;
+    let place = correction_matrix([0.0, 0.0, deg(yaw)], [0.0, 0.0, height * 1e3]);
+    let down = correction_matrix([deg(180.0), 0.0, 0.0], [0.0; 3]);
+    let tilt = compose(
+        &correction_matrix([deg(tilt_x), 0.0, 0.0], [0.0; 3]),
+        &correction_matrix([0.0, deg(tilt_y), 0.0], [0.0; 3]),
+    );
+    compose(&compose(&place, &down), &tilt)
+}
+
+/// Write a capture at `bundle` of the preset TMF8820 (with its reference channel) over
+/// scenes/tmf8820-plane.json's plane moved to height `plane_m`, one record per arm pose, the
+/// sensor and its emitter at pose x `mounting`; the records carry the arm's poses. Renders are
+/// seeded from `seed_base`.
+pub fn write_posed_capture(
+    bundle: &Path,
+    poses: &[[[f64; 4]; 4]],
+    mounting: &[[f64; 4]; 4],
+    plane_m: f64,
+    seed_base: u64,
+) {
+    let (mut sensor, _, _, mass) = reference_sensor(1.0, 0.0);
+    let template = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/tmf8820-plane.json");
+    let text = std::fs::read_to_string(&template).unwrap();
+    let mut writer = HistogramWriter::create(bundle, header(), None).unwrap();
+    for (k, &pose) in poses.iter().enumerate() {
+        let eye = compose(&pose, mounting);
+        let truth = regeometry(
+            &template,
+            &text,
+            Some(&eye),
+            &[0],
+            &[("/shapes/0/corner/2".into(), plane_m)],
+        )
+        .unwrap();
+        // A window from before the nearest return to past the farthest (1 mm bins).
+        let window = Override {
+            pointer: "/eye/bins".into(),
+            value: serde_json::json!({"start_m": 0.2, "width_m": 1e-3, "count": 700}),
+        };
+        let scene = parse_with_overrides(&template, &truth, &[window]).unwrap();
+        let settings = RenderSettings {
+            samples: 65_536,
+            seed: seed_base + k as u64,
+            max_bounces: 1,
+            ..Default::default()
+        };
+        let (mut tprf, _) = render(&scene, Method::Path, &settings, &|_| {}).unwrap();
+        for v in &mut tprf.total {
+            *v *= SIGNAL_SCALE;
+        }
+        sensor.noise.seed = seed_base + 7 + k as u64;
+        let measured = sensor.sense(&tprf).unwrap();
+        assert!(
+            measured.values[4].iter().copied().fold(0.0, f64::max) > 300.0,
+            "record {k}: the synthetic return is well above the noise"
+        );
+        let frame = frame(measured.values.clone(), &mass, Some(pose), BTreeMap::new());
+        writer.add_frame(&frame, FrameSource::default()).unwrap();
+    }
+    writer.finish().unwrap();
 }
