@@ -7,27 +7,29 @@
 mod synthetic_tmf8820;
 
 use std::path::Path;
-use std::process::Command;
 use tprf::compare::mounting::correction_matrix;
 
+/// The scene and the fit's settings every run here takes.
+fn arguments() -> Vec<std::ffi::OsString> {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/tmf8820-plane.json");
+    let mut args: Vec<std::ffi::OsString> = vec!["--scene".into(), scene.into()];
+    for a in [
+        "--samples",
+        "65536",
+        "--unit-response",
+        "reference",
+        "--held-out",
+        "none",
+    ] {
+        args.push(a.into());
+    }
+    args
+}
+
 fn compare(folder: &Path, out: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_tprf"))
-        .args(["compare", "--sweep"])
-        .arg(folder)
-        .arg("--scene")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/tmf8820-plane.json"))
-        .arg("-o")
-        .arg(out)
-        .args([
-            "--samples",
-            "65536",
-            "--unit-response",
-            "reference",
-            "--held-out",
-            "none",
-        ])
-        .output()
-        .unwrap()
+    let args = arguments();
+    let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+    synthetic_tmf8820::run_compare_sweep(folder, out, &refs)
 }
 
 #[test]
@@ -41,17 +43,10 @@ fn a_folder_of_posed_captures_is_one_sweep() {
     synthetic_tmf8820::write_posed_capture(&folder.join("b"), &poses[6..], &exact, 0.0, 3_000);
     // Not a bundle: ignored.
     std::fs::write(folder.join("README"), "two bundles").unwrap();
-    let out = compare(&folder, &dir.path().join("report"));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("report/report.json")).unwrap(),
-    )
-    .unwrap();
+    let args = arguments();
+    let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+    let (report, stdout) =
+        synthetic_tmf8820::compare_sweep(&folder, &dir.path().join("report"), &refs);
     let rows = report["sweep"]["rows"].as_array().unwrap();
     assert_eq!(
         rows.len(),
@@ -67,14 +62,7 @@ fn a_folder_of_posed_captures_is_one_sweep() {
             "{bundle} in the rows"
         );
     }
-    let deviance = report["headline"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|f| f["label"] == "deviance per dof")
-        .unwrap()["value"]
-        .as_f64()
-        .unwrap();
+    let deviance = synthetic_tmf8820::headline(&report, "deviance per dof");
     // The model is the truth here (poses exact, emitter at the eye): the misfit is the counts'
     // noise and the renders', near 1. With the eye left at the template's place (no poses) or
     // the light left behind, the simulated returns would sit at other distances than the

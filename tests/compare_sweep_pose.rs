@@ -11,7 +11,6 @@
 mod synthetic_tmf8820;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use tprf::compare::mounting::correction_matrix;
 
 fn repo_path(p: &str) -> PathBuf {
@@ -80,38 +79,18 @@ fn a_mounting_hidden_in_a_posed_sweep_comes_back_through_the_binary() {
         .to_string(),
     )
     .unwrap();
-    let report_dir = dir.path().join("report");
-    let out = Command::new(env!("CARGO_BIN_EXE_tprf"))
-        .args(["compare", "--sweep"])
-        .arg(&sweep)
-        .arg("-o")
-        .arg(&report_dir)
-        .args([
-            "--samples",
-            "65536",
-            "--unit-response",
-            "reference",
-            "--held-out",
-            "none",
-        ])
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(report_dir.join("report.json")).unwrap())
-            .unwrap();
-    let headline = report["headline"].as_array().unwrap();
-    let deviance = headline
-        .iter()
-        .find(|f| f["label"] == "deviance per dof")
-        .unwrap()["value"]
-        .as_f64()
-        .unwrap();
+    let extra = [
+        "--samples",
+        "65536",
+        "--unit-response",
+        "reference",
+        "--held-out",
+        "none",
+    ];
+    let extra: Vec<&std::ffi::OsStr> = extra.iter().map(std::ffi::OsStr::new).collect();
+    let (report, stdout) =
+        synthetic_tmf8820::compare_sweep(&sweep, &dir.path().join("report"), &extra);
+    let deviance = synthetic_tmf8820::headline(&report, "deviance per dof");
     let geometry = &report["sweep"]["geometry"];
     let globals = report["sweep"]["global"].as_array().unwrap();
     let names: Vec<String> = geometry["parameters"]

@@ -6,7 +6,6 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 mod synthetic_tmf8820;
 
 use tprf::capture::{FrameSource, HistogramWriter};
@@ -102,31 +101,16 @@ fn the_unit_hidden_in_a_synthetic_sweep_comes_back_through_the_binary() {
         .to_string(),
     )
     .unwrap();
-    let report_dir = dir.path().join("report");
-    let out = Command::new(env!("CARGO_BIN_EXE_tprf"))
-        .args(["compare", "--sweep"])
-        .arg(&sweep)
-        .arg("-o")
-        .arg(&report_dir)
-        .args([
-            "--samples",
-            "65536",
-            "--unit-response",
-            "reference",
-            "--held-out",
-            "far",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(report_dir.join("report.json")).unwrap())
-            .unwrap();
+    let extra = [
+        "--samples",
+        "65536",
+        "--unit-response",
+        "reference",
+        "--held-out",
+        "far",
+    ];
+    let extra: Vec<&std::ffi::OsStr> = extra.iter().map(std::ffi::OsStr::new).collect();
+    let (report, _) = synthetic_tmf8820::compare_sweep(&sweep, &dir.path().join("report"), &extra);
     let globals = report["sweep"]["global"].as_array().unwrap();
     let value = |name: &str| {
         let g = globals
@@ -140,13 +124,7 @@ fn the_unit_hidden_in_a_synthetic_sweep_comes_back_through_the_binary() {
     };
     // The truth is inside the model (its response is each record's reference), so the misfit
     // is the counts' Poisson noise and the render's: deviance per degree of freedom near 1.
-    let headline = report["headline"].as_array().unwrap();
-    let deviance = headline
-        .iter()
-        .find(|f| f["label"] == "deviance per dof")
-        .unwrap()["value"]
-        .as_f64()
-        .unwrap();
+    let deviance = synthetic_tmf8820::headline(&report, "deviance per dof");
     assert!(deviance < 1.5, "deviance per dof {deviance}");
     // Recovered within 4 standard errors (the fit's, scaled by its misfit), from a start 2%
     // and 0.6 bins away.

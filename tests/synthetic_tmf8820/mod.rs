@@ -149,3 +149,49 @@ pub fn write_posed_capture(
     }
     writer.finish().unwrap();
 }
+
+/// `tprf compare --sweep SWEEP -o OUT` with `extra` arguments, as a process.
+pub fn run_compare_sweep(
+    sweep: &Path,
+    out: &Path,
+    extra: &[&std::ffi::OsStr],
+) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_tprf"))
+        .args(["compare", "--sweep"])
+        .arg(sweep)
+        .arg("-o")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// The same, asserted to succeed: its report.json and its stdout.
+pub fn compare_sweep(
+    sweep: &Path,
+    out: &Path,
+    extra: &[&std::ffi::OsStr],
+) -> (serde_json::Value, String) {
+    let run = run_compare_sweep(sweep, out, extra);
+    let stdout = String::from_utf8_lossy(&run.stdout).to_string();
+    assert!(
+        run.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let report =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    (report, stdout)
+}
+
+/// A headline figure of a report by its label.
+pub fn headline(report: &serde_json::Value, label: &str) -> f64 {
+    report["headline"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["label"] == label)
+        .unwrap_or_else(|| panic!("{label} in the headline"))["value"]
+        .as_f64()
+        .unwrap()
+}
