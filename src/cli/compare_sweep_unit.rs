@@ -23,7 +23,7 @@ use tprf::compare::unit_report::{
     FigureNames, channel_report, held_out_report, named_global_parameters, summary_figures,
 };
 use tprf::sensor::Readout;
-use tprf::sensor::light::{LightEnvelope, SampledEnvelope, reference_envelope};
+use tprf::sensor::light::{SampledEnvelope, reference_samples};
 use tprf::tprf::TimeAxis;
 
 /// Bins at the start of a reference histogram the pulse has not reached (its floor), as the
@@ -469,15 +469,8 @@ fn render_one(
         // Not read: the fitted pulse is the response.
         UnitResponse::Fitted => SampledEnvelope::new(0.0, 1.0, &[1.0])?,
         UnitResponse::Reference => match &frame.reference {
-            Some(reference) => {
-                match reference_envelope(reference, REFERENCE_FLOOR_BINS, 0.0, 1.0)
-                    .context("its reference channel")?
-                {
-                    LightEnvelope::Sampled(s) => s,
-                    other => envelope_in_bins(&other, 1.0)
-                        .ok_or_else(|| anyhow!("its reference channel has no envelope"))?,
-                }
-            }
+            Some(reference) => reference_samples(reference, REFERENCE_FLOOR_BINS, 0.0, 1.0)
+                .context("its reference channel")?,
             None => envelope_in_bins(&sensor.light, bin_width_s).ok_or_else(|| {
                 anyhow!("the sensor's light envelope cannot be put on the bin scale")
             })?,

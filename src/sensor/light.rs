@@ -396,6 +396,16 @@ pub fn reference_envelope(
     start_s: f64,
     bin_width_s: f64,
 ) -> Result<LightEnvelope, SensorError> {
+    reference_samples(reference, floor_bins, start_s, bin_width_s).map(LightEnvelope::Sampled)
+}
+
+/// The samples of [`reference_envelope`], for callers that need them as such.
+pub fn reference_samples(
+    reference: &[f64],
+    floor_bins: usize,
+    start_s: f64,
+    bin_width_s: f64,
+) -> Result<SampledEnvelope, SensorError> {
     let mut head: Vec<f64> = reference.iter().take(floor_bins).copied().collect();
     if head.iter().any(|v| !v.is_finite()) {
         return Err(SensorError::invalid(
@@ -416,7 +426,7 @@ pub fn reference_envelope(
             }
         })
         .collect();
-    SampledEnvelope::new(start_s, bin_width_s, &values).map(LightEnvelope::Sampled)
+    SampledEnvelope::new(start_s, bin_width_s, &values)
 }
 
 #[cfg(test)]
