@@ -13,12 +13,14 @@ mod devices;
 mod exit;
 mod import;
 mod interrupt;
+mod merge;
 mod mock_rig;
 mod mock_scope;
 mod preflight;
 mod render;
 mod replay;
 mod sense;
+mod shard;
 mod shared_args;
 mod stability;
 mod stdout;
@@ -58,6 +60,9 @@ enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Run a rendered TPRF (JSON) through a sensor model and write what the sensor reports.
     Sense(sense::SenseArgs),
+    /// Put the shards of one path render (`render --shard K/N -o PART.json`) back together:
+    /// the same bits as one run.
+    Merge(merge::MergeArgs),
     /// Serve a simulated oscilloscope on a TCP port (raw SCPI, on the real instrument's port), its waveform
     /// rendered from a scene.
     MockScope(mock_scope::MockScopeArgs),
@@ -90,6 +95,7 @@ pub fn main() -> ExitCode {
         Command::Compare(args) => compare::run(args),
         Command::Calibrate(args) => calibrate::run(args),
         Command::Sense(args) => sense::run(args),
+        Command::Merge(args) => merge::run(args),
         Command::MockScope(args) => mock_scope::run(args),
         Command::MockRig(args) => mock_rig::run(args),
         Command::Capture(args) => capture::run(args),

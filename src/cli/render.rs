@@ -61,6 +61,11 @@ pub struct RenderArgs {
     /// Start a path render even when a short probe estimates it to take more than an hour.
     #[arg(long)]
     yes: bool,
+    /// Render only shard K of N (0-based) of the eye's pixels into a partial JSON result, for
+    /// `tprf merge` (path tracer). In a Slurm array job the shard comes from
+    /// SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT when this is not given.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
 }
 
 /// Above this many paths, a path render first times a probe to estimate how long it will take.
@@ -110,8 +115,24 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if sensor.is_some() && args.measurement != Path::new("-") {
         preflight::writable(&args.measurement, "--measurement")?;
     }
+    let shard = super::shard::from_args_or_slurm(args.shard.as_deref())?;
+    if let Some(s) = shard {
+        let what = format!("shard {}/{}", s.index, s.count);
+        if !matches!(args.method, MethodArg::Path) {
+            bail!(
+                "{what}: only the path tracer's renders split into shards (each pixel is its own); the cells solver's bounces couple every pixel"
+            );
+        }
+        if !matches!(format, Some(Format::Json)) {
+            bail!("{what}: a shard is written as JSON for `tprf merge`: give -o PART.json");
+        }
+        if sensor.is_some() {
+            bail!("{what}: run --sensor on the merged result (`tprf sense`), not on a shard");
+        }
+    }
     let memory_limit = args.memory.bytes();
     let scene = tprf::scene::load_with_limit(&args.scene, memory_limit)?;
+    let pixel_range = shard.map(|s| s.pixels(scene.eye.layout.count()));
     let settings = RenderSettings {
         samples: args.samples.unwrap_or(scene.defaults.samples),
         seed: args.seed.unwrap_or(scene.defaults.seed),
@@ -121,6 +142,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         eye_grid: args.cells.eye_grid,
         tolerance: args.tolerance.tol,
         memory_limit_bytes: memory_limit,
+        pixel_range,
     };
     tprf::scene::check_memory(&scene, &args.scene, settings.max_bounces, memory_limit)?;
     if let Some(loaded) = &sensor {
@@ -223,8 +245,16 @@ pub fn run(args: RenderArgs) -> Result<()> {
         match format {
             Format::Csv => write_csv(&tprf, &mut w)
                 .with_context(|| format!("{}: writing CSV", path.display()))?,
-            Format::Json => serde_json::to_writer(&mut w, &to_json(&tprf, &provenance))
-                .with_context(|| format!("{}: writing JSON", path.display()))?,
+            Format::Json => {
+                let mut doc = to_json(&tprf, &provenance);
+                if let (Some(s), Some((first, end))) = (shard, pixel_range) {
+                    doc["shard"] = serde_json::json!({
+                        "index": s.index, "count": s.count, "pixels": [first, end],
+                    });
+                }
+                serde_json::to_writer(&mut w, &doc)
+                    .with_context(|| format!("{}: writing JSON", path.display()))?
+            }
             Format::Npy => write_npy(&tprf, &mut w)
                 .with_context(|| format!("{}: writing .npy", path.display()))?,
             Format::Npz => write_npz(&tprf, &mut w)

@@ -55,6 +55,10 @@ pub struct RenderSettings {
     pub tolerance: f64,
     /// Cells method: refuse when its working histograms would need more than this.
     pub memory_limit_bytes: u64,
+    /// Path tracer: render only the pixels first..end (row-major), the others left at zero: a
+    /// shard of a render split across processes. Each pixel's estimate is the same bits
+    /// whichever shard renders it, since its samples and their reduction order are its own.
+    pub pixel_range: Option<(usize, usize)>,
 }
 
 impl Default for RenderSettings {
@@ -68,6 +72,7 @@ impl Default for RenderSettings {
             eye_grid: 64,
             tolerance: 1e-4,
             memory_limit_bytes: crate::scene::DEFAULT_MEMORY_LIMIT_BYTES,
+            pixel_range: None,
         }
     }
 }

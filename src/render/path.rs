@@ -86,9 +86,15 @@ pub fn render(
     // Items are made batch by batch from their index, so a huge sample count costs time, not an
     // item list of that size up front.
     let items_per_pixel = settings.samples.div_ceil(SAMPLES_PER_ITEM);
-    let item_count = (pixels as u64).saturating_mul(items_per_pixel);
+    let (first_pixel, end_pixel) = settings.pixel_range.map_or((0, pixels), |(a, b)| {
+        (a.min(pixels), b.min(pixels).max(a.min(pixels)))
+    });
+    let item_count = ((end_pixel - first_pixel) as u64).saturating_mul(items_per_pixel);
     let item_at = |index: u64| {
-        let (pixel, k) = ((index / items_per_pixel) as usize, index % items_per_pixel);
+        let (pixel, k) = (
+            first_pixel + (index / items_per_pixel) as usize,
+            index % items_per_pixel,
+        );
         let first_sample = k * SAMPLES_PER_ITEM;
         Item {
             pixel,
