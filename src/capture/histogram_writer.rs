@@ -8,6 +8,11 @@
 //! rewriting it after each of thousands of frames costs time growing with the capture; paced,
 //! it is rewritten when the pause since the last write is long beside what that write cost,
 //! and always by `finish` and `abandon`. The frame files are written as each frame arrives.
+//!
+//! The manifest's frame and gap entries are not held in memory: they wait in an anonymous file
+//! ([`RecordSpool`]) and are read back into each `capture.json` as it is written, so a capture's
+//! memory does not grow with its length. [`HistogramWriter::finish`] and
+//! [`HistogramWriter::abandon`] hence return a [`HistogramSummary`], not the whole manifest.
 
 use super::atomic::write_file;
 use super::histogram::{
@@ -16,6 +21,7 @@ use super::histogram::{
 };
 use super::histogram_csv::frame_csv;
 use super::manifest::{CaptureKind, FORMAT_NAME, FORMAT_VERSION, Imported};
+use super::record_spool::RecordSpool;
 use super::writer::{start_bundle, write_source_copy};
 use super::{CaptureError, sha256_hex, utc_now_rfc3339};
 use sha2::Digest;
@@ -50,9 +56,26 @@ pub struct FrameSource {
 
 pub struct HistogramWriter {
     dir: PathBuf,
+    /// Everything of `capture.json` but its frames and gaps (its two lists stay empty).
     manifest: HistogramManifest,
+    frames: RecordSpool<FrameRecord>,
+    gaps: RecordSpool<GapRecord>,
     log: Option<LogFile>,
     pace: Option<Pace>,
+}
+
+/// What a closed histogram capture holds, without its per-frame entries (those are in its
+/// `capture.json`; [`crate::capture::read_capture`] reads them back).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HistogramSummary {
+    pub resource: String,
+    pub complete: bool,
+    pub interruption: Option<String>,
+    pub frames: u32,
+    pub gaps: u32,
+    pub bins: usize,
+    pub zones: usize,
+    pub bin_width: BinWidth,
 }
 
 /// The open stream log and the running checksum of what was appended.
@@ -135,6 +158,8 @@ impl HistogramWriter {
         let mut writer = HistogramWriter {
             dir: dir.to_path_buf(),
             manifest,
+            frames: RecordSpool::create(dir)?,
+            gaps: RecordSpool::create(dir)?,
             log: None,
             pace: None,
         };
@@ -142,8 +167,14 @@ impl HistogramWriter {
         Ok(writer)
     }
 
-    pub fn manifest(&self) -> &HistogramManifest {
-        &self.manifest
+    /// Frames written so far.
+    pub fn frames_written(&self) -> u32 {
+        self.frames.len()
+    }
+
+    /// Gaps recorded so far.
+    pub fn gaps_written(&self) -> u32 {
+        self.gaps.len()
     }
 
     /// Start the stream log (`stream.raw.txt`): every byte given to [`Self::append_stream`]
@@ -235,7 +266,7 @@ impl HistogramWriter {
         frame: &HistogramFrame,
         source: FrameSource,
     ) -> Result<(), CaptureError> {
-        let index = self.manifest.frames.len() as u32 + 1;
+        let index = self.frames.len() + 1;
         let (csv_name, raw_name) = frame_file_names(index);
         let refuse = |problem: String| CaptureError::Refused {
             path: self.dir.join(&csv_name),
@@ -282,7 +313,7 @@ impl HistogramWriter {
             }
             None => (None, None),
         };
-        self.manifest.frames.push(FrameRecord {
+        self.frames.push(&FrameRecord {
             index,
             acquired_utc: frame.acquired_utc.clone(),
             source_time: source.source_time,
@@ -295,7 +326,7 @@ impl HistogramWriter {
             csv: csv_name,
             raw,
             raw_sha256,
-        });
+        })?;
         self.manifest_after_add()
     }
 
@@ -306,24 +337,24 @@ impl HistogramWriter {
         problem: String,
         raw: &str,
     ) -> Result<(), CaptureError> {
-        let index = self.manifest.gaps.len() as u32 + 1;
+        let index = self.gaps.len() + 1;
         let name = gap_file_name(index);
         write_file(&self.dir, &name, raw.as_bytes())?;
-        self.manifest.gaps.push(GapRecord {
+        self.gaps.push(&GapRecord {
             index,
-            after_frame: self.manifest.frames.len() as u32,
+            after_frame: self.frames.len(),
             source_position,
             problem,
             raw_sha256: sha256_hex(raw.as_bytes()),
             raw: name,
-        });
+        })?;
         self.manifest_after_add()
     }
 
     /// Close the capture: complete when every requested frame was taken (for an import, when
     /// the whole source was read, which is what calling this says).
-    pub fn finish(mut self) -> Result<HistogramManifest, CaptureError> {
-        let taken = self.manifest.frames.len() as u32;
+    pub fn finish(mut self) -> Result<HistogramSummary, CaptureError> {
+        let taken = self.frames.len();
         match self.manifest.frames_requested {
             Some(requested) if taken != requested => {
                 self.manifest.complete = false;
@@ -333,16 +364,30 @@ impl HistogramWriter {
         }
         self.manifest.ended_utc = Some(utc_now_rfc3339());
         self.write_manifest()?;
-        Ok(self.manifest)
+        Ok(self.summary())
     }
 
     /// Close an interrupted capture: every frame so far kept, `complete: false`, and why.
-    pub fn abandon(mut self, why: &str) -> Result<HistogramManifest, CaptureError> {
+    pub fn abandon(mut self, why: &str) -> Result<HistogramSummary, CaptureError> {
         self.manifest.complete = false;
         self.manifest.interruption = Some(why.to_string());
         self.manifest.ended_utc = Some(utc_now_rfc3339());
         self.write_manifest()?;
-        Ok(self.manifest)
+        Ok(self.summary())
+    }
+
+    fn summary(&self) -> HistogramSummary {
+        let m = &self.manifest;
+        HistogramSummary {
+            resource: m.resource.clone(),
+            complete: m.complete,
+            interruption: m.interruption.clone(),
+            frames: self.frames.len(),
+            gaps: self.gaps.len(),
+            bins: m.bins,
+            zones: m.zones,
+            bin_width: m.bin_width,
+        }
     }
 
     /// Write `capture.json`, the stream log first made durable up to what it will vouch for.
@@ -361,13 +406,64 @@ impl HistogramWriter {
                 sha256: super::hex_string(&log.hash.clone().finalize()),
             });
         }
-        super::writer::write_manifest_json(&self.dir, &self.manifest)?;
+        let m = &self.manifest;
+        let on_disk = ManifestOnDisk {
+            format: &m.format,
+            format_version: m.format_version,
+            kind: m.kind,
+            tool_version: &m.tool_version,
+            complete: m.complete,
+            interruption: &m.interruption,
+            frames_requested: m.frames_requested,
+            started_utc: &m.started_utc,
+            ended_utc: &m.ended_utc,
+            resource: &m.resource,
+            imported: m.imported.as_ref(),
+            sensor_model: &m.sensor_model,
+            bins: m.bins,
+            bin_width: m.bin_width,
+            zones: m.zones,
+            zone_grid: m.zone_grid,
+            reference: m.reference,
+            frames: self.frames.as_seq(),
+            gaps: self.gaps.as_seq(),
+            stream_log: m.stream_log.as_ref(),
+        };
+        super::writer::write_manifest_json(&self.dir, &on_disk)?;
         if let Some(p) = &mut self.pace {
             p.last = Some((Instant::now(), started.elapsed()));
             p.unwritten = false;
         }
         Ok(())
     }
+}
+
+/// [`HistogramManifest`] as it is written, field for field in its order, its frames and gaps
+/// read from their spools (a test checks the bytes are those of the manifest read back).
+#[derive(serde::Serialize)]
+struct ManifestOnDisk<'a> {
+    format: &'a str,
+    format_version: u32,
+    kind: CaptureKind,
+    tool_version: &'a str,
+    complete: bool,
+    interruption: &'a Option<String>,
+    frames_requested: Option<u32>,
+    started_utc: &'a str,
+    ended_utc: &'a Option<String>,
+    resource: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    imported: Option<&'a Imported>,
+    sensor_model: &'a str,
+    bins: usize,
+    bin_width: BinWidth,
+    zones: usize,
+    zone_grid: Option<[usize; 2]>,
+    reference: bool,
+    frames: super::record_spool::SpooledSeq<'a, FrameRecord>,
+    gaps: super::record_spool::SpooledSeq<'a, GapRecord>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    stream_log: Option<&'a StreamLog>,
 }
 
 #[cfg(test)]
@@ -439,6 +535,67 @@ mod tests {
         let closed = writer.finish().unwrap();
         assert_eq!(closed.interruption.as_deref(), Some("2 of 3 frames taken"));
         assert!(!closed.complete);
+    }
+
+    #[test]
+    fn capture_json_from_the_spools_is_the_manifest_serialized_whole() {
+        let dir = tempfile::tempdir().unwrap();
+        let bundle = dir.path().join("h");
+        let mut writer = HistogramWriter::create(&bundle, header(), None).unwrap();
+        writer.start_stream_log().unwrap();
+        writer.append_stream(b"#Raw,...\n").unwrap();
+        let mut f = frame(1.0);
+        f.parameters.values.insert("distance_m".to_string(), 0.25);
+        f.on_chip.push(crate::capture::OnChipResult {
+            zone: 2,
+            target: 1,
+            distance_m: 0.1 + 0.2,
+            confidence: 255.0,
+        });
+        writer
+            .add_frame(
+                &f,
+                FrameSource {
+                    source_position: Some("line 3".to_string()),
+                    raw: Some("a\nb\n".to_string()),
+                    ..FrameSource::default()
+                },
+            )
+            .unwrap();
+        writer
+            .add_gap("lines 9-10".to_string(), "a repeated line".to_string(), "x\n")
+            .unwrap();
+        writer
+            .add_frame(&frame(2.0), FrameSource::default())
+            .unwrap();
+        let summary = writer.abandon("stopped").unwrap();
+        assert_eq!((summary.frames, summary.gaps), (2, 1));
+        let written = std::fs::read(bundle.join(crate::capture::MANIFEST_FILE)).unwrap();
+        let read = read_capture(&bundle).unwrap();
+        let manifest = read.manifest.as_histogram().unwrap();
+        assert_eq!(manifest.frames.len(), 2);
+        assert_eq!(manifest.gaps[0].after_frame, 1);
+        assert_eq!(manifest.frames[0].on_chip[0].distance_m, 0.1 + 0.2);
+        let mut whole = serde_json::to_vec_pretty(manifest).unwrap();
+        whole.push(b'\n');
+        assert_eq!(String::from_utf8(written).unwrap(), String::from_utf8(whole).unwrap());
+        // The spools are anonymous: nothing but the bundle's own files is in its folder.
+        let mut names: Vec<String> = std::fs::read_dir(&bundle)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(
+            names,
+            [
+                "capture.json",
+                "gap-0001.raw.txt",
+                "histogram-0001.csv",
+                "histogram-0001.raw.txt",
+                "histogram-0002.csv",
+                "stream.raw.txt"
+            ]
+        );
     }
 
     #[test]

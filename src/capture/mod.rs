@@ -18,6 +18,7 @@ mod histogram_csv;
 mod histogram_writer;
 mod manifest;
 mod reader;
+mod record_spool;
 mod writer;
 
 pub use atomic::write_file as write_file_atomically;
@@ -28,7 +29,7 @@ pub use histogram::{
     check_pose,
 };
 pub use histogram_csv::parse_frame_csv;
-pub use histogram_writer::{FrameSource, HistogramHeader, HistogramWriter};
+pub use histogram_writer::{FrameSource, HistogramHeader, HistogramSummary, HistogramWriter};
 pub use manifest::{
     CaptureKind, FORMAT_NAME, FORMAT_VERSION, IMPORTERS, Imported, Manifest, MockRig,
     OLDEST_FORMAT_VERSION, Provenance, RecordedError, ScopeManifest, ScopeNoise, ShotRecord,

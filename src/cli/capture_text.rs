@@ -79,8 +79,8 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     let m = &outcome.manifest;
     let summary = format!(
         "{} frames and {} gaps ({} other lines skipped, {} bytes kept in stream.raw.txt) from {} in {}",
-        m.frames.len(),
-        m.gaps.len(),
+        m.frames,
+        m.gaps,
         outcome.skipped_lines,
         outcome.bytes,
         m.resource,

@@ -5,7 +5,7 @@ use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use std::io::Write;
 use std::path::PathBuf;
-use tprf::capture::{BinWidth, HistogramManifest, ScopeManifest};
+use tprf::capture::{BinWidth, HistogramSummary, ScopeManifest};
 use tprf::import::{ams_text, plain_csv, read_source, sigrok_csv, sigrok_sr, tmf8820_json};
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -69,7 +69,7 @@ pub fn run(args: ImportArgs) -> Result<()> {
                 out,
                 "{}; {} gaps (refused frames or partial ones, lines kept), {} other lines skipped",
                 histogram_line(&manifest, source, dir),
-                manifest.gaps.len(),
+                manifest.gaps,
                 log.skipped_lines
             )?;
         }
@@ -88,7 +88,7 @@ pub fn run(args: ImportArgs) -> Result<()> {
 }
 
 fn histogram_line(
-    m: &HistogramManifest,
+    m: &HistogramSummary,
     source: &std::path::Path,
     dir: &std::path::Path,
 ) -> String {
@@ -98,7 +98,7 @@ fn histogram_line(
     };
     format!(
         "imported {} frames of {} zones x {} bins (bin width {width}) from {} into {}",
-        m.frames.len(),
+        m.frames,
         m.zones,
         m.bins,
         source.display(),

@@ -13,7 +13,7 @@
 
 use super::{ImportError, imported};
 use crate::capture::{
-    BinWidth, ChipFrameInfo, FrameSource, HistogramFrame, HistogramHeader, HistogramManifest,
+    BinWidth, ChipFrameInfo, FrameSource, HistogramFrame, HistogramHeader, HistogramSummary,
     HistogramWriter, OnChipResult, RecordParameters,
 };
 use std::path::Path;
@@ -402,7 +402,7 @@ pub fn import(
     source: &Path,
     dir: &Path,
     bin_width: BinWidth,
-) -> Result<(HistogramManifest, AmsLog), ImportError> {
+) -> Result<(HistogramSummary, AmsLog), ImportError> {
     let bytes = super::read_source(source)?;
     let log = parse(&bytes);
     if log.frames().next().is_none() {

@@ -10,7 +10,7 @@
 
 use super::{ImportError, imported};
 use crate::capture::{
-    BinWidth, ChipFrameInfo, FrameSource, HistogramFrame, HistogramHeader, HistogramManifest,
+    BinWidth, ChipFrameInfo, FrameSource, HistogramFrame, HistogramHeader, HistogramSummary,
     HistogramWriter, OnChipResult, RecordParameters, check_pose,
 };
 use crate::json_file::{self, JsonError, JsonPath};
@@ -237,7 +237,7 @@ pub fn import(
     source: &Path,
     dir: &Path,
     bin_width: BinWidth,
-) -> Result<HistogramManifest, ImportError> {
+) -> Result<HistogramSummary, ImportError> {
     let bytes = super::read_source(source)?;
     let records = parse(&bytes, source)?;
     let header = HistogramHeader {

@@ -10,7 +10,7 @@
 //! closed `complete: false` with the reason, every frame already written kept.
 
 use crate::capture::{
-    BinWidth, CaptureError, FrameSource, HistogramHeader, HistogramManifest, HistogramWriter,
+    BinWidth, CaptureError, FrameSource, HistogramHeader, HistogramSummary, HistogramWriter,
     utc_now_rfc3339,
 };
 use crate::device::transport::Transport;
@@ -66,7 +66,7 @@ pub enum Stop {
 /// What a recording did.
 #[derive(Debug)]
 pub struct TextCaptureOutcome {
-    pub manifest: HistogramManifest,
+    pub manifest: HistogramSummary,
     pub stop: Stop,
     /// Lines between frames that were neither `#Raw` nor `#Obj`.
     pub skipped_lines: usize,
