@@ -144,6 +144,8 @@ pub struct StreamLog {
 
 /// The name of a live capture's stream log.
 pub const STREAM_LOG_FILE: &str = "stream.raw.txt";
+/// The name of the stream log of a binary stream (tprf's own rig protocol).
+pub const BINARY_STREAM_LOG_FILE: &str = "stream.raw.bin";
 
 /// A frame in memory: counts, reference and results, as `tprf compare` reads them.
 #[derive(Debug, Clone, PartialEq)]

@@ -16,8 +16,9 @@
 
 use super::atomic::write_file;
 use super::histogram::{
-    BinWidth, ChipFrameInfo, FrameRecord, GapRecord, HistogramFrame, HistogramManifest, MAX_BINS,
-    MAX_ZONES, STREAM_LOG_FILE, StreamLog, check_pose, frame_file_names, gap_file_name,
+    BINARY_STREAM_LOG_FILE, BinWidth, ChipFrameInfo, FrameRecord, GapRecord, HistogramFrame,
+    HistogramManifest, MAX_BINS, MAX_ZONES, STREAM_LOG_FILE, StreamLog, check_pose,
+    frame_file_names, gap_file_name,
 };
 use super::histogram_csv::frame_csv;
 use super::manifest::{CaptureKind, FORMAT_NAME, FORMAT_VERSION, Imported};
@@ -80,6 +81,7 @@ pub struct HistogramSummary {
 
 /// The open stream log and the running checksum of what was appended.
 struct LogFile {
+    name: &'static str,
     file: std::fs::File,
     hash: sha2::Sha256,
     bytes: u64,
@@ -180,7 +182,16 @@ impl HistogramWriter {
     /// Start the stream log (`stream.raw.txt`): every byte given to [`Self::append_stream`]
     /// is kept, and each `capture.json` names how many and their SHA-256.
     pub fn start_stream_log(&mut self) -> Result<(), CaptureError> {
-        let path = self.dir.join(STREAM_LOG_FILE);
+        self.start_log(STREAM_LOG_FILE)
+    }
+
+    /// The same for a binary stream (`stream.raw.bin`: the rig protocol's frames as received).
+    pub fn start_binary_stream_log(&mut self) -> Result<(), CaptureError> {
+        self.start_log(BINARY_STREAM_LOG_FILE)
+    }
+
+    fn start_log(&mut self, name: &'static str) -> Result<(), CaptureError> {
+        let path = self.dir.join(name);
         let file = std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
@@ -191,12 +202,13 @@ impl HistogramWriter {
                 source,
             })?;
         self.log = Some(LogFile {
+            name,
             file,
             hash: sha2::Sha256::new(),
             bytes: 0,
         });
         self.manifest.stream_log = Some(StreamLog {
-            file: STREAM_LOG_FILE.to_string(),
+            file: name.to_string(),
             bytes: 0,
             sha256: super::sha256_hex(b""),
         });
@@ -205,13 +217,14 @@ impl HistogramWriter {
 
     /// Append bytes as they arrived to the stream log (refused when none was started).
     pub fn append_stream(&mut self, bytes: &[u8]) -> Result<(), CaptureError> {
-        let path = self.dir.join(STREAM_LOG_FILE);
         let Some(log) = &mut self.log else {
+            let path = self.dir.join(STREAM_LOG_FILE);
             return Err(CaptureError::Refused {
                 path,
                 problem: "no stream log was started".to_string(),
             });
         };
+        let path = self.dir.join(log.name);
         log.file
             .write_all(bytes)
             .map_err(|source| CaptureError::Io {
@@ -394,14 +407,14 @@ impl HistogramWriter {
     fn write_manifest(&mut self) -> Result<(), CaptureError> {
         let started = Instant::now();
         if let Some(log) = &mut self.log {
-            let path = self.dir.join(STREAM_LOG_FILE);
+            let path = self.dir.join(log.name);
             log.file.sync_data().map_err(|source| CaptureError::Io {
                 path,
                 action: "syncing the stream log",
                 source,
             })?;
             self.manifest.stream_log = Some(StreamLog {
-                file: STREAM_LOG_FILE.to_string(),
+                file: log.name.to_string(),
                 bytes: log.bytes,
                 sha256: super::hex_string(&log.hash.clone().finalize()),
             });
@@ -563,7 +576,11 @@ mod tests {
             )
             .unwrap();
         writer
-            .add_gap("lines 9-10".to_string(), "a repeated line".to_string(), "x\n")
+            .add_gap(
+                "lines 9-10".to_string(),
+                "a repeated line".to_string(),
+                "x\n",
+            )
             .unwrap();
         writer
             .add_frame(&frame(2.0), FrameSource::default())
@@ -578,7 +595,10 @@ mod tests {
         assert_eq!(manifest.frames[0].on_chip[0].distance_m, 0.1 + 0.2);
         let mut whole = serde_json::to_vec_pretty(manifest).unwrap();
         whole.push(b'\n');
-        assert_eq!(String::from_utf8(written).unwrap(), String::from_utf8(whole).unwrap());
+        assert_eq!(
+            String::from_utf8(written).unwrap(),
+            String::from_utf8(whole).unwrap()
+        );
         // The spools are anonymous: nothing but the bundle's own files is in its folder.
         let mut names: Vec<String> = std::fs::read_dir(&bundle)
             .unwrap()

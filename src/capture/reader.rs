@@ -3,8 +3,8 @@
 //! row, a histogram frame's counts parsed and its shape checked.
 
 use super::histogram::{
-    BinWidth, HistogramCapture, HistogramFrame, HistogramManifest, MAX_BINS, MAX_ZONES,
-    STREAM_LOG_FILE, check_pose, frame_file_names, gap_file_name,
+    BINARY_STREAM_LOG_FILE, BinWidth, HistogramCapture, HistogramFrame, HistogramManifest,
+    MAX_BINS, MAX_ZONES, STREAM_LOG_FILE, check_pose, frame_file_names, gap_file_name,
 };
 use super::histogram_csv::parse_frame_csv;
 use super::manifest::{
@@ -329,9 +329,10 @@ fn check_histogram(m: &HistogramManifest) -> Result<(), String> {
     }
     if let Some(log) = &m.stream_log
         && log.file != STREAM_LOG_FILE
+        && log.file != BINARY_STREAM_LOG_FILE
     {
         return Err(format!(
-            "the stream log is {:?}; expected {STREAM_LOG_FILE}",
+            "the stream log is {:?}; expected {STREAM_LOG_FILE} or {BINARY_STREAM_LOG_FILE}",
             log.file
         ));
     }

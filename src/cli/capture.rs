@@ -1,6 +1,7 @@
 //! `tprf capture`: record shots from a scope into a capture bundle, shot by shot, or, with
 //! `--dialect tmf882x-text`, histogram frames from an ams TMF882x rig's text stream
-//! (`capture_text.rs`).
+//! (`capture_text.rs`), or with `--dialect tprf-rig` from tprf's own rig firmware
+//! (`capture_rig.rs`).
 
 use super::exit::{FailAs, Failure};
 use anyhow::{Result, anyhow};
@@ -22,8 +23,9 @@ pub struct CaptureArgs {
     #[arg(long)]
     pub(super) device: String,
     /// What the device speaks: SCPI (a scope, found by *IDN?) unless told `tmf882x-text`, the
-    /// ams TMF882x Arduino driver's stream of #Raw and #Obj lines.
-    #[arg(long, value_parser = ["tmf882x-text"])]
+    /// ams TMF882x Arduino driver's stream of #Raw and #Obj lines, or `tprf-rig`, the framed
+    /// binary protocol of tprf's own rig firmware (firmware/; mock::tprf-rig in process).
+    #[arg(long, value_parser = ["tmf882x-text", "tprf-rig"])]
     pub(super) dialect: Option<String>,
     /// --dialect tmf882x-text: the histogram frames to record.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000_000))]
@@ -36,6 +38,14 @@ pub struct CaptureArgs {
     /// it; default: uncalibrated).
     #[arg(long)]
     pub(super) bin_width_ps: Option<f64>,
+    /// --dialect tprf-rig: histogram frames per second asked of the firmware (1-30; the Pico
+    /// reads about 10 a second at most).
+    #[arg(long, default_value_t = tprf::stream::tprf_rig::DEFAULT_RATE_HZ,
+          value_parser = clap::value_parser!(u16).range(1..=30))]
+    pub(super) rate_hz: u16,
+    /// --dialect tprf-rig: the TMF882x SPAD map to stream (1, 2, 3, 6, 11 or 12: 3 x 3 zones).
+    #[arg(long, default_value_t = tprf::stream::tprf_rig::DEFAULT_SPAD_MAP)]
+    pub(super) spad_map: u8,
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=8))]
     channel: u8,
     /// Shots to take (default 1, or no count when --time or --continuous ends the capture).
@@ -76,14 +86,16 @@ pub struct CaptureArgs {
     /// mock:: devices only: the scene (default: the built-in plane) and the memory depth (the
     /// most points per record; fast time bases give fewer, at the instrument's top rate).
     #[arg(long)]
-    scene: Option<PathBuf>,
+    pub(super) scene: Option<PathBuf>,
     #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..=24_000_000))]
     points: u64,
 }
 
 pub fn run(args: CaptureArgs) -> Result<()> {
-    if args.dialect.is_some() {
-        return super::capture_text::run(&args);
+    match args.dialect.as_deref() {
+        Some(tprf::device::rig::DIALECT) => return super::capture_rig::run(&args),
+        Some(_) => return super::capture_text::run(&args),
+        None => {}
     }
     if args.frames.is_some() || args.bin_width_ps.is_some() {
         return Err(anyhow!(

@@ -1,6 +1,8 @@
 //! `tprf mock-rig --text`: a simulated ams TMF882x rig on a pseudo-terminal, printing the ams
 //! Arduino driver's text stream of histograms rendered from a scene through the `tmf8820`
 //! preset; the terminal's path goes to standard output for other programs to open.
+//! `tprf mock-rig --binary`: the same histograms from the firmware core of `firmware/` on the
+//! simulated board, speaking tprf's rig protocol on the terminal.
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -8,10 +10,14 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct MockRigArgs {
-    /// Speak the ams TMF882x Arduino text stream (`#Raw` and `#Obj` lines). The framed binary
-    /// protocol of tprf's own firmware is not served by this build.
-    #[arg(long)]
+    /// Speak the ams TMF882x Arduino text stream (`#Raw` and `#Obj` lines).
+    #[arg(long, conflicts_with = "binary")]
     text: bool,
+    /// Speak the framed binary protocol of tprf's own firmware: the firmware core runs against
+    /// the simulated board (its TMF882x, pulser and interlock) and answers the host's requests
+    /// (`tprf capture --dialect tprf-rig`).
+    #[arg(long)]
+    binary: bool,
     /// Scene the sensor sees, with 9 zones (default: the built-in scenes/tmf8820-plane.json).
     #[arg(long)]
     scene: Option<PathBuf>,
@@ -28,11 +34,12 @@ pub struct MockRigArgs {
     /// Stop after this many frames, once the host has left (default: stream until stopped).
     #[arg(long)]
     frames: Option<u64>,
-    /// A fault to put in the stream, repeatable: start:LINE, drop:FRAME:LINE,
+    /// A fault to put in the stream, repeatable. --text: start:LINE, drop:FRAME:LINE,
     /// repeat:FRAME:LINE, corrupt:FRAME:LINE, garbage:FRAME:LINE, hang-up:FRAME:LINE (frames
-    /// from 1, lines 1-31, line 31 the #Obj line).
-    #[arg(long = "fault", value_parser = tprf::mock::text_faults::TextFault::parse)]
-    faults: Vec<tprf::mock::text_faults::TextFault>,
+    /// from 1, lines 1-31, line 31 the #Obj line). --binary: drop:SEQ, corrupt:SEQ, hang-up:SEQ
+    /// (the histogram frame of that sequence number, from 0).
+    #[arg(long = "fault")]
+    faults: Vec<String>,
     /// Milliseconds between a host opening the port and the first byte (a serial open flushes
     /// the port, so bytes sent at once could be lost).
     #[arg(long, default_value_t = 250)]
@@ -49,20 +56,23 @@ pub fn run(_args: MockRigArgs) -> Result<()> {
 
 #[cfg(unix)]
 pub fn run(args: MockRigArgs) -> Result<()> {
-    use std::io::Write;
-    use std::sync::Arc;
-    use std::sync::atomic::AtomicBool;
     use std::time::Duration;
     use tprf::mock::pty_rig::{Ended, Event, Pacing, PtyRig, serve_text};
     use tprf::mock::text_faults::FaultPlan;
     use tprf::mock::tmf882x_text::TextRig;
 
-    if !args.text {
-        bail!(
-            "give --text: only the ams TMF882x text stream is served by this build (the binary \
-             protocol of tprf's own firmware is not)"
-        );
+    if args.binary {
+        return run_binary(args);
     }
+    if !args.text {
+        bail!("give --text (the ams TMF882x text stream) or --binary (tprf's own rig protocol)");
+    }
+    let faults = args
+        .faults
+        .iter()
+        .map(|f| tprf::mock::text_faults::TextFault::parse(f))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| anyhow::anyhow!("--fault: {e}"))?;
     if !(args.fps.is_finite() && args.fps > 0.0 && args.fps <= 1000.0) {
         bail!(
             "--fps {}: give a rate above 0 and at most 1000 frames per second",
@@ -74,19 +84,7 @@ pub fn run(args: MockRigArgs) -> Result<()> {
     let rig = TextRig::render(args.scene.as_deref(), &sensor, args.seed)
         .context("preparing the mock rig's histograms")?;
     let mut pty = PtyRig::open().context("opening a pseudo-terminal pair")?;
-    if let Some(path) = &args.path_file {
-        let mut partial = path.as_os_str().to_owned();
-        partial.push(".partial");
-        let partial = PathBuf::from(partial);
-        std::fs::write(&partial, format!("{}\n", pty.path()))
-            .and_then(|()| std::fs::rename(&partial, path))
-            .with_context(|| format!("{}: cannot write the path file", path.display()))?;
-    }
-    {
-        let mut out = super::stdout::stdout();
-        writeln!(out, "{}", pty.path())?;
-        out.flush()?;
-    }
+    announce(&pty, &args)?;
     eprintln!(
         "mock TMF882x rig (ams text stream, scene {}, sensor {}, seed {}, {} frames/s{}) on {}: \
          open ASRL{}::1000000::INSTR",
@@ -103,18 +101,7 @@ pub fn run(args: MockRigArgs) -> Result<()> {
         pty.path()
     );
     // Ctrl-C ends the stream between frames; the pty closes as the process ends.
-    super::interrupt::poll_instead();
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        // The flag the server polls, set from the process's one Ctrl-C flag.
-        let stop = stop.clone();
-        std::thread::spawn(move || {
-            while !super::interrupt::requested() {
-                std::thread::sleep(Duration::from_millis(50));
-            }
-            stop.store(true, std::sync::atomic::Ordering::SeqCst);
-        });
-    }
+    let stop = stop_flag();
     let pacing = Pacing {
         frames_per_second: args.fps,
         frames: args.frames,
@@ -123,7 +110,7 @@ pub fn run(args: MockRigArgs) -> Result<()> {
     let ended = serve_text(
         &mut pty,
         &rig,
-        &FaultPlan::new(args.faults.clone()),
+        &FaultPlan::new(faults),
         &pacing,
         &stop,
         &mut |event| match event {
@@ -138,6 +125,101 @@ pub fn run(args: MockRigArgs) -> Result<()> {
         Ended::AllSent { frames } => eprintln!("sent {frames} frames; the host has left"),
         Ended::HungUp { frame } => eprintln!("hung up after frame {frame}'s last line (--fault)"),
         Ended::Stopped { frames } => eprintln!("stopped after {frames} frames"),
+    }
+    Ok(())
+}
+
+/// Say where the terminal is: on standard output, and in `--path-file` if asked (written
+/// whole, then renamed into place).
+#[cfg(unix)]
+fn announce(pty: &tprf::mock::pty_rig::PtyRig, args: &MockRigArgs) -> Result<()> {
+    use std::io::Write;
+    if let Some(path) = &args.path_file {
+        let mut partial = path.as_os_str().to_owned();
+        partial.push(".partial");
+        let partial = PathBuf::from(partial);
+        std::fs::write(&partial, format!("{}\n", pty.path()))
+            .and_then(|()| std::fs::rename(&partial, path))
+            .with_context(|| format!("{}: cannot write the path file", path.display()))?;
+    }
+    let mut out = super::stdout::stdout();
+    writeln!(out, "{}", pty.path())?;
+    out.flush()?;
+    Ok(())
+}
+
+/// The ^C flag the servers poll, set from the process's one Ctrl-C flag.
+#[cfg(unix)]
+fn stop_flag() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicBool;
+    super::interrupt::poll_instead();
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    std::thread::spawn(move || {
+        while !super::interrupt::requested() {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        flag.store(true, std::sync::atomic::Ordering::SeqCst);
+    });
+    stop
+}
+
+/// `--binary`: the firmware core on the simulated board behind the terminal.
+#[cfg(unix)]
+fn run_binary(args: MockRigArgs) -> Result<()> {
+    use std::sync::Arc;
+    use std::time::Duration;
+    use tprf::mock::pty_rig::{BinaryEnded, BinaryEvent, PtyRig, serve_binary};
+    use tprf::mock::rig::BinaryRig;
+    use tprf::mock::rig_faults::{RigFault, RigFaults};
+    use tprf::mock::tmf882x_text::TextRig;
+
+    let faults = args
+        .faults
+        .iter()
+        .map(|f| RigFault::parse(f))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| anyhow::anyhow!("--fault: {e}"))?;
+    if args.frames.is_some() {
+        bail!("--frames is for --text: in --binary mode the host asks for the stream it wants");
+    }
+    let sensor = tprf::sensor::load_sensor(&args.sensor)
+        .with_context(|| format!("loading the mock rig's sensor {:?}", args.sensor))?;
+    let histograms = TextRig::render(args.scene.as_deref(), &sensor, args.seed)
+        .context("preparing the mock rig's histograms")?;
+    let mut pty = PtyRig::open().context("opening a pseudo-terminal pair")?;
+    announce(&pty, &args)?;
+    eprintln!(
+        "mock tprf rig (firmware core on the simulated board, binary protocol, scene {}, sensor \
+         {}, seed {}{}) on {}: open ASRL{}::INSTR with --dialect tprf-rig",
+        histograms.scene,
+        histograms.sensor,
+        histograms.seed,
+        if faults.is_empty() {
+            String::new()
+        } else {
+            format!(", {} faults", faults.len())
+        },
+        pty.path(),
+        pty.path()
+    );
+    let stop = stop_flag();
+    let mut rig = BinaryRig::new(Arc::new(histograms), RigFaults::new(faults));
+    let ended = serve_binary(
+        &mut pty,
+        &mut rig,
+        Duration::from_millis(args.settle_ms),
+        &stop,
+        &mut |event| match event {
+            BinaryEvent::HostArrived { host } => eprintln!("host {host} connected"),
+            BinaryEvent::HostLeft { host } => eprintln!("host {host} left"),
+        },
+    )
+    .context("serving the mock rig")?;
+    match ended {
+        BinaryEnded::HungUp => eprintln!("hung up (--fault)"),
+        BinaryEnded::Stopped => eprintln!("stopped"),
     }
     Ok(())
 }

@@ -7,6 +7,7 @@
 
 pub mod discovery;
 pub mod resource;
+pub mod rig;
 pub mod scope;
 pub mod scpi;
 pub mod transport;

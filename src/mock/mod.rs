@@ -13,7 +13,9 @@
 //! lines, queued replies and records are bounded, and nothing a client sends can make it panic.
 //!
 //! The mock ams TMF882x rig is here too: its text stream ([`tmf882x_text`]), the faults it can
-//! inject ([`text_faults`]), and its pseudo-terminal server ([`pty_rig`], Unix).
+//! inject ([`text_faults`]), and its pseudo-terminal server ([`pty_rig`], Unix); and the mock of
+//! tprf's own rig speaking the firmware's binary protocol ([`rig`], its faults [`rig_faults`]),
+//! the real firmware core against the simulated board.
 
 pub mod hardware;
 mod header;
@@ -22,6 +24,8 @@ mod output;
 mod panel;
 #[cfg(unix)]
 pub mod pty_rig;
+pub mod rig;
+pub mod rig_faults;
 mod rigol;
 pub mod server;
 mod siglent;

@@ -8,6 +8,9 @@
 //! host's serial open flushes the port's buffers, so the rig lets a new host settle before its
 //! first byte: what the host then reads begins at a frame's first line unless a `start` fault
 //! says otherwise. Frame numbers run on across hosts.
+//!
+//! The binary mode ([`serve_binary`]) puts the firmware core of `firmware/` behind the same
+//! terminal: it reads the host's requests and sends what the firmware sends.
 
 use super::text_faults::FaultPlan;
 use super::tmf882x_text::TextRig;
@@ -181,6 +184,108 @@ pub fn serve_text(
             }
             number += 1;
             sent_to_this_host = sent_to_this_host.saturating_add(1);
+        }
+    }
+}
+
+impl PtyRig {
+    /// Read what the host has sent, waiting at most `wait` for the first byte; 0 when nothing
+    /// came (or no host is there).
+    pub fn read_available(&mut self, buf: &mut [u8], wait: Duration) -> io::Result<usize> {
+        use std::io::Read;
+        let mut fds = [PollFd::new(self.master.as_raw_fd(), PollFlags::POLLIN)];
+        let ms = wait.as_millis().min(i32::MAX as u128) as i32;
+        poll(&mut fds, ms).map_err(io::Error::from)?;
+        let events = fds[0].revents().unwrap_or(PollFlags::empty());
+        if !events.contains(PollFlags::POLLIN) {
+            return Ok(0);
+        }
+        match self.master.read(buf) {
+            Ok(n) => Ok(n),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::TimedOut
+                        | io::ErrorKind::WouldBlock
+                        | io::ErrorKind::Interrupted
+                ) =>
+            {
+                Ok(0)
+            }
+            // A host that left between the poll and the read.
+            Err(_) if !self.host_connected()? => Ok(0),
+            Err(e) => Err(e),
+        }
+    }
+}
+
+/// What the binary rig reports as it goes: hosts numbered from 1 in the order they came.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BinaryEvent {
+    HostArrived { host: u64 },
+    HostLeft { host: u64 },
+}
+
+/// How a binary rig's service ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BinaryEnded {
+    /// A `hang-up` fault closed the port.
+    HungUp,
+    /// Asked to stop.
+    Stopped,
+}
+
+/// Run the firmware core on the simulated board (`rig`) for whatever host opens the terminal
+/// side: requests in, replies and histogram frames out. The firmware runs on while no host is
+/// there (its link then takes nothing: frames queue and drop as on a board whose host stopped
+/// reading, and an armed pulser disarms when its heartbeat stops).
+pub fn serve_binary(
+    pty: &mut PtyRig,
+    rig: &mut super::rig::BinaryRig,
+    settle: Duration,
+    stop: &AtomicBool,
+    on_event: &mut dyn FnMut(BinaryEvent),
+) -> io::Result<BinaryEnded> {
+    let mut buf = vec![0u8; 4096];
+    let mut hosts: u64 = 0;
+    loop {
+        // No host: keep the firmware's clock running.
+        while !pty.host_connected()? {
+            if stop.load(Ordering::SeqCst) {
+                return Ok(BinaryEnded::Stopped);
+            }
+            rig.pump(&[], false);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        hosts += 1;
+        on_event(BinaryEvent::HostArrived { host: hosts });
+        // A serial open flushes the port: bytes sent at once could be lost.
+        let settled = Instant::now() + settle;
+        while Instant::now() < settled {
+            rig.pump(&[], false);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        loop {
+            if stop.load(Ordering::SeqCst) {
+                return Ok(BinaryEnded::Stopped);
+            }
+            let n = pty.read_available(&mut buf, Duration::from_millis(2))?;
+            let pumped = rig.pump(&buf[..n], true);
+            if !pumped.bytes.is_empty() && !pty.send(&pumped.bytes, stop)? {
+                if stop.load(Ordering::SeqCst) {
+                    return Ok(BinaryEnded::Stopped);
+                }
+                on_event(BinaryEvent::HostLeft { host: hosts });
+                break;
+            }
+            if pumped.hang_up {
+                std::thread::sleep(HANG_UP_DRAIN);
+                return Ok(BinaryEnded::HungUp);
+            }
+            if !pty.host_connected()? {
+                on_event(BinaryEvent::HostLeft { host: hosts });
+                break;
+            }
         }
     }
 }
