@@ -379,9 +379,9 @@ fn soak(seconds: u32) {
     for i in [0, records.len() / 2, records.len() - 1] {
         assert_eq!(records[i].zones, rig_frames.frame(numbers[i]).zones);
     }
-    // Memory: from a quarter of the way in to the end, the capture's resident set may grow by
-    // the manifest's list of frames (about 1 kB a frame in memory; 3 kB allowed) and 8 MB more;
-    // keeping each frame's counts or lines (over 20 kB a frame) would break the bound.
+    // Memory: flat from a quarter of the way in to the end, 4 MB allowed whatever the length:
+    // the manifest's entries are spooled to disk (about 1.1 kB a frame when they were held,
+    // 20 MB over the 10-minute run), and a frame's counts or lines are over 20 kB.
     let quarter = rss_kib
         .iter()
         .find(|(t, _)| *t >= wall / 4.0)
@@ -389,7 +389,7 @@ fn soak(seconds: u32) {
         .expect("samples of the capture's memory");
     let peak = rss_kib.iter().map(|s| s.1).max().unwrap();
     let growth_kib = peak.saturating_sub(quarter);
-    let allowed_kib = 8 * 1024 + 3 * u64::from(frames);
+    let allowed_kib = 4 * 1024;
     eprintln!(
         "soak: {frames} frames in {wall:.1} s ({:.1} frames/s), resident {quarter} kB at a quarter, \
          peak {peak} kB (growth {growth_kib} kB, bound {allowed_kib} kB)",

@@ -342,3 +342,77 @@ fn the_pulser_answers_through_the_driver_and_refuses_by_code() {
     assert!(!s.armed && s.interlock_closed);
     assert_eq!(link.fire().unwrap_err().code(), Some(ErrorCode::NotArmed));
 }
+
+/// Stream `seconds` of histograms at 5 frames per second from `tprf mock-rig --binary` into
+/// `tprf capture --dialect tprf-rig`, sampling the capture's resident memory: every frame in
+/// order, none missing, memory flat.
+fn soak(seconds: u32) {
+    let frames = seconds * 5;
+    let rig = Rig::start(&[]);
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = dir.path().join("soak");
+    let started = Instant::now();
+    let mut child = capture_command(&rig, frames, &bundle)
+        .args(["--rate-hz", "5"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status_file = format!("/proc/{}/status", child.id());
+    let mut rss_kib: Vec<(f64, u64)> = Vec::new();
+    while child.try_wait().unwrap().is_none() {
+        if let Some(kib) = std::fs::read_to_string(&status_file).ok().and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmRSS:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        }) {
+            rss_kib.push((started.elapsed().as_secs_f64(), kib));
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    let out = child.wait_with_output().unwrap();
+    let wall = started.elapsed().as_secs_f64();
+    assert!(out.status.success(), "{}", text(&out));
+    let (m, records) = read(&bundle);
+    assert!(m.complete && m.gaps.is_empty(), "{:?}", m.gaps);
+    let seqs = sequences(&m);
+    assert_eq!(seqs, (0..frames).collect::<Vec<_>>(), "no frame lost");
+    let rig_scene = scene();
+    for i in [0, records.len() / 2, records.len() - 1] {
+        measurements(&rig_scene, &records[i..=i], &seqs[i..=i]);
+    }
+    let quarter = rss_kib
+        .iter()
+        .find(|(t, _)| *t >= wall / 4.0)
+        .map(|s| s.1)
+        .expect("samples of the capture's memory");
+    let peak = rss_kib.iter().map(|s| s.1).max().unwrap();
+    let growth_kib = peak.saturating_sub(quarter);
+    // Flat: nothing held per frame (a frame's counts are 5 kB; its manifest entry is spooled
+    // to disk), so the bound does not grow with the frames.
+    let allowed_kib = 4 * 1024;
+    eprintln!(
+        "soak (binary): {frames} frames in {wall:.1} s ({:.2} frames/s), resident {quarter} kB at \
+         a quarter, peak {peak} kB (growth {growth_kib} kB, bound {allowed_kib} kB)",
+        f64::from(frames) / wall
+    );
+    assert!(
+        growth_kib <= allowed_kib,
+        "resident memory grew {growth_kib} kB"
+    );
+    assert!(
+        wall < f64::from(seconds) * 1.1 + 5.0,
+        "{wall} s for {frames} frames"
+    );
+}
+
+#[test]
+#[ignore = "10 minutes: cargo test --release --test tprf_rig -- --ignored soak_10 --nocapture"]
+fn soak_10_minutes_at_5_frames_per_second() {
+    soak(600);
+}
+
+#[test]
+fn soak_30_seconds_at_5_frames_per_second() {
+    soak(30);
+}

@@ -24,9 +24,9 @@ mod writer;
 pub use atomic::write_file as write_file_atomically;
 pub use clock::utc_now_rfc3339;
 pub use histogram::{
-    BinWidth, ChipFrameInfo, FrameRecord, GapRecord, HistogramCapture, HistogramFrame,
-    HistogramManifest, OnChipResult, POSE_TOLERANCE, RecordParameters, BINARY_STREAM_LOG_FILE, STREAM_LOG_FILE, StreamLog,
-    check_pose,
+    BINARY_STREAM_LOG_FILE, BinWidth, ChipFrameInfo, FrameRecord, GapRecord, HistogramCapture,
+    HistogramFrame, HistogramManifest, OnChipResult, POSE_TOLERANCE, RecordParameters,
+    STREAM_LOG_FILE, StreamLog, check_pose,
 };
 pub use histogram_csv::parse_frame_csv;
 pub use histogram_writer::{FrameSource, HistogramHeader, HistogramSummary, HistogramWriter};

@@ -87,11 +87,7 @@ pub fn run(args: ImportArgs) -> Result<()> {
     Ok(())
 }
 
-fn histogram_line(
-    m: &HistogramSummary,
-    source: &std::path::Path,
-    dir: &std::path::Path,
-) -> String {
+fn histogram_line(m: &HistogramSummary, source: &std::path::Path, dir: &std::path::Path) -> String {
     let width = match m.bin_width {
         BinWidth::Reported { seconds } => format!("{:.3} ps", seconds * 1e12),
         BinWidth::Uncalibrated => "uncalibrated".to_string(),

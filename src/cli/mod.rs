@@ -61,11 +61,13 @@ enum Command {
     /// Serve a simulated oscilloscope on a TCP port (raw SCPI, on the real instrument's port), its waveform
     /// rendered from a scene.
     MockScope(mock_scope::MockScopeArgs),
-    /// Serve a simulated ams TMF882x rig on a pseudo-terminal (--text: the Arduino driver's
-    /// text stream), its histograms rendered from a scene; the terminal's path is printed.
+    /// Serve a simulated TMF882x rig on a pseudo-terminal (--text: the ams Arduino driver's
+    /// text stream; --binary: tprf's own firmware core on a simulated board), its histograms
+    /// rendered from a scene; the terminal's path is printed.
     MockRig(mock_rig::MockRigArgs),
     /// Record shots from a scope into a capture bundle (capture.json, CSV and raw bytes per shot),
-    /// or histogram frames from an ams TMF882x rig's text stream (--dialect tmf882x-text).
+    /// or histogram frames from an ams TMF882x rig's text stream (--dialect tmf882x-text) or
+    /// from tprf's own rig firmware (--dialect tprf-rig).
     Capture(capture::CaptureArgs),
     /// Verify a recorded capture and summarise it, or re-export it through the replay device.
     Replay(replay::ReplayArgs),

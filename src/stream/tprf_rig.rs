@@ -191,8 +191,12 @@ pub fn record<T: Transport>(
         }
         if last_heartbeat.elapsed() >= HEARTBEAT_EVERY {
             last_heartbeat = Instant::now();
-            if let Err(e) = link.heartbeat() {
-                break Stop::Port(e.to_string());
+            match link.heartbeat() {
+                // A lost or corrupted reply (it shows as a refused frame) is not the end of
+                // the stream; a port that fails is.
+                Ok(()) | Err(RigError::NoReply { .. }) => {}
+                Err(e @ RigError::Io { .. }) => break Stop::Port(e.to_string()),
+                Err(e) => break Stop::Port(format!("{e} (to a heartbeat)")),
             }
             continue;
         }
