@@ -32,21 +32,21 @@ pub struct SceneHistograms(pub Arc<TextRig>);
 
 impl HistogramSource for SceneHistograms {
     fn histogram(&mut self, k: u32, out: &mut [[u32; BINS]; CHANNELS]) {
-        let frame = self.0.frame(u64::from(k) + 1);
-        let channels = std::iter::once(&frame.reference).chain(frame.zones.iter());
-        for (row, counts) in out.iter_mut().zip(channels) {
-            for (c, &v) in row.iter_mut().zip(counts.iter()) {
-                // The text rig's draws are whole numbers capped at 24 bits.
-                *c = v as u32;
-            }
-        }
+        *out = measurement_counts(&self.0, k);
     }
 }
 
 /// The counts the simulated sensor reports for measurement `k`, as a frame carries them.
 pub fn measurement_counts(rig: &TextRig, k: u32) -> [[u32; BINS]; CHANNELS] {
+    let frame = rig.frame(u64::from(k) + 1);
+    let channels = std::iter::once(&frame.reference).chain(frame.zones.iter());
     let mut out = [[0; BINS]; CHANNELS];
-    SceneHistograms(Arc::new(rig.clone())).histogram(k, &mut out);
+    for (row, counts) in out.iter_mut().zip(channels) {
+        for (c, &v) in row.iter_mut().zip(counts.iter()) {
+            // The text rig's draws are whole numbers capped at 24 bits.
+            *c = v as u32;
+        }
+    }
     out
 }
 
