@@ -216,7 +216,14 @@ fn a_dropped_frame_a_corrupted_frame_and_a_hang_up_become_gaps_and_every_frame_i
         tprf_protocol::Response::decode(&mut copy),
         Err(tprf_protocol::DecodeError::Crc { .. })
     ));
-    // The stream log holds what came, and capture.json vouches for it (read_capture checked).
+    // The stream log holds what came, and capture.json vouches for it (read_capture checked),
+    // so it is not reported as an unlisted file.
+    let capture = read_capture(&bundle).unwrap();
+    assert!(
+        capture.unlisted_files.is_empty(),
+        "{:?}",
+        capture.unlisted_files
+    );
     let log = m.stream_log.as_ref().unwrap();
     assert_eq!(log.file, "stream.raw.bin");
     assert!(log.bytes > 7 * 5000, "{log:?}");

@@ -518,6 +518,8 @@ fn unlisted_files(
                 listed.extend(frame.raw.clone());
             }
             listed.extend(m.gaps.iter().map(|g| g.raw.clone()));
+            // The stream log is listed too: its vouched-for prefix is verified.
+            listed.extend(m.stream_log.iter().map(|log| log.file.clone()));
         }
     }
     let entries = std::fs::read_dir(dir).map_err(|source| CaptureError::Io {
