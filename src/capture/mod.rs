@@ -18,17 +18,18 @@ mod histogram_csv;
 mod histogram_writer;
 mod manifest;
 mod reader;
+mod record_spool;
 mod writer;
 
 pub use atomic::write_file as write_file_atomically;
 pub use clock::utc_now_rfc3339;
 pub use histogram::{
-    BinWidth, ChipFrameInfo, FrameRecord, GapRecord, HistogramCapture, HistogramFrame,
-    HistogramManifest, OnChipResult, POSE_TOLERANCE, RecordParameters, STREAM_LOG_FILE, StreamLog,
-    check_pose,
+    BINARY_STREAM_LOG_FILE, BinWidth, ChipFrameInfo, FrameRecord, GapRecord, HistogramCapture,
+    HistogramFrame, HistogramManifest, OnChipResult, POSE_TOLERANCE, RecordParameters,
+    STREAM_LOG_FILE, StreamLog, check_pose,
 };
 pub use histogram_csv::parse_frame_csv;
-pub use histogram_writer::{FrameSource, HistogramHeader, HistogramWriter};
+pub use histogram_writer::{FrameSource, HistogramHeader, HistogramSummary, HistogramWriter};
 pub use manifest::{
     CaptureKind, FORMAT_NAME, FORMAT_VERSION, IMPORTERS, Imported, Manifest, MockRig,
     OLDEST_FORMAT_VERSION, Provenance, RecordedError, ScopeManifest, ScopeNoise, ShotRecord,

@@ -5,7 +5,7 @@ use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use std::io::Write;
 use std::path::PathBuf;
-use tprf::capture::{BinWidth, HistogramManifest, ScopeManifest};
+use tprf::capture::{BinWidth, HistogramSummary, ScopeManifest};
 use tprf::import::{ams_text, plain_csv, read_source, sigrok_csv, sigrok_sr, tmf8820_json};
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -69,7 +69,7 @@ pub fn run(args: ImportArgs) -> Result<()> {
                 out,
                 "{}; {} gaps (refused frames or partial ones, lines kept), {} other lines skipped",
                 histogram_line(&manifest, source, dir),
-                manifest.gaps.len(),
+                manifest.gaps,
                 log.skipped_lines
             )?;
         }
@@ -87,18 +87,14 @@ pub fn run(args: ImportArgs) -> Result<()> {
     Ok(())
 }
 
-fn histogram_line(
-    m: &HistogramManifest,
-    source: &std::path::Path,
-    dir: &std::path::Path,
-) -> String {
+fn histogram_line(m: &HistogramSummary, source: &std::path::Path, dir: &std::path::Path) -> String {
     let width = match m.bin_width {
         BinWidth::Reported { seconds } => format!("{:.3} ps", seconds * 1e12),
         BinWidth::Uncalibrated => "uncalibrated".to_string(),
     };
     format!(
         "imported {} frames of {} zones x {} bins (bin width {width}) from {} into {}",
-        m.frames.len(),
+        m.frames,
         m.zones,
         m.bins,
         source.display(),
