@@ -74,7 +74,13 @@ pub fn run(args: DevicesArgs) -> Result<()> {
                 } else {
                     writeln!(out, "  {resource}  {}", port.kind)?;
                 }
-                if let Some(maker) = port.sensor_bridge_maker() {
+                if port.is_tprf_rig() {
+                    writeln!(
+                        out,
+                        "      tprf's own rig firmware: `tprf capture --device {} --dialect tprf-rig --frames N -o DIR`",
+                        port.resource()
+                    )?;
+                } else if let Some(maker) = port.sensor_bridge_maker() {
                     writeln!(
                         out,
                         "      a board by {maker}: if it runs the ams TMF882x driver, `tprf capture --device {} --dialect tmf882x-text --frames N -o DIR`",
@@ -125,6 +131,7 @@ fn as_json(found: &discovery::Discovery) -> serde_json::Value {
                 .map(|p| serde_json::json!({
                     "resource": p.resource().to_string(),
                     "kind": p.kind,
+                    "tprf_rig": p.is_tprf_rig(),
                     "sensor_bridge": p.sensor_bridge_maker().map(|maker| serde_json::json!({
                         "maker": maker,
                         "tmf882x_text_resource": bridge_resource(&p.port),

@@ -13,7 +13,16 @@ pub struct SerialPortEntry {
     pub kind: String,
     /// The USB vendor id, for a USB-serial port.
     pub usb_vendor_id: Option<u16>,
+    /// The USB product id and product string, for a USB-serial port.
+    pub usb_product_id: Option<u16>,
+    pub usb_product: Option<String>,
 }
+
+/// tprf's own rig firmware (firmware/rp2040) enumerates with pid.codes' shared test ids
+/// (0x1209:0x0001), which other development boards use too, so the product string it sends
+/// ("tprf rig ...") is what identifies it.
+pub const TPRF_RIG_USB_IDS: (u16, u16) = (0x1209, 0x0001);
+pub const TPRF_RIG_PRODUCT_PREFIX: &str = "tprf rig";
 
 /// USB vendor ids of the boards the ams TMF882x Arduino driver runs on: Arduino (0x2341, and
 /// 0x2A03 of the former arduino.org) and Raspberry Pi (0x2E8A, the RP2040 boards). Another
@@ -25,6 +34,16 @@ pub const SENSOR_BRIDGE_VENDORS: &[(u16, &str)] = &[
 ];
 
 impl SerialPortEntry {
+    /// Whether the port is tprf's own rig firmware (its USB ids and product string).
+    pub fn is_tprf_rig(&self) -> bool {
+        (self.usb_vendor_id, self.usb_product_id)
+            == (Some(TPRF_RIG_USB_IDS.0), Some(TPRF_RIG_USB_IDS.1))
+            && self
+                .usb_product
+                .as_deref()
+                .is_some_and(|p| p.starts_with(TPRF_RIG_PRODUCT_PREFIX))
+    }
+
     /// The board maker, when the port is on a board that may run the ams TMF882x driver.
     pub fn sensor_bridge_maker(&self) -> Option<&'static str> {
         let vid = self.usb_vendor_id?;
@@ -74,6 +93,14 @@ pub fn list_serial_ports() -> Result<Vec<SerialPortEntry>, String> {
                 serialport::SerialPortType::UsbPort(usb) => Some(usb.vid),
                 _ => None,
             },
+            usb_product_id: match &info.port_type {
+                serialport::SerialPortType::UsbPort(usb) => Some(usb.pid),
+                _ => None,
+            },
+            usb_product: match &info.port_type {
+                serialport::SerialPortType::UsbPort(usb) => usb.product.clone(),
+                _ => None,
+            },
             kind: match info.port_type {
                 serialport::SerialPortType::UsbPort(usb) => {
                     let mut kind = format!("USB {:04x}:{:04x}", usb.vid, usb.pid);
@@ -106,6 +133,8 @@ mod tests {
             port: "/dev/ttyACM0".into(),
             kind: String::new(),
             usb_vendor_id: vid,
+            usb_product_id: None,
+            usb_product: None,
         };
         assert_eq!(entry(Some(0x2341)).sensor_bridge_maker(), Some("Arduino"));
         assert_eq!(
@@ -114,6 +143,22 @@ mod tests {
         );
         assert_eq!(entry(Some(0x0403)).sensor_bridge_maker(), None);
         assert_eq!(entry(None).sensor_bridge_maker(), None);
+    }
+
+    #[test]
+    fn the_rig_is_known_by_its_ids_and_product_string() {
+        let entry = |pid, product: Option<&str>| SerialPortEntry {
+            port: "/dev/ttyACM0".into(),
+            kind: String::new(),
+            usb_vendor_id: Some(0x1209),
+            usb_product_id: Some(pid),
+            usb_product: product.map(str::to_string),
+        };
+        assert!(entry(0x0001, Some("tprf rig (RP2040)")).is_tprf_rig());
+        // Another board on the shared test ids, or the right string on other ids, is not it.
+        assert!(!entry(0x0001, Some("my test board")).is_tprf_rig());
+        assert!(!entry(0x0001, None).is_tprf_rig());
+        assert!(!entry(0x0002, Some("tprf rig (RP2040)")).is_tprf_rig());
     }
 
     #[test]
