@@ -1,6 +1,11 @@
 //! Resource strings: the names users give instruments, in the VISA form they know
 //! (`USB0::0x1AB1::0x04CE::DS1ZA000000::INSTR`, `TCPIP0::192.168.1.10::5025::SOCKET`,
+//! `TCPIP0::192.168.1.10::INSTR` (VXI-11), `TCPIP0::192.168.1.10::hislip0::INSTR` (HiSLIP),
 //! `ASRL/dev/ttyACM0::INSTR`) plus this tool's `mock::NAME` and `replay::PATH`.
+//!
+//! A LAN instrument's port may follow a comma, as pyvisa-py writes it: the VXI-11 core
+//! channel's after the host (`TCPIP0::127.0.0.1,40111::inst0::INSTR`, skipping the portmapper)
+//! and the HiSLIP server's after the sub-address (`TCPIP0::127.0.0.1::hislip0,4880::INSTR`).
 //!
 //! Parsing is strict and every error names the part of the string that is wrong. Keywords are
 //! case-insensitive as in VISA; [`Resource`]'s `Display` writes the canonical form (upper-case
@@ -26,6 +31,22 @@ pub enum Resource {
     },
     /// Raw SCPI over a TCP socket: `TCPIP<board>::<host>::<port>::SOCKET`.
     Tcp { board: u16, host: Host, port: u16 },
+    /// VXI-11: `TCPIP<board>::<host>[,<core port>][::<device>][::INSTR]`, the device
+    /// `inst0` when none is named. Without a core port, the portmapper says where it is.
+    Vxi11 {
+        board: u16,
+        host: Host,
+        core_port: Option<u16>,
+        device: String,
+    },
+    /// HiSLIP: `TCPIP<board>::<host>::hislip<n>[,<port>][::INSTR]`, port 4880 when none is
+    /// named.
+    Hislip {
+        board: u16,
+        host: Host,
+        sub_address: String,
+        port: Option<u16>,
+    },
     /// A serial port: `ASRL<port>[::<settings>]::INSTR`, the port a device path (`/dev/ttyACM0`)
     /// or a Windows name (`COM3`).
     Serial {
@@ -173,9 +194,11 @@ pub enum ResourceProblem {
     #[error("the port `{0}` is not a number from 1 to 65535")]
     BadPort(String),
     #[error(
-        "`{0}` names a VXI-11 or HiSLIP instrument, which tprf does not speak: use the raw SCPI socket, TCPIP0::HOST::5025::SOCKET"
+        "the LAN device name `{0}` must be letters, digits, `_` or `,` (inst0, gpib0,5 or hislip0), at most 64 characters"
     )]
-    UnsupportedLanProtocol(String),
+    BadLanDeviceName(String),
+    #[error("a port after the host (`{0}`) is only for VXI-11 (TCPIP0::HOST,PORT::inst0::INSTR)")]
+    PortAfterHost(String),
     #[error(
         "the serial port `{0}` is a bare number, which names different ports on different systems: write the device path (ASRL/dev/ttyS0::INSTR) or the port name (ASRLCOM1::INSTR)"
     )]
@@ -374,26 +397,51 @@ fn parse_tcp(board: u16, rest: &str) -> Result<Resource, ResourceProblem> {
         return Err(ResourceProblem::Missing("host"));
     }
     let fields = split_fields(rest);
-    let host = parse_host(fields[0])?;
-    let Some(port_text) = fields.get(1).copied() else {
-        // `TCPIP0::host` or `TCPIP0::host::INSTR` is VXI-11.
-        return Err(ResourceProblem::UnsupportedLanProtocol(rest.to_string()));
+    let (host_text, host_port) = split_port(fields[0])?;
+    let host = parse_host(host_text)?;
+    let vxi11 = |device: &str, class: Option<&&str>, extra: Option<&&str>| {
+        check_instr_class(class, extra)?;
+        Ok(Resource::Vxi11 {
+            board,
+            host: host.clone(),
+            core_port: host_port,
+            device: device.to_string(),
+        })
     };
-    if port_text.eq_ignore_ascii_case("INSTR")
-        || strip_prefix_ignore_case(port_text, "hislip").is_some()
-        || strip_prefix_ignore_case(port_text, "inst").is_some()
-    {
-        return Err(ResourceProblem::UnsupportedLanProtocol(rest.to_string()));
+    let Some(second) = fields.get(1).copied() else {
+        // `TCPIP0::host`: VXI-11, the device inst0.
+        return vxi11(DEFAULT_VXI11_DEVICE, None, None);
+    };
+    if second.eq_ignore_ascii_case("INSTR") {
+        return vxi11(DEFAULT_VXI11_DEVICE, None, fields.get(2));
     }
-    let port = match port_text.parse::<u16>() {
-        Ok(port)
-            if port != 0
-                && !port_text.is_empty()
-                && port_text.bytes().all(|b| b.is_ascii_digit()) =>
-        {
-            port
+    if strip_prefix_ignore_case(second, "hislip").is_some() {
+        if host_port.is_some() {
+            return Err(ResourceProblem::PortAfterHost(fields[0].to_string()));
         }
-        _ => return Err(ResourceProblem::BadPort(port_text.to_string())),
+        let (name, port) = split_port(second)?;
+        check_lan_device_name(name)?;
+        check_instr_class(fields.get(2), fields.get(3))?;
+        return Ok(Resource::Hislip {
+            board,
+            host,
+            sub_address: name.to_string(),
+            port,
+        });
+    }
+    if !second.bytes().all(|b| b.is_ascii_digit()) || second.is_empty() {
+        if second.bytes().any(|b| b.is_ascii_alphabetic()) {
+            check_lan_device_name(second)?;
+            return vxi11(second, fields.get(2), fields.get(3));
+        }
+        return Err(ResourceProblem::BadPort(second.to_string()));
+    }
+    if host_port.is_some() {
+        return Err(ResourceProblem::PortAfterHost(fields[0].to_string()));
+    }
+    let port = match second.parse::<u16>() {
+        Ok(port) if port != 0 => port,
+        _ => return Err(ResourceProblem::BadPort(second.to_string())),
     };
     match fields.get(2) {
         None => {
@@ -413,6 +461,59 @@ fn parse_tcp(board: u16, rest: &str) -> Result<Resource, ResourceProblem> {
         return Err(ResourceProblem::Trailing(extra.to_string()));
     }
     Ok(Resource::Tcp { board, host, port })
+}
+
+/// The VXI-11 device a resource without one names (VISA's default LAN device name).
+pub const DEFAULT_VXI11_DEVICE: &str = "inst0";
+
+/// `name,PORT` into the name and the port; a name without a comma has no port. The comma
+/// looked for is the last one outside brackets (an IPv6 host has none, a GPIB device name
+/// `gpib0,5` has its address there, so only a HiSLIP sub-address or a host takes a port).
+fn split_port(text: &str) -> Result<(&str, Option<u16>), ResourceProblem> {
+    let after_bracket = text.rfind(']').map_or(0, |at| at + 1);
+    let Some(comma) = text[after_bracket..]
+        .rfind(',')
+        .map(|at| at + after_bracket)
+    else {
+        return Ok((text, None));
+    };
+    let port_text = &text[comma + 1..];
+    match port_text.parse::<u16>() {
+        Ok(port) if port != 0 && port_text.bytes().all(|b| b.is_ascii_digit()) => {
+            Ok((&text[..comma], Some(port)))
+        }
+        _ => Err(ResourceProblem::BadPort(port_text.to_string())),
+    }
+}
+
+fn check_lan_device_name(name: &str) -> Result<(), ResourceProblem> {
+    let fine = !name.is_empty()
+        && name.len() <= 64
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b',')
+        && !name.starts_with(',')
+        && !name.ends_with(',');
+    if fine {
+        Ok(())
+    } else {
+        Err(ResourceProblem::BadLanDeviceName(name.to_string()))
+    }
+}
+
+/// After a LAN device name: nothing, or `INSTR` and nothing more.
+fn check_instr_class(class: Option<&&str>, extra: Option<&&str>) -> Result<(), ResourceProblem> {
+    match class {
+        None => Ok(()),
+        Some(class) if class.eq_ignore_ascii_case("INSTR") => match extra {
+            None => Ok(()),
+            Some(extra) => Err(ResourceProblem::Trailing(extra.to_string())),
+        },
+        Some(class) => Err(ResourceProblem::BadClass {
+            expected: "INSTR",
+            found: class.to_string(),
+        }),
+    }
 }
 
 fn parse_host(text: &str) -> Result<Host, ResourceProblem> {
@@ -593,6 +694,30 @@ impl fmt::Display for Resource {
             }
             Resource::Tcp { board, host, port } => {
                 write!(f, "TCPIP{board}::{host}::{port}::SOCKET")
+            }
+            Resource::Vxi11 {
+                board,
+                host,
+                core_port,
+                device,
+            } => {
+                write!(f, "TCPIP{board}::{host}")?;
+                if let Some(port) = core_port {
+                    write!(f, ",{port}")?;
+                }
+                write!(f, "::{device}::INSTR")
+            }
+            Resource::Hislip {
+                board,
+                host,
+                sub_address,
+                port,
+            } => {
+                write!(f, "TCPIP{board}::{host}::{sub_address}")?;
+                if let Some(port) = port {
+                    write!(f, ",{port}")?;
+                }
+                f.write_str("::INSTR")
             }
             Resource::Serial { port, settings } => {
                 write!(f, "ASRL{port}")?;
@@ -788,6 +913,57 @@ mod tests {
     }
 
     #[test]
+    fn vxi11_and_hislip_forms() {
+        let vxi = |core_port, device: &str| Resource::Vxi11 {
+            board: 0,
+            host: Host::Ip("10.0.0.2".parse().unwrap()),
+            core_port,
+            device: device.into(),
+        };
+        for text in [
+            "TCPIP0::10.0.0.2::INSTR",
+            "TCPIP::10.0.0.2::INSTR",
+            "TCPIP0::10.0.0.2",
+            "TCPIP0::10.0.0.2::inst0::INSTR",
+            "tcpip0::10.0.0.2::inst0",
+        ] {
+            assert_eq!(ok(text), vxi(None, "inst0"), "{text}");
+        }
+        assert_eq!(
+            ok("TCPIP0::10.0.0.2").to_string(),
+            "TCPIP0::10.0.0.2::inst0::INSTR"
+        );
+        assert_eq!(ok("TCPIP0::10.0.0.2::gpib0,5::INSTR"), vxi(None, "gpib0,5"));
+        let direct = ok("TCPIP0::10.0.0.2,40111::inst0::INSTR");
+        assert_eq!(direct, vxi(Some(40111), "inst0"));
+        assert_eq!(direct.to_string(), "TCPIP0::10.0.0.2,40111::inst0::INSTR");
+        let hislip = ok("TCPIP0::10.0.0.2::hislip0::INSTR");
+        assert_eq!(
+            hislip,
+            Resource::Hislip {
+                board: 0,
+                host: Host::Ip("10.0.0.2".parse().unwrap()),
+                sub_address: "hislip0".into(),
+                port: None
+            }
+        );
+        assert_eq!(hislip.to_string(), "TCPIP0::10.0.0.2::hislip0::INSTR");
+        assert_eq!(
+            ok("TCPIP0::[::1]::hislip0,4881::INSTR"),
+            Resource::Hislip {
+                board: 0,
+                host: Host::Ip("::1".parse().unwrap()),
+                sub_address: "hislip0".into(),
+                port: Some(4881)
+            }
+        );
+        assert_eq!(
+            ok("TCPIP0::[::1],111::inst0::INSTR").to_string(),
+            "TCPIP0::[::1],111::inst0::INSTR"
+        );
+    }
+
+    #[test]
     fn tcp_malformed() {
         assert_eq!(problem("TCPIP0"), ResourceProblem::Missing("host"));
         assert_eq!(
@@ -795,20 +971,31 @@ mod tests {
             ResourceProblem::EmptyField("host")
         );
         assert_eq!(
-            problem("TCPIP0::10.0.0.2::INSTR"),
-            ResourceProblem::UnsupportedLanProtocol("10.0.0.2::INSTR".into())
+            problem("TCPIP0::10.0.0.2::inst0::SOCKET"),
+            ResourceProblem::BadClass {
+                expected: "INSTR",
+                found: "SOCKET".into()
+            }
         );
         assert_eq!(
-            problem("TCPIP0::10.0.0.2::hislip0::INSTR"),
-            ResourceProblem::UnsupportedLanProtocol("10.0.0.2::hislip0::INSTR".into())
+            problem("TCPIP0::10.0.0.2::hislip0,x::INSTR"),
+            ResourceProblem::BadPort("x".into())
         );
         assert_eq!(
-            problem("TCPIP0::10.0.0.2::inst0::INSTR"),
-            ResourceProblem::UnsupportedLanProtocol("10.0.0.2::inst0::INSTR".into())
+            problem("TCPIP0::10.0.0.2,5025::5025::SOCKET"),
+            ResourceProblem::PortAfterHost("10.0.0.2,5025".into())
         );
         assert_eq!(
-            problem("TCPIP0::10.0.0.2"),
-            ResourceProblem::UnsupportedLanProtocol("10.0.0.2".into())
+            problem("TCPIP0::10.0.0.2,4880::hislip0::INSTR"),
+            ResourceProblem::PortAfterHost("10.0.0.2,4880".into())
+        );
+        assert_eq!(
+            problem("TCPIP0::10.0.0.2::in-st0::INSTR"),
+            ResourceProblem::BadLanDeviceName("in-st0".into())
+        );
+        assert_eq!(
+            problem("TCPIP0::10.0.0.2::inst0::INSTR::x"),
+            ResourceProblem::Trailing("x".into())
         );
         assert_eq!(
             problem("TCPIP0::10.0.0.2::0::SOCKET"),
@@ -1070,6 +1257,30 @@ mod tests {
                 }),
             (any::<u16>(), arb_host(), 1u16..=u16::MAX)
                 .prop_map(|(board, host, port)| Resource::Tcp { board, host, port }),
+            (
+                any::<u16>(),
+                arb_host(),
+                proptest::option::of(1u16..=u16::MAX),
+                prop_oneof!["inst[0-9]{1,2}", "gpib[0-9],[0-9]{1,2}"]
+            )
+                .prop_map(|(board, host, core_port, device)| Resource::Vxi11 {
+                    board,
+                    host,
+                    core_port,
+                    device
+                }),
+            (
+                any::<u16>(),
+                arb_host(),
+                "hislip[0-9]{1,2}",
+                proptest::option::of(1u16..=u16::MAX)
+            )
+                .prop_map(|(board, host, sub_address, port)| Resource::Hislip {
+                    board,
+                    host,
+                    sub_address,
+                    port
+                }),
             (
                 prop_oneof!["/dev/tty[A-Za-z]{1,4}[0-9]{1,2}", "COM[0-9]{1,3}"],
                 proptest::option::of(arb_serial_settings())

@@ -1,4 +1,5 @@
-//! The factories of the instruments with bytes behind them (USBTMC, TCP socket, serial port):
+//! The factories of the instruments with bytes behind them (USBTMC, TCP socket, VXI-11, HiSLIP,
+//! serial port):
 //! open the transport, ask `*IDN?`, and give the transport to the driver of the dialect its
 //! maker speaks. A `tprf` mock served over such a link is asked what it simulates.
 
@@ -34,6 +35,21 @@ pub static USBTMC: TransportFactory = TransportFactory {
 pub static TCP_SOCKET: TransportFactory = TransportFactory {
     kind: "TCP socket",
     selects: |resource| matches!(resource, Resource::Tcp { .. }),
+    list: || Ok(Vec::new()),
+};
+
+/// VXI-11 instruments (`TCPIP0::HOST::INSTR`): named, not scanned for (a portmapper
+/// broadcast is not made), so it lists nothing.
+pub static VXI11: TransportFactory = TransportFactory {
+    kind: "VXI-11",
+    selects: |resource| matches!(resource, Resource::Vxi11 { .. }),
+    list: || Ok(Vec::new()),
+};
+
+/// HiSLIP instruments (`TCPIP0::HOST::hislip0::INSTR`): named, not scanned for.
+pub static HISLIP: TransportFactory = TransportFactory {
+    kind: "HiSLIP",
+    selects: |resource| matches!(resource, Resource::Hislip { .. }),
     list: || Ok(Vec::new()),
 };
 

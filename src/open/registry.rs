@@ -4,9 +4,9 @@
 //!
 //! `mock::NAME` builds a simulated scope in this process (rendering its scene first);
 //! `replay::PATH` opens a recorded capture; anything else is opened as a transport (TCP,
-//! serial, USBTMC), asked `*IDN?`, and given the driver of the dialect its maker speaks.
+//! VXI-11, HiSLIP, serial, USBTMC), asked `*IDN?`, and given the driver of the dialect its maker speaks.
 
-use super::bytes::{SERIAL, TCP_SOCKET, USBTMC};
+use super::bytes::{HISLIP, SERIAL, TCP_SOCKET, USBTMC, VXI11};
 use super::connection::{ConnectError, ConnectOptions, Connection};
 use super::factory::ScopeFactory;
 use super::mock::MockFactory;
@@ -14,8 +14,15 @@ use super::replay::ReplayFactory;
 use crate::device::resource::{self, Resource};
 
 /// Every factory, in the order `tprf devices` lists their kinds.
-pub static FACTORIES: &[&dyn ScopeFactory] =
-    &[&USBTMC, &SERIAL, &TCP_SOCKET, &MockFactory, &ReplayFactory];
+pub static FACTORIES: &[&dyn ScopeFactory] = &[
+    &USBTMC,
+    &SERIAL,
+    &TCP_SOCKET,
+    &VXI11,
+    &HISLIP,
+    &MockFactory,
+    &ReplayFactory,
+];
 
 /// The factory that opens `resource`.
 pub fn factory_for(resource: &Resource) -> Option<&'static dyn ScopeFactory> {
@@ -44,6 +51,8 @@ mod tests {
         for text in [
             "USB0::0x1AB1::0x04CE::DS1ZA1::INSTR",
             "TCPIP0::10.0.0.2::5025::SOCKET",
+            "TCPIP0::10.0.0.2::INSTR",
+            "TCPIP0::10.0.0.2::hislip0::INSTR",
             "ASRL/dev/ttyACM0::INSTR",
             "mock::rigol-ds1000z",
             "replay::captures/plane",

@@ -1,15 +1,18 @@
-//! The one trait every byte pipe to an instrument implements (serial, USBTMC, TCP, in-memory).
+//! The one trait every byte pipe to an instrument implements (serial, USBTMC, TCP, VXI-11,
+//! HiSLIP, in-memory).
 //!
 //! A transport moves bytes and nothing else: it knows nothing of SCPI. Reads honour the timeout
 //! set with [`Transport::set_timeout`] and fail with `io::ErrorKind::TimedOut` when it passes, so
-//! a silent instrument never hangs the caller. Message-based transports (USBTMC) end a read at a
+//! a silent instrument never hangs the caller. Message-based transports (USBTMC, VXI-11, HiSLIP) end a read at a
 //! message boundary; stream transports (TCP, serial) return what has arrived.
 
+pub mod hislip;
 pub mod memory;
 pub mod open;
 pub mod serial;
 pub mod tcp;
 pub mod usbtmc;
+pub mod vxi11;
 
 use std::io::{self, Read, Write};
 use std::time::Duration;

@@ -1,12 +1,19 @@
-//! Opening a transport from a resource string: USB (USBTMC over nusb), TCP sockets and serial
-//! ports. Mock and replay resources are not byte pipes this layer can make; they get their own
+//! Opening a transport from a resource string: USB (USBTMC over nusb), TCP sockets, VXI-11,
+//! HiSLIP and serial ports.
+//!
+//! A VXI-11 resource without a core port asks the portmapper on port 111, or on the port in
+//! the environment variable [`PORTMAPPER_PORT_VARIABLE`] when it is set (a mock portmapper
+//! needs no root that way). Mock and replay resources are not byte pipes this layer can make; they get their own
 //! error variants so the connect layer above can recognise them (and should handle them first).
 
 use super::Transport;
+use super::hislip::{HislipOpenError, HislipTransport, message::HISLIP_PORT};
 use super::serial::{SerialOpenError, SerialTransport};
 use super::tcp::{TcpConnectError, TcpTransport};
 use super::usbtmc::nusb_backend::{NusbBulk, UsbOpenError};
 use super::usbtmc::{UsbBulk, UsbtmcTransport};
+use super::vxi11::portmap::PORTMAP_PORT;
+use super::vxi11::{CorePort, Vxi11OpenError, Vxi11Transport};
 use crate::device::resource::Resource;
 use std::io;
 use std::path::PathBuf;
@@ -26,6 +33,12 @@ pub enum OpenError {
     #[error(transparent)]
     Serial(#[from] SerialOpenError),
     #[error(transparent)]
+    Vxi11(#[from] Vxi11OpenError),
+    #[error(transparent)]
+    Hislip(#[from] HislipOpenError),
+    #[error("{PORTMAPPER_PORT_VARIABLE}=`{value}` is not a port number from 1 to 65535")]
+    BadPortmapperPort { value: String },
+    #[error(transparent)]
     Usb(#[from] UsbOpenError),
     /// The USB device opened but did not take the USBTMC clear at open.
     #[error("{resource}: the instrument did not accept the USBTMC clear at open: {source}")]
@@ -43,6 +56,35 @@ pub fn open(resource: &Resource, timeout: Duration) -> Result<Box<dyn Transport>
     match resource {
         Resource::Tcp { host, port, .. } => {
             let transport = TcpTransport::connect(host, *port, timeout)?.renamed(name);
+            Ok(Box::new(transport))
+        }
+        Resource::Vxi11 {
+            host,
+            core_port,
+            device,
+            ..
+        } => {
+            let core = match core_port {
+                Some(port) => CorePort::Direct(*port),
+                None => CorePort::Portmapper(portmapper_port()?),
+            };
+            let transport =
+                Vxi11Transport::open(&name, &host.to_socket_host(), core, device, timeout)?;
+            Ok(Box::new(transport))
+        }
+        Resource::Hislip {
+            host,
+            sub_address,
+            port,
+            ..
+        } => {
+            let transport = HislipTransport::open(
+                &name,
+                &host.to_socket_host(),
+                port.unwrap_or(HISLIP_PORT),
+                sub_address,
+                timeout,
+            )?;
             Ok(Box::new(transport))
         }
         Resource::Serial { port, settings } => {
@@ -75,6 +117,20 @@ pub fn open(resource: &Resource, timeout: Duration) -> Result<Box<dyn Transport>
             resource: name,
             path: path.clone(),
         }),
+    }
+}
+
+/// The environment variable naming the portmapper's port for VXI-11 resources without a core
+/// port (default 111).
+pub const PORTMAPPER_PORT_VARIABLE: &str = "TPRF_VXI11_PORTMAPPER_PORT";
+
+fn portmapper_port() -> Result<u16, OpenError> {
+    match std::env::var(PORTMAPPER_PORT_VARIABLE) {
+        Err(_) => Ok(PORTMAP_PORT),
+        Ok(value) => match value.trim().parse::<u16>() {
+            Ok(port) if port != 0 => Ok(port),
+            _ => Err(OpenError::BadPortmapperPort { value }),
+        },
     }
 }
 
