@@ -1,7 +1,8 @@
 """A third-party SCPI client against `tprf mock-scope`: pyvisa with the pyvisa-py backend reads
 *IDN? and one waveform from a Rigol-dialect mock, and prints what it got as JSON.
 
-Usage: python3 tests/pyvisa_client.py PORT. Exits 77 when pyvisa cannot be imported (the Rust test then fails, saying so)."""
+Usage: python3 tests/pyvisa_client.py PORT_OR_RESOURCE: a port is the mock's raw SCPI socket on
+loopback; anything else is a VISA resource string (the mock's VXI-11 or HiSLIP server). Exits 77 when pyvisa cannot be imported (the Rust test then fails, saying so)."""
 
 import hashlib
 import json
@@ -14,10 +15,11 @@ except ImportError as error:  # the Rust test fails with this message
     sys.exit(77)
 
 
-def main(port):
+def main(target):
     manager = pyvisa.ResourceManager("@py")
+    resource = f"TCPIP0::127.0.0.1::{target}::SOCKET" if target.isdigit() else target
     scope = manager.open_resource(
-        f"TCPIP0::127.0.0.1::{port}::SOCKET",
+        resource,
         read_termination="\n",
         write_termination="\n",
         timeout=10000,
@@ -61,4 +63,4 @@ def main(port):
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]))
+    main(sys.argv[1])

@@ -1,6 +1,7 @@
 //! `tprf mock-scope`: a simulated oscilloscope on a TCP port, speaking raw SCPI as the real
 //! instrument's LAN socket does (on its port by default: DS1000Z 5555, SDS and InfiniiVision
-//! 5025, MSO4/5/6 4000).
+//! 5025, MSO4/5/6 4000), and on request as a VXI-11 instrument (portmapper, core and abort
+//! channels) and a HiSLIP server, the same scope behind each.
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -10,8 +11,10 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use tprf::device::scope::Dialect;
-use tprf::mock::server::{ServerLimits, serve};
+use tprf::mock::hislip_server::serve_hislip;
+use tprf::mock::server::{Instrument, InstrumentFactory, ServerLimits, serve};
 use tprf::mock::source::FrontEnd;
+use tprf::mock::vxi11_server::serve_vxi11;
 use tprf::mock::{MockScope, MockSource};
 
 #[derive(Args)]
@@ -53,6 +56,21 @@ pub struct MockScopeArgs {
     /// Also write the bound port to this file (written whole, then renamed into place).
     #[arg(long)]
     port_file: Option<PathBuf>,
+    /// Also serve VXI-11, the portmapper on this port (real instruments: 111, which needs root;
+    /// 0 picks a free port) and the core and abort channels on free ports. The ports are printed
+    /// on stdout as `vxi11 PORTMAPPER CORE ABORT`.
+    #[arg(long)]
+    vxi11_port: Option<u16>,
+    /// Also write `PORTMAPPER CORE ABORT` to this file (written whole, then renamed into place).
+    #[arg(long, requires = "vxi11_port")]
+    vxi11_port_file: Option<PathBuf>,
+    /// Also serve HiSLIP on this port (real instruments: 4880; 0 picks a free port), printed on
+    /// stdout as `hislip PORT`.
+    #[arg(long)]
+    hislip_port: Option<u16>,
+    /// Also write the HiSLIP port to this file (written whole, then renamed into place).
+    #[arg(long, requires = "hislip_port")]
+    hislip_port_file: Option<PathBuf>,
     /// For testing a client's error checks: `N:CODE,"TEXT"` puts that entry in the error
     /// queue of every connection once its shot N is armed (`1:-310,"System error"`).
     #[arg(long, value_parser = parse_injected_error)]
@@ -145,11 +163,16 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
         tprf::files::write_atomically(path, format!("{}\n", bound.port()).as_bytes())
             .context("cannot write the port file")?;
     }
-    {
-        let mut out = super::stdout::stdout();
-        writeln!(out, "{}", bound.port())?;
-        out.flush()?;
-    }
+    let bind_extra = |port: u16| -> Result<TcpListener> {
+        let address = SocketAddr::new(listen.ip(), port);
+        TcpListener::bind(address).with_context(|| format!("{address}: cannot listen"))
+    };
+    let vxi11_listeners = match args.vxi11_port {
+        Some(port) => Some((bind_extra(port)?, bind_extra(0)?, bind_extra(0)?)),
+        None => None,
+    };
+    let hislip_listener = args.hislip_port.map(bind_extra).transpose()?;
+    let mut lan_lines = Vec::new();
     let dialect = args.dialect;
     let points = args.points as usize;
     let scale = args.volts_per_div;
@@ -179,7 +202,57 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
         max_connections: args.max_connections as usize,
         ..ServerLimits::default()
     };
-    serve(listener, make, limits, Arc::new(AtomicBool::new(false)))
-        .context("serving the mock scope")?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let instrument: InstrumentFactory = {
+        let make = make.clone();
+        Arc::new(move || Box::new(make()) as Box<dyn Instrument>)
+    };
+    if let Some((mapper, core, abort)) = vxi11_listeners {
+        let ports = serve_vxi11(
+            mapper,
+            core,
+            abort,
+            instrument.clone(),
+            limits,
+            stop.clone(),
+        )
+        .context("serving VXI-11")?;
+        let text = format!("{} {} {}", ports.portmapper, ports.core, ports.abort);
+        if let Some(path) = &args.vxi11_port_file {
+            tprf::files::write_atomically(path, format!("{text}\n").as_bytes())
+                .context("cannot write the VXI-11 port file")?;
+        }
+        eprintln!(
+            "VXI-11 (TCPIP0::{ip},{core}::inst0::INSTR, or through the portmapper on {mapper}: TPRF_VXI11_PORTMAPPER_PORT={mapper})",
+            ip = listen.ip(),
+            core = ports.core,
+            mapper = ports.portmapper
+        );
+        lan_lines.push(format!("vxi11 {text}"));
+    }
+    if let Some(listener) = hislip_listener {
+        let port = listener.local_addr()?.port();
+        if let Some(path) = &args.hislip_port_file {
+            tprf::files::write_atomically(path, format!("{port}\n").as_bytes())
+                .context("cannot write the HiSLIP port file")?;
+        }
+        eprintln!("HiSLIP (TCPIP0::{}::hislip0,{port}::INSTR)", listen.ip());
+        lan_lines.push(format!("hislip {port}"));
+        let (instrument, stop) = (instrument.clone(), stop.clone());
+        std::thread::spawn(move || {
+            if let Err(e) = serve_hislip(listener, instrument, limits, stop) {
+                eprintln!("mock-scope: HiSLIP listener failed: {e}");
+            }
+        });
+    }
+    {
+        let mut out = super::stdout::stdout();
+        writeln!(out, "{}", bound.port())?;
+        for line in &lan_lines {
+            writeln!(out, "{line}")?;
+        }
+        out.flush()?;
+    }
+    serve(listener, make, limits, stop).context("serving the mock scope")?;
     Ok(())
 }

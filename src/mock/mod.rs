@@ -9,7 +9,8 @@
 //!
 //! A [`MockScope`] is the instrument side of a connection: write command bytes to it and read
 //! its replies, an empty read being `TimedOut` as a silent instrument is. Put it behind a
-//! `MemoryTransport`, a framed pipe, or the TCP [`server`]. Every byte written to it is untrusted:
+//! `MemoryTransport`, a framed pipe, the TCP [`server`], or the VXI-11 and HiSLIP servers
+//! ([`vxi11_server`], [`hislip_server`]). Every byte written to it is untrusted:
 //! lines, queued replies and records are bounded, and nothing a client sends can make it panic.
 //!
 //! The mock ams TMF882x rig is here too: its text stream ([`tmf882x_text`]), the faults it can
@@ -17,6 +18,7 @@
 
 pub mod hardware;
 mod header;
+pub mod hislip_server;
 mod keysight;
 mod output;
 mod panel;
@@ -31,6 +33,7 @@ mod state;
 mod tektronix;
 pub mod text_faults;
 pub mod tmf882x_text;
+pub mod vxi11_server;
 
 pub use source::MockSource;
 

@@ -1,6 +1,7 @@
 //! A mock scope on a TCP port, as a raw SCPI socket (what port 5025 speaks): one simulated scope
 //! per connection, a bounded number of connections, and every byte the client sends handled by
-//! the bounded [`MockScope`].
+//! the bounded [`MockScope`]. The accept loop and its eviction are shared with the VXI-11 and
+//! HiSLIP servers ([`super::vxi11_server`], [`super::hislip_server`]).
 //!
 //! No client can hold a slot it does not use: a command line begun must end within
 //! [`ServerLimits::line_deadline`] (a client sending a byte at a time is closed), a silent
@@ -44,10 +45,11 @@ impl Default for ServerLimits {
 }
 
 /// How often a connection waiting for bytes looks at its deadlines.
-const TICK: Duration = Duration::from_millis(200);
+pub(crate) const TICK: Duration = Duration::from_millis(200);
 
-/// What the accept loop knows of a connection being served.
-struct Connection {
+/// What the accept loop knows of a connection being served (here, and by the VXI-11 and HiSLIP
+/// servers, which share the loop and its eviction).
+pub(crate) struct Connection {
     id: u64,
     peer: SocketAddr,
     /// A second handle on the socket, to close it from the accept loop.
@@ -77,10 +79,34 @@ impl Connection {
         a.partial_since.unwrap_or(a.progress).min(a.progress)
     }
 
-    fn note_progress(&self) {
+    pub(crate) fn note_progress(&self) {
         self.activity().progress = Instant::now();
     }
+
+    /// Progress made elsewhere on this connection's behalf (a HiSLIP asynchronous channel
+    /// lives while its session's synchronous channel works).
+    pub(crate) fn note_progress_at(&self, at: Instant) {
+        let mut a = self.activity();
+        a.progress = a.progress.max(at);
+    }
+
+    /// Since when a message begun is unfinished (`None`: none is).
+    pub(crate) fn set_partial_since(&self, since: Option<Instant>) {
+        self.activity().partial_since = since;
+    }
+
+    pub(crate) fn set_writing(&self, writing: bool) {
+        self.activity().writing = writing;
+    }
 }
+
+/// Something a mock server drives as its instrument: a [`MockScope`], or one behind the fault
+/// catalogue's wrapper in tests.
+pub trait Instrument: Read + Write + Send {}
+impl<T: Read + Write + Send> Instrument for T {}
+
+/// A fresh instrument for each connection (or VXI-11 link, or HiSLIP session).
+pub type InstrumentFactory = Arc<dyn Fn() -> Box<dyn Instrument> + Send + Sync>;
 
 /// Accept connections on `listener` until `stop` is set, each served by a fresh scope from
 /// `make_scope` on its own thread. Returns when `stop` is seen (checked between accepts).
@@ -89,6 +115,28 @@ pub fn serve(
     make_scope: Arc<dyn Fn() -> MockScope + Send + Sync>,
     limits: ServerLimits,
     stop: Arc<AtomicBool>,
+) -> io::Result<()> {
+    accept_loop(
+        listener,
+        limits,
+        stop,
+        Arc::new(move |stream, connection: Arc<Connection>| {
+            serve_connection(stream, make_scope(), limits, &connection)
+        }),
+    )
+}
+
+/// How a server serves one accepted connection.
+pub(crate) type Handler = Arc<dyn Fn(TcpStream, Arc<Connection>) -> io::Result<()> + Send + Sync>;
+
+/// The accept loop every mock server shares: at most `limits.max_connections` served at once,
+/// each on its own thread through `handler`; when every slot is taken, the one stalled longest
+/// makes room (see the module documentation).
+pub(crate) fn accept_loop(
+    listener: TcpListener,
+    limits: ServerLimits,
+    stop: Arc<AtomicBool>,
+    handler: Handler,
 ) -> io::Result<()> {
     let served: Arc<Mutex<Vec<Arc<Connection>>>> = Arc::new(Mutex::new(Vec::new()));
     let next_id = AtomicU64::new(0);
@@ -133,9 +181,9 @@ pub fn serve(
         slots.push(connection.clone());
         drop(slots);
         let served = served.clone();
-        let scope = make_scope();
+        let handler = handler.clone();
         std::thread::spawn(move || {
-            if let Err(e) = serve_connection(stream, scope, limits, &connection) {
+            if let Err(e) = handler(stream, connection.clone()) {
                 eprintln!("mock-scope: connection from {peer} ended: {e}");
             }
             served
@@ -266,6 +314,69 @@ fn serve_connection(
             ));
         }
     }
+}
+
+/// The deadlines of a framed connection (VXI-11 records, HiSLIP messages) between two reads:
+/// a message begun must be finished within `line_deadline` and a connection silent for
+/// `idle_timeout` (since `last_message`) is closed, as for the raw socket's lines.
+pub(crate) struct FramedDeadlines {
+    partial_since: Option<Instant>,
+    pub(crate) last_message: Instant,
+}
+
+impl FramedDeadlines {
+    pub(crate) fn new() -> Self {
+        FramedDeadlines {
+            partial_since: None,
+            last_message: Instant::now(),
+        }
+    }
+
+    /// A whole message arrived.
+    pub(crate) fn message(&mut self, connection: &Connection) {
+        self.partial_since = None;
+        self.last_message = Instant::now();
+        connection.set_partial_since(None);
+        connection.note_progress();
+    }
+
+    /// After a read that gave no whole message: `partial` says whether part of one is held.
+    pub(crate) fn check(
+        &mut self,
+        partial: bool,
+        limits: &ServerLimits,
+        connection: &Connection,
+    ) -> io::Result<()> {
+        let now = Instant::now();
+        if partial {
+            let since = *self.partial_since.get_or_insert(now);
+            connection.set_partial_since(Some(since));
+            if now.duration_since(since) > limits.line_deadline {
+                return Err(io::Error::new(
+                    io::ErrorKind::TimedOut,
+                    format!(
+                        "a message left unfinished for {} s",
+                        limits.line_deadline.as_secs_f64()
+                    ),
+                ));
+            }
+        }
+        if now.duration_since(self.last_message) > limits.idle_timeout {
+            return Err(io::Error::new(
+                io::ErrorKind::TimedOut,
+                format!("silent for {} s", limits.idle_timeout.as_secs_f64()),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Whether an error is a read timeout (a tick without bytes), not a failure.
+pub(crate) fn is_tick(e: &io::Error) -> bool {
+    matches!(
+        e.kind(),
+        io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+    )
 }
 
 /// The socket, noting every byte written as progress (a reply read slowly is not a stall).

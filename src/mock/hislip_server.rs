@@ -1,0 +1,515 @@
+//! The mock scope as a HiSLIP server (IVI-6.1 version 1.0, synchronous mode): a connection
+//! whose first message is Initialize becomes a session's synchronous channel, with a fresh
+//! instrument; one whose first message is AsyncInitialize with that session's id becomes its
+//! asynchronous channel. Data and DataEND go to the instrument; its answers come back as
+//! DataEND (or Data, when an answer stops before its newline) carrying the message id of the
+//! client's last message. The asynchronous channel answers AsyncMaximumMessageSize, the
+//! device clear (AsyncDeviceClear, then DeviceClearComplete on the synchronous channel, which
+//! drops the instrument's unread answers), AsyncLock (an exclusive lock shared by all sessions;
+//! shared locks with a lock string are answered "error", they are not modelled), AsyncLockInfo,
+//! AsyncStatusQuery (MAV only) and AsyncRemoteLocalControl. An unknown message type gets an
+//! Error; a malformed header, an oversized message or a wrong first message gets a FatalError
+//! and the connection is closed.
+//!
+//! The bounds of the raw socket hold: the shared accept loop (a bounded number of connections,
+//! both channels counted, the stalled one evicted when full), the first message within the
+//! line deadline, every message begun finished within it, a silent session closed after the
+//! idle timeout (the asynchronous channel lives while its synchronous one does), and no message
+//! above [`SERVER_MAX_MESSAGE`].
+
+use super::server::{
+    Connection, FramedDeadlines, Handler, Instrument, InstrumentFactory, ServerLimits, TICK,
+    accept_loop, is_tick,
+};
+use crate::device::transport::hislip::message::{
+    HEADER_LEN, Header, MessageType, PROTOCOL_VERSION_1_0, VENDOR_ID, error, fatal, lock,
+};
+use crate::device::transport::hislip::message_io::{MessageReader, write_message};
+use std::collections::HashMap;
+use std::io::{self, Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::thread;
+use std::time::{Duration, Instant};
+
+/// The largest message the server takes, header included (answered to
+/// AsyncMaximumMessageSize); the VISA default of 1 MiB.
+pub const SERVER_MAX_MESSAGE: u64 = 1 << 20;
+/// How long a lock request may wait, whatever its timeout asks (the mock's bound).
+const MAX_LOCK_WAIT: Duration = Duration::from_secs(30);
+const POLL: Duration = Duration::from_millis(2);
+
+/// One session, as both of its channels see it.
+struct Session {
+    /// The synchronous channel is still served.
+    alive: AtomicBool,
+    /// The asynchronous channel has been attached (only one may be).
+    attached: AtomicBool,
+    /// The last progress on the synchronous channel.
+    progress: Mutex<Instant>,
+    /// A reply is waiting to be read by the client (for the status byte's MAV).
+    message_available: AtomicBool,
+}
+
+#[derive(Default)]
+struct Sessions {
+    by_id: Mutex<HashMap<u16, Arc<Session>>>,
+    next_id: Mutex<u16>,
+    /// The session holding the exclusive lock.
+    exclusive: Mutex<Option<u16>>,
+}
+
+impl Sessions {
+    fn table(&self) -> std::sync::MutexGuard<'_, HashMap<u16, Arc<Session>>> {
+        self.by_id.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn holder(&self) -> std::sync::MutexGuard<'_, Option<u16>> {
+        self.exclusive
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn open(&self) -> Option<(u16, Arc<Session>)> {
+        let mut table = self.table();
+        let mut next = self.next_id.lock().unwrap_or_else(PoisonError::into_inner);
+        // Session ids 1 to 65535, the first free after the last given.
+        for _ in 0..=u16::MAX {
+            *next = next.wrapping_add(1).max(1);
+            if !table.contains_key(&*next) {
+                let session = Arc::new(Session {
+                    alive: AtomicBool::new(true),
+                    attached: AtomicBool::new(false),
+                    progress: Mutex::new(Instant::now()),
+                    message_available: AtomicBool::new(false),
+                });
+                table.insert(*next, session.clone());
+                return Some((*next, session));
+            }
+        }
+        None
+    }
+
+    fn close(&self, id: u16) {
+        if let Some(session) = self.table().remove(&id) {
+            session.alive.store(false, Ordering::Relaxed);
+        }
+        let mut holder = self.holder();
+        if *holder == Some(id) {
+            *holder = None;
+        }
+    }
+}
+
+/// Serve HiSLIP on `listener` until `stop` is set (on this thread), each session driving a
+/// fresh instrument from `make`.
+pub fn serve_hislip(
+    listener: TcpListener,
+    make: InstrumentFactory,
+    limits: ServerLimits,
+    stop: Arc<AtomicBool>,
+) -> io::Result<()> {
+    let sessions = Arc::new(Sessions::default());
+    let handler: Handler = Arc::new(move |stream, connection| {
+        serve_channel(stream, &connection, &limits, &sessions, &make)
+    });
+    accept_loop(listener, limits, stop, handler)
+}
+
+/// A channel: its socket, its reader and its deadlines.
+struct Channel<'a> {
+    stream: TcpStream,
+    reader: MessageReader,
+    deadlines: FramedDeadlines,
+    connection: &'a Connection,
+    limits: &'a ServerLimits,
+}
+
+impl Channel<'_> {
+    fn send(
+        &mut self,
+        kind: MessageType,
+        control: u8,
+        parameter: u32,
+        payload: &[u8],
+    ) -> io::Result<()> {
+        self.connection.set_writing(true);
+        let written = write_message(&mut self.stream, kind, control, parameter, payload);
+        self.connection.set_writing(false);
+        written?;
+        self.connection.note_progress();
+        Ok(())
+    }
+
+    /// Tell the client why the connection ends, then end it.
+    fn fatal(&mut self, code: u8, why: &str) -> io::Error {
+        let _ = self.send(MessageType::FatalError, code, 0, why.as_bytes());
+        io::Error::new(io::ErrorKind::InvalidData, why.to_string())
+    }
+
+    /// The next whole message; `Ok(None)` after a tick without one (deadlines checked), or
+    /// when the client left (`Err` with `UnexpectedEof`).
+    fn next(&mut self) -> io::Result<Option<(Header, Vec<u8>)>> {
+        let max_payload = SERVER_MAX_MESSAGE - HEADER_LEN as u64;
+        match self.reader.poll(&mut self.stream, max_payload) {
+            Ok(Some(message)) => {
+                self.deadlines.message(self.connection);
+                Ok(Some(message))
+            }
+            Ok(None) => {
+                self.deadlines
+                    .check(self.reader.has_partial(), self.limits, self.connection)?;
+                Ok(None)
+            }
+            Err(e) if is_tick(&e) => {
+                self.deadlines
+                    .check(self.reader.has_partial(), self.limits, self.connection)?;
+                Ok(None)
+            }
+            Err(e) if e.kind() == io::ErrorKind::InvalidData => {
+                // A bad prologue or an oversized payload: the stream cannot be followed.
+                let code = if e.to_string().contains("prologue") {
+                    fatal::POORLY_FORMED_HEADER
+                } else {
+                    fatal::UNIDENTIFIED
+                };
+                Err(self.fatal(code, &e.to_string()))
+            }
+            Err(e) => Err(e),
+        }
+    }
+}
+
+fn serve_channel(
+    stream: TcpStream,
+    connection: &Connection,
+    limits: &ServerLimits,
+    sessions: &Sessions,
+    make: &InstrumentFactory,
+) -> io::Result<()> {
+    stream.set_nonblocking(false)?;
+    stream.set_read_timeout(Some(TICK))?;
+    stream.set_write_timeout(Some(limits.write_timeout))?;
+    stream.set_nodelay(true)?;
+    let mut channel = Channel {
+        stream,
+        reader: MessageReader::new(),
+        deadlines: FramedDeadlines::new(),
+        connection,
+        limits,
+    };
+    // The first message must come within the line deadline, like a first command line.
+    let started = Instant::now();
+    let (header, payload) = loop {
+        match channel.next() {
+            Ok(Some(message)) => break message,
+            Ok(None) if started.elapsed() > limits.line_deadline => {
+                return Err(channel.fatal(
+                    fatal::INVALID_INITIALIZATION,
+                    "no Initialize or AsyncInitialize in time",
+                ));
+            }
+            Ok(None) => continue,
+            Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => return Ok(()),
+            Err(e) => return Err(e),
+        }
+    };
+    match header.kind {
+        MessageType::Initialize => {
+            let (client_version, _vendor) = header.parameter_halves();
+            let _ = payload; // The sub-address: the mock is one instrument, whatever it is named.
+            let Some((id, session)) = sessions.open() else {
+                return Err(channel.fatal(fatal::TOO_MANY_CLIENTS, "no session id left"));
+            };
+            let version = client_version.min(PROTOCOL_VERSION_1_0);
+            let result = channel
+                .send(
+                    MessageType::InitializeResponse,
+                    0,
+                    (u32::from(version) << 16) | u32::from(id),
+                    &[],
+                )
+                .and_then(|()| serve_sync(&mut channel, &session, make()));
+            sessions.close(id);
+            result
+        }
+        MessageType::AsyncInitialize => {
+            let id = header.parameter as u16;
+            let session = sessions.table().get(&id).cloned();
+            let Some(session) = session.filter(|s| !s.attached.swap(true, Ordering::Relaxed))
+            else {
+                return Err(channel.fatal(
+                    fatal::INVALID_INITIALIZATION,
+                    "AsyncInitialize names no session without an asynchronous channel",
+                ));
+            };
+            // IVI-6.1 puts the server's vendor id in this parameter; which half of it holds the
+            // two characters was not found in the sources at hand: the lower half here.
+            channel.send(
+                MessageType::AsyncInitializeResponse,
+                0,
+                u32::from(u16::from_be_bytes(VENDOR_ID)),
+                &[],
+            )?;
+            serve_async(&mut channel, id, &session, sessions)
+        }
+        _ => Err(channel.fatal(
+            fatal::INVALID_INITIALIZATION,
+            "the first message must be Initialize or AsyncInitialize",
+        )),
+    }
+}
+
+/// The synchronous channel: the instrument's messages.
+fn serve_sync(
+    channel: &mut Channel<'_>,
+    session: &Session,
+    mut instrument: Box<dyn Instrument>,
+) -> io::Result<()> {
+    let mut last_id = crate::device::transport::hislip::message::ANY_MESSAGE_ID;
+    let mut answer = Vec::new();
+    loop {
+        let message = match channel.next() {
+            Ok(message) => message,
+            Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => return Ok(()),
+            Err(e) => return Err(e),
+        };
+        if let Some((header, payload)) = message {
+            *session
+                .progress
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner) = Instant::now();
+            match header.kind {
+                MessageType::Data | MessageType::DataEnd => {
+                    last_id = header.parameter;
+                    let mut data = payload;
+                    // DataEND ends the message; the mock parses lines.
+                    if header.kind == MessageType::DataEnd && data.last() != Some(&b'\n') {
+                        data.push(b'\n');
+                    }
+                    if instrument.write_all(&data).is_err() {
+                        return Ok(());
+                    }
+                }
+                MessageType::Trigger => last_id = header.parameter,
+                MessageType::DeviceClearComplete => {
+                    drain(&mut instrument);
+                    answer.clear();
+                    last_id = crate::device::transport::hislip::message::ANY_MESSAGE_ID;
+                    session.message_available.store(false, Ordering::Relaxed);
+                    // No optional features (overlap, encryption): control code 0.
+                    channel.send(MessageType::DeviceClearAcknowledge, 0, 0, &[])?;
+                    continue;
+                }
+                MessageType::FatalError => return Ok(()),
+                MessageType::Error => {}
+                other => {
+                    let text = format!(
+                        "message type {} is not for the synchronous channel",
+                        other.code()
+                    );
+                    channel.send(
+                        MessageType::Error,
+                        error::UNRECOGNIZED_MESSAGE_TYPE,
+                        0,
+                        text.as_bytes(),
+                    )?;
+                }
+            }
+        }
+        // Whatever the instrument has answered goes out now: full pieces as Data while more
+        // follows, the last as DataEND when it ends the answer's line (else as Data: an answer
+        // cut short is not passed off as whole).
+        let piece = (SERVER_MAX_MESSAGE as usize) - HEADER_LEN;
+        loop {
+            let hung_up = collect(&mut instrument, &mut answer, piece + 1);
+            if answer.is_empty() {
+                if hung_up {
+                    return Ok(());
+                }
+                break;
+            }
+            session.message_available.store(true, Ordering::Relaxed);
+            if answer.len() > piece {
+                let rest = answer.split_off(piece);
+                channel.send(MessageType::Data, 0, last_id, &answer)?;
+                answer = rest;
+                continue;
+            }
+            let kind = if answer.last() == Some(&b'\n') {
+                MessageType::DataEnd
+            } else {
+                MessageType::Data
+            };
+            channel.send(kind, 0, last_id, &answer)?;
+            answer.clear();
+            session.message_available.store(false, Ordering::Relaxed);
+            if hung_up {
+                return Ok(());
+            }
+            break;
+        }
+    }
+}
+
+/// Append what the instrument has to `answer`, until it holds `limit` bytes or the instrument
+/// has nothing more; `true` when the instrument hung up.
+fn collect(instrument: &mut Box<dyn Instrument>, answer: &mut Vec<u8>, limit: usize) -> bool {
+    let mut chunk = [0u8; 64 * 1024];
+    while answer.len() < limit {
+        let room = (limit - answer.len()).min(chunk.len());
+        match instrument.read(&mut chunk[..room]) {
+            Ok(0) => return true,
+            Ok(n) => answer.extend_from_slice(&chunk[..n]),
+            Err(_) => break,
+        }
+    }
+    false
+}
+
+fn drain(instrument: &mut Box<dyn Instrument>) {
+    let mut chunk = [0u8; 64 * 1024];
+    for _ in 0..4096 {
+        match instrument.read(&mut chunk) {
+            Ok(n) if n > 0 => {}
+            _ => break,
+        }
+    }
+}
+
+/// The asynchronous channel: device clear, locks, status, message size.
+fn serve_async(
+    channel: &mut Channel<'_>,
+    id: u16,
+    session: &Session,
+    sessions: &Sessions,
+) -> io::Result<()> {
+    loop {
+        if !session.alive.load(Ordering::Relaxed) {
+            return Ok(());
+        }
+        // The session's work on its synchronous channel keeps this one from counting as idle.
+        let progress = *session
+            .progress
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        channel.deadlines.last_message = channel.deadlines.last_message.max(progress);
+        channel.connection.note_progress_at(progress);
+        let message = match channel.next() {
+            Ok(message) => message,
+            Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => return Ok(()),
+            Err(e) => return Err(e),
+        };
+        let Some((header, payload)) = message else {
+            continue;
+        };
+        match header.kind {
+            MessageType::AsyncMaximumMessageSize => {
+                if payload.len() != 8 {
+                    channel.send(
+                        MessageType::Error,
+                        error::UNIDENTIFIED,
+                        0,
+                        b"AsyncMaximumMessageSize carries 8 bytes",
+                    )?;
+                    continue;
+                }
+                channel.send(
+                    MessageType::AsyncMaximumMessageSizeResponse,
+                    0,
+                    0,
+                    &SERVER_MAX_MESSAGE.to_be_bytes(),
+                )?;
+            }
+            MessageType::AsyncDeviceClear => {
+                channel.send(MessageType::AsyncDeviceClearAcknowledge, 0, 0, &[])?;
+            }
+            MessageType::AsyncLock => {
+                let code = match header.control {
+                    lock::REQUEST if !payload.is_empty() => lock::ERROR,
+                    lock::REQUEST => {
+                        let wait =
+                            Duration::from_millis(u64::from(header.parameter)).min(MAX_LOCK_WAIT);
+                        request_lock(sessions, id, wait)
+                    }
+                    lock::RELEASE => {
+                        let mut holder = sessions.holder();
+                        if *holder == Some(id) {
+                            *holder = None;
+                            lock::SUCCESS
+                        } else {
+                            lock::ERROR
+                        }
+                    }
+                    _ => {
+                        channel.send(
+                            MessageType::Error,
+                            error::UNRECOGNIZED_CONTROL_CODE,
+                            0,
+                            b"AsyncLock control code",
+                        )?;
+                        continue;
+                    }
+                };
+                channel.send(MessageType::AsyncLockResponse, code, 0, &[])?;
+            }
+            MessageType::AsyncLockInfo => {
+                let held = sessions.holder().is_some();
+                channel.send(
+                    MessageType::AsyncLockInfoResponse,
+                    u8::from(held),
+                    u32::from(held),
+                    &[],
+                )?;
+            }
+            MessageType::AsyncStatusQuery => {
+                let mav = session.message_available.load(Ordering::Relaxed);
+                channel.send(
+                    MessageType::AsyncStatusResponse,
+                    if mav { 0x10 } else { 0 },
+                    0,
+                    &[],
+                )?;
+            }
+            MessageType::AsyncRemoteLocalControl => {
+                channel.send(MessageType::AsyncRemoteLocalResponse, 0, 0, &[])?;
+            }
+            MessageType::FatalError => return Ok(()),
+            MessageType::Error => {}
+            other => {
+                let text = format!(
+                    "message type {} is not for the asynchronous channel",
+                    other.code()
+                );
+                channel.send(
+                    MessageType::Error,
+                    error::UNRECOGNIZED_MESSAGE_TYPE,
+                    0,
+                    text.as_bytes(),
+                )?;
+            }
+        }
+    }
+}
+
+fn request_lock(sessions: &Sessions, id: u16, wait: Duration) -> u8 {
+    let deadline = Instant::now() + wait;
+    loop {
+        {
+            let mut holder = sessions.holder();
+            match *holder {
+                None => {
+                    *holder = Some(id);
+                    return lock::SUCCESS;
+                }
+                Some(h) if h == id => return lock::SUCCESS,
+                Some(_) => {}
+            }
+        }
+        if Instant::now() >= deadline {
+            return lock::FAILURE;
+        }
+        thread::sleep(POLL);
+    }
+}
