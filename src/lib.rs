@@ -15,6 +15,7 @@ pub mod calibrate;
 pub mod capture;
 pub mod compare;
 pub mod device;
+pub mod export;
 pub mod files;
 pub mod geometry;
 pub mod import;

@@ -10,6 +10,7 @@ mod compare_sweep_unit;
 mod convergence;
 mod devices;
 mod exit;
+mod export;
 mod import;
 mod interrupt;
 mod mock_rig;
@@ -71,6 +72,9 @@ enum Command {
     /// Turn a measurement from another tool (TMF8820 JSON, ams TMF882x text log, sigrok CSV or
     /// .sr, plain CSV) into a capture bundle.
     Import(import::ImportArgs),
+    /// Write a scope capture in another tool's format: a sigrok session (.sr), one analog channel
+    /// per shot.
+    Export(export::ExportArgs),
     /// List the instruments this machine can reach (USB, serial, simulated) with the resource
     /// strings that open them.
     Devices(devices::DevicesArgs),
@@ -94,6 +98,7 @@ pub fn main() -> ExitCode {
         Command::Capture(args) => capture::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Import(args) => import::run(args),
+        Command::Export(args) => export::run(args),
         Command::Devices(args) => devices::run(args),
     };
     match result {

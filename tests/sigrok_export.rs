@@ -1,0 +1,142 @@
+//! `tprf export CAPTURE -o FILE.sr`: a capture from the mock, exported, read back by tprf's own
+//! sigrok importer with every sample equal, and (ignored unless asked for, as it needs Debian's
+//! sigrok-cli, which `.ci/run` installs) read by `sigrok-cli -i` with the same rate, channels,
+//! sample count and, through its float WAV output, the same float32 samples.
+
+use std::path::Path;
+use std::process::Command;
+use tprf::capture::read_capture;
+
+fn tprf() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tprf"))
+}
+
+fn run_ok(command: &mut Command) -> String {
+    let out = command.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{command:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A two-shot capture from the Rigol mock at 1 us/div (250 MSa/s, 3 000 points), exported.
+fn exported(dir: &Path) -> (tprf::capture::Capture, std::path::PathBuf) {
+    let bundle = dir.join("capture");
+    run_ok(
+        tprf()
+            .args([
+                "capture",
+                "--device",
+                "mock::rigol",
+                "--shots",
+                "2",
+                "--points",
+                "3000",
+            ])
+            .args(["--seconds-per-div", "1e-6", "-o"])
+            .arg(&bundle),
+    );
+    let session = dir.join("capture.sr");
+    let said = run_ok(tprf().arg("export").arg(&bundle).arg("-o").arg(&session));
+    assert!(said.contains("2 shots of 3000 points at 250 MHz"), "{said}");
+    (read_capture(&bundle).unwrap(), session)
+}
+
+#[test]
+fn an_exported_session_reads_back_with_every_sample() {
+    let dir = tempfile::tempdir().unwrap();
+    let (capture, session) = exported(dir.path());
+    let bytes = std::fs::read(&session).unwrap();
+    let back = tprf::import::sigrok_sr::parse(&bytes, &session, "V").unwrap();
+    assert_eq!(back.channels.len(), 2);
+    for (shot, channel) in capture.shots().iter().zip(&back.channels) {
+        assert_eq!(channel.values, shot.waveform.volts);
+        assert!((channel.dt_s - shot.waveform.dt_s).abs() < 1e-18);
+    }
+    assert_eq!(back.channels[1].name, "CH1 shot 2");
+    // Through the importer's command too: a capture with the same samples.
+    let again = dir.path().join("again");
+    run_ok(
+        tprf()
+            .args(["import", "sigrok-sr"])
+            .arg(&session)
+            .arg("-o")
+            .arg(&again),
+    );
+    let imported = read_capture(&again).unwrap();
+    for (a, b) in capture.shots().iter().zip(imported.shots()) {
+        assert_eq!(a.waveform.volts, b.waveform.volts);
+    }
+}
+
+#[test]
+fn a_capture_without_scope_shots_is_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tprf()
+        .arg("export")
+        .arg(dir.path().join("absent"))
+        .arg("-o")
+        .arg(dir.path().join("x.sr"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("absent"), "{stderr}");
+    assert!(!dir.path().join("x.sr").exists());
+}
+
+#[test]
+#[ignore = "needs Debian's sigrok-cli (apt-get install sigrok-cli); run with --ignored"]
+fn sigrok_cli_reads_the_exported_session_with_the_same_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let (capture, session) = exported(dir.path());
+    let show = Command::new("sigrok-cli")
+        .arg("-i")
+        .arg(&session)
+        .arg("--show")
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run sigrok-cli ({e}): this test needs it"));
+    let text = String::from_utf8_lossy(&show.stdout);
+    assert!(show.status.success(), "{text}");
+    for expected in [
+        "Samplerate: 250000000",
+        "Channels: 2",
+        "- CH1 shot 1: analog",
+        "- CH1 shot 2: analog",
+        "Analog sample count: 3000",
+    ] {
+        assert!(text.contains(expected), "{expected:?} not in {text}");
+    }
+    // sigrok-cli's WAV output writes the analog samples as IEEE float32, interleaved.
+    let wav = dir.path().join("capture.wav");
+    let out = Command::new("sigrok-cli")
+        .arg("-i")
+        .arg(&session)
+        .args(["-O", "wav", "-o"])
+        .arg(&wav)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&wav).unwrap();
+    let data = bytes
+        .windows(4)
+        .position(|w| w == b"data")
+        .expect("a data chunk")
+        + 8;
+    let samples: Vec<f32> = bytes[data..]
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect();
+    let shots = capture.shots();
+    assert_eq!(samples.len(), 2 * 3000);
+    for (i, pair) in samples.chunks_exact(2).enumerate() {
+        assert_eq!(pair[0], shots[0].waveform.volts[i], "shot 1 sample {i}");
+        assert_eq!(pair[1], shots[1].waveform.volts[i], "shot 2 sample {i}");
+    }
+}
