@@ -1,7 +1,8 @@
 //! `tprf export CAPTURE -o FILE.sr`: a capture from the mock, exported, read back by tprf's own
 //! sigrok importer with every sample equal, and (ignored unless asked for, as it needs Debian's
 //! sigrok-cli, which `.ci/run` installs) read by `sigrok-cli -i` with the same rate, channels,
-//! sample count and, through its float WAV output, the same float32 samples.
+//! sample count and, through its float WAV output, the same float32 samples; and a session
+//! sigrok-cli itself wrote (its demo device) imported with the samples sigrok-cli reads.
 
 use std::path::Path;
 use std::process::Command;
@@ -110,33 +111,74 @@ fn sigrok_cli_reads_the_exported_session_with_the_same_samples() {
         assert!(text.contains(expected), "{expected:?} not in {text}");
     }
     // sigrok-cli's WAV output writes the analog samples as IEEE float32, interleaved.
-    let wav = dir.path().join("capture.wav");
-    let out = Command::new("sigrok-cli")
-        .arg("-i")
-        .arg(&session)
-        .args(["-O", "wav", "-o"])
-        .arg(&wav)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let bytes = std::fs::read(&wav).unwrap();
-    let data = bytes
-        .windows(4)
-        .position(|w| w == b"data")
-        .expect("a data chunk")
-        + 8;
-    let samples: Vec<f32> = bytes[data..]
-        .chunks_exact(4)
-        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-        .collect();
+    let samples = sigrok_wav_samples(&session, &dir.path().join("capture.wav"));
     let shots = capture.shots();
     assert_eq!(samples.len(), 2 * 3000);
     for (i, pair) in samples.chunks_exact(2).enumerate() {
         assert_eq!(pair[0], shots[0].waveform.volts[i], "shot 1 sample {i}");
         assert_eq!(pair[1], shots[1].waveform.volts[i], "shot 2 sample {i}");
+    }
+}
+
+/// sigrok-cli's float WAV output of a session: the interleaved float32 samples.
+fn sigrok_wav_samples(session: &Path, wav: &Path) -> Vec<f32> {
+    let out = Command::new("sigrok-cli")
+        .arg("-i")
+        .arg(session)
+        .args(["-O", "wav", "-o"])
+        .arg(wav)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run sigrok-cli ({e}): this test needs it"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(wav).unwrap();
+    let data = bytes
+        .windows(4)
+        .position(|w| w == b"data")
+        .expect("a data chunk")
+        + 8;
+    bytes[data..]
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
+}
+
+#[test]
+#[ignore = "needs Debian's sigrok-cli (apt-get install sigrok-cli); run with --ignored"]
+fn sigrok_cli_s_own_session_imports_with_its_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = dir.path().join("demo.sr");
+    let out = Command::new("sigrok-cli")
+        .args([
+            "-d",
+            "demo",
+            "--channels",
+            "A0,A1",
+            "--samples",
+            "500",
+            "-o",
+        ])
+        .arg(&session)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run sigrok-cli ({e}): this test needs it"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let imported =
+        tprf::import::sigrok_sr::parse(&std::fs::read(&session).unwrap(), &session, "V").unwrap();
+    assert_eq!(imported.channels.len(), 2);
+    assert_eq!(imported.channels[0].name, "A0");
+    // The demo device's default rate.
+    assert!((imported.channels[0].dt_s - 5e-6).abs() < 1e-15);
+    let samples = sigrok_wav_samples(&session, &dir.path().join("demo.wav"));
+    assert_eq!(samples.len(), 2 * 500);
+    for (i, pair) in samples.chunks_exact(2).enumerate() {
+        assert_eq!(pair[0], imported.channels[0].values[i], "A0 sample {i}");
+        assert_eq!(pair[1], imported.channels[1].values[i], "A1 sample {i}");
     }
 }
