@@ -59,9 +59,7 @@ pub fn encode_session(
     channels: &[AnalogChannel<'_>],
     writer: &str,
 ) -> Result<Vec<u8>, SrExportError> {
-    if !(sample_rate_hz.is_finite() && sample_rate_hz >= 1.0 && sample_rate_hz < 1.8e19)
-        || sample_rate_hz.fract() != 0.0
-    {
+    if !(1.0..1.8e19).contains(&sample_rate_hz) || sample_rate_hz.fract() != 0.0 {
         return Err(SrExportError::BadRate(sample_rate_hz));
     }
     if channels.is_empty() {

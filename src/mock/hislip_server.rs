@@ -77,14 +77,14 @@ impl Sessions {
         // Session ids 1 to 65535, the first free after the last given.
         for _ in 0..=u16::MAX {
             *next = next.wrapping_add(1).max(1);
-            if !table.contains_key(&*next) {
+            if let std::collections::hash_map::Entry::Vacant(slot) = table.entry(*next) {
                 let session = Arc::new(Session {
                     alive: AtomicBool::new(true),
                     attached: AtomicBool::new(false),
                     progress: Mutex::new(Instant::now()),
                     message_available: AtomicBool::new(false),
                 });
-                table.insert(*next, session.clone());
+                slot.insert(session.clone());
                 return Some((*next, session));
             }
         }

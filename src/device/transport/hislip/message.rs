@@ -244,12 +244,12 @@ impl Header {
     }
 }
 
-/// The whole message at the start of `stream` (header, payload, bytes used); `None` while more
-/// is needed. A payload above `max_payload` is an error as soon as the header is there.
-pub fn take_message(
-    stream: &[u8],
-    max_payload: u64,
-) -> Result<Option<(Header, &[u8], usize)>, HislipError> {
+/// A message taken off a stream: its header, its payload, and how many bytes it took.
+pub type Taken<'a> = (Header, &'a [u8], usize);
+
+/// The whole message at the start of `stream`; `None` while more is needed. A payload above
+/// `max_payload` is an error as soon as the header is there.
+pub fn take_message(stream: &[u8], max_payload: u64) -> Result<Option<Taken<'_>>, HislipError> {
     let Some(header) = Header::decode(stream)? else {
         return Ok(None);
     };
