@@ -182,3 +182,88 @@ fn sigrok_cli_s_own_session_imports_with_its_samples() {
         assert_eq!(pair[1], imported.channels[1].values[i], "A1 sample {i}");
     }
 }
+
+/// The columns of sigrok-cli CSV text (the rows after its label line), per channel: read here
+/// by splitting lines, independently of the importer.
+fn csv_columns(text: &str) -> Vec<Vec<f64>> {
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .filter(|l| !l.starts_with(';') && !l.contains(':') && !l.trim().is_empty())
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.trim().parse().unwrap()).collect())
+        .collect();
+    (0..rows[0].len())
+        .map(|c| rows.iter().map(|r| r[c]).collect())
+        .collect()
+}
+
+/// `tprf import sigrok-csv` of `csv`: each shot's volts, in channel order, and its sample
+/// interval.
+fn imported_csv(dir: &Path, csv: &Path) -> Vec<(Vec<f64>, f64)> {
+    let bundle = dir.join("imported");
+    run_ok(
+        tprf()
+            .args(["import", "sigrok-csv"])
+            .arg(csv)
+            .arg("-o")
+            .arg(&bundle),
+    );
+    let capture = read_capture(&bundle).unwrap();
+    let tprf::capture::CaptureData::Scope(shots) = capture.data else {
+        panic!("a sigrok CSV imports as scope shots")
+    };
+    shots
+        .iter()
+        .map(|s| {
+            (
+                s.waveform.volts.iter().map(|&v| f64::from(v)).collect(),
+                s.waveform.dt_s,
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn the_csv_debian_s_sigrok_cli_writes_imports_with_its_columns() {
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/sigrok/demo-sigrok-cli-0.5.2.csv");
+    let text = std::fs::read_to_string(&fixture).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let shots = imported_csv(dir.path(), &fixture);
+    let columns = csv_columns(&text);
+    assert_eq!(shots.len(), columns.len());
+    for ((volts, dt), column) in shots.iter().zip(&columns) {
+        assert_eq!(volts.len(), 6);
+        for (v, c) in volts.iter().zip(column) {
+            // Stored as float32.
+            assert!((v - c).abs() <= 1e-6 * c.abs().max(1.0), "{v} against {c}");
+        }
+        assert!((dt - 1.0 / 200e3).abs() < 1e-15, "dt {dt}");
+    }
+}
+
+#[test]
+#[ignore = "needs Debian's sigrok-cli (apt-get install sigrok-cli); run with --ignored"]
+fn sigrok_cli_csv_of_its_demo_device_imports_with_its_columns() {
+    let out = Command::new("sigrok-cli")
+        .args(["-d", "demo", "--samples", "50", "-C", "A1,A2", "-O", "csv"])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run sigrok-cli ({e}): this test needs it"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("demo.csv");
+    std::fs::write(&csv, &out.stdout).unwrap();
+    let columns = csv_columns(&String::from_utf8_lossy(&out.stdout));
+    let shots = imported_csv(dir.path(), &csv);
+    assert_eq!(shots.len(), columns.len());
+    for ((volts, _), column) in shots.iter().zip(&columns) {
+        assert_eq!(volts.len(), column.len());
+        for (v, c) in volts.iter().zip(column) {
+            assert!((v - c).abs() <= 1e-6 * c.abs().max(1.0), "{v} against {c}");
+        }
+    }
+}

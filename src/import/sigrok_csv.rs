@@ -7,7 +7,10 @@
 //! label names (`nanoseconds`, ...: the smallest power of 1000 of a second at or above the rate),
 //! rounded down; with `trigger=true` a last `Trigger` column, which is dropped.
 //!
-//! Not checked against sigrok-cli itself (not installed here); see `docs/instruments.md`.
+//! Debian's sigrok-cli 0.5.2 also writes, before the label line, each analog sample once more as
+//! a line `NAME: VALUE UNIT` (`A1: 3.0902 V DC`), channel after channel; those lines repeat the
+//! columns at fewer digits and are skipped (checked against its own output in
+//! `tests/sigrok_export.rs`).
 
 use super::ImportError;
 use super::scope_import::{ImportedChannel, ScopeImport, check_channel, unknown_instrument};
@@ -36,6 +39,23 @@ fn time_unit_s(rate: f64) -> f64 {
         scale *= 1000.0;
     }
     1.0 / scale
+}
+
+/// Whether `line` is sigrok-cli's `NAME: VALUE UNIT` line of one analog sample: a channel the
+/// comments name (any name without a comma when they name none), a colon, a number.
+fn is_analog_echo(line: &str, channels: Option<&[String]>) -> bool {
+    let Some((name, rest)) = line.split_once(": ") else {
+        return false;
+    };
+    let named = match channels {
+        Some(list) => list.iter().any(|c| c == name.trim()),
+        None => !name.trim().is_empty() && !name.contains(','),
+    };
+    named
+        && rest
+            .split_whitespace()
+            .next()
+            .is_some_and(|v| v.parse::<f64>().is_ok())
 }
 
 /// Parse sigrok-cli CSV (`file` names it in errors); `units` for channels whose label is a name.
@@ -81,6 +101,9 @@ pub fn parse(bytes: &[u8], file: &Path, units: &str) -> Result<ScopeImport, Impo
             if frames.last().is_some_and(|f| !f.is_empty()) {
                 frames.push(Vec::new());
             }
+            continue;
+        }
+        if labels.is_none() && is_analog_echo(line, channel_names.as_deref()) {
             continue;
         }
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
