@@ -267,3 +267,33 @@ fn sigrok_cli_csv_of_its_demo_device_imports_with_its_columns() {
         }
     }
 }
+
+#[test]
+fn a_csv_export_reads_back_with_every_sample() {
+    let dir = tempfile::tempdir().unwrap();
+    let (capture, _) = exported(dir.path());
+    let csv = dir.path().join("capture.csv");
+    let said = run_ok(
+        tprf()
+            .arg("export")
+            .arg(dir.path().join("capture"))
+            .arg("-o")
+            .arg(&csv),
+    );
+    assert!(said.contains("as sigrok CSV"), "{said}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(
+        text.lines().any(|l| l == "; Samplerate: 250 MHz"),
+        "{text:.300}"
+    );
+    let back = imported_csv(dir.path(), &csv);
+    let tprf::capture::CaptureData::Scope(shots) = &capture.data else {
+        panic!("the mock's capture is of scope shots")
+    };
+    assert_eq!(back.len(), shots.len());
+    for ((volts, dt), shot) in back.iter().zip(shots) {
+        let original: Vec<f64> = shot.waveform.volts.iter().map(|&v| f64::from(v)).collect();
+        assert_eq!(volts, &original, "every sample the same float32");
+        assert!((dt - shot.waveform.dt_s).abs() < 1e-18);
+    }
+}

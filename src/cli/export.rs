@@ -1,7 +1,8 @@
 //! `tprf export CAPTURE -o FILE.sr`: a scope capture as a sigrok session, one analog channel
-//! per shot (`CH1 shot 1`, ...), for `sigrok-cli -i` and PulseView. sigrok keeps a whole number
-//! of hertz and no time origin: the rate is rounded (with a note when that changes it) and
-//! the shots' start times are not carried.
+//! per shot (`CH1 shot 1`, ...), for `sigrok-cli -i` and PulseView; `--format csv` (or a name
+//! ending in .csv) in sigrok's CSV layout. sigrok keeps a whole number of hertz and no time
+//! origin: the rate is rounded (with a note when that changes it) and the shots' start times
+//! are not carried.
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, ValueEnum};
@@ -14,6 +15,9 @@ use tprf::export::sigrok_sr::{AnalogChannel, encode_session, rate_text};
 pub enum ExportFormat {
     /// A sigrok session file (.sr, format 2): float32 analog channels.
     Sr,
+    /// sigrok's CSV layout (comments, a label line of units, a row per sample), every value
+    /// written so it reads back to the same float32.
+    Csv,
 }
 
 #[derive(Args)]
@@ -23,12 +27,23 @@ pub struct ExportArgs {
     /// The file to write.
     #[arg(short, long)]
     output: PathBuf,
-    #[arg(long, value_enum, default_value = "sr")]
-    format: ExportFormat,
+    /// The format; by default the output name's extension says it (.sr or .csv).
+    #[arg(long, value_enum)]
+    format: Option<ExportFormat>,
 }
 
 pub fn run(args: ExportArgs) -> Result<()> {
-    let ExportFormat::Sr = args.format;
+    let format = match args.format {
+        Some(f) => f,
+        None => match args.output.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("csv") => ExportFormat::Csv,
+            Some(e) if e.eq_ignore_ascii_case("sr") => ExportFormat::Sr,
+            _ => bail!(
+                "{}: say the format with --format sr|csv, or name the file .sr or .csv",
+                args.output.display()
+            ),
+        },
+    };
     let capture = read_capture(&args.capture).map_err(|e| anyhow!("{e}"))?;
     let shots = capture.shots();
     let Some(first) = shots.first() else {
@@ -86,13 +101,50 @@ pub fn run(args: ExportArgs) -> Result<()> {
         })
         .collect();
     let writer = format!("tprf {}", env!("CARGO_PKG_VERSION"));
-    let bytes = encode_session(rate, &channels, &writer).map_err(|e| anyhow!("{e}"))?;
+    let (bytes, what) = match format {
+        ExportFormat::Sr => (
+            encode_session(rate, &channels, &writer).map_err(|e| anyhow!("{e}"))?,
+            "a sigrok session",
+        ),
+        ExportFormat::Csv => {
+            if !(rate >= 1.0 && rate < u64::MAX as f64) {
+                bail!(
+                    "the sample rate {rate} Hz is not a positive whole number of hertz (sigrok keeps rates in whole hertz)"
+                );
+            }
+            let units = &first.waveform.units;
+            if let Some((i, s)) = shots
+                .iter()
+                .enumerate()
+                .find(|(_, s)| &s.waveform.units != units)
+            {
+                bail!(
+                    "{}: shot {} is in {}, shot 1 in {units}: sigrok's CSV label line gives one unit per column, write .sr or split the capture",
+                    args.capture.display(),
+                    i + 1,
+                    s.waveform.units
+                );
+            }
+            let source = format!("the capture {}", args.capture.display());
+            (
+                tprf::export::sigrok_csv::encode_csv(
+                    rate as u64,
+                    &channels,
+                    units,
+                    &writer,
+                    &source,
+                )
+                .into_bytes(),
+                "sigrok CSV",
+            )
+        }
+    };
     tprf::files::write_atomically(&args.output, &bytes)
         .with_context(|| format!("cannot write {}", args.output.display()))?;
     let mut out = super::stdout::stdout();
     writeln!(
         out,
-        "wrote {} shots of {} points at {} as a sigrok session to {}",
+        "wrote {} shots of {} points at {} as {what} to {}",
         shots.len(),
         first.waveform.volts.len(),
         rate_text(rate as u64),
