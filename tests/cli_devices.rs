@@ -29,6 +29,7 @@ fn devices_lists_each_kind_and_the_mocks() {
         [
             "USB instruments:",
             "Serial ports:",
+            "SCPI sockets answering on this machine (loopback, ports 4000, 5025, 5555):",
             "Simulated instruments:"
         ],
         "{stdout}"
@@ -96,4 +97,89 @@ fn an_unknown_mock_is_refused_with_the_names_devices_lists() {
         .filter(|w| w.starts_with("mock::"))
         .collect();
     assert_eq!(hinted, listed, "{stderr}");
+}
+
+#[test]
+fn a_running_mock_scope_is_listed_and_a_silent_listener_is_not() {
+    use std::time::{Duration, Instant};
+    let dir = tempfile::tempdir().unwrap();
+    let mut mock = Command::new(env!("CARGO_BIN_EXE_tprf"))
+        .args([
+            "mock-scope",
+            "--listen",
+            "127.0.0.1:0",
+            "--port-file",
+            "port",
+        ])
+        .current_dir(dir.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let port_file = dir.path().join("port");
+    let started = Instant::now();
+    while !port_file.exists() && started.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let port = std::fs::read_to_string(&port_file)
+        .unwrap()
+        .trim()
+        .to_string();
+    // A listener that accepts and never answers: given up on, not listed.
+    let silent = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let silent_port = silent.local_addr().unwrap().port().to_string();
+    // Its one connection (from the first `devices`) is held open, unanswered, until the end.
+    // (Polled, so a run that never connects cannot hang the test.)
+    silent.set_nonblocking(true).unwrap();
+    let holder = std::thread::spawn(move || {
+        let until = Instant::now() + Duration::from_secs(15);
+        let mut held = None;
+        while held.is_none() && Instant::now() < until {
+            match silent.accept() {
+                Ok(connection) => held = Some(connection),
+                Err(_) => std::thread::sleep(Duration::from_millis(20)),
+            }
+        }
+        std::thread::sleep(Duration::from_secs(2));
+        drop(held);
+    });
+    let began = Instant::now();
+    let output = tprf()
+        .args([
+            "devices",
+            "--probe-port",
+            &port,
+            "--probe-port",
+            &silent_port,
+        ])
+        .output()
+        .unwrap();
+    let took = began.elapsed();
+    let json = tprf()
+        .args(["devices", "--json", "--probe-port", &port])
+        .output()
+        .unwrap();
+    let _ = mock.kill();
+    let _ = mock.wait();
+    let _ = holder.join();
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{stdout}");
+    let line = stdout
+        .lines()
+        .find(|l| l.contains(&format!("TCPIP0::127.0.0.1::{port}::SOCKET")))
+        .unwrap_or_else(|| panic!("the mock on {port} is not listed:\n{stdout}"));
+    assert!(line.to_ascii_uppercase().contains("RIGOL"), "{line}");
+    assert!(!stdout.contains(&format!("::{silent_port}::")), "{stdout}");
+    assert!(took < Duration::from_secs(10), "devices took {took:?}");
+    let value: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    let listed: Vec<&str> = value["local_scpi_sockets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["resource"].as_str().unwrap())
+        .collect();
+    assert!(
+        listed.contains(&format!("TCPIP0::127.0.0.1::{port}::SOCKET").as_str()),
+        "{listed:?}"
+    );
 }

@@ -1,11 +1,12 @@
 //! `tprf devices`: list the instruments this machine can reach (USB test instruments, serial
-//! ports, the built-in simulated scopes) with the resource strings that open them.
+//! ports, raw SCPI sockets answering on loopback such as a running `tprf mock-scope`, the
+//! built-in simulated scopes) with the resource strings that open them.
 
 use anyhow::Result;
 use clap::Args;
 use std::io::Write;
-use tprf::device::discovery;
 use tprf::device::transport::usbtmc::nusb_backend::known_vendor;
+use tprf::device::{discovery, local_scopes};
 use tprf::mock::MOCK_DEVICES;
 
 #[derive(Args)]
@@ -13,13 +14,27 @@ pub struct DevicesArgs {
     /// Print the list as JSON.
     #[arg(long)]
     json: bool,
+    /// Also ask `*IDN?` on this loopback port (as well as the ports the supported scopes ship
+    /// with: 4000, 5025, 5555); repeatable.
+    #[arg(long, value_name = "PORT")]
+    probe_port: Vec<u16>,
 }
 
 pub fn run(args: DevicesArgs) -> Result<()> {
     let found = discovery::discover();
+    let mut ports = local_scopes::default_ports();
+    ports.extend(&args.probe_port);
+    let local = local_scopes::probe(&ports);
     let mut out = super::stdout::stdout();
     if args.json {
-        writeln!(out, "{}", serde_json::to_string_pretty(&as_json(&found))?)?;
+        let mut doc = as_json(&found);
+        doc["local_scpi_sockets"] = serde_json::json!(
+            local
+                .iter()
+                .map(|s| serde_json::json!({"resource": s.resource(), "identity": s.identity}))
+                .collect::<Vec<_>>()
+        );
+        writeln!(out, "{}", serde_json::to_string_pretty(&doc)?)?;
         return Ok(());
     }
 
@@ -89,6 +104,22 @@ pub fn run(args: DevicesArgs) -> Result<()> {
                 }
             }
         }
+    }
+
+    writeln!(
+        out,
+        "SCPI sockets answering on this machine (loopback, ports {}):",
+        ports
+            .iter()
+            .map(u16::to_string)
+            .collect::<Vec<_>>()
+            .join(", ")
+    )?;
+    if local.is_empty() {
+        writeln!(out, "  none")?;
+    }
+    for s in &local {
+        writeln!(out, "  {}  {}", s.resource(), s.identity)?;
     }
 
     writeln!(out, "Simulated instruments:")?;
