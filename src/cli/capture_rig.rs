@@ -6,13 +6,12 @@ use super::capture::CaptureArgs;
 use super::exit::{FailAs, Failure};
 use anyhow::{Context, Result, anyhow};
 use indicatif::{ProgressBar, ProgressStyle};
-use std::io::Write;
 use std::time::Duration;
 use tprf::capture::BinWidth;
 use tprf::device::resource::{Resource, SerialSettings};
 use tprf::device::rig::DEFAULT_BAUD;
 use tprf::device::transport::Transport;
-use tprf::stream::tprf_rig::{RigCaptureError, RigCaptureSettings, Stop, record};
+use tprf::stream::tprf_rig::{RigCaptureError, RigCaptureSettings, record};
 
 pub fn run(args: &CaptureArgs) -> Result<()> {
     let Some(frames) = args.frames else {
@@ -101,17 +100,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         id.board,
         args.output.display()
     );
-    match &outcome.stop {
-        Stop::Complete => {
-            writeln!(super::stdout::stdout(), "captured {summary}")?;
-            Ok(())
-        }
-        Stop::Interrupted => Err(anyhow!("interrupted: kept {summary} (complete: false)"))
-            .fail_as(Failure::Interrupted),
-        Stop::NoFrames(why) | Stop::Port(why) => {
-            Err(anyhow!("{why}; kept {summary} (complete: false)")).fail_as(Failure::Device)
-        }
-    }
+    super::capture_text::report_stop(&outcome.stop, &summary)
 }
 
 fn open(resource: &Resource) -> Result<Box<dyn Transport>> {

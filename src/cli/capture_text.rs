@@ -86,7 +86,13 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         m.resource,
         args.output.display()
     );
-    match &outcome.stop {
+    report_stop(&outcome.stop, &summary)
+}
+
+/// How a streamed capture's command ends: the summary on stdout when complete, else an error
+/// with the command's exit code for why it stopped (interrupted, or the device).
+pub(super) fn report_stop(stop: &Stop, summary: &str) -> Result<()> {
+    match stop {
         Stop::Complete => {
             writeln!(super::stdout::stdout(), "captured {summary}")?;
             Ok(())

@@ -50,18 +50,7 @@ impl TextCaptureSettings {
     }
 }
 
-/// Why the recorder stopped.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Stop {
-    /// Every requested frame taken.
-    Complete,
-    /// Asked to stop (Ctrl-C).
-    Interrupted,
-    /// No frame completed for the frame timeout; the message says what did arrive.
-    NoFrames(String),
-    /// The port failed or went away.
-    Port(String),
-}
+pub use super::stop::Stop;
 
 /// What a recording did.
 #[derive(Debug)]
@@ -169,12 +158,7 @@ pub fn record(
             }
         }
     };
-    let why = match &stop {
-        Stop::Complete => None,
-        Stop::Interrupted => Some("interrupted (Ctrl-C)".to_string()),
-        Stop::NoFrames(why) | Stop::Port(why) => Some(why.clone()),
-    };
-    let manifest = match why {
+    let manifest = match stop.reason() {
         None => recorder.writer.finish()?,
         Some(why) => {
             // The frame being gathered when the stream stopped is a gap, with its lines.

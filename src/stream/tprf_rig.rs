@@ -56,16 +56,7 @@ impl RigCaptureSettings {
     }
 }
 
-/// Why the recorder stopped.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Stop {
-    Complete,
-    Interrupted,
-    /// No frame for the frame timeout.
-    NoFrames(String),
-    /// The port failed or went away.
-    Port(String),
-}
+pub use super::stop::Stop;
 
 /// What a recording did.
 #[derive(Debug)]
@@ -282,13 +273,9 @@ pub fn record<T: Transport>(
             status.map(|s| s.frames_dropped.saturating_sub(before.frames_dropped))
         }
     };
-    let manifest = match &stop {
-        Stop::Complete => writer.finish()?,
-        Stop::Interrupted => writer.abandon(&format!(
-            "interrupted (Ctrl-C); {taken} of {} frames taken",
-            settings.frames
-        ))?,
-        Stop::NoFrames(why) | Stop::Port(why) => writer.abandon(&format!(
+    let manifest = match stop.reason() {
+        None => writer.finish()?,
+        Some(why) => writer.abandon(&format!(
             "{why}; {taken} of {} frames taken",
             settings.frames
         ))?,
