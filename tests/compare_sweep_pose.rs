@@ -138,6 +138,11 @@ fn a_mounting_hidden_in_a_posed_sweep_comes_back_through_the_binary() {
     };
     let (fitted, held) = (vectors("fitted"), vectors("held"));
     let context = format!("{geometry}\nvalues {fitted_values:?}\ntruth {truth:?}\n{stdout}");
+    // What README quotes from this test (`-- --nocapture` shows it).
+    eprintln!(
+        "posed sweep: {} of 7 directions fitted, deviance {deviance:.2} per dof",
+        geometry["fitted"].as_array().map_or(0, Vec::len)
+    );
     assert!(deviance < 1.5, "deviance per dof {deviance}\n{context}");
     assert_eq!(fitted.len() + held.len(), 7, "{context}");
     // Tilted, turned poses over a plane see the mounting from many sides: most directions are

@@ -47,11 +47,13 @@ fn scene() -> String {
         .to_string()
 }
 
-fn render(out: &Path, extra: &[&str], env: &[(&str, &str)]) {
+/// The whole Cornell box at the test's settings into `out`, with `env` set.
+fn render(out: &Path, env: &[(&str, &str)]) {
     let (out, s) = (out.display().to_string(), scene());
-    let mut args = vec!["render", &s, "--samples", "64", "--seed", "7", "-o", &out];
-    args.extend_from_slice(extra);
-    ok(tprf(&args, env));
+    ok(tprf(
+        &["render", &s, "--samples", "64", "--seed", "7", "-o", &out],
+        env,
+    ));
 }
 
 /// The parts of a result the merge must reproduce bit for bit.
@@ -78,7 +80,7 @@ fn data(doc: &Value) -> Vec<(&'static str, Value)> {
 fn four_shards_merged_are_the_same_bits_as_one_run() {
     let dir = tempfile::tempdir().unwrap();
     let one = dir.path().join("one.json");
-    render(&one, &[], &[]);
+    render(&one, &[]);
     let parts: Vec<PathBuf> = (0..4)
         .map(|k| dir.path().join(format!("part-{k}.json")))
         .collect();
@@ -134,7 +136,6 @@ fn four_shards_merged_are_the_same_bits_as_one_run() {
     let from_slurm = dir.path().join("slurm-2.json");
     render(
         &from_slurm,
-        &[],
         &[
             ("SLURM_ARRAY_TASK_ID", "3"),
             ("SLURM_ARRAY_TASK_MIN", "1"),

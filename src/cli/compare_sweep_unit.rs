@@ -551,6 +551,9 @@ fn record_report(
     calibrated: bool,
 ) -> RecordReport {
     let tprf = &rendered.simulated.tprf;
+    // One copy of the record whose channel under study takes each layer in turn (the model of
+    // a channel reads only that channel), instead of a copy per layer and zone.
+    let mut one = rendered.record.clone();
     let channels = scores
         .iter()
         .map(|s| {
@@ -558,7 +561,6 @@ fn record_report(
             let layers = (0..tprf.layer_count())
                 .filter(|&l| tprf.pixel_layer(l, s.channel).iter().any(|&v| v != 0.0))
                 .map(|l| {
-                    let mut one = rendered.record.clone();
                     one.channels[s.channel].tprf =
                         tprf.pixel_layer(l, s.channel)[rendered.kept.clone()].to_vec();
                     let values = channel_template(&one, s.channel, globals, bins)

@@ -9,6 +9,7 @@
 pub mod hislip;
 pub mod memory;
 pub mod open;
+pub mod read_more;
 pub mod serial;
 pub mod tcp;
 pub mod usbtmc;

@@ -48,25 +48,7 @@ impl MessageReader {
         if let Some(message) = self.buffered(max_payload)? {
             return Ok(Some(message));
         }
-        let mut chunk = [0u8; 64 * 1024];
-        let n = loop {
-            match stream.read(&mut chunk) {
-                Ok(n) => break n,
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(e),
-            }
-        };
-        if n == 0 {
-            return Err(io::Error::new(
-                io::ErrorKind::UnexpectedEof,
-                if self.pending.is_empty() {
-                    "the peer closed the connection"
-                } else {
-                    "the peer closed the connection in the middle of a message"
-                },
-            ));
-        }
-        self.pending.extend_from_slice(&chunk[..n]);
+        crate::device::transport::read_more::read_more(stream, &mut self.pending, "message")?;
         self.buffered(max_payload)
     }
 }

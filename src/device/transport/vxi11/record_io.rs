@@ -46,25 +46,7 @@ impl RecordReader {
         if let Some(record) = self.buffered_record(limit)? {
             return Ok(Some(record));
         }
-        let mut chunk = [0u8; 64 * 1024];
-        let n = loop {
-            match stream.read(&mut chunk) {
-                Ok(n) => break n,
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(e),
-            }
-        };
-        if n == 0 {
-            return Err(io::Error::new(
-                io::ErrorKind::UnexpectedEof,
-                if self.pending.is_empty() {
-                    "the peer closed the connection"
-                } else {
-                    "the peer closed the connection in the middle of a record"
-                },
-            ));
-        }
-        self.pending.extend_from_slice(&chunk[..n]);
+        crate::device::transport::read_more::read_more(stream, &mut self.pending, "record")?;
         self.buffered_record(limit)
     }
 }
