@@ -157,6 +157,10 @@ pub struct ScopeManifest {
     /// The source, when the capture was imported rather than recorded.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub imported: Option<Imported>,
+    /// The rig that fired each shot's light and triggered the scope (`tprf capture --rig`);
+    /// each shot then records its burst ([`ShotRecord::fire`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pulser: Option<super::PulserRecord>,
     pub shots: Vec<ShotRecord>,
 }
 
@@ -257,6 +261,9 @@ pub struct ShotRecord {
     /// The channel's name in an imported source (sigrok's `CH1`, a CSV column's header).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub channel_name: Option<String>,
+    /// The rig's burst that lit this shot, in a pulsed capture.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fire: Option<super::FireRecord>,
     pub csv: String,
     pub csv_sha256: String,
     pub bin: String,

@@ -17,6 +17,7 @@ mod histogram;
 mod histogram_csv;
 mod histogram_writer;
 mod manifest;
+mod pulser_record;
 mod reader;
 mod record_spool;
 mod writer;
@@ -35,6 +36,7 @@ pub use manifest::{
     OLDEST_FORMAT_VERSION, Provenance, RecordedError, ScopeManifest, ScopeNoise, ShotRecord,
     SignalModel,
 };
+pub use pulser_record::{FireRecord, PulseRecord, PulserLimits, PulserRecord, TriggerRecord};
 pub use reader::{Capture, CaptureData, Shot, parse_manifest, parse_waveform_csv, read_capture};
 pub use writer::{CaptureWriter, check_bundle_target};
 

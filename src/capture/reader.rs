@@ -224,6 +224,45 @@ fn check_scope(manifest: &ScopeManifest) -> Result<(), String> {
             check_text_size(name, value, max).map_err(|e| format!("shot {index}: {e}"))?;
         }
     }
+    check_pulsed(manifest)
+}
+
+/// A pulsed capture names its rig and each shot the burst that lit it; the firmware's pulse
+/// count only grows from shot to shot.
+fn check_pulsed(manifest: &ScopeManifest) -> Result<(), String> {
+    let Some(pulser) = &manifest.pulser else {
+        return match manifest.shots.iter().find(|s| s.fire.is_some()) {
+            Some(shot) => Err(format!(
+                "shot {} records a fire but the capture names no pulser",
+                shot.index
+            )),
+            None => Ok(()),
+        };
+    };
+    for (name, value) in [
+        ("pulser.resource", &pulser.resource),
+        ("pulser.board", &pulser.board),
+        ("pulser.firmware_version", &pulser.firmware_version),
+        ("pulser.trigger.mode", &pulser.trigger.mode),
+    ] {
+        check_text_size(name, value, MAX_TEXT_BYTES)?;
+    }
+    let mut last = 0;
+    for shot in &manifest.shots {
+        let Some(fire) = shot.fire else {
+            return Err(format!(
+                "shot {}: a pulsed capture records the burst of every shot; this one has none",
+                shot.index
+            ));
+        };
+        if fire.pulses_fired < last {
+            return Err(format!(
+                "shot {}: pulses_fired {} is fewer than the {last} of the shot before",
+                shot.index, fire.pulses_fired
+            ));
+        }
+        last = fire.pulses_fired;
+    }
     Ok(())
 }
 

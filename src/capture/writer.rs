@@ -7,7 +7,7 @@ use super::manifest::{
     CaptureKind, FORMAT_NAME, FORMAT_VERSION, Imported, Provenance, RecordedError, ScopeManifest,
     ShotRecord, shot_file_names, source_copy_name,
 };
-use super::{CaptureError, MANIFEST_FILE, sha256_hex, utc_now_rfc3339};
+use super::{CaptureError, FireRecord, MANIFEST_FILE, PulserRecord, sha256_hex, utc_now_rfc3339};
 use crate::device::scope::{Dialect, InstrumentError, ScopeSettings, Waveform};
 use crate::device::scpi::Identity;
 use std::fmt::Write as _;
@@ -130,6 +130,7 @@ impl CaptureWriter {
             instrument_errors: Vec::new(),
             simulated,
             imported: None,
+            pulser: None,
             shots: Vec::new(),
         };
         let writer = CaptureWriter {
@@ -169,6 +170,7 @@ impl CaptureWriter {
             instrument_errors: Vec::new(),
             simulated: None,
             imported: Some(imported),
+            pulser: None,
             shots: Vec::new(),
         };
         let writer = CaptureWriter {
@@ -189,7 +191,7 @@ impl CaptureWriter {
 
     /// Add one shot: its CSV and raw bytes, then the manifest that lists them.
     pub fn add_shot(&mut self, waveform: &Waveform) -> Result<(), CaptureError> {
-        self.add_named_shot(waveform, None)
+        self.add_shot_record(waveform, None, None)
     }
 
     /// [`add_shot`](Self::add_shot) for an imported channel with a name of its own.
@@ -197,6 +199,43 @@ impl CaptureWriter {
         &mut self,
         waveform: &Waveform,
         channel_name: Option<String>,
+    ) -> Result<(), CaptureError> {
+        self.add_shot_record(waveform, channel_name, None)
+    }
+
+    /// Record the rig that fires every shot of this capture (before the first shot).
+    pub fn set_pulser(&mut self, pulser: PulserRecord) -> Result<(), CaptureError> {
+        if !self.manifest.shots.is_empty() {
+            return Err(CaptureError::Refused {
+                path: self.dir.clone(),
+                problem: "the pulser is recorded before the first shot".to_string(),
+            });
+        }
+        self.manifest.pulser = Some(pulser);
+        self.write_manifest()
+    }
+
+    /// [`add_shot`](Self::add_shot) for a shot the recorded pulser lit with `fire`: the shot
+    /// and its burst are listed together or not at all.
+    pub fn add_fired_shot(
+        &mut self,
+        waveform: &Waveform,
+        fire: FireRecord,
+    ) -> Result<(), CaptureError> {
+        if self.manifest.pulser.is_none() {
+            return Err(CaptureError::Refused {
+                path: self.dir.clone(),
+                problem: "a fired shot needs the pulser recorded first".to_string(),
+            });
+        }
+        self.add_shot_record(waveform, None, Some(fire))
+    }
+
+    fn add_shot_record(
+        &mut self,
+        waveform: &Waveform,
+        channel_name: Option<String>,
+        fire: Option<FireRecord>,
     ) -> Result<(), CaptureError> {
         let index = self.manifest.shots.len() as u32 + 1;
         let (csv_name, bin_name) = shot_file_names(index);
@@ -216,6 +255,7 @@ impl CaptureWriter {
             formula: waveform.formula,
             preamble: waveform.preamble_text.clone(),
             channel_name,
+            fire,
             csv_sha256: sha256_hex(csv.as_bytes()),
             csv: csv_name,
             bin_sha256: sha256_hex(&waveform.raw),

@@ -1,7 +1,8 @@
 //! `tprf capture`: record shots from a scope into a capture bundle, shot by shot, or, with
 //! `--dialect tmf882x-text`, histogram frames from an ams TMF882x rig's text stream
 //! (`capture_text.rs`), or with `--dialect tprf-rig` from tprf's own rig firmware
-//! (`capture_rig.rs`).
+//! (`capture_rig.rs`); with `--rig`, each shot lit by tprf's rig firing its pulser
+//! (`capture_pulsed.rs`).
 
 use super::exit::{FailAs, Failure};
 use anyhow::{Result, anyhow};
@@ -78,8 +79,15 @@ pub struct CaptureArgs {
     /// Time of the screen centre after the trigger.
     #[arg(long, default_value_t = 20e-9)]
     delay_s: f64,
-    #[arg(long, default_value_t = 0.0)]
-    trigger_level_v: f64,
+    /// Trigger level, volts (default 0, or 1.65 V with --rig: the middle of its 3.3 V logic).
+    #[arg(long)]
+    trigger_level_v: Option<f64>,
+    /// The channel the scope triggers on (default: --channel, or 2 with --rig: the rig's
+    /// trigger output wired to channel 2, the photodiode to --channel).
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=8))]
+    trigger_channel: Option<u8>,
+    #[command(flatten)]
+    pulsed: super::capture_pulsed::PulsedArgs,
     /// How long to wait for each trigger, seconds.
     #[arg(long, default_value_t = 10.0)]
     trigger_timeout_s: f64,
@@ -109,7 +117,17 @@ pub fn run(args: CaptureArgs) -> Result<()> {
     settings.vertical.offset_v = args.offset_v;
     settings.timebase.seconds_per_div = args.seconds_per_div;
     settings.timebase.delay_s = args.delay_s;
-    settings.trigger.level_v = args.trigger_level_v;
+    let rigged = args.pulsed.rig.is_some();
+    settings.trigger.level_v = args.trigger_level_v.unwrap_or(if rigged {
+        super::capture_pulsed::RIG_TRIGGER_LEVEL_V
+    } else {
+        0.0
+    });
+    settings.trigger.channel = args.trigger_channel.unwrap_or(match rigged {
+        true if args.channel == 2 => 1,
+        true => 2,
+        false => args.channel,
+    });
     settings.validate()?;
     if !(args.trigger_timeout_s.is_finite() && args.trigger_timeout_s > 0.0) {
         return Err(anyhow!(
@@ -131,12 +149,19 @@ pub fn run(args: CaptureArgs) -> Result<()> {
         time: args.time.map(Duration::from_secs_f64),
         ctrl_c_ends: args.continuous,
     };
+    // The output is checked before any instrument is opened, the rig included.
+    tprf::capture::check_bundle_target(&args.output)?;
+    let (pulser, trigger_line) = match args.pulsed.open(&args.device, settings.trigger.channel)? {
+        Some((pulser, line)) => (Some(pulser), line),
+        None => (None, None),
+    };
     let options = ConnectOptions {
         mock_scene: args.scene.clone(),
         mock_record_points: args.points as usize,
+        mock_trigger_line: trigger_line,
         ..ConnectOptions::default()
     };
-    let manifest = record(&Recording {
+    let manifest = record(&mut Recording {
         device: &args.device,
         options: &options,
         settings,
@@ -144,6 +169,7 @@ pub fn run(args: CaptureArgs) -> Result<()> {
         until,
         trigger_timeout,
         output: &args.output,
+        pulser,
     })?;
     let mut out = super::stdout::stdout();
     let first = manifest.shots.first();
@@ -202,11 +228,13 @@ pub(super) struct Recording<'a> {
     pub until: Until,
     pub trigger_timeout: Duration,
     pub output: &'a std::path::Path,
+    /// The rig that fires each shot's light (`--rig`), armed; disarmed when the capture ends.
+    pub pulser: Option<super::capture_pulsed::ShotPulser>,
 }
 
 /// Connect, configure and record `shots` into a new bundle, shot by shot: a fault or Ctrl-C
 /// keeps every shot already taken (`complete: false`).
-pub(super) fn record(r: &Recording) -> Result<tprf::capture::ScopeManifest> {
+pub(super) fn record(r: &mut Recording) -> Result<tprf::capture::ScopeManifest> {
     let mut settings = r.settings;
     // Ctrl-C (or SIGTERM, SIGHUP) stops the capture between shots, keeping every shot taken.
     super::interrupt::poll_instead();
@@ -260,6 +288,18 @@ pub(super) fn record(r: &Recording) -> Result<tprf::capture::ScopeManifest> {
         connection.simulated.clone(),
     )?;
     writer.set_requested_settings(settings)?;
+    if let Some(pulser) = &r.pulser {
+        writer.set_pulser(pulser.record().clone())?;
+        let p = &pulser.record().pulse;
+        eprintln!(
+            "the rig {} fires {} pulse(s) of {} ns every {} ns per shot, its trigger on channel {}",
+            pulser.record().resource,
+            p.count,
+            p.width_ns,
+            p.period_ns,
+            pulser.record().trigger_channel
+        );
+    }
     if applied != settings {
         eprintln!(
             "the instrument applied {:e} V/div, {:e} s/div, {} averages (asked {:e}, {:e}, {})",
@@ -320,15 +360,26 @@ pub(super) fn record(r: &Recording) -> Result<tprf::capture::ScopeManifest> {
             .fail_as(Failure::Interrupted);
         }
         let shot = taken + 1;
-        let result = connection
-            .scope
-            .acquire(settings.channel, r.trigger_timeout)
-            .and_then(|waveform| {
-                let errors = connection.scope.drain_errors()?;
-                Ok((waveform, errors))
-            });
+        let result = match &mut r.pulser {
+            None => connection
+                .scope
+                .acquire(settings.channel, r.trigger_timeout)
+                .map(|waveform| (waveform, None))
+                .map_err(anyhow::Error::from),
+            Some(pulser) => super::capture_pulsed::fired_shot(
+                &mut connection.scope,
+                pulser,
+                settings.channel,
+                r.trigger_timeout,
+            )
+            .map(|(waveform, fire)| (waveform, Some(fire))),
+        }
+        .and_then(|(waveform, fire)| {
+            let errors = connection.scope.drain_errors()?;
+            Ok((waveform, fire, errors))
+        });
         match result {
-            Ok((waveform, errors)) => {
+            Ok((waveform, fire, errors)) => {
                 writer.add_instrument_errors(shot, &errors)?;
                 if let Some(refusing) = errors.iter().find(|e| e.refuses_capture()) {
                     bar.abandon();
@@ -346,7 +397,11 @@ pub(super) fn record(r: &Recording) -> Result<tprf::capture::ScopeManifest> {
                 for e in &errors {
                     eprintln!("instrument error after shot {shot} (recorded): {e}");
                 }
-                if let Err(err) = writer.add_shot(&waveform) {
+                let added = match fire {
+                    Some(fire) => writer.add_fired_shot(&waveform, fire),
+                    None => writer.add_shot(&waveform),
+                };
+                if let Err(err) = added {
                     bar.abandon();
                     // A full disk, say: the shot's files were not renamed into place. Record why
                     // in the manifest if it can still be written (it is small); if not, the
@@ -367,11 +422,11 @@ pub(super) fn record(r: &Recording) -> Result<tprf::capture::ScopeManifest> {
             }
             Err(err) => {
                 bar.abandon();
-                writer.abandon(&format!("device fault at shot {shot}: {err}"))?;
+                writer.abandon(&format!("device fault at shot {shot}: {err:#}"))?;
                 // A device fault, whatever its io kind (a socket's BrokenPipe included: only
                 // standard output's own broken pipe, marked by `stdout::Marked`, ends quietly).
                 return Err(anyhow!(
-                    "shot {shot}: {err}; {taken} earlier shots kept in {} (complete: false)",
+                    "shot {shot}: {err:#}; {taken} earlier shots kept in {} (complete: false)",
                     r.output.display()
                 ))
                 .fail_as(Failure::Device);
@@ -381,6 +436,12 @@ pub(super) fn record(r: &Recording) -> Result<tprf::capture::ScopeManifest> {
         bar.inc(1);
     }
     bar.finish_and_clear();
+    if let Some(pulser) = &mut r.pulser
+        && let Err(e) = pulser.disarm()
+    {
+        // Every shot is on disk; the rig's watchdog disarms it when the host goes quiet.
+        eprintln!("warning: disarming the rig after the capture: {e}");
+    }
     if until.shots != Some(taken) {
         // Ended by time or by Ctrl-C, as asked: the shots taken are the ones requested.
         writer.set_shots_requested(taken);

@@ -402,7 +402,7 @@ fn record_built_in(args: &CompareArgs) -> Result<PathBuf> {
         },
         dir.display()
     );
-    record(&Recording {
+    record(&mut Recording {
         device: &args.device,
         options: &options,
         settings: ScopeSettings::time_of_flight(1, 16),
@@ -410,6 +410,7 @@ fn record_built_in(args: &CompareArgs) -> Result<PathBuf> {
         until: super::capture::Until::shots(1),
         trigger_timeout: Duration::from_secs(10),
         output: &dir,
+        pulser: None,
     })?;
     Ok(dir)
 }

@@ -47,6 +47,20 @@ pub struct MockRigArgs {
     /// Also write the terminal's path to this file (written whole, then renamed into place).
     #[arg(long)]
     path_file: Option<PathBuf>,
+    /// --binary: also serve a mock scope (raw SCPI on this loopback port, 0 for any) whose
+    /// trigger input is wired to the rig's trigger output: its single shots trigger only when
+    /// the rig fires (`tprf capture --device TCPIP0::127.0.0.1::PORT::SOCKET --rig ASRL...`).
+    #[arg(long)]
+    scope_port: Option<u16>,
+    /// --scope-port: the scope's dialect.
+    #[arg(long, default_value = "rigol", value_parser = ["rigol", "siglent", "keysight", "tektronix"])]
+    scope_dialect: String,
+    /// --scope-port: the scene the scope's photodiode sees (default: the built-in plane).
+    #[arg(long)]
+    scope_scene: Option<PathBuf>,
+    /// --scope-port: write the scope's port to this file (written whole).
+    #[arg(long)]
+    scope_port_file: Option<PathBuf>,
 }
 
 #[cfg(not(unix))]
@@ -66,6 +80,9 @@ pub fn run(args: MockRigArgs) -> Result<()> {
     }
     if !args.text {
         bail!("give --text (the ams TMF882x text stream) or --binary (tprf's own rig protocol)");
+    }
+    if args.scope_port.is_some() {
+        bail!("--scope-port is for --binary: the ams text stream's rig has no pulser to wire");
     }
     let faults = args
         .faults
@@ -129,6 +146,56 @@ pub fn run(args: MockRigArgs) -> Result<()> {
     Ok(())
 }
 
+/// `--scope-port`: a mock scope on a loopback port, on threads of its own, its trigger input on
+/// the returned wire (which the rig's pulser drives).
+#[cfg(unix)]
+fn serve_wired_scope(
+    args: &MockRigArgs,
+    port: u16,
+) -> Result<tprf::mock::trigger_line::TriggerLine> {
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicBool;
+    use tprf::device::scope::Dialect;
+    use tprf::mock::MockScope;
+    use tprf::mock::server::{ServerLimits, serve};
+    use tprf::mock::source::MockSource;
+    use tprf::mock::trigger_line::TriggerLine;
+    let dialect = Dialect::ALL
+        .into_iter()
+        .find(|d| d.name() == args.scope_dialect)
+        .with_context(|| format!("--scope-dialect {}: not a dialect", args.scope_dialect))?;
+    let source = Arc::new(
+        MockSource::from_scene(args.scope_scene.as_deref(), args.seed)
+            .context("preparing the wired mock scope's signal")?,
+    );
+    let listener = std::net::TcpListener::bind(("127.0.0.1", port))
+        .with_context(|| format!("127.0.0.1:{port}: cannot listen"))?;
+    let bound = listener.local_addr()?.port();
+    if let Some(path) = &args.scope_port_file {
+        tprf::files::write_atomically(path, format!("{bound}\n").as_bytes())
+            .context("cannot write the scope's port file")?;
+    }
+    let line = TriggerLine::new();
+    let wired = line.clone();
+    let make = Arc::new(move || {
+        MockScope::new(dialect, source.clone(), 10_000).with_trigger_line(wired.clone())
+    });
+    eprintln!(
+        "mock {dialect} scope wired to the rig's trigger output: TCPIP0::127.0.0.1::{bound}::SOCKET"
+    );
+    std::thread::spawn(move || {
+        if let Err(e) = serve(
+            listener,
+            make,
+            ServerLimits::default(),
+            Arc::new(AtomicBool::new(false)),
+        ) {
+            eprintln!("mock-rig: the wired scope's listener failed: {e}");
+        }
+    });
+    Ok(line)
+}
+
 /// Say where the terminal is: on standard output, and in `--path-file` if asked (written
 /// whole, then renamed into place).
 #[cfg(unix)]
@@ -184,6 +251,10 @@ fn run_binary(args: MockRigArgs) -> Result<()> {
     if args.frames.is_some() {
         bail!("--frames is for --text: in --binary mode the host asks for the stream it wants");
     }
+    let trigger_line = match args.scope_port {
+        Some(port) => Some(serve_wired_scope(&args, port)?),
+        None => None,
+    };
     let sensor = tprf::sensor::load_sensor(&args.sensor)
         .with_context(|| format!("loading the mock rig's sensor {:?}", args.sensor))?;
     let histograms = TextRig::render(args.scene.as_deref(), &sensor, args.seed)
@@ -206,6 +277,9 @@ fn run_binary(args: MockRigArgs) -> Result<()> {
     );
     let stop = stop_flag();
     let mut rig = BinaryRig::new(Arc::new(histograms), RigFaults::new(faults));
+    if let Some(line) = trigger_line {
+        rig = rig.with_trigger_line(line);
+    }
     let ended = serve_binary(
         &mut pty,
         &mut rig,

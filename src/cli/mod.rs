@@ -2,6 +2,7 @@
 
 mod calibrate;
 mod capture;
+mod capture_pulsed;
 mod capture_rig;
 mod capture_text;
 mod check;

@@ -190,7 +190,7 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     if c.matches("SINGle").is_some() || c.matches("DIGitize").is_some() {
         state.arm();
         if c.matches("DIGitize").is_some() {
-            state.finish();
+            state.complete();
         }
         return true;
     }

@@ -37,6 +37,7 @@ mod state;
 mod tektronix;
 pub mod text_faults;
 pub mod tmf882x_text;
+pub mod trigger_line;
 pub mod vxi11_server;
 
 pub use source::MockSource;
@@ -126,7 +127,16 @@ impl MockScope {
             self.state.source.clone(),
             self.state.memory_depth,
         );
+        let line = self.state.trigger_line.take();
         self.state = State::new(dialect, source, depth, v);
+        self.state.trigger_line = line;
+        self
+    }
+
+    /// Wire the trigger input to a rig's trigger output: a single shot then triggers on the
+    /// rig's next edge, and only then (see [`trigger_line`]).
+    pub fn with_trigger_line(mut self, line: trigger_line::TriggerLine) -> MockScope {
+        self.state.trigger_line = Some(line);
         self
     }
 
@@ -237,8 +247,9 @@ impl MockScope {
             let id = self.identity();
             self.reply(id);
         } else if c.matches("*OPC").is_some() {
-            self.state.finish();
-            if c.query {
+            // A query answers only once the acquisition is complete (IEEE 488.2): a wired
+            // trigger that never comes leaves it unanswered, as a real scope does.
+            if self.state.complete() && c.query {
                 self.reply("1");
             }
         } else if c.matches("*RST").is_some() {
@@ -248,7 +259,10 @@ impl MockScope {
                 self.state.memory_depth,
                 self.state.power_on_volts_per_div,
             );
+            // *RST resets the panel, not the cables: a wired trigger stays wired.
+            let line = self.state.trigger_line.take();
             self.state = State::new(dialect, source, depth, scale);
+            self.state.trigger_line = line;
         } else if c.matches("*CLS").is_some() {
             self.out.errors.clear();
             self.out.event_status = 0;
@@ -272,7 +286,7 @@ impl MockScope {
         } else if c.matches("SYSTem:VERSion").is_some() && c.query {
             self.reply("1999.0");
         } else if c.matches("*WAI").is_some() {
-            self.state.finish();
+            self.state.complete();
         } else if c.matches("TPRF:PROVenance").is_some() && c.query {
             // One line: serde_json escapes newlines inside strings.
             match serde_json::to_string(&self.state.source.provenance) {

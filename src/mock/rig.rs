@@ -14,6 +14,7 @@
 
 use super::rig_faults::{FaultAction, RigFaults};
 use super::tmf882x_text::TextRig;
+use super::trigger_line::TriggerLine;
 use std::sync::Arc;
 use std::time::Instant;
 use tprf_firmware_sim::{HistogramSource, MockRig};
@@ -66,6 +67,8 @@ pub struct BinaryRig {
     /// Bytes of the frame the firmware is sending, up to its delimiter.
     partial: Vec<u8>,
     hung_up: bool,
+    /// The scope's trigger input, when one is wired to the pulser's trigger output.
+    trigger_line: Option<TriggerLine>,
 }
 
 impl BinaryRig {
@@ -78,7 +81,27 @@ impl BinaryRig {
             faults,
             partial: Vec::new(),
             hung_up: false,
+            trigger_line: None,
         }
+    }
+
+    /// A pulser board without a sensor (the light source of a scope capture): nothing to
+    /// render, Identify says so.
+    pub fn pulser_only(faults: RigFaults) -> BinaryRig {
+        BinaryRig {
+            rig: MockRig::new(None, None, 0),
+            started: Instant::now(),
+            faults,
+            partial: Vec::new(),
+            hung_up: false,
+            trigger_line: None,
+        }
+    }
+
+    /// Wire the pulser's trigger output to a mock scope's trigger input.
+    pub fn with_trigger_line(mut self, line: TriggerLine) -> BinaryRig {
+        self.trigger_line = Some(line);
+        self
     }
 
     /// Whether a `hang-up` fault has fired.
@@ -116,6 +139,7 @@ impl BinaryRig {
                 break;
             }
         }
+        self.board_after_pass();
         for &b in &sent {
             self.partial.push(b);
             if b != 0 {
@@ -134,6 +158,21 @@ impl BinaryRig {
             }
         }
         out
+    }
+
+    /// What the simulated board's wiring does after a main-loop pass: the trigger edges made
+    /// reach the scope, and an `interlock-open` fault opens the interlock once its burst has
+    /// fired (the firmware sees it at its next poll).
+    fn board_after_pass(&mut self) {
+        let pulser = &self.rig.pulser;
+        if let Some(line) = &self.trigger_line {
+            line.publish(pulser.trigger_edges_until(self.rig.clock.now()));
+        }
+        if let Some(n) = self.faults.interlock_opens_after()
+            && pulser.bursts() >= u64::from(n)
+        {
+            self.rig.interlock.set_closed(false);
+        }
     }
 
     /// The simulated interlock (closed at power-up).
@@ -165,10 +204,29 @@ pub struct InProcessRig {
 impl InProcessRig {
     /// Start the firmware thread. It ends when this side is dropped.
     pub fn start(histograms: Arc<TextRig>, faults: RigFaults) -> InProcessRig {
+        Self::start_rig(move || BinaryRig::new(histograms, faults))
+    }
+
+    /// [`start`](Self::start) with the pulser's trigger output wired to `line` (a mock scope's
+    /// trigger input).
+    pub fn start_wired(
+        histograms: Arc<TextRig>,
+        faults: RigFaults,
+        line: TriggerLine,
+    ) -> InProcessRig {
+        Self::start_rig(move || BinaryRig::new(histograms, faults).with_trigger_line(line))
+    }
+
+    /// A pulser-only rig ([`BinaryRig::pulser_only`]) whose trigger output drives `line`.
+    pub fn start_pulser(faults: RigFaults, line: TriggerLine) -> InProcessRig {
+        Self::start_rig(move || BinaryRig::pulser_only(faults).with_trigger_line(line))
+    }
+
+    fn start_rig(make: impl FnOnce() -> BinaryRig + Send + 'static) -> InProcessRig {
         let (to_rig, rig_in) = std::sync::mpsc::channel::<Vec<u8>>();
         let (rig_out, from_rig) = std::sync::mpsc::channel::<Vec<u8>>();
         std::thread::spawn(move || {
-            let mut rig = BinaryRig::new(histograms, faults);
+            let mut rig = make();
             loop {
                 let input = match rig_in.recv_timeout(std::time::Duration::from_millis(2)) {
                     Ok(bytes) => bytes,

@@ -3,7 +3,9 @@
 //! `drop:SEQ` (the frame never reaches the host: the host sees a gap in the sequence numbers),
 //! `corrupt:SEQ` (one bit of the frame's counts flipped on the wire, the COBS framing intact:
 //! its CRC-16 no longer matches), `hang-up:SEQ` (the port closes after that frame: the host's
-//! port goes away mid-stream).
+//! port goes away mid-stream); and one on the board rather than the link, `interlock-open:N`
+//! (the safety interlock opens once the pulser has fired its N-th burst: the firmware disarms,
+//! and the host's next Fire is refused).
 
 use tprf_protocol::decode_frame;
 
@@ -15,6 +17,8 @@ pub enum RigFault {
     Drop(u32),
     Corrupt(u32),
     HangUp(u32),
+    /// The interlock opens after this many bursts.
+    InterlockOpen(u32),
 }
 
 impl RigFault {
@@ -22,7 +26,8 @@ impl RigFault {
     pub fn parse(text: &str) -> Result<RigFault, String> {
         let (what, seq) = text.split_once(':').ok_or_else(|| {
             format!(
-                "{text:?}: give drop:SEQ, corrupt:SEQ or hang-up:SEQ (a frame's sequence number)"
+                "{text:?}: give drop:SEQ, corrupt:SEQ or hang-up:SEQ (a frame's sequence number), \
+                 or interlock-open:N (after the N-th burst)"
             )
         })?;
         let seq: u32 = seq
@@ -32,8 +37,9 @@ impl RigFault {
             "drop" => Ok(RigFault::Drop(seq)),
             "corrupt" => Ok(RigFault::Corrupt(seq)),
             "hang-up" => Ok(RigFault::HangUp(seq)),
+            "interlock-open" => Ok(RigFault::InterlockOpen(seq)),
             other => Err(format!(
-                "{text:?}: {other:?} is not a fault: drop, corrupt or hang-up"
+                "{text:?}: {other:?} is not a fault: drop, corrupt, hang-up or interlock-open"
             )),
         }
     }
@@ -54,6 +60,17 @@ pub struct RigFaults(Vec<RigFault>);
 impl RigFaults {
     pub fn new(faults: Vec<RigFault>) -> RigFaults {
         RigFaults(faults)
+    }
+
+    /// After how many bursts the interlock opens, if a fault says so.
+    pub fn interlock_opens_after(&self) -> Option<u32> {
+        self.0
+            .iter()
+            .filter_map(|f| match *f {
+                RigFault::InterlockOpen(n) => Some(n),
+                _ => None,
+            })
+            .min()
     }
 
     /// Decide on one encoded frame (COBS bytes and its closing zero), corrupting it in place

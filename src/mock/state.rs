@@ -5,6 +5,7 @@ use super::hardware::{Hardware, SCOPE_NOISE, hardware};
 use super::output::SharedCodes;
 use super::signal::Noise;
 use super::source::MockSource;
+use super::trigger_line::TriggerLine;
 use crate::device::scope::{Dialect, SampleEncoding, VoltsFormula};
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -113,7 +114,15 @@ pub(crate) struct State {
     pub wave_format: WaveFormat,
     /// Settings kept only to be read back (see [`super::panel`]).
     pub panel: HashMap<String, String>,
+    /// The rig's trigger output, when one is wired to this scope, and its edge count when the
+    /// last single shot was armed: the shot triggers on the first edge after that.
+    pub trigger_line: Option<TriggerLine>,
+    edges_at_arm: u64,
 }
+
+/// How long a command that waits for the acquisition to complete (`*OPC?`, `*WAI`,
+/// `:DIGitize`) waits for a wired trigger before giving up without completing it.
+const WIRED_TRIGGER_WAIT: std::time::Duration = std::time::Duration::from_secs(30);
 
 impl State {
     pub fn new(
@@ -155,6 +164,8 @@ impl State {
             screen_readout: dialect == Dialect::Rigol,
             wave_format: WaveFormat::Byte,
             panel: HashMap::new(),
+            trigger_line: None,
+            edges_at_arm: 0,
         }
     }
 
@@ -248,18 +259,44 @@ impl State {
         self.records = Default::default();
         self.codes = Default::default();
         self.acquisition = Acquisition::Armed;
+        self.edges_at_arm = self.trigger_line.as_ref().map_or(0, TriggerLine::edges);
     }
 
-    /// A status poll: an armed scope triggers between two polls, so the driver polls at least twice.
+    /// Whether the armed shot has had its trigger: always without a wired trigger (the scene
+    /// is lit by a pulser that runs by itself), else an edge since arming.
+    fn triggered(&self) -> bool {
+        self.trigger_line
+            .as_ref()
+            .is_none_or(|line| line.edges() > self.edges_at_arm)
+    }
+
+    /// A status poll: an armed scope triggers between two polls, so the driver polls at least
+    /// twice; with a wired trigger it stays armed until the rig's edge came.
     pub fn poll(&mut self) -> Acquisition {
         let seen = self.acquisition;
-        if seen == Acquisition::Armed {
+        if seen == Acquisition::Armed && self.triggered() {
             self.acquisition = Acquisition::Stopped;
         }
         seen
     }
 
-    /// Complete an armed acquisition at once (for `*OPC?`-style waits).
+    /// Wait for an armed acquisition to complete (`*OPC?`, `*WAI`, `:DIGitize`): at once
+    /// without a wired trigger, else when the rig's edge comes (up to a bound). Whether the
+    /// scope is no longer armed.
+    pub fn complete(&mut self) -> bool {
+        if self.acquisition == Acquisition::Armed {
+            if let Some(line) = &self.trigger_line
+                && !line.wait_beyond(self.edges_at_arm, WIRED_TRIGGER_WAIT)
+            {
+                return false;
+            }
+            self.acquisition = Acquisition::Stopped;
+        }
+        true
+    }
+
+    /// Stop an armed acquisition at once, trigger or not (`:STOP`, `:TFORce`): the record is
+    /// what the memory holds.
     pub fn finish(&mut self) {
         if self.acquisition == Acquisition::Armed {
             self.acquisition = Acquisition::Stopped;

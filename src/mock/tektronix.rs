@@ -210,7 +210,8 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     }
     if c.matches("ACQuire:STATE").is_some() {
         if c.query {
-            let running = u8::from(false);
+            // 1 while a single sequence waits for its trigger (a wired rig's edge).
+            let running = u8::from(state.poll() == super::state::Acquisition::Armed);
             answer(out, "ACQUIRE:STATE", running.to_string());
         } else if on(&c.args) || c.args.eq_ignore_ascii_case("RUN") {
             state.arm();

@@ -24,6 +24,9 @@ pub struct ConnectOptions {
     pub mock_volts_per_div: Option<f64>,
     /// The unknowns a mock rig hides (cable delay, gain, offset); none by default.
     pub mock_rig: Option<crate::capture::MockRig>,
+    /// A mock rig's trigger output wired to the mock scope's trigger input (`tprf capture
+    /// --rig mock::tprf-rig`): each shot then waits for the rig to fire.
+    pub mock_trigger_line: Option<crate::mock::trigger_line::TriggerLine>,
 }
 
 impl Default for ConnectOptions {
@@ -35,6 +38,7 @@ impl Default for ConnectOptions {
             mock_seed: 1,
             mock_volts_per_div: None,
             mock_rig: None,
+            mock_trigger_line: None,
         }
     }
 }

@@ -57,6 +57,9 @@ impl ScopeFactory for MockFactory {
         if let Some(v) = options.mock_volts_per_div {
             scope = scope.with_power_on_scale(v);
         }
+        if let Some(line) = &options.mock_trigger_line {
+            scope = scope.with_trigger_line(line.clone());
+        }
         let canonical = resource.to_string();
         let mut transport = MemoryTransport::new(scope, canonical.clone());
         let _ = transport.set_timeout(options.io_timeout);

@@ -5,6 +5,7 @@ use std::cell::{Cell, RefCell};
 use std::rc::Rc;
 
 use tprf_firmware_core::{Burst, Interlock, PulseOutput};
+use tprf_protocol::TriggerMode;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EmittedPulse {
@@ -54,6 +55,54 @@ impl SimPulser {
         out.sort_by_key(|p| p.at);
         out
     }
+
+    /// Bursts started so far (each Fire the firmware carried out).
+    pub fn bursts(&self) -> u64 {
+        let events = self.0.borrow();
+        events
+            .iter()
+            .filter(|e| matches!(e, Event::Start(..)))
+            .count() as u64
+    }
+
+    /// Rising edges of the trigger output at or before `t` (ns on the simulated clock): the
+    /// line a scope's trigger input is wired to. A trigger edge leads the laser pulse it
+    /// announces by the trigger's lead, which is the burst's first-pulse offset, so edge `k`
+    /// of a burst is at its start plus `k` periods; a pulse cut off by a stop or a later start
+    /// never had its edge either. Counted, not listed: a burst may hold a million pulses.
+    pub fn trigger_edges_until(&self, t: u64) -> u64 {
+        let events = self.0.borrow();
+        let mut edges = 0;
+        for (i, e) in events.iter().enumerate() {
+            let Event::Start(at, b) = *e else { continue };
+            let cut = events[i + 1..]
+                .iter()
+                .map(|e| match *e {
+                    Event::Start(t, _) | Event::Stop(t) => t,
+                })
+                .next()
+                .unwrap_or(u64::MAX);
+            let period = b.pulse.period_ns.max(1) as u64;
+            let first = at + b.first_pulse_offset_ns as u64;
+            // Pulses whose edge (`first + k * period`) falls before the cut.
+            let made = if first >= cut {
+                0
+            } else {
+                ((cut - first).div_ceil(period)).min(b.pulse.count as u64)
+            };
+            let announced = match b.trigger.mode {
+                TriggerMode::Off => 0,
+                TriggerMode::FirstPulse => made.min(1),
+                TriggerMode::EveryPulse => made,
+            };
+            if announced == 0 || t < at {
+                continue;
+            }
+            // Edge k is at `at + k * period`.
+            edges += ((t - at) / period + 1).min(announced);
+        }
+        edges
+    }
 }
 
 impl PulseOutput for SimPulser {
@@ -85,5 +134,63 @@ impl SimInterlock {
 impl Interlock for SimInterlock {
     fn is_closed(&mut self) -> bool {
         self.0.get()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tprf_protocol::{PulseConfig, TriggerConfig};
+
+    fn burst(mode: TriggerMode) -> Burst {
+        Burst {
+            pulse: PulseConfig {
+                width_ns: 10,
+                period_ns: 1_000,
+                count: 5,
+            },
+            trigger: TriggerConfig {
+                mode,
+                lead_ns: 200,
+                width_ns: 100,
+                active_high: true,
+            },
+            first_pulse_offset_ns: 200,
+        }
+    }
+
+    #[test]
+    fn every_pulse_edges_lead_their_pulses_by_the_offset() {
+        let mut p = SimPulser::default();
+        p.start(&burst(TriggerMode::EveryPulse), 10_000);
+        // Edges at 10 000, 11 000, ..., 14 000 (pulses 200 ns later).
+        assert_eq!(p.trigger_edges_until(9_999), 0);
+        assert_eq!(p.trigger_edges_until(10_000), 1);
+        assert_eq!(p.trigger_edges_until(12_500), 3);
+        assert_eq!(p.trigger_edges_until(u64::MAX / 2), 5);
+        assert_eq!(p.pulses().len(), 5);
+        assert_eq!(p.bursts(), 1);
+    }
+
+    #[test]
+    fn a_stop_cuts_the_edges_of_pulses_that_never_happen() {
+        let mut p = SimPulser::default();
+        p.start(&burst(TriggerMode::EveryPulse), 10_000);
+        // Pulses at 10 200 and 11 200 happen, 12 200 does not.
+        p.stop(11_500);
+        assert_eq!(p.pulses().len(), 2);
+        assert_eq!(p.trigger_edges_until(u64::MAX / 2), 2);
+    }
+
+    #[test]
+    fn first_pulse_and_off_modes() {
+        let mut p = SimPulser::default();
+        p.start(&burst(TriggerMode::FirstPulse), 0);
+        p.start(&burst(TriggerMode::Off), 100_000);
+        p.start(&burst(TriggerMode::FirstPulse), 200_000);
+        assert_eq!(p.trigger_edges_until(150_000), 1);
+        assert_eq!(p.trigger_edges_until(199_999), 1);
+        assert_eq!(p.trigger_edges_until(200_000), 2);
+        assert_eq!(p.bursts(), 3);
     }
 }

@@ -1,11 +1,14 @@
 //! tprf's own rig (the pulser and sensor-bridge firmware in `firmware/`), driven over a serial
 //! port through the framed protocol crate the firmware itself is built with (`tprf-protocol`):
 //! requests and their replies matched by tag ([`RigLink`]), and the unsolicited histogram
-//! frames, refused frames and stray replies that arrive between them ([`Incoming`]).
+//! frames, refused frames and stray replies that arrive between them ([`Incoming`]); and the
+//! rig as the light source of a scope capture ([`RigPulser`]).
 
 mod link;
+mod pulser;
 
 pub use link::{DEFAULT_REPLY_TIMEOUT, Incoming, RigError, RigLink};
+pub use pulser::{PulserError, PulserSettings, RigPulser};
 pub use tprf_protocol::{
     ErrorCode, HistogramFrame, Identity, PulseConfig, Request, Response, Status, TriggerConfig,
     TriggerMode,
