@@ -1,0 +1,219 @@
+"""The race: tprf's path tracer against mitransient at equal error, on scenes/corner.json and
+scenes/cornell-box.json (issue 16). Installs nothing.
+
+Usage: python3 benches/race/race.py [--quick] [--reps N] [--out FILE.md]
+
+Needs: `cargo build --release` (target/release/tprf), `pip install mitsuba mitransient numpy`,
+and on a CPU-only machine `apt-get install libllvm19` (docs/peer-renderer.md); it stops and says
+so when one is missing.
+
+For each scene:
+1. A ladder of samples per pixel, each rung rendered twice (two seeds) by both renderers, in
+   interleaved order (the order of the two alternates from rung to rung and repeat to repeat)
+   so a busy machine slows both alike; `--reps` repeats, medians.
+2. Error of one render: the relative L1 difference of the rung's two independent renders,
+   sum |a - b| / sum |(a + b) / 2| over every (pixel, bin), divided by sqrt 2 (two unbiased
+   renders with independent, near-Gaussian per-bin errors differ by sqrt 2 times the error of
+   either). This measures noise with no reference's own noise in it; bias is checked apart:
+3. The bias check: at the top rung, each renderer's pooled renders against the other's, their
+   relative L1 difference beside what their noise alone would give; a difference well above it
+   is a bias of one of them (or a convention the two scenes do not share).
+4. Times: tprf's whole process (`tprf render ... -o X.npy`); mitransient's warm render (kernels
+   compiled by a one-sample render first, timed inside its process) and its whole process
+   (Python start to exit: at a target, its warm time plus the median of what its runs spent
+   outside the render). Time to a target error: the rungs' (time, error) joined on log-log
+   axes, read at the target; outside the ladder, from the nearest end rung at Monte Carlo's
+   rate, error as 1 / sqrt(time) (marked "extrapolated"); the ratio is tprf's time over
+   mitransient's.
+Writes a Markdown table (default benches/race/results.md) and prints it."""
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+TPRF = os.path.join(ROOT, "target", "release", "tprf")
+MT = os.path.join(ROOT, "benches", "race", "mt_render.py")
+
+SCENES = {
+    # name: (tprf scene, ladder, quick ladder, targets)
+    "corner": (
+        "scenes/corner.json",
+        [65536, 262144, 1048576, 4194304, 16777216],
+        [65536, 262144, 1048576],
+        [0.01, 0.001],
+    ),
+    "cornell": (
+        "scenes/cornell-box.json",
+        [64, 256, 1024, 4096],
+        [64, 256],
+        ["mt@4096"],
+    ),
+}
+
+
+def need(ok, what):
+    if not ok:
+        sys.exit(f"race: {what}")
+
+
+def check_tools():
+    need(os.access(TPRF, os.X_OK), f"{TPRF} is missing: run `cargo build --release` first")
+    probe = subprocess.run(
+        [sys.executable, "-c", "import mitsuba as mi; mi.set_variant('llvm_ad_mono'); import mitransient"],
+        capture_output=True,
+        text=True,
+    )
+    need(
+        probe.returncode == 0,
+        "mitransient does not load: `pip install mitsuba mitransient numpy` and, without a GPU, "
+        f"`apt-get install libllvm19` (docs/peer-renderer.md)\n{probe.stderr.strip()[-600:]}",
+    )
+
+
+def run_tprf(scene, spp, seed, out):
+    started = time.perf_counter()
+    r = subprocess.run(
+        [TPRF, "render", os.path.join(ROOT, scene), "--samples", str(spp), "--seed", str(seed), "-o", out],
+        capture_output=True,
+        text=True,
+    )
+    whole = time.perf_counter() - started
+    need(r.returncode == 0, f"tprf render failed:\n{r.stderr}")
+    return whole, np.load(out).astype(np.float64)
+
+
+def run_mt(name, spp, seed, out):
+    started = time.perf_counter()
+    r = subprocess.run([sys.executable, MT, name, str(spp), str(seed), out], capture_output=True, text=True)
+    whole = time.perf_counter() - started
+    need(r.returncode == 0, f"mitransient render failed:\n{r.stderr[-2000:]}")
+    warm = float(next(l.split()[1] for l in r.stdout.splitlines() if l.startswith("warm_s")))
+    return warm, whole, np.load(out)
+
+
+def time_at(points, target):
+    """Time at which the (time, error) curve reaches `target`, log-log between rungs; outside
+    the ladder, from the nearest end rung at Monte Carlo's rate (error as 1 / sqrt(time))."""
+    pts = sorted(points)
+    for (t0, e0), (t1, e1) in zip(pts, pts[1:]):
+        if (e0 - target) * (e1 - target) <= 0 and e0 != e1:
+            f = (np.log(target) - np.log(e0)) / (np.log(e1) - np.log(e0))
+            return float(np.exp(np.log(t0) + f * (np.log(t1) - np.log(t0)))), False
+    t, e = pts[-1] if target < pts[-1][1] else pts[0]
+    return float(t * (e / target) ** 2), True
+
+
+def race(name, quick, reps, tmp):
+    scene, ladder, quick_ladder, targets = SCENES[name]
+    ladder = quick_ladder if quick else ladder
+    keys = ["tprf", "mt_warm", "mt_whole", "e_tprf", "e_mt"]
+    rows = {spp: {k: [] for k in keys} for spp in ladder}
+    top = {}
+    for rep in range(reps):
+        for i, spp in enumerate(ladder):
+            order = ["tprf", "mt"] if (rep + i) % 2 == 0 else ["mt", "tprf"]
+            for who in order:
+                images = []
+                for half in range(2):
+                    seed = 10_000 * rep + 100 * i + half
+                    out = os.path.join(tmp, f"{who}{half}.npy")
+                    if who == "tprf":
+                        t, img = run_tprf(scene, spp, seed, out)
+                        rows[spp]["tprf"].append(t)
+                    else:
+                        warm, whole, img = run_mt(name, spp, seed, out)
+                        rows[spp]["mt_warm"].append(warm)
+                        rows[spp]["mt_whole"].append(whole)
+                    images.append(img)
+                a, b = images
+                rows[spp][f"e_{who}" if who == "tprf" else "e_mt"].append(pair_error(a, b))
+                if rep == 0 and spp == ladder[-1]:
+                    top[who] = 0.5 * (a + b)
+            print(f"[{name}] rep {rep + 1}/{reps} spp {spp} done", flush=True)
+    med = {spp: {k: statistics.median(v) for k, v in r.items()} for spp, r in rows.items()}
+    # Pooled pairs err by 1/sqrt 2 of one render each; their difference by the root sum square.
+    expected = np.hypot(med[ladder[-1]]["e_tprf"], med[ladder[-1]]["e_mt"]) / np.sqrt(2)
+    between = 0.5 * (top["tprf"] + top["mt"])
+    bias = float(np.abs(top["tprf"] - top["mt"]).sum() / np.abs(between).sum())
+    lines = [
+        f"### {name} ({scene})",
+        "",
+        f"Bias check at {ladder[-1]} samples per pixel: tprf's two renders pooled against "
+        f"mitransient's differ by {100 * bias:.3f}% (relative L1); their noise alone would give about "
+        f"{100 * expected:.3f}%. Window totals: tprf {top['tprf'].sum():.5g}, mitransient "
+        f"{top['mt'].sum():.5g}.",
+        "",
+        "| spp | tprf s | tprf error | mitransient warm s | whole s | mitransient error |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for spp in ladder:
+        m = med[spp]
+        lines.append(
+            f"| {spp} | {m['tprf']:.3f} | {100 * m['e_tprf']:.3f}% | {m['mt_warm']:.3f} | "
+            f"{m['mt_whole']:.3f} | {100 * m['e_mt']:.3f}% |"
+        )
+    lines += [
+        "",
+        "| target error | tprf s | mitransient warm s | ratio (warm) | mitransient whole s | ratio (whole) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    tp = [(med[s]["tprf"], med[s]["e_tprf"]) for s in ladder]
+    mw = [(med[s]["mt_warm"], med[s]["e_mt"]) for s in ladder]
+    # mitransient's whole process: its warm render plus what it spends outside it (Python,
+    # imports, the scene, compiling), the median over every run.
+    startup = statistics.median(
+        w - r for spp in ladder for w, r in zip(rows[spp]["mt_whole"], rows[spp]["mt_warm"])
+    )
+    mark = lambda x: " (extrapolated)" if x else ""
+    for target in targets:
+        if target == "mt@4096":
+            spp = 4096 if 4096 in med else ladder[-1]
+            target, shown = med[spp]["e_mt"], f"mitransient's at {spp} spp"
+        else:
+            shown = f"{100 * target:g}%"
+        a, xa = time_at(tp, target)
+        b, xb = time_at(mw, target)
+        c, xc = b + startup, xb
+        lines.append(
+            f"| {shown} ({100 * target:.3f}%) | {a:.3f}{mark(xa)} | {b:.3f}{mark(xb)} | {a / b:.2f} | "
+            f"{c:.3f}{mark(xc)} | {a / c:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def pair_error(a, b):
+    """The error of one render from two independent ones (see the module's step 2)."""
+    return float(np.abs(a - b).sum() / np.abs(0.5 * (a + b)).sum() / np.sqrt(2))
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="short ladders (a check that it runs)")
+    p.add_argument("--reps", type=int, default=3)
+    p.add_argument("--scenes", default="corner,cornell")
+    p.add_argument("--out", default=os.path.join(ROOT, "benches", "race", "results.md"))
+    a = p.parse_args()
+    check_tools()
+    import tempfile
+
+    load = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory() as tmp:
+        parts = [race(n, a.quick, a.reps, tmp) for n in a.scenes.split(",")]
+    header = (
+        f"Race run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {os.cpu_count()} cores, "
+        f"load {load:.1f} at the start, {a.reps} repeats (medians){', quick' if a.quick else ''}: "
+        f"`python3 benches/race/race.py{' --quick' if a.quick else ''} --reps {a.reps}`"
+    )
+    text = header + "\n\n" + "\n\n".join(parts) + "\n"
+    with open(a.out, "w") as f:
+        f.write(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
