@@ -71,7 +71,9 @@ fn a_wired_mock_scope_triggers_only_when_the_rig_fires() {
         c.scope.single().expect("arm again");
         if dialect != Dialect::Tektronix {
             assert!(
-                c.scope.wait_for_trigger(Duration::from_millis(300)).is_err(),
+                c.scope
+                    .wait_for_trigger(Duration::from_millis(300))
+                    .is_err(),
                 "{dialect}: an old edge triggered a new shot"
             );
         }
@@ -91,7 +93,10 @@ fn each_shot_records_the_burst_that_lit_it_and_the_waveforms_are_the_scenes() {
         "--seconds-per-div",
         "100e-9",
     ];
-    let out = tprf(&[&common[..], &["--rig", "mock::tprf-rig"]].concat(), &pulsed);
+    let out = tprf(
+        &[&common[..], &["--rig", "mock::tprf-rig"]].concat(),
+        &pulsed,
+    );
     assert!(out.status.success(), "{}", stderr(&out));
     let out = tprf(&common, &plain);
     assert!(out.status.success(), "{}", stderr(&out));
@@ -104,16 +109,26 @@ fn each_shot_records_the_burst_that_lit_it_and_the_waveforms_are_the_scenes() {
     assert_eq!((pulser.pulse.width_ns, pulser.pulse.count), (10, 1));
     assert_eq!(pulser.trigger_channel, 2);
     let settings = m.settings.expect("settings");
-    assert_eq!(settings.trigger.channel, 2, "the scope triggers on the rig's line");
+    assert_eq!(
+        settings.trigger.channel, 2,
+        "the scope triggers on the rig's line"
+    );
     // One pulse per shot, booked by the firmware before its status was read.
-    let fired: Vec<u64> = m.shots.iter().map(|s| s.fire.unwrap().pulses_fired).collect();
+    let fired: Vec<u64> = m
+        .shots
+        .iter()
+        .map(|s| s.fire.unwrap().pulses_fired)
+        .collect();
     assert_eq!(fired, vec![1, 2, 3, 4, 5]);
     let uptimes: Vec<u64> = m.shots.iter().map(|s| s.fire.unwrap().uptime_ms).collect();
     assert!(uptimes.windows(2).all(|w| w[0] <= w[1]), "{uptimes:?}");
 
     // The rig changes when the scope records, not what: each shot's samples equal the
     // unpulsed capture's (same scene, same per-shot noise).
-    let (a, b) = (read_capture(&pulsed).unwrap(), read_capture(&plain).unwrap());
+    let (a, b) = (
+        read_capture(&pulsed).unwrap(),
+        read_capture(&plain).unwrap(),
+    );
     assert_eq!(a.shots().len(), 5);
     for (x, y) in a.shots().iter().zip(b.shots()) {
         assert_eq!(x.waveform.volts, y.waveform.volts);
@@ -130,7 +145,10 @@ fn each_shot_records_the_burst_that_lit_it_and_the_waveforms_are_the_scenes() {
 fn the_firmware_refuses_a_pulse_beyond_its_limits_before_anything_is_recorded() {
     let tmp = tempfile::tempdir().unwrap();
     for (extra, says) in [
-        (&["--pulse-width-ns", "2000"][..], "pulse width out of range"),
+        (
+            &["--pulse-width-ns", "2000"][..],
+            "pulse width out of range",
+        ),
         // 1 us every 100 us is 1 % duty; the firmware allows 0.1 %.
         (
             &["--pulse-width-ns", "1000", "--pulse-period-ns", "100000"][..],
@@ -174,7 +192,12 @@ fn the_interlock_opening_mid_capture_keeps_every_shot_and_says_why() {
     let m = manifest(&dir);
     assert!(!m.complete);
     assert_eq!(m.shots.len(), 3);
-    assert!(m.interruption.as_deref().unwrap().contains("interlock open"));
+    assert!(
+        m.interruption
+            .as_deref()
+            .unwrap()
+            .contains("interlock open")
+    );
     assert!(m.shots.iter().all(|s| s.fire.is_some()));
     // Every shot taken verifies; the capture is incomplete (exit 5).
     let replay = Command::new(env!("CARGO_BIN_EXE_tprf"))
@@ -202,7 +225,13 @@ impl Drop for RigAndScope {
 fn start_rig_and_scope(dir: &Path) -> RigAndScope {
     let port_file = dir.join("scope.port");
     let mut child = Command::new(env!("CARGO_BIN_EXE_tprf"))
-        .args(["mock-rig", "--binary", "--scope-port", "0", "--scope-port-file"])
+        .args([
+            "mock-rig",
+            "--binary",
+            "--scope-port",
+            "0",
+            "--scope-port-file",
+        ])
         .arg(&port_file)
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
@@ -260,7 +289,11 @@ fn over_a_pseudo_terminal_and_a_socket_the_rig_triggers_the_scope() {
     let m = manifest(&dir);
     assert!(m.complete);
     assert!(m.pulser.as_ref().unwrap().resource.contains("/dev/"));
-    let fired: Vec<u64> = m.shots.iter().map(|s| s.fire.unwrap().pulses_fired).collect();
+    let fired: Vec<u64> = m
+        .shots
+        .iter()
+        .map(|s| s.fire.unwrap().pulses_fired)
+        .collect();
     // The rig is fresh: its firmware booked one pulse per shot.
     assert_eq!(fired, vec![1, 2, 3, 4]);
 }

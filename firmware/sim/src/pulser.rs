@@ -20,6 +20,17 @@ enum Event {
     Stop(u64),
 }
 
+/// When the burst started by event `i` is cut short: the next start or stop, if any.
+fn cut_after(events: &[Event], i: usize) -> u64 {
+    events[i + 1..]
+        .iter()
+        .map(|e| match *e {
+            Event::Start(t, _) | Event::Stop(t) => t,
+        })
+        .next()
+        .unwrap_or(u64::MAX)
+}
+
 /// Clones share one record, so a test keeps a handle while the firmware owns the pulser.
 #[derive(Clone, Default)]
 pub struct SimPulser(Rc<RefCell<Vec<Event>>>);
@@ -33,13 +44,7 @@ impl SimPulser {
         let mut out = Vec::new();
         for (i, e) in events.iter().enumerate() {
             let Event::Start(at, b) = *e else { continue };
-            let cut = events[i + 1..]
-                .iter()
-                .map(|e| match *e {
-                    Event::Start(t, _) | Event::Stop(t) => t,
-                })
-                .next()
-                .unwrap_or(u64::MAX);
+            let cut = cut_after(&events, i);
             let first = at + b.first_pulse_offset_ns as u64;
             for k in 0..b.pulse.count as u64 {
                 let t = first + k * b.pulse.period_ns as u64;
@@ -75,13 +80,7 @@ impl SimPulser {
         let mut edges = 0;
         for (i, e) in events.iter().enumerate() {
             let Event::Start(at, b) = *e else { continue };
-            let cut = events[i + 1..]
-                .iter()
-                .map(|e| match *e {
-                    Event::Start(t, _) | Event::Stop(t) => t,
-                })
-                .next()
-                .unwrap_or(u64::MAX);
+            let cut = cut_after(&events, i);
             let period = b.pulse.period_ns.max(1) as u64;
             let first = at + b.first_pulse_offset_ns as u64;
             // Pulses whose edge (`first + k * period`) falls before the cut.
