@@ -25,12 +25,13 @@ const PART_FILE: tprf::json_file::JsonKind = tprf::json_file::JsonKind {
 };
 
 /// Fields every shard of one render shares.
-const SHARED: [&str; 9] = [
+const SHARED: [&str; 10] = [
     "tool_version",
     "scene",
     "method",
     "seed",
     "samples_per_pixel",
+    "sampling",
     "max_bounce",
     "quantity",
     "time_axis",

@@ -11,6 +11,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tprf::output::{Provenance, to_json, write_csv, write_npy, write_npz};
+use tprf::render::path_sampler::Sampler;
 use tprf::render::{DEFAULT_MAX_DEPTH, Method, RenderSettings, render};
 use tprf::scene::Scene;
 
@@ -20,6 +21,14 @@ pub(super) enum MethodArg {
     Path,
     /// The seed's deterministic procedure on tessellated patches (Lambertian scenes).
     Cells,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(super) enum SamplerArg {
+    /// Stratified: randomised (Owen-scrambled, shuffled) Sobol points within batches.
+    Sobol,
+    /// Independent samples: plain Monte Carlo.
+    Independent,
 }
 
 #[derive(Args)]
@@ -38,6 +47,11 @@ pub struct RenderArgs {
     /// Random seed; the same seed gives the same bits for any thread count.
     #[arg(long)]
     seed: Option<u64>,
+    /// Path tracer: `sobol` stratifies each pixel's samples in batches (randomised Sobol points
+    /// for the eye's direction and the first bounces; the variance from the spread of the
+    /// batches); `independent` draws every number independently (plain Monte Carlo).
+    #[arg(long, value_enum, default_value = "sobol")]
+    sampler: SamplerArg,
     #[command(flatten)]
     threads: ThreadArgs,
     /// Bounce layers reported separately; more-scattered light goes to the `beyond` layer.
@@ -143,6 +157,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
         tolerance: args.tolerance.tol,
         memory_limit_bytes: memory_limit,
         pixel_range,
+        sampler: match args.sampler {
+            SamplerArg::Sobol => Sampler::Sobol,
+            SamplerArg::Independent => Sampler::Independent,
+        },
     };
     tprf::scene::check_memory(&scene, &args.scene, settings.max_bounces, memory_limit)?;
     if let Some(loaded) = &sensor {

@@ -55,6 +55,11 @@ pub fn to_json(tprf: &Tprf, prov: &Provenance) -> Value {
         "method": prov.method,
         "seed": prov.seed,
         "samples_per_pixel": tprf.samples_per_pixel,
+        "sampling": tprf.sampling.map(|s| json!({
+            "sampler": s.sampler,
+            "batch": s.batch,
+            "variance": "from the spread of the batch means (batches are independent randomisations)",
+        })),
         "max_bounce": tprf.max_bounce,
         "quantity": tprf.quantity.name(),
         "units": {

@@ -5,7 +5,6 @@
 
 use super::sampling::{cone_solid_angle, cosine_cone, uniform_cone};
 use crate::geometry::{Frame, Vec3};
-use crate::random::SampleRng;
 use crate::scene::{Eye, Region, Response};
 use std::f64::consts::PI;
 
@@ -15,13 +14,9 @@ pub struct EyeSample {
     pub weight: f64,
 }
 
-pub fn sample_eye(eye: &Eye, region: &Region, rng: &mut SampleRng) -> EyeSample {
-    let (u1, u2) = (rng.next_f64(), rng.next_f64());
-    eye_direction(eye, region, u1, u2)
-}
-
 /// The direction of the point `(u1, u2)` of the unit square mapped into the region, with its
-/// weight; the deterministic solver calls it on a regular grid of the square.
+/// weight: the path tracer draws the point from its sampler, the deterministic solver calls it
+/// on a regular grid of the square.
 pub fn eye_direction(eye: &Eye, region: &Region, u1: f64, u2: f64) -> EyeSample {
     match *region {
         Region::Rect { u0, u1: ue, v0, v1 } => {

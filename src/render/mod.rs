@@ -8,6 +8,7 @@ mod emission;
 mod eye;
 pub use eye::{EyeSample, eye_direction};
 mod path;
+pub mod path_sampler;
 pub mod sampling;
 
 pub use cells::{CellsPlan, Graded, plan as cells_plan};
@@ -59,6 +60,8 @@ pub struct RenderSettings {
     /// shard of a render split across processes. Each pixel's estimate is the same bits
     /// whichever shard renders it, since its samples and their reduction order are its own.
     pub pixel_range: Option<(usize, usize)>,
+    /// Path tracer: how each pixel's samples are drawn (stratified by default).
+    pub sampler: path_sampler::Sampler,
 }
 
 impl Default for RenderSettings {
@@ -73,6 +76,7 @@ impl Default for RenderSettings {
             tolerance: 1e-4,
             memory_limit_bytes: crate::scene::DEFAULT_MEMORY_LIMIT_BYTES,
             pixel_range: None,
+            sampler: path_sampler::Sampler::default(),
         }
     }
 }

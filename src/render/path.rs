@@ -1,12 +1,12 @@
 //! The time-resolved Monte Carlo path tracer: paths from the eye, next-event estimation to every
 //! light, each contribution binned at its exact arrival time and filed under its bounce count.
 
-use super::eye::sample_eye;
+use super::eye::eye_direction;
+use super::path_sampler::PathSampler;
 use super::sampling::cosine_hemisphere;
 use super::{RenderSettings, RenderStats};
 use crate::geometry::surface_offset;
 use crate::geometry::{Frame, Ray, Vec3};
-use crate::random::SampleRng;
 use crate::scene::{Light, Material, Scene};
 use crate::tprf::Tprf;
 use rayon::prelude::*;
@@ -82,6 +82,10 @@ pub fn render(
         settings.max_bounces,
     );
     tprf.samples_per_pixel = settings.samples;
+    tprf.sampling = Some(crate::tprf::Sampling {
+        sampler: settings.sampler.name(),
+        batch: settings.sampler.batch_size(settings.samples),
+    });
 
     // Items are made batch by batch from their index, so a huge sample count costs time, not an
     // item list of that size up front.
@@ -157,13 +161,18 @@ pub fn render(
         }
     }
 
-    // Sums of x and x^2 over n samples -> mean and the variance of the mean.
+    // Sums over the n samples of x, and over the batches of (the batch's sum of x)^2 -> the
+    // mean and the variance of the mean, from the spread of the n / b batch means (b samples
+    // each; independent randomisations, see path_sampler). With b = 1 this is the usual
+    // sample variance over n.
     let n = settings.samples as f64;
+    let b = settings.sampler.batch_size(settings.samples) as f64;
+    let batches = n / b;
     let finish = |sum: &mut [f64], sum_sq: &mut [f64]| {
         for (s, q) in sum.iter_mut().zip(sum_sq.iter_mut()) {
             let mean = *s / n;
-            *q = if n > 1.0 {
-                ((*q / n - mean * mean) * n / (n - 1.0)).max(0.0) / n
+            *q = if batches > 1.0 {
+                (*q / (b * n) - mean * mean).max(0.0) / (batches - 1.0)
             } else {
                 0.0
             };
@@ -253,12 +262,23 @@ impl<'a> Tracer<'a> {
     /// hand back only the bins it touched.
     fn run_item(&self, item: &Item, layers: usize, sums: &mut ItemSums) -> ItemResult {
         let bins = self.scene.eye.axis.count;
-        let mut buffer: Vec<Contribution> = Vec::with_capacity(64);
-        for s in item.first_sample..item.first_sample + item.samples {
+        let settings = self.settings;
+        let batch = settings.sampler.batch_size(settings.samples);
+        let mut buffer: Vec<Contribution> = Vec::with_capacity(64 * batch as usize);
+        // Items start at multiples of SAMPLES_PER_ITEM and batches divide both it and the
+        // sample count, so every batch lies inside one item.
+        let end = item.first_sample + item.samples;
+        let mut first = item.first_sample;
+        while first < end {
             buffer.clear();
-            let mut rng = SampleRng::new(self.settings.seed, item.pixel as u64, s);
-            self.trace(item.pixel, &mut rng, &mut buffer, sums);
+            for s in first..first + batch {
+                let mut sampler =
+                    PathSampler::new(settings.sampler, settings.seed, item.pixel, s, batch);
+                self.trace(item.pixel, &mut sampler, &mut buffer, sums);
+            }
+            // The batch is the variance's unit: its whole contribution to each bin is squared.
             merge_sample(&mut buffer, sums, bins);
+            first += batch;
         }
         let lo = sums.touched_lo.min(sums.touched_hi);
         let hi = sums.touched_hi;
@@ -301,14 +321,15 @@ impl<'a> Tracer<'a> {
     fn trace(
         &self,
         pixel: usize,
-        rng: &mut SampleRng,
+        rng: &mut PathSampler,
         out: &mut Vec<Contribution>,
         sums: &mut ItemSums,
     ) {
         let scene = self.scene;
         let eye = &scene.eye;
         let max_layer = (self.settings.max_bounces + 1) as u32;
-        let start = sample_eye(eye, &eye.regions[pixel], rng);
+        let (u1, u2) = rng.pair();
+        let start = eye_direction(eye, &eye.regions[pixel], u1, u2);
         let mut ray = Ray::new(eye.position, start.direction);
         let mut throughput = start.weight;
         let initial_throughput = start.weight;
@@ -402,7 +423,8 @@ impl<'a> Tracer<'a> {
                             &mut sums.stats,
                         );
                     }
-                    let local = cosine_hemisphere(rng.next_f64(), rng.next_f64());
+                    let (u1, u2) = rng.pair();
+                    let local = cosine_hemisphere(u1, u2);
                     let direction = Frame::around(facing).to_world(local);
                     throughput *= albedo;
                     last_pdf = Some(local.z * FRAC_1_PI);
@@ -435,7 +457,7 @@ impl<'a> Tracer<'a> {
         path_m: f64,
         scale: f64,
         layer: u32,
-        rng: &mut SampleRng,
+        rng: &mut PathSampler,
         out: &mut Vec<Contribution>,
         stats: &mut RenderStats,
     ) {
@@ -469,7 +491,8 @@ impl<'a> Tracer<'a> {
                 emission,
                 ..
             } => {
-                let y = corner + u * rng.next_f64() + v * rng.next_f64();
+                let (a, b) = rng.pair();
+                let y = corner + u * a + v * b;
                 (y, radiance, emission, Some((light_normal, area_m2)))
             }
         };
@@ -515,8 +538,8 @@ fn power_heuristic(a: f64, b: f64) -> f64 {
     if a2 + b2 > 0.0 { a2 / (a2 + b2) } else { 0.0 }
 }
 
-/// Add one sample's contributions to the sums: values merged per (bin, layer) and per bin first,
-/// so the squares are of the sample's whole contribution to that bin (what the variance needs).
+/// Add one batch's contributions to the sums: values merged per (bin, layer) and per bin first,
+/// so the squares are of the batch's whole contribution to that bin (what the variance needs).
 fn merge_sample(buffer: &mut [Contribution], sums: &mut ItemSums, bins: usize) {
     if buffer.is_empty() {
         return;

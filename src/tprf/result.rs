@@ -85,7 +85,17 @@ pub struct Tprf {
     /// is not the sum of the bin variances). One value per pixel.
     pub pixel_sum_variance: Vec<f64>,
     pub samples_per_pixel: u64,
+    /// How a Monte Carlo result drew its samples (`None` for a deterministic solver).
+    pub sampling: Option<Sampling>,
     pub left_out: LeftOut,
+}
+
+/// A Monte Carlo result's sampler, and the samples per batch, the unit its variance is
+/// estimated over (the spread of the batch means).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sampling {
+    pub sampler: &'static str,
+    pub batch: u64,
 }
 
 impl Tprf {
@@ -110,6 +120,7 @@ impl Tprf {
             total_variance: vec![0.0; n],
             pixel_sum_variance: vec![0.0; pixel_count],
             samples_per_pixel: 0,
+            sampling: None,
             left_out: LeftOut::default(),
         }
     }

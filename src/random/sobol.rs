@@ -1,0 +1,185 @@
+//! Randomised two-dimensional Sobol points: the first two dimensions of Sobol's sequence, their
+//! values Owen-scrambled and their order shuffled by hash-based nested scrambles (the method of
+//! Burley, "Practical Hash-based Owen Scrambling", JCGT 2020). Any 2^m consecutive points of one
+//! shuffled, scrambled sequence form a (0, m, 2)-net: every elementary box of area 2^-m of the
+//! unit square holds exactly one of them, which is what stratifies a pixel's samples. Each
+//! point is a pure function of its keys, so results stay the same bits for any thread count.
+
+/// Direction numbers of Sobol's second dimension (primitive polynomial x + 1, initial m = 1):
+/// v_1 = 1/2 and v_k = v_{k-1} xor v_{k-1} / 2, as 32-bit fractions. Its generator matrix is
+/// Pascal's triangle mod 2.
+const SECOND_DIMENSION: [u32; 32] = {
+    let mut v = [0u32; 32];
+    v[0] = 1 << 31;
+    let mut k = 1;
+    while k < 32 {
+        v[k] = v[k - 1] ^ (v[k - 1] >> 1);
+        k += 1;
+    }
+    v
+};
+
+/// Point `index` of the unscrambled sequence, as 32-bit fractions of the unit square: the first
+/// dimension is the van der Corput sequence (the index's bits reversed), the second Sobol's.
+pub fn sobol_2d(index: u32) -> (u32, u32) {
+    let mut y = 0;
+    let mut bits = index;
+    let mut k = 0;
+    while bits != 0 {
+        if bits & 1 != 0 {
+            y ^= SECOND_DIMENSION[k];
+        }
+        bits >>= 1;
+        k += 1;
+    }
+    (index.reverse_bits(), y)
+}
+
+/// SplitMix64's finaliser, to spread one key into the scramble's constants.
+fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// A nested (Owen) scramble of the bits of `x` from the most significant down, drawn by `key`:
+/// each bit is flipped or not as a function of the bits above it only. Done on the reversed
+/// bits, where "above" becomes "below", with steps that each change a bit only through the bits
+/// below it: adding a constant (carries move up), multiplying by an odd constant, and xoring in
+/// the product with an even constant. Any such map is a nested scramble, so nets stay nets; the
+/// key makes it random. On an index it shuffles the order of points instead: the first 2^m
+/// indices go to one aligned block of 2^m, in a scrambled order.
+pub fn nested_scramble(x: u32, key: u64) -> u32 {
+    let a = mix64(key);
+    let b = mix64(a ^ 0x5bd1_e995_9d2c_5680);
+    let mut v = x.reverse_bits();
+    v = v.wrapping_add(a as u32);
+    v = v.wrapping_mul((a >> 32) as u32 | 1);
+    v ^= v.wrapping_mul(b as u32 & !1);
+    v = v.wrapping_add((b >> 32) as u32);
+    v ^= v.wrapping_mul(((a ^ b) >> 16) as u32 & !1);
+    v = v.wrapping_mul((b >> 24) as u32 | 1);
+    v.reverse_bits()
+}
+
+/// The keys of one randomised sequence: its shuffle and the scrambles of its two coordinates.
+#[derive(Debug, Clone, Copy)]
+pub struct SequenceKey(pub u64);
+
+impl SequenceKey {
+    /// Point `index` of the sequence, in [0, 1)^2.
+    pub fn point(self, index: u32) -> (f64, f64) {
+        let k = self.0;
+        let shuffled = nested_scramble(index, k ^ 0x7368_7566);
+        let (x, y) = sobol_2d(shuffled);
+        let x = nested_scramble(x, k ^ 0x7363_7278);
+        let y = nested_scramble(y, k ^ 0x7363_7279);
+        const SCALE: f64 = 1.0 / 4_294_967_296.0;
+        (x as f64 * SCALE, y as f64 * SCALE)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every elementary box of area 2^-m (2^a columns by 2^(m - a) rows, for every a) holds
+    /// exactly one of the `2^m` points.
+    fn is_net(points: &[(u32, u32)], m: u32) -> bool {
+        (0..=m).all(|a| {
+            let mut seen = vec![false; 1 << m];
+            points.iter().all(|&(x, y)| {
+                let col = if a == 0 { 0 } else { x >> (32 - a) };
+                let row = if a == m { 0 } else { y >> (32 - (m - a)) };
+                let cell = ((col << (m - a)) | row) as usize;
+                !std::mem::replace(&mut seen[cell], true)
+            })
+        })
+    }
+
+    fn scrambled(key: u64, first: u32, n: u32) -> Vec<(u32, u32)> {
+        (first..first + n)
+            .map(|i| {
+                let (x, y) = sobol_2d(nested_scramble(i, key ^ 1));
+                (nested_scramble(x, key ^ 2), nested_scramble(y, key ^ 3))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_unscrambled_points_begin_as_sobol_tabulates_them() {
+        // Sobol's first eight points in two dimensions as Joe and Kuo's generator lists them
+        // (in Gray-code order, after the origin): (1/2, 1/2), (3/4, 1/4), (1/4, 3/4),
+        // (3/8, 3/8), (7/8, 7/8), (5/8, 1/8), (1/8, 5/8). The natural order used here holds
+        // the same set.
+        let want = [
+            (0.0, 0.0),
+            (0.5, 0.5),
+            (0.75, 0.25),
+            (0.25, 0.75),
+            (0.375, 0.375),
+            (0.875, 0.875),
+            (0.625, 0.125),
+            (0.125, 0.625),
+        ];
+        let scale = 1.0 / 4_294_967_296.0;
+        let got: Vec<(f64, f64)> = (0..8)
+            .map(|i| {
+                let (x, y) = sobol_2d(i);
+                (x as f64 * scale, y as f64 * scale)
+            })
+            .collect();
+        let mut want_sorted = want.to_vec();
+        want_sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        let mut got_sorted = got.clone();
+        got_sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        assert_eq!(got_sorted, want_sorted);
+    }
+
+    #[test]
+    fn every_aligned_block_of_a_shuffled_scrambled_sequence_is_a_net() {
+        for key in [0u64, 1, 42, 0xdead_beef, u64::MAX] {
+            for m in 0..=10 {
+                for block in [0u32, 1, 7] {
+                    let pts = scrambled(key, block << m, 1 << m);
+                    assert!(is_net(&pts, m), "key {key}, m {m}, block {block}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_misaligned_run_of_independent_points_is_caught_by_the_net_check() {
+        // The check can fail: 16 points hashed independently are not a (0, 4, 2)-net.
+        let pts: Vec<(u32, u32)> = (0..16u64)
+            .map(|i| (mix64(i) as u32, (mix64(i) >> 32) as u32))
+            .collect();
+        assert!(!is_net(&pts, 4));
+    }
+
+    /// Over random keys one point is uniform on the square: mean 1/2 and variance 1/12 per
+    /// coordinate, checked with z scores.
+    #[test]
+    fn a_scrambled_point_is_uniform_over_keys() {
+        let n = 100_000u64;
+        let (mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0);
+        for k in 0..n {
+            let (x, y) = SequenceKey(mix64(k)).point(5);
+            sx += x;
+            sy += y;
+            sxx += x * x;
+            sxy += x * y;
+        }
+        let nf = n as f64;
+        let se_mean = (1.0 / 12.0 / nf).sqrt();
+        let z = [
+            (sx / nf - 0.5) / se_mean,
+            (sy / nf - 0.5) / se_mean,
+            // E[x^2] = 1/3, Var(x^2) = 1/5 - 1/9.
+            (sxx / nf - 1.0 / 3.0) / ((1.0 / 5.0 - 1.0 / 9.0) / nf).sqrt(),
+            // x and y independent: E[xy] = 1/4, Var(xy) = 1/9 - 1/16.
+            (sxy / nf - 0.25) / ((1.0 / 9.0 - 1.0 / 16.0) / nf).sqrt(),
+        ];
+        assert!(z.iter().all(|z| z.abs() < 5.0), "z = {z:?}");
+    }
+}

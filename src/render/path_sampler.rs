@@ -1,0 +1,142 @@
+//! Where a path's random numbers come from. With the stratified sampler (the default) a pixel's
+//! samples go in batches of a power of two; inside a batch, the first few pairs of numbers a
+//! path draws (the eye's direction, then at each of its first bounces the point on an area light
+//! and the scattering direction) are points of a shuffled, Owen-scrambled Sobol sequence of the
+//! batch's own (so the batch's eye directions cover the pixel evenly, and so on), the rest come
+//! from the counter-based stream. Batches are independent randomisations, so the spread of their
+//! means is an honest estimate of the error, which the path tracer reports: the batch is the
+//! unit of its variance. The independent sampler draws every number from the stream, one sample
+//! per batch.
+
+use crate::random::SampleRng;
+use crate::random::sobol::SequenceKey;
+
+/// How a path tracer draws its samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Sampler {
+    /// Stratified: randomised Sobol pairs within batches (see the module).
+    #[default]
+    Sobol,
+    /// Every number independent: plain Monte Carlo.
+    Independent,
+}
+
+impl Sampler {
+    pub fn name(self) -> &'static str {
+        match self {
+            Sampler::Sobol => "sobol",
+            Sampler::Independent => "independent",
+        }
+    }
+
+    /// Samples per batch for `samples` per pixel: the largest power of two up to
+    /// [`MAX_BATCH`] that divides `samples` and leaves at least [`MIN_BATCHES`] batches (so
+    /// the variance has enough of them), else 1; always 1 for the independent sampler.
+    pub fn batch_size(self, samples: u64) -> u64 {
+        if self == Sampler::Independent {
+            return 1;
+        }
+        let mut b = MAX_BATCH;
+        while b > 1 && (samples % b != 0 || samples / b < MIN_BATCHES) {
+            b /= 2;
+        }
+        b
+    }
+}
+
+/// The most samples one batch stratifies.
+pub const MAX_BATCH: u64 = 4096;
+/// The fewest batches a pixel's variance is estimated from, where its samples allow.
+pub const MIN_BATCHES: u64 = 64;
+/// Pairs a path draws from its batch's sequences: the eye, then two per bounce for the first
+/// few bounces; later pairs come from the stream (by then a path's numbers matter less).
+const STRATIFIED_PAIRS: u32 = 9;
+
+/// The numbers of one path: sample `sample` of pixel `pixel`.
+pub struct PathSampler {
+    rng: SampleRng,
+    /// The batch's sequences, the sample's index in its batch, and the next pair to draw.
+    stratified: Option<(u64, u32)>,
+    pair: u32,
+}
+
+impl PathSampler {
+    pub fn new(sampler: Sampler, seed: u64, pixel: usize, sample: u64, batch: u64) -> Self {
+        let rng = SampleRng::new(seed, pixel as u64, sample);
+        let stratified = (sampler == Sampler::Sobol && batch > 1).then(|| {
+            let batch_index = sample / batch;
+            // One key per (seed, pixel, batch): every pair's sequence derives from it.
+            let key =
+                SampleRng::new(seed ^ 0x736f_626f_6c5f_6b65, pixel as u64, batch_index).next_u64();
+            (key, (sample % batch) as u32)
+        });
+        PathSampler {
+            rng,
+            stratified,
+            pair: 0,
+        }
+    }
+
+    /// The next pair of numbers in [0, 1): stratified across the batch while the path is among
+    /// its first [`STRATIFIED_PAIRS`] pairs, else from the stream.
+    pub fn pair(&mut self) -> (f64, f64) {
+        match self.stratified {
+            Some((key, index)) if self.pair < STRATIFIED_PAIRS => {
+                let p = self.pair;
+                self.pair += 1;
+                SequenceKey(key ^ (u64::from(p) << 56) ^ u64::from(p)).point(index)
+            }
+            _ => (self.rng.next_f64(), self.rng.next_f64()),
+        }
+    }
+
+    /// One number from the stream (never stratified: Russian roulette's).
+    pub fn next_f64(&mut self) -> f64 {
+        self.rng.next_f64()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn batches_divide_the_samples_and_leave_enough_of_them() {
+        let s = Sampler::Sobol;
+        assert_eq!(s.batch_size(1_048_576), 256);
+        assert_eq!(s.batch_size(4096), 64);
+        assert_eq!(s.batch_size(16_384), 256);
+        assert_eq!(s.batch_size(1_000_000), 64);
+        assert_eq!(s.batch_size(1000), 8);
+        assert_eq!(s.batch_size(64), 1);
+        assert_eq!(s.batch_size(1), 1);
+        assert_eq!(Sampler::Independent.batch_size(1_048_576), 1);
+        for n in 1..5000u64 {
+            let b = s.batch_size(n);
+            assert!(b.is_power_of_two() && n % b == 0 && (b == 1 || n / b >= MIN_BATCHES));
+        }
+    }
+
+    #[test]
+    fn the_eye_pairs_of_a_batch_stratify_the_square() {
+        // 64 samples of one batch: their first pairs put one point in each cell of 8 x 8.
+        let batch = 64;
+        let mut seen = [false; 64];
+        for s in 64..128u64 {
+            let (u, v) = PathSampler::new(Sampler::Sobol, 9, 3, s, batch).pair();
+            let cell = (u * 8.0) as usize * 8 + (v * 8.0) as usize;
+            assert!(
+                !std::mem::replace(&mut seen[cell], true),
+                "two in cell {cell}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_independent_sampler_is_the_plain_stream() {
+        let mut a = PathSampler::new(Sampler::Independent, 5, 2, 77, 1);
+        let mut rng = SampleRng::new(5, 2, 77);
+        assert_eq!(a.pair(), (rng.next_f64(), rng.next_f64()));
+        assert_eq!(a.next_f64(), rng.next_f64());
+    }
+}
