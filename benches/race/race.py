@@ -8,9 +8,10 @@ and on a CPU-only machine `apt-get install libllvm19` (docs/peer-renderer.md); i
 so when one is missing.
 
 For each scene:
-1. A ladder of samples per pixel, each rung rendered twice (two seeds) by both renderers, in
-   interleaved order (the order of the two alternates from rung to rung and repeat to repeat)
-   so a busy machine slows both alike; `--reps` repeats, medians.
+1. A ladder of samples per pixel, each rung rendered twice (two seeds) by every contestant
+   (tprf with each of `--samplers`, default its stratified `sobol` and plain `independent`
+   samplers, and mitransient), in interleaved order (the order rotates from rung to rung and
+   repeat to repeat) so a busy machine slows all alike; `--reps` repeats, medians.
 2. Error of one render: the relative L1 difference of the rung's two independent renders,
    sum |a - b| / sum |(a + b) / 2| over every (pixel, bin), divided by sqrt 2 (two unbiased
    renders with independent, near-Gaussian per-bin errors differ by sqrt 2 times the error of
@@ -75,10 +76,11 @@ def check_tools():
     )
 
 
-def run_tprf(scene, spp, seed, out):
+def run_tprf(scene, spp, seed, out, sampler):
     started = time.perf_counter()
     r = subprocess.run(
-        [TPRF, "render", os.path.join(ROOT, scene), "--samples", str(spp), "--seed", str(seed), "-o", out],
+        [TPRF, "render", os.path.join(ROOT, scene), "--samples", str(spp), "--seed", str(seed),
+         "--sampler", sampler, "-o", out],
         capture_output=True,
         text=True,
     )
@@ -108,81 +110,82 @@ def time_at(points, target):
     return float(t * (e / target) ** 2), True
 
 
-def race(name, quick, reps, tmp):
+def race(name, quick, reps, samplers, tmp):
     scene, ladder, quick_ladder, targets = SCENES[name]
     ladder = quick_ladder if quick else ladder
-    keys = ["tprf", "mt_warm", "mt_whole", "e_tprf", "e_mt"]
-    rows = {spp: {k: [] for k in keys} for spp in ladder}
+    tprfs = [f"tprf {sampler}" for sampler in samplers]
+    contestants = tprfs + ["mt"]
+    # Per rung and contestant: times (for mitransient its warm and whole) and pair errors.
+    rows = {spp: {k: [] for k in tprfs + ["mt", "mt_whole"] + [f"e {c}" for c in contestants]} for spp in ladder}
     top = {}
     for rep in range(reps):
         for i, spp in enumerate(ladder):
-            order = ["tprf", "mt"] if (rep + i) % 2 == 0 else ["mt", "tprf"]
+            # Each rung's contestants in a rotated order, so none always runs first.
+            shift = (rep + i) % len(contestants)
+            order = contestants[shift:] + contestants[:shift]
             for who in order:
                 images = []
                 for half in range(2):
                     seed = 10_000 * rep + 100 * i + half
-                    out = os.path.join(tmp, f"{who}{half}.npy")
-                    if who == "tprf":
-                        t, img = run_tprf(scene, spp, seed, out)
-                        rows[spp]["tprf"].append(t)
-                    else:
+                    out = os.path.join(tmp, f"run{half}.npy")
+                    if who == "mt":
                         warm, whole, img = run_mt(name, spp, seed, out)
-                        rows[spp]["mt_warm"].append(warm)
+                        rows[spp]["mt"].append(warm)
                         rows[spp]["mt_whole"].append(whole)
+                    else:
+                        t, img = run_tprf(scene, spp, seed, out, who.split()[1])
+                        rows[spp][who].append(t)
                     images.append(img)
                 a, b = images
-                rows[spp][f"e_{who}" if who == "tprf" else "e_mt"].append(pair_error(a, b))
+                rows[spp][f"e {who}"].append(pair_error(a, b))
                 if rep == 0 and spp == ladder[-1]:
                     top[who] = 0.5 * (a + b)
             print(f"[{name}] rep {rep + 1}/{reps} spp {spp} done", flush=True)
     med = {spp: {k: statistics.median(v) for k, v in r.items()} for spp, r in rows.items()}
-    # Pooled pairs err by 1/sqrt 2 of one render each; their difference by the root sum square.
-    expected = np.hypot(med[ladder[-1]]["e_tprf"], med[ladder[-1]]["e_mt"]) / np.sqrt(2)
-    between = 0.5 * (top["tprf"] + top["mt"])
-    bias = float(np.abs(top["tprf"] - top["mt"]).sum() / np.abs(between).sum())
-    lines = [
-        f"### {name} ({scene})",
-        "",
-        f"Bias check at {ladder[-1]} samples per pixel: tprf's two renders pooled against "
-        f"mitransient's differ by {100 * bias:.3f}% (relative L1); their noise alone would give about "
-        f"{100 * expected:.3f}%. Window totals: tprf {top['tprf'].sum():.5g}, mitransient "
-        f"{top['mt'].sum():.5g}.",
-        "",
-        "| spp | tprf s | tprf error | mitransient warm s | whole s | mitransient error |",
-        "| ---: | ---: | ---: | ---: | ---: | ---: |",
-    ]
+    last = med[ladder[-1]]
+    lines = [f"### {name} ({scene})", ""]
+    for who in tprfs:
+        # Pooled pairs err by 1/sqrt 2 of one render each; their difference by the root sum square.
+        expected = np.hypot(last[f"e {who}"], last["e mt"]) / np.sqrt(2)
+        between = 0.5 * (top[who] + top["mt"])
+        bias = float(np.abs(top[who] - top["mt"]).sum() / np.abs(between).sum())
+        lines.append(
+            f"Bias check at {ladder[-1]} samples per pixel: {who}'s two renders pooled against "
+            f"mitransient's differ by {100 * bias:.3f}% (relative L1); their noise alone would give "
+            f"about {100 * expected:.3f}%. Window totals: {who} {top[who].sum():.5g}, mitransient "
+            f"{top['mt'].sum():.5g}."
+        )
+        lines.append("")
+    head = "| spp | " + " | ".join(f"{w} s | {w} error" for w in tprfs) + " | mitransient warm s | whole s | mitransient error |"
+    lines += [head, "|" + " ---: |" * (2 * len(tprfs) + 4)]
     for spp in ladder:
         m = med[spp]
-        lines.append(
-            f"| {spp} | {m['tprf']:.3f} | {100 * m['e_tprf']:.3f}% | {m['mt_warm']:.3f} | "
-            f"{m['mt_whole']:.3f} | {100 * m['e_mt']:.3f}% |"
-        )
-    lines += [
-        "",
-        "| target error | tprf s | mitransient warm s | ratio (warm) | mitransient whole s | ratio (whole) |",
-        "| --- | ---: | ---: | ---: | ---: | ---: |",
-    ]
-    tp = [(med[s]["tprf"], med[s]["e_tprf"]) for s in ladder]
-    mw = [(med[s]["mt_warm"], med[s]["e_mt"]) for s in ladder]
+        cells = " | ".join(f"{m[w]:.3f} | {100 * m['e ' + w]:.3f}%" for w in tprfs)
+        lines.append(f"| {spp} | {cells} | {m['mt']:.3f} | {m['mt_whole']:.3f} | {100 * m['e mt']:.3f}% |")
     # mitransient's whole process: its warm render plus what it spends outside it (Python,
     # imports, the scene, compiling), the median over every run.
-    startup = statistics.median(
-        w - r for spp in ladder for w, r in zip(rows[spp]["mt_whole"], rows[spp]["mt_warm"])
-    )
+    startup = statistics.median(w - r for spp in ladder for w, r in zip(rows[spp]["mt_whole"], rows[spp]["mt"]))
+    lines += [
+        "",
+        f"Time to a target error (mitransient's whole process: its warm time plus {startup:.2f} s, the "
+        "median of what its runs spent outside the render):",
+        "",
+        "| target error | contestant | s | ratio to mitransient warm | ratio to mitransient whole |",
+        "| --- | --- | ---: | ---: | ---: |",
+    ]
     mark = lambda x: " (extrapolated)" if x else ""
+    curve = lambda who: [(med[s][who], med[s]["e " + who]) for s in ladder]
     for target in targets:
         if target == "mt@4096":
             spp = 4096 if 4096 in med else ladder[-1]
-            target, shown = med[spp]["e_mt"], f"mitransient's at {spp} spp"
+            target, shown = med[spp]["e mt"], f"mitransient's at {spp} spp"
         else:
             shown = f"{100 * target:g}%"
-        a, xa = time_at(tp, target)
-        b, xb = time_at(mw, target)
-        c, xc = b + startup, xb
-        lines.append(
-            f"| {shown} ({100 * target:.3f}%) | {a:.3f}{mark(xa)} | {b:.3f}{mark(xb)} | {a / b:.2f} | "
-            f"{c:.3f}{mark(xc)} | {a / c:.2f} |"
-        )
+        b, xb = time_at(curve("mt"), target)
+        lines.append(f"| {shown} ({100 * target:.3f}%) | mitransient warm | {b:.3f}{mark(xb)} | | |")
+        for who in tprfs:
+            a, xa = time_at(curve(who), target)
+            lines.append(f"| | {who} | {a:.3f}{mark(xa)} | {a / b:.2f} | {a / (b + startup):.2f} |")
     return "\n".join(lines)
 
 
@@ -196,6 +199,7 @@ def main():
     p.add_argument("--quick", action="store_true", help="short ladders (a check that it runs)")
     p.add_argument("--reps", type=int, default=3)
     p.add_argument("--scenes", default="corner,cornell")
+    p.add_argument("--samplers", default="sobol,independent", help="tprf's samplers to race (render --sampler)")
     p.add_argument("--out", default=os.path.join(ROOT, "benches", "race", "results.md"))
     a = p.parse_args()
     check_tools()
@@ -203,11 +207,11 @@ def main():
 
     load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
-        parts = [race(n, a.quick, a.reps, tmp) for n in a.scenes.split(",")]
+        parts = [race(n, a.quick, a.reps, a.samplers.split(","), tmp) for n in a.scenes.split(",")]
     header = (
         f"Race run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {os.cpu_count()} cores, "
         f"load {load:.1f} at the start, {a.reps} repeats (medians){', quick' if a.quick else ''}: "
-        f"`python3 benches/race/race.py{' --quick' if a.quick else ''} --reps {a.reps}`"
+        f"`python3 benches/race/race.py{' --quick' if a.quick else ''} --reps {a.reps} --samplers {a.samplers}`"
     )
     text = header + "\n\n" + "\n\n".join(parts) + "\n"
     with open(a.out, "w") as f:

@@ -171,8 +171,9 @@ pub fn render(
     let finish = |sum: &mut [f64], sum_sq: &mut [f64]| {
         for (s, q) in sum.iter_mut().zip(sum_sq.iter_mut()) {
             let mean = *s / n;
+            // Written so that b = 1 gives the plain sample variance's very bits.
             *q = if batches > 1.0 {
-                (*q / (b * n) - mean * mean).max(0.0) / (batches - 1.0)
+                ((*q / (b * n) - mean * mean) * batches / (batches - 1.0)).max(0.0) / batches
             } else {
                 0.0
             };

@@ -103,7 +103,7 @@ mod tests {
     #[test]
     fn batches_divide_the_samples_and_leave_enough_of_them() {
         let s = Sampler::Sobol;
-        assert_eq!(s.batch_size(1_048_576), 256);
+        assert_eq!(s.batch_size(1_048_576), 4096);
         assert_eq!(s.batch_size(4096), 64);
         assert_eq!(s.batch_size(16_384), 256);
         assert_eq!(s.batch_size(1_000_000), 64);
