@@ -200,6 +200,15 @@ pub fn describe_result(tprf: &Tprf, wall_seconds: f64, stats: &RenderStats) -> D
     } else {
         let _ = writeln!(text, "time       {wall_seconds:.3} s wall");
     }
+    if let Some(sampling) = tprf.sampling {
+        let _ = writeln!(
+            text,
+            "sampling   {} sampler, {} samples per batch, {} batches per pixel (the variance is their spread)",
+            sampling.sampler,
+            sampling.batch,
+            tprf.samples_per_pixel / sampling.batch.max(1)
+        );
+    }
     let phases: Vec<String> = stats
         .phases
         .iter()
