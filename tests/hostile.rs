@@ -355,6 +355,109 @@ fn a_link_planted_at_the_port_files_temporary_name_does_not_redirect_it() {
     assert!(port.trim().parse::<u16>().is_ok_and(|p| p > 0), "{port:?}");
 }
 
+/// Outputs that name a FIFO, a device or a socket (or a link to one) are refused at once, before
+/// the render or the sensing starts, and left as they were: opening a FIFO to write blocks until
+/// something reads it (the render hung), and renaming over a device replaces it.
+#[test]
+fn outputs_that_are_fifos_or_devices_are_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    quick_render(d, "t.json").assert_code(0);
+    mkfifo(&d.join("fifo.csv"));
+    symlink("/dev/null", d.join("null.csv")).unwrap();
+    let socket = std::os::unix::net::UnixListener::bind(d.join("sock.csv")).unwrap();
+    let plane = repo("scenes/plane.json");
+    let plane = plane.to_str().unwrap();
+    // Billions of paths: had it started, the render would run past the deadline.
+    let huge = ["--samples", "100000000000", "--yes"];
+    for (output, kind) in [
+        ("fifo.csv", "a FIFO"),
+        ("null.csv", "a character device (it links to /dev/null)"),
+        ("sock.csv", "a socket"),
+    ] {
+        let mut args = vec!["render", plane, "-o", output];
+        args.extend(huge);
+        run(d, &args).assert_code(1).assert_stderr_has(&[
+            output,
+            "(-o)",
+            kind,
+            "not a regular file",
+        ]);
+        let mut args = vec!["render", plane, "--sensor", "scope-photodiode"];
+        args.extend(["--measurement", output]);
+        args.extend(huge);
+        run(d, &args)
+            .assert_code(1)
+            .assert_stderr_has(&[output, "--measurement", kind]);
+        run(
+            d,
+            &[
+                "sense",
+                "t.json",
+                "--sensor",
+                "scope-photodiode",
+                "-o",
+                output,
+            ],
+        )
+        .assert_code(1)
+        .assert_stderr_has(&[output, kind]);
+    }
+    // The sidecar beside a measurement too.
+    mkfifo(&d.join("m.sensor.json"));
+    run(
+        d,
+        &[
+            "sense",
+            "t.json",
+            "--sensor",
+            "scope-photodiode",
+            "-o",
+            "m.csv",
+        ],
+    )
+    .assert_code(1)
+    .assert_stderr_has(&["m.sensor.json", "sidecar", "a FIFO"]);
+    // The mock scope's port file, written through the one writer as the port is bound.
+    mkfifo(&d.join("port"));
+    run(
+        d,
+        &[
+            "mock-scope",
+            "--listen",
+            "127.0.0.1:0",
+            "--port-file",
+            "port",
+        ],
+    )
+    .assert_code(1)
+    .assert_stderr_has(&["port", "a FIFO"]);
+    use std::os::unix::fs::FileTypeExt;
+    let kind = |name: &str| std::fs::symlink_metadata(d.join(name)).unwrap().file_type();
+    for fifo in ["fifo.csv", "m.sensor.json", "port"] {
+        assert!(kind(fifo).is_fifo(), "{fifo} was replaced");
+    }
+    assert!(kind("null.csv").is_symlink() && kind("sock.csv").is_socket());
+    assert!(
+        std::fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+    drop(socket);
+    assert_eq!(
+        names_in(d),
+        [
+            "fifo.csv",
+            "m.sensor.json",
+            "null.csv",
+            "port",
+            "sock.csv",
+            "t.json"
+        ]
+    );
+}
+
 // ---- 2. Inputs that are not regular files ---------------------------------------------------
 
 /// A scene whose only shape is the mesh `file` (relative to the scene).

@@ -8,7 +8,8 @@ use tprf::sensor::Readout;
 use tprf::sensor::preset::LoadedSensor;
 
 /// Refuse an output path (`flag` names the option it came from) that cannot be written: its
-/// folder does not exist or is not a folder, it names a folder, or the folder refuses a new file.
+/// folder does not exist or is not a folder, it names a folder, a FIFO, a device or a socket, or
+/// the folder refuses a new file.
 /// Nothing is left behind: the probe file is removed again.
 pub fn writable(path: &Path, flag: &str) -> Result<()> {
     let shown = path.display();
@@ -28,6 +29,11 @@ pub fn writable(path: &Path, flag: &str) -> Result<()> {
     }
     if path.is_dir() {
         bail!("{shown} ({flag}): is a folder; give a file name inside it");
+    }
+    // A FIFO, device or socket (or a link to one) is refused before anything opens it: opening
+    // a FIFO to write blocks until something reads it.
+    if let Err(e) = tprf::files::check_target(path) {
+        bail!("{shown} ({flag}): {}", e.source);
     }
     let mut probe_name = std::ffi::OsString::from(".");
     probe_name.push(path.file_name().unwrap_or_default());

@@ -114,6 +114,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
         .transpose()?;
     if sensor.is_some() && args.measurement != Path::new("-") {
         preflight::writable(&args.measurement, "--measurement")?;
+        preflight::writable(
+            &args.measurement.with_extension("sensor.json"),
+            "--measurement's sidecar",
+        )?;
     }
     let shard = super::shard::from_args_or_slurm(args.shard.as_deref())?;
     if let Some(s) = shard {

@@ -132,6 +132,7 @@ pub fn write_outputs(
 pub fn run(args: SenseArgs) -> Result<()> {
     if args.output != Path::new("-") {
         super::preflight::writable(&args.output, "-o")?;
+        super::preflight::writable(&args.output.with_extension("sensor.json"), "-o's sidecar")?;
     }
     let loaded = load(&args.sensor, args.seed, args.shots)?;
     let tprf = tprf::output::read_tprf_json(&args.tprf)?;

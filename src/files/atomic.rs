@@ -53,6 +53,7 @@ impl AtomicFile {
     /// Start writing `target`: creates the temporary file beside it at once, so that a folder
     /// that cannot be written fails before any long work.
     pub fn create(target: &Path) -> Result<Self, WriteError> {
+        check_target(target)?;
         let folder = folder_of(target);
         let mut prefix = std::ffi::OsString::from(".");
         prefix.push(target.file_name().unwrap_or_default());
@@ -149,6 +150,31 @@ impl Drop for AtomicFile {
             list.retain(|p| *p != self.temporary);
         }
     }
+}
+
+/// Refuse a `target` that exists and is not a regular file (or a link to one): a FIFO, a
+/// device, a socket or a folder. Opening one to write would block (a FIFO with no reader) or
+/// write somewhere else than a file, and the rename would silently replace it; so it fails at
+/// once, before any long work, with what it is.
+pub fn check_target(target: &Path) -> Result<(), WriteError> {
+    let Ok(metadata) = std::fs::metadata(target) else {
+        // Absent (or a dangling link, which the rename replaces): a new file.
+        return Ok(());
+    };
+    if metadata.is_file() {
+        return Ok(());
+    }
+    let links = super::input::link_target(target)
+        .map(|t| format!(" (it links to {})", t.display()))
+        .unwrap_or_default();
+    Err(WriteError {
+        path: target.to_path_buf(),
+        action: "cannot be written",
+        source: io::Error::other(format!(
+            "it is {}{links}, not a regular file: an output is written beside it and renamed over it, which would replace it; give the name of a regular file",
+            super::input::kind_of(&metadata)
+        )),
+    })
 }
 
 /// Write `bytes` to `target` atomically.

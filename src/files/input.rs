@@ -179,7 +179,7 @@ fn link_error(path: &Path, what: &'static str) -> InputError {
 }
 
 /// Where `path` leads when it is a symbolic link.
-fn link_target(path: &Path) -> Option<PathBuf> {
+pub(super) fn link_target(path: &Path) -> Option<PathBuf> {
     let own = std::fs::symlink_metadata(path).ok()?;
     if !own.file_type().is_symlink() {
         return None;
@@ -189,7 +189,7 @@ fn link_target(path: &Path) -> Option<PathBuf> {
         .or_else(|| std::fs::read_link(path).ok())
 }
 
-fn kind_of(metadata: &Metadata) -> &'static str {
+pub(super) fn kind_of(metadata: &Metadata) -> &'static str {
     if metadata.is_dir() {
         return "a folder";
     }

@@ -7,7 +7,7 @@ mod atomic;
 mod input;
 
 pub use atomic::{
-    AtomicFile, TEMPORARY_SUFFIX, WriteError, is_temporary_name, remove_unfinished_and_exit,
-    write_atomically,
+    AtomicFile, TEMPORARY_SUFFIX, WriteError, check_target, is_temporary_name,
+    remove_unfinished_and_exit, write_atomically,
 };
 pub use input::{InputError, Opened, open_input, read_input};
