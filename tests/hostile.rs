@@ -788,6 +788,125 @@ fn export_of_an_interrupted_capture_keeps_what_it_was() {
     run(d, &["replay", "again"]).assert_code(5);
 }
 
+/// A TMF882x text log of `frames` frames (address 65, small counts), as the ams driver prints it.
+fn ams_log(frames: usize) -> Vec<String> {
+    use tprf::import::ams_text::{BINS, OBJ_FIELDS, encode_frame};
+    let mut obj = [0u64; OBJ_FIELDS - 1];
+    obj[0] = 65;
+    let mut lines = Vec::new();
+    for f in 0..frames {
+        obj[1] = f as u64;
+        let zones = vec![vec![f as f64 + 2.0; BINS]; 9];
+        lines.extend(
+            encode_frame(65, &[1.0; BINS], &zones, &obj)
+                .lines()
+                .map(str::to_string),
+        );
+    }
+    lines
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// A 10 MB line in a TMF882x log is kept cut and fails its frame, naming its line and length,
+/// so the bundle tprf writes stays readable; a bundle edited to hold 10 MB strings (a field, a
+/// parameter's name, a raw source line) or a checksum that is not one is refused, naming the
+/// file and the field, and the error does not carry the 10 MB on.
+#[test]
+fn absurd_string_sizes_in_a_histogram_capture_are_refused_by_file_and_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let ten_mb = "7".repeat(10 << 20);
+    let mut lines = ams_log(3);
+    // Frame 2's sub-packet 4: a field of 10 MB.
+    lines[31 + 4] = format!("#Raw,65,4,{ten_mb}");
+    std::fs::write(d.join("log.txt"), lines.join("\n") + "\n").unwrap();
+    let ran = run(d, &["import", "ams-text", "log.txt", "-o", "ams"]);
+    ran.assert_code(0);
+    assert!(ran.stdout.contains("imported 2 frames"), "{ran:?}");
+    let m = manifest_of(&d.join("ams"));
+    let problem = m["gaps"][0]["problem"].as_str().unwrap();
+    assert!(
+        problem.contains("line 36")
+            && problem.contains(&format!("{} bytes long", ten_mb.len() + 10)),
+        "{problem}"
+    );
+    let gap_bytes = std::fs::metadata(d.join("ams/gap-0001.raw.txt"))
+        .unwrap()
+        .len();
+    assert!(gap_bytes < 64 << 10, "the gap kept {gap_bytes} bytes");
+    run(d, &["replay", "ams"]).assert_code(0);
+
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let long = ten_mb.clone();
+    let cases: Vec<(&str, Edit, &[&str])> = vec![
+        (
+            "position",
+            Box::new(move |m| m["frames"][0]["source_position"] = long.clone().into()),
+            &[
+                "capture.json",
+                "frames[0].source_position is 10485760 bytes long",
+            ],
+        ),
+        (
+            "name",
+            Box::new({
+                let long = ten_mb.clone();
+                move |m| m["frames"][1]["parameters"]["values"][long.as_str()] = 1.0.into()
+            }),
+            &[
+                "capture.json",
+                "a field name in frames[1].parameters.values",
+            ],
+        ),
+        (
+            "resource",
+            Box::new({
+                let long = ten_mb.clone();
+                move |m| m["imported"]["source"] = long.clone().into()
+            }),
+            &["capture.json", "imported.source is 10485760 bytes long"],
+        ),
+        (
+            "checksum",
+            Box::new(|m| m["gaps"][0]["raw_sha256"] = "not-hex".into()),
+            &["capture.json", "gaps[0].raw_sha256", "not a SHA-256"],
+        ),
+    ];
+    for (name, edit, words) in cases {
+        let bundle = copy_bundle(&d.join("ams"), &d.join(name));
+        edit_manifest(&bundle, edit);
+        let ran = run(d, &["replay", name]);
+        ran.assert_code(3).assert_stderr_has(words);
+        assert!(
+            ran.stderr.len() < 4096,
+            "{name}: {} bytes of stderr",
+            ran.stderr.len()
+        );
+    }
+    // A raw source file holding one 10 MB line, its checksum updated to match.
+    let bundle = copy_bundle(&d.join("ams"), &d.join("raw-line"));
+    let raw = format!("#Raw,65,0,{ten_mb}\n");
+    std::fs::write(bundle.join("histogram-0001.raw.txt"), &raw).unwrap();
+    edit_manifest(&bundle, |m| {
+        m["frames"][0]["raw_sha256"] = sha256_hex(raw.as_bytes()).into()
+    });
+    let ran = run(d, &["replay", "raw-line"]);
+    ran.assert_code(3)
+        .assert_stderr_has(&["histogram-0001.raw.txt", "line 1 is 10485770 bytes long"]);
+    assert!(
+        ran.stderr.len() < 4096,
+        "{} bytes of stderr",
+        ran.stderr.len()
+    );
+}
+
 // ---- 4. Capture interruption reasons -----------------------------------------------------------
 
 fn manifest_of(bundle: &Path) -> serde_json::Value {

@@ -19,6 +19,7 @@ mod histogram_writer;
 mod manifest;
 mod reader;
 mod record_spool;
+mod text_limits;
 mod writer;
 
 pub use atomic::write_file as write_file_atomically;

@@ -21,11 +21,9 @@ use std::path::{Path, PathBuf};
 /// The most a `capture.json` may be: thousands of shots of a few kilobytes each fit many
 /// times over; a larger one is refused before it is read.
 const MAX_MANIFEST_BYTES: u64 = 256 << 20;
-/// The longest text field of a manifest (an identity field, a unit, a time stamp, a resource).
-const MAX_TEXT_BYTES: usize = 4096;
-/// The longest preamble: an instrument's is a few hundred bytes, an imported source's channel
-/// description a few kilobytes.
-const MAX_PREAMBLE_BYTES: usize = 64 << 10;
+use super::text_limits::{
+    MAX_PREAMBLE_BYTES, MAX_TEXT_BYTES, check_manifest_text, check_raw_lines,
+};
 /// The longest number in a data CSV (`-1.2345678901234567e-308` is 24 bytes), with its comma.
 const MAX_NUMBER_BYTES: u64 = 32;
 /// The longest row of a waveform CSV: two numbers and a newline.
@@ -98,6 +96,11 @@ pub fn parse_manifest(bytes: &[u8], path: &Path) -> Result<Manifest, CaptureErro
         problem,
     };
     let probe: Probe = json_file::parse_bytes(path, bytes).map_err(CaptureError::Manifest)?;
+    // Every string and name of either kind capped before the typed reading carries them on.
+    let text: serde_json::Value =
+        json_file::parse_bytes(path, bytes).map_err(CaptureError::Manifest)?;
+    check_manifest_text(&text).map_err(corrupt)?;
+    drop(text);
     if probe.format != FORMAT_NAME
         || !(OLDEST_FORMAT_VERSION..=FORMAT_VERSION).contains(&probe.format_version)
     {
@@ -454,6 +457,14 @@ fn read_raw_samples(path: &Path, points: usize, width: usize) -> Result<Vec<u8>,
     Ok(raw)
 }
 
+/// A raw source file's lines, each within what a reader of the source keeps.
+fn check_raw(path: &Path, bytes: &[u8]) -> Result<(), CaptureError> {
+    check_raw_lines(bytes).map_err(|problem| CaptureError::Corrupt {
+        path: path.to_path_buf(),
+        problem,
+    })
+}
+
 fn check_sha(path: &Path, bytes: &[u8], expected: &str) -> Result<(), CaptureError> {
     let actual = sha256_hex(bytes);
     if actual != expected {
@@ -618,11 +629,9 @@ fn read_frames(dir: &Path, m: &HistogramManifest) -> Result<HistogramCapture, Ca
         check_sha(&csv_path, &csv, &record.csv_sha256)?;
         if let (Some(raw), Some(sha)) = (&record.raw, &record.raw_sha256) {
             let raw_path = dir.join(raw);
-            check_sha(
-                &raw_path,
-                &read(&raw_path, "raw text", MAX_RAW_TEXT_BYTES)?,
-                sha,
-            )?;
+            let bytes = read(&raw_path, "raw text", MAX_RAW_TEXT_BYTES)?;
+            check_sha(&raw_path, &bytes, sha)?;
+            check_raw(&raw_path, &bytes)?;
         }
         let (zones, reference) = parse_frame_csv(&csv, &csv_path, m.zones, m.reference, m.bins)?;
         frames.push(HistogramFrame {
@@ -637,11 +646,9 @@ fn read_frames(dir: &Path, m: &HistogramManifest) -> Result<HistogramCapture, Ca
     }
     for gap in &m.gaps {
         let path = dir.join(&gap.raw);
-        check_sha(
-            &path,
-            &read(&path, "raw text", MAX_RAW_TEXT_BYTES)?,
-            &gap.raw_sha256,
-        )?;
+        let bytes = read(&path, "raw text", MAX_RAW_TEXT_BYTES)?;
+        check_sha(&path, &bytes, &gap.raw_sha256)?;
+        check_raw(&path, &bytes)?;
     }
     if let Some(log) = &m.stream_log {
         let path = dir.join(&log.file);

@@ -26,6 +26,11 @@ pub const BINS: usize = 128;
 pub const SUBPACKETS: usize = 3 * CHANNELS;
 const RAW_FIELDS: usize = 3 + BINS;
 pub const OBJ_FIELDS: usize = 78;
+/// Longer than any line of the stream (an `#Obj` line of 78 numbers is under 1 kB): a longer
+/// line is kept cut to this many bytes and fails its frame, in a log file as on a live stream.
+pub const MAX_LINE_BYTES: usize = 4096;
+/// How much of a field that is not a number an error quotes.
+const QUOTED_FIELD_BYTES: usize = 40;
 /// Fields 6..24 hold (distance mm, confidence) of the first target of zones 1-9, fields
 /// 42..60 those of the second target (3x3 mode).
 const FIRST_TARGETS: usize = 6;
@@ -94,8 +99,17 @@ struct ObjLine {
 
 fn number<T: std::str::FromStr>(fields: &[&str], i: usize, name: &str) -> Result<T, String> {
     let f = fields[i].trim();
-    f.parse()
-        .map_err(|_| format!("field {i} ({name}) {f:?} is not a whole number"))
+    f.parse().map_err(|_| {
+        let mut end = f.len().min(QUOTED_FIELD_BYTES);
+        while !f.is_char_boundary(end) {
+            end -= 1;
+        }
+        let more = if end < f.len() { "..." } else { "" };
+        format!(
+            "field {i} ({name}) {:?}{more} is not a whole number",
+            &f[..end]
+        )
+    })
 }
 
 fn parse_raw(line: &str) -> Result<RawLine, String> {
@@ -295,6 +309,8 @@ impl AmsParser {
         self.line += 1;
         let number = self.line;
         let line = line.strip_suffix(b"\r").unwrap_or(line);
+        let length = line.len();
+        let line = &line[..length.min(MAX_LINE_BYTES)];
         let text = String::from_utf8_lossy(line);
         let is_raw = line.starts_with(b"#Raw,");
         let is_obj = line.starts_with(b"#Obj,");
@@ -308,7 +324,13 @@ impl AmsParser {
             }
             return None;
         }
-        let parsed_text = std::str::from_utf8(line).map_err(|_| "not ASCII text".to_string());
+        let parsed_text = if length > MAX_LINE_BYTES {
+            Err(format!(
+                "{length} bytes long; a line of the text stream is at most {MAX_LINE_BYTES} (its first {MAX_LINE_BYTES} kept)"
+            ))
+        } else {
+            std::str::from_utf8(line).map_err(|_| "not ASCII text".to_string())
+        };
         if is_raw {
             let raw = parsed_text.and_then(parse_raw);
             let starts_frame = matches!(&raw, Ok(r) if r.subpacket == 0);

@@ -25,7 +25,7 @@ pub const DIALECT: &str = "tmf882x-text";
 /// The ams Arduino driver's rate, used when the resource string gives none.
 pub const DEFAULT_BAUD: u32 = 1_000_000;
 /// Longer than any line of the stream (an `#Obj` line of 78 numbers is under 1 kB).
-pub const MAX_LINE_BYTES: usize = 4096;
+pub const MAX_LINE_BYTES: usize = crate::import::ams_text::MAX_LINE_BYTES;
 /// How long one read waits, so a stop request is seen within it.
 const POLL: Duration = Duration::from_millis(100);
 
