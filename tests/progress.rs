@@ -102,3 +102,45 @@ fn the_cells_method_reports_its_phases_and_bounces_as_they_end() {
         "{note}"
     );
 }
+
+/// `tprf check --method cells` estimates what a render costs from its plan (counts of shadow
+/// rays, links, kernels and bounces times rates measured on a 2-core machine): on four scenes of
+/// different kinds (an open corner, two rooms through a door, a point-lit plane seen by 9 zones)
+/// the measured render on the same 2 workers is within a factor of 4 of the estimate either way
+/// (about 3 was measured when the rates were set; the rest is room for a loaded CI machine).
+#[test]
+fn the_cells_cost_estimate_is_within_a_factor_of_four_of_a_measured_render() {
+    use tprf::render::cells_plan;
+    const FACTOR: f64 = 4.0;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    for (scene, cell_size_m, eye_grid) in [
+        ("scenes/corner.json", 0.5, 8),
+        ("scenes/corner.json", 0.25, 16),
+        ("scenes/two-rooms.json", 0.5, 8),
+        ("scenes/tmf8820-plane.json", 0.125, 64),
+    ] {
+        let loaded = common::load(scene);
+        let settings = RenderSettings {
+            cell_size_m,
+            eye_grid,
+            ..Default::default()
+        };
+        let (plan, measured) = pool.install(|| {
+            let plan = cells_plan(&loaded, &settings).unwrap();
+            let started = Instant::now();
+            render(&loaded, Method::Cells, &settings, &|_| {}).unwrap();
+            (plan, started.elapsed().as_secs_f64())
+        });
+        let cost = &plan.cost;
+        assert_eq!(cost.workers, 2);
+        let ratio = measured / cost.total_s;
+        assert!(
+            (1.0 / FACTOR..=FACTOR).contains(&ratio),
+            "{scene} at {cell_size_m} m / grid {eye_grid}: measured {measured:.3} s, estimated {:.3} s ({cost:?})",
+            cost.total_s
+        );
+    }
+}

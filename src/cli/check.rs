@@ -53,7 +53,9 @@ pub fn run(args: CheckArgs) -> Result<()> {
         let cells = cells_plan(&scene, &settings)
             .map_err(|e| anyhow::anyhow!("{}: --method cells: {e}", args.scene.display()))?;
         plan.text.push_str(&describe_cells(&cells, &settings));
+        plan.text.push_str(&describe_cost(&cells.cost));
         plan.json["cells"] = cells_json(&cells);
+        plan.json["cells"]["cost"] = cost_json(&cells.cost);
     }
     let mut out = super::stdout::stdout();
     if args.json {
@@ -109,5 +111,66 @@ fn cells_json(p: &CellsPlan) -> serde_json::Value {
         "gather_kept": p.gather_kept,
         "quarter_gather_kept": p.quarter_gather_kept,
         "point_light_bounce2": p.point_light_bounce2,
+    })
+}
+
+/// The cells render's cost estimate as a line of the check's summary, with its basis.
+fn describe_cost(c: &tprf::render::CellsCost) -> String {
+    let receivers = if c.bounce2_receivers > 0 {
+        format!(
+            " ({} receivers gathered from the point lights)",
+            c.bounce2_receivers
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "cost       about {} on {} worker(s): an estimate from the counts below and rates measured on a 2-core machine (within a factor of about 3 there; scale by yours)\n\
+         \x20          {} up to bounce 1 ({:.2e} shadow rays, {:.2e} patch links, {:.2e} gather kernels); {} for bounce 2{receivers}; \
+         then {} per bounce ({:.2e} links x {} time bins, and the gathers) for about {} bounces in all \
+         (the transfer contracts by about {:.3} per bounce on a 4x coarser tessellation); a render's progress says how many are left as it runs\n",
+        seconds_text(c.total_s),
+        c.workers,
+        seconds_text(c.before_series_s),
+        c.shadow_rays as f64,
+        c.link_pairs as f64,
+        c.gather_kernels as f64,
+        seconds_text(c.bounce2_s),
+        seconds_text(c.per_bounce_s),
+        c.link_pairs as f64,
+        c.time_bins,
+        c.bounces_estimate,
+        c.contraction_estimate,
+    )
+}
+
+/// Seconds as `0.42 s`, `12 s`, `3.5 min` or `2.1 h`.
+fn seconds_text(seconds: f64) -> String {
+    if seconds >= 2.0 * 3600.0 {
+        format!("{:.1} h", seconds / 3600.0)
+    } else if seconds >= 120.0 {
+        format!("{:.1} min", seconds / 60.0)
+    } else if seconds >= 10.0 {
+        format!("{seconds:.0} s")
+    } else {
+        format!("{seconds:.2} s")
+    }
+}
+
+fn cost_json(c: &tprf::render::CellsCost) -> serde_json::Value {
+    serde_json::json!({
+        "estimate": true,
+        "total_seconds": c.total_s,
+        "workers": c.workers,
+        "before_series_seconds": c.before_series_s,
+        "bounce2_seconds": c.bounce2_s,
+        "per_bounce_seconds": c.per_bounce_s,
+        "bounces_estimate": c.bounces_estimate,
+        "contraction_estimate": c.contraction_estimate,
+        "shadow_rays": c.shadow_rays,
+        "link_pairs": c.link_pairs,
+        "gather_kernels": c.gather_kernels,
+        "bounce2_receivers": c.bounce2_receivers,
+        "time_bins": c.time_bins,
     })
 }

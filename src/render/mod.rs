@@ -10,7 +10,7 @@ pub use eye::{EyeSample, eye_direction};
 mod path;
 pub mod sampling;
 
-pub use cells::{CellsPlan, Graded, plan as cells_plan};
+pub use cells::{CellsCost, CellsPlan, Graded, plan as cells_plan};
 
 use crate::scene::Scene;
 use crate::tprf::Tprf;

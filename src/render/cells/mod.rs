@@ -21,6 +21,7 @@
 //! onto the eye's bins).
 
 mod bound;
+mod cost;
 mod direct;
 mod eye;
 mod eye_samples;
@@ -44,6 +45,7 @@ use crate::scene::{Light, Scene};
 use crate::tprf::Tprf;
 use crate::units::path_m_from_s;
 use bound::Remainder;
+pub use cost::CellsCost;
 use eye::EyeGathers;
 use eye_samples::eye_samples;
 use grid::Grid;

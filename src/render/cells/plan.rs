@@ -2,13 +2,16 @@
 //! through them arrives in the window), the time grid and the memory its histograms need; and
 //! `plan`, the same account for `tprf check` without rendering.
 
+use super::cost::{self, CellsCost};
 use super::direct;
 use super::eye_samples::eye_samples;
 use super::gather;
 use super::grid::Grid;
 use super::leaves::quarters_of;
 use super::patches::{self, Side, Tessellation, check_supported, tessellate};
-use super::{BOUNCE2_ROOT_FACTOR, EYE_SPLITS, EyeSample, GATHER_GRID_MIN, GATHER_SPLITS};
+use super::{
+    BOUNCE2_ROOT_FACTOR, EYE_SPLITS, EyeSample, GATHER_GRID_MIN, GATHER_SPLITS, MAX_ITERATIONS,
+};
 use crate::render::{RenderError, RenderSettings, RenderStats};
 use crate::scene::{Light, Scene};
 
@@ -88,6 +91,8 @@ pub struct CellsPlan {
     pub quarter_gather_kept: bool,
     /// Whether bounce 2 and I_2 come straight from point lights (no area light).
     pub point_light_bounce2: bool,
+    /// What the render will cost, estimated from the counts above.
+    pub cost: CellsCost,
 }
 
 pub fn plan(scene: &Scene, settings: &RenderSettings) -> Result<CellsPlan, RenderError> {
@@ -95,7 +100,8 @@ pub fn plan(scene: &Scene, settings: &RenderSettings) -> Result<CellsPlan, Rende
     if settings.cell_size_m <= 0.0 || settings.eye_grid == 0 {
         return Err(RenderError::BadCells);
     }
-    let tess = tessellate(scene, settings.cell_size_m, &reach_of(scene));
+    let reach = reach_of(scene);
+    let tess = tessellate(scene, settings.cell_size_m, &reach);
     let mut stats = RenderStats::default();
     let w = scene.eye.axis.width_m;
     let pixels = scene.eye.layout.count();
@@ -108,6 +114,29 @@ pub fn plan(scene: &Scene, settings: &RenderSettings) -> Result<CellsPlan, Rende
         let quarters: Vec<Side> = tess.sides.iter().flat_map(quarters_of).collect();
         gather_fits(&quarters, &gather_samples, w, settings)
     };
+    let refine = direct::direct_refinement(scene, &tess, settings.eye_grid);
+    let direct_samples = if refine > 1 {
+        pixels * (settings.eye_grid * refine).pow(2)
+    } else {
+        samples.len()
+    };
+    let coarse = tessellate(scene, BOUNCE2_ROOT_FACTOR * settings.cell_size_m, &reach);
+    let grid = Grid::of(scene);
+    let cost = cost::estimate(&cost::Counts {
+        scene,
+        sides: &tess.sides,
+        coarse_sides: &coarse.sides,
+        direct_samples: direct_samples as u64,
+        eye_samples: samples.len() as u64,
+        gather_samples: &gather_samples,
+        gather_kept,
+        quarter_gather_kept,
+        point_light_bounce2: !area_lit,
+        grid_len: grid.len,
+        grid_w: grid.w,
+        tolerance: settings.tolerance,
+        max_iterations: MAX_ITERATIONS,
+    });
     Ok(CellsPlan {
         sides: tess.sides.len(),
         culled_patches: tess.culled_patches,
@@ -116,10 +145,11 @@ pub fn plan(scene: &Scene, settings: &RenderSettings) -> Result<CellsPlan, Rende
         eye_samples_plain: pixels * settings.eye_grid.pow(2),
         gather_samples: gather_samples.len(),
         gather_samples_plain: pixels * g * g,
-        direct_grid: settings.eye_grid * direct::direct_refinement(scene, &tess, settings.eye_grid),
+        direct_grid: settings.eye_grid * refine,
         gather_kept,
         quarter_gather_kept,
         point_light_bounce2: !area_lit,
+        cost,
     })
 }
 
