@@ -81,7 +81,7 @@ fn the_cells_method_reports_its_phases_and_bounces_as_they_end() {
     let bounces: Vec<usize> = reports
         .iter()
         .filter_map(|(_, r)| match r {
-            PhaseReport::Bounce { k } => Some(*k),
+            PhaseReport::Bounce { k, .. } => Some(*k),
             PhaseReport::Phase { .. } => None,
         })
         .collect();
@@ -142,5 +142,44 @@ fn the_cells_cost_estimate_is_within_a_factor_of_four_of_a_measured_render() {
             "{scene} at {cell_size_m} m / grid {eye_grid}: measured {measured:.3} s, estimated {:.3} s ({cost:?})",
             cost.total_s
         );
+    }
+}
+
+/// After each bounce the cells method says what is left: the bound on the rest, falling bounce
+/// by bounce towards what the stop waits for, and about how many bounces remain, which from
+/// bounce 3 on is within 2 (or half) of how many the series then took, and 0 at the last.
+#[test]
+fn the_cells_method_says_how_many_bounces_are_left() {
+    use tprf::render::{BounceOutlook, PhaseReport, render_reporting};
+    let scene = common::load("scenes/corner.json");
+    let settings = RenderSettings {
+        cell_size_m: 0.25,
+        eye_grid: 16,
+        ..Default::default()
+    };
+    let outlooks: Mutex<Vec<(usize, BounceOutlook)>> = Mutex::new(Vec::new());
+    render_reporting(&scene, Method::Cells, &settings, &|_| {}, &|r| {
+        if let PhaseReport::Bounce { k, left } = r {
+            outlooks.lock().unwrap().push((k, left));
+        }
+    })
+    .unwrap();
+    let outlooks = outlooks.into_inner().unwrap();
+    let last = outlooks.len();
+    assert!(last >= 5, "{outlooks:?}");
+    assert_eq!(outlooks[last - 1].1.bounces_left, Some(0), "{outlooks:?}");
+    for pair in outlooks.windows(2) {
+        assert!(pair[1].1.bound < pair[0].1.bound, "{outlooks:?}");
+    }
+    for (k, left) in &outlooks[2..last - 1] {
+        let actual = last - k;
+        let said = left
+            .bounces_left
+            .expect("a contracting transfer says how many");
+        assert!(
+            said.abs_diff(actual) <= 2.max(actual / 2),
+            "after bounce {k}: said {said} more, {actual} followed ({outlooks:?})"
+        );
+        assert!(left.bound > left.target, "{outlooks:?}");
     }
 }

@@ -125,7 +125,7 @@ fn describe_cost(c: &tprf::render::CellsCost) -> String {
         String::new()
     };
     format!(
-        "cost       about {} on {} worker(s): an estimate from the counts below and rates measured on a 2-core machine (within a factor of about 3 there; scale by yours)\n\
+        "cost       about {} on {} worker(s): an estimate from the counts below and rates measured on a 2-core machine (within about 3x there, except where the light leaves the window long before the transfer's contraction stops the series, as in the white box: fewer bounces run; scale by your machine)\n\
          \x20          {} up to bounce 1 ({:.2e} shadow rays, {:.2e} patch links, {:.2e} gather kernels); {} for bounce 2{receivers}; \
          then {} per bounce ({:.2e} links x {} time bins, and the gathers) for about {} bounces in all \
          (the transfer contracts by about {:.3} per bounce on a 4x coarser tessellation); a render's progress says how many are left as it runs\n",

@@ -211,12 +211,22 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
     };
     let phase_started = Instant::now();
+    let unit = scene.eye.response.quantity().unit();
+    // When the last bounce ended, for the time one bounce takes.
+    let last_bounce = std::sync::Mutex::new((Instant::now(), 0usize));
     let phases = |report: tprf::render::PhaseReport| {
         let line = match report {
             tprf::render::PhaseReport::Phase { name, seconds } => {
                 format!("{name} done in {seconds:.2} s")
             }
-            tprf::render::PhaseReport::Bounce { k } => format!("bounce {k} seen by the eye"),
+            tprf::render::PhaseReport::Bounce { k, left } => {
+                let mut last = last_bounce.lock().unwrap_or_else(|e| e.into_inner());
+                let now = Instant::now();
+                // Bounces 3 and up cost about the same; bounces 1 and 2 include their own work.
+                let per_bounce = (last.1 >= 2).then(|| (now - last.0).as_secs_f64());
+                *last = (now, k);
+                describe_bounce(k, &left, unit, per_bounce)
+            }
         };
         // A line per phase on standard error, so a log shows where a long run is; the
         // spinner (on a terminal) shows the latest.
@@ -333,6 +343,32 @@ fn refuse_if_too_long(
     }
     eprintln!("estimate   {estimate}");
     Ok(())
+}
+
+/// A progress line of the cells series after bounce `k`: what the rest can add (in `unit`),
+/// what the stop waits for, and about how many bounces (and, from `per_bounce` seconds, how long)
+/// are left.
+fn describe_bounce(
+    k: usize,
+    left: &tprf::render::BounceOutlook,
+    unit: &str,
+    per_bounce: Option<f64>,
+) -> String {
+    let rest = if left.bound.is_finite() {
+        format!(
+            "the rest adds at most {:.3e} {unit}, the stop waits for {:.3e} {unit}",
+            left.bound, left.target
+        )
+    } else {
+        "no bound on the rest yet".to_string()
+    };
+    let to_go = match (left.bounces_left, per_bounce) {
+        (Some(0), _) => "; the series stops here".to_string(),
+        (Some(n), Some(s)) => format!("; about {n} more bounce(s), ~{:.1} s", n as f64 * s),
+        (Some(n), None) => format!("; about {n} more bounce(s)"),
+        (None, _) => String::new(),
+    };
+    format!("bounce {k} seen by the eye; {rest}{to_go}")
 }
 
 /// A duration in the largest unit that keeps it readable: `45 s`, `12.0 min`, `3.2 h`, `41 days`.

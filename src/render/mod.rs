@@ -152,9 +152,9 @@ impl<'a> PhaseClock<'a> {
         (self.report)(PhaseReport::Phase { name, seconds });
     }
 
-    /// Report that bounce `k` has been scattered and seen by the eye.
-    pub(crate) fn bounce_done(&self, k: usize) {
-        (self.report)(PhaseReport::Bounce { k });
+    /// Report that bounce `k` has been scattered and seen by the eye, with what is left.
+    pub(crate) fn bounce_done(&self, k: usize, left: BounceOutlook) {
+        (self.report)(PhaseReport::Bounce { k, left });
     }
 }
 
@@ -165,7 +165,19 @@ impl<'a> PhaseClock<'a> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PhaseReport {
     Phase { name: &'static str, seconds: f64 },
-    Bounce { k: usize },
+    Bounce { k: usize, left: BounceOutlook },
+}
+
+/// What is left after a bounce of the cells series, in the TPRF's unit: the bound (or, where the
+/// transfer does not provably contract, the estimate; infinite when there is neither) on what
+/// the bounces not computed can add inside the window, what the stop rule waits for (`--tol` of
+/// what the window has seen), and the bounces still to go at the rate the bound has been falling
+/// (0 when the series stops here, `None` when the rate does not say).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BounceOutlook {
+    pub bound: f64,
+    pub target: f64,
+    pub bounces_left: Option<usize>,
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]

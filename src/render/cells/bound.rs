@@ -6,6 +6,7 @@ use super::grid::Grid;
 use super::patches::Side;
 use super::{EyeSample, MAX_ITERATIONS};
 use crate::geometry::Vec3;
+use crate::render::BounceOutlook;
 use rayon::prelude::*;
 use std::f64::consts::FRAC_1_PI;
 
@@ -16,6 +17,8 @@ pub(super) struct Remainder {
     eye_per_flux: f64,
     shortest_to_eye: Vec<f64>,
     previous_live_flux: f64,
+    /// What was left after the last bounce, for the progress report.
+    outlook: BounceOutlook,
 }
 
 /// How the iteration ended: the bound (or estimate) on what was left out, and why it stopped.
@@ -48,7 +51,17 @@ impl Remainder {
             eye_per_flux,
             shortest_to_eye,
             previous_live_flux: 0.0,
+            outlook: BounceOutlook {
+                bound: f64::INFINITY,
+                target: 0.0,
+                bounces_left: None,
+            },
         }
+    }
+
+    /// What was left after the last bounce [`Self::after_bounce`] saw.
+    pub fn outlook(&self) -> BounceOutlook {
+        self.outlook
     }
 
     pub fn contraction(&self) -> f64 {
@@ -122,7 +135,31 @@ impl Remainder {
             bound = estimate;
             estimated = true;
         }
-        if live_flux == 0.0 || bound <= tolerance * seen_in_window || k >= MAX_ITERATIONS {
+        let target = tolerance * seen_in_window;
+        let stops = live_flux == 0.0 || bound <= target || k >= MAX_ITERATIONS;
+        // The rest shrinks by the observed decay of the flux per bounce (the contraction until
+        // there is one to observe): the bounces until the bound, or the estimate, is below the
+        // target.
+        let shown = if bound.is_finite() { bound } else { estimate };
+        let rate = if decay < 1.0 && k >= 2 {
+            decay
+        } else {
+            contraction
+        };
+        self.outlook = BounceOutlook {
+            bound: if stops && live_flux == 0.0 {
+                0.0
+            } else {
+                shown
+            },
+            target,
+            bounces_left: if stops {
+                Some(0)
+            } else {
+                bounces_until(shown, target, rate).map(|n| n.min(MAX_ITERATIONS - k))
+            },
+        };
+        if stops {
             let window_exhausted = live_flux == 0.0;
             if window_exhausted {
                 bound = 0.0;
@@ -136,6 +173,20 @@ impl Remainder {
         }
         None
     }
+}
+
+/// Bounces until `bound`, shrinking by `rate` per bounce, is at most `target` (at least 1);
+/// `None` when it does not shrink or is not known.
+fn bounces_until(bound: f64, target: f64, rate: f64) -> Option<usize> {
+    if !(bound.is_finite() && target > 0.0 && rate > 0.0 && rate < 1.0) {
+        return None;
+    }
+    let n = ((target / bound).ln() / rate.ln()).ceil();
+    Some(if n.is_finite() {
+        n.max(1.0) as usize
+    } else {
+        1
+    })
 }
 
 impl Stop {

@@ -60,15 +60,16 @@ pub(super) fn iterate(
             stats,
             clock,
         );
-        clock.bounce_done(k);
-        if let Some(stop) = remainder.after_bounce(
+        let stop = remainder.after_bounce(
             k,
             cx.sides,
             &bounce.radiosity,
             &cx.grid,
             eye_layers,
             cx.settings.tolerance,
-        ) {
+        );
+        clock.bounce_done(k, remainder.outlook());
+        if let Some(stop) = stop {
             return stop;
         }
         next_irradiance(cx, k, eye, links, remainder, &mut bounce, stats, clock);
