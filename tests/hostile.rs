@@ -907,6 +907,50 @@ fn absurd_string_sizes_in_a_histogram_capture_are_refused_by_file_and_field() {
     );
 }
 
+/// A stream log whose capture.json vouches for more than the memory limit (a sparse file of
+/// 2.5 GiB, past the 2 GiB `ulimit -v`) is hashed a chunk at a time and refused for its checksum
+/// (it was read whole before: the allocation failed and the process aborted); one longer than
+/// what capture.json vouches for plus one raw text's limit, or shorter, is refused unread.
+#[test]
+fn a_stream_log_is_checked_in_bounded_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("log.txt"), ams_log(2).join("\n") + "\n").unwrap();
+    run(d, &["import", "ams-text", "log.txt", "-o", "ams"]).assert_code(0);
+    let vouched: u64 = 5 << 29;
+    for (name, size, words) in [
+        (
+            "huge",
+            vouched,
+            &["stream.raw.txt", "SHA-256 of the first"][..],
+        ),
+        (
+            "longer",
+            vouched + (65 << 20),
+            &["stream.raw.txt", "vouches for"][..],
+        ),
+        (
+            "shorter",
+            vouched - 1,
+            &["stream.raw.txt", "vouches for"][..],
+        ),
+    ] {
+        let bundle = copy_bundle(&d.join("ams"), &d.join(name));
+        std::fs::File::create(bundle.join("stream.raw.txt"))
+            .unwrap()
+            .set_len(size)
+            .unwrap();
+        edit_manifest(&bundle, |m| {
+            m["stream_log"] = serde_json::json!({
+                "file": "stream.raw.txt", "bytes": vouched, "sha256": "0".repeat(64),
+            })
+        });
+        run(d, &["replay", name])
+            .assert_code(3)
+            .assert_stderr_has(words);
+    }
+}
+
 // ---- 4. Capture interruption reasons -----------------------------------------------------------
 
 fn manifest_of(bundle: &Path) -> serde_json::Value {

@@ -106,7 +106,7 @@ fn the_cells_method_reports_its_phases_and_bounces_as_they_end() {
 /// `tprf check --method cells` estimates what a render costs from its plan (counts of shadow
 /// rays, links, kernels and bounces times rates measured on a 2-core machine): on four scenes of
 /// different kinds (an open corner, two rooms through a door, a point-lit plane seen by 9 zones)
-/// the measured render on the same 2 workers is within a factor of 4 of the estimate either way
+/// the faster of two renders on the same 2 workers is within a factor of 4 of the estimate either way
 /// (about 3 was measured when the rates were set; the rest is room for a loaded CI machine).
 #[test]
 fn the_cells_cost_estimate_is_within_a_factor_of_four_of_a_measured_render() {
@@ -128,11 +128,15 @@ fn the_cells_cost_estimate_is_within_a_factor_of_four_of_a_measured_render() {
             eye_grid,
             ..Default::default()
         };
+        // The faster of two renders: a machine busy with other work slows one down.
         let (plan, measured) = pool.install(|| {
             let plan = cells_plan(&loaded, &settings).unwrap();
-            let started = Instant::now();
-            render(&loaded, Method::Cells, &settings, &|_| {}).unwrap();
-            (plan, started.elapsed().as_secs_f64())
+            let timed = || {
+                let started = Instant::now();
+                render(&loaded, Method::Cells, &settings, &|_| {}).unwrap();
+                started.elapsed().as_secs_f64()
+            };
+            (plan, timed().min(timed()))
         });
         let cost = &plan.cost;
         assert_eq!(cost.workers, 2);

@@ -457,6 +457,59 @@ fn read_raw_samples(path: &Path, points: usize, width: usize) -> Result<Vec<u8>,
     Ok(raw)
 }
 
+/// The stream log's first `vouched` bytes against `sha256`, hashed a chunk at a time so memory
+/// stays bounded whatever the log's size. The log may run past what capture.json vouches for by
+/// the lines appended after it was last written (a crash after an append, before the next
+/// capture.json): by at most one raw text's limit; a shorter log, or a longer one, is refused
+/// before anything is read.
+fn check_stream_log(path: &Path, vouched: u64, sha256: &str) -> Result<(), CaptureError> {
+    use sha2::Digest;
+    use std::io::Read;
+    let Opened { file, metadata } =
+        open_input(path, "stream log", false).map_err(|e| io_or_input(path, e))?;
+    let size = metadata.len();
+    if size < vouched || size - vouched > MAX_RAW_TEXT_BYTES {
+        return Err(CaptureError::Corrupt {
+            path: path.to_path_buf(),
+            problem: format!(
+                "{size} bytes, capture.json vouches for {vouched} (and at most {MAX_RAW_TEXT_BYTES} more may follow)"
+            ),
+        });
+    }
+    let mut hasher = sha2::Sha256::new();
+    let mut reader = file.take(vouched);
+    let mut chunk = vec![0u8; 1 << 20];
+    let mut read_so_far = 0u64;
+    loop {
+        let n = reader.read(&mut chunk).map_err(|source| CaptureError::Io {
+            path: path.to_path_buf(),
+            action: "reading",
+            source,
+        })?;
+        if n == 0 {
+            break;
+        }
+        hasher.update(&chunk[..n]);
+        read_so_far += n as u64;
+    }
+    if read_so_far != vouched {
+        return Err(CaptureError::Corrupt {
+            path: path.to_path_buf(),
+            problem: format!("ended after {read_so_far} bytes, capture.json vouches for {vouched}"),
+        });
+    }
+    let actual = super::hex_string(&hasher.finalize());
+    if actual != sha256 {
+        return Err(CaptureError::Corrupt {
+            path: path.to_path_buf(),
+            problem: format!(
+                "SHA-256 of the first {vouched} bytes is {actual}, capture.json records {sha256}: the file was changed or damaged"
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// A raw source file's lines, each within what a reader of the source keeps.
 fn check_raw(path: &Path, bytes: &[u8]) -> Result<(), CaptureError> {
     check_raw_lines(bytes).map_err(|problem| CaptureError::Corrupt {
@@ -651,28 +704,7 @@ fn read_frames(dir: &Path, m: &HistogramManifest) -> Result<HistogramCapture, Ca
         check_raw(&path, &bytes)?;
     }
     if let Some(log) = &m.stream_log {
-        let path = dir.join(&log.file);
-        // The log may run past what capture.json vouches for by the lines appended after it
-        // was last written: bounded by that much plus one raw text's limit.
-        let bytes = read(
-            &path,
-            "stream log",
-            log.bytes.saturating_add(MAX_RAW_TEXT_BYTES),
-        )?;
-        // A crash after an append and before the next capture.json leaves more bytes than the
-        // manifest names: the prefix it vouches for is checked.
-        let vouched = usize::try_from(log.bytes)
-            .ok()
-            .and_then(|n| bytes.get(..n))
-            .ok_or_else(|| CaptureError::Corrupt {
-                path: path.clone(),
-                problem: format!(
-                    "{} bytes, capture.json vouches for {}",
-                    bytes.len(),
-                    log.bytes
-                ),
-            })?;
-        check_sha(&path, vouched, &log.sha256)?;
+        check_stream_log(&dir.join(&log.file), log.bytes, &log.sha256)?;
     }
     Ok(HistogramCapture {
         sensor_model: m.sensor_model.clone(),
