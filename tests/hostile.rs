@@ -458,6 +458,31 @@ fn outputs_that_are_fifos_or_devices_are_refused_before_any_work() {
     );
 }
 
+#[test]
+fn a_link_planted_at_the_rig_path_files_temporary_name_does_not_redirect_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let victim = dir.path().join("victim.txt");
+    std::fs::write(&victim, "precious\n").unwrap();
+    symlink(&victim, dir.path().join("pty.partial")).unwrap();
+    let mut child = Command::new(TPRF)
+        .args(["mock-rig", "--text", "--path-file", "pty"])
+        .current_dir(dir.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let path_file = dir.path().join("pty");
+    let started = Instant::now();
+    while !path_file.exists() && started.elapsed() < DEADLINE {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious\n");
+    let pty = std::fs::read_to_string(&path_file).unwrap();
+    assert!(pty.starts_with("/dev/"), "{pty:?}");
+}
+
 // ---- 2. Inputs that are not regular files ---------------------------------------------------
 
 /// A scene whose only shape is the mesh `file` (relative to the scene).
@@ -872,6 +897,14 @@ fn absurd_string_sizes_in_a_histogram_capture_are_refused_by_file_and_field() {
                 move |m| m["imported"]["source"] = long.clone().into()
             }),
             &["capture.json", "imported.source is 10485760 bytes long"],
+        ),
+        (
+            "source-size",
+            Box::new(|m| m["imported"]["source_bytes"] = (5u64 << 30).into()),
+            &[
+                "capture.json",
+                "imported.source_bytes 5368709120 is more than",
+            ],
         ),
         (
             "checksum",

@@ -357,6 +357,14 @@ fn check_histogram(m: &HistogramManifest) -> Result<(), String> {
 }
 
 fn check_imported(imported: &Imported) -> Result<(), String> {
+    // The copy is read whole to check its SHA-256: no import takes a larger source.
+    if imported.source_bytes > crate::import::MAX_SOURCE_BYTES {
+        return Err(format!(
+            "imported.source_bytes {} is more than any import reads ({})",
+            imported.source_bytes,
+            crate::import::MAX_SOURCE_BYTES
+        ));
+    }
     match source_copy_name(&imported.importer) {
         Some(copy) if copy == imported.source_copy => Ok(()),
         Some(copy) => Err(format!(

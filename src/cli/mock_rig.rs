@@ -135,12 +135,10 @@ pub fn run(args: MockRigArgs) -> Result<()> {
 fn announce(pty: &tprf::mock::pty_rig::PtyRig, args: &MockRigArgs) -> Result<()> {
     use std::io::Write;
     if let Some(path) = &args.path_file {
-        let mut partial = path.as_os_str().to_owned();
-        partial.push(".partial");
-        let partial = PathBuf::from(partial);
-        std::fs::write(&partial, format!("{}\n", pty.path()))
-            .and_then(|()| std::fs::rename(&partial, path))
-            .with_context(|| format!("{}: cannot write the path file", path.display()))?;
+        // Through the one atomic writer: a fixed `.partial` name written with a plain create
+        // followed a link planted there.
+        tprf::files::write_atomically(path, format!("{}\n", pty.path()).as_bytes())
+            .context("cannot write the path file")?;
     }
     let mut out = super::stdout::stdout();
     writeln!(out, "{}", pty.path())?;
