@@ -355,6 +355,134 @@ fn a_link_planted_at_the_port_files_temporary_name_does_not_redirect_it() {
     assert!(port.trim().parse::<u16>().is_ok_and(|p| p > 0), "{port:?}");
 }
 
+/// Outputs that name a FIFO, a device or a socket (or a link to one) are refused at once, before
+/// the render or the sensing starts, and left as they were: opening a FIFO to write blocks until
+/// something reads it (the render hung), and renaming over a device replaces it.
+#[test]
+fn outputs_that_are_fifos_or_devices_are_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    quick_render(d, "t.json").assert_code(0);
+    mkfifo(&d.join("fifo.csv"));
+    symlink("/dev/null", d.join("null.csv")).unwrap();
+    let socket = std::os::unix::net::UnixListener::bind(d.join("sock.csv")).unwrap();
+    let plane = repo("scenes/plane.json");
+    let plane = plane.to_str().unwrap();
+    // Billions of paths: had it started, the render would run past the deadline.
+    let huge = ["--samples", "100000000000", "--yes"];
+    for (output, kind) in [
+        ("fifo.csv", "a FIFO"),
+        ("null.csv", "a character device (it links to /dev/null)"),
+        ("sock.csv", "a socket"),
+    ] {
+        let mut args = vec!["render", plane, "-o", output];
+        args.extend(huge);
+        run(d, &args).assert_code(1).assert_stderr_has(&[
+            output,
+            "(-o)",
+            kind,
+            "not a regular file",
+        ]);
+        let mut args = vec!["render", plane, "--sensor", "scope-photodiode"];
+        args.extend(["--measurement", output]);
+        args.extend(huge);
+        run(d, &args)
+            .assert_code(1)
+            .assert_stderr_has(&[output, "--measurement", kind]);
+        run(
+            d,
+            &[
+                "sense",
+                "t.json",
+                "--sensor",
+                "scope-photodiode",
+                "-o",
+                output,
+            ],
+        )
+        .assert_code(1)
+        .assert_stderr_has(&[output, kind]);
+    }
+    // The sidecar beside a measurement too.
+    mkfifo(&d.join("m.sensor.json"));
+    run(
+        d,
+        &[
+            "sense",
+            "t.json",
+            "--sensor",
+            "scope-photodiode",
+            "-o",
+            "m.csv",
+        ],
+    )
+    .assert_code(1)
+    .assert_stderr_has(&["m.sensor.json", "sidecar", "a FIFO"]);
+    // The mock scope's port file, written through the one writer as the port is bound.
+    mkfifo(&d.join("port"));
+    run(
+        d,
+        &[
+            "mock-scope",
+            "--listen",
+            "127.0.0.1:0",
+            "--port-file",
+            "port",
+        ],
+    )
+    .assert_code(1)
+    .assert_stderr_has(&["port", "a FIFO"]);
+    use std::os::unix::fs::FileTypeExt;
+    let kind = |name: &str| std::fs::symlink_metadata(d.join(name)).unwrap().file_type();
+    for fifo in ["fifo.csv", "m.sensor.json", "port"] {
+        assert!(kind(fifo).is_fifo(), "{fifo} was replaced");
+    }
+    assert!(kind("null.csv").is_symlink() && kind("sock.csv").is_socket());
+    assert!(
+        std::fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+    drop(socket);
+    assert_eq!(
+        names_in(d),
+        [
+            "fifo.csv",
+            "m.sensor.json",
+            "null.csv",
+            "port",
+            "sock.csv",
+            "t.json"
+        ]
+    );
+}
+
+#[test]
+fn a_link_planted_at_the_rig_path_files_temporary_name_does_not_redirect_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let victim = dir.path().join("victim.txt");
+    std::fs::write(&victim, "precious\n").unwrap();
+    symlink(&victim, dir.path().join("pty.partial")).unwrap();
+    let mut child = Command::new(TPRF)
+        .args(["mock-rig", "--text", "--path-file", "pty"])
+        .current_dir(dir.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let path_file = dir.path().join("pty");
+    let started = Instant::now();
+    while !path_file.exists() && started.elapsed() < DEADLINE {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious\n");
+    let pty = std::fs::read_to_string(&path_file).unwrap();
+    assert!(pty.starts_with("/dev/"), "{pty:?}");
+}
+
 // ---- 2. Inputs that are not regular files ---------------------------------------------------
 
 /// A scene whose only shape is the mesh `file` (relative to the scene).
@@ -683,6 +811,177 @@ fn export_of_an_interrupted_capture_keeps_what_it_was() {
     );
     // The export is itself a bundle that replays as incomplete.
     run(d, &["replay", "again"]).assert_code(5);
+}
+
+/// A TMF882x text log of `frames` frames (address 65, small counts), as the ams driver prints it.
+fn ams_log(frames: usize) -> Vec<String> {
+    use tprf::import::ams_text::{BINS, OBJ_FIELDS, encode_frame};
+    let mut obj = [0u64; OBJ_FIELDS - 1];
+    obj[0] = 65;
+    let mut lines = Vec::new();
+    for f in 0..frames {
+        obj[1] = f as u64;
+        let zones = vec![vec![f as f64 + 2.0; BINS]; 9];
+        lines.extend(
+            encode_frame(65, &[1.0; BINS], &zones, &obj)
+                .lines()
+                .map(str::to_string),
+        );
+    }
+    lines
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// A 10 MB line in a TMF882x log is kept cut and fails its frame, naming its line and length,
+/// so the bundle tprf writes stays readable; a bundle edited to hold 10 MB strings (a field, a
+/// parameter's name, a raw source line) or a checksum that is not one is refused, naming the
+/// file and the field, and the error does not carry the 10 MB on.
+#[test]
+fn absurd_string_sizes_in_a_histogram_capture_are_refused_by_file_and_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let ten_mb = "7".repeat(10 << 20);
+    let mut lines = ams_log(3);
+    // Frame 2's sub-packet 4: a field of 10 MB.
+    lines[31 + 4] = format!("#Raw,65,4,{ten_mb}");
+    std::fs::write(d.join("log.txt"), lines.join("\n") + "\n").unwrap();
+    let ran = run(d, &["import", "ams-text", "log.txt", "-o", "ams"]);
+    ran.assert_code(0);
+    assert!(ran.stdout.contains("imported 2 frames"), "{ran:?}");
+    let m = manifest_of(&d.join("ams"));
+    let problem = m["gaps"][0]["problem"].as_str().unwrap();
+    assert!(
+        problem.contains("line 36")
+            && problem.contains(&format!("{} bytes long", ten_mb.len() + 10)),
+        "{problem}"
+    );
+    let gap_bytes = std::fs::metadata(d.join("ams/gap-0001.raw.txt"))
+        .unwrap()
+        .len();
+    assert!(gap_bytes < 64 << 10, "the gap kept {gap_bytes} bytes");
+    run(d, &["replay", "ams"]).assert_code(0);
+
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let long = ten_mb.clone();
+    let cases: Vec<(&str, Edit, &[&str])> = vec![
+        (
+            "position",
+            Box::new(move |m| m["frames"][0]["source_position"] = long.clone().into()),
+            &[
+                "capture.json",
+                "frames[0].source_position is 10485760 bytes long",
+            ],
+        ),
+        (
+            "name",
+            Box::new({
+                let long = ten_mb.clone();
+                move |m| m["frames"][1]["parameters"]["values"][long.as_str()] = 1.0.into()
+            }),
+            &[
+                "capture.json",
+                "a field name in frames[1].parameters.values",
+            ],
+        ),
+        (
+            "resource",
+            Box::new({
+                let long = ten_mb.clone();
+                move |m| m["imported"]["source"] = long.clone().into()
+            }),
+            &["capture.json", "imported.source is 10485760 bytes long"],
+        ),
+        (
+            "source-size",
+            Box::new(|m| m["imported"]["source_bytes"] = (5u64 << 30).into()),
+            &[
+                "capture.json",
+                "imported.source_bytes 5368709120 is more than",
+            ],
+        ),
+        (
+            "checksum",
+            Box::new(|m| m["gaps"][0]["raw_sha256"] = "not-hex".into()),
+            &["capture.json", "gaps[0].raw_sha256", "not a SHA-256"],
+        ),
+    ];
+    for (name, edit, words) in cases {
+        let bundle = copy_bundle(&d.join("ams"), &d.join(name));
+        edit_manifest(&bundle, edit);
+        let ran = run(d, &["replay", name]);
+        ran.assert_code(3).assert_stderr_has(words);
+        assert!(
+            ran.stderr.len() < 4096,
+            "{name}: {} bytes of stderr",
+            ran.stderr.len()
+        );
+    }
+    // A raw source file holding one 10 MB line, its checksum updated to match.
+    let bundle = copy_bundle(&d.join("ams"), &d.join("raw-line"));
+    let raw = format!("#Raw,65,0,{ten_mb}\n");
+    std::fs::write(bundle.join("histogram-0001.raw.txt"), &raw).unwrap();
+    edit_manifest(&bundle, |m| {
+        m["frames"][0]["raw_sha256"] = sha256_hex(raw.as_bytes()).into()
+    });
+    let ran = run(d, &["replay", "raw-line"]);
+    ran.assert_code(3)
+        .assert_stderr_has(&["histogram-0001.raw.txt", "line 1 is 10485770 bytes long"]);
+    assert!(
+        ran.stderr.len() < 4096,
+        "{} bytes of stderr",
+        ran.stderr.len()
+    );
+}
+
+/// A stream log whose capture.json vouches for more than the memory limit (a sparse file of
+/// 2.5 GiB, past the 2 GiB `ulimit -v`) is hashed a chunk at a time and refused for its checksum
+/// (it was read whole before: the allocation failed and the process aborted); one longer than
+/// what capture.json vouches for plus one raw text's limit, or shorter, is refused unread.
+#[test]
+fn a_stream_log_is_checked_in_bounded_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("log.txt"), ams_log(2).join("\n") + "\n").unwrap();
+    run(d, &["import", "ams-text", "log.txt", "-o", "ams"]).assert_code(0);
+    let vouched: u64 = 5 << 29;
+    for (name, size, words) in [
+        (
+            "huge",
+            vouched,
+            &["stream.raw.txt", "SHA-256 of the first"][..],
+        ),
+        (
+            "longer",
+            vouched + (65 << 20),
+            &["stream.raw.txt", "vouches for"][..],
+        ),
+        (
+            "shorter",
+            vouched - 1,
+            &["stream.raw.txt", "vouches for"][..],
+        ),
+    ] {
+        let bundle = copy_bundle(&d.join("ams"), &d.join(name));
+        std::fs::File::create(bundle.join("stream.raw.txt"))
+            .unwrap()
+            .set_len(size)
+            .unwrap();
+        edit_manifest(&bundle, |m| {
+            m["stream_log"] = serde_json::json!({
+                "file": "stream.raw.txt", "bytes": vouched, "sha256": "0".repeat(64),
+            })
+        });
+        run(d, &["replay", name])
+            .assert_code(3)
+            .assert_stderr_has(words);
+    }
 }
 
 // ---- 4. Capture interruption reasons -----------------------------------------------------------

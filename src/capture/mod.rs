@@ -20,6 +20,7 @@ mod manifest;
 mod pulser_record;
 mod reader;
 mod record_spool;
+mod text_limits;
 mod writer;
 
 pub use atomic::write_file as write_file_atomically;

@@ -21,11 +21,9 @@ use std::path::{Path, PathBuf};
 /// The most a `capture.json` may be: thousands of shots of a few kilobytes each fit many
 /// times over; a larger one is refused before it is read.
 const MAX_MANIFEST_BYTES: u64 = 256 << 20;
-/// The longest text field of a manifest (an identity field, a unit, a time stamp, a resource).
-const MAX_TEXT_BYTES: usize = 4096;
-/// The longest preamble: an instrument's is a few hundred bytes, an imported source's channel
-/// description a few kilobytes.
-const MAX_PREAMBLE_BYTES: usize = 64 << 10;
+use super::text_limits::{
+    MAX_PREAMBLE_BYTES, MAX_TEXT_BYTES, check_manifest_text, check_raw_lines,
+};
 /// The longest number in a data CSV (`-1.2345678901234567e-308` is 24 bytes), with its comma.
 const MAX_NUMBER_BYTES: u64 = 32;
 /// The longest row of a waveform CSV: two numbers and a newline.
@@ -98,6 +96,11 @@ pub fn parse_manifest(bytes: &[u8], path: &Path) -> Result<Manifest, CaptureErro
         problem,
     };
     let probe: Probe = json_file::parse_bytes(path, bytes).map_err(CaptureError::Manifest)?;
+    // Every string and name of either kind capped before the typed reading carries them on.
+    let text: serde_json::Value =
+        json_file::parse_bytes(path, bytes).map_err(CaptureError::Manifest)?;
+    check_manifest_text(&text).map_err(corrupt)?;
+    drop(text);
     if probe.format != FORMAT_NAME
         || !(OLDEST_FORMAT_VERSION..=FORMAT_VERSION).contains(&probe.format_version)
     {
@@ -393,6 +396,14 @@ fn check_histogram(m: &HistogramManifest) -> Result<(), String> {
 }
 
 fn check_imported(imported: &Imported) -> Result<(), String> {
+    // The copy is read whole to check its SHA-256: no import takes a larger source.
+    if imported.source_bytes > crate::import::MAX_SOURCE_BYTES {
+        return Err(format!(
+            "imported.source_bytes {} is more than any import reads ({})",
+            imported.source_bytes,
+            crate::import::MAX_SOURCE_BYTES
+        ));
+    }
     match source_copy_name(&imported.importer) {
         Some(copy) if copy == imported.source_copy => Ok(()),
         Some(copy) => Err(format!(
@@ -491,6 +502,67 @@ fn read_raw_samples(path: &Path, points: usize, width: usize) -> Result<Vec<u8>,
             source,
         })?;
     Ok(raw)
+}
+
+/// The stream log's first `vouched` bytes against `sha256`, hashed a chunk at a time so memory
+/// stays bounded whatever the log's size. The log may run past what capture.json vouches for by
+/// the lines appended after it was last written (a crash after an append, before the next
+/// capture.json): by at most one raw text's limit; a shorter log, or a longer one, is refused
+/// before anything is read.
+fn check_stream_log(path: &Path, vouched: u64, sha256: &str) -> Result<(), CaptureError> {
+    use sha2::Digest;
+    use std::io::Read;
+    let Opened { file, metadata } =
+        open_input(path, "stream log", false).map_err(|e| io_or_input(path, e))?;
+    let size = metadata.len();
+    if size < vouched || size - vouched > MAX_RAW_TEXT_BYTES {
+        return Err(CaptureError::Corrupt {
+            path: path.to_path_buf(),
+            problem: format!(
+                "{size} bytes, capture.json vouches for {vouched} (and at most {MAX_RAW_TEXT_BYTES} more may follow)"
+            ),
+        });
+    }
+    let mut hasher = sha2::Sha256::new();
+    let mut reader = file.take(vouched);
+    let mut chunk = vec![0u8; 1 << 20];
+    let mut read_so_far = 0u64;
+    loop {
+        let n = reader.read(&mut chunk).map_err(|source| CaptureError::Io {
+            path: path.to_path_buf(),
+            action: "reading",
+            source,
+        })?;
+        if n == 0 {
+            break;
+        }
+        hasher.update(&chunk[..n]);
+        read_so_far += n as u64;
+    }
+    if read_so_far != vouched {
+        return Err(CaptureError::Corrupt {
+            path: path.to_path_buf(),
+            problem: format!("ended after {read_so_far} bytes, capture.json vouches for {vouched}"),
+        });
+    }
+    let actual = super::hex_string(&hasher.finalize());
+    if actual != sha256 {
+        return Err(CaptureError::Corrupt {
+            path: path.to_path_buf(),
+            problem: format!(
+                "SHA-256 of the first {vouched} bytes is {actual}, capture.json records {sha256}: the file was changed or damaged"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// A raw source file's lines, each within what a reader of the source keeps.
+fn check_raw(path: &Path, bytes: &[u8]) -> Result<(), CaptureError> {
+    check_raw_lines(bytes).map_err(|problem| CaptureError::Corrupt {
+        path: path.to_path_buf(),
+        problem,
+    })
 }
 
 fn check_sha(path: &Path, bytes: &[u8], expected: &str) -> Result<(), CaptureError> {
@@ -657,11 +729,9 @@ fn read_frames(dir: &Path, m: &HistogramManifest) -> Result<HistogramCapture, Ca
         check_sha(&csv_path, &csv, &record.csv_sha256)?;
         if let (Some(raw), Some(sha)) = (&record.raw, &record.raw_sha256) {
             let raw_path = dir.join(raw);
-            check_sha(
-                &raw_path,
-                &read(&raw_path, "raw text", MAX_RAW_TEXT_BYTES)?,
-                sha,
-            )?;
+            let bytes = read(&raw_path, "raw text", MAX_RAW_TEXT_BYTES)?;
+            check_sha(&raw_path, &bytes, sha)?;
+            check_raw(&raw_path, &bytes)?;
         }
         let (zones, reference) = parse_frame_csv(&csv, &csv_path, m.zones, m.reference, m.bins)?;
         frames.push(HistogramFrame {
@@ -676,35 +746,12 @@ fn read_frames(dir: &Path, m: &HistogramManifest) -> Result<HistogramCapture, Ca
     }
     for gap in &m.gaps {
         let path = dir.join(&gap.raw);
-        check_sha(
-            &path,
-            &read(&path, "raw text", MAX_RAW_TEXT_BYTES)?,
-            &gap.raw_sha256,
-        )?;
+        let bytes = read(&path, "raw text", MAX_RAW_TEXT_BYTES)?;
+        check_sha(&path, &bytes, &gap.raw_sha256)?;
+        check_raw(&path, &bytes)?;
     }
     if let Some(log) = &m.stream_log {
-        let path = dir.join(&log.file);
-        // The log may run past what capture.json vouches for by the lines appended after it
-        // was last written: bounded by that much plus one raw text's limit.
-        let bytes = read(
-            &path,
-            "stream log",
-            log.bytes.saturating_add(MAX_RAW_TEXT_BYTES),
-        )?;
-        // A crash after an append and before the next capture.json leaves more bytes than the
-        // manifest names: the prefix it vouches for is checked.
-        let vouched = usize::try_from(log.bytes)
-            .ok()
-            .and_then(|n| bytes.get(..n))
-            .ok_or_else(|| CaptureError::Corrupt {
-                path: path.clone(),
-                problem: format!(
-                    "{} bytes, capture.json vouches for {}",
-                    bytes.len(),
-                    log.bytes
-                ),
-            })?;
-        check_sha(&path, vouched, &log.sha256)?;
+        check_stream_log(&dir.join(&log.file), log.bytes, &log.sha256)?;
     }
     Ok(HistogramCapture {
         sensor_model: m.sensor_model.clone(),
