@@ -180,7 +180,7 @@ fn open_port(resource: &Resource) -> Result<Box<dyn Transport>> {
         .fail_as(Failure::Device)
 }
 
-/// One shot lit by the rig: the scope armed first, then the burst, then the trigger awaited
+/// One shot lit by the rig: the scope armed first (and its arming confirmed), then the burst, then the trigger awaited
 /// and the firmware's account read, then the record.
 pub(super) fn fired_shot(
     scope: &mut dyn Oscilloscope,
@@ -189,6 +189,9 @@ pub(super) fn fired_shot(
     trigger_timeout: Duration,
 ) -> Result<(tprf::device::scope::Waveform, FireRecord)> {
     scope.single().context("arming the scope")?;
+    // The scope has armed before the rig fires: over a socket the single-shot command could
+    // still be in flight, and the pulse would come before the scope could see it.
+    scope.sync().context("waiting for the scope to arm")?;
     let rearmed = pulser.fire().context("firing the rig")?;
     scope
         .wait_for_trigger(trigger_timeout)

@@ -113,6 +113,10 @@ impl Oscilloscope for ReplayScope {
     fn set_averaging(&mut self, _: u32) -> Result<(), ScopeError> {
         Ok(())
     }
+    fn sync(&mut self) -> Result<(), ScopeError> {
+        // Nothing is in flight: a replay carries out each call before it returns.
+        Ok(())
+    }
     fn single(&mut self) -> Result<(), ScopeError> {
         if self.armed >= self.capture.shots().len() {
             return Err(ScopeError::ReplayExhausted {

@@ -260,6 +260,12 @@ pub trait Oscilloscope: Send {
     /// Arm a single acquisition.
     fn single(&mut self) -> Result<(), ScopeError>;
 
+    /// Return once the instrument has carried out every command sent so far (a query's reply
+    /// proves it: an instrument answers in order). A capture whose light is fired by the host
+    /// calls it between [`single`](Self::single) and the fire, so the pulse cannot come before
+    /// the scope is armed.
+    fn sync(&mut self) -> Result<(), ScopeError>;
+
     /// Block until the armed acquisition is complete, or fail after `timeout`.
     fn wait_for_trigger(&mut self, timeout: Duration) -> Result<(), ScopeError>;
 
@@ -357,6 +363,9 @@ impl<S: Oscilloscope + ?Sized> Oscilloscope for Box<S> {
     }
     fn single(&mut self) -> Result<(), ScopeError> {
         (**self).single()
+    }
+    fn sync(&mut self) -> Result<(), ScopeError> {
+        (**self).sync()
     }
     fn wait_for_trigger(&mut self, timeout: Duration) -> Result<(), ScopeError> {
         (**self).wait_for_trigger(timeout)

@@ -184,6 +184,12 @@ impl<D: ScpiDialect, T: Transport> Oscilloscope for ScpiScope<D, T> {
     fn single(&mut self) -> Result<(), ScopeError> {
         send_all(&mut self.port, &D::single_commands())
     }
+    fn sync(&mut self) -> Result<(), ScopeError> {
+        // *STB? (IEEE 488.2, every dialect has it) reads the status byte and changes nothing;
+        // *OPC? would wait for the armed acquisition itself on some scopes.
+        self.port.query("*STB?")?;
+        Ok(())
+    }
     fn wait_for_trigger(&mut self, timeout: Duration) -> Result<(), ScopeError> {
         self.dialect.wait_for_trigger(&mut self.port, timeout)
     }
