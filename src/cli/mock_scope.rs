@@ -1,19 +1,22 @@
 //! `tprf mock-scope`: a simulated oscilloscope on a TCP port, speaking raw SCPI as the real
 //! instrument's LAN socket does (on its port by default: DS1000Z 5555, SDS and InfiniiVision
-//! 5025, MSO4/5/6 4000), and on request as a VXI-11 instrument (portmapper, core and abort
-//! channels) and a HiSLIP server, the same scope behind each.
+//! 5025, MSO4/5/6 4000), and on request as a VXI-11 instrument (portmapper on TCP and UDP,
+//! core and abort channels), a HiSLIP server and a DNS-SD responder advertising them, the same
+//! scope behind each.
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::io::Write;
-use std::net::{SocketAddr, TcpListener};
+use std::net::{SocketAddr, TcpListener, UdpSocket};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use tprf::device::scope::Dialect;
 use tprf::mock::hislip_server::serve_hislip;
+use tprf::mock::mdns_responder::{Advertisement, serve_mdns};
 use tprf::mock::server::{Instrument, InstrumentFactory, ServerLimits, serve};
 use tprf::mock::source::FrontEnd;
+use tprf::mock::udp_portmapper::serve_portmapper_udp;
 use tprf::mock::vxi11_server::serve_vxi11;
 use tprf::mock::{MockScope, MockSource};
 
@@ -61,6 +64,13 @@ pub struct MockScopeArgs {
     /// on stdout as `vxi11 PORTMAPPER CORE ABORT`.
     #[arg(long)]
     vxi11_port: Option<u16>,
+    /// Also answer DNS-SD queries for the services served (`_scpi-raw._tcp`, and
+    /// `_vxi-11._tcp` and `_hislip._tcp` when on) on this UDP port at the listen address, as
+    /// an mDNS responder answering one-shot queries by unicast (real instruments: 5353 on the
+    /// group 224.0.0.251; the mock joins no group, so the machine's own responder is left
+    /// alone); 0 picks a free port, printed on stdout as `mdns PORT`.
+    #[arg(long)]
+    mdns_port: Option<u16>,
     /// Also write `PORTMAPPER CORE ABORT` to this file (written whole, then renamed into place).
     #[arg(long, requires = "vxi11_port")]
     vxi11_port_file: Option<PathBuf>,
@@ -173,6 +183,8 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
     };
     let hislip_listener = args.hislip_port.map(bind_extra).transpose()?;
     let mut lan_lines = Vec::new();
+    // What the mDNS responder advertises: the raw socket, then each LAN protocol served.
+    let mut advertised: Vec<(&'static str, u16)> = vec![("_scpi-raw._tcp", bound.port())];
     let dialect = args.dialect;
     let points = args.points as usize;
     let scale = args.volts_per_div;
@@ -217,6 +229,20 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
             stop.clone(),
         )
         .context("serving VXI-11")?;
+        // The portmapper answers on UDP too, at the same port, as a real one does: what a
+        // VXI-11 broadcast scan asks.
+        let udp_address = SocketAddr::new(listen.ip(), ports.portmapper);
+        let udp = UdpSocket::bind(udp_address)
+            .with_context(|| format!("{udp_address} (UDP): cannot listen"))?;
+        {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                if let Err(e) = serve_portmapper_udp(udp, ports, stop) {
+                    eprintln!("mock-scope: the UDP portmapper failed: {e}");
+                }
+            });
+        }
+        advertised.push(("_vxi-11._tcp", ports.portmapper));
         let text = format!("{} {} {}", ports.portmapper, ports.core, ports.abort);
         if let Some(path) = &args.vxi11_port_file {
             tprf::files::write_atomically(path, format!("{text}\n").as_bytes())
@@ -238,10 +264,34 @@ pub fn run(args: MockScopeArgs) -> Result<()> {
         }
         eprintln!("HiSLIP (TCPIP0::{}::hislip0,{port}::INSTR)", listen.ip());
         lan_lines.push(format!("hislip {port}"));
+        advertised.push(("_hislip._tcp", port));
         let (instrument, stop) = (instrument.clone(), stop.clone());
         std::thread::spawn(move || {
             if let Err(e) = serve_hislip(listener, instrument, limits, stop) {
                 eprintln!("mock-scope: HiSLIP listener failed: {e}");
+            }
+        });
+    }
+    if let Some(port) = args.mdns_port {
+        let address = SocketAddr::new(listen.ip(), port);
+        let socket = UdpSocket::bind(address)
+            .with_context(|| format!("{address} (UDP): cannot answer mDNS there"))?;
+        let port = socket.local_addr()?.port();
+        let ad = Advertisement {
+            instance: format!("tprf mock {}", hardware.model),
+            host: "tprf-mock-scope.local".into(),
+            address: match listen.ip() {
+                std::net::IpAddr::V4(ip) => Some(ip),
+                std::net::IpAddr::V6(_) => None,
+            },
+            services: advertised.clone(),
+        };
+        eprintln!("mDNS (DNS-SD one-shot queries answered on UDP {address}, port {port})");
+        lan_lines.push(format!("mdns {port}"));
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            if let Err(e) = serve_mdns(socket, ad, stop) {
+                eprintln!("mock-scope: the mDNS responder failed: {e}");
             }
         });
     }

@@ -6,6 +6,7 @@
 //! live above it (`mock`, `open`) and reach it through the same bytes a real instrument sends.
 
 pub mod discovery;
+pub mod lan;
 pub mod local_scopes;
 pub mod resource;
 pub mod rig;

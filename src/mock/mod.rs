@@ -22,6 +22,7 @@ pub mod hardware;
 mod header;
 pub mod hislip_server;
 mod keysight;
+pub mod mdns_responder;
 mod output;
 mod panel;
 #[cfg(unix)]
@@ -37,6 +38,7 @@ mod state;
 mod tektronix;
 pub mod text_faults;
 pub mod tmf882x_text;
+pub mod udp_portmapper;
 pub mod vxi11_server;
 
 pub use source::MockSource;

@@ -326,6 +326,27 @@ fn serve_rpc(
     }
 }
 
+/// The portmapper's reply to one call message as a UDP datagram carries it (no record
+/// marking); `None` for bytes that are not a call, which get no answer.
+pub fn portmapper_reply(message: &[u8], ports: Vxi11Ports) -> Option<Vec<u8>> {
+    let call = decode_call(message).ok()?;
+    let answer = if call.rpc_version != RPC_VERSION {
+        refuse(
+            call.header.xid,
+            ReplyBody::RpcMismatch {
+                low: RPC_VERSION,
+                high: RPC_VERSION,
+            },
+        )
+    } else {
+        portmapper_call(&call, ports)
+    };
+    match answer {
+        Answer::Reply(reply) => Some(reply),
+        Answer::HangUp => None,
+    }
+}
+
 fn portmapper_call(call: &Call<'_>, ports: Vxi11Ports) -> Answer {
     let xid = call.header.xid;
     if call.header.program != PORTMAP_PROGRAM {

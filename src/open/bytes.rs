@@ -38,8 +38,8 @@ pub static TCP_SOCKET: TransportFactory = TransportFactory {
     list: || Ok(Vec::new()),
 };
 
-/// VXI-11 instruments (`TCPIP0::HOST::INSTR`): named, not scanned for (a portmapper
-/// broadcast is not made), so it lists nothing.
+/// VXI-11 instruments (`TCPIP0::HOST::INSTR`): named, so it lists nothing (the network is
+/// scanned, by portmapper broadcast and DNS-SD, only when asked: `tprf devices --lan`).
 pub static VXI11: TransportFactory = TransportFactory {
     kind: "VXI-11",
     selects: |resource| matches!(resource, Resource::Vxi11 { .. }),
