@@ -510,6 +510,63 @@ fn hislip_locks_between_sessions_and_its_device_clear_drops_an_unread_reply() {
     assert_eq!(String::from_utf8_lossy(&reply[..n]).trim(), "0");
 }
 
+#[test]
+fn hislip_shared_locks_are_shared_under_one_string_and_exclude_the_rest() {
+    use tprf::device::transport::hislip::{LockInfo, Released};
+    let (port, _stop) = start_hislip(scopes(Dialect::Keysight, None), ServerLimits::default());
+    let open = || {
+        HislipTransport::open("h", "127.0.0.1", port, "hislip0", Duration::from_secs(2)).unwrap()
+    };
+    let (mut a, mut b, mut c) = (open(), open(), open());
+    let quick = Duration::from_millis(10);
+    assert!(a.lock_shared("bench 3", quick).unwrap());
+    assert!(b.lock_shared("bench 3", quick).unwrap());
+    // Another string, and the exclusive lock, wait their timeout and are refused.
+    let started = Instant::now();
+    assert!(
+        !c.lock_shared("bench 4", Duration::from_millis(150))
+            .unwrap()
+    );
+    assert!(started.elapsed() >= Duration::from_millis(100));
+    assert!(!c.lock(quick).unwrap());
+    assert_eq!(
+        c.lock_info().unwrap(),
+        LockInfo {
+            exclusive_held: false,
+            holders: 2
+        }
+    );
+    // Both sharers still talk to the instrument.
+    for s in [&mut a, &mut b] {
+        s.write_all(b"*IDN?\n").unwrap();
+        let mut reply = [0u8; 256];
+        let n = s.read(&mut reply).unwrap();
+        assert!(String::from_utf8_lossy(&reply[..n]).contains("KEYSIGHT"));
+    }
+    assert_eq!(a.unlock().unwrap(), Released::Shared);
+    assert!(!c.lock(quick).unwrap(), "b still shares");
+    // A waiting exclusive request is granted once the last sharer lets go.
+    let waiter = std::thread::spawn(move || {
+        let granted = c.lock(Duration::from_secs(2)).unwrap();
+        (granted, c)
+    });
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(b.unlock().unwrap(), Released::Shared);
+    let (granted, mut c) = waiter.join().unwrap();
+    assert!(granted);
+    assert!(
+        !a.lock_shared("bench 3", quick).unwrap(),
+        "c holds it exclusively"
+    );
+    assert!(c.lock_info().unwrap().exclusive_held);
+    assert_eq!(c.unlock().unwrap(), Released::Exclusive);
+    assert!(c.unlock().is_err(), "c holds nothing now");
+    assert!(
+        a.lock_shared("", quick).is_err(),
+        "an empty string is the exclusive lock's"
+    );
+}
+
 /// Read one HiSLIP message from a raw socket.
 fn raw_message(s: &mut TcpStream) -> Option<(hs::Header, Vec<u8>)> {
     let mut reader = tprf::device::transport::hislip::message_io::MessageReader::new();

@@ -5,8 +5,8 @@
 //! DataEND (or Data, when an answer stops before its newline) carrying the message id of the
 //! client's last message. The asynchronous channel answers AsyncMaximumMessageSize, the
 //! device clear (AsyncDeviceClear, then DeviceClearComplete on the synchronous channel, which
-//! drops the instrument's unread answers), AsyncLock (an exclusive lock shared by all sessions;
-//! shared locks with a lock string are answered "error", they are not modelled), AsyncLockInfo,
+//! drops the instrument's unread answers), AsyncLock (the exclusive lock and shared locks named
+//! by a lock string, one table for all sessions, as [`LockTable`] says), AsyncLockInfo,
 //! AsyncStatusQuery (MAV only) and AsyncRemoteLocalControl. An unknown message type gets an
 //! Error; a malformed header, an oversized message or a wrong first message gets a FatalError
 //! and the connection is closed.
@@ -56,8 +56,87 @@ struct Session {
 struct Sessions {
     by_id: Mutex<HashMap<u16, Arc<Session>>>,
     next_id: Mutex<u16>,
-    /// The session holding the exclusive lock.
-    exclusive: Mutex<Option<u16>>,
+    locks: Mutex<LockTable>,
+}
+
+/// Who holds which lock, as IVI-6.1 and VISA describe them: the exclusive lock (an AsyncLock
+/// request with no payload) is granted when no other session holds any lock; a shared lock (a
+/// request whose payload is its lock string) when no other session holds the exclusive lock
+/// and every shared holder asked with the same string. A release lets go of the session's
+/// exclusive lock if it has it (answered 1), else of its shared one (answered 2); releasing
+/// nothing is an error (3). Asking again for a lock held succeeds, and one release frees it
+/// (VISA's nesting count is not modelled). A closed session's locks go with it.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub struct LockTable {
+    exclusive: Option<u16>,
+    /// The string the shared holders agreed on, while there are any.
+    shared_string: Option<Vec<u8>>,
+    shared: std::collections::BTreeSet<u16>,
+}
+
+/// The longest lock string taken (VISA's key buffers are 256 bytes; the mock's bound).
+pub const MAX_LOCK_STRING: usize = 256;
+
+impl LockTable {
+    /// Try to grant `id` the lock `lock_string` names (empty: exclusive); `Some(code)` to
+    /// answer now (granted, or an invalid request), `None` while another session stands in
+    /// the way.
+    pub fn try_request(&mut self, id: u16, lock_string: &[u8]) -> Option<u8> {
+        if lock_string.len() > MAX_LOCK_STRING {
+            return Some(lock::ERROR);
+        }
+        let exclusive_elsewhere = self.exclusive.is_some_and(|h| h != id);
+        if lock_string.is_empty() {
+            let shared_elsewhere = self.shared.iter().any(|&h| h != id);
+            if exclusive_elsewhere || shared_elsewhere {
+                return None;
+            }
+            self.exclusive = Some(id);
+            return Some(lock::SUCCESS);
+        }
+        let other_string = self
+            .shared_string
+            .as_deref()
+            .is_some_and(|s| s != lock_string);
+        if exclusive_elsewhere || other_string {
+            return None;
+        }
+        self.shared_string = Some(lock_string.to_vec());
+        self.shared.insert(id);
+        Some(lock::SUCCESS)
+    }
+
+    /// Release `id`'s lock: its exclusive one first, else its shared one.
+    pub fn release(&mut self, id: u16) -> u8 {
+        if self.exclusive == Some(id) {
+            self.exclusive = None;
+            lock::SUCCESS
+        } else if self.shared.remove(&id) {
+            if self.shared.is_empty() {
+                self.shared_string = None;
+            }
+            lock::SUCCESS_SHARED
+        } else {
+            lock::ERROR
+        }
+    }
+
+    /// Drop every lock `id` holds (its session closed).
+    pub fn release_all(&mut self, id: u16) {
+        if self.exclusive == Some(id) {
+            self.exclusive = None;
+        }
+        if self.shared.remove(&id) && self.shared.is_empty() {
+            self.shared_string = None;
+        }
+    }
+
+    /// AsyncLockInfo's answer: the exclusive lock is held, and by how many sessions any lock.
+    pub fn info(&self) -> (bool, u32) {
+        let exclusive_only = self.exclusive.filter(|h| !self.shared.contains(h));
+        let holders = self.shared.len() + usize::from(exclusive_only.is_some());
+        (self.exclusive.is_some(), holders as u32)
+    }
 }
 
 impl Sessions {
@@ -65,10 +144,8 @@ impl Sessions {
         self.by_id.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
-    fn holder(&self) -> std::sync::MutexGuard<'_, Option<u16>> {
-        self.exclusive
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
+    fn locks(&self) -> std::sync::MutexGuard<'_, LockTable> {
+        self.locks.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
     fn open(&self) -> Option<(u16, Arc<Session>)> {
@@ -95,10 +172,7 @@ impl Sessions {
         if let Some(session) = self.table().remove(&id) {
             session.alive.store(false, Ordering::Relaxed);
         }
-        let mut holder = self.holder();
-        if *holder == Some(id) {
-            *holder = None;
-        }
+        self.locks().release_all(id);
     }
 }
 
@@ -427,21 +501,12 @@ fn serve_async(
             }
             MessageType::AsyncLock => {
                 let code = match header.control {
-                    lock::REQUEST if !payload.is_empty() => lock::ERROR,
                     lock::REQUEST => {
                         let wait =
                             Duration::from_millis(u64::from(header.parameter)).min(MAX_LOCK_WAIT);
-                        request_lock(sessions, id, wait)
+                        request_lock(sessions, id, &payload, wait)
                     }
-                    lock::RELEASE => {
-                        let mut holder = sessions.holder();
-                        if *holder == Some(id) {
-                            *holder = None;
-                            lock::SUCCESS
-                        } else {
-                            lock::ERROR
-                        }
-                    }
+                    lock::RELEASE => sessions.locks().release(id),
                     _ => {
                         channel.send(
                             MessageType::Error,
@@ -455,11 +520,11 @@ fn serve_async(
                 channel.send(MessageType::AsyncLockResponse, code, 0, &[])?;
             }
             MessageType::AsyncLockInfo => {
-                let held = sessions.holder().is_some();
+                let (exclusive, holders) = sessions.locks().info();
                 channel.send(
                     MessageType::AsyncLockInfoResponse,
-                    u8::from(held),
-                    u32::from(held),
+                    u8::from(exclusive),
+                    holders,
                     &[],
                 )?;
             }
@@ -493,23 +558,56 @@ fn serve_async(
     }
 }
 
-fn request_lock(sessions: &Sessions, id: u16, wait: Duration) -> u8 {
+fn request_lock(sessions: &Sessions, id: u16, lock_string: &[u8], wait: Duration) -> u8 {
     let deadline = Instant::now() + wait;
     loop {
-        {
-            let mut holder = sessions.holder();
-            match *holder {
-                None => {
-                    *holder = Some(id);
-                    return lock::SUCCESS;
-                }
-                Some(h) if h == id => return lock::SUCCESS,
-                Some(_) => {}
-            }
+        if let Some(code) = sessions.locks().try_request(id, lock_string) {
+            return code;
         }
         if Instant::now() >= deadline {
             return lock::FAILURE;
         }
         thread::sleep(POLL);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shared_locks_agree_on_their_string_and_keep_the_exclusive_one_out() {
+        let mut t = LockTable::default();
+        assert_eq!(t.try_request(1, b"rig"), Some(lock::SUCCESS));
+        assert_eq!(t.try_request(2, b"rig"), Some(lock::SUCCESS));
+        assert_eq!(t.try_request(3, b"other"), None, "another string waits");
+        assert_eq!(
+            t.try_request(3, b""),
+            None,
+            "exclusive waits for the sharers"
+        );
+        assert_eq!(t.info(), (false, 2));
+        assert_eq!(t.release(1), lock::SUCCESS_SHARED);
+        assert_eq!(t.release(1), lock::ERROR, "1 holds nothing now");
+        assert_eq!(t.release(2), lock::SUCCESS_SHARED);
+        // Nobody shares now: another string, then the exclusive lock, may be had.
+        assert_eq!(t.try_request(3, b"other"), Some(lock::SUCCESS));
+        assert_eq!(t.release(3), lock::SUCCESS_SHARED);
+        assert_eq!(t.try_request(4, b""), Some(lock::SUCCESS));
+        assert_eq!(
+            t.try_request(5, b"rig"),
+            None,
+            "sharing waits for the exclusive holder"
+        );
+        assert_eq!(t.info(), (true, 1));
+        // The exclusive holder may share as well; its release lets go of the exclusive first.
+        assert_eq!(t.try_request(4, b"rig"), Some(lock::SUCCESS));
+        assert_eq!(t.info(), (true, 1));
+        assert_eq!(t.release(4), lock::SUCCESS);
+        assert_eq!(t.release(4), lock::SUCCESS_SHARED);
+        assert_eq!(t.try_request(6, &[b'k'; 257]), Some(lock::ERROR));
+        t.try_request(7, b"rig");
+        t.release_all(7);
+        assert_eq!(t, LockTable::default());
     }
 }

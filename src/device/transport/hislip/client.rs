@@ -12,8 +12,9 @@
 //! code; a FatalError ends the connection. `clear` is the device clear: AsyncDeviceClear on the
 //! asynchronous channel, then DeviceClearComplete on the synchronous one, whose
 //! DeviceClearAcknowledge comes after every stale reply; the message ids start again.
-//! [`HislipTransport::lock`] and [`HislipTransport::unlock`] take and release the exclusive
-//! lock (AsyncLock).
+//! [`HislipTransport::lock`], [`HislipTransport::lock_shared`] and [`HislipTransport::unlock`]
+//! take and release the exclusive lock or a shared one named by its lock string (AsyncLock),
+//! and [`HislipTransport::lock_info`] asks who holds what (AsyncLockInfo).
 
 use super::message::{
     ANY_MESSAGE_ID, FIRST_MESSAGE_ID, HISLIP_PORT, Header, MessageType, PROTOCOL_VERSION_1_0,
@@ -24,6 +25,25 @@ use crate::device::transport::Transport;
 use std::io::{self, Read, Write};
 use std::net::{SocketAddr, TcpStream, ToSocketAddrs};
 use std::time::{Duration, Instant};
+
+/// The longest lock string sent (VISA's key buffers are 256 bytes; IVI-6.1 gives no limit the
+/// references searched show, so this side's bound).
+pub const MAX_LOCK_STRING: usize = 256;
+
+/// Which lock a release let go of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Released {
+    Exclusive,
+    Shared,
+}
+
+/// What AsyncLockInfo says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LockInfo {
+    pub exclusive_held: bool,
+    /// Sessions holding the exclusive lock or a shared one.
+    pub holders: u32,
+}
 
 /// The largest message this side accepts, told to the server: 1 MiB as the VISA default.
 pub const CLIENT_MAX_MESSAGE: u64 = 1 << 20;
@@ -437,17 +457,42 @@ impl HislipTransport {
     /// Take the exclusive lock, waiting at most `wait` for another client to release it;
     /// `Ok(false)` when it was not granted in time.
     pub fn lock(&mut self, wait: Duration) -> io::Result<bool> {
+        self.request_lock(&[], wait)
+    }
+
+    /// Take a shared lock named `lock_string` (IVI-6.1: an AsyncLock request whose payload is
+    /// the lock string; sessions asking with the same string share it, VISA's
+    /// `VI_SHARED_LOCK` with a key), waiting at most `wait`; `Ok(false)` when it was not
+    /// granted in time (another session holds the exclusive lock, or a shared lock under
+    /// another string). An empty string would ask for the exclusive lock, so it is refused.
+    pub fn lock_shared(&mut self, lock_string: &str, wait: Duration) -> io::Result<bool> {
+        if lock_string.is_empty() || lock_string.len() > MAX_LOCK_STRING {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!(
+                    "{}: a shared lock's string must be 1 to {MAX_LOCK_STRING} bytes, not {}",
+                    self.name,
+                    lock_string.len()
+                ),
+            ));
+        }
+        self.request_lock(lock_string.as_bytes(), wait)
+    }
+
+    fn request_lock(&mut self, lock_string: &[u8], wait: Duration) -> io::Result<bool> {
         let ms = u32::try_from(wait.as_millis()).unwrap_or(u32::MAX);
         let header = self.async_exchange(
             MessageType::AsyncLock,
             lock::REQUEST,
             ms,
-            &[],
+            lock_string,
             MessageType::AsyncLockResponse,
             wait + self.timeout,
         )?;
         match header.control {
-            lock::SUCCESS => Ok(true),
+            // IVI-6.1 answers a granted request with 1; 2 (the code of a shared release) is
+            // taken as granted too, as some servers send it for a shared grant.
+            lock::SUCCESS | lock::SUCCESS_SHARED => Ok(true),
             lock::FAILURE => Ok(false),
             code => Err(io::Error::other(format!(
                 "{}: the lock request was answered with code {code} (an invalid request)",
@@ -456,8 +501,9 @@ impl HislipTransport {
         }
     }
 
-    /// Release the exclusive lock; an error when this session held none.
-    pub fn unlock(&mut self) -> io::Result<()> {
+    /// Release this session's lock: the exclusive one if it holds it, else its shared one
+    /// (the server says which); an error when this session held none.
+    pub fn unlock(&mut self) -> io::Result<Released> {
         let last = self
             .last_message_id
             .unwrap_or(FIRST_MESSAGE_ID.wrapping_sub(2));
@@ -470,12 +516,30 @@ impl HislipTransport {
             self.timeout,
         )?;
         match header.control {
-            lock::SUCCESS | lock::SUCCESS_SHARED => Ok(()),
+            lock::SUCCESS => Ok(Released::Exclusive),
+            lock::SUCCESS_SHARED => Ok(Released::Shared),
             code => Err(io::Error::other(format!(
                 "{}: releasing the lock was answered with code {code} (this session held no lock)",
                 self.name
             ))),
         }
+    }
+
+    /// AsyncLockInfo: whether any session holds the exclusive lock, and how many sessions
+    /// hold a lock of either kind.
+    pub fn lock_info(&mut self) -> io::Result<LockInfo> {
+        let header = self.async_exchange(
+            MessageType::AsyncLockInfo,
+            0,
+            0,
+            &[],
+            MessageType::AsyncLockInfoResponse,
+            self.timeout,
+        )?;
+        Ok(LockInfo {
+            exclusive_held: header.control != 0,
+            holders: header.parameter,
+        })
     }
 
     /// The status byte, through AsyncStatusQuery.

@@ -148,7 +148,8 @@ pub mod lock {
     pub const REQUEST: u8 = 1;
     pub const FAILURE: u8 = 0;
     pub const SUCCESS: u8 = 1;
-    /// A shared lock released (answer to a release); not used by this exclusive-only side.
+    /// A shared lock released (answer to a release; a release of the exclusive lock is
+    /// answered SUCCESS).
     pub const SUCCESS_SHARED: u8 = 2;
     /// An invalid request: releasing a lock not held.
     pub const ERROR: u8 = 3;

@@ -8,4 +8,4 @@ pub mod client;
 pub mod message;
 pub mod message_io;
 
-pub use client::{HislipOpenError, HislipTransport};
+pub use client::{HislipOpenError, HislipTransport, LockInfo, Released};
