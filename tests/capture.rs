@@ -654,6 +654,36 @@ fn a_timed_capture_ends_complete_and_an_impossible_time_base_is_refused() {
     assert!(!refused.join("capture.json").exists());
 }
 
+/// A mock's memory depth is its instrument's: deeper is refused naming the instrument's own
+/// (it was clamped silently before), as deep is taken.
+#[test]
+fn a_memory_depth_beyond_the_mocks_instrument_is_refused_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    for (device, points, limit) in [
+        (
+            "mock::siglent-sds",
+            "14000001",
+            "a SDS1202X-E records 1 to 14000000 points",
+        ),
+        (
+            "mock::keysight-infiniivision",
+            "4000001",
+            "a DSOX3024T records 1 to 4000000 points",
+        ),
+    ] {
+        let refused = dir.path().join(device.replace("::", "-"));
+        let out = tprf()
+            .args(["capture", "--device", device, "--points", points, "-o"])
+            .arg(&refused)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{stderr}");
+        assert!(stderr.contains(limit), "{device}: {stderr}");
+        assert!(!refused.join("capture.json").exists());
+    }
+}
+
 /// `--continuous` captures until Ctrl-C, which then ends it complete with every shot taken.
 #[cfg(unix)]
 #[test]

@@ -716,6 +716,62 @@ fn an_impossible_setting_is_refused_before_anything_is_sent_naming_the_limit() {
 }
 
 #[test]
+fn an_offset_beyond_the_scales_range_is_refused_per_dialect_before_anything_is_sent() {
+    // (dialect, volts/div, offset refused, the limit named); each band's edge itself passes.
+    let cases = [
+        (
+            Dialect::Rigol,
+            0.05,
+            2.5,
+            2.0_f64,
+            "a DS1054Z at 50 mV/div offsets at most +-2 V",
+        ),
+        (
+            Dialect::Siglent,
+            0.5,
+            -25.0,
+            20.0,
+            "a SDS1202X-E at 500 mV/div offsets at most +-20 V",
+        ),
+        (
+            Dialect::Keysight,
+            0.005,
+            2.5,
+            2.0,
+            "a DSOX3024T at 5 mV/div offsets at most +-2 V",
+        ),
+        (
+            Dialect::Tektronix,
+            0.05,
+            -1.5,
+            1.0,
+            "a MSO44 at 50 mV/div offsets at most +-1 V",
+        ),
+    ];
+    for (dialect, volts_per_div, offset, edge, limit) in cases {
+        let sent = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let scope = MockScope::new(dialect, plane_source(), 1_000);
+        let mut driver = driver_for(
+            dialect,
+            MemoryTransport::new(Recorded(scope, sent.clone()), "mock::recorded"),
+        );
+        let mut settings = ScopeSettings::time_of_flight(1, 1);
+        settings.vertical.volts_per_div = volts_per_div;
+        settings.vertical.offset_v = offset;
+        let error = driver.configure(&settings).unwrap_err().to_string();
+        assert!(error.contains(limit), "{dialect}: {error}");
+        assert!(
+            sent.lock().unwrap().is_empty(),
+            "{dialect}: something was sent"
+        );
+        settings.vertical.offset_v = edge.copysign(offset);
+        driver
+            .configure(&settings)
+            .unwrap_or_else(|e| panic!("{dialect}: the band's edge was refused: {e}"));
+    }
+}
+
+#[test]
 fn the_error_queue_is_read_oldest_first_until_no_error() {
     for dialect in Dialect::ALL {
         let scope = MockScope::new(dialect, plane_source(), 1_000)

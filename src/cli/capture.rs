@@ -87,7 +87,8 @@ pub struct CaptureArgs {
     /// most points per record; fast time bases give fewer, at the instrument's top rate).
     #[arg(long)]
     pub(super) scene: Option<PathBuf>,
-    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..=24_000_000))]
+    /// (At most the instrument's: DS1054Z 24 M, SDS1202X-E 14 M, DSOX3024T 4 M, MSO44 31.25 M.)
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..=31_250_000))]
     points: u64,
 }
 

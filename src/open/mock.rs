@@ -47,6 +47,9 @@ impl ScopeFactory for MockFactory {
             .into_iter()
             .find(|d| lower.starts_with(d.name()))
             .ok_or_else(|| ConnectError::UnknownMock { name: name.clone() })?;
+        // The memory depth asked of the mock is its instrument's to refuse, before anything
+        // is rendered or sent.
+        crate::device::scope::limits::limits(dialect).check_points(options.mock_record_points)?;
         let mut source = MockSource::from_scene(options.mock_scene.as_deref(), options.mock_seed)?;
         if let Some(rig) = options.mock_rig {
             source = source.with_rig(rig);

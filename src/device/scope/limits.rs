@@ -17,6 +17,14 @@
 //! 1000 s/div) time base ranges, the families' usual figures. InfiniiVision and MSO4 scales are
 //! continuously variable from the interface (no 1-2-5 rounding); the DS1000Z and SDS X-E round
 //! to 1-2-5 steps unless their fine ("vernier") mode is on, which these drivers do not use.
+//!
+//! The offset ranges (1X probe, 1 MOhm input) are the families' data sheet figures as their
+//! users quote them, not confirmed in a programming guide among the references searched
+//! (December 2026), and so marked unconfirmed: DS1000Z +-2 V below 500 mV/div and +-100 V
+//! from it; SDS1000X-E +-2 V to 100 mV/div, +-20 V to 1 V/div, +-200 V above; InfiniiVision
+//! 3000T +-2 V below 10 mV/div and +-50 V from it; MSO4 +-1 V to 63 mV/div, +-10 V to
+//! 999 mV/div, +-100 V above. Other Rigol and Tektronix guides searched (DS2000E, TDS3000)
+//! tie the range to the scale in the same banded way.
 
 use super::{Dialect, ScopeError, ScopeSettings};
 
@@ -57,6 +65,10 @@ pub struct Limits {
     pub min_averages: u32,
     pub max_averages: u32,
     pub average_steps: AverageSteps,
+    /// The vertical offset's range at a 1X probe and 1 MOhm input, by vertical scale: each
+    /// band is (the largest volts per division it covers, the largest |offset| in volts), in
+    /// rising order, the last covering the rest.
+    pub offset_bands: &'static [(f64, f64)],
 }
 
 /// The instrument each dialect's driver is written for.
@@ -76,6 +88,8 @@ pub fn limits(dialect: Dialect) -> Limits {
             min_averages: 2,
             max_averages: 1024,
             average_steps: AverageSteps::PowersOfTwo,
+            // 1 mV/div to 499 mV/div: +-2 V; 500 mV/div to 10 V/div: +-100 V.
+            offset_bands: &[(0.4999, 2.0), (f64::INFINITY, 100.0)],
         },
         Dialect::Siglent => Limits {
             model: "SDS1202X-E",
@@ -91,6 +105,8 @@ pub fn limits(dialect: Dialect) -> Limits {
             min_averages: 4,
             max_averages: 1024,
             average_steps: AverageSteps::PowersOfTwo,
+            // 500 uV/div to 100 mV/div: +-2 V; to 1 V/div: +-20 V; to 10 V/div: +-200 V.
+            offset_bands: &[(0.1, 2.0), (1.0, 20.0), (f64::INFINITY, 200.0)],
         },
         Dialect::Keysight => Limits {
             model: "DSOX3024T",
@@ -107,6 +123,8 @@ pub fn limits(dialect: Dialect) -> Limits {
             min_averages: 2,
             max_averages: 65_536,
             average_steps: AverageSteps::Any,
+            // Below 10 mV/div: +-2 V; from 10 mV/div: +-50 V.
+            offset_bands: &[(0.00999, 2.0), (f64::INFINITY, 50.0)],
         },
         Dialect::Tektronix => Limits {
             model: "MSO44",
@@ -123,6 +141,8 @@ pub fn limits(dialect: Dialect) -> Limits {
             min_averages: 2,
             max_averages: 10_240,
             average_steps: AverageSteps::Any,
+            // To 63 mV/div: +-1 V; to 999 mV/div: +-10 V; 1 V/div to 10 V/div: +-100 V.
+            offset_bands: &[(0.0639, 1.0), (0.999, 10.0), (f64::INFINITY, 100.0)],
         },
     }
 }
@@ -221,6 +241,16 @@ impl Limits {
         }
     }
 
+    /// The largest |offset| the instrument takes at `volts_per_div` (as it applies that scale).
+    pub fn max_offset_v(&self, volts_per_div: f64) -> f64 {
+        let applied = self.applied_volts_per_div(volts_per_div);
+        self.offset_bands
+            .iter()
+            .find(|(up_to, _)| applied <= *up_to * (1.0 + 1e-9))
+            .or(self.offset_bands.last())
+            .map_or(f64::INFINITY, |(_, offset)| *offset)
+    }
+
     /// Refuse what this instrument cannot do, naming the limit, before anything is sent.
     pub fn check(&self, settings: &ScopeSettings) -> Result<(), ScopeError> {
         let model = self.model;
@@ -250,6 +280,15 @@ impl Limits {
                 si(self.max_volts_per_div, "V")
             )));
         }
+        let offset = settings.vertical.offset_v;
+        let max_offset = self.max_offset_v(v);
+        if offset.abs() > max_offset * (1.0 + 1e-9) {
+            return Err(ScopeError::BadSetting(format!(
+                "--offset-v {offset}: a {model} at {}/div offsets at most +-{} (1X probe)",
+                si(self.applied_volts_per_div(v), "V"),
+                si(max_offset, "V")
+            )));
+        }
         if settings.averages > self.max_averages {
             return Err(ScopeError::BadSetting(format!(
                 "--average {}: a {model} averages at most {} acquisitions",
@@ -267,9 +306,9 @@ impl Limits {
 
     /// Refuse a memory depth this instrument does not have.
     pub fn check_points(&self, points: usize) -> Result<(), ScopeError> {
-        if points > self.max_record_points {
+        if points == 0 || points > self.max_record_points {
             return Err(ScopeError::BadSetting(format!(
-                "--points {points}: a {} records at most {} points",
+                "--points {points}: a {} records 1 to {} points",
                 self.model, self.max_record_points
             )));
         }
@@ -319,5 +358,103 @@ mod tests {
             limits(Dialect::Keysight).applied_volts_per_div(0.0123456),
             0.0123
         );
+    }
+
+    /// An offset inside the band of the scale it goes with, one beyond it, per dialect:
+    /// (dialect, volts/div, largest offset, an offset refused, the text naming the limit).
+    const OFFSET_CASES: [(Dialect, f64, f64, f64, &str); 8] = [
+        (
+            Dialect::Rigol,
+            0.2,
+            2.0,
+            2.5,
+            "at 200 mV/div offsets at most +-2 V",
+        ),
+        // 0.45 V/div is applied as 500 mV/div, whose band reaches 100 V.
+        (
+            Dialect::Rigol,
+            0.45,
+            100.0,
+            101.0,
+            "at 500 mV/div offsets at most +-100 V",
+        ),
+        (
+            Dialect::Siglent,
+            0.1,
+            2.0,
+            2.1,
+            "at 100 mV/div offsets at most +-2 V",
+        ),
+        (
+            Dialect::Siglent,
+            0.5,
+            20.0,
+            21.0,
+            "at 500 mV/div offsets at most +-20 V",
+        ),
+        (
+            Dialect::Keysight,
+            0.005,
+            2.0,
+            3.0,
+            "at 5 mV/div offsets at most +-2 V",
+        ),
+        (
+            Dialect::Keysight,
+            0.05,
+            50.0,
+            51.0,
+            "at 50 mV/div offsets at most +-50 V",
+        ),
+        (
+            Dialect::Tektronix,
+            0.05,
+            1.0,
+            1.5,
+            "at 50 mV/div offsets at most +-1 V",
+        ),
+        (
+            Dialect::Tektronix,
+            2.0,
+            100.0,
+            150.0,
+            "at 2 V/div offsets at most +-100 V",
+        ),
+    ];
+
+    #[test]
+    fn each_dialect_refuses_an_offset_beyond_its_scales_band_naming_it() {
+        for (dialect, vdiv, largest, refused, text) in OFFSET_CASES {
+            let l = limits(dialect);
+            let mut s = ScopeSettings::time_of_flight(1, 1);
+            s.vertical.volts_per_div = vdiv;
+            for offset in [largest, -largest] {
+                s.vertical.offset_v = offset;
+                l.check(&s)
+                    .unwrap_or_else(|e| panic!("{dialect} {vdiv} V/div {offset} V: {e}"));
+            }
+            s.vertical.offset_v = -refused;
+            let e = l.check(&s).unwrap_err().to_string();
+            assert!(e.contains(text) && e.contains(l.model), "{dialect}: {e}");
+        }
+    }
+
+    #[test]
+    fn each_dialect_refuses_a_memory_depth_beyond_its_own() {
+        for (dialect, deepest) in [
+            (Dialect::Rigol, 24_000_000),
+            (Dialect::Siglent, 14_000_000),
+            (Dialect::Keysight, 4_000_000),
+            (Dialect::Tektronix, 31_250_000),
+        ] {
+            let l = limits(dialect);
+            l.check_points(deepest).unwrap();
+            let e = l.check_points(deepest + 1).unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("records 1 to {deepest} points")) && e.contains(l.model),
+                "{dialect}: {e}"
+            );
+            assert!(l.check_points(0).is_err());
+        }
     }
 }
