@@ -10,7 +10,9 @@
 //! A [`MockScope`] is the instrument side of a connection: write command bytes to it and read
 //! its replies, an empty read being `TimedOut` as a silent instrument is. Put it behind a
 //! `MemoryTransport`, a framed pipe, the TCP [`server`], or the VXI-11 and HiSLIP servers
-//! ([`vxi11_server`], [`hislip_server`]). Every byte written to it is untrusted:
+//! ([`vxi11_server`], [`hislip_server`]), the VXI-11 portmapper also answering on UDP
+//! ([`udp_portmapper`]) and a DNS-SD responder advertising them ([`mdns_responder`]), as a LAN
+//! scan (`tprf devices --lan`) finds real instruments. Every byte written to it is untrusted:
 //! lines, queued replies and records are bounded, and nothing a client sends can make it panic.
 //!
 //! The mock ams TMF882x rig is here too: its text stream ([`tmf882x_text`]), the faults it can
