@@ -567,6 +567,30 @@ fn hislip_shared_locks_are_shared_under_one_string_and_exclude_the_rest() {
     );
 }
 
+#[test]
+fn a_hislip_session_kept_out_by_a_lock_is_answered_once_the_lock_goes() {
+    use tprf::device::transport::Transport;
+    let (port, _stop) = start_hislip(scopes(Dialect::Rigol, None), ServerLimits::default());
+    let open = || {
+        HislipTransport::open("h", "127.0.0.1", port, "hislip0", Duration::from_secs(2)).unwrap()
+    };
+    let (mut holder, mut other) = (open(), open());
+    assert!(holder.lock(Duration::from_millis(10)).unwrap());
+    other.set_timeout(Duration::from_millis(300)).unwrap();
+    other.write_all(b"*IDN?\n").unwrap();
+    let mut reply = [0u8; 256];
+    let waited = other.read(&mut reply).unwrap_err();
+    assert_eq!(waited.kind(), std::io::ErrorKind::TimedOut, "{waited}");
+    // The holder still talks; once it lets go, the waiting query is answered.
+    holder.write_all(b"*OPC?\n").unwrap();
+    let n = holder.read(&mut reply).unwrap();
+    assert_eq!(String::from_utf8_lossy(&reply[..n]).trim(), "1");
+    holder.unlock().unwrap();
+    other.set_timeout(Duration::from_secs(2)).unwrap();
+    let n = other.read(&mut reply).unwrap();
+    assert!(String::from_utf8_lossy(&reply[..n]).starts_with("RIGOL TECHNOLOGIES"));
+}
+
 /// Read one HiSLIP message from a raw socket.
 fn raw_message(s: &mut TcpStream) -> Option<(hs::Header, Vec<u8>)> {
     let mut reader = tprf::device::transport::hislip::message_io::MessageReader::new();

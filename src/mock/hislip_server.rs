@@ -39,6 +39,10 @@ pub const SERVER_MAX_MESSAGE: u64 = 1 << 20;
 /// How long a lock request may wait, whatever its timeout asks (the mock's bound).
 const MAX_LOCK_WAIT: Duration = Duration::from_secs(30);
 const POLL: Duration = Duration::from_millis(2);
+/// How long a session's message may wait for another session's lock to go before the waiting
+/// session is closed (the mock's bound: IVI-6.1 leaves the message unprocessed for as long as
+/// the lock is held).
+const MAX_LOCKED_OUT: Duration = Duration::from_secs(30);
 
 /// One session, as both of its channels see it.
 struct Session {
@@ -65,7 +69,9 @@ struct Sessions {
 /// and every shared holder asked with the same string. A release lets go of the session's
 /// exclusive lock if it has it (answered 1), else of its shared one (answered 2); releasing
 /// nothing is an error (3). Asking again for a lock held succeeds, and one release frees it
-/// (VISA's nesting count is not modelled). A closed session's locks go with it.
+/// (VISA's nesting count is not modelled). A closed session's locks go with it. While a lock is
+/// held, the synchronous channel of a session it keeps out leaves that session's messages
+/// unprocessed until the lock goes (at most 30 s, then the session is closed).
 #[derive(Debug, Default, Clone, PartialEq, Eq)]
 pub struct LockTable {
     exclusive: Option<u16>,
@@ -128,6 +134,15 @@ impl LockTable {
         }
         if self.shared.remove(&id) && self.shared.is_empty() {
             self.shared_string = None;
+        }
+    }
+
+    /// Whether `id` may reach the instrument: it holds the exclusive lock, or nobody else does
+    /// and it shares the shared lock or there is none.
+    pub fn grants_access(&self, id: u16) -> bool {
+        match self.exclusive {
+            Some(holder) => holder == id,
+            None => self.shared.is_empty() || self.shared.contains(&id),
         }
     }
 
@@ -304,7 +319,7 @@ fn serve_channel(
                     (u32::from(version) << 16) | u32::from(id),
                     &[],
                 )
-                .and_then(|()| serve_sync(&mut channel, &session, make()));
+                .and_then(|()| serve_sync(&mut channel, id, &session, sessions, make()));
             sessions.close(id);
             result
         }
@@ -338,7 +353,9 @@ fn serve_channel(
 /// The synchronous channel: the instrument's messages.
 fn serve_sync(
     channel: &mut Channel<'_>,
+    id: u16,
     session: &Session,
+    sessions: &Sessions,
     mut instrument: Box<dyn Instrument>,
 ) -> io::Result<()> {
     let mut last_id = crate::device::transport::hislip::message::ANY_MESSAGE_ID;
@@ -356,6 +373,11 @@ fn serve_sync(
                 .unwrap_or_else(PoisonError::into_inner) = Instant::now();
             match header.kind {
                 MessageType::Data | MessageType::DataEnd => {
+                    // IVI-6.1: a session's messages wait, unprocessed, while another session
+                    // holds a lock it does not share; bounded here, then the session is closed.
+                    if !wait_for_access(sessions, id, session) {
+                        return Ok(());
+                    }
                     last_id = header.parameter;
                     let mut data = payload;
                     // DataEND ends the message; the mock parses lines.
@@ -558,6 +580,22 @@ fn serve_async(
     }
 }
 
+/// Wait until `id` may reach the instrument (it holds a lock, or no other session holds one
+/// it is kept out by), at most [`MAX_LOCKED_OUT`]; false when the wait ran out or the session
+/// ended.
+fn wait_for_access(sessions: &Sessions, id: u16, session: &Session) -> bool {
+    let deadline = Instant::now() + MAX_LOCKED_OUT;
+    loop {
+        if sessions.locks().grants_access(id) {
+            return true;
+        }
+        if !session.alive.load(Ordering::Relaxed) || Instant::now() >= deadline {
+            return false;
+        }
+        thread::sleep(POLL);
+    }
+}
+
 fn request_lock(sessions: &Sessions, id: u16, lock_string: &[u8], wait: Duration) -> u8 {
     let deadline = Instant::now() + wait;
     loop {
@@ -578,8 +616,13 @@ mod tests {
     #[test]
     fn shared_locks_agree_on_their_string_and_keep_the_exclusive_one_out() {
         let mut t = LockTable::default();
+        assert!(
+            t.grants_access(1) && t.grants_access(3),
+            "no lock: all may talk"
+        );
         assert_eq!(t.try_request(1, b"rig"), Some(lock::SUCCESS));
         assert_eq!(t.try_request(2, b"rig"), Some(lock::SUCCESS));
+        assert!(t.grants_access(1) && t.grants_access(2) && !t.grants_access(3));
         assert_eq!(t.try_request(3, b"other"), None, "another string waits");
         assert_eq!(
             t.try_request(3, b""),
@@ -594,6 +637,7 @@ mod tests {
         assert_eq!(t.try_request(3, b"other"), Some(lock::SUCCESS));
         assert_eq!(t.release(3), lock::SUCCESS_SHARED);
         assert_eq!(t.try_request(4, b""), Some(lock::SUCCESS));
+        assert!(t.grants_access(4) && !t.grants_access(3));
         assert_eq!(
             t.try_request(5, b"rig"),
             None,
