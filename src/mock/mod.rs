@@ -10,18 +10,22 @@
 //! A [`MockScope`] is the instrument side of a connection: write command bytes to it and read
 //! its replies, an empty read being `TimedOut` as a silent instrument is. Put it behind a
 //! `MemoryTransport`, a framed pipe, the TCP [`server`], or the VXI-11 and HiSLIP servers
-//! ([`vxi11_server`], [`hislip_server`]). Every byte written to it is untrusted:
+//! ([`vxi11_server`], [`hislip_server`]), the VXI-11 portmapper also answering on UDP
+//! ([`udp_portmapper`]) and a DNS-SD responder advertising them ([`mdns_responder`]), as a LAN
+//! scan (`tprf devices --lan`) finds real instruments. Every byte written to it is untrusted:
 //! lines, queued replies and records are bounded, and nothing a client sends can make it panic.
 //!
 //! The mock ams TMF882x rig is here too: its text stream ([`tmf882x_text`]), the faults it can
 //! inject ([`text_faults`]), and its pseudo-terminal server ([`pty_rig`], Unix); and the mock of
 //! tprf's own rig speaking the firmware's binary protocol ([`rig`], its faults [`rig_faults`]),
-//! the real firmware core against the simulated board.
+//! the real firmware core against the simulated board, whose pulser's trigger output can be
+//! wired to a mock scope's trigger input ([`trigger_line`]).
 
 pub mod hardware;
 mod header;
 pub mod hislip_server;
 mod keysight;
+pub mod mdns_responder;
 mod output;
 mod panel;
 #[cfg(unix)]
@@ -38,6 +42,7 @@ mod tektronix;
 pub mod text_faults;
 pub mod tmf882x_text;
 pub mod trigger_line;
+pub mod udp_portmapper;
 pub mod vxi11_server;
 
 pub use source::MockSource;
