@@ -22,17 +22,34 @@ const SECOND_DIMENSION: [u32; 32] = {
 /// Point `index` of the unscrambled sequence, as 32-bit fractions of the unit square: the first
 /// dimension is the van der Corput sequence (the index's bits reversed), the second Sobol's.
 pub fn sobol_2d(index: u32) -> (u32, u32) {
+    (
+        index.reverse_bits(),
+        second_dimension_reversed(index).reverse_bits(),
+    )
+}
+
+/// Sobol's second dimension of `index` with its bits reversed (the form the scrambles work
+/// in): the xor of the reversed direction numbers of the index's set bits, without branches.
+#[inline]
+fn second_dimension_reversed(index: u32) -> u32 {
+    const REVERSED: [u32; 32] = {
+        let mut r = [0u32; 32];
+        let mut k = 0;
+        while k < 32 {
+            r[k] = SECOND_DIMENSION[k].reverse_bits();
+            k += 1;
+        }
+        r
+    };
     let mut y = 0;
     let mut bits = index;
     let mut k = 0;
     while bits != 0 {
-        if bits & 1 != 0 {
-            y ^= SECOND_DIMENSION[k];
-        }
+        y ^= REVERSED[k] & 0u32.wrapping_sub(bits & 1);
         bits >>= 1;
         k += 1;
     }
-    (index.reverse_bits(), y)
+    y
 }
 
 /// SplitMix64's finaliser, to spread one key into the scramble's constants.
@@ -50,32 +67,82 @@ fn mix64(mut z: u64) -> u64 {
 /// key makes it random. On an index it shuffles the order of points instead: the first 2^m
 /// indices go to one aligned block of 2^m, in a scrambled order.
 pub fn nested_scramble(x: u32, key: u64) -> u32 {
-    let a = mix64(key);
-    let b = mix64(a ^ 0x5bd1_e995_9d2c_5680);
-    let mut v = x.reverse_bits();
-    v = v.wrapping_add(a as u32);
-    v = v.wrapping_mul((a >> 32) as u32 | 1);
-    v ^= v.wrapping_mul(b as u32 & !1);
-    v = v.wrapping_add((b >> 32) as u32);
-    v ^= v.wrapping_mul(((a ^ b) >> 16) as u32 & !1);
-    v = v.wrapping_mul((b >> 24) as u32 | 1);
-    v.reverse_bits()
+    Scramble::new(key).apply(x)
 }
 
-/// The keys of one randomised sequence: its shuffle and the scrambles of its two coordinates.
+/// One nested scramble with its constants drawn once (see [`nested_scramble`]).
 #[derive(Debug, Clone, Copy)]
-pub struct SequenceKey(pub u64);
+pub struct Scramble {
+    a: u64,
+    b: u64,
+}
 
-impl SequenceKey {
-    /// Point `index` of the sequence, in [0, 1)^2.
-    pub fn point(self, index: u32) -> (f64, f64) {
-        let k = self.0;
-        let shuffled = nested_scramble(index, k ^ 0x7368_7566);
-        let (x, y) = sobol_2d(shuffled);
-        let x = nested_scramble(x, k ^ 0x7363_7278);
-        let y = nested_scramble(y, k ^ 0x7363_7279);
+impl Scramble {
+    pub fn new(key: u64) -> Scramble {
+        let a = mix64(key);
+        Scramble {
+            a,
+            b: mix64(a ^ 0x5bd1_e995_9d2c_5680),
+        }
+    }
+
+    #[inline]
+    pub fn apply(self, x: u32) -> u32 {
+        self.apply_reversed(x.reverse_bits()).reverse_bits()
+    }
+
+    /// The scramble on bits already reversed, the result left reversed.
+    #[inline]
+    fn apply_reversed(self, mut v: u32) -> u32 {
+        let (a, b) = (self.a, self.b);
+        v = v.wrapping_add(a as u32);
+        v = v.wrapping_mul((a >> 32) as u32 | 1);
+        v ^= v.wrapping_mul(b as u32 & !1);
+        v = v.wrapping_add((b >> 32) as u32);
+        v ^= v.wrapping_mul(((a ^ b) >> 16) as u32 & !1);
+        v.wrapping_mul((b >> 24) as u32 | 1)
+    }
+}
+
+/// One randomised sequence: its shuffle and the scrambles of its two coordinates, drawn from
+/// one key.
+#[derive(Debug, Clone, Copy)]
+pub struct Sequence {
+    shuffle: Scramble,
+    x: Scramble,
+    y: Scramble,
+}
+
+impl Sequence {
+    pub fn new(key: u64) -> Sequence {
+        Sequence {
+            shuffle: Scramble::new(key ^ 0x7368_7566),
+            x: Scramble::new(key ^ 0x7363_7278),
+            y: Scramble::new(key ^ 0x7363_7279),
+        }
+    }
+
+    /// Point `index` of the sequence, in [0, 1)^2, for an index below `2^m` where `mask` is
+    /// `2^m - 1`: the shuffle's image is kept in the first `2^m` points (the shuffle permutes
+    /// the low `m` bits among themselves, whatever it does above them), where the loop over
+    /// the index's bits is short. The first `2^m` points are a net like any aligned block.
+    #[inline]
+    pub fn point_in(&self, index: u32, mask: u32) -> (f64, f64) {
+        let i = self.shuffle.apply(index) & mask;
+        // Both coordinates are scrambled in reversed form: the first dimension reversed is
+        // the index itself.
+        let x = self.x.apply_reversed(i).reverse_bits();
+        let y = self
+            .y
+            .apply_reversed(second_dimension_reversed(i))
+            .reverse_bits();
         const SCALE: f64 = 1.0 / 4_294_967_296.0;
         (x as f64 * SCALE, y as f64 * SCALE)
+    }
+
+    /// Point `index` of the sequence, in [0, 1)^2.
+    pub fn point(&self, index: u32) -> (f64, f64) {
+        self.point_in(index, u32::MAX)
     }
 }
 
@@ -149,6 +216,24 @@ mod tests {
     }
 
     #[test]
+    fn the_points_a_batch_draws_are_a_net() {
+        // point_in keeps the shuffled index inside the first 2^m: those points form a net too.
+        for key in [3u64, 99, 0xfeed] {
+            for m in 0..=12 {
+                let seq = Sequence::new(key);
+                let mask = (1u32 << m) - 1;
+                let pts: Vec<(u32, u32)> = (0..1u32 << m)
+                    .map(|i| {
+                        let (x, y) = seq.point_in(i, mask);
+                        ((x * 4_294_967_296.0) as u32, (y * 4_294_967_296.0) as u32)
+                    })
+                    .collect();
+                assert!(is_net(&pts, m), "key {key}, m {m}");
+            }
+        }
+    }
+
+    #[test]
     fn a_misaligned_run_of_independent_points_is_caught_by_the_net_check() {
         // The check can fail: 16 points hashed independently are not a (0, 4, 2)-net.
         let pts: Vec<(u32, u32)> = (0..16u64)
@@ -164,7 +249,7 @@ mod tests {
         let n = 100_000u64;
         let (mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0);
         for k in 0..n {
-            let (x, y) = SequenceKey(mix64(k)).point(5);
+            let (x, y) = Sequence::new(mix64(k)).point(5);
             sx += x;
             sy += y;
             sxx += x * x;

@@ -44,6 +44,18 @@ struct ItemSums {
     cut_past_window: u64,
     at_depth_cap: u64,
     depth_cap_throughput: f64,
+    /// The batch being traced: its values per (layer, bin), summed over its samples before
+    /// they are squared (the batch is the variance's unit).
+    batch: BatchSums,
+}
+
+/// One batch's contributions, dense, with the bins it touched listed so that folding it into
+/// the item's sums visits only those.
+struct BatchSums {
+    values: Vec<f64>,
+    marked: Vec<bool>,
+    bins: Vec<u32>,
+    window: f64,
 }
 
 /// What one item adds to its pixel: the sums of `ItemSums` over the touched bins `lo..lo + width`
@@ -256,6 +268,12 @@ impl<'a> Tracer<'a> {
             cut_past_window: 0,
             at_depth_cap: 0,
             depth_cap_throughput: 0.0,
+            batch: BatchSums {
+                values: vec![0.0; layers * bins],
+                marked: vec![false; bins],
+                bins: Vec::new(),
+                window: 0.0,
+            },
         }
     }
 
@@ -265,20 +283,28 @@ impl<'a> Tracer<'a> {
         let bins = self.scene.eye.axis.count;
         let settings = self.settings;
         let batch = settings.sampler.batch_size(settings.samples);
-        let mut buffer: Vec<Contribution> = Vec::with_capacity(64 * batch as usize);
+        let mut buffer: Vec<Contribution> = Vec::with_capacity(64);
         // Items start at multiples of SAMPLES_PER_ITEM and batches divide both it and the
         // sample count, so every batch lies inside one item.
         let end = item.first_sample + item.samples;
         let mut first = item.first_sample;
         while first < end {
-            buffer.clear();
+            let keys = settings
+                .sampler
+                .batch_keys(settings.seed, item.pixel, first / batch, batch);
             for s in first..first + batch {
-                let mut sampler =
-                    PathSampler::new(settings.sampler, settings.seed, item.pixel, s, batch);
+                buffer.clear();
+                let mut sampler = PathSampler::new(
+                    settings.seed,
+                    item.pixel,
+                    s,
+                    keys.as_ref().map(|k| (k, (s - first) as u32)),
+                );
                 self.trace(item.pixel, &mut sampler, &mut buffer, sums);
+                add_to_batch(&buffer, sums);
             }
             // The batch is the variance's unit: its whole contribution to each bin is squared.
-            merge_sample(&mut buffer, sums, bins);
+            fold_batch(sums, bins, layers);
             first += batch;
         }
         let lo = sums.touched_lo.min(sums.touched_hi);
@@ -539,35 +565,50 @@ fn power_heuristic(a: f64, b: f64) -> f64 {
     if a2 + b2 > 0.0 { a2 / (a2 + b2) } else { 0.0 }
 }
 
-/// Add one batch's contributions to the sums: values merged per (bin, layer) and per bin first,
-/// so the squares are of the batch's whole contribution to that bin (what the variance needs).
-fn merge_sample(buffer: &mut [Contribution], sums: &mut ItemSums, bins: usize) {
+/// Add one sample's contributions to its batch: per (layer, bin), in the order the path made
+/// them, and the sample's whole contribution to the window.
+fn add_to_batch(buffer: &[Contribution], sums: &mut ItemSums) {
     if buffer.is_empty() {
         return;
     }
+    let batch = &mut sums.batch;
+    let bins = batch.marked.len();
     let sample_total: f64 = buffer.iter().map(|c| c.2).sum();
-    sums.window += sample_total;
-    sums.window_sq += sample_total * sample_total;
-    buffer.sort_by_key(|&(bin, layer, _)| (bin, layer));
-    sums.touched_lo = sums.touched_lo.min(buffer[0].0 as usize);
-    sums.touched_hi = sums.touched_hi.max(buffer[buffer.len() - 1].0 as usize + 1);
-    let mut i = 0;
-    while i < buffer.len() {
-        let bin = buffer[i].0;
-        let mut bin_total = 0.0;
-        while i < buffer.len() && buffer[i].0 == bin {
-            let layer = buffer[i].1;
-            let mut v = 0.0;
-            while i < buffer.len() && buffer[i].0 == bin && buffer[i].1 == layer {
-                v += buffer[i].2;
-                i += 1;
-            }
-            let k = layer as usize * bins + bin as usize;
-            sums.sum[k] += v;
-            sums.sum_sq[k] += v * v;
-            bin_total += v;
+    batch.window += sample_total;
+    for &(bin, layer, v) in buffer {
+        batch.values[layer as usize * bins + bin as usize] += v;
+        if !std::mem::replace(&mut batch.marked[bin as usize], true) {
+            batch.bins.push(bin);
         }
-        sums.total[bin as usize] += bin_total;
-        sums.total_sq[bin as usize] += bin_total * bin_total;
     }
+}
+
+/// Fold the batch into the item's sums: each (layer, bin) value and its square, each bin's
+/// total over the layers (in layer order) and its square, the window's; then clear the batch.
+/// With one sample per batch these are the sample's own values and squares, summed as the
+/// plain per-sample variance needs.
+fn fold_batch(sums: &mut ItemSums, bins: usize, layers: usize) {
+    let batch = &mut sums.batch;
+    for &bin in &batch.bins {
+        let bin = bin as usize;
+        batch.marked[bin] = false;
+        sums.touched_lo = sums.touched_lo.min(bin);
+        sums.touched_hi = sums.touched_hi.max(bin + 1);
+        let mut bin_total = 0.0;
+        for layer in 0..layers {
+            let k = layer * bins + bin;
+            let v = std::mem::take(&mut batch.values[k]);
+            if v != 0.0 {
+                sums.sum[k] += v;
+                sums.sum_sq[k] += v * v;
+                bin_total += v;
+            }
+        }
+        sums.total[bin] += bin_total;
+        sums.total_sq[bin] += bin_total * bin_total;
+    }
+    batch.bins.clear();
+    let w = std::mem::take(&mut batch.window);
+    sums.window += w;
+    sums.window_sq += w * w;
 }

@@ -9,7 +9,7 @@
 //! per batch.
 
 use crate::random::SampleRng;
-use crate::random::sobol::SequenceKey;
+use crate::random::sobol::Sequence;
 
 /// How a path tracer draws its samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -52,26 +52,55 @@ pub const MIN_BATCHES: u64 = 64;
 /// few bounces; later pairs come from the stream (by then a path's numbers matter less).
 const STRATIFIED_PAIRS: u32 = 9;
 
-/// The numbers of one path: sample `sample` of pixel `pixel`.
-pub struct PathSampler {
-    rng: SampleRng,
-    /// The batch's sequences, the sample's index in its batch, and the next pair to draw.
-    stratified: Option<(u64, u32)>,
-    pair: u32,
+/// The sequences of one batch, one per stratified pair, drawn once for all its samples.
+pub struct BatchKeys {
+    sequences: [Sequence; STRATIFIED_PAIRS as usize],
+    /// The batch's size less one (a power of two less one).
+    mask: u32,
 }
 
-impl PathSampler {
-    pub fn new(sampler: Sampler, seed: u64, pixel: usize, sample: u64, batch: u64) -> Self {
-        let rng = SampleRng::new(seed, pixel as u64, sample);
-        let stratified = (sampler == Sampler::Sobol && batch > 1).then(|| {
-            let batch_index = sample / batch;
+impl Sampler {
+    /// The sequences of batch `batch_index` of pixel `pixel` (`None` when nothing is
+    /// stratified: the independent sampler, or batches of one).
+    pub fn batch_keys(
+        self,
+        seed: u64,
+        pixel: usize,
+        batch_index: u64,
+        batch: u64,
+    ) -> Option<BatchKeys> {
+        (self == Sampler::Sobol && batch > 1).then(|| {
             // One key per (seed, pixel, batch): every pair's sequence derives from it.
             let key =
                 SampleRng::new(seed ^ 0x736f_626f_6c5f_6b65, pixel as u64, batch_index).next_u64();
-            (key, (sample % batch) as u32)
-        });
+            BatchKeys {
+                sequences: std::array::from_fn(|p| {
+                    let p = p as u64;
+                    Sequence::new(key ^ (p << 56) ^ p)
+                }),
+                mask: (batch - 1) as u32,
+            }
+        })
+    }
+}
+
+/// The numbers of one path: sample `sample` of pixel `pixel`.
+pub struct PathSampler<'k> {
+    rng: SampleRng,
+    /// The batch's sequences and the sample's index in its batch.
+    stratified: Option<(&'k BatchKeys, u32)>,
+    pair: u32,
+}
+
+impl<'k> PathSampler<'k> {
+    pub fn new(
+        seed: u64,
+        pixel: usize,
+        sample: u64,
+        stratified: Option<(&'k BatchKeys, u32)>,
+    ) -> Self {
         PathSampler {
-            rng,
+            rng: SampleRng::new(seed, pixel as u64, sample),
             stratified,
             pair: 0,
         }
@@ -79,12 +108,13 @@ impl PathSampler {
 
     /// The next pair of numbers in [0, 1): stratified across the batch while the path is among
     /// its first [`STRATIFIED_PAIRS`] pairs, else from the stream.
+    #[inline]
     pub fn pair(&mut self) -> (f64, f64) {
         match self.stratified {
-            Some((key, index)) if self.pair < STRATIFIED_PAIRS => {
-                let p = self.pair;
+            Some((keys, index)) if self.pair < STRATIFIED_PAIRS => {
+                let p = self.pair as usize;
                 self.pair += 1;
-                SequenceKey(key ^ (u64::from(p) << 56) ^ u64::from(p)).point(index)
+                keys.sequences[p].point_in(index, keys.mask)
             }
             _ => (self.rng.next_f64(), self.rng.next_f64()),
         }
@@ -122,8 +152,9 @@ mod tests {
         // 64 samples of one batch: their first pairs put one point in each cell of 8 x 8.
         let batch = 64;
         let mut seen = [false; 64];
+        let keys = Sampler::Sobol.batch_keys(9, 3, 1, batch).unwrap();
         for s in 64..128u64 {
-            let (u, v) = PathSampler::new(Sampler::Sobol, 9, 3, s, batch).pair();
+            let (u, v) = PathSampler::new(9, 3, s, Some((&keys, (s - 64) as u32))).pair();
             let cell = (u * 8.0) as usize * 8 + (v * 8.0) as usize;
             assert!(
                 !std::mem::replace(&mut seen[cell], true),
@@ -134,7 +165,8 @@ mod tests {
 
     #[test]
     fn the_independent_sampler_is_the_plain_stream() {
-        let mut a = PathSampler::new(Sampler::Independent, 5, 2, 77, 1);
+        assert!(Sampler::Independent.batch_keys(5, 2, 77, 1).is_none());
+        let mut a = PathSampler::new(5, 2, 77, None);
         let mut rng = SampleRng::new(5, 2, 77);
         assert_eq!(a.pair(), (rng.next_f64(), rng.next_f64()));
         assert_eq!(a.next_f64(), rng.next_f64());
