@@ -721,3 +721,39 @@ fn a_continuous_capture_ends_complete_at_ctrl_c() {
     let manifest: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(manifest["shots_requested"], kept.shots().len());
 }
+
+/// Issue 14 part 5: `capture`'s default time base gives a record a user can work with (the
+/// DS1054Z's screen at 1 GSa/s: 12 div x 50 ns = 600 points), and a zoomed-in one that is short
+/// says so and how to get more.
+#[test]
+fn a_default_capture_records_a_useful_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, extra: &[&str]| {
+        let out = tprf()
+            .args(["capture", "--device", "mock::rigol-ds1000z"])
+            .args(extra)
+            .arg("-o")
+            .arg(dir.path().join(name))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let capture = read_capture(&dir.path().join(name)).unwrap();
+        (capture, String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    let (default, said) = run("default", &[]);
+    let shot = &default.scope_manifest().unwrap().shots[0];
+    assert_eq!(shot.points, 600);
+    assert!(
+        (shot.sample_rate_hz - 1e9).abs() < 1.0,
+        "{}",
+        shot.sample_rate_hz
+    );
+    assert!(!said.contains("points per shot"), "{said}");
+    let (zoomed, said) = run("zoomed", &["--seconds-per-div", "5e-9"]);
+    assert_eq!(zoomed.scope_manifest().unwrap().shots[0].points, 60);
+    assert!(said.contains("note: 60 points per shot"), "{said}");
+}

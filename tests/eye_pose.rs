@@ -70,11 +70,14 @@ fn pose_placement() -> String {
     format!(r#""pose": [{}, [0, 0, 0, 1]]"#, rows.join(", "))
 }
 
-/// Energy arriving with optical path in [lo, hi) metres, and in the whole window.
+/// Light that scattered once (eye -> target -> light: it tells which target the zone saw)
+/// arriving with optical path in [lo, hi) metres, and in the whole window. Light that went from
+/// one target to the other does reach the window's end (from about 3.4 m), in the later layers.
 fn energy_between(text: &str, lo: f64, hi: f64) -> (f64, f64) {
     let scene = common::parse(text);
     let t = common::render_with(&scene, 4096, 1, 1);
-    let total = t.pixel_total(0);
+    let bins = t.axis.count;
+    let total = &t.layers[1][..bins];
     let inside = (0..total.len())
         .filter(|&i| {
             let start = t.axis.start_m + i as f64 * t.axis.width_m;

@@ -71,10 +71,11 @@ pub struct CaptureArgs {
     volts_per_div: Option<f64>,
     #[arg(long, default_value_t = 0.0)]
     offset_v: f64,
-    /// Time base. The default, 5 ns/div, suits a pulse of a few ns but gives a short record:
-    /// the screen's span at the top rate, 60 points on a DS1054Z (12 div x 5 ns at 1 GSa/s);
-    /// 100e-9 gives 1200 points over 1.2 us there.
-    #[arg(long, default_value_t = 5e-9)]
+    /// Time base. The record spans the screen at the instrument's top rate (up to the memory
+    /// depth): the default, 50 ns/div, gives 600 ns, 600 points on a DS1054Z (12 div x 50 ns at
+    /// 1 GSa/s), the pulse of a few ns and its tail at 1 ns a point; 5e-9 zooms in on the pulse
+    /// alone (60 points there), 100e-9 gives 1200 points over 1.2 us.
+    #[arg(long, default_value_t = 50e-9)]
     seconds_per_div: f64,
     /// Time of the screen centre after the trigger.
     #[arg(long, default_value_t = 20e-9)]
