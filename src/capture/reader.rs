@@ -21,9 +21,8 @@ use std::path::{Path, PathBuf};
 /// The most a `capture.json` may be: thousands of shots of a few kilobytes each fit many
 /// times over; a larger one is refused before it is read.
 const MAX_MANIFEST_BYTES: u64 = 256 << 20;
-use super::text_limits::{
-    MAX_PREAMBLE_BYTES, MAX_TEXT_BYTES, check_manifest_text, check_raw_lines,
-};
+// Every string of a manifest is capped by `check_manifest_text` before the typed checks run.
+use super::text_limits::{check_manifest_text, check_raw_lines};
 /// The longest number in a data CSV (`-1.2345678901234567e-308` is 24 bytes), with its comma.
 const MAX_NUMBER_BYTES: u64 = 32;
 /// The longest row of a waveform CSV: two numbers and a newline.
@@ -154,22 +153,6 @@ fn check_scope(manifest: &ScopeManifest) -> Result<(), String> {
     if manifest.imported.is_none() && (manifest.dialect.is_none() || manifest.settings.is_none()) {
         return Err("a recorded (not imported) capture must have its dialect and settings".into());
     }
-    let identity = &manifest.instrument;
-    for (name, value) in [
-        ("tool_version", &manifest.tool_version),
-        ("started_utc", &manifest.started_utc),
-        ("resource", &manifest.resource),
-        ("instrument.manufacturer", &identity.manufacturer),
-        ("instrument.model", &identity.model),
-        ("instrument.serial", &identity.serial),
-        ("instrument.firmware", &identity.firmware),
-    ]
-    .into_iter()
-    .chain(manifest.ended_utc.iter().map(|v| ("ended_utc", v)))
-    .chain(manifest.interruption.iter().map(|v| ("interruption", v)))
-    {
-        check_text_size(name, value, MAX_TEXT_BYTES)?;
-    }
     for (i, shot) in manifest.shots.iter().enumerate() {
         let index = i as u32 + 1;
         // Names are fixed by the index: a manifest cannot point outside its folder.
@@ -213,19 +196,6 @@ fn check_scope(manifest: &ScopeManifest) -> Result<(), String> {
                 dialect.name()
             ));
         }
-        for (name, value, max) in [
-            ("preamble", &shot.preamble, MAX_PREAMBLE_BYTES),
-            ("units", &shot.units, MAX_TEXT_BYTES),
-            ("acquired_utc", &shot.acquired_utc, MAX_TEXT_BYTES),
-        ]
-        .into_iter()
-        .chain(
-            shot.channel_name
-                .iter()
-                .map(|v| ("channel_name", v, MAX_TEXT_BYTES)),
-        ) {
-            check_text_size(name, value, max).map_err(|e| format!("shot {index}: {e}"))?;
-        }
     }
     check_pulsed(manifest)
 }
@@ -233,7 +203,7 @@ fn check_scope(manifest: &ScopeManifest) -> Result<(), String> {
 /// A pulsed capture names its rig and each shot the burst that lit it; the firmware's pulse
 /// count only grows from shot to shot.
 fn check_pulsed(manifest: &ScopeManifest) -> Result<(), String> {
-    let Some(pulser) = &manifest.pulser else {
+    if manifest.pulser.is_none() {
         return match manifest.shots.iter().find(|s| s.fire.is_some()) {
             Some(shot) => Err(format!(
                 "shot {} records a fire but the capture names no pulser",
@@ -241,14 +211,6 @@ fn check_pulsed(manifest: &ScopeManifest) -> Result<(), String> {
             )),
             None => Ok(()),
         };
-    };
-    for (name, value) in [
-        ("pulser.resource", &pulser.resource),
-        ("pulser.board", &pulser.board),
-        ("pulser.firmware_version", &pulser.firmware_version),
-        ("pulser.trigger.mode", &pulser.trigger.mode),
-    ] {
-        check_text_size(name, value, MAX_TEXT_BYTES)?;
     }
     let mut last = 0;
     for shot in &manifest.shots {
@@ -269,18 +231,6 @@ fn check_pulsed(manifest: &ScopeManifest) -> Result<(), String> {
     Ok(())
 }
 
-/// Refuse a text field longer than any instrument or importer writes: a manifest of megabyte
-/// strings was made by hand, and every reader would carry them.
-fn check_text_size(name: &str, value: &str, max_bytes: usize) -> Result<(), String> {
-    if value.len() > max_bytes {
-        return Err(format!(
-            "{name} is {} bytes long; at most {max_bytes} are allowed",
-            value.len()
-        ));
-    }
-    Ok(())
-}
-
 /// The dialect whose driver writes `formula`; none for the float samples of an import.
 fn formula_dialect(formula: &VoltsFormula) -> Option<Dialect> {
     match formula {
@@ -297,18 +247,6 @@ fn formula_vendor(formula: &VoltsFormula) -> &'static str {
 }
 
 fn check_histogram(m: &HistogramManifest) -> Result<(), String> {
-    for (name, value) in [
-        ("tool_version", &m.tool_version),
-        ("started_utc", &m.started_utc),
-        ("resource", &m.resource),
-        ("sensor_model", &m.sensor_model),
-    ]
-    .into_iter()
-    .chain(m.ended_utc.iter().map(|v| ("ended_utc", v)))
-    .chain(m.interruption.iter().map(|v| ("interruption", v)))
-    {
-        check_text_size(name, value, MAX_TEXT_BYTES)?;
-    }
     if m.bins == 0 || m.bins > MAX_BINS {
         return Err(format!("{} bins (1 to {MAX_BINS})", m.bins));
     }
