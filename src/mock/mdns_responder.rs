@@ -9,7 +9,7 @@
 //! competes with the machine's own responder on 5353 and can be tested on loopback. The mock
 //! has no web page, so it does not advertise `_lxi._tcp`.
 
-use super::server::TICK;
+use super::datagram_server::serve_datagrams;
 use crate::device::lan::dns::{
     self, CLASS_IN, FLAG_AUTHORITATIVE, FLAG_RESPONSE, Message, Name, Record, RecordData,
 };
@@ -17,7 +17,7 @@ use crate::device::lan::dns_sd::{asks_ptr_of, service_name};
 use std::io;
 use std::net::{Ipv4Addr, UdpSocket};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 /// TTL of every record: RFC 6762 section 6.7 caps answers to one-shot queries at 10 s.
 const TTL_S: u32 = 10;
@@ -102,35 +102,10 @@ pub fn answer(query: &Message, ad: &Advertisement) -> Option<Message> {
 /// Answer queries on `socket` until `stop` is set; a datagram that is not a DNS query is
 /// dropped unanswered.
 pub fn serve_mdns(socket: UdpSocket, ad: Advertisement, stop: Arc<AtomicBool>) -> io::Result<()> {
-    socket.set_read_timeout(Some(TICK))?;
-    let mut buffer = vec![0u8; MAX_QUERY_BYTES];
-    while !stop.load(Ordering::Relaxed) {
-        let (n, from) = match socket.recv_from(&mut buffer) {
-            Ok(got) => got,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::WouldBlock
-                        | io::ErrorKind::TimedOut
-                        | io::ErrorKind::Interrupted
-                        | io::ErrorKind::ConnectionRefused
-                        | io::ErrorKind::ConnectionReset
-                ) =>
-            {
-                continue;
-            }
-            Err(e) => return Err(e),
-        };
-        let Ok(query) = dns::decode(&buffer[..n]) else {
-            continue;
-        };
-        if let Some(reply) = answer(&query, &ad)
-            && let Ok(bytes) = dns::encode(&reply)
-        {
-            let _ = socket.send_to(&bytes, from);
-        }
-    }
-    Ok(())
+    serve_datagrams(socket, MAX_QUERY_BYTES, stop, |datagram| {
+        let query = dns::decode(datagram).ok()?;
+        dns::encode(&answer(&query, &ad)?).ok()
+    })
 }
 
 #[cfg(test)]

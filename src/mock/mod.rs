@@ -21,6 +21,7 @@
 //! the real firmware core against the simulated board, whose pulser's trigger output can be
 //! wired to a mock scope's trigger input ([`trigger_line`]).
 
+mod datagram_server;
 pub mod hardware;
 mod header;
 pub mod hislip_server;

@@ -5,12 +5,12 @@
 //! (`tprf devices --lan`, or other VISA libraries' resource listing) asks. Stateless: nothing
 //! a client sends is kept, and a datagram that is not a call is dropped unanswered.
 
-use super::server::TICK;
+use super::datagram_server::serve_datagrams;
 use super::vxi11_server::{Vxi11Ports, portmapper_reply};
 use std::io;
 use std::net::UdpSocket;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 /// The largest call read whole; a GETPORT call is 56 bytes.
 const MAX_CALL_BYTES: usize = 1024;
@@ -21,29 +21,7 @@ pub fn serve_portmapper_udp(
     ports: Vxi11Ports,
     stop: Arc<AtomicBool>,
 ) -> io::Result<()> {
-    socket.set_read_timeout(Some(TICK))?;
-    let mut buffer = [0u8; MAX_CALL_BYTES];
-    while !stop.load(Ordering::Relaxed) {
-        let (n, from) = match socket.recv_from(&mut buffer) {
-            Ok(got) => got,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::WouldBlock
-                        | io::ErrorKind::TimedOut
-                        | io::ErrorKind::Interrupted
-                        | io::ErrorKind::ConnectionRefused
-                        | io::ErrorKind::ConnectionReset
-                ) =>
-            {
-                continue;
-            }
-            Err(e) => return Err(e),
-        };
-        if let Some(reply) = portmapper_reply(&buffer[..n], ports) {
-            // A client gone before the answer is not the server's failure.
-            let _ = socket.send_to(&reply, from);
-        }
-    }
-    Ok(())
+    serve_datagrams(socket, MAX_CALL_BYTES, stop, |call| {
+        portmapper_reply(call, ports)
+    })
 }

@@ -12,6 +12,21 @@ pub const MAX_ANSWERS: usize = 256;
 /// The largest datagram read whole: mDNS allows up to 9000 bytes (RFC 6762 section 17).
 const MAX_DATAGRAM: usize = 9000;
 
+/// A receive error on a UDP socket that says nothing about this side: no datagram yet (the
+/// timeout, a signal), or an ICMP "port unreachable" for an earlier datagram, which Linux
+/// reports as a refused receive (and Windows as a reset): nobody answered there, an answer of
+/// none to a question, and no fault of a server that answered.
+pub fn is_quiet_receive_error(e: &io::Error) -> bool {
+    matches!(
+        e.kind(),
+        io::ErrorKind::WouldBlock
+            | io::ErrorKind::TimedOut
+            | io::ErrorKind::Interrupted
+            | io::ErrorKind::ConnectionRefused
+            | io::ErrorKind::ConnectionReset
+    )
+}
+
 /// Send `question` to `target` and gather the answers that arrive within `wait`.
 pub fn ask(
     target: SocketAddr,
@@ -49,16 +64,7 @@ pub fn ask(
                     answers.push((buffer[..n].to_vec(), from));
                 }
             }
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::WouldBlock
-                        | io::ErrorKind::TimedOut
-                        | io::ErrorKind::Interrupted
-                ) => {}
-            // An ICMP "port unreachable" from a host that has nothing on the port surfaces as
-            // a refused receive on Linux: nobody answers there, which is an answer of none.
-            Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => {}
+            Err(e) if is_quiet_receive_error(&e) => {}
             Err(e) => return Err(e),
         }
     }
