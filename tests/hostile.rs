@@ -324,34 +324,44 @@ fn sigterm_during_a_render_removes_its_temporary_file() {
     assert_eq!(names_in(dir.path()), Vec::<String>::new());
 }
 
-#[test]
-fn a_link_planted_at_the_port_files_temporary_name_does_not_redirect_it() {
+/// Run tprf with `args` in a folder where a link named `NAME.partial` points at a file the user
+/// values, until it has written the file `name` it was asked for; the valued file must be
+/// untouched. Returns what was written.
+fn written_past_a_planted_link(args: &[&str], name: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
     let victim = dir.path().join("victim.txt");
     std::fs::write(&victim, "precious\n").unwrap();
-    symlink(&victim, dir.path().join("port.partial")).unwrap();
+    symlink(&victim, dir.path().join(format!("{name}.partial"))).unwrap();
     let mut child = Command::new(TPRF)
-        .args([
-            "mock-scope",
-            "--listen",
-            "127.0.0.1:0",
-            "--port-file",
-            "port",
-        ])
+        .args(args)
         .current_dir(dir.path())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let port_file = dir.path().join("port");
+    let written = dir.path().join(name);
     let started = Instant::now();
-    while !port_file.exists() && started.elapsed() < DEADLINE {
+    while !written.exists() && started.elapsed() < DEADLINE {
         std::thread::sleep(Duration::from_millis(20));
     }
     let _ = child.kill();
     let _ = child.wait();
     assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious\n");
-    let port = std::fs::read_to_string(&port_file).unwrap();
+    std::fs::read_to_string(&written).unwrap()
+}
+
+#[test]
+fn a_link_planted_at_the_port_files_temporary_name_does_not_redirect_it() {
+    let port = written_past_a_planted_link(
+        &[
+            "mock-scope",
+            "--listen",
+            "127.0.0.1:0",
+            "--port-file",
+            "port",
+        ],
+        "port",
+    );
     assert!(port.trim().parse::<u16>().is_ok_and(|p| p > 0), "{port:?}");
 }
 
@@ -460,26 +470,7 @@ fn outputs_that_are_fifos_or_devices_are_refused_before_any_work() {
 
 #[test]
 fn a_link_planted_at_the_rig_path_files_temporary_name_does_not_redirect_it() {
-    let dir = tempfile::tempdir().unwrap();
-    let victim = dir.path().join("victim.txt");
-    std::fs::write(&victim, "precious\n").unwrap();
-    symlink(&victim, dir.path().join("pty.partial")).unwrap();
-    let mut child = Command::new(TPRF)
-        .args(["mock-rig", "--text", "--path-file", "pty"])
-        .current_dir(dir.path())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let path_file = dir.path().join("pty");
-    let started = Instant::now();
-    while !path_file.exists() && started.elapsed() < DEADLINE {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let _ = child.kill();
-    let _ = child.wait();
-    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious\n");
-    let pty = std::fs::read_to_string(&path_file).unwrap();
+    let pty = written_past_a_planted_link(&["mock-rig", "--text", "--path-file", "pty"], "pty");
     assert!(pty.starts_with("/dev/"), "{pty:?}");
 }
 

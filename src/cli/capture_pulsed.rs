@@ -47,7 +47,7 @@ pub struct PulsedArgs {
     trigger_mode: String,
     /// --rig, mock::tprf-rig only: a fault on the simulated board, e.g. interlock-open:3 (the
     /// interlock opens after the third burst).
-    #[arg(long = "rig-fault")]
+    #[arg(long = "rig-fault", requires = "rig")]
     rig_faults: Vec<String>,
 }
 
@@ -84,10 +84,6 @@ impl PulsedArgs {
         trigger_channel: u8,
     ) -> Result<Option<(ShotPulser, Option<TriggerLine>)>> {
         let Some(rig) = &self.rig else {
-            if !self.rig_faults.is_empty() {
-                return Err(anyhow!("--rig-fault is for --rig mock::tprf-rig"))
-                    .fail_as(Failure::Input);
-            }
             return Ok(None);
         };
         let scope_is_mock = scope_device.starts_with("mock::");

@@ -75,21 +75,21 @@ impl BinaryRig {
     /// Power the simulated board up with its sensor already running its application (the sensor
     /// image is ams's and not in this repository; firmware/README.md).
     pub fn new(histograms: Arc<TextRig>, faults: RigFaults) -> BinaryRig {
-        BinaryRig {
-            rig: MockRig::new(Some((SceneHistograms(histograms), true)), None, 0),
-            started: Instant::now(),
+        Self::on_board(
+            MockRig::new(Some((SceneHistograms(histograms), true)), None, 0),
             faults,
-            partial: Vec::new(),
-            hung_up: false,
-            trigger_line: None,
-        }
+        )
     }
 
     /// A pulser board without a sensor (the light source of a scope capture): nothing to
     /// render, Identify says so.
     pub fn pulser_only(faults: RigFaults) -> BinaryRig {
+        Self::on_board(MockRig::new(None, None, 0), faults)
+    }
+
+    fn on_board(rig: MockRig<SceneHistograms>, faults: RigFaults) -> BinaryRig {
         BinaryRig {
-            rig: MockRig::new(None, None, 0),
+            rig,
             started: Instant::now(),
             faults,
             partial: Vec::new(),

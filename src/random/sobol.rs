@@ -59,18 +59,13 @@ fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// A nested (Owen) scramble of the bits of `x` from the most significant down, drawn by `key`:
+/// A nested (Owen) scramble of the bits of `x` from the most significant down, drawn by a key:
 /// each bit is flipped or not as a function of the bits above it only. Done on the reversed
 /// bits, where "above" becomes "below", with steps that each change a bit only through the bits
 /// below it: adding a constant (carries move up), multiplying by an odd constant, and xoring in
 /// the product with an even constant. Any such map is a nested scramble, so nets stay nets; the
 /// key makes it random. On an index it shuffles the order of points instead: the first 2^m
 /// indices go to one aligned block of 2^m, in a scrambled order.
-pub fn nested_scramble(x: u32, key: u64) -> u32 {
-    Scramble::new(key).apply(x)
-}
-
-/// One nested scramble with its constants drawn once (see [`nested_scramble`]).
 #[derive(Debug, Clone, Copy)]
 pub struct Scramble {
     a: u64,
@@ -139,11 +134,6 @@ impl Sequence {
         const SCALE: f64 = 1.0 / 4_294_967_296.0;
         (x as f64 * SCALE, y as f64 * SCALE)
     }
-
-    /// Point `index` of the sequence, in [0, 1)^2.
-    pub fn point(&self, index: u32) -> (f64, f64) {
-        self.point_in(index, u32::MAX)
-    }
 }
 
 #[cfg(test)]
@@ -167,8 +157,11 @@ mod tests {
     fn scrambled(key: u64, first: u32, n: u32) -> Vec<(u32, u32)> {
         (first..first + n)
             .map(|i| {
-                let (x, y) = sobol_2d(nested_scramble(i, key ^ 1));
-                (nested_scramble(x, key ^ 2), nested_scramble(y, key ^ 3))
+                let (x, y) = sobol_2d(Scramble::new(key ^ 1).apply(i));
+                (
+                    Scramble::new(key ^ 2).apply(x),
+                    Scramble::new(key ^ 3).apply(y),
+                )
             })
             .collect()
     }
@@ -249,7 +242,7 @@ mod tests {
         let n = 100_000u64;
         let (mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0);
         for k in 0..n {
-            let (x, y) = Sequence::new(mix64(k)).point(5);
+            let (x, y) = Sequence::new(mix64(k)).point_in(5, u32::MAX);
             sx += x;
             sy += y;
             sxx += x * x;

@@ -42,24 +42,7 @@ impl Sampler {
         }
         b
     }
-}
 
-/// The most samples one batch stratifies.
-pub const MAX_BATCH: u64 = 4096;
-/// The fewest batches a pixel's variance is estimated from, where its samples allow.
-pub const MIN_BATCHES: u64 = 64;
-/// Pairs a path draws from its batch's sequences: the eye, then two per bounce for the first
-/// few bounces; later pairs come from the stream (by then a path's numbers matter less).
-const STRATIFIED_PAIRS: u32 = 9;
-
-/// The sequences of one batch, one per stratified pair, drawn once for all its samples.
-pub struct BatchKeys {
-    sequences: [Sequence; STRATIFIED_PAIRS as usize],
-    /// The batch's size less one (a power of two less one).
-    mask: u32,
-}
-
-impl Sampler {
     /// The sequences of batch `batch_index` of pixel `pixel` (`None` when nothing is
     /// stratified: the independent sampler, or batches of one).
     pub fn batch_keys(
@@ -82,6 +65,21 @@ impl Sampler {
             }
         })
     }
+}
+
+/// The most samples one batch stratifies.
+pub const MAX_BATCH: u64 = 4096;
+/// The fewest batches a pixel's variance is estimated from, where its samples allow.
+pub const MIN_BATCHES: u64 = 64;
+/// Pairs a path draws from its batch's sequences: the eye, then two per bounce for the first
+/// few bounces; later pairs come from the stream (by then a path's numbers matter less).
+const STRATIFIED_PAIRS: u32 = 9;
+
+/// The sequences of one batch, one per stratified pair, drawn once for all its samples.
+pub struct BatchKeys {
+    sequences: [Sequence; STRATIFIED_PAIRS as usize],
+    /// The batch's size less one (a power of two less one).
+    mask: u32,
 }
 
 /// The numbers of one path: sample `sample` of pixel `pixel`.
