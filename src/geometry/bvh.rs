@@ -1,8 +1,17 @@
 //! A bounding-volume hierarchy over primitives, built with binned SAH, for closest and any hits.
 
+use super::intersector::Intersector;
 use super::{Aabb, Hit, Primitive, Ray, Vec3};
+use arrayvec::ArrayVec;
 
+/// A node of this many primitives or fewer is always a leaf.
 const LEAF_SIZE: usize = 4;
+/// The surface-area heuristic may keep up to this many in a leaf when splitting costs more
+/// than testing them all (a closed room's walls: every child box holds the ray).
+const MAX_LEAF_SIZE: usize = 16;
+/// Cost of visiting an inner node (two slab tests) in units of one primitive test, as the
+/// surface-area heuristic weighs them; callgrind on the Cornell box put them about level.
+const TRAVERSAL_COST: f64 = 1.0;
 const BINS: usize = 12;
 const MAX_SAH_DEPTH: usize = 48;
 /// Deepest possible tree: MAX_SAH_DEPTH levels of SAH, then halving of up to 2^32 primitives.
@@ -24,6 +33,8 @@ pub struct Bvh {
     nodes: Vec<Node>,
     /// Primitive indices in leaf order.
     order: Vec<u32>,
+    /// The ray test of `order[k]` at `k`: a leaf's tests lie side by side.
+    tests: Vec<Intersector>,
 }
 
 impl Bvh {
@@ -32,6 +43,7 @@ impl Bvh {
         let mut bvh = Bvh {
             nodes: Vec::new(),
             order: members,
+            tests: Vec::new(),
         };
         if bvh.order.is_empty() {
             return bvh;
@@ -39,6 +51,11 @@ impl Bvh {
         let bounds: Vec<Aabb> = primitives.iter().map(|p| p.shape.bounds()).collect();
         let len = bvh.order.len();
         bvh.build_node(&bounds, 0, len, 0);
+        bvh.tests = bvh
+            .order
+            .iter()
+            .map(|&p| Intersector::new(&primitives[p as usize].shape))
+            .collect();
         bvh
     }
 
@@ -60,8 +77,12 @@ impl Bvh {
         let mid = if depth >= MAX_SAH_DEPTH {
             (start + end) / 2
         } else {
-            match self.split(bounds, start, end) {
-                Some(mid) => mid,
+            match self.split(bounds, start, end, node_bounds) {
+                // Testing every primitive of a small node is cheaper than the best split.
+                Some((_, cost)) if end - start <= MAX_LEAF_SIZE && cost >= (end - start) as f64 => {
+                    return index;
+                }
+                Some((mid, _)) => mid,
                 None => return index,
             }
         };
@@ -72,8 +93,16 @@ impl Bvh {
         index
     }
 
-    /// Partition `order[start..end]` by the cheapest binned SAH split; `None` keeps a leaf.
-    fn split(&mut self, bounds: &[Aabb], start: usize, end: usize) -> Option<usize> {
+    /// Partition `order[start..end]` by the cheapest binned SAH split and say what it costs
+    /// (expected primitive tests of a ray through `node`, the traversal included; infinite for
+    /// the halving of a node SAH cannot split); `None` keeps a leaf.
+    fn split(
+        &mut self,
+        bounds: &[Aabb],
+        start: usize,
+        end: usize,
+        node: Aabb,
+    ) -> Option<(usize, f64)> {
         let centroids = self.order[start..end]
             .iter()
             .fold(Aabb::EMPTY, |b, &i| b.grow(bounds[i as usize].centroid()));
@@ -89,7 +118,7 @@ impl Bvh {
         let span = extent[axis];
         if !(span > 0.0) {
             // All centroids coincide: split the list in half so leaves stay small.
-            return Some((start + end) / 2);
+            return Some(((start + end) / 2, f64::INFINITY));
         }
         let bin_of = |c: Vec3| (((c[axis] - lo) / span * BINS as f64) as usize).min(BINS - 1);
         let mut bin_bounds = [Aabb::EMPTY; BINS];
@@ -120,7 +149,7 @@ impl Bvh {
             }
         }
         if !best.0.is_finite() {
-            return Some((start + end) / 2);
+            return Some(((start + end) / 2, f64::INFINITY));
         }
         let slice = &mut self.order[start..end];
         let mut mid = 0;
@@ -130,7 +159,8 @@ impl Bvh {
                 mid += 1;
             }
         }
-        Some(start + mid)
+        // A flat node (zero area) gives NaN here, which no leaf test accepts: it is split.
+        Some((start + mid, TRAVERSAL_COST + best.0 / node.surface_area()))
     }
 
     /// Nearest hit with `t` in `(t_min, t_max)`.
@@ -141,42 +171,37 @@ impl Bvh {
         t_min: f64,
         t_max: f64,
     ) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
+        let mut best: Option<(f64, u32)> = None;
         let mut limit = t_max;
         self.traverse(
             ray,
             |first, count, _| {
-                for &p in &self.order[first..first + count] {
-                    if let Some((t, normal)) =
-                        primitives[p as usize].shape.intersect(ray, t_min, limit)
-                    {
+                for k in first..first + count {
+                    if let Some(t) = self.tests[k].distance(ray, t_min, limit) {
                         limit = t;
-                        best = Some(Hit {
-                            t,
-                            normal,
-                            primitive: p,
-                        });
+                        best = Some((t, self.order[k]));
                     }
                 }
                 (limit, false)
             },
             t_max,
         );
-        best
+        best.map(|(t, p)| Hit {
+            t,
+            normal: primitives[p as usize].shape.normal_at(ray.at(t)),
+            primitive: p,
+        })
     }
 
     /// True if anything lies strictly between `t_min` and `t_max` along the ray.
-    pub fn occluded(&self, primitives: &[Primitive], ray: &Ray, t_min: f64, t_max: f64) -> bool {
+    pub fn occluded(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
         let mut hit = false;
         self.traverse(
             ray,
             |first, count, limit| {
-                hit = self.order[first..first + count].iter().any(|&p| {
-                    primitives[p as usize]
-                        .shape
-                        .intersect(ray, t_min, limit)
-                        .is_some()
-                });
+                hit = self.tests[first..first + count]
+                    .iter()
+                    .any(|test| test.distance(ray, t_min, limit).is_some());
                 (limit, hit)
             },
             t_max,
@@ -197,14 +222,21 @@ impl Bvh {
         }
         let inv_dir = ray.direction.recip();
         let mut limit = t_max;
-        let mut stack = [0u32; STACK_SIZE + 2];
-        let mut top = 1;
-        while top > 0 {
-            top -= 1;
-            let node = self.nodes[stack[top] as usize];
-            if node.bounds.entry(ray.origin, inv_dir, limit).is_none() {
+        // A node is pushed with the distance at which the ray enters it, so that when it is
+        // popped the test against the shrunken limit is one comparison, not a second slab
+        // test; the slack is the slab test's own (flat boxes). The stack is not zeroed for
+        // every ray (an ArrayVec): on a two-primitive scene that was a tenth of a ray's cost.
+        let slack = 1.0 + 4.0 * f64::EPSILON;
+        let Some(root_entry) = self.nodes[0].bounds.entry(ray.origin, inv_dir, limit) else {
+            return;
+        };
+        let mut stack: ArrayVec<(u32, f64), { STACK_SIZE + 2 }> = ArrayVec::new();
+        stack.push((0, root_entry));
+        while let Some((index, entry)) = stack.pop() {
+            if !(entry <= limit * slack) {
                 continue;
             }
+            let node = self.nodes[index as usize];
             if node.count > 0 {
                 let (new_limit, stop) = visit(node.offset as usize, node.count as usize, limit);
                 limit = new_limit;
@@ -213,7 +245,7 @@ impl Bvh {
                 }
                 continue;
             }
-            let first = stack[top] + 1;
+            let first = index + 1;
             let second = node.offset;
             // Push the farther child first so the nearer one is visited first.
             let d1 = self.nodes[first as usize]
@@ -225,22 +257,15 @@ impl Bvh {
             match (d1, d2) {
                 (Some(a), Some(b)) => {
                     let (near, far) = if a <= b {
-                        (first, second)
+                        ((first, a), (second, b))
                     } else {
-                        (second, first)
+                        ((second, b), (first, a))
                     };
-                    stack[top] = far;
-                    stack[top + 1] = near;
-                    top += 2;
+                    stack.push(far);
+                    stack.push(near);
                 }
-                (Some(_), None) => {
-                    stack[top] = first;
-                    top += 1;
-                }
-                (None, Some(_)) => {
-                    stack[top] = second;
-                    top += 1;
-                }
+                (Some(a), None) => stack.push((first, a)),
+                (None, Some(b)) => stack.push((second, b)),
                 (None, None) => {}
             }
         }
@@ -304,11 +329,16 @@ mod tests {
             let fast = bvh
                 .closest(&prims, &ray, 0.0, f64::INFINITY)
                 .map(|h| (h.t, h.primitive));
-            assert_eq!(brute, fast);
-            assert_eq!(
-                bvh.occluded(&prims, &ray, 0.0, f64::INFINITY),
-                brute.is_some()
-            );
+            // The BVH's prepared tests are another formula than the shapes' own (see
+            // intersector): the same primitive, the distance to rounding.
+            match (brute, fast) {
+                (Some((a, i)), Some((b, j))) => {
+                    assert_eq!(i, j);
+                    assert!((a - b).abs() <= 1e-12 * a.max(1.0), "{a} vs {b}");
+                }
+                (a, b) => assert_eq!(a, b),
+            }
+            assert_eq!(bvh.occluded(&ray, 0.0, f64::INFINITY), brute.is_some());
             hits += brute.is_some() as usize;
         }
         assert!(

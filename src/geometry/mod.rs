@@ -5,6 +5,7 @@
 
 mod aabb;
 mod bvh;
+mod intersector;
 mod pose;
 mod primitive;
 mod ray;

@@ -68,16 +68,24 @@ impl Shape {
     /// Distance to the nearest intersection in `(t_min, t_max)` and the normal there.
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<(f64, Vec3)> {
+        let t = self.distance(ray, t_min, t_max)?;
+        Some((t, self.normal_at(ray.at(t))))
+    }
+
+    /// Distance to the nearest intersection in `(t_min, t_max)`, without the normal: a ray
+    /// tests many candidates and keeps one, so the normal (a square root and a division for
+    /// the flat shapes) is worked out once, for the winner ([`Shape::normal_at`]).
+    #[inline]
+    pub fn distance(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<f64> {
         match *self {
             Shape::Triangle { p0, e1, e2 } => {
                 let (t, a, b) = plane_param(ray, p0, e1, e2)?;
-                (a >= 0.0 && b >= 0.0 && a + b <= 1.0 && t > t_min && t < t_max)
-                    .then(|| (t, e1.cross(e2).normalize()))
+                (a >= 0.0 && b >= 0.0 && a + b <= 1.0 && t > t_min && t < t_max).then_some(t)
             }
             Shape::Parallelogram { corner, u, v } => {
                 let (t, a, b) = plane_param(ray, corner, u, v)?;
                 ((0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b) && t > t_min && t < t_max)
-                    .then(|| (t, u.cross(v).normalize()))
+                    .then_some(t)
             }
             Shape::Sphere { center, radius } => {
                 // Distance from the centre to the ray's closest point, computed from the
@@ -97,15 +105,25 @@ impl Shape {
                 if t0 > t1 {
                     std::mem::swap(&mut t0, &mut t1);
                 }
-                let t = if t0 > t_min && t0 < t_max {
-                    t0
+                if t0 > t_min && t0 < t_max {
+                    Some(t0)
                 } else if t1 > t_min && t1 < t_max {
-                    t1
+                    Some(t1)
                 } else {
-                    return None;
-                };
-                Some((t, (ray.at(t) - center) / radius))
+                    None
+                }
             }
+        }
+    }
+
+    /// The unit normal as the shape defines it (not flipped towards a ray) at `point`, a point
+    /// on the shape.
+    #[inline]
+    pub fn normal_at(&self, point: Vec3) -> Vec3 {
+        match *self {
+            Shape::Triangle { e1, e2, .. } => e1.cross(e2).normalize(),
+            Shape::Parallelogram { u, v, .. } => u.cross(v).normalize(),
+            Shape::Sphere { center, radius } => (point - center) / radius,
         }
     }
 }

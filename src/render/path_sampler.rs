@@ -1,15 +1,17 @@
 //! Where a path's random numbers come from. With the stratified sampler (the default) a pixel's
 //! samples go in batches of a power of two; inside a batch, the first few pairs of numbers a
 //! path draws (the eye's direction, then at each of its first bounces the point on an area light
-//! and the scattering direction) are points of a shuffled, Owen-scrambled Sobol sequence of the
-//! batch's own (so the batch's eye directions cover the pixel evenly, and so on), the rest come
-//! from the counter-based stream. Batches are independent randomisations, so the spread of their
+//! and the scattering direction) are points of shuffled, Owen-scrambled Sobol sequences of the
+//! batch's own (so the batch's eye directions cover the pixel evenly, and so on): the first two
+//! pairs jointly, as one four-dimensional point (the eye's direction with the first light point
+//! or scattering direction: together they place a path's first two vertices), each later pair
+//! on its own; the rest come from the counter-based stream. Batches are independent randomisations, so the spread of their
 //! means is an honest estimate of the error, which the path tracer reports: the batch is the
 //! unit of its variance. The independent sampler draws every number from the stream, one sample
 //! per batch.
 
 use crate::random::SampleRng;
-use crate::random::sobol::Sequence;
+use crate::random::sobol::{Sequence, Sequence4};
 
 /// How a path tracer draws its samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -57,8 +59,9 @@ impl Sampler {
             let key =
                 SampleRng::new(seed ^ 0x736f_626f_6c5f_6b65, pixel as u64, batch_index).next_u64();
             BatchKeys {
+                joint: Sequence4::new(key),
                 sequences: std::array::from_fn(|p| {
-                    let p = p as u64;
+                    let p = p as u64 + 1;
                     Sequence::new(key ^ (p << 56) ^ p)
                 }),
                 mask: (batch - 1) as u32,
@@ -67,17 +70,26 @@ impl Sampler {
     }
 }
 
-/// The most samples one batch stratifies.
-pub const MAX_BATCH: u64 = 4096;
-/// The fewest batches a pixel's variance is estimated from, where its samples allow.
-pub const MIN_BATCHES: u64 = 64;
+/// The most samples one batch stratifies. Larger batches stratify better (the error of a
+/// batch's mean over a pixel's smooth parts falls faster than one over its samples), so a
+/// pixel with many samples gets large ones, as long as [`MIN_BATCHES`] are left.
+pub const MAX_BATCH: u64 = 65_536;
+/// The fewest batches a pixel's variance is estimated from, where its samples allow. Fewer
+/// batches mean larger ones, which stratify better, against a stated variance with fewer
+/// degrees of freedom: with 16 (15 degrees of freedom) a bin's stated standard error is
+/// itself uncertain by about 1 / sqrt(2 x 15), 18%. On the Cornell box at 1024 samples, 16
+/// batches of 64 against 64 of 16 made the error 1.5x smaller in variance (bounce 0, the
+/// light seen directly, 2.8x).
+pub const MIN_BATCHES: u64 = 16;
 /// Pairs a path draws from its batch's sequences: the eye, then two per bounce for the first
 /// few bounces; later pairs come from the stream (by then a path's numbers matter less).
 const STRATIFIED_PAIRS: u32 = 9;
 
-/// The sequences of one batch, one per stratified pair, drawn once for all its samples.
+/// The sequences of one batch, drawn once for all its samples: one four-dimensional for the
+/// first two pairs, then one per stratified pair.
 pub struct BatchKeys {
-    sequences: [Sequence; STRATIFIED_PAIRS as usize],
+    joint: Sequence4,
+    sequences: [Sequence; STRATIFIED_PAIRS as usize - 2],
     /// The batch's size less one (a power of two less one).
     mask: u32,
 }
@@ -88,6 +100,8 @@ pub struct PathSampler<'k> {
     /// The batch's sequences and the sample's index in its batch.
     stratified: Option<(&'k BatchKeys, u32)>,
     pair: u32,
+    /// The joint point's second pair, drawn with the first.
+    second: (f64, f64),
 }
 
 impl<'k> PathSampler<'k> {
@@ -101,6 +115,7 @@ impl<'k> PathSampler<'k> {
             rng: SampleRng::new(seed, pixel as u64, sample),
             stratified,
             pair: 0,
+            second: (0.0, 0.0),
         }
     }
 
@@ -112,7 +127,15 @@ impl<'k> PathSampler<'k> {
             Some((keys, index)) if self.pair < STRATIFIED_PAIRS => {
                 let p = self.pair as usize;
                 self.pair += 1;
-                keys.sequences[p].point_in(index, keys.mask)
+                match p {
+                    0 => {
+                        let [a, b, c, d] = keys.joint.point_in(index, keys.mask);
+                        self.second = (c, d);
+                        (a, b)
+                    }
+                    1 => self.second,
+                    _ => keys.sequences[p - 2].point_in(index, keys.mask),
+                }
             }
             _ => (self.rng.next_f64(), self.rng.next_f64()),
         }
@@ -131,12 +154,15 @@ mod tests {
     #[test]
     fn batches_divide_the_samples_and_leave_enough_of_them() {
         let s = Sampler::Sobol;
-        assert_eq!(s.batch_size(1_048_576), 4096);
-        assert_eq!(s.batch_size(4096), 64);
-        assert_eq!(s.batch_size(16_384), 256);
+        assert_eq!(s.batch_size(1_048_576), 65_536);
+        assert_eq!(s.batch_size(1 << 30), 65_536);
+        assert_eq!(s.batch_size(262_144), 16_384);
+        assert_eq!(s.batch_size(4096), 256);
+        assert_eq!(s.batch_size(16_384), 1024);
         assert_eq!(s.batch_size(1_000_000), 64);
         assert_eq!(s.batch_size(1000), 8);
-        assert_eq!(s.batch_size(64), 1);
+        assert_eq!(s.batch_size(64), 4);
+        assert_eq!(s.batch_size(16), 1);
         assert_eq!(s.batch_size(1), 1);
         assert_eq!(Sampler::Independent.batch_size(1_048_576), 1);
         for n in 1..5000u64 {

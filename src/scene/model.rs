@@ -179,7 +179,7 @@ impl Scene {
     }
 
     pub fn occluded(&self, ray: &Ray, t_max: f64) -> bool {
-        self.bvh.occluded(&self.primitives, ray, 0.0, t_max)
+        self.bvh.occluded(ray, 0.0, t_max)
     }
 
     pub fn material_of(&self, primitive: u32) -> Material {
