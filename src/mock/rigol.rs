@@ -58,6 +58,19 @@ const PANEL: &[Entry] = &[
             max: 100e-9,
         },
     },
+    // ngscopeclient's rigol driver sends `:TIM:VERN ON` to every DS1000Z at connect and never
+    // reads it back. The DS1000Z guide's :TIMebase list (DELay:ENABle, DELay:OFFSet,
+    // DELay:SCALe, [MAIN]:OFFSet, [MAIN]:SCALe, MODE) has no VERNier (the MSO5000's has); what
+    // the DS1000Z firmware does with it we could not find. The mock keeps it as the 0/1 flag
+    // `:CHANnel<n>:VERNier` is, so that client's connect leaves the error queue empty.
+    Entry {
+        pattern: "TIMebase:VERNier",
+        kind: Kind::Flag {
+            default: false,
+            on: "1",
+            off: "0",
+        },
+    },
     Entry {
         pattern: "TIMebase:MODE",
         kind: Kind::Choice(&["MAIN", "XY", "ROLL"]),
@@ -105,11 +118,38 @@ const PANEL: &[Entry] = &[
         pattern: "TRIGger:POSition",
         kind: Kind::Fixed("-2"),
     },
+    // The guide's :MATH:DISPlay <bool>: the query returns 1 or 0, off at power-on.
+    Entry {
+        pattern: "MATH:DISPlay",
+        kind: Kind::Flag {
+            default: false,
+            on: "1",
+            off: "0",
+        },
+    },
+    // The :LA commands are the MSO1000Z's; this mock is a DS1054Z, which has no logic
+    // analyzer. What a DS model answers to `:LA:STAT?` we could not find, so it answers what
+    // clients that ask (libsigrok's rigol-ds, scopehal's LA-aware fork) read as "off": `0`.
+    Entry {
+        pattern: "LA:STATe",
+        kind: Kind::Fixed("0"),
+    },
+    // `*OPT?` is not in the DS1000Z guide's IEEE 488.2 list, and a scopehal fork notes the
+    // DS1000Z has no way to query installed options; a real one may not answer at all. The
+    // mock answers IEEE 488.2's reply for "no options to report", `0`, which no client reads
+    // as an option present.
+    Entry {
+        pattern: "*OPT",
+        kind: Kind::Fixed("0"),
+    },
 ];
 
 /// The memory depths `:ACQuire:MDEPth` takes with one channel on (the guide's list; two
 /// channels halve them, four quarter them, which the mock, with one channel on, does not need).
 const DEPTHS: [usize; 5] = [12_000, 120_000, 1_200_000, 12_000_000, 24_000_000];
+
+/// The panel key marking the memory depth as set to AUTO.
+const AUTO_DEPTH: &str = "ACQuire:MDEPth AUTO";
 
 /// A number as the DS1000Z writes it: `1.000000e-03`.
 pub(crate) fn rigol_number(v: f64) -> String {
@@ -324,15 +364,21 @@ fn acquisition(state: &mut State, out: &mut Output, c: &Command) -> Option<bool>
         return Some(true);
     }
     if c.matches("ACQuire:MDEPth").is_some() {
-        if c.query {
+        // Set to AUTO, a DS1054Z answers `AUTO`, not the depth it chose (ngscopeclient's
+        // issue #973 shows one doing so), until a number is set.
+        if c.query && state.panel.contains_key(AUTO_DEPTH) {
+            out.reply("AUTO");
+        } else if c.query {
             out.reply(&state.memory_depth.to_string());
         } else if c.args.trim().eq_ignore_ascii_case("AUTO") {
             state.memory_depth = state.hardware.max_record_points;
+            state.panel.insert(AUTO_DEPTH.into(), "AUTO".into());
         } else if let Some(d) = value
             .map(|v| v as usize)
             .filter(|d| DEPTHS.contains(d) && *d <= state.hardware.max_record_points)
         {
             state.memory_depth = d;
+            state.panel.remove(AUTO_DEPTH);
         } else {
             out.push_error("-224,\"Illegal parameter value; ACQuire:MDEPth\"".into());
         }

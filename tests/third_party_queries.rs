@@ -1,0 +1,446 @@
+//! Third-party clients' query sets against the mock scopes, over TCP as those clients connect:
+//! the sequences ngscopeclient's drivers (libscopehal) send, read from their source and written
+//! here as fixtures. For each dialect done, every query gets exactly one reply, each reply
+//! parses the way the driver parses it, settable values read back as set, and the error queue
+//! drained afterwards says there was no error.
+//!
+//! The Rigol fixture is scopehal's `RigolOscilloscope.cpp` (ngscopeclient/scopehal at
+//! 0c6b2f41), the path it takes for a DS1000Z (protocol `DS`: a model `DS<digits>` whose seventh
+//! character is not `D` or `E`).
+
+use std::io::{BufRead, BufReader, ErrorKind, Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::sync::{Arc, OnceLock};
+use std::time::Duration;
+use tprf::device::scope::Dialect;
+use tprf::mock::server::{ServerLimits, serve_one};
+use tprf::mock::{MockScope, MockSource};
+
+fn plane_source() -> Arc<MockSource> {
+    static SOURCE: OnceLock<Arc<MockSource>> = OnceLock::new();
+    SOURCE
+        .get_or_init(|| Arc::new(MockSource::from_scene(None, 1).unwrap()))
+        .clone()
+}
+
+/// One TCP connection to a mock served on a loopback port, as a raw-socket SCPI client
+/// (scopehal's `SCPISocketTransport`) has it: commands out with a newline, replies read as
+/// lines or as definite-length blocks.
+struct Session {
+    writer: TcpStream,
+    reader: BufReader<TcpStream>,
+}
+
+impl Session {
+    fn start(scope: MockScope) -> Session {
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let address = listener.local_addr().unwrap();
+        std::thread::spawn(move || {
+            if let Ok((stream, _)) = listener.accept() {
+                let _ = serve_one(stream, scope, ServerLimits::default());
+            }
+        });
+        let writer = TcpStream::connect(address).unwrap();
+        writer
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .unwrap();
+        let reader = BufReader::new(writer.try_clone().unwrap());
+        Session { writer, reader }
+    }
+
+    fn send(&mut self, command: &str) {
+        self.writer
+            .write_all(format!("{command}\n").as_bytes())
+            .unwrap();
+    }
+
+    /// The one line `query` is answered with (a query left unanswered fails on the timeout).
+    fn ask(&mut self, query: &str) -> String {
+        self.send(query);
+        let mut line = String::new();
+        match self.reader.read_line(&mut line) {
+            Ok(n) if n > 0 && line.ends_with('\n') => line.trim_end().to_string(),
+            other => panic!("{query}: no reply line ({other:?}, read {line:?})"),
+        }
+    }
+
+    /// An IEEE 488.2 definite-length block (`#NLLLL` then the bytes), as a Rigol sends its
+    /// `:WAV:DATA?`, and the newline after it, which scopehal reads and drops.
+    fn block(&mut self, query: &str) -> Vec<u8> {
+        self.send(query);
+        let mut head = [0u8; 2];
+        self.reader.read_exact(&mut head).unwrap();
+        assert_eq!(head[0], b'#', "{query}: no block header: {head:?}");
+        let digits = usize::from(head[1] - b'0');
+        assert!((1..=9).contains(&digits), "{query}: header {head:?}");
+        let mut length = vec![0u8; digits];
+        self.reader.read_exact(&mut length).unwrap();
+        let length: usize = std::str::from_utf8(&length).unwrap().parse().unwrap();
+        let mut data = vec![0u8; length + 1];
+        self.reader.read_exact(&mut data).unwrap();
+        assert_eq!(
+            data.pop(),
+            Some(b'\n'),
+            "{query}: no newline after the block"
+        );
+        data
+    }
+
+    /// Nothing more comes: no query was answered twice, no command answered at all.
+    fn assert_quiet(&mut self) {
+        self.writer
+            .set_read_timeout(Some(Duration::from_millis(300)))
+            .unwrap();
+        let mut byte = [0u8; 1];
+        match self.reader.read(&mut byte) {
+            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+            other => panic!("an unasked reply is waiting: {other:?} {byte:?}"),
+        }
+    }
+
+    /// Drain the error queue with `:SYST:ERR?` until its "no error" entry (the one every
+    /// dialect's mock writes `0,"No error"`): the entries before it.
+    fn drain_errors(&mut self) -> Vec<String> {
+        let mut errors = Vec::new();
+        loop {
+            let entry = self.ask(":SYST:ERR?");
+            if entry == "0,\"No error\"" {
+                return errors;
+            }
+            assert!(
+                errors.len() < 100,
+                "the error queue never empties: {errors:?}"
+            );
+            errors.push(entry);
+        }
+    }
+}
+
+/// How the driver reads a reply, as its source does.
+#[derive(Debug, Clone)]
+enum Reply {
+    /// `sscanf("%lf")` / `%f` / `stof`: a number. Checked strictly: the whole reply must be one
+    /// (sscanf would also take a number followed by text, which a scope does not send here).
+    Number,
+    /// Compared with one of these strings (the driver's `if(reply == "...")` chain).
+    OneOf(&'static [&'static str]),
+    /// A setting read back: exactly this text.
+    Is(&'static str),
+    /// A numeric setting read back: this value (relative 1e-9: the mock writes 7 digits, and
+    /// every value set here has fewer).
+    Near(f64),
+    /// Checked by a driver-specific parser (an identity, a preamble).
+    Parsed(fn(&str) -> Result<(), String>),
+}
+
+#[derive(Debug, Clone)]
+enum Step {
+    /// A command the driver sends without reading anything back.
+    Send(String),
+    /// A query and how the driver reads its reply.
+    Ask(String, Reply),
+    /// scopehal's Rigol `AcquireData` for one channel: `WAV:SOUR`, `WAV:PRE?`, then chunks
+    /// of at most `max_points` by `WAV:STAR`/`WAV:STOP`/`WAV:DATA?` until the preamble's
+    /// point count is read.
+    RigolWaveform {
+        source: &'static str,
+        max_points: usize,
+    },
+}
+
+fn send(command: impl Into<String>) -> Step {
+    Step::Send(command.into())
+}
+
+fn ask(query: impl Into<String>, reply: Reply) -> Step {
+    Step::Ask(query.into(), reply)
+}
+
+fn check(query: &str, reply: &str, how: &Reply) -> Result<(), String> {
+    let number = || {
+        reply
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("{reply:?} is not a number"))
+    };
+    match how {
+        Reply::Number => number().map(|_| ()),
+        Reply::OneOf(options) if options.contains(&reply) => Ok(()),
+        Reply::OneOf(options) => Err(format!("{reply:?} is none of {options:?}")),
+        Reply::Is(expected) if reply == *expected => Ok(()),
+        Reply::Is(expected) => Err(format!("{reply:?} read back, {expected:?} set")),
+        Reply::Near(expected) => {
+            let v = number()?;
+            if (v - expected).abs() <= 1e-9 * expected.abs().max(1e-30) {
+                Ok(())
+            } else {
+                Err(format!("{v} read back, {expected} set"))
+            }
+        }
+        Reply::Parsed(parse) => parse(reply),
+    }
+    .map_err(|e| format!("{query}: {e}"))
+}
+
+/// Run `steps` against `scope`; then the error queue must be empty and nothing else pending.
+fn run(scope: MockScope, steps: &[Step]) {
+    let mut session = Session::start(scope);
+    let mut failures = Vec::new();
+    for step in steps {
+        match step {
+            Step::Send(command) => session.send(command),
+            Step::Ask(query, how) => {
+                let reply = session.ask(query);
+                if let Err(e) = check(query, &reply, how) {
+                    failures.push(e);
+                }
+            }
+            Step::RigolWaveform { source, max_points } => {
+                if let Err(e) = rigol_waveform(&mut session, source, *max_points) {
+                    failures.push(e);
+                }
+            }
+        }
+    }
+    let errors = session.drain_errors();
+    session.assert_quiet();
+    assert!(
+        failures.is_empty() && errors.is_empty(),
+        "replies the driver would misread: {failures:#?}\nerror queue after the sequence: {errors:#?}"
+    );
+}
+
+/// `*IDN?` as `SCPIDevice` parses it (`%[^,],%[^,],%[^,],%s`: four fields), and the model as
+/// `RigolOscilloscope` does: `DS%d`, its seventh character not `D`/`E` (the DS1000Z protocol),
+/// the channel count the model number's last digit, which must be 4 for the fixture's channels.
+fn rigol_identity(reply: &str) -> Result<(), String> {
+    let fields: Vec<&str> = reply.splitn(4, ',').collect();
+    if fields.len() != 4 || fields.iter().any(|f| f.is_empty()) || fields[3].contains(' ') {
+        return Err(format!("{reply:?} is not four comma-separated fields"));
+    }
+    let model = fields[1];
+    let number: String = model
+        .strip_prefix("DS")
+        .unwrap_or("")
+        .chars()
+        .take_while(char::is_ascii_digit)
+        .collect();
+    let number: u32 = number
+        .parse()
+        .map_err(|_| format!("model {model:?} is not DS<number>"))?;
+    if model.len() < 7 || matches!(model.as_bytes()[6], b'D' | b'E') {
+        return Err(format!(
+            "model {model:?} takes the DS1000D/E path, not DS1000Z"
+        ));
+    }
+    if number % 10 != 4 {
+        return Err(format!(
+            "model {model:?} has {} channels, not 4",
+            number % 10
+        ));
+    }
+    Ok(())
+}
+
+/// `WAV:PRE?` as scopehal scans it: `%d,%d,%zu,%d,%lf,%lf,%lf,%lf,%lf,%lf`, its x increment not
+/// zero (a zero one the driver drops the waveform for). The point count, when it parses.
+fn rigol_preamble_points(reply: &str) -> Result<usize, String> {
+    let fields: Vec<&str> = reply.split(',').collect();
+    if fields.len() != 10 {
+        return Err(format!("{} fields in {reply:?}, not 10", fields.len()));
+    }
+    for f in &fields[..4] {
+        f.parse::<i64>()
+            .map_err(|_| format!("{f:?} in {reply:?} is not an integer"))?;
+    }
+    for f in &fields[4..] {
+        f.parse::<f64>()
+            .map_err(|_| format!("{f:?} in {reply:?} is not a number"))?;
+    }
+    if fields[4].parse::<f64>() == Ok(0.0) {
+        return Err(format!("x increment 0 in {reply:?}"));
+    }
+    Ok(fields[2].parse().unwrap())
+}
+
+fn rigol_waveform(session: &mut Session, source: &str, max_points: usize) -> Result<(), String> {
+    session.send(&format!("WAV:SOUR {source}"));
+    let preamble = session.ask("WAV:PRE?");
+    let points = rigol_preamble_points(&preamble).map_err(|e| format!("WAV:PRE?: {e}"))?;
+    // The driver skips the first two fields; they say whether the mock kept what the connect
+    // set: format 0 (BYTE, one byte a point, which the block length is checked against) and
+    // type 2 (RAW: the memory, not the 1200-point screen).
+    if !preamble.starts_with("0,2,") {
+        return Err(format!(
+            "WAV:PRE?: {preamble:?} is not BYTE format, RAW mode"
+        ));
+    }
+    let mut read = 0;
+    let mut chunks = 0;
+    while read < points {
+        // One-based and inclusive, as the driver writes them.
+        session.send(&format!("WAV:STAR {}", read + 1));
+        session.send(&format!("WAV:STOP {}", (read + max_points).min(points)));
+        let data = session.block("WAV:DATA?");
+        if data.is_empty() {
+            return Err(format!("WAV:DATA? ran out after {read} of {points} points"));
+        }
+        if data.len() > max_points {
+            return Err(format!(
+                "a block of {} points, over {max_points}",
+                data.len()
+            ));
+        }
+        read += data.len();
+        chunks += 1;
+    }
+    if read != points {
+        return Err(format!("{read} points read, the preamble said {points}"));
+    }
+    eprintln!("{source}: {points} points in {chunks} chunks of at most {max_points}");
+    Ok(())
+}
+
+/// ngscopeclient's query set for a DS1000Z, in the order its driver sends it.
+fn rigol_ds1000z_sequence() -> Vec<Step> {
+    let mut steps = vec![
+        // SCPIDevice::SCPIDevice.
+        ask("*IDN?", Reply::Parsed(rigol_identity)),
+        // RigolOscilloscope::RigolOscilloscope, protocol DS.
+        send(":WAV:FORM BYTE"),
+        send(":WAV:MODE RAW"),
+        send(":TIM:VERN ON"),
+    ];
+    // What the GUI asks of each channel when it opens the scope: IsChannelEnabled,
+    // GetChannelCoupling, GetChannelAttenuation, GetChannelBandwidthLimit (no leading colon
+    // in the driver), GetChannelVoltageRange (`:RANGE?` on protocol DS), GetChannelOffset.
+    for n in 1..=4 {
+        steps.extend([
+            ask(format!(":CHAN{n}:DISP?"), Reply::OneOf(&["0", "1"])),
+            ask(
+                format!(":CHAN{n}:COUP?"),
+                Reply::OneOf(&["AC", "DC", "GND"]),
+            ),
+            ask(format!(":CHAN{n}:PROB?"), Reply::Number),
+            ask(format!("CHAN{n}:BWL?"), Reply::OneOf(&["20M", "OFF"])),
+            ask(format!(":CHAN{n}:RANGE?"), Reply::Number),
+            ask(format!(":CHAN{n}:OFFS?"), Reply::Number),
+        ]);
+    }
+    steps.extend([
+        // GetSampleRate, GetSampleDepth, GetTriggerOffset.
+        ask(":ACQ:SRAT?", Reply::Number),
+        ask(":ACQ:MDEP?", Reply::Number),
+        ask(":TIM:MAIN:OFFS?", Reply::Number),
+        // PullTrigger, PullEdgeTrigger (the source must name one of its channels).
+        ask(":TRIG:MODE?", Reply::Is("EDGE")),
+        ask(
+            ":TRIG:EDGE:SOUR?",
+            Reply::OneOf(&["CHAN1", "CHAN2", "CHAN3", "CHAN4"]),
+        ),
+        ask(":TRIG:EDGE:LEV?", Reply::Number),
+        ask(":TRIG:EDGE:SLOPE?", Reply::OneOf(&["POS", "NEG", "RFAL"])),
+        // PollTrigger.
+        ask(
+            ":TRIG:STAT?",
+            Reply::OneOf(&["TD", "RUN", "WAIT", "AUTO", "STOP"]),
+        ),
+        // The setters, with the argument forms the driver writes (std::to_string: six
+        // decimals), each read back by the query the driver uses for it.
+        send(":CHAN2:DISP ON"),
+        ask(":CHAN2:DISP?", Reply::Is("1")),
+        send(":CHAN2:COUP AC"),
+        ask(":CHAN2:COUP?", Reply::Is("AC")),
+        send("CHAN2:PROB 10"),
+        ask(":CHAN2:PROB?", Reply::Near(10.0)),
+        send("CHAN2:BWL 20M"),
+        ask("CHAN2:BWL?", Reply::Is("20M")),
+        send(":CHAN2:RANGE 8.000000"),
+        ask(":CHAN2:RANGE?", Reply::Near(8.0)),
+        send(":CHAN2:OFFS 0.250000"),
+        ask(":CHAN2:OFFS?", Reply::Near(0.25)),
+        send(":CHAN2:COUP DC"),
+        ask(":CHAN2:COUP?", Reply::Is("DC")),
+        send("CHAN2:BWL OFF"),
+        ask("CHAN2:BWL?", Reply::Is("OFF")),
+        send(":CHAN2:DISP OFF"),
+        ask(":CHAN2:DISP?", Reply::Is("0")),
+        // SetSampleRate writes the time base (depth / rate / 10), SetTriggerOffset the
+        // delay; the driver reads the delay back through GetTriggerOffset.
+        send(":TIM:SCAL 0.000100"),
+        ask(":TIM:SCAL?", Reply::Near(1e-4)),
+        send(":TIM:MAIN:OFFS 0.000020"),
+        ask(":TIM:MAIN:OFFS?", Reply::Near(2e-5)),
+        ask(":ACQ:SRAT?", Reply::Number),
+        ask(":ACQ:MDEP?", Reply::Number),
+        // PushEdgeTrigger, then PullEdgeTrigger.
+        send(":TRIG:MODE EDGE"),
+        send(":TRIG:EDGE:SOUR CHAN2"),
+        send("TRIG:EDGE:LEV 0.500000"),
+        send(":TRIG:EDGE:SLOPE NEG"),
+        ask(":TRIG:MODE?", Reply::Is("EDGE")),
+        ask(":TRIG:EDGE:SOUR?", Reply::Is("CHAN2")),
+        ask(":TRIG:EDGE:LEV?", Reply::Near(0.5)),
+        ask(":TRIG:EDGE:SLOPE?", Reply::Is("NEG")),
+        send(":TRIG:EDGE:SLOPE RFAL"),
+        ask(":TRIG:EDGE:SLOPE?", Reply::Is("RFAL")),
+        send(":TRIG:EDGE:SOUR CHAN1"),
+        send("TRIG:EDGE:LEV 0.000000"),
+        send(":TRIG:EDGE:SLOPE POS"),
+        ask(":TRIG:EDGE:SOUR?", Reply::Is("CHAN1")),
+        ask(":TRIG:EDGE:SLOPE?", Reply::Is("POS")),
+        // Start, then PollTrigger until triggered: "TD", or "STOP" after arming.
+        send(":SING"),
+        send("*WAI"),
+        ask(":TRIG:STAT?", Reply::OneOf(&["TD", "STOP"])),
+        // AcquireData: each enabled channel's preamble and data in chunks of 250 000 points.
+        ask(":CHAN1:DISP?", Reply::Is("1")),
+        Step::RigolWaveform {
+            source: "CHAN1",
+            max_points: 250_000,
+        },
+        // Re-arm (not one-shot), Stop, ForceTrigger.
+        send(":SING"),
+        send("*WAI"),
+        send(":STOP"),
+        send(":TFOR"),
+    ]);
+    steps
+}
+
+#[test]
+fn rigol_mock_answers_ngscopeclients_ds1000z_query_set() {
+    // 1.2 M points, a DS1000Z depth: at 100 us/div (12 divisions at 1 GSa/s) the record fills
+    // it, so the readout takes the driver's several 250 000-point chunks.
+    let scope = MockScope::new(Dialect::Rigol, plane_source(), 1_200_000);
+    run(scope, &rigol_ds1000z_sequence());
+}
+
+#[test]
+fn rigol_mock_answers_option_math_and_logic_analyzer_queries_as_a_ds1054z() {
+    // Not ngscopeclient's (its DS1000Z path sends none of them; libsigrok's rigol-ds asks
+    // `:LA:STAT?` of MSO models only): queries other clients and scripts send, answered as a
+    // DS1054Z without options or logic analyzer is read ("0": nothing there), and the DS1000Z
+    // guide's settable ones round-tripping (see src/mock/rigol.rs for what is documented).
+    let scope = MockScope::new(Dialect::Rigol, plane_source(), 12_000);
+    run(
+        scope,
+        &[
+            ask("*OPT?", Reply::Is("0")),
+            ask(":LA:STAT?", Reply::Is("0")),
+            ask(":MATH:DISP?", Reply::Is("0")),
+            send(":MATH:DISP ON"),
+            ask(":MATH:DISPlay?", Reply::Is("1")),
+            send(":MATH:DISP OFF"),
+            ask(":MATH:DISP?", Reply::Is("0")),
+            ask(":TIM:VERN?", Reply::Is("0")),
+            send(":TIM:VERN ON"),
+            ask(":TIM:VERN?", Reply::Is("1")),
+            send(":ACQ:MDEP AUTO"),
+            ask(":ACQ:MDEP?", Reply::Is("AUTO")),
+            send(":ACQ:MDEP 12000"),
+            ask(":ACQ:MDEP?", Reply::Is("12000")),
+        ],
+    );
+}
