@@ -146,6 +146,13 @@ enum Step {
         source: &'static str,
         max_points: usize,
     },
+    /// scopehal's agilent `PollTrigger` after `SING`: `:OPER:COND?` (read with `atoi`) until
+    /// its bit 3 (Run) clears, which the driver takes as triggered; at most `polls` times.
+    KeysightWaitTriggered { polls: usize },
+    /// scopehal's agilent `AcquireData` for one channel: `GetWaveformPreamble` (`:WAV:SOUR`,
+    /// `:WAV:PRE?`) then `GetWaveformData` (`:WAV:SOUR`, `:WAV:DATA?`), whose byte count must
+    /// be the preamble's point count (the driver logs an error otherwise).
+    KeysightWaveform { source: &'static str },
 }
 
 fn send(command: impl Into<String>) -> Step {
@@ -198,6 +205,16 @@ fn run(scope: MockScope, steps: &[Step]) {
             }
             Step::RigolWaveform { source, max_points } => {
                 if let Err(e) = rigol_waveform(&mut session, source, *max_points) {
+                    failures.push(e);
+                }
+            }
+            Step::KeysightWaitTriggered { polls } => {
+                if let Err(e) = keysight_wait_triggered(&mut session, *polls) {
+                    failures.push(e);
+                }
+            }
+            Step::KeysightWaveform { source } => {
+                if let Err(e) = keysight_waveform(&mut session, source) {
                     failures.push(e);
                 }
             }
@@ -443,4 +460,196 @@ fn rigol_mock_answers_option_math_and_logic_analyzer_queries_as_a_ds1054z() {
             ask(":ACQ:MDEP?", Reply::Is("12000")),
         ],
     );
+}
+
+/// `*IDN?` as `SCPIDevice` parses it (four fields), and the model as `AgilentOscilloscope`
+/// does: its digits, the last the channel count, which must be 4 for the fixture's channels.
+fn keysight_identity(reply: &str) -> Result<(), String> {
+    let fields: Vec<&str> = reply.splitn(4, ',').collect();
+    if fields.len() != 4 || fields.iter().any(|f| f.is_empty()) || fields[3].contains(' ') {
+        return Err(format!("{reply:?} is not four comma-separated fields"));
+    }
+    let digits: String = fields[1].chars().filter(char::is_ascii_digit).collect();
+    match digits.parse::<u64>() {
+        Ok(n) if n % 10 == 4 => Ok(()),
+        _ => Err(format!("model {:?} does not end in 4 channels", fields[1])),
+    }
+}
+
+/// `*OPT?` as the agilent driver splits it: the entries before each comma, `0` skipped, each
+/// other one at least three characters (it takes `substr(length - 3)`), none `MSO` (the mock
+/// is a DSO: an `MSO` entry would make the driver add logic channels it has not).
+fn keysight_options(reply: &str) -> Result<(), String> {
+    let entries: Vec<&str> = reply.split(',').collect();
+    for entry in &entries[..entries.len() - 1] {
+        if *entry != "0" && entry.len() < 3 {
+            return Err(format!(
+                "entry {entry:?} of {reply:?} is too short for the driver"
+            ));
+        }
+        if entry.trim_end_matches("(d)").trim_end_matches('*') == "MSO" {
+            return Err(format!("{reply:?} lists MSO"));
+        }
+    }
+    Ok(())
+}
+
+/// An NR1 integer as `atoi` reads it, `+` sign allowed.
+fn nr1(reply: &str) -> Result<i64, String> {
+    reply
+        .strip_prefix('+')
+        .unwrap_or(reply)
+        .parse()
+        .map_err(|_| format!("{reply:?} is not an integer"))
+}
+
+fn keysight_wait_triggered(session: &mut Session, polls: usize) -> Result<(), String> {
+    for _ in 0..polls {
+        let condition =
+            nr1(&session.ask(":OPER:COND?")).map_err(|e| format!(":OPER:COND?: {e}"))?;
+        if condition & (1 << 3) == 0 {
+            return Ok(());
+        }
+    }
+    Err(format!("still running after {polls} polls of :OPER:COND?"))
+}
+
+fn keysight_waveform(session: &mut Session, source: &str) -> Result<(), String> {
+    session.send(&format!(":WAV:SOUR {source}"));
+    let preamble = session.ask(":WAV:PRE?");
+    // `%u,%u,%zu,%u,%lf,%lf,%lf,%lf,%lf,%lf`; the driver retries a reply under 19 characters.
+    let fields: Vec<&str> = preamble.split(',').collect();
+    if fields.len() != 10 || preamble.len() < 19 {
+        return Err(format!(":WAV:PRE?: {preamble:?} is not ten fields"));
+    }
+    for f in &fields[..4] {
+        nr1(f).map_err(|e| format!(":WAV:PRE?: {e}"))?;
+    }
+    for f in &fields[4..] {
+        f.parse::<f64>()
+            .map_err(|_| format!(":WAV:PRE?: {f:?} is not a number"))?;
+    }
+    let points = nr1(fields[2]).unwrap() as usize;
+    session.send(&format!(":WAV:SOUR {source}"));
+    let data = session.block(":WAV:DATA?");
+    if data.len() != points || points == 0 {
+        return Err(format!(
+            ":WAV:DATA?: {} bytes, the preamble said {points} points",
+            data.len()
+        ));
+    }
+    eprintln!("{source}: {points} points");
+    Ok(())
+}
+
+/// ngscopeclient's query set for an InfiniiVision, in the order its agilent driver sends it:
+/// scopehal's `AgilentOscilloscope.cpp` (ngscopeclient/scopehal at 0c6b2f41).
+fn keysight_infiniivision_sequence() -> Vec<Step> {
+    let mut steps = vec![
+        // SCPIDevice::SCPIDevice, then AgilentOscilloscope::AgilentOscilloscope.
+        ask("*IDN?", Reply::Parsed(keysight_identity)),
+        ask("*OPT?", Reply::Parsed(keysight_options)),
+    ];
+    // IsChannelEnabled, GetChannelCoupling (`:COUP?` then `:IMP?`), GetChannelAttenuation
+    // (stod), GetChannelBandwidthLimit ("1" is 25 MHz), GetChannelVoltageRange (stof),
+    // GetChannelOffset (stof): the hardware names have no leading colon.
+    for n in 1..=4 {
+        steps.extend([
+            ask(format!("CHAN{n}:DISP?"), Reply::OneOf(&["0", "1"])),
+            ask(format!("CHAN{n}:COUP?"), Reply::OneOf(&["AC", "DC"])),
+            ask(format!("CHAN{n}:IMP?"), Reply::OneOf(&["ONEM", "FIFT"])),
+            ask(format!("CHAN{n}:PROB?"), Reply::Number),
+            ask(format!("CHAN{n}:BWL?"), Reply::OneOf(&["0", "1"])),
+            ask(format!("CHAN{n}:RANGE?"), Reply::Number),
+            ask(format!("CHAN{n}:OFFS?"), Reply::Number),
+        ]);
+    }
+    steps.extend([
+        // GetSampleRate, GetSampleDepth (both stof).
+        ask("ACQUIRE:SRATE?", Reply::Number),
+        ask("ACQUIRE:POINTS?", Reply::Number),
+        // PullTrigger, PullEdgeTrigger.
+        ask("TRIG:MODE?", Reply::Is("EDGE")),
+        ask(
+            "TRIG:SOUR?",
+            Reply::OneOf(&["CHAN1", "CHAN2", "CHAN3", "CHAN4"]),
+        ),
+        ask("TRIG:LEV?", Reply::Number),
+        ask("TRIG:SLOPE?", Reply::OneOf(&["POS", "NEG", "EITH", "ALT"])),
+        // EnableChannel, then ConfigureWaveform.
+        send("CHAN2:DISP ON"),
+        send(":WAV:SOUR CHAN2"),
+        send(":WAV:FORM BYTE"),
+        send(":WAV:POIN:MODE RAW"),
+        ask("CHAN2:DISP?", Reply::Is("1")),
+        ask(":WAV:FORM?", Reply::Is("BYTE")),
+        ask(":WAV:POIN:MODE?", Reply::Is("RAW")),
+        // SetChannelCoupling: DC 50 ohm, then AC 1 Mohm.
+        send("CHAN2:COUP DC"),
+        send("CHAN2:IMP FIFT"),
+        ask("CHAN2:COUP?", Reply::Is("DC")),
+        ask("CHAN2:IMP?", Reply::Is("FIFT")),
+        send("CHAN2:IMP ONEM"),
+        send("CHAN2:COUP AC"),
+        ask("CHAN2:COUP?", Reply::Is("AC")),
+        ask("CHAN2:IMP?", Reply::Is("ONEM")),
+        // SetChannelAttenuation: the probe type first (a smart probe's is fixed), then
+        // PushFloat's `%e`.
+        ask("CHAN2:PROBE:ID?", Reply::OneOf(&["NONE", "Unknown"])),
+        send("CHAN2:PROB 1.000000e+01"),
+        ask("CHAN2:PROB?", Reply::Near(10.0)),
+        // SetChannelVoltageRange and SetChannelOffset (`%.4f`, the offset negated).
+        send("CHAN2:RANGE 8.0000"),
+        ask("CHAN2:RANGE?", Reply::Near(8.0)),
+        send("CHAN2:OFFS -0.2500"),
+        ask("CHAN2:OFFS?", Reply::Near(-0.25)),
+        send("CHAN2:DISP OFF"),
+        ask("CHAN2:DISP?", Reply::Is("0")),
+        // SetSampleRateAndDepth: the time base's range, then each analog channel's points.
+        send("TIMEBASE:RANGE 1.000000e-03"),
+        send(":WAV:SOUR CHAN1"),
+        send(":WAV:POINTS 1000"),
+        send(":WAV:SOUR CHAN2"),
+        send(":WAV:POINTS 1000"),
+        send(":WAV:SOUR CHAN3"),
+        send(":WAV:POINTS 1000"),
+        send(":WAV:SOUR CHAN4"),
+        send(":WAV:POINTS 1000"),
+        ask(":TIM:RANG?", Reply::Near(1e-3)),
+        ask("ACQUIRE:SRATE?", Reply::Number),
+        ask("ACQUIRE:POINTS?", Reply::Number),
+        // PushEdgeTrigger, then PullEdgeTrigger.
+        send("TRIG:MODE EDGE"),
+        send("TRIG:SOURCE CHAN2"),
+        send("TRIG:LEV 5.000000e-01"),
+        send("TRIG:SLOPE NEG"),
+        ask("TRIG:MODE?", Reply::Is("EDGE")),
+        ask("TRIG:SOUR?", Reply::Is("CHAN2")),
+        ask("TRIG:LEV?", Reply::Near(0.5)),
+        ask("TRIG:SLOPE?", Reply::Is("NEG")),
+        send("TRIG:SLOPE EITH"),
+        ask("TRIG:SLOPE?", Reply::Is("EITH")),
+        send("TRIG:SOURCE CHAN1"),
+        send("TRIG:LEV 0.000000e+00"),
+        send("TRIG:SLOPE POS"),
+        ask("TRIG:SOUR?", Reply::Is("CHAN1")),
+        ask("TRIG:SLOPE?", Reply::Is("POS")),
+        // Start, PollTrigger, AcquireData for the enabled channel, re-arm, Stop, ForceTrigger.
+        send("SING"),
+        Step::KeysightWaitTriggered { polls: 10 },
+        ask("CHAN1:DISP?", Reply::Is("1")),
+        Step::KeysightWaveform { source: "CHAN1" },
+        send(":SING"),
+        send("STOP"),
+        send(":SING"),
+        send(":TRIG:FORC"),
+        Step::KeysightWaitTriggered { polls: 10 },
+    ]);
+    steps
+}
+
+#[test]
+fn keysight_mock_answers_ngscopeclients_infiniivision_query_set() {
+    let scope = MockScope::new(Dialect::Keysight, plane_source(), 100_000);
+    run(scope, &keysight_infiniivision_sequence());
 }

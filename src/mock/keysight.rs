@@ -71,7 +71,36 @@ const PANEL: &[Entry] = &[
         pattern: "WAVeform:POINts:MODE",
         kind: Kind::Choice(&["NORMal", "MAXimum", "RAW"]),
     },
+    // What probe the channel has: the mock's input is a bare 1X connection with no probe
+    // identification, which ngscopeclient's agilent driver reads (`NONE` or `Unknown`) as
+    // "attenuation settable"; the exact word a 3000T gives for a passive probe without an ID
+    // we did not find.
+    Entry {
+        pattern: "CHANnel#:PROBe:ID",
+        kind: Kind::Fixed("NONE"),
+    },
+    // The options installed. The 3000T guide's reply layout we did not find; the mock answers
+    // IEEE 488.2's "nothing to report", `0`, which ngscopeclient's agilent driver (it skips
+    // `0` entries and adds logic channels only for `MSO`) reads as a DSO without options.
+    Entry {
+        pattern: "*OPT",
+        kind: Kind::Fixed("0"),
+    },
 ];
+
+/// The guide writes the edge trigger's headers `:TRIGger[:EDGE]:SOURce`, `[:EDGE]:SLOPe`,
+/// `[:EDGE]:COUPling`: without `EDGE` (as ngscopeclient sends `TRIG:SOUR?` and `TRIG:SLOPE`)
+/// they are the same settings, answered through the `EDGE` form.
+fn with_edge(c: &Command) -> Option<Command> {
+    let leaf = ["SOURce", "SLOPe", "COUPling"]
+        .into_iter()
+        .find(|leaf| c.matches(&format!("TRIGger:{leaf}")).is_some())?;
+    Some(Command {
+        header: format!("TRIGGER:EDGE:{}", leaf.to_ascii_uppercase()),
+        query: c.query,
+        args: c.args.clone(),
+    })
+}
 
 /// A number as InfiniiVision writes it: signed, `+5.0E-09` in its form (`+5e-9` here).
 fn signed(v: f64) -> String {
@@ -79,6 +108,9 @@ fn signed(v: f64) -> String {
 }
 
 pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
+    if let Some(edge) = with_edge(c) {
+        return handle(state, out, &edge);
+    }
     let value = number_arg(&c.args);
     let number = |out: &mut Output, v: f64| out.reply(&signed(v));
     if let Some(n) = c.matches("CHANnel#:SCALe") {
@@ -89,6 +121,22 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
             return false;
         };
         return setting(c, out, &mut ch.offset_v, number);
+    }
+    // The full scale of the screen's 8 vertical divisions, as the guide defines it.
+    if let Some(n) = c.matches("CHANnel#:RANGe") {
+        let Some(ch) = state.channel(n) else {
+            return false;
+        };
+        if c.query {
+            number(out, ch.volts_per_div * 8.0);
+        } else if let Some(v) = value.filter(|v| *v > 0.0) {
+            if let Some(e) = state.set_volts_per_div(n, v / 8.0) {
+                out.push_error(e);
+            }
+        } else {
+            out.push_error("-224,\"Illegal parameter value; CHANnel:RANGe\"".into());
+        }
+        return true;
     }
     if let Some(n) = c.matches("CHANnel#:DISPlay") {
         let Some(ch) = state.channel(n) else {
@@ -163,6 +211,15 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     }
     if c.matches("ACQuire:SRATe").is_some() && c.query {
         number(out, 1.0 / state.dt_s());
+        return true;
+    }
+    // The points the hardware acquires: the record's (NR1, as `:WAV:POIN?`).
+    if c.matches("ACQuire:POINts").is_some() && c.query {
+        out.reply(&format!("+{}", state.record_points()));
+        return true;
+    }
+    if c.matches("TRIGger:FORCe").is_some() && !c.query {
+        state.finish();
         return true;
     }
     if c.matches("WAVeform:POINts").is_some() && c.query {
