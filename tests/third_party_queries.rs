@@ -153,6 +153,13 @@ enum Step {
     /// `:WAV:PRE?`) then `GetWaveformData` (`:WAV:SOUR`, `:WAV:DATA?`), whose byte count must
     /// be the preamble's point count (the driver logs an error otherwise).
     KeysightWaveform { source: &'static str },
+    /// scopehal's siglent `PollTrigger` after `TRIG_MODE SINGLE`: `SAMPLE_STATUS?` until
+    /// `Stop` (armed and stopped: triggered); at most `polls` times.
+    SiglentWaitTriggered { polls: usize },
+    /// scopehal's siglent `AcquireData` (X-E path) for one channel: `Cn:WAVEFORM? DAT2`, read
+    /// as its `ReadWaveformBlock` does (skip to `#`, a definite-length block) and the two
+    /// newlines after it.
+    SiglentWaveform { channel: u8 },
 }
 
 fn send(command: impl Into<String>) -> Step {
@@ -215,6 +222,16 @@ fn run(scope: MockScope, steps: &[Step]) {
             }
             Step::KeysightWaveform { source } => {
                 if let Err(e) = keysight_waveform(&mut session, source) {
+                    failures.push(e);
+                }
+            }
+            Step::SiglentWaitTriggered { polls } => {
+                if let Err(e) = siglent_wait_triggered(&mut session, *polls) {
+                    failures.push(e);
+                }
+            }
+            Step::SiglentWaveform { channel } => {
+                if let Err(e) = siglent_waveform(&mut session, *channel) {
                     failures.push(e);
                 }
             }
@@ -652,4 +669,209 @@ fn keysight_infiniivision_sequence() -> Vec<Step> {
 fn keysight_mock_answers_ngscopeclients_infiniivision_query_set() {
     let scope = MockScope::new(Dialect::Keysight, plane_source(), 100_000);
     run(scope, &keysight_infiniivision_sequence());
+}
+
+/// `*IDN?` as scopehal's siglent `IdentifyHardware` reads it: vendor `Siglent Technologies`,
+/// a model `SDS1...` ending in `E` (the X-E protocol), its seventh character the channel count,
+/// which must be 2 for the fixture's channels.
+fn siglent_identity(reply: &str) -> Result<(), String> {
+    let fields: Vec<&str> = reply.splitn(4, ',').collect();
+    if fields.len() != 4 || fields[3].contains(' ') {
+        return Err(format!("{reply:?} is not four comma-separated fields"));
+    }
+    let (vendor, model) = (fields[0], fields[1]);
+    if vendor != "Siglent Technologies" {
+        return Err(format!("vendor {vendor:?} is not the driver's"));
+    }
+    if !model.starts_with("SDS1") || !model.ends_with('E') {
+        return Err(format!("model {model:?} does not take the X-E path"));
+    }
+    match model.as_bytes().get(6) {
+        Some(b'2') => Ok(()),
+        other => Err(format!("model {model:?}: channel count {other:?}, not 2")),
+    }
+}
+
+/// `TRIG_SELECT?` as `PullTrigger` splits it: `EDGE`, then `SR`, then a channel's name.
+fn siglent_edge_on_c1(reply: &str) -> Result<(), String> {
+    siglent_edge_source(reply, "C1")
+}
+
+fn siglent_edge_on_c2(reply: &str) -> Result<(), String> {
+    siglent_edge_source(reply, "C2")
+}
+
+fn siglent_edge_source(reply: &str, source: &str) -> Result<(), String> {
+    let fields: Vec<&str> = reply.split(',').collect();
+    match fields.as_slice() {
+        ["EDGE", "SR", s, ..] if *s == source => Ok(()),
+        _ => Err(format!("{reply:?} is not an edge trigger on {source}")),
+    }
+}
+
+/// The X-E's acquisition states, which `PollTrigger` compares with.
+const SIGLENT_STATES: &[&str] = &["Arm", "Ready", "Auto", "Trig'd", "Stop", "Roll"];
+
+fn siglent_wait_triggered(session: &mut Session, polls: usize) -> Result<(), String> {
+    for _ in 0..polls {
+        let status = session.ask("SAMPLE_STATUS?");
+        check("SAMPLE_STATUS?", &status, &Reply::OneOf(SIGLENT_STATES))?;
+        if status == "Stop" {
+            return Ok(());
+        }
+    }
+    Err(format!("not stopped after {polls} polls of SAMPLE_STATUS?"))
+}
+
+fn siglent_waveform(session: &mut Session, channel: u8) -> Result<(), String> {
+    let query = format!("C{channel}:WAVEFORM? DAT2");
+    session.send(&query);
+    let mut skipped = Vec::new();
+    let mut byte = [0u8; 1];
+    loop {
+        session.reader.read_exact(&mut byte).unwrap();
+        if byte[0] == b'#' {
+            break;
+        }
+        skipped.push(byte[0]);
+        if skipped.len() == 20 {
+            return Err(format!(
+                "{query}: no '#' in the first 20 bytes: {skipped:?}"
+            ));
+        }
+    }
+    let mut digits = [0u8; 1];
+    session.reader.read_exact(&mut digits).unwrap();
+    let mut length = vec![0u8; usize::from(digits[0].wrapping_sub(b'0')).min(9)];
+    session.reader.read_exact(&mut length).unwrap();
+    let length: usize = std::str::from_utf8(&length)
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .ok_or_else(|| format!("{query}: length field {length:?}"))?;
+    let mut data = vec![0u8; length + 2];
+    session.reader.read_exact(&mut data).unwrap();
+    if !data.ends_with(b"\n\n") || length == 0 {
+        return Err(format!("{query}: {length} bytes not ended by two newlines"));
+    }
+    eprintln!(
+        "C{channel}: {length} points after {:?}",
+        String::from_utf8_lossy(&skipped)
+    );
+    Ok(())
+}
+
+/// ngscopeclient's query set for an SDS1000X-E (protocol `ESERIES`), in the order its siglent
+/// driver sends it: scopehal's `SiglentSCPIOscilloscope.cpp` (ngscopeclient/scopehal at
+/// 0c6b2f41).
+fn siglent_x_e_sequence() -> Vec<Step> {
+    let mut steps = vec![
+        // IdentifyHardware, then SharedCtorInit: headers off, SetSampleDepth(14000) (which
+        // reads the rate and the status first and leaves the trigger stopped), the vertical
+        // settings of the two channels, PollTrigger.
+        ask("*IDN?", Reply::Parsed(siglent_identity)),
+        send("CHDR OFF"),
+        ask("SAMPLE_RATE?", Reply::Number),
+        ask("SAMPLE_STATUS?", Reply::OneOf(SIGLENT_STATES)),
+        send("TRIG_MODE AUTO"),
+        send("MEMORY_SIZE 14K"),
+        send("TRIG_MODE STOP"),
+        ask("C1:VOLT_DIV?", Reply::Number),
+        ask("C2:VOLT_DIV?", Reply::Number),
+        ask("C1:OFST?", Reply::Number),
+        ask("C2:OFST?", Reply::Number),
+        ask("SAMPLE_STATUS?", Reply::OneOf(SIGLENT_STATES)),
+    ];
+    // IsChannelEnabled (anything not starting with OFF is on: a header would read as on),
+    // GetChannelCoupling, GetChannelAttenuation (%lf), GetChannelBandwidthLimit ("OFF" or
+    // "ON"), IsInverted ("ON").
+    for n in 1..=2 {
+        steps.extend([
+            ask(format!("C{n}:TRACE?"), Reply::OneOf(&["ON", "OFF"])),
+            ask(
+                format!("C{n}:COUPLING?"),
+                Reply::OneOf(&["A50", "D50", "A1M", "D1M", "GND"]),
+            ),
+            ask(format!("C{n}:ATTENUATION?"), Reply::Number),
+            ask(
+                format!("C{n}:BANDWIDTH_LIMIT?"),
+                Reply::OneOf(&["OFF", "ON"]),
+            ),
+            ask(format!("C{n}:INVERTSET?"), Reply::OneOf(&["ON", "OFF"])),
+        ]);
+    }
+    steps.extend([
+        // GetSampleDepth (a sample depth with its SI letter), PullTrigger and
+        // PullEdgeTrigger (level and slope read from C1 whatever the source), GetTriggerOffset.
+        ask("MEMORY_SIZE?", Reply::Is("14K")),
+        ask("TRIG_SELECT?", Reply::Parsed(siglent_edge_on_c1)),
+        ask("C1:TRIG_LEVEL?", Reply::Number),
+        ask("C1:TRIG_SLOPE?", Reply::OneOf(&["POS", "NEG", "WINDOW"])),
+        ask("TRIG_DELAY?", Reply::Number),
+        // The setters, in the driver's argument forms, each read back.
+        send(":C2:TRACE ON"),
+        ask("C2:TRACE?", Reply::Is("ON")),
+        send("C2:COUPLING A1M"),
+        ask("C2:COUPLING?", Reply::Is("A1M")),
+        send("C2:COUPLING D1M"),
+        ask("C2:COUPLING?", Reply::Is("D1M")),
+        send("C2:ATTENUATION 10"),
+        ask("C2:ATTENUATION?", Reply::Near(10.0)),
+        send("BANDWIDTH_LIMIT C2,ON"),
+        ask("C2:BANDWIDTH_LIMIT?", Reply::Is("ON")),
+        send("BANDWIDTH_LIMIT C2,OFF"),
+        ask("C2:BANDWIDTH_LIMIT?", Reply::Is("OFF")),
+        send("C2:INVERTSET ON"),
+        ask("C2:INVERTSET?", Reply::Is("ON")),
+        send("C2:INVERTSET OFF"),
+        ask("C2:INVERTSET?", Reply::Is("OFF")),
+        send("C2:VOLT_DIV 1.0000"),
+        ask("C2:VOLT_DIV?", Reply::Near(1.0)),
+        send("C2:OFST -2.50E-01"),
+        ask("C2:OFST?", Reply::Near(-0.25)),
+        send("C2:TRACE OFF"),
+        ask("C2:TRACE?", Reply::Is("OFF")),
+        send("TRIG_DELAY 1.00E-06"),
+        ask("TRIG_DELAY?", Reply::Near(1e-6)),
+        // SetSampleDepth(140000).
+        ask("SAMPLE_RATE?", Reply::Number),
+        ask("SAMPLE_STATUS?", Reply::OneOf(SIGLENT_STATES)),
+        send("TRIG_MODE AUTO"),
+        send("MEMORY_SIZE 140K"),
+        send("TRIG_MODE STOP"),
+        ask("MEMORY_SIZE?", Reply::Is("140K")),
+        ask("TRIG_MODE?", Reply::Is("STOP")),
+        // PushTrigger (edge): TRSE, then the source's slope and level (`%1.2E`).
+        send("TRSE EDGE,SR,C2,HT,OFF"),
+        send("C2:TRIG_SLOPE NEG"),
+        send("C2:TRIG_LEVEL 5.00E-01"),
+        ask("TRIG_SELECT?", Reply::Parsed(siglent_edge_on_c2)),
+        ask("C2:TRIG_SLOPE?", Reply::Is("NEG")),
+        ask("C2:TRIG_LEVEL?", Reply::Near(0.5)),
+        send("C2:TRIG_SLOPE WINDOW"),
+        ask("C2:TRIG_SLOPE?", Reply::Is("WINDOW")),
+        send("TRSE EDGE,SR,C1,HT,OFF"),
+        send("C1:TRIG_SLOPE POS"),
+        send("C1:TRIG_LEVEL 0.00E+00"),
+        ask("TRIG_SELECT?", Reply::Parsed(siglent_edge_on_c1)),
+        ask("C1:TRIG_SLOPE?", Reply::Is("POS")),
+        // Start, PollTrigger, AcquireData (the rate, then each enabled channel's DAT2), re-arm,
+        // Stop, ForceTrigger.
+        send("STOP"),
+        send("TRIG_MODE SINGLE"),
+        Step::SiglentWaitTriggered { polls: 10 },
+        ask("SAMPLE_RATE?", Reply::Number),
+        ask("C1:TRACE?", Reply::Is("ON")),
+        Step::SiglentWaveform { channel: 1 },
+        send("TRIG_MODE SINGLE"),
+        send("STOP"),
+        send("TRIG_MODE SINGLE"),
+        Step::SiglentWaitTriggered { polls: 10 },
+    ]);
+    steps
+}
+
+#[test]
+fn siglent_mock_answers_ngscopeclients_sds1000x_e_query_set() {
+    let scope = MockScope::new(Dialect::Siglent, plane_source(), 14_000);
+    run(scope, &siglent_x_e_sequence());
 }
