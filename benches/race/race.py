@@ -1,7 +1,8 @@
 """The race: tprf's path tracer against mitransient at equal error, on scenes/corner.json and
 scenes/cornell-box.json (issue 16). Installs nothing.
 
-Usage: python3 benches/race/race.py [--quick] [--reps N] [--out FILE.md]
+Usage: python3 benches/race/race.py [--quick] [--cells] [--reps N] [--scenes corner,cornell]
+       [--samplers sobol,independent] [--out FILE.md]
 
 Needs: `cargo build --release` (target/release/tprf), `pip install mitsuba mitransient numpy`,
 and on a CPU-only machine `apt-get install libllvm19` (docs/peer-renderer.md); it stops and says
@@ -26,6 +27,11 @@ For each scene:
    axes, read at the target; outside the ladder, from the nearest end rung at Monte Carlo's
    rate, error as 1 / sqrt(time) (marked "extrapolated"); the ratio is tprf's time over
    mitransient's.
+5. With --cells, the cells solver (deterministic) at a ladder of cell sizes and eye grids: its
+   error against the path contestants' top-rung renders pooled (the reference's own noise
+   stated), on the corner the whole result, on the Cornell box the image-summed profile; the
+   time of the cheapest setting reaching each target against mitransient's time to it (by the
+   same measure), and the first bin with energy beside the reference's.
 Writes a Markdown table (default benches/race/results.md) and prints it."""
 import argparse
 import os
@@ -39,6 +45,13 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 TPRF = os.path.join(ROOT, "target", "release", "tprf")
 MT = os.path.join(ROOT, "benches", "race", "mt_render.py")
+
+# The cells solver's ladder per scene, (cell size m, eye grid), cheapest first, and the error it
+# is judged by: the whole result, or the image-summed profile (issue 16's Cornell target).
+CELLS = {
+    "corner": ([(1.0, 4), (0.5, 8), (0.25, 16), (0.125, 32)], [(1.0, 4), (0.5, 8)], [0.01, 0.001], "image"),
+    "cornell": ([(0.5, 2), (0.25, 4), (0.125, 8)], [(0.5, 2)], [0.01], "profile"),
+}
 
 SCENES = {
     # name: (tprf scene, ladder, quick ladder, targets)
@@ -89,6 +102,24 @@ def run_tprf(scene, spp, seed, out, sampler):
     return whole, np.load(out).astype(np.float64)
 
 
+def run_cells(scene, cell_size, eye_grid, out):
+    started = time.perf_counter()
+    r = subprocess.run(
+        [TPRF, "render", os.path.join(ROOT, scene), "--method", "cells", "--cell-size", str(cell_size),
+         "--eye-grid", str(eye_grid), "-o", out],
+        capture_output=True,
+        text=True,
+    )
+    whole = time.perf_counter() - started
+    need(r.returncode == 0, f"tprf render --method cells failed:\n{r.stderr}")
+    return whole, np.load(out).astype(np.float64)
+
+
+def profile(img):
+    """The image-summed time profile: every pixel's bins added."""
+    return img.reshape(-1, img.shape[-1]).sum(axis=0)
+
+
 def run_mt(name, spp, seed, out):
     started = time.perf_counter()
     r = subprocess.run([sys.executable, MT, name, str(spp), str(seed), out], capture_output=True, text=True)
@@ -110,13 +141,16 @@ def time_at(points, target):
     return float(t * (e / target) ** 2), True
 
 
-def race(name, quick, reps, samplers, tmp):
+def race(name, quick, reps, samplers, tmp, cells):
     scene, ladder, quick_ladder, targets = SCENES[name]
     ladder = quick_ladder if quick else ladder
     tprfs = [f"tprf {sampler}" for sampler in samplers]
     contestants = tprfs + ["mt"]
     # Per rung and contestant: times (for mitransient its warm and whole) and pair errors.
-    rows = {spp: {k: [] for k in tprfs + ["mt", "mt_whole"] + [f"e {c}" for c in contestants]} for spp in ladder}
+    rows = {
+        spp: {k: [] for k in tprfs + ["mt", "mt_whole"] + [f"{e} {c}" for c in contestants for e in "ep"]}
+        for spp in ladder
+    }
     top = {}
     for rep in range(reps):
         for i, spp in enumerate(ladder):
@@ -138,6 +172,7 @@ def race(name, quick, reps, samplers, tmp):
                     images.append(img)
                 a, b = images
                 rows[spp][f"e {who}"].append(pair_error(a, b))
+                rows[spp][f"p {who}"].append(pair_error(profile(a), profile(b)))
                 if rep == 0 and spp == ladder[-1]:
                     top[who] = 0.5 * (a + b)
             print(f"[{name}] rep {rep + 1}/{reps} spp {spp} done", flush=True)
@@ -186,6 +221,64 @@ def race(name, quick, reps, samplers, tmp):
         for who in tprfs:
             a, xa = time_at(curve(who), target)
             lines.append(f"| | {who} | {a:.3f}{mark(xa)} | {a / b:.2f} | {a / (b + startup):.2f} |")
+    if cells:
+        lines += ["", race_cells(name, quick, reps, tmp, top, med, ladder, startup)]
+    return "\n".join(lines)
+
+
+def race_cells(name, quick, reps, tmp, top, med, ladder, startup):
+    """The cells solver against the same mitransient runs. Its results are deterministic, so
+    its error is its distance to a reference: the path contestants' top-rung renders pooled
+    (each contestant's pair equally weighted), whose own noise is stated beside it."""
+    scene = SCENES[name][0]
+    settings, quick_settings, targets, metric = CELLS[name]
+    settings = quick_settings if quick else settings
+    measure = (lambda x: x) if metric == "image" else profile
+    key = "e" if metric == "image" else "p"
+    ref = measure(sum(top.values()) / len(top))
+    last = med[ladder[-1]]
+    # Each contestant's pooled pair errs by 1/sqrt 2 of one render; the mean of K of them by
+    # the root sum square over K.
+    ref_noise = float(np.sqrt(sum((last[f"{key} {who}"] / np.sqrt(2)) ** 2 for who in top)) / len(top))
+    lines = [
+        f"Cells solver (`tprf render --method cells --cell-size C --eye-grid G`, whole process), error "
+        f"= relative L1 of the {'result' if metric == 'image' else 'image-summed profile'} against the "
+        f"path contestants' top-rung renders pooled ({len(top)} pairs at {ladder[-1]} spp; that "
+        f"reference's own noise about {100 * ref_noise:.3f}%, so a smaller error cannot be told apart "
+        "from it):",
+        "",
+        "| cell size m | eye grid | s | error | first bin with energy | reference's first |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    curve = []
+    for cell_size, eye_grid in settings:
+        times, img = [], None
+        for _ in range(reps):
+            t, img = run_cells(scene, cell_size, eye_grid, os.path.join(tmp, "cells.npy"))
+            times.append(t)
+        t = statistics.median(times)
+        got = measure(img)
+        err = float(np.abs(got - ref).sum() / np.abs(ref).sum())
+        first = lambda x: int(np.argmax(profile(x) > 0)) if profile(x).any() else -1
+        curve.append((t, err))
+        lines.append(f"| {cell_size} | {eye_grid} | {t:.3f} | {100 * err:.3f}% | {first(img)} | {first(ref)} |")
+        print(f"[{name}] cells {cell_size}/{eye_grid} done", flush=True)
+    mt_curve = [(med[s]["mt"], med[s][f"{key} mt"]) for s in ladder]
+    lines += [
+        "",
+        "| target error | mitransient warm s | cells s (cheapest setting reaching it) | mitransient warm / cells | mitransient whole / cells |",
+        "| --- | ---: | ---: | ---: | ---: |",
+    ]
+    for target in targets:
+        b, xb = time_at(mt_curve, target)
+        reached = [t for t, e in curve if e <= target]
+        mark = " (extrapolated)" if xb else ""
+        if reached and target > ref_noise:
+            a = min(reached)
+            lines.append(f"| {100 * target:g}% | {b:.3f}{mark} | {a:.3f} | {b / a:.1f}x | {(b + startup) / a:.1f}x |")
+        else:
+            why = "below the reference's noise" if target <= ref_noise else "not reached on this ladder"
+            lines.append(f"| {100 * target:g}% | {b:.3f}{mark} | {why} | | |")
     return "\n".join(lines)
 
 
@@ -200,6 +293,7 @@ def main():
     p.add_argument("--reps", type=int, default=3)
     p.add_argument("--scenes", default="corner,cornell")
     p.add_argument("--samplers", default="sobol,independent", help="tprf's samplers to race (render --sampler)")
+    p.add_argument("--cells", action="store_true", help="race the cells solver too (its ladder in CELLS)")
     p.add_argument("--out", default=os.path.join(ROOT, "benches", "race", "results.md"))
     a = p.parse_args()
     check_tools()
@@ -207,11 +301,12 @@ def main():
 
     load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
-        parts = [race(n, a.quick, a.reps, a.samplers.split(","), tmp) for n in a.scenes.split(",")]
+        parts = [race(n, a.quick, a.reps, a.samplers.split(","), tmp, a.cells) for n in a.scenes.split(",")]
     header = (
         f"Race run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {os.cpu_count()} cores, "
         f"load {load:.1f} at the start, {a.reps} repeats (medians){', quick' if a.quick else ''}: "
-        f"`python3 benches/race/race.py{' --quick' if a.quick else ''} --reps {a.reps} --samplers {a.samplers}`"
+        f"`python3 benches/race/race.py{' --quick' if a.quick else ''}{' --cells' if a.cells else ''} "
+        f"--reps {a.reps} --samplers {a.samplers}`"
     )
     text = header + "\n\n" + "\n\n".join(parts) + "\n"
     with open(a.out, "w") as f:
