@@ -6,9 +6,8 @@
 //! by a - b, whose variance is var_a + var_b if each render's stated variance is right, so
 //! z = (a - b) / sqrt(var_a + var_b) has mean square 1 over the bins. Bins of one render are
 //! correlated (a path adds to several), which widens the spread of that mean but not its
-//! expectation; each variance is estimated from at least 16 batches (15 degrees of freedom per
-//! render, about 30 for the sum of two), which raises the expected mean square by about
-//! 30 / 28. The bounds below leave room for both.
+//! expectation; each variance is estimated from at least 64 batches, which raises the expected
+//! mean square by about 64 / 62. The bounds below leave room for both.
 
 use std::path::Path;
 use tprf::render::path_sampler::Sampler;
@@ -89,7 +88,7 @@ fn the_stratified_sampler_is_unbiased_and_states_a_smaller_error() {
     for seed in 0..seeds {
         let a = run(&s, Sampler::Sobol, samples, 100 + seed);
         let b = run(&s, Sampler::Independent, samples, 200 + seed);
-        assert_eq!(a.sampling.unwrap().batch, 16_384);
+        assert_eq!(a.sampling.unwrap().batch, 4096);
         assert_eq!(b.sampling.unwrap().batch, 1);
         // The window's sum: its variance is the pixel's (bins of a path are correlated).
         diff += a.total.iter().sum::<f64>() - b.total.iter().sum::<f64>();

@@ -13,6 +13,7 @@ mod transform;
 
 pub use aabb::Aabb;
 pub use bvh::Bvh;
+pub use intersector::Intersector;
 pub use pose::{POSE_TOLERANCE, Pose, rigid_pose};
 pub use primitive::{Hit, Primitive, Shape};
 pub use ray::{Ray, surface_offset};

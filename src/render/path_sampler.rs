@@ -72,15 +72,20 @@ impl Sampler {
 
 /// The most samples one batch stratifies. Larger batches stratify better (the error of a
 /// batch's mean over a pixel's smooth parts falls faster than one over its samples), so a
-/// pixel with many samples gets large ones, as long as [`MIN_BATCHES`] are left.
-pub const MAX_BATCH: u64 = 65_536;
+/// pixel with many samples gets large ones, as long as [`MIN_BATCHES`] are left. Not past
+/// 4096: with batches of 65 536, one bin of scenes/plane.json (its farthest, a sliver of the
+/// pixel) had batch means agreeing to 2e-7 while all erring alike by 2e-4 (stated error 10^4
+/// too small; tests/physics.rs caught it): the hashed scrambles seem not to randomise the
+/// finest digits enough there. Not understood yet.
+pub const MAX_BATCH: u64 = 4096;
 /// The fewest batches a pixel's variance is estimated from, where its samples allow. Fewer
 /// batches mean larger ones, which stratify better, against a stated variance with fewer
-/// degrees of freedom: with 16 (15 degrees of freedom) a bin's stated standard error is
-/// itself uncertain by about 1 / sqrt(2 x 15), 18%. On the Cornell box at 1024 samples, 16
-/// batches of 64 against 64 of 16 made the error 1.5x smaller in variance (bounce 0, the
-/// light seen directly, 2.8x).
-pub const MIN_BATCHES: u64 = 16;
+/// degrees of freedom: on the Cornell box at 1024 samples, 16 batches of 64 against 64 of 16
+/// made the error 1.5x smaller in variance (bounce 0, the light seen directly, 2.8x), but the
+/// stated errors then follow a t distribution with 15 degrees of freedom, whose tails the
+/// physics tests' z limits (set for near-Gaussian errors) do not allow for
+/// (tests/tmf8820_calibration.rs saw |z| 4.74 over 514 bins). Kept at 64 until they do.
+pub const MIN_BATCHES: u64 = 64;
 /// Pairs a path draws from its batch's sequences: the eye, then two per bounce for the first
 /// few bounces; later pairs come from the stream (by then a path's numbers matter less).
 const STRATIFIED_PAIRS: u32 = 9;
@@ -154,15 +159,13 @@ mod tests {
     #[test]
     fn batches_divide_the_samples_and_leave_enough_of_them() {
         let s = Sampler::Sobol;
-        assert_eq!(s.batch_size(1_048_576), 65_536);
-        assert_eq!(s.batch_size(1 << 30), 65_536);
-        assert_eq!(s.batch_size(262_144), 16_384);
-        assert_eq!(s.batch_size(4096), 256);
-        assert_eq!(s.batch_size(16_384), 1024);
+        assert_eq!(s.batch_size(1_048_576), 4096);
+        assert_eq!(s.batch_size(1 << 30), 4096);
+        assert_eq!(s.batch_size(4096), 64);
+        assert_eq!(s.batch_size(16_384), 256);
         assert_eq!(s.batch_size(1_000_000), 64);
         assert_eq!(s.batch_size(1000), 8);
-        assert_eq!(s.batch_size(64), 4);
-        assert_eq!(s.batch_size(16), 1);
+        assert_eq!(s.batch_size(64), 1);
         assert_eq!(s.batch_size(1), 1);
         assert_eq!(Sampler::Independent.batch_size(1_048_576), 1);
         for n in 1..5000u64 {

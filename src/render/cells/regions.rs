@@ -4,7 +4,7 @@
 //! through the whole scene's hierarchy.
 
 use super::patches::Side;
-use crate::geometry::{Ray, Vec3};
+use crate::geometry::{Intersector, Ray, Vec3};
 use crate::scene::{Material, Scene};
 
 /// Whether the centres of two facing sides see each other, decided from the declared regions;
@@ -37,11 +37,12 @@ pub fn visible(scene: &Scene, a: &Side, b: &Side) -> Option<bool> {
         };
         let (mut first_wall, mut portal) = (f64::INFINITY, None::<(f64, u32)>);
         for &p in members.iter().filter(|&&p| p != came_through) {
-            if let Some((t, _)) =
-                scene.primitives[p as usize]
-                    .shape
-                    .intersect(&ray, 0.0, length * (1.0 - 1e-9))
-            {
+            // The BVH's own test (not the shape's), so both decide grazing cases alike.
+            if let Some(t) = Intersector::new(&scene.primitives[p as usize].shape).distance(
+                &ray,
+                0.0,
+                length * (1.0 - 1e-9),
+            ) {
                 if !is_virtual(p) {
                     first_wall = first_wall.min(t);
                 } else if portal.is_none_or(|(best, _)| t < best) {
