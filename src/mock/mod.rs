@@ -216,11 +216,9 @@ impl MockScope {
             self.push_error("-101,\"Invalid character\"".into());
             return;
         };
-        // Several units may share a line, separated by ';' (outside quotes: none we accept).
-        for unit in text.split(';') {
-            if let Some(command) = Command::parse(unit) {
-                self.execute(&command);
-            }
+        // Several units may share a line, each header completed by the compound-header rule.
+        for command in header::program_message_units(text) {
+            self.execute(&command);
         }
     }
 
