@@ -7,6 +7,10 @@
 //! The Rigol fixture is scopehal's `RigolOscilloscope.cpp` (ngscopeclient/scopehal at
 //! 0c6b2f41), the path it takes for a DS1000Z (protocol `DS`: a model `DS<digits>` whose seventh
 //! character is not `D` or `E`).
+//!
+//! The Tektronix fixture is scopehal's `TektronixOscilloscope.cpp` (same commit) on the path it
+//! takes for the mock's MSO44: the driver knows the MSO5 and MSO6 families by the model's first
+//! four characters and takes its generic path for anything else, an MSO4 series scope included.
 
 use std::io::{BufRead, BufReader, ErrorKind, Read, Write};
 use std::net::{TcpListener, TcpStream};
@@ -156,6 +160,10 @@ enum Step {
     /// scopehal's siglent `PollTrigger` after `TRIG_MODE SINGLE`: `SAMPLE_STATUS?` until
     /// `Stop` (armed and stopped: triggered); at most `polls` times.
     SiglentWaitTriggered { polls: usize },
+    /// scopehal's Tektronix `PollTrigger` after `ACQ:STATE ON`: `TRIG:STATE?` until `SAV`
+    /// (the acquisition saved: triggered), `ARM` and `REA` meaning still waiting; at most
+    /// `polls` times.
+    TektronixWaitTriggered { polls: usize },
     /// scopehal's siglent `AcquireData` (X-E path) for one channel: `Cn:WAVEFORM? DAT2`, read
     /// as its `ReadWaveformBlock` does (skip to `#`, a definite-length block) and the two
     /// newlines after it.
@@ -232,6 +240,11 @@ fn run(scope: MockScope, steps: &[Step]) {
             }
             Step::SiglentWaveform { channel } => {
                 if let Err(e) = siglent_waveform(&mut session, *channel) {
+                    failures.push(e);
+                }
+            }
+            Step::TektronixWaitTriggered { polls } => {
+                if let Err(e) = tektronix_wait_triggered(&mut session, *polls) {
                     failures.push(e);
                 }
             }
@@ -874,4 +887,136 @@ fn siglent_x_e_sequence() -> Vec<Step> {
 fn siglent_mock_answers_ngscopeclients_sds1000x_e_query_set() {
     let scope = MockScope::new(Dialect::Siglent, plane_source(), 14_000);
     run(scope, &siglent_x_e_sequence());
+}
+
+/// `*IDN?` as scopehal's Tektronix driver reads it: four fields (`SCPIDevice`), the vendor
+/// `TEKTRONIX` (what `ResynchronizeSCPI` looks for in the replies), the channel count the last
+/// digit of the model's digits (4 for the fixture's channels). The model must not start with
+/// `MSO5` or `MSO6`: this fixture is the generic path, the one an MSO44 takes.
+fn tektronix_identity(reply: &str) -> Result<(), String> {
+    let fields: Vec<&str> = reply.splitn(4, ',').collect();
+    if fields.len() != 4 || fields.iter().any(|f| f.is_empty()) {
+        return Err(format!("{reply:?} is not four comma-separated fields"));
+    }
+    if !reply.contains("TEKTRONIX") {
+        return Err(format!("{reply:?} does not say TEKTRONIX"));
+    }
+    let model = fields[1];
+    if model.starts_with("MSO5") || model.starts_with("MSO6") {
+        return Err(format!("model {model:?} takes the MSO5/MSO6 path"));
+    }
+    let digits: String = model.chars().filter(char::is_ascii_digit).collect();
+    match digits.parse::<u64>() {
+        Ok(n) if n % 10 == 4 => Ok(()),
+        _ => Err(format!("model {model:?} does not end in 4 channels")),
+    }
+}
+
+/// `LICENSE:APPID?` as the driver reads it: a quoted string (it drops the first and last
+/// characters), split at commas into application names.
+fn tektronix_app_ids(reply: &str) -> Result<(), String> {
+    if reply.len() >= 2 && reply.starts_with('"') && reply.ends_with('"') {
+        Ok(())
+    } else {
+        Err(format!("{reply:?} is not a quoted string"))
+    }
+}
+
+/// `ALLEV?` with nothing to report: event 0 alone.
+fn tektronix_no_events(reply: &str) -> Result<(), String> {
+    match reply.split_once(',') {
+        Some(("0", text))
+            if text.starts_with('"')
+                && text.ends_with('"')
+                && !text[1..text.len() - 1].contains('"') =>
+        {
+            Ok(())
+        }
+        _ => Err(format!("{reply:?} is not the empty event queue")),
+    }
+}
+
+/// The trigger states `PollTrigger` and `PeekTriggerArmed` compare with, and the manual's others.
+const TEKTRONIX_STATES: &[&str] = &["ARM", "AUTO", "REA", "SAV", "TRIG"];
+
+fn tektronix_wait_triggered(session: &mut Session, polls: usize) -> Result<(), String> {
+    for _ in 0..polls {
+        let status = session.ask("TRIG:STATE?");
+        check("TRIG:STATE?", &status, &Reply::OneOf(TEKTRONIX_STATES))?;
+        if status == "SAV" {
+            return Ok(());
+        }
+    }
+    Err(format!("not saved after {polls} polls of TRIG:STATE?"))
+}
+
+/// ngscopeclient's query set for a Tektronix scope it does not know by family (an MSO44), in
+/// the order its driver sends it: scopehal's `TektronixOscilloscope.cpp` (ngscopeclient/scopehal
+/// at 0c6b2f41), generic path. On that path the channel getters (coupling, attenuation,
+/// bandwidth, range, offset) return placeholders without asking, and `AcquireData` reads no
+/// waveform (its generic branch is commented out at that commit): the driver sends nothing for
+/// them, so nothing of them is here.
+fn tektronix_generic_sequence() -> Vec<Step> {
+    let mut steps = vec![
+        // SCPIDevice::SCPIDevice.
+        ask("*IDN?", Reply::Parsed(tektronix_identity)),
+    ];
+    // ResynchronizeSCPI, twice: two *CLS, then a PRBS-3 of *IDN? (1, a reply with TEKTRONIX)
+    // and HOR:MODE:RECO? (0, "should return a number"), every reply read.
+    for _ in 0..2 {
+        steps.extend([send("*CLS"), send("*CLS")]);
+        for bit in [1, 0, 1, 1, 1, 0, 0] {
+            steps.push(if bit == 1 {
+                ask("*IDN?", Reply::Parsed(tektronix_identity))
+            } else {
+                ask("HOR:MODE:RECO?", Reply::Number)
+            });
+        }
+    }
+    steps.extend([
+        // The constructor: headers off, then the generic path's compound messages, then the
+        // licensed applications (DVM and AFG are looked for).
+        send("HEAD 0"),
+        send("DATA:ENC RIB;WID 1"),
+        send("DATA:SOURCE CH1, CH2, CH3, CH4;START 0; STOP 100000"),
+        send("ACQ:STOPA SEQ;REPE 1"),
+        ask("LICENSE:APPID?", Reply::Parsed(tektronix_app_ids)),
+        // Not the driver's: each part of those compound messages landed on its full header
+        // (`WID` is DATA:WIDth, `REPE` is ACQuire:REPEt), read back with headers off.
+        ask("DATA:ENC?", Reply::Is("RIB")),
+        ask("DATA:WID?", Reply::Near(1.0)),
+        ask("DATA:SOU?", Reply::Is("CH1")),
+        ask("DATA:START?", Reply::Is("1")),
+        ask("DATA:STOP?", Reply::Number),
+        ask("ACQ:STOPA?", Reply::Is("SEQ")),
+        ask("ACQ:REPE?", Reply::Is("1")),
+        // StartSingleTrigger, PollTrigger until SAV; AcquireData sends nothing on this path and,
+        // one shot, does not re-arm.
+        send("ACQ:STATE ON"),
+        Step::TektronixWaitTriggered { polls: 10 },
+        // Start (not one shot): arm, poll, AcquireData's re-arm `ACQ:STATE ON`, then
+        // PeekTriggerArmed, which takes REA as armed.
+        send("ACQ:STATE ON"),
+        Step::TektronixWaitTriggered { polls: 10 },
+        send("ACQ:STATE ON"),
+        ask("TRIG:STATE?", Reply::Is("REA")),
+        // Stop; the state read back (not the driver's: its PollTrigger answers "stopped"
+        // without asking once it is not armed).
+        send("ACQ:STATE STOP"),
+        ask("TRIG:STATE?", Reply::Is("SAV")),
+        // ForceTrigger on an armed scope: saved at once.
+        send("ACQ:STATE ON"),
+        send("TRIG FORC"),
+        Step::TektronixWaitTriggered { polls: 1 },
+        // Tek's own status reporting, drained clean (then `run` drains :SYST:ERR?).
+        ask("*ESR?", Reply::Is("0")),
+        ask("ALLEV?", Reply::Parsed(tektronix_no_events)),
+    ]);
+    steps
+}
+
+#[test]
+fn tektronix_mock_answers_ngscopeclients_generic_query_set_as_an_mso44() {
+    let scope = MockScope::new(Dialect::Tektronix, plane_source(), 100_000);
+    run(scope, &tektronix_generic_sequence());
 }

@@ -1,4 +1,5 @@
-//! The Tektronix dialect of the mock scope, with `HEADer` on or off as the client chooses.
+//! The Tektronix dialect of the mock scope (an MSO44, 4 Series MSO), with `HEADer` on or off as
+//! the client chooses.
 
 use super::header::Command;
 use super::panel::{self, Entry, Kind, choose};
@@ -74,6 +75,18 @@ const PANEL: &[Entry] = &[
         pattern: "ACQuire:STOPAfter",
         kind: Kind::Choice(&["RUNSTop", "SEQuence"]),
     },
+    // `ACQ:STOPA SEQ;REPE 1` is what ngscopeclient's Tektronix driver sends at connect on its
+    // generic path (the one an MSO4 takes). `ACQuire:REPEt` was not found in the 4/5/6 Series
+    // programmer manual's ACQuire group as far as it was searched, nor what a real MSO44 answers
+    // to it; the mock keeps it as a flag rather than answering -113, by choice.
+    Entry {
+        pattern: "ACQuire:REPEt",
+        kind: Kind::Flag {
+            default: false,
+            on: "1",
+            off: "0",
+        },
+    },
     Entry {
         pattern: "DATa:ENCdg",
         kind: Kind::Choice(&["RIBinary", "RPBinary", "SRIbinary", "SRPbinary", "ASCIi"]),
@@ -130,6 +143,54 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
     if c.matches("HORizontal:RECOrdlength").is_some() && c.query {
         let n = state.record_points();
         answer(out, "HORIZONTAL:RECORDLENGTH", n.to_string());
+        return true;
+    }
+    // The 4/5/6 Series' manual-mode record length; the mock's record length is the one above
+    // whichever way it is asked (ngscopeclient asks this one while resynchronising).
+    if c.matches("HORizontal:MODe:RECOrdlength").is_some() && c.query {
+        let n = state.record_points();
+        answer(out, "HORIZONTAL:MODE:RECORDLENGTH", n.to_string());
+        return true;
+    }
+    if c.matches("TRIGger:STATE").is_some() && c.query {
+        // The manual's states are ARMED, AUTO, READY, SAVE and TRIGGER; they are answered in
+        // their short forms, which are what ngscopeclient compares with (`SAV`, `ARM`, `REA`).
+        // An armed single sequence is READY (waiting for its trigger), a finished one SAVE.
+        let trigger_state = match state.poll() {
+            super::state::Acquisition::Armed => "REA",
+            super::state::Acquisition::Stopped => "SAV",
+            super::state::Acquisition::Idle if state.running => "AUTO",
+            super::state::Acquisition::Idle => "SAV",
+        };
+        answer(out, "TRIGGER:STATE", trigger_state.to_string());
+        return true;
+    }
+    if c.matches("TRIGger").is_some() && !c.query {
+        // `TRIGger FORCe`: a trigger now, whatever the condition.
+        if choose(&c.args, &["FORCe"]).is_some() {
+            state.finish();
+        } else {
+            out.push_error("-224,\"Illegal parameter value; TRIGger\"".into());
+        }
+        return true;
+    }
+    if c.matches("ALLEv").is_some() && c.query {
+        // Every queued event as `code,"text"` pairs joined by commas, emptying the queue; an
+        // empty queue is event 0. The text of event 0 here is the mock's wording: the manual's
+        // exact words for it were not checked.
+        let events: Vec<String> = out.errors.drain(..).collect();
+        let text = if events.is_empty() {
+            "0,\"No events to report - queue empty\"".to_string()
+        } else {
+            events.join(",")
+        };
+        answer(out, "ALLEV", text);
+        return true;
+    }
+    if c.matches("LICense:APPID").is_some() && c.query {
+        // A quoted, comma-separated list of the licensed applications (DVM, AFG, ...): the
+        // mock has none, so the empty string.
+        answer(out, "LICENSE:APPID", "\"\"".to_string());
         return true;
     }
     if c.matches("HEADer").is_some() && !c.query {
@@ -215,6 +276,13 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
             answer(out, "ACQUIRE:STATE", running.to_string());
         } else if on(&c.args) || c.args.eq_ignore_ascii_case("RUN") {
             state.arm();
+        } else if matches!(
+            c.args.trim().to_ascii_uppercase().as_str(),
+            "0" | "OFF" | "STOP"
+        ) {
+            // Stopped: an armed sequence ends with what the memory holds.
+            state.finish();
+            state.running = false;
         }
         return true;
     }
@@ -223,6 +291,12 @@ pub(super) fn handle(state: &mut State, out: &mut Output, c: &Command) -> bool {
             answer(out, "DATA:SOURCE", format!("CH{}", state.wave_source));
         } else if let Some(n) = c
             .args
+            // A list (`CH1, CH2, CH3, CH4`, as ngscopeclient sends at connect) reads out its
+            // first source here: whether an MSO44's CURVe? sends several at once was not found.
+            .split(',')
+            .next()
+            .unwrap_or("")
+            .trim()
             .to_ascii_uppercase()
             .strip_prefix("CH")
             .and_then(|d| d.parse::<u8>().ok())
