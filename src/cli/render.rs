@@ -55,6 +55,7 @@ pub struct RenderArgs {
     #[command(flatten)]
     threads: ThreadArgs,
     /// Bounce layers reported separately; more-scattered light goes to the `beyond` layer.
+    /// With --method cells, bounces past K are not computed: the result's bound covers them.
     #[arg(long)]
     max_bounces: Option<usize>,
     #[command(flatten)]
@@ -160,6 +161,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
         eye_grid: args.cells.eye_grid,
         tolerance: args.tolerance.tol,
         memory_limit_bytes: memory_limit,
+        // Asked for on the command line, the cells solver stops there; the scene file's default
+        // only sets the layers (as for the path tracer), or every cells render would stop at 8.
+        last_bounce: args.max_bounces,
         pixel_range,
         sampler: match args.sampler {
             SamplerArg::Sobol => Sampler::Sobol,

@@ -66,7 +66,7 @@ pub fn describe_scene(
     match tprf::render::cells_supported(scene) {
         _ if !cells => {}
         Ok(()) => notes.push(
-            "--method cells: iterates bounces until its bound on the remaining bounces of the discretised (tessellated) transfer is below --tol of the window's total (gather and tessellation error not bounded), or until no radiosity left can reach the eye before the window ends; transfers skip bins whose light would arrive after it"
+            "--method cells: iterates bounces until its bound on the remaining bounces of the discretised (tessellated) transfer is below --tol of the window's total (gather and tessellation error not bounded), or until no radiosity left can reach the eye before the window ends, or past --max-bounces K when it is given (its bound then covers the rest); only bounce 1 when no light scattered twice can arrive in the window; transfers skip bins whose light would arrive after it"
                 .to_string(),
         ),
         Err(e) => notes.push(format!("--method cells is not available for this scene: {e}")),

@@ -56,6 +56,10 @@ pub struct RenderSettings {
     pub tolerance: f64,
     /// Cells method: refuse when its working histograms would need more than this.
     pub memory_limit_bytes: u64,
+    /// Cells method: compute bounces 0 to this one and stop (the result's bound then covers the
+    /// bounces not computed); `None` runs until the tolerance is met. (`tprf render
+    /// --max-bounces K` sets it; the path tracer reports later bounces in the beyond layer.)
+    pub last_bounce: Option<usize>,
     /// Path tracer: render only the pixels first..end (row-major), the others left at zero: a
     /// shard of a render split across processes. Each pixel's estimate is the same bits
     /// whichever shard renders it, since its samples and their reduction order are its own.
@@ -75,6 +79,7 @@ impl Default for RenderSettings {
             eye_grid: 64,
             tolerance: 1e-4,
             memory_limit_bytes: crate::scene::DEFAULT_MEMORY_LIMIT_BYTES,
+            last_bounce: None,
             pixel_range: None,
             sampler: path_sampler::Sampler::default(),
         }

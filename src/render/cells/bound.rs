@@ -29,6 +29,18 @@ pub(super) struct Stop {
     pub estimated: bool,
     /// No radiosity was left that could reach the eye before the window ends.
     pub window_exhausted: bool,
+    /// Why the series was cut short of the tolerance, if it was.
+    pub cut: Option<Cut>,
+}
+
+/// What ended the series before the stop rule did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Cut {
+    /// `--max-bounces K`: bounces past `last` were not computed, and the bound covers them.
+    LastBounce { last: usize },
+    /// No path scattered twice or more can arrive inside the window: every one is at least
+    /// `shortest_m` long, the window's budget `budget_m` (see `twice_scattered`).
+    NoSecondScattering { shortest_m: f64, budget_m: f64 },
 }
 
 impl Remainder {
@@ -169,9 +181,44 @@ impl Remainder {
                 iterations: k,
                 estimated,
                 window_exhausted,
+                cut: None,
             });
         }
         None
+    }
+
+    /// The stop after R_k when `--max-bounces` ends the series there, with the eye's layers up
+    /// to `last` computed and `k <= last`: the bound after R_k is on the eye's view of R_{k+1},
+    /// R_{k+2}, ..., so it covers every bounce past `last`. (If the stop rule would have
+    /// stopped here anyway, that stop.)
+    #[allow(clippy::too_many_arguments)]
+    pub fn at_last_bounce(
+        &mut self,
+        k: usize,
+        last: usize,
+        sides: &[Side],
+        radiosity: &[f64],
+        grid: &Grid,
+        eye_layers: &[Vec<f64>],
+        tolerance: f64,
+    ) -> Stop {
+        debug_assert!(k <= last.max(1));
+        if let Some(stop) = self.after_bounce(k, sides, radiosity, grid, eye_layers, tolerance) {
+            return stop;
+        }
+        self.outlook.bounces_left = Some(0);
+        Stop {
+            // Only the contraction bounds the rest; the decay's estimate is no bound.
+            bound: if self.contraction < 1.0 {
+                self.outlook.bound
+            } else {
+                f64::INFINITY
+            },
+            iterations: k,
+            estimated: false,
+            window_exhausted: false,
+            cut: Some(Cut::LastBounce { last }),
+        }
     }
 }
 
@@ -204,6 +251,51 @@ impl Stop {
         unit: &str,
     ) -> String {
         let (iterations, bound) = (self.iterations, self.bound);
+        match self.cut {
+            Some(Cut::NoSecondScattering {
+                shortest_m,
+                budget_m,
+            }) => {
+                let shortest = if shortest_m.is_finite() {
+                    format!("every path scattered twice or more is at least {shortest_m:.4} m long")
+                } else {
+                    "no two scattering patches face each other".to_string()
+                };
+                return format!(
+                    "deterministic: {} patch sides of at most {} m ({} patches culled: no light path through them arrives in the window), 1 bounce computed: \
+                     no light scattered twice can arrive inside the window ({shortest}, and the window ends {budget_m:.4} m of path after the first emission), \
+                     so bounces 2 and up add nothing{}; the error of the direct light's eye grid is not bounded, compare a finer --eye-grid",
+                    sides,
+                    cell_size_m,
+                    culled,
+                    if bound > 0.0 {
+                        format!(
+                            "; --max-bounces 0 left out bounce 1, {bound:.3e} {unit} inside the window"
+                        )
+                    } else {
+                        String::new()
+                    }
+                );
+            }
+            Some(Cut::LastBounce { last }) => {
+                let rest = if bound.is_finite() {
+                    format!(
+                        "the bounces not computed add at most {bound:.3e} {unit} inside the window: a bound on the remaining bounces of the \
+                         discretised (tessellated) transfer (contraction {contraction:.4})"
+                    )
+                } else {
+                    format!(
+                        "no bound on the bounces not computed, since the transfer does not contract (factor {contraction:.4} >= 1)"
+                    )
+                };
+                return format!(
+                    "deterministic: {} patch sides of at most {} m ({} patches culled: no light path through them arrives in the window), bounces 0 to {last} computed \
+                     and no more (--max-bounces {last}); {rest}; the error of the gathers and of the tessellation is not bounded, compare a finer --cell-size and --eye-grid",
+                    sides, cell_size_m, culled
+                );
+            }
+            None => {}
+        }
         if self.estimated {
             format!(
                 "deterministic: {} patch sides of at most {} m ({} patches culled), {} bounces computed; the transfer does not provably \

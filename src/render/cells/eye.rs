@@ -59,6 +59,28 @@ impl EyeGathers {
         }
     }
 
+    /// No gathers: for a render that stops at bounce 1, whose later bounces nobody gathers.
+    pub fn none() -> Self {
+        EyeGathers {
+            quarters: Vec::new(),
+            patch_points: None,
+            quarter_points: None,
+        }
+    }
+
+    /// The last bounce the eye's layers hold once [`Self::see`] has seen R_k: the gathers of R_k
+    /// are bounce k + 1; read off the patches, R_k is bounce k; and under point lights the
+    /// first step gathers bounce 2 straight from the lights.
+    pub fn seen_through(&self, cx: &Context, k: usize) -> usize {
+        if self.patch_points.is_some() {
+            k + 1
+        } else if cx.area_lit {
+            k
+        } else {
+            k.max(2)
+        }
+    }
+
     /// Add what the eye sees of bounce `k`'s radiosity to `eye_layers`: from `radiosity` (per
     /// side), or from the quarters' `quarter_irradiance` where the last transfer kept one.
     /// Bounce 1 was done exactly by the direct light.

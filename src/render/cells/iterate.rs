@@ -50,6 +50,23 @@ pub(super) fn iterate(
             cx.grid.len,
             &mut bounce.radiosity,
         );
+        if let Some(last) = cx.settings.last_bounce {
+            if eye.seen_through(cx, k) > last {
+                // The eye has every bounce up to `last` (the layers grow by one a step); what
+                // R_k leads to is left out, and the bound after R_k covers it.
+                let stop = remainder.at_last_bounce(
+                    k,
+                    last,
+                    cx.sides,
+                    &bounce.radiosity,
+                    &cx.grid,
+                    eye_layers,
+                    cx.settings.tolerance,
+                );
+                clock.bounce_done(k, remainder.outlook());
+                return stop;
+            }
+        }
         let quarter_irradiance = bounce.quarter_irradiance.take();
         eye.see(
             cx,
@@ -60,14 +77,28 @@ pub(super) fn iterate(
             stats,
             clock,
         );
-        let stop = remainder.after_bounce(
-            k,
-            cx.sides,
-            &bounce.radiosity,
-            &cx.grid,
-            eye_layers,
-            cx.settings.tolerance,
-        );
+        let stop = match cx.settings.last_bounce {
+            // Bounces up to `last` seen, and the bound after R_k covers the rest.
+            Some(last) if eye.seen_through(cx, k) >= last && k >= last => {
+                Some(remainder.at_last_bounce(
+                    k,
+                    last,
+                    cx.sides,
+                    &bounce.radiosity,
+                    &cx.grid,
+                    eye_layers,
+                    cx.settings.tolerance,
+                ))
+            }
+            _ => remainder.after_bounce(
+                k,
+                cx.sides,
+                &bounce.radiosity,
+                &cx.grid,
+                eye_layers,
+                cx.settings.tolerance,
+            ),
+        };
         clock.bounce_done(k, remainder.outlook());
         if let Some(stop) = stop {
             return stop;

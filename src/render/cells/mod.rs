@@ -38,13 +38,14 @@ mod patches;
 mod plan;
 mod regions;
 mod second_bounce;
+mod twice_scattered;
 
 use super::{PhaseClock, RenderError, RenderSettings, RenderStats};
 use crate::geometry::{Ray, Vec3, surface_offset};
 use crate::scene::{Light, Scene};
 use crate::tprf::Tprf;
 use crate::units::path_m_from_s;
-use bound::Remainder;
+use bound::{Cut, Remainder, Stop};
 pub use cost::CellsCost;
 use eye::EyeGathers;
 use eye_samples::eye_samples;
@@ -54,6 +55,7 @@ use patches::{Side, Tessellation, check_supported};
 pub use plan::{CellsPlan, plan};
 use rayon::prelude::*;
 use second_bounce::LitSenders;
+use twice_scattered::{TwiceScattered, twice_scattered};
 
 /// Bounce 2's sender patches are this many times the size of the solver's.
 const BOUNCE2_ROOT_FACTOR: f64 = 4.0;
@@ -164,7 +166,9 @@ pub fn render(
         tess,
         bounce2_roots,
         grid,
+        reach,
     } = plan::prepare(scene, settings)?;
+    let twice = twice_scattered(&tess.sides, &reach);
     let lit_senders = LitSenders::new(
         scene,
         &bounce2_roots.sides,
@@ -184,23 +188,63 @@ pub fn render(
     // Eye histograms per layer on the grid, folded onto the eye's bins at the end.
     let pixels = scene.eye.layout.count();
     let mut eye_layers = vec![vec![0.0; pixels * grid.len]; settings.max_bounces + 2];
-    let irradiance = direct_light(&cx, &tess, &mut eye_layers, &mut stats);
+    let one_bounce = matches!(twice, TwiceScattered::Never { .. });
+    let irradiance = direct_light(&cx, &tess, &mut eye_layers, !one_bounce, &mut stats);
     clock.lap(&mut stats.phases, "direct light");
-    let (links, contraction) = links::patch_links(scene, &tess.sides, grid.len, grid.w, &mut stats);
-    clock.lap(&mut stats.phases, "links");
-    let mut remainder = Remainder::new(&tess.sides, &cx.samples, scene.eye.position, contraction);
-    let gathers = EyeGathers::new(&cx, &tess, &mut stats);
-    clock.lap(&mut stats.phases, "gather kernels");
-    let stop = iterate::iterate(
-        &cx,
-        &gathers,
-        &links,
-        &mut remainder,
-        irradiance,
-        &mut eye_layers,
-        &mut stats,
-        &mut clock,
-    );
+    let (mut stop, contraction) = if let TwiceScattered::Never { shortest_m } = twice {
+        // Bounce 1 is all the window can hold: no transfer, no gathers, nothing left out.
+        let target = settings.tolerance * grid.window_sum(&eye_layers);
+        clock.bounce_done(
+            1,
+            super::BounceOutlook {
+                bound: 0.0,
+                target,
+                bounces_left: Some(0),
+            },
+        );
+        let stop = Stop {
+            bound: 0.0,
+            iterations: 1,
+            estimated: false,
+            window_exhausted: false,
+            cut: Some(Cut::NoSecondScattering {
+                shortest_m,
+                budget_m: reach.budget_m,
+            }),
+        };
+        (stop, f64::NAN)
+    } else {
+        let (links, contraction) =
+            links::patch_links(scene, &tess.sides, grid.len, grid.w, &mut stats);
+        clock.lap(&mut stats.phases, "links");
+        let mut remainder =
+            Remainder::new(&tess.sides, &cx.samples, scene.eye.position, contraction);
+        // Stopping at bounce 1, the series computes only R_1 for the bound on the rest.
+        let gathers = if settings.last_bounce.is_some_and(|k| k <= 1) {
+            EyeGathers::none()
+        } else {
+            EyeGathers::new(&cx, &tess, &mut stats)
+        };
+        clock.lap(&mut stats.phases, "gather kernels");
+        let stop = iterate::iterate(
+            &cx,
+            &gathers,
+            &links,
+            &mut remainder,
+            irradiance,
+            &mut eye_layers,
+            &mut stats,
+            &mut clock,
+        );
+        (stop, remainder.contraction())
+    };
+    if settings.last_bounce == Some(0) {
+        // Bounce 1 came with bounce 0 (one pass over the eye samples); it is left out, and
+        // what it held inside the window joins the bound.
+        stop.bound += grid.window_sum(&eye_layers[1..2]);
+        eye_layers[1].fill(0.0);
+        stop.cut = stop.cut.or(Some(Cut::LastBounce { last: 0 }));
+    }
 
     let eye = &scene.eye;
     let mut tprf = Tprf::zeros(
@@ -216,7 +260,7 @@ pub fn render(
         tess.sides.len(),
         settings.cell_size_m,
         tess.culled_patches,
-        remainder.contraction(),
+        contraction,
         tprf.quantity.unit(),
     );
     Ok((tprf, stats))
@@ -224,11 +268,13 @@ pub fn render(
 
 /// Bounce 0 (emitters seen directly) and bounce 1 (direct light at the visible point) into the
 /// eye's layers, exact at each eye sample rather than averaged over its patch; returns I_1, the
-/// irradiance from the lights on every patch side.
+/// irradiance from the lights on every patch side (empty unless `with_irradiance`: a render of
+/// one bounce has no use for it).
 fn direct_light(
     cx: &Context,
     tess: &Tessellation,
     eye_layers: &mut [Vec<f64>],
+    with_irradiance: bool,
     stats: &mut RenderStats,
 ) -> Vec<f64> {
     let (layer0, rest) = eye_layers.split_at_mut(1);
@@ -242,6 +288,9 @@ fn direct_light(
         &mut rest[cx.layer_of(1) - 1],
         stats,
     );
+    if !with_irradiance {
+        return Vec::new();
+    }
     let grid_len = cx.grid.len;
     let mut irradiance: Vec<f64> = vec![0.0; cx.sides.len() * grid_len];
     irradiance

@@ -15,11 +15,13 @@ use super::{
 use crate::render::{RenderError, RenderSettings, RenderStats};
 use crate::scene::{Light, Scene};
 
-/// The patches of a render, bounce 2's coarser senders and the time grid.
+/// The patches of a render, bounce 2's coarser senders, the time grid and what limits which
+/// paths can arrive in the window.
 pub(super) struct Prepared {
     pub tess: Tessellation,
     pub bounce2_roots: Tessellation,
     pub grid: Grid,
+    pub reach: patches::Reach,
 }
 
 /// Tessellate `scene` and lay out the grid, refusing a render whose histograms would exceed
@@ -51,6 +53,7 @@ pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepar
         tess,
         bounce2_roots,
         grid,
+        reach,
     })
 }
 

@@ -1,0 +1,202 @@
+//! Whether light scattered twice or more can arrive inside the window at all: a certified lower
+//! bound on the shortest path light -> x1 -> x2 -> eye over pairs of scattering patches, by
+//! branch and bound. When it exceeds the window's budget, the solver computes bounce 1 and stops.
+//!
+//! Why two scatterings bound all later ones: a path light -> x1 -> x2 -> ... -> xk -> eye is at
+//! least |light - x1| + |x1 - x2| + |x2 - eye| long (the triangle inequality folds the legs after
+//! x2 into one), and x1, x2 lie on scattering patches that face each other.
+
+use super::patches::{Reach, Side};
+use crate::geometry::Vec3;
+
+/// Pair evaluations at most; past this the answer is "may arrive" (safe: bounce 2 is computed).
+const WORK_MAX: usize = 4_000_000;
+
+/// A convex piece of one patch side: a parallelogram or a triangle, on the side's plane.
+#[derive(Clone, Copy)]
+struct Piece {
+    vertices: [Vec3; 4],
+    count: usize,
+    side: usize,
+}
+
+impl Piece {
+    fn of(side: &Side, j: usize) -> Piece {
+        Piece {
+            vertices: side.polygon,
+            count: side.vertex_count,
+            side: j,
+        }
+    }
+
+    fn vertices(&self) -> &[Vec3] {
+        &self.vertices[..self.count]
+    }
+
+    fn centre(&self) -> Vec3 {
+        let sum = self
+            .vertices()
+            .iter()
+            .fold(Vec3::new(0.0, 0.0, 0.0), |a, &v| a + v);
+        sum / self.count as f64
+    }
+
+    /// The centre and the distance to the farthest vertex (every point is within it: convex).
+    fn ball(&self) -> (Vec3, f64) {
+        let c = self.centre();
+        let r = self
+            .vertices()
+            .iter()
+            .map(|&v| (v - c).length())
+            .fold(0.0, f64::max);
+        (c, r)
+    }
+
+    /// Four pieces covering this one: a parallelogram by its edge midpoints, a triangle by
+    /// the midpoints of its sides.
+    fn split(&self) -> [Piece; 4] {
+        let v = self.vertices;
+        let mid = |a: Vec3, b: Vec3| 0.5 * (a + b);
+        let make = |vs: [Vec3; 4]| Piece {
+            vertices: vs,
+            count: self.count,
+            side: self.side,
+        };
+        if self.count == 3 {
+            let (a, b, c) = (v[0], v[1], v[2]);
+            let (ab, bc, ca) = (mid(a, b), mid(b, c), mid(c, a));
+            [
+                make([a, ab, ca, ca]),
+                make([ab, b, bc, bc]),
+                make([ca, bc, c, c]),
+                make([ab, bc, ca, ca]),
+            ]
+        } else {
+            // Vertices in order around the parallelogram: v0, v1, v2, v3.
+            let centre = self.centre();
+            let (m01, m12, m23, m30) = (
+                mid(v[0], v[1]),
+                mid(v[1], v[2]),
+                mid(v[2], v[3]),
+                mid(v[3], v[0]),
+            );
+            [
+                make([v[0], m01, centre, m30]),
+                make([m01, v[1], m12, centre]),
+                make([centre, m12, v[2], m23]),
+                make([m30, centre, m23, v[3]]),
+            ]
+        }
+    }
+
+    /// Whether some point of the piece lies strictly in front of the plane through `origin`
+    /// with normal `normal` (further than `margin`).
+    fn reaches_in_front_of(&self, origin: Vec3, normal: Vec3, margin: f64) -> bool {
+        self.vertices()
+            .iter()
+            .any(|&v| (v - origin).dot(normal) > margin)
+    }
+}
+
+/// What the search found about light scattered twice or more.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum TwiceScattered {
+    /// Such light may arrive inside the window (a pair of patches admits a short enough path,
+    /// or the search ran out of work before it could rule one out).
+    MayArrive,
+    /// Every such path is at least `shortest_m` long, more than the window's budget.
+    Never { shortest_m: f64 },
+}
+
+/// Search the pairs of scattering `sides` (albedo > 0) for a path light -> x1 -> x2 -> eye no
+/// longer than `reach.budget_m`.
+pub(super) fn twice_scattered(sides: &[Side], reach: &Reach) -> TwiceScattered {
+    let budget = reach.budget_m;
+    let to_light = |c: Vec3, r: f64| {
+        reach
+            .sources
+            .iter()
+            .map(|&(s, sr)| ((c - s).length() - r - sr).max(0.0))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let to_eye = |c: Vec3, r: f64| ((c - reach.eye).length() - r).max(0.0);
+    // A first scatterer must face some source, a second must face the eye.
+    let faces_a_source = |s: &Side| {
+        reach
+            .sources
+            .iter()
+            .any(|&(p, r)| (p - s.center).dot(s.normal) > -r)
+    };
+    let scatterers: Vec<usize> = (0..sides.len())
+        .filter(|&j| sides[j].albedo > 0.0)
+        .collect();
+    let firsts: Vec<usize> = scatterers
+        .iter()
+        .copied()
+        .filter(|&j| faces_a_source(&sides[j]))
+        .collect();
+    let seconds: Vec<usize> = scatterers
+        .iter()
+        .copied()
+        .filter(|&j| (reach.eye - sides[j].center).dot(sides[j].normal) > 0.0)
+        .collect();
+    let mut work = 0usize;
+    let mut shortest = f64::INFINITY;
+    let mut stack: Vec<(Piece, Piece)> = Vec::new();
+    // Lower bound of light -> a -> b -> eye over the two pieces, or None when they cannot
+    // carry light from one to the other (b behind a's side or a behind b's).
+    let bound = |a: &Piece, b: &Piece| -> Option<f64> {
+        let (sa, sb) = (&sides[a.side], &sides[b.side]);
+        let margin = 1e-9 * (1.0 + sa.center.length() + sb.center.length());
+        if !b.reaches_in_front_of(sa.center, sa.normal, margin)
+            || !a.reaches_in_front_of(sb.center, sb.normal, margin)
+        {
+            return None;
+        }
+        let ((ca, ra), (cb, rb)) = (a.ball(), b.ball());
+        Some(to_light(ca, ra) + ((ca - cb).length() - ra - rb).max(0.0) + to_eye(cb, rb))
+    };
+    for &i in &firsts {
+        let a = Piece::of(&sides[i], i);
+        let (ca, ra) = a.ball();
+        if to_light(ca, ra) > budget {
+            shortest = shortest.min(to_light(ca, ra));
+            continue;
+        }
+        for &j in &seconds {
+            if j == i {
+                continue;
+            }
+            stack.push((a, Piece::of(&sides[j], j)));
+            while let Some((a, b)) = stack.pop() {
+                work += 1;
+                if work > WORK_MAX {
+                    return TwiceScattered::MayArrive;
+                }
+                let Some(low) = bound(&a, &b) else {
+                    continue;
+                };
+                if low > budget {
+                    shortest = shortest.min(low);
+                    continue;
+                }
+                // A real (if perhaps occluded) path through the two centres within the budget:
+                // light scattered twice may arrive.
+                let (ca, cb) = (a.centre(), b.centre());
+                if to_light(ca, 0.0) + (ca - cb).length() + to_eye(cb, 0.0) <= budget {
+                    return TwiceScattered::MayArrive;
+                }
+                // Split the larger piece: the bound's slack is four radii.
+                let (ra, rb) = (a.ball().1, b.ball().1);
+                if ra >= rb {
+                    stack.extend(a.split().into_iter().map(|p| (p, b)));
+                } else {
+                    stack.extend(b.split().into_iter().map(|p| (a, p)));
+                }
+            }
+        }
+    }
+    TwiceScattered::Never {
+        shortest_m: shortest,
+    }
+}
