@@ -2,6 +2,7 @@
 //! samples finer than the solver's (one shadow ray each, and most of the energy), and the first
 //! irradiance I_1 averaged over each patch side.
 
+use super::emitter_cover::LightRect;
 use super::eye_samples::grid_rows;
 use super::form_factor::point_to_polygon;
 use super::kernel::DelayKernel;
@@ -9,7 +10,7 @@ use super::patches::{Side, Tessellation};
 use super::{EyeSample, area_light_delay_m, light_position, point_light_at, visible};
 use crate::geometry::{Ray, Vec3, surface_offset};
 use crate::render::RenderStats;
-use crate::scene::Scene;
+use crate::scene::{Light, Scene};
 use rayon::prelude::*;
 use std::f64::consts::{FRAC_1_PI, PI};
 
@@ -143,16 +144,54 @@ fn direct_at_sample(
     stats: &mut RenderStats,
 ) {
     let side = &tess.sides[s.side];
-    if side.emitted_radiance > 0.0 {
+    let eye = scene.eye.position;
+    for light in &scene.lights {
+        let Light::Area {
+            primitive,
+            corner,
+            u,
+            v,
+            normal,
+            radiance,
+            ..
+        } = *light
+        else {
+            continue;
+        };
         let delay = area_light_delay_m(scene);
-        DelayKernel::for_cell(
-            s.distance_m + delay - origin_m,
-            s.distance_change_a,
-            s.distance_change_b,
-            w,
-            grid_len,
-        )
-        .apply(&[1.0], 0..1, s.weight * side.emitted_radiance, h0);
+        let on_it = side.primitive == primitive && side.emitted_radiance > 0.0;
+        // A cell whose centre passes the light's plane before what it hits, outside the light,
+        // may still cover part of the light with its edge.
+        let towards = -normal.dot(s.point - eye);
+        let height = normal.dot(eye - corner);
+        let passes_in_front =
+            !on_it && towards > 0.0 && height > 0.0 && height / towards < 1.0 - 1e-9;
+        if !(on_it || passes_in_front) {
+            continue;
+        }
+        let rect = LightRect {
+            corner,
+            u,
+            v,
+            normal,
+        };
+        match rect.cover(eye, &s.corner_points) {
+            // Wholly on the light (or a degenerate footprint): the trapezoid over the cell,
+            // which starts no earlier than the nearest of its centre, edges and corners.
+            Some(cover) if on_it && cover.share >= 1.0 => {
+                cell_on_emitter(s, eye, delay, origin_m, w, grid_len, radiance, h0)
+            }
+            None if on_it => cell_on_emitter(s, eye, delay, origin_m, w, grid_len, radiance, h0),
+            // Partly on it: its share, spread over the distances of the covered part alone.
+            Some(cover) if cover.share > 0.0 => DelayKernel::for_impulse(
+                0.5 * (cover.near_m + cover.far_m) + delay - origin_m,
+                cover.far_m - cover.near_m,
+                w,
+                grid_len,
+            )
+            .apply(&[1.0], 0..1, s.weight * cover.share * radiance, h0),
+            _ => {}
+        }
     }
     let scale = s.weight * side.albedo * FRAC_1_PI;
     if scale > 0.0 {
@@ -168,6 +207,29 @@ fn direct_at_sample(
             stats,
         );
     }
+}
+
+/// Bounce 0 of an eye sample whose cell lies wholly on an emitter of radiance `radiance`: a
+/// trapezoid over the cell's distances from the eye, starting no earlier than the nearest of
+/// its centre, edge midpoints and corners (see `EyeSample::change`).
+#[allow(clippy::too_many_arguments)]
+fn cell_on_emitter(
+    s: &EyeSample,
+    eye: Vec3,
+    delay_m: f64,
+    origin_m: f64,
+    w: f64,
+    grid_len: usize,
+    radiance: f64,
+    h0: &mut [f64],
+) {
+    let (a, b, shift) = s.change(eye, |_| 0.0);
+    DelayKernel::for_cell(s.distance_m + shift + delay_m - origin_m, a, b, w, grid_len).apply(
+        &[1.0],
+        0..1,
+        s.weight * radiance,
+        h0,
+    );
 }
 
 /// Irradiance straight from the lights at one point (an eye sample), times `scale`, added to

@@ -23,6 +23,7 @@
 mod bound;
 mod cost;
 mod direct;
+mod emitter_cover;
 mod eye;
 mod eye_samples;
 mod form_factor;
