@@ -5,6 +5,7 @@
 use super::emitter_cover::LightRect;
 use super::eye_samples::grid_rows;
 use super::form_factor::point_to_polygon;
+use super::grid::Grid;
 use super::kernel::DelayKernel;
 use super::patches::{Side, Tessellation};
 use super::{EyeSample, area_light_delay_m, light_position, point_light_at, visible};
@@ -16,27 +17,33 @@ use std::f64::consts::{FRAC_1_PI, PI};
 
 /// Points per patch edge used to integrate the direct light over a patch.
 const DIRECT_SUBSAMPLES: usize = 4;
-/// How much finer than `--eye-grid` the grid for bounces 0 and 1 is, at most ...
+/// How much finer than `--eye-grid` the grid for bounces 0 and 1 may get, at most ...
 const DIRECT_REFINE: usize = 8;
-/// ... while it stays within this many shadow rays (eye samples over all pixels times the point
-/// lights and emitting patch sides each one tests).
+/// ... while that cap stays within this many shadow rays (eye samples over all pixels times
+/// the point lights and emitting patch sides each one tests); each pixel stops refining below
+/// the cap once two successive grids agree within the tolerance.
 const DIRECT_WORK_MAX: usize = 1 << 22;
 /// Rows of the refined grid per work item: its samples are traced, used and dropped together.
 const ROWS_PER_ITEM: usize = 8;
 /// Work items whose histograms are held at once.
 const ITEMS_PER_BATCH: usize = 64;
+/// Pixels refined together (each holds two levels' histograms until it is settled).
+const PIXELS_PER_BATCH: usize = 64;
 
-/// Bounce 0 into `layer0` and bounce 1 into `layer1` (per pixel, `grid.2` bins each; `grid` is
-/// the origin, bin width and length of the time grid). The eye grid is `eye_grid` refined up to
-/// DIRECT_REFINE times where that stays within DIRECT_WORK_MAX shadow rays; unrefined, the eye
-/// samples `samples` (split near other surfaces) serve.
+/// Bounce 0 into `layer0` and bounce 1 into `layer1` (per pixel, `grid.len` bins each). Where
+/// the budget allows (see `direct_refinement`), each pixel's grid of directions is refined by
+/// doubling from half of `eye_grid` until two successive grids agree within `tolerance`
+/// (relative L1 over the pixel's bins inside the window; the finer one is kept, and `eye_grid`
+/// at least), or up to `eye_grid` times the refinement cap; otherwise the eye samples `samples`
+/// (split near other surfaces) serve as they are.
 #[allow(clippy::too_many_arguments)]
 pub fn eye_direct(
     scene: &Scene,
     tess: &Tessellation,
     samples: &[EyeSample],
     eye_grid: usize,
-    grid: (f64, f64, usize),
+    grid: &Grid,
+    tolerance: f64,
     layer0: &mut [f64],
     layer1: &mut [f64],
     stats: &mut RenderStats,
@@ -48,66 +55,161 @@ pub fn eye_direct(
         .iter()
         .filter(|s| s.emitted_radiance > 0.0)
         .collect();
+    let trace = Tracer {
+        scene,
+        tess,
+        emitters: &emitters,
+        grid: grid.triple(),
+    };
     let refine = direct_refinement(scene, tess, eye_grid);
-    let n = eye_grid * refine;
-    // Work items: (pixel, rows of its refined grid), or (pixel, its samples) unrefined; the
-    // samples come in pixel order.
-    let items: Vec<(usize, std::ops::Range<usize>)> = if refine > 1 {
-        (0..pixels)
-            .flat_map(|p| {
-                (0..n)
-                    .step_by(ROWS_PER_ITEM)
-                    .map(move |r| (p, r..(r + ROWS_PER_ITEM).min(n)))
-            })
-            .collect()
-    } else {
+    let grid_len = grid.len;
+    let mut add = |pixel: usize, h0: &[f64], h1: &[f64]| {
+        let span = pixel * grid_len..(pixel + 1) * grid_len;
+        layer0[span.clone()]
+            .iter_mut()
+            .zip(h0)
+            .for_each(|(t, v)| *t += v);
+        layer1[span].iter_mut().zip(h1).for_each(|(t, v)| *t += v);
+    };
+    if refine == 1 {
+        // Work items: each pixel's samples (they come in pixel order).
         let mut by_pixel = Vec::new();
         let mut start = 0;
         while start < samples.len() {
             let p = samples[start].pixel;
             let end = start + samples[start..].iter().take_while(|s| s.pixel == p).count();
-            by_pixel.push((p, start..end));
+            by_pixel.push((p, Work::Samples(&samples[start..end])));
             start = end;
         }
-        by_pixel
-    };
-    let grid_len = grid.2;
-    for batch in items.chunks(ITEMS_PER_BATCH) {
-        let parts: Vec<(usize, Vec<f64>, Vec<f64>, RenderStats)> = batch
+        for batch in by_pixel.chunks(ITEMS_PER_BATCH) {
+            for (pixel, h0, h1, local) in trace.items(batch) {
+                add(pixel, &h0, &h1);
+                stats.add(&local);
+            }
+        }
+        return;
+    }
+    let levels = grid_levels(eye_grid, refine);
+    let window = grid.lead..grid_len;
+    let all: Vec<usize> = (0..pixels).collect();
+    for batch in all.chunks(PIXELS_PER_BATCH) {
+        // Per pixel of the batch: the last level's histograms, and whether it is settled.
+        let mut last: Vec<Option<(Vec<f64>, Vec<f64>)>> = vec![None; batch.len()];
+        let mut settled = vec![false; batch.len()];
+        for (li, &n) in levels.iter().enumerate() {
+            let open: Vec<usize> = (0..batch.len()).filter(|&i| !settled[i]).collect();
+            if open.is_empty() {
+                break;
+            }
+            let items: Vec<(usize, Work)> = open
+                .iter()
+                .flat_map(|&i| {
+                    (0..n)
+                        .step_by(ROWS_PER_ITEM)
+                        .map(move |r| (batch[i], Work::Rows(n, r..(r + ROWS_PER_ITEM).min(n))))
+                })
+                .collect();
+            let mut level: Vec<(Vec<f64>, Vec<f64>)> =
+                vec![(vec![0.0; grid_len], vec![0.0; grid_len]); batch.len()];
+            for chunk in items.chunks(ITEMS_PER_BATCH) {
+                for (pixel, h0, h1, local) in trace.items(chunk) {
+                    let (l0, l1) = &mut level[pixel - batch[0]];
+                    l0.iter_mut().zip(&h0).for_each(|(t, v)| *t += v);
+                    l1.iter_mut().zip(&h1).for_each(|(t, v)| *t += v);
+                    stats.add(&local);
+                }
+            }
+            let final_level = li + 1 == levels.len();
+            for &i in &open {
+                let this = std::mem::take(&mut level[i]);
+                let agrees = n >= eye_grid
+                    && last[i].as_ref().is_some_and(|before| {
+                        let change: f64 = window
+                            .clone()
+                            .map(|b| {
+                                (this.0[b] - before.0[b]).abs() + (this.1[b] - before.1[b]).abs()
+                            })
+                            .sum();
+                        let mass: f64 = window.clone().map(|b| this.0[b] + this.1[b]).sum();
+                        change <= tolerance * mass
+                    });
+                if agrees || final_level {
+                    settled[i] = true;
+                }
+                last[i] = Some(this);
+            }
+        }
+        for (i, kept) in last.into_iter().enumerate() {
+            if let Some((h0, h1)) = kept {
+                add(batch[i], &h0, &h1);
+            }
+        }
+    }
+}
+
+/// The grids per pixel edge the refinement tries: half of `eye_grid` (to compare `eye_grid`
+/// with), `eye_grid`, then doubling, and last `eye_grid * refine` (the cap).
+fn grid_levels(eye_grid: usize, refine: usize) -> Vec<usize> {
+    let mut levels = Vec::new();
+    if eye_grid >= 2 {
+        levels.push(eye_grid / 2);
+    }
+    let mut n = eye_grid;
+    while n < eye_grid * refine {
+        levels.push(n);
+        n *= 2;
+    }
+    levels.push(eye_grid * refine);
+    levels
+}
+
+/// What one work item traces: rows of a pixel's `n x n` grid, or eye samples already traced.
+enum Work<'a> {
+    Rows(usize, std::ops::Range<usize>),
+    Samples(&'a [EyeSample]),
+}
+
+/// What the direct light of a work item needs.
+struct Tracer<'a> {
+    scene: &'a Scene,
+    tess: &'a Tessellation,
+    emitters: &'a [&'a Side],
+    grid: (f64, f64, usize),
+}
+
+impl Tracer<'_> {
+    /// Bounces 0 and 1 of each work item (its pixel, histograms and counts), in parallel, in
+    /// the items' order.
+    fn items(&self, items: &[(usize, Work)]) -> Vec<(usize, Vec<f64>, Vec<f64>, RenderStats)> {
+        let grid_len = self.grid.2;
+        items
             .par_iter()
-            .map(|(pixel, range)| {
+            .map(|(pixel, work)| {
                 let mut local = RenderStats::default();
                 let traced;
-                let these = if refine > 1 {
-                    traced = grid_rows(scene, tess, n, *pixel, range.clone(), &mut local);
-                    &traced[..]
-                } else {
-                    &samples[range.clone()]
+                let these = match work {
+                    Work::Rows(n, rows) => {
+                        traced =
+                            grid_rows(self.scene, self.tess, *n, *pixel, rows.clone(), &mut local);
+                        &traced[..]
+                    }
+                    Work::Samples(samples) => samples,
                 };
                 let (mut h0, mut h1) = (vec![0.0; grid_len], vec![0.0; grid_len]);
                 for s in these {
                     direct_at_sample(
-                        scene,
-                        tess,
-                        &emitters,
+                        self.scene,
+                        self.tess,
+                        self.emitters,
                         s,
-                        grid,
+                        self.grid,
                         (&mut h0, &mut h1),
                         &mut local,
                     );
                 }
                 (*pixel, h0, h1, local)
             })
-            .collect();
-        for (pixel, h0, h1, local) in parts {
-            let span = pixel * grid_len..(pixel + 1) * grid_len;
-            layer0[span.clone()]
-                .iter_mut()
-                .zip(h0)
-                .for_each(|(t, v)| *t += v);
-            layer1[span].iter_mut().zip(h1).for_each(|(t, v)| *t += v);
-            stats.add(&local);
-        }
+            .collect()
     }
 }
 
