@@ -32,10 +32,11 @@ const PIXELS_PER_BATCH: usize = 64;
 
 /// Bounce 0 into `layer0` and bounce 1 into `layer1` (per pixel, `grid.len` bins each). Where
 /// the budget allows (see `direct_refinement`), each pixel's grid of directions is refined by
-/// doubling from half of `eye_grid` until two successive grids agree within `tolerance`
-/// (relative L1 over the pixel's bins inside the window; the finer one is kept, and `eye_grid`
-/// at least), or up to `eye_grid` times the refinement cap; otherwise the eye samples `samples`
-/// (split near other surfaces) serve as they are.
+/// doubling from half of `eye_grid` until the error estimate of the finer of the last two grids
+/// (from their change, relative L1 over the pixel's bins inside the window; see
+/// `error_estimate`) is within `tolerance` (the finer one is kept, and `eye_grid` at least), or
+/// up to `eye_grid` times the refinement cap; otherwise the eye samples `samples` (split near
+/// other surfaces) serve as they are.
 #[allow(clippy::too_many_arguments)]
 pub fn eye_direct(
     scene: &Scene,
@@ -96,6 +97,8 @@ pub fn eye_direct(
         // Per pixel of the batch: the last level's histograms, and whether it is settled.
         let mut last: Vec<Option<(Vec<f64>, Vec<f64>)>> = vec![None; batch.len()];
         let mut settled = vec![false; batch.len()];
+        // The relative change between the last two grids, per pixel.
+        let mut last_change: Vec<Option<f64>> = vec![None; batch.len()];
         for (li, &n) in levels.iter().enumerate() {
             let open: Vec<usize> = (0..batch.len()).filter(|&i| !settled[i]).collect();
             if open.is_empty() {
@@ -122,17 +125,17 @@ pub fn eye_direct(
             let final_level = li + 1 == levels.len();
             for &i in &open {
                 let this = std::mem::take(&mut level[i]);
+                let change = last[i].as_ref().map(|before| {
+                    let change: f64 = window
+                        .clone()
+                        .map(|b| (this.0[b] - before.0[b]).abs() + (this.1[b] - before.1[b]).abs())
+                        .sum();
+                    let mass: f64 = window.clone().map(|b| this.0[b] + this.1[b]).sum();
+                    if change == 0.0 { 0.0 } else { change / mass }
+                });
                 let agrees = n >= eye_grid
-                    && last[i].as_ref().is_some_and(|before| {
-                        let change: f64 = window
-                            .clone()
-                            .map(|b| {
-                                (this.0[b] - before.0[b]).abs() + (this.1[b] - before.1[b]).abs()
-                            })
-                            .sum();
-                        let mass: f64 = window.clone().map(|b| this.0[b] + this.1[b]).sum();
-                        change <= tolerance * mass
-                    });
+                    && change.is_some_and(|c| error_estimate(c, last_change[i]) <= tolerance);
+                last_change[i] = change;
                 if agrees || final_level {
                     settled[i] = true;
                 }
@@ -144,6 +147,20 @@ pub fn eye_direct(
                 add(batch[i], &h0, &h1);
             }
         }
+    }
+}
+
+/// The error of the finer of two grids whose histograms differ by `change` (relative L1), given
+/// the change between the two before (`before`): where halving the cell has cut the change at
+/// least 3 times (second order gives 4: on the TMF8820 plane 3.9-4.7), the rest of the series
+/// of changes is geometric and sums to change / (ratio - 1), the ratio taken at most 4;
+/// otherwise the change itself.
+fn error_estimate(change: f64, before: Option<f64>) -> f64 {
+    match before {
+        Some(before) if change > 0.0 && before >= 3.0 * change => {
+            change / ((before / change).min(4.0) - 1.0)
+        }
+        _ => change,
     }
 }
 
