@@ -37,9 +37,9 @@ fn the_refined_direct_light_agrees_with_the_fixed_budget_within_the_tolerance() 
         let l1: f64 = a.iter().zip(f).map(|(a, f)| (a - f).abs()).sum();
         let mass: f64 = f.iter().sum();
         assert!(mass > 0.0, "zone {p} sees the plane");
-        // The accepted grid changed by at most `tolerance` from the one before; the error
-        // falls 4 times per halving (second order, measured 3.9-4.3 on this scene), so what it
-        // still differs from the cap by is about a third of that: measured 2.2e-5 at most.
+        // The accepted grid's error estimate (its change from the one before, over the ratio of
+        // the last two changes minus one: second order, 3.9-4.7 per halving on this scene) is
+        // within `tolerance`; against the cap it differs by 2.2e-5 to 3.8e-5 (measured).
         assert!(
             l1 <= tolerance * mass,
             "zone {p}: relative L1 {:e} against the fixed budget",

@@ -148,7 +148,7 @@ fn check_plans_the_cells_method_and_says_what_memory_leaves_out() {
         "352 patch sides of at most 0.25 m; 0 patches culled",
         "primitive 0: 1 contact line(s), 88 patches where a uniform grid has 64",
         "primitive 1: 1 contact line(s)",
-        "bounces 0-1 on 256 x 256 directions per pixel",
+        "bounces 0-1 on up to 256 x 256 directions per pixel",
         "(1024 plain, split near other surfaces)",
         "gather     kept, bounces 3 and 4 from the patches' quarters",
     ] {

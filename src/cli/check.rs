@@ -79,7 +79,7 @@ fn describe_cells(p: &CellsPlan, settings: &RenderSettings) -> String {
         ));
     }
     text.push_str(&format!(
-        "samples    bounces 0-1 on {0} x {0} directions per pixel; eye {1} ({2} plain, split near other surfaces); gather {3} ({4} plain)\n",
+        "samples    bounces 0-1 on up to {0} x {0} directions per pixel (refined until --tol is met); eye {1} ({2} plain, split near other surfaces); gather {3} ({4} plain)\n",
         p.direct_grid, p.eye_samples, p.eye_samples_plain, p.gather_samples, p.gather_samples_plain
     ));
     let gather = if !p.gather_kept {

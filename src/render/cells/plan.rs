@@ -87,7 +87,8 @@ pub struct CellsPlan {
     /// Gather samples for bounces 3 and up, and the plain gather grid's count.
     pub gather_samples: usize,
     pub gather_samples_plain: usize,
-    /// Directions per pixel edge for bounces 0 and 1.
+    /// Directions per pixel edge for bounces 0 and 1 at most (each pixel refines toward it
+    /// until its error estimate meets the tolerance).
     pub direct_grid: usize,
     /// Whether the gather kernels from the patches, and from their quarters, fit.
     pub gather_kept: bool,
@@ -119,7 +120,11 @@ pub fn plan(scene: &Scene, settings: &RenderSettings) -> Result<CellsPlan, Rende
     };
     let refine = direct::direct_refinement(scene, &tess, settings.eye_grid);
     let direct_samples = if refine > 1 {
-        pixels * (settings.eye_grid * refine).pow(2)
+        // Each pixel refines until its error estimate meets the tolerance, which cannot be known
+        // without rendering: the estimate takes grids of half, once and twice --eye-grid (where
+        // 8 of the TMF8820 plane's 9 zones settle), within the cap.
+        let g = settings.eye_grid;
+        (pixels * ((g / 2).pow(2) + g * g + (2 * g).pow(2))).min(pixels * (g * refine).pow(2))
     } else {
         samples.len()
     };
