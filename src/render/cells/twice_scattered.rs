@@ -200,3 +200,90 @@ pub(super) fn twice_scattered(sides: &[Side], reach: &Reach) -> TwiceScattered {
         shortest_m: shortest,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A unit square at height `z` facing `up` or down.
+    fn square(z: f64, up: bool) -> Side {
+        let v = |x: f64, y: f64| Vec3::new(x, y, z);
+        let polygon = [v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)];
+        Side {
+            center: v(0.5, 0.5),
+            normal: Vec3::new(0.0, 0.0, if up { 1.0 } else { -1.0 }),
+            area: 1.0,
+            polygon,
+            vertex_count: 4,
+            edge_a: Vec3::new(1.0, 0.0, 0.0),
+            edge_b: Vec3::new(0.0, 1.0, 0.0),
+            albedo: 0.5,
+            emitted_radiance: 0.0,
+            primitive: 0,
+        }
+    }
+
+    fn between(budget_m: f64) -> Reach {
+        let mid = Vec3::new(0.5, 0.5, 0.5);
+        Reach {
+            sources: vec![(mid, 0.0)],
+            eye: mid,
+            budget_m,
+        }
+    }
+
+    #[test]
+    fn two_facing_squares_scatter_twice_from_two_metres() {
+        // Floor and ceiling 1 m apart, light and eye half way: light -> floor -> ceiling -> eye
+        // is shortest straight up and down, 0.5 + 1 + 0.5 = 2 m.
+        let sides = [square(0.0, true), square(1.0, false)];
+        match twice_scattered(&sides, &between(1.95)) {
+            TwiceScattered::Never { shortest_m } => assert!(shortest_m > 1.95),
+            other => panic!("1.95 m is too short for two scatterings: {other:?}"),
+        }
+        assert_eq!(
+            twice_scattered(&sides, &between(2.05)),
+            TwiceScattered::MayArrive
+        );
+        // Two squares that face away from each other carry nothing from one to the other.
+        let away = [square(0.0, false), square(1.0, true)];
+        assert!(matches!(
+            twice_scattered(&away, &between(100.0)),
+            TwiceScattered::Never { .. }
+        ));
+    }
+
+    #[test]
+    fn a_split_piece_keeps_its_area_in_four_smaller_children() {
+        let area = |p: &Piece| {
+            let v = p.vertices();
+            let twice = (1..v.len() - 1)
+                .map(|i| (v[i] - v[0]).cross(v[i + 1] - v[0]).length())
+                .sum::<f64>();
+            0.5 * twice
+        };
+        let quad = Piece::of(&square(0.0, true), 0);
+        let triangle = Piece {
+            vertices: [
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(2.0, 0.0, 0.0),
+                Vec3::new(0.0, 1.0, 0.0),
+                Vec3::ZERO,
+            ],
+            count: 3,
+            side: 0,
+        };
+        for piece in [quad, triangle] {
+            let children = piece.split();
+            let sum: f64 = children.iter().map(area).sum();
+            assert!((sum - area(&piece)).abs() < 1e-12, "{sum} {}", area(&piece));
+            let (c, r) = piece.ball();
+            for child in &children {
+                for &v in child.vertices() {
+                    assert!((v - c).length() <= r + 1e-12);
+                }
+                assert!(child.ball().1 < r);
+            }
+        }
+    }
+}
