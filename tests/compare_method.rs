@@ -51,13 +51,16 @@ fn auto_takes_cells_where_they_apply_and_the_path_tracer_elsewhere() {
     let traced = render_for_record(template, &[], &sensor, &record, &path_settings).unwrap();
     assert_eq!(traced.method, Method::Path);
     // The same window's energy: the path tracer's total against the cells solver's, within 5
-    // of the path tracer's standard errors plus the cells solver's stated bound.
+    // of the path tracer's standard errors plus the cells solver's stated bound on the bounces
+    // it left out and the tolerance its direct pass refines each pixel to (relative L1, so at
+    // most that fraction of the total).
     let (a, b) = (cells.tprf.total_sum(), traced.tprf.total_sum());
     let se = traced.tprf.total_sum_variance().sqrt();
     let bound = cells.tprf.left_out.energy_bound.unwrap_or(0.0);
+    let refined_to = auto.render.tolerance * a.abs();
     assert!(
-        (a - b).abs() < 5.0 * se + bound.abs(),
-        "cells {a}, path {b} +- {se} (cells' bound {bound})"
+        (a - b).abs() < 5.0 * se + bound.abs() + refined_to,
+        "cells {a}, path {b} +- {se} (cells' bound {bound}, direct pass refined to {refined_to})"
     );
     // A mirror is beyond the cells solver: auto renders it with the path tracer.
     let mirror = Override {
