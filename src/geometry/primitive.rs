@@ -65,8 +65,10 @@ impl Shape {
         }
     }
 
-    /// Distance to the nearest intersection in `(t_min, t_max)` and the normal there.
-    #[inline]
+    /// Distance to the nearest intersection in `(t_min, t_max)` and the normal there: the
+    /// shape's own Möller-Trumbore test. Rays are cast with the BVH's prepared tests
+    /// (intersector.rs); this stays as their independent check.
+    #[cfg(test)]
     pub fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<(f64, Vec3)> {
         let t = self.distance(ray, t_min, t_max)?;
         Some((t, self.normal_at(ray.at(t))))

@@ -327,13 +327,19 @@ mod tests {
                     is_net_4d(&points, m, 3),
                     "key {key}, m {m}: not a (3, m, 4)-net"
                 );
-                // The checker can say no: no (0, m, 4)-net exists in base 2.
-                assert!(!is_net_4d(&points, m, 0));
             }
         }
         // The unscrambled sequence is, as the bound on t says.
         let plain: Vec<[u32; 4]> = (0..256).map(sobol_4d).collect();
         assert!(is_net_4d(&plain, 8, 3));
+        // The checker can say no to points that are not a net: 256 hashed (independent) ones.
+        let random: Vec<[u32; 4]> = (0..256u64)
+            .map(|i| {
+                let (a, b) = (mix64(2 * i), mix64(2 * i + 1));
+                [a as u32, (a >> 32) as u32, b as u32, (b >> 32) as u32]
+            })
+            .collect();
+        assert!(!is_net_4d(&random, 8, 3));
     }
 
     #[test]

@@ -12,8 +12,8 @@ use crate::tprf::Tprf;
 use rayon::prelude::*;
 use std::f64::consts::FRAC_1_PI;
 
-/// Samples of one pixel handled as one work item, unless its batches are larger (an item is
-/// then one batch). Fixed by the sample count, so results do not depend on threads.
+/// Samples of one pixel handled as one work item. Fixed, so results do not depend on threads;
+/// a multiple of every batch size (path_sampler::MAX_BATCH), so batches never straddle items.
 const SAMPLES_PER_ITEM: u64 = 4096;
 /// Bounces before Russian roulette may end a path; early bounces carry most energy.
 const ROULETTE_AFTER: usize = 3;
@@ -102,10 +102,7 @@ pub fn render(
 
     // Items are made batch by batch from their index, so a huge sample count costs time, not an
     // item list of that size up front.
-    // Batches are powers of two that divide the sample count: an item of at least one batch
-    // holds whole batches.
-    let per_item = SAMPLES_PER_ITEM.max(settings.sampler.batch_size(settings.samples));
-    let items_per_pixel = settings.samples.div_ceil(per_item);
+    let items_per_pixel = settings.samples.div_ceil(SAMPLES_PER_ITEM);
     let (first_pixel, end_pixel) = settings.pixel_range.map_or((0, pixels), |(a, b)| {
         (a.min(pixels), b.min(pixels).max(a.min(pixels)))
     });
@@ -115,11 +112,11 @@ pub fn render(
             first_pixel + (index / items_per_pixel) as usize,
             index % items_per_pixel,
         );
-        let first_sample = k * per_item;
+        let first_sample = k * SAMPLES_PER_ITEM;
         Item {
             pixel,
             first_sample,
-            samples: per_item.min(settings.samples - first_sample),
+            samples: SAMPLES_PER_ITEM.min(settings.samples - first_sample),
         }
     };
     let item_bytes = (2 * layers + 2) * axis.count * 8;
@@ -288,7 +285,7 @@ impl<'a> Tracer<'a> {
         let settings = self.settings;
         let batch = settings.sampler.batch_size(settings.samples);
         let mut buffer: Vec<Contribution> = Vec::with_capacity(64);
-        // Items start at multiples of the item size and batches divide both it and the
+        // Items start at multiples of SAMPLES_PER_ITEM and batches divide both it and the
         // sample count, so every batch lies inside one item.
         let end = item.first_sample + item.samples;
         let mut first = item.first_sample;

@@ -78,10 +78,15 @@ impl Sampler {
 /// too small; tests/physics.rs caught it): the hashed scrambles seem not to randomise the
 /// finest digits enough there. Not understood yet.
 pub const MAX_BATCH: u64 = 4096;
+const _: () = assert!(
+    MAX_BATCH <= 4096,
+    "path.rs's work items of 4096 samples hold whole batches"
+);
 /// The fewest batches a pixel's variance is estimated from, where its samples allow. Fewer
 /// batches mean larger ones, which stratify better, against a stated variance with fewer
 /// degrees of freedom: on the Cornell box at 1024 samples, 16 batches of 64 against 64 of 16
-/// made the error 1.5x smaller in variance (bounce 0, the light seen directly, 2.8x), but the
+/// made the error 1.5x smaller in variance (bounce 0, the light seen directly, 2.8x; pair
+/// errors of four seeds, measured by hand on 2026-12-25, no command here repeats it), but the
 /// stated errors then follow a t distribution with 15 degrees of freedom, whose tails the
 /// physics tests' z limits (set for near-Gaussian errors) do not allow for
 /// (tests/tmf8820_calibration.rs saw |z| 4.74 over 514 bins). Kept at 64 until they do.
