@@ -32,12 +32,9 @@ fn every_stability_case_passes() {
         // The million-bin window's result is 61 MiB and the path tracer's accumulators for it
         // a few times that (measured 420 MiB peak for the whole suite); a dense per-sample copy or
         // a kernel as long as the window would show as gigabytes.
-        // KNOWN REGRESSION (2026-12-25): after issue 16's cells changes (adaptive direct pass,
-        // emitter cover, one-bounce windows) the suite's peak went from 487 MiB to about
-        // 1.8 GiB; which case is not found yet (not million-bins' path render, not the corner's
-        // cells render: both unchanged). The limit is 2 GiB until it is found and the 1 GiB
-        // limit can come back.
+        // The search for twice-scattered light once held 1.9 GB of pieces on the coincident
+        // planes (a depth-first walk along the window's rim); this limit caught it.
         eprintln!("peak resident memory {} MiB", kib >> 10);
-        assert!(kib < 2 << 20, "peak resident memory {} MiB", kib >> 10);
+        assert!(kib < 1 << 20, "peak resident memory {} MiB", kib >> 10);
     }
 }

@@ -8,9 +8,46 @@
 
 use super::patches::{Reach, Side};
 use crate::geometry::Vec3;
+use std::collections::BinaryHeap;
 
 /// Pair evaluations at most; past this the answer is "may arrive" (safe: bounce 2 is computed).
 const WORK_MAX: usize = 4_000_000;
+
+/// Pairs waiting in one root pair's queue at most (about 240 bytes each, so 60 MB): past this the
+/// answer is "may arrive". A queue that grows by three per step would otherwise hold up to three
+/// times `WORK_MAX` pairs (the stability suite's coincident planes once held 1.9 GB here).
+const QUEUE_MAX: usize = 1 << 18;
+
+/// Piece radius, relative to the budget, below which a pair is not split further.
+const RESOLUTION: f64 = 1e-9;
+
+/// A pair of pieces waiting to be examined, ordered so the lowest bound comes out first.
+struct Candidate {
+    low: f64,
+    a: Piece,
+    b: Piece,
+}
+
+impl PartialEq for Candidate {
+    fn eq(&self, other: &Self) -> bool {
+        self.low.total_cmp(&other.low).is_eq()
+    }
+}
+
+impl Eq for Candidate {}
+
+impl PartialOrd for Candidate {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Candidate {
+    /// Reversed: `BinaryHeap` is a max-heap and the search wants the smallest bound.
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        other.low.total_cmp(&self.low)
+    }
+}
 
 /// A convex piece of one patch side: a parallelogram or a triangle, on the side's plane.
 #[derive(Clone, Copy)]
@@ -111,6 +148,11 @@ pub(super) enum TwiceScattered {
 /// Search the pairs of scattering `sides` (albedo > 0) for a path light -> x1 -> x2 -> eye no
 /// longer than `reach.budget_m`.
 pub(super) fn twice_scattered(sides: &[Side], reach: &Reach) -> TwiceScattered {
+    search(sides, reach).0
+}
+
+/// The search, with the number of pairs it examined.
+fn search(sides: &[Side], reach: &Reach) -> (TwiceScattered, usize) {
     let budget = reach.budget_m;
     let to_light = |c: Vec3, r: f64| {
         reach
@@ -142,7 +184,6 @@ pub(super) fn twice_scattered(sides: &[Side], reach: &Reach) -> TwiceScattered {
         .collect();
     let mut work = 0usize;
     let mut shortest = f64::INFINITY;
-    let mut stack: Vec<(Piece, Piece)> = Vec::new();
     // Lower bound of light -> a -> b -> eye over the two pieces, or None when they cannot
     // carry light from one to the other (b behind a's side or a behind b's).
     let bound = |a: &Piece, b: &Piece| -> Option<f64> {
@@ -156,6 +197,10 @@ pub(super) fn twice_scattered(sides: &[Side], reach: &Reach) -> TwiceScattered {
         let ((ca, ra), (cb, rb)) = (a.ball(), b.ball());
         Some(to_light(ca, ra) + ((ca - cb).length() - ra - rb).max(0.0) + to_eye(cb, rb))
     };
+    // Pieces smaller than this cannot tell a path of exactly the budget from one just past it:
+    // such a pair is answered "may arrive" (safe) rather than split towards rounding noise.
+    let resolution = RESOLUTION * budget;
+    let mut queue: BinaryHeap<Candidate> = BinaryHeap::new();
     for &i in &firsts {
         let a = Piece::of(&sides[i], i);
         let (ca, ra) = a.ball();
@@ -167,38 +212,54 @@ pub(super) fn twice_scattered(sides: &[Side], reach: &Reach) -> TwiceScattered {
             if j == i {
                 continue;
             }
-            stack.push((a, Piece::of(&sides[j], j)));
-            while let Some((a, b)) = stack.pop() {
+            let b = Piece::of(&sides[j], j);
+            // Lowest bound first: where a short path exists it is found near the pair's
+            // shortest path, not along the rim of the budget's ellipsoid, where a depth-first
+            // walk would split pieces down to rounding without deciding.
+            queue.clear();
+            if let Some(low) = bound(&a, &b) {
+                queue.push(Candidate { low, a, b });
+            }
+            while let Some(Candidate { low, a, b }) = queue.pop() {
                 work += 1;
-                if work > WORK_MAX {
-                    return TwiceScattered::MayArrive;
+                if work > WORK_MAX || queue.len() > QUEUE_MAX {
+                    return (TwiceScattered::MayArrive, work);
                 }
-                let Some(low) = bound(&a, &b) else {
-                    continue;
-                };
                 if low > budget {
+                    // Every pair left is at least this long.
                     shortest = shortest.min(low);
-                    continue;
+                    break;
                 }
                 // A real (if perhaps occluded) path through the two centres within the budget:
                 // light scattered twice may arrive.
                 let (ca, cb) = (a.centre(), b.centre());
                 if to_light(ca, 0.0) + (ca - cb).length() + to_eye(cb, 0.0) <= budget {
-                    return TwiceScattered::MayArrive;
+                    return (TwiceScattered::MayArrive, work);
                 }
                 // Split the larger piece: the bound's slack is four radii.
                 let (ra, rb) = (a.ball().1, b.ball().1);
-                if ra >= rb {
-                    stack.extend(a.split().into_iter().map(|p| (p, b)));
+                if ra.max(rb) < resolution {
+                    return (TwiceScattered::MayArrive, work);
+                }
+                let children: [(Piece, Piece); 4] = if ra >= rb {
+                    a.split().map(|p| (p, b))
                 } else {
-                    stack.extend(b.split().into_iter().map(|p| (a, p)));
+                    b.split().map(|p| (a, p))
+                };
+                for (a, b) in children {
+                    if let Some(low) = bound(&a, &b) {
+                        queue.push(Candidate { low, a, b });
+                    }
                 }
             }
         }
     }
-    TwiceScattered::Never {
-        shortest_m: shortest,
-    }
+    (
+        TwiceScattered::Never {
+            shortest_m: shortest,
+        },
+        work,
+    )
 }
 
 #[cfg(test)]
@@ -251,6 +312,50 @@ mod tests {
             twice_scattered(&away, &between(100.0)),
             TwiceScattered::Never { .. }
         ));
+    }
+
+    /// A square of side `size` centred on the origin at height `z`.
+    fn centred_square(size: f64, z: f64, up: bool) -> Side {
+        let mut side = square(z, up);
+        let h = 0.5 * size;
+        let v = |x: f64, y: f64| Vec3::new(x, y, z);
+        side.polygon = [v(-h, -h), v(h, -h), v(h, h), v(-h, h)];
+        side.center = v(0.0, 0.0);
+        side.edge_a = Vec3::new(size, 0.0, 0.0);
+        side.edge_b = Vec3::new(0.0, size, 0.0);
+        side.area = size * size;
+        side
+    }
+
+    #[test]
+    fn planes_a_tenth_of_a_micron_apart_are_decided_near_the_light_not_at_the_rim() {
+        // The stability suite's coincident planes: light and eye 4e-8 m above a floor, a ceiling
+        // 1e-7 m above it, a 1 cm window. Paths of 2e-7 m exist under the light; a depth-first
+        // walk split pieces along the rim where the path is exactly 1 cm until the work cap
+        // (and held 1.9 GB of pieces). Lowest bound first finds the short path in a few steps.
+        let light = Vec3::new(0.1, 0.2, 4e-8);
+        let sides = [
+            centred_square(2.0, 0.0, true),
+            centred_square(2.0, 1e-7, false),
+        ];
+        let reach = Reach {
+            sources: vec![(light, 0.0)],
+            eye: light,
+            budget_m: 0.01,
+        };
+        let (answer, work) = search(&sides, &reach);
+        assert_eq!(answer, TwiceScattered::MayArrive);
+        assert!(work < 1000, "{work} pairs examined");
+        // Below 2e-7 m of budget nothing can arrive, and the search proves it.
+        let tight = Reach {
+            budget_m: 1.9e-7,
+            ..reach
+        };
+        let (answer, work) = search(&sides, &tight);
+        assert!(
+            matches!(answer, TwiceScattered::Never { shortest_m } if shortest_m > 1.9e-7),
+            "{answer:?} after {work} pairs"
+        );
     }
 
     #[test]
