@@ -79,7 +79,7 @@ fn cells_and_path_tracer_agree_on_the_corner() {
     // Bounce 1 is computed at each eye sample exactly up to the eye grid (0.03% in its sum):
     // it must agree within the path tracer's own error.
     let sum = |t: &Tprf, k: usize| t.layer_sum(k);
-    let var1: f64 = mc.layer_variance[1].iter().sum();
+    let var1: f64 = mc.layer_variance_sum(1);
     let z1 = (sum(&det, 1) - sum(&mc, 1)) / var1.sqrt();
     assert!(
         z1.abs() < 4.5,
@@ -94,7 +94,7 @@ fn cells_and_path_tracer_agree_on_the_corner() {
     // finer solve's error. Agreement means: within that estimate plus 4.5 path-tracer sigma.
     let coarse = cells(&scene, 0.25, 32, 1e-6);
     for k in 2..=4 {
-        let var: f64 = mc.layer_variance[k].iter().sum();
+        let var: f64 = mc.layer_variance_sum(k);
         let estimate = (sum(&det, k) - sum(&coarse, k)).abs();
         let diff = (sum(&det, k) - sum(&mc, k)).abs();
         assert!(
@@ -241,7 +241,7 @@ fn cells_conserve_energy_and_stay_finite_in_a_closed_white_box() {
         );
     }
     let mc = render_with(&scene, 1 << 18, 3, 8);
-    let z = (t.layer_sum(1) - mc.layer_sum(1)) / mc.layer_variance[1].iter().sum::<f64>().sqrt();
+    let z = (t.layer_sum(1) - mc.layer_sum(1)) / mc.layer_variance_sum(1).sqrt();
     assert!(
         z.abs() < 4.5,
         "bounce 1 in the box: cells {} path {} (z = {z:.2})",

@@ -69,8 +69,9 @@ const CASES: &[Case] = &[
     ("zones-empty.json", Some("eye.field_of_view.zones"), Some(16), &["field of view is empty", "at least one zone"]),
     ("zone-inverted-x-range.json", Some("eye.field_of_view.zones[0].x_deg"), Some(16), &["low < high", "got [10, -10]", "inverted"]),
     ("zones-not-multiple-of-columns.json", Some("eye.field_of_view.columns"), Some(16), &["3 zones", "rows of 2 columns"]),
-    // 100000 bins x 4e6 pixels x (2 (4 + 2) + 2) values x 8 B = 4.48e13 B = 40.7 TiB; 6 layers.
-    ("image-exceeds-memory-limit.json", None, None, &["would need 40.7 TiB", "100000 bins x 4000000 pixels x 6 layers", "limit of 4.0 GiB"]),
+    // 100000 bins x 4e6 pixels x (4 + 3) arrays (6 layers and the total) x (8 B value + 4 B
+    // standard error) = 3.36e13 B = 30.6 TiB.
+    ("image-exceeds-memory-limit.json", None, None, &["would need 30.6 TiB", "100000 bins x 4000000 pixels x 6 layers", "limit of 4.0 GiB"]),
     // --- Render defaults ---
     ("render-samples-zero.json", Some("render.samples"), Some(20), &["at least 1 sample"]),
     ("shape-overflows-after-transform.json", Some("shapes[1]"), Some(8), &["overflow to infinity after its transform"]),

@@ -57,7 +57,7 @@ const BY_NAME: &str = r#", "materials_by_name": { "table": "wood", "object": "wh
 /// in the plate's window [0.9, 1.5) m and the table's [1.9, 4.1) m.
 fn windows(scene: &Scene) -> [(f64, f64); 2] {
     let t = common::render_with(scene, 20_000, 3, 1);
-    let (layer, var) = (t.pixel_layer(1, 0), &t.layer_variance[1]);
+    let (layer, var) = (t.pixel_layer(1, 0), &t.layer_variances(1));
     let sum = |lo: f64, hi: f64| {
         let mut s = (0.0, 0.0);
         for i in 0..layer.len() {

@@ -17,7 +17,7 @@ fn plane_matches_its_closed_form_in_every_bin() {
     let scene = load("scenes/plane.json");
     let tprf = render_with(&scene, scene.defaults.samples, 1, 4);
     let truth = analytic::plane_flat(&tprf.axis, 0.5, 1.0 / (4.0 * PI), 1.0, 60f64.to_radians());
-    let s = score(&tprf.total, &tprf.total_variance, &truth);
+    let s = score(&tprf.total, &tprf.total_variances(), &truth);
     // 220 bins: P(max |z| > 4.9) is about 2e-4 for a correct estimator.
     s.assert_consistent(4.9, "plane");
     // The window total is far more precise than any bin: it catches small systematic errors.
@@ -43,7 +43,7 @@ fn isotropic_eye_over_the_plane_matches_its_closed_form() {
     let tprf = render_with(&scene, 1 << 20, 2, 2);
     let truth =
         analytic::plane_isotropic(&tprf.axis, 0.5, 1.0 / (4.0 * PI), 1.0, 60f64.to_radians());
-    score(&tprf.total, &tprf.total_variance, &truth).assert_consistent(4.9, "isotropic plane");
+    score(&tprf.total, &tprf.total_variances(), &truth).assert_consistent(4.9, "isotropic plane");
     let z = sum_z(&tprf, 0, truth.iter().sum());
     assert!(
         z.abs() < 4.5,
@@ -78,7 +78,7 @@ fn a_small_patch_arrives_in_exactly_the_right_bin() {
     // Radiance rho I cos1 / (pi d1^2) times the patch's solid angle A cos2 / d2^2.
     let cos = 1.0 / 2f64.sqrt();
     let truth = (1.0 / PI) * cos / 2.0 * (1e-6 * cos / 2.0);
-    let z = (tprf.total[expected_bin] - truth) / tprf.total_variance[expected_bin].sqrt();
+    let z = (tprf.total[expected_bin] - truth) / tprf.total_std_error(expected_bin);
     assert!(
         z.abs() < 4.0,
         "patch energy {} against {truth}: z = {z}",
@@ -108,7 +108,7 @@ fn energy_is_conserved_bounce_by_bounce_in_a_closed_sphere() {
         let sum = tprf.layer_sum(layer);
         // Each sample adds to one bin of a layer, so the bins are negatively correlated and the
         // summed bin variances bound the variance of the sum from above: a conservative z.
-        let var: f64 = tprf.layer_variance[layer].iter().sum();
+        let var: f64 = tprf.layer_variance_sum(layer);
         let truth = analytic::sphere_bounce_total(rho, 1.0, r, k);
         if var == 0.0 {
             // Bounce 1 has no randomness here (every direction sees the same radiance): exact.
@@ -135,7 +135,7 @@ fn energy_is_conserved_bounce_by_bounce_in_a_closed_sphere() {
     let shares = analytic::sphere_second_bounce_shares(&tprf.axis, r);
     let total2 = analytic::sphere_bounce_total(rho, 1.0, r, 2);
     let truth2: Vec<f64> = shares.iter().map(|s| s * total2).collect();
-    score(tprf.pixel_layer(2, 0), &tprf.layer_variance[2], &truth2)
+    score(tprf.pixel_layer(2, 0), &tprf.layer_variances(2), &truth2)
         .assert_consistent(4.9, "sphere bounce 2");
 }
 
@@ -181,7 +181,7 @@ fn mesh_planes_from_obj_and_stl_match_the_closed_form() {
         let tprf = render_with(&scene, 1 << 19, 5, 2);
         let truth =
             analytic::plane_flat(&tprf.axis, 0.5, 1.0 / (4.0 * PI), 1.0, 60f64.to_radians());
-        score(&tprf.total, &tprf.total_variance, &truth).assert_consistent(4.9, mesh);
+        score(&tprf.total, &tprf.total_variances(), &truth).assert_consistent(4.9, mesh);
         let z = sum_z(&tprf, 0, truth.iter().sum());
         assert!(z.abs() < 4.5, "{mesh}: total is {z:.2} standard errors off");
     }

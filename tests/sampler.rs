@@ -41,7 +41,7 @@ fn mean_z_squared(pairs: &[(Tprf, Tprf)]) -> (f64, usize) {
     let (mut sum, mut n) = (0.0, 0);
     for (a, b) in pairs {
         for i in 0..a.total.len() {
-            let v = a.total_variance[i] + b.total_variance[i];
+            let v = a.total_variance_at(i) + b.total_variance_at(i);
             if v > 0.0 {
                 let z = (a.total[i] - b.total[i]) / v.sqrt();
                 sum += z * z;
@@ -93,8 +93,8 @@ fn the_stratified_sampler_is_unbiased_and_states_a_smaller_error() {
         // The window's sum: its variance is the pixel's (bins of a path are correlated).
         diff += a.total.iter().sum::<f64>() - b.total.iter().sum::<f64>();
         var += a.pixel_sum_variance[0] + b.pixel_sum_variance[0];
-        stated_sobol += a.total_variance.iter().sum::<f64>();
-        stated_independent += b.total_variance.iter().sum::<f64>();
+        stated_sobol += a.total_variances().iter().sum::<f64>();
+        stated_independent += b.total_variances().iter().sum::<f64>();
     }
     let z = diff / var.sqrt();
     assert!(

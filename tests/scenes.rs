@@ -81,13 +81,11 @@ fn output_is_bit_identical_for_one_and_two_threads() {
         let one = render_in_pool(1, &scene, samples);
         let two = render_in_pool(2, &scene, samples);
         let bits = |t: &tprf::tprf::Tprf| -> Vec<u64> {
-            t.layers
-                .iter()
-                .chain(t.layer_variance.iter())
-                .flatten()
-                .chain(&t.total)
-                .chain(&t.total_variance)
+            let values = t.layers.iter().flatten().chain(&t.total);
+            let errors = t.layer_error.iter().flatten().chain(&t.total_error);
+            values
                 .map(|v| v.to_bits())
+                .chain(errors.map(|e| u64::from(e.to_bits())))
                 .collect()
         };
         assert_eq!(

@@ -140,7 +140,11 @@ pub fn render_record(
         })
         .collect();
     let variance = (0..tprf.pixels.count())
-        .map(|z| tprf.total_variance[z * bins..(z + 1) * bins].to_vec())
+        .map(|z| {
+            (z * bins..(z + 1) * bins)
+                .map(|i| tprf.total_variance_at(i))
+                .collect()
+        })
         .collect();
     Ok(RenderedRecord {
         record: SweepRecord {

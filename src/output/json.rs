@@ -27,11 +27,7 @@ pub fn to_json(tprf: &Tprf, prov: &Provenance) -> Value {
             .collect::<Vec<_>>()
             .into()
     };
-    let std_error: Vec<f64> = tprf
-        .total_variance
-        .iter()
-        .map(|v| v.max(0.0).sqrt())
-        .collect();
+    let std_error: Vec<f64> = tprf.total_error.iter().map(|&e| f64::from(e)).collect();
     let layers: serde_json::Map<String, Value> = layer_names(tprf.max_bounce)
         .into_iter()
         .zip(&tprf.layers)
@@ -39,11 +35,11 @@ pub fn to_json(tprf: &Tprf, prov: &Provenance) -> Value {
         .collect();
     let layer_std_error: serde_json::Map<String, Value> = layer_names(tprf.max_bounce)
         .into_iter()
-        .zip(&tprf.layer_variance)
-        .map(|(name, v)| {
+        .zip(&tprf.layer_error)
+        .map(|(name, e)| {
             (
                 name,
-                per_pixel(&v.iter().map(|x| x.max(0.0).sqrt()).collect::<Vec<_>>()),
+                per_pixel(&e.iter().map(|&x| f64::from(x)).collect::<Vec<_>>()),
             )
         })
         .collect();

@@ -16,7 +16,7 @@ pub fn write_npy<W: Write>(tprf: &Tprf, out: W) -> io::Result<()> {
 /// One `.npy` array of little-endian float64 in C order, of `shape`, its values given as
 /// consecutive parts (the layers of an (L, H, W, T) array, say).
 pub(super) fn write_f64_array<W: Write>(
-    mut out: W,
+    out: W,
     shape: &[usize],
     parts: &[&[f64]],
 ) -> io::Result<()> {
@@ -24,13 +24,34 @@ pub(super) fn write_f64_array<W: Write>(
         shape.iter().product::<usize>(),
         parts.iter().map(|p| p.len()).sum::<usize>()
     );
+    write_f64_values(out, shape, parts.iter().flat_map(|p| p.iter().copied()))
+}
+
+/// One `.npy` array of little-endian float64 in C order, of `shape`, from `values` (as many as
+/// the shape holds), written through a small buffer: a large array is never copied whole.
+pub(super) fn write_f64_values<W: Write>(
+    mut out: W,
+    shape: &[usize],
+    values: impl Iterator<Item = f64>,
+) -> io::Result<()> {
     write_header(&mut out, "<f8", shape)?;
-    for part in parts {
-        let mut buf = Vec::with_capacity(part.len() * 8);
-        for v in *part {
-            buf.extend_from_slice(&v.to_le_bytes());
+    const CHUNK: usize = 8192;
+    let mut buf = Vec::with_capacity(CHUNK * 8);
+    let mut written = 0usize;
+    for v in values {
+        written += 1;
+        buf.extend_from_slice(&v.to_le_bytes());
+        if buf.len() == CHUNK * 8 {
+            out.write_all(&buf)?;
+            buf.clear();
         }
-        out.write_all(&buf)?;
+    }
+    out.write_all(&buf)?;
+    if written != shape.iter().product::<usize>() {
+        // The header promised another count: a reader would misread everything after it.
+        return Err(io::Error::other(format!(
+            "{written} values written for an array of shape {shape:?}"
+        )));
     }
     out.flush()
 }

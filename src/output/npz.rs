@@ -14,7 +14,7 @@
 //! Entries are stored uncompressed, as `numpy.savez` writes them.
 
 use super::layer_names;
-use super::npy::{write_f64_array, write_str_array};
+use super::npy::{write_f64_array, write_f64_values, write_str_array};
 use crate::tprf::Tprf;
 use std::io::{self, Seek, Write};
 use zip::write::SimpleFileOptions;
@@ -35,12 +35,10 @@ pub fn write_npz<W: Write + Seek>(tprf: &Tprf, out: W) -> io::Result<()> {
         .map_err(io::Error::other)?;
     write_f64_array(&mut zip, &[h, w, t], &[&tprf.total])?;
 
-    let std_error: Vec<f64> = (0..tprf.total.len())
-        .map(|k| tprf.total_std_error(k))
-        .collect();
     zip.start_file("total_std_error.npy", entry(image_bytes))
         .map_err(io::Error::other)?;
-    write_f64_array(&mut zip, &[h, w, t], &[&std_error])?;
+    let std_error = tprf.total_error.iter().map(|&e| f64::from(e));
+    write_f64_values(&mut zip, &[h, w, t], std_error)?;
 
     let parts: Vec<&[f64]> = tprf.layers.iter().map(Vec::as_slice).collect();
     zip.start_file("layers.npy", entry(layers * image_bytes))

@@ -3,7 +3,7 @@
 
 use super::layer_names;
 use crate::json_file::{self, JsonError, JsonKind, LoadError};
-use crate::tprf::{LeftOut, PixelLayout, Quantity, TimeAxis, Tprf};
+use crate::tprf::{LeftOut, PixelLayout, Quantity, TimeAxis, Tprf, std_error_f32};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -134,13 +134,18 @@ pub fn parse_tprf_json(file: &Path, text: &str) -> Result<Tprf, ReadError> {
     tprf.max_bounce = doc.max_bounce;
     tprf.total = flatten("total", &doc.total)?;
     tprf.samples_per_pixel = doc.samples_per_pixel;
-    tprf.total_variance = if doc.total_std_error.is_empty() {
+    tprf.total_error = if doc.total_std_error.is_empty() {
         vec![0.0; tprf.total.len()]
     } else {
-        flatten("total_std_error", &doc.total_std_error)?
-            .into_iter()
-            .map(|s| s * s)
-            .collect()
+        let errors = flatten("total_std_error", &doc.total_std_error)?;
+        if let Some(i) = errors.iter().position(|&e| e < 0.0) {
+            let bins = a.count.max(1);
+            return Err(shape(
+                &format!("total_std_error[{}][{}]", i / bins, i % bins),
+                format!("{} is negative; a standard error is not", errors[i]),
+            ));
+        }
+        errors.into_iter().map(std_error_f32).collect()
     };
     let names = layer_names(doc.max_bounce);
     tprf.layers = names
@@ -150,7 +155,7 @@ pub fn parse_tprf_json(file: &Path, text: &str) -> Result<Tprf, ReadError> {
             None => Ok(vec![0.0; tprf.total.len()]),
         })
         .collect::<Result<_, _>>()?;
-    tprf.layer_variance = vec![vec![0.0; tprf.total.len()]; names.len()];
+    tprf.layer_error = vec![vec![0.0; tprf.total.len()]; names.len()];
     tprf.pixel_sum_variance = vec![0.0; pixel_count];
     tprf.left_out = LeftOut::default();
     Ok(tprf)

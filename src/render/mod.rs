@@ -9,6 +9,7 @@ mod eye;
 pub use eye::{EyeSample, eye_direction};
 mod path;
 pub mod path_sampler;
+mod pixel_sums;
 pub mod sampling;
 
 pub use cells::{CellsCost, CellsPlan, Graded, plan as cells_plan};

@@ -3,6 +3,7 @@
 
 use super::eye::eye_direction;
 use super::path_sampler::PathSampler;
+use super::pixel_sums::{Finish, ItemResult, OpenPixel};
 use super::sampling::cosine_hemisphere;
 use super::{RenderSettings, RenderStats};
 use crate::geometry::surface_offset;
@@ -59,23 +60,6 @@ struct BatchSums {
     window: f64,
 }
 
-/// What one item adds to its pixel: the sums of `ItemSums` over the touched bins `lo..lo + width`
-/// only (layer-major), so results waiting for the ordered reduction stay small.
-struct ItemResult {
-    lo: usize,
-    width: usize,
-    sum: Vec<f64>,
-    sum_sq: Vec<f64>,
-    total: Vec<f64>,
-    total_sq: Vec<f64>,
-    window: f64,
-    window_sq: f64,
-    stats: RenderStats,
-    cut_past_window: u64,
-    at_depth_cap: u64,
-    depth_cap_throughput: f64,
-}
-
 /// One contribution of a sample before it is merged: bin, layer, value.
 type Contribution = (u32, u32, f64);
 
@@ -127,8 +111,11 @@ pub fn render(
     let tracer = Tracer::new(scene, settings);
     let mut stats = RenderStats::default();
     let bins = axis.count;
-    let mut window_sums = vec![0.0; pixels];
-    let mut window_sq_sums = vec![0.0; pixels];
+    let finish = Finish {
+        samples: settings.samples,
+        batch: settings.sampler.batch_size(settings.samples),
+    };
+    let mut open = OpenPixel::new(layers, bins);
     let mut next_item = 0u64;
     while next_item < item_count {
         let end = next_item.saturating_add(batch as u64).min(item_count);
@@ -149,57 +136,20 @@ pub fn render(
                 },
             )
             .collect();
-        // Reduce in item order: the sums are the same bits whatever ran where.
+        // Reduce in item order: the sums are the same bits whatever ran where. A pixel's items
+        // are consecutive, so it is finished (means and errors) as soon as its last one is in.
         for (item, r) in chunk.iter().zip(results) {
-            let base = item.pixel * bins + r.lo;
-            let w = r.width;
-            for layer in 0..layers {
-                let dst = &mut tprf.layers[layer][base..base + w];
-                let dst_sq = &mut tprf.layer_variance[layer][base..base + w];
-                for b in 0..w {
-                    dst[b] += r.sum[layer * w + b];
-                    dst_sq[b] += r.sum_sq[layer * w + b];
-                }
+            open.add(&mut tprf, item.pixel, &r);
+            if item.first_sample + item.samples == settings.samples {
+                open.finish(&mut tprf, item.pixel, finish);
             }
-            for b in 0..w {
-                tprf.total[base + b] += r.total[b];
-                tprf.total_variance[base + b] += r.total_sq[b];
-            }
-            window_sums[item.pixel] += r.window;
-            window_sq_sums[item.pixel] += r.window_sq;
             stats.add(&r.stats);
             tprf.left_out.paths_cut_past_window += r.cut_past_window;
             tprf.left_out.paths_at_depth_cap += r.at_depth_cap;
             tprf.left_out.depth_cap_throughput += r.depth_cap_throughput;
         }
     }
-
-    // Sums over the n samples of x, and over the batches of (the batch's sum of x)^2 -> the
-    // mean and the variance of the mean, from the spread of the n / b batch means (b samples
-    // each; independent randomisations, see path_sampler). With b = 1 this is the usual
-    // sample variance over n.
     let n = settings.samples as f64;
-    let b = settings.sampler.batch_size(settings.samples) as f64;
-    let batches = n / b;
-    let finish = |sum: &mut [f64], sum_sq: &mut [f64]| {
-        for (s, q) in sum.iter_mut().zip(sum_sq.iter_mut()) {
-            let mean = *s / n;
-            // Written so that b = 1 gives the plain sample variance's very bits.
-            *q = if batches > 1.0 {
-                ((*q / (b * n) - mean * mean) * batches / (batches - 1.0)).max(0.0) / batches
-            } else {
-                0.0
-            };
-            *s = mean;
-        }
-    };
-    for layer in 0..layers {
-        let (values, var) = (&mut tprf.layers[layer], &mut tprf.layer_variance[layer]);
-        finish(values, var);
-    }
-    finish(&mut tprf.total, &mut tprf.total_variance);
-    finish(&mut window_sums, &mut window_sq_sums);
-    tprf.pixel_sum_variance = window_sq_sums;
     tprf.left_out.depth_cap_throughput /= n;
     let caustics_missed = misses_caustics(scene);
     tprf.left_out.energy_bound =

@@ -63,14 +63,9 @@ impl Reference {
             seed: Some(seed),
             noise_rel_l1: expected_rel_l1(
                 &tprf.total,
-                tprf.total_variance.iter().map(|v| v.max(0.0).sqrt()),
+                tprf.total_error.iter().map(|&e| f64::from(e)),
             ),
-            total_std_error: Some(
-                tprf.total_variance
-                    .iter()
-                    .map(|v| v.max(0.0).sqrt())
-                    .collect(),
-            ),
+            total_std_error: Some(tprf.total_error.iter().map(|&e| f64::from(e)).collect()),
             warnings: Vec::new(),
         }
     }

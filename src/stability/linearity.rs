@@ -24,28 +24,36 @@ pub(super) fn cases() -> Vec<Case> {
 /// Largest relative deviation of `scaled` from `factor x base` over every layer and the total
 /// (and, with `variance`, of the variances from factor^2 x base's), and how many bins are zero
 /// in one and not the other.
-fn scaling(base: &Tprf, scaled: &Tprf, factor: f64, variance: bool) -> (f64, usize) {
-    let mut worst = 0.0f64;
+/// The worst relative deviation from exact scaling of the values, of the standard errors (when
+/// `errors`), and how many bins are zero in one result and not the other.
+fn scaling(base: &Tprf, scaled: &Tprf, factor: f64, errors: bool) -> (f64, f64, usize) {
     let mut mismatched = 0;
-    let mut compare = |a: &[f64], b: &[f64], f: f64| {
-        for (&x, &y) in a.iter().zip(b) {
+    let mut compare = |pairs: &mut dyn Iterator<Item = (f64, f64)>| {
+        let mut worst = 0.0f64;
+        for (x, y) in pairs {
             if (x == 0.0) != (y == 0.0) {
                 mismatched += 1;
             } else if x != 0.0 {
-                worst = worst.max(((y / f) / x - 1.0).abs());
+                worst = worst.max(((y / factor) / x - 1.0).abs());
             }
         }
+        worst
     };
+    let mut value_dev = 0.0f64;
     for (a, b) in base.layers.iter().zip(&scaled.layers) {
-        compare(a, b, factor);
+        value_dev = value_dev.max(compare(&mut a.iter().copied().zip(b.iter().copied())));
     }
-    compare(&base.total, &scaled.total, factor);
-    if variance {
-        for (a, b) in base.layer_variance.iter().zip(&scaled.layer_variance) {
-            compare(a, b, factor * factor);
+    value_dev = value_dev.max(compare(
+        &mut base.total.iter().copied().zip(scaled.total.iter().copied()),
+    ));
+    let mut error_dev = 0.0f64;
+    if errors {
+        for (a, b) in base.layer_error.iter().zip(&scaled.layer_error) {
+            let pairs = a.iter().zip(b).map(|(&x, &y)| (f64::from(x), f64::from(y)));
+            error_dev = error_dev.max(compare(&mut pairs.into_iter()));
         }
     }
-    (worst, mismatched)
+    (value_dev, error_dev, mismatched)
 }
 
 fn energies(r: &mut Report) -> Result<(), String> {
@@ -69,9 +77,13 @@ fn energies(r: &mut Report) -> Result<(), String> {
         for (s, factor) in scenes[1..].iter().zip([1e-15, 1e6]) {
             let t = render(s)?;
             r.sane(&format!("{method} at {factor:e} J"), &t);
-            // The variances are squares: with them the check covers 1e-30 to 1e12 as well.
-            let (dev, mismatched) = scaling(&base, &t, factor, method == "path");
+            // The standard errors scale too; they are stored in f32 (rounded up), so they follow
+            // to f32's rounding: a relative 2^-23 each way.
+            let (dev, error_dev, mismatched) = scaling(&base, &t, factor, method == "path");
             worst = worst.max(dev);
+            r.check(error_dev < 4.0 * f64::from(f32::EPSILON), || {
+                format!("{method} at {factor:e} J: a standard error deviates {error_dev:.2e} from exact scaling")
+            });
             r.check(mismatched == 0, || {
                 format!("{method} at {factor:e} J: {mismatched} bins zero at one energy and not the other")
             });

@@ -230,14 +230,22 @@ fn insane(t: &Tprf) -> Option<String> {
             return Some(format!("layer {k} bin {i} is {:e}", layer[i]));
         }
     }
-    for (k, layer) in t.layer_variance.iter().enumerate() {
-        if let Some(i) = layer.iter().position(|&v| bad(v)) {
-            return Some(format!("variance of layer {k} bin {i} is {:e}", layer[i]));
+    for (k, layer) in t.layer_error.iter().enumerate() {
+        if let Some(i) = layer.iter().position(|&v| bad(f64::from(v))) {
+            return Some(format!(
+                "standard error of layer {k} bin {i} is {:e}",
+                layer[i]
+            ));
         }
+    }
+    if let Some(i) = t.total_error.iter().position(|&v| bad(f64::from(v))) {
+        return Some(format!(
+            "total standard error [{i}] is {:e}",
+            t.total_error[i]
+        ));
     }
     for (name, values) in [
         ("total", &t.total),
-        ("total variance", &t.total_variance),
         ("pixel sum variance", &t.pixel_sum_variance),
     ] {
         if let Some(i) = values.iter().position(|&v| bad(v)) {
@@ -291,7 +299,7 @@ fn cells(
 /// most one bin of the layer, and an upper bound on it when a sample's bins are negatively
 /// correlated (as they are for a layer's single arrival per path).
 fn layer_sum_variance(t: &Tprf, layer: usize) -> f64 {
-    t.layer_variance[layer].iter().sum()
+    t.layer_variance_sum(layer)
 }
 
 /// z score of `estimate` against `truth` with variance `variance`; infinite when the variance is
@@ -347,12 +355,17 @@ mod tests {
         };
         assert_eq!(insane(&fresh()), None);
         for bad in [f64::NAN, f64::INFINITY, -1e-300] {
+            // -1e-300 would round to -0.0 in f32, which is not negative.
+            let bad_f32 = if bad < 0.0 { -1e-30 } else { bad as f32 };
             let mut t = fresh();
             t.layers[3][2] = bad;
             assert!(insane(&t).unwrap().contains("layer 3 bin 2"));
             let mut t = fresh();
-            t.total_variance[1] = bad;
-            assert!(insane(&t).is_some());
+            t.total_error[1] = bad_f32;
+            assert!(insane(&t).unwrap().contains("total standard error [1]"));
+            let mut t = fresh();
+            t.layer_error[2][3] = bad_f32;
+            assert!(insane(&t).unwrap().contains("layer 2 bin 3"));
         }
     }
 

@@ -117,7 +117,7 @@ fn patch_case(
     // in the patch size (relative error (patch / d)^2).
     let (cos1, cos2) = (a / d1, a / d2);
     let truth = (1.0 / PI) * cos1 / (d1 * d1) * (patch_m * patch_m * cos2 / (d2 * d2));
-    let z = z_score(t.total[expected], truth, t.total_variance[expected]);
+    let z = z_score(t.total[expected], truth, t.total_variance_at(expected));
     r.figure(format!(
         "arrival {arrival_s:.15e} s in bin {expected} at {inside:.2} of it, all energy there; value {:.6e} vs {truth:.6e} (z = {z:.2})",
         t.total[expected]
@@ -178,15 +178,9 @@ fn million_bins(r: &mut Report) -> Result<(), String> {
     let t = path(&s, 1 << 18, 31, max_bounces)?;
     r.sane("path", &t);
     // Memory: the result holds exactly what the scene check plans for, and that is modest.
-    let held: usize = t
-        .layers
-        .iter()
-        .chain(&t.layer_variance)
-        .map(Vec::len)
-        .sum::<usize>()
-        + t.total.len()
-        + t.total_variance.len();
-    let held_bytes = held * std::mem::size_of::<f64>();
+    let values: usize = t.layers.iter().map(Vec::len).sum::<usize>() + t.total.len();
+    let errors: usize = t.layer_error.iter().map(Vec::len).sum::<usize>() + t.total_error.len();
+    let held_bytes = values * std::mem::size_of::<f64>() + errors * std::mem::size_of::<f32>();
     let planned = crate::tprf::Tprf::bytes_needed(count as u128, 1, max_bounces);
     r.check(held_bytes as u128 <= planned, || {
         format!("the result holds {held_bytes} bytes, more than the {planned} planned")
@@ -223,7 +217,7 @@ fn million_bins(r: &mut Report) -> Result<(), String> {
         }
         let range = g * group..((g + 1) * group).min(count);
         let est: f64 = t.layers[1][range.clone()].iter().sum();
-        let var: f64 = t.layer_variance[1][range].iter().sum();
+        let var: f64 = range.map(|i| t.layer_variance_at(1, i)).sum();
         worst = worst.max(z_score(est, gt, var).abs());
         groups += 1;
     }

@@ -189,7 +189,7 @@ fn coincident(r: &mut Report) -> Result<(), String> {
         if tr == 0.0 {
             stray += usize::from(v != 0.0);
         } else if tr >= floor {
-            worst = worst.max(z_score(v, tr, mc.layer_variance[1][b]).abs());
+            worst = worst.max(z_score(v, tr, mc.layer_variance_at(1, b)).abs());
         }
     }
     r.check(stray == 0, || {

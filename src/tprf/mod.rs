@@ -4,4 +4,4 @@ mod axis;
 mod result;
 
 pub use axis::TimeAxis;
-pub use result::{LeftOut, PixelLayout, Quantity, Sampling, Tprf};
+pub use result::{LeftOut, PixelLayout, Quantity, Sampling, Tprf, std_error_f32};

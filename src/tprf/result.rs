@@ -1,4 +1,4 @@
-//! `Tprf`: per-pixel, per-bin, per-bounce energy with its variance and the account of what was left out.
+//! `Tprf`: per-pixel, per-bin, per-bounce energy with its standard error and the account of what was left out.
 
 use super::TimeAxis;
 
@@ -75,12 +75,13 @@ pub struct Tprf {
     pub quantity: Quantity,
     pub max_bounce: usize,
     pub layers: Vec<Vec<f64>>,
-    /// Variance of each layer's estimate (zero for a deterministic solver).
-    pub layer_variance: Vec<Vec<f64>>,
-    /// Sum over layers, and the variance of that sum (not the sum of layer variances: layers of
-    /// one path are correlated).
+    /// Standard error of each layer's estimate (zero for a deterministic solver), in f32: see
+    /// [`std_error_f32`] for why and what that keeps.
+    pub layer_error: Vec<Vec<f32>>,
+    /// Sum over layers, and the standard error of that sum (not from the layers' errors: layers
+    /// of one path are correlated).
     pub total: Vec<f64>,
-    pub total_variance: Vec<f64>,
+    pub total_error: Vec<f32>,
     /// Variance of each pixel's sum over the window (bins of one path are correlated, so this
     /// is not the sum of the bin variances). One value per pixel.
     pub pixel_sum_variance: Vec<f64>,
@@ -115,9 +116,9 @@ impl Tprf {
             quantity,
             max_bounce,
             layers: vec![vec![0.0; n]; layer_count],
-            layer_variance: vec![vec![0.0; n]; layer_count],
+            layer_error: vec![vec![0.0; n]; layer_count],
             total: vec![0.0; n],
-            total_variance: vec![0.0; n],
+            total_error: vec![0.0; n],
             pixel_sum_variance: vec![0.0; pixel_count],
             samples_per_pixel: 0,
             sampling: None,
@@ -125,12 +126,13 @@ impl Tprf {
         }
     }
 
-    /// Bytes a result of this shape occupies; the memory check in scene validation uses it.
+    /// Bytes a result of this shape occupies (values in f64, standard errors in f32); the
+    /// memory check in scene validation uses it.
     pub fn bytes_needed(bins: u128, pixels: u128, max_bounce: usize) -> u128 {
-        let per_value = 2 * (max_bounce as u128 + 2) + 2;
+        let arrays = max_bounce as u128 + 3;
         bins.saturating_mul(pixels)
-            .saturating_mul(per_value)
-            .saturating_mul(8)
+            .saturating_mul(arrays)
+            .saturating_mul(8 + 4)
     }
 
     pub fn layer_count(&self) -> usize {
@@ -156,7 +158,41 @@ impl Tprf {
 
     /// Standard error of one total bin.
     pub fn total_std_error(&self, index: usize) -> f64 {
-        self.total_variance[index].max(0.0).sqrt()
+        f64::from(self.total_error[index])
+    }
+
+    /// Variance of one total bin.
+    pub fn total_variance_at(&self, index: usize) -> f64 {
+        self.total_std_error(index).powi(2)
+    }
+
+    /// Variance of one layer's bin.
+    pub fn layer_variance_at(&self, layer: usize, index: usize) -> f64 {
+        f64::from(self.layer_error[layer][index]).powi(2)
+    }
+
+    /// Every total bin's variance, in bin order.
+    pub fn total_variances(&self) -> Vec<f64> {
+        self.total_error
+            .iter()
+            .map(|&e| f64::from(e).powi(2))
+            .collect()
+    }
+
+    /// Every bin's variance in one layer, in bin order.
+    pub fn layer_variances(&self, layer: usize) -> Vec<f64> {
+        self.layer_error[layer]
+            .iter()
+            .map(|&e| f64::from(e).powi(2))
+            .collect()
+    }
+
+    /// Sum of one layer's bin variances.
+    pub fn layer_variance_sum(&self, layer: usize) -> f64 {
+        self.layer_error[layer]
+            .iter()
+            .map(|&e| f64::from(e).powi(2))
+            .sum()
     }
 
     /// Sum of all bins of all pixels in one layer.
@@ -192,9 +228,59 @@ impl Tprf {
     }
 }
 
+/// A standard error computed in f64 (from a variance: `variance.max(0).sqrt()`), as the result
+/// stores it: in f32.
+///
+/// Why f32: a result holds a value and an error for every (layer, pixel, bin); errors in f64 made
+/// a 256 x 256 x 1000-bin, 10-layer render need twice its output's size. An f32 keeps seven
+/// digits, far finer than any error estimate is known (from 64 batch means its own relative error
+/// is about 9%), and storing the standard error rather than the variance halves the exponent
+/// range it needs. Errors above zero but below f32's smallest normal number (1.2e-38 in the
+/// result's unit) are stored as that number, and errors past f32::MAX as f32::MAX: a nonzero
+/// error never reads as zero and is never understated.
+pub fn std_error_f32(e: f64) -> f32 {
+    if e.is_nan() {
+        return f32::NAN;
+    }
+    if e <= 0.0 {
+        return 0.0;
+    }
+    if e >= f64::from(f32::MAX) {
+        f32::MAX
+    } else if e <= f64::from(f32::MIN_POSITIVE) {
+        f32::MIN_POSITIVE
+    } else {
+        // Round up, so the stored error is never below the computed one.
+        let rounded = e as f32;
+        if f64::from(rounded) < e {
+            rounded.next_up()
+        } else {
+            rounded
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_stored_error_is_never_below_the_computed_one_and_never_zero_when_it_was_not() {
+        for v in [
+            1e-150, 1e-40, 1e-38, 1.6e-20, 1.0, 2.0, 1e-3, 1.8e35, 1e39, 1e150,
+        ] {
+            let e = std_error_f32(v);
+            assert!(e > 0.0, "{v:e}: {e:e}");
+            assert!(f64::from(e) >= v.min(f64::from(f32::MAX)), "{v:e}: {e:e}");
+            if (1e-35..1e35).contains(&v) {
+                let rel = f64::from(e) / v - 1.0;
+                assert!(rel < 2.0 * f64::from(f32::EPSILON), "{v:e}: {rel:e}");
+            }
+        }
+        assert_eq!(std_error_f32(0.0), 0.0);
+        assert_eq!(std_error_f32(-1e-30), 0.0);
+        assert!(std_error_f32(f64::NAN).is_nan());
+    }
 
     #[test]
     fn a_fresh_result_has_the_requested_shape() {
@@ -209,7 +295,7 @@ mod tests {
         assert_eq!(tprf.beyond_layer(), 5);
         assert_eq!(tprf.total.len(), 60);
         assert_eq!(tprf.pixel_layer(5, 5).len(), 10);
-        assert_eq!(Tprf::bytes_needed(10, 6, 4), 60 * 14 * 8);
+        assert_eq!(Tprf::bytes_needed(10, 6, 4), 60 * 7 * 12);
         assert_eq!(Tprf::bytes_needed(u128::MAX, 2, 4), u128::MAX);
         assert_eq!(tprf.peak_time_s(0), None);
     }
