@@ -117,6 +117,10 @@ impl OpenPixel {
             let errors = &mut tprf.layer_error[layer][base + lo..base + hi];
             let squares = &mut self.sum_sq[layer * bins + lo..layer * bins + hi];
             for ((v, e), q) in values.iter_mut().zip(errors).zip(squares.iter_mut()) {
+                // Most bins of the deeper layers saw nothing: their mean and error stay zero.
+                if *v == 0.0 && *q == 0.0 {
+                    continue;
+                }
                 let (mean, variance) = how.mean_and_variance(*v, *q);
                 *v = mean;
                 *e = std_error_f32(variance.sqrt());
