@@ -1,5 +1,5 @@
 //! The cells solver's direct light (bounces 0 and 1) refines each pixel's grid of eye directions
-//! only until two successive grids agree within --tol, on scenes/tmf8820-plane.json (nine zones
+//! only until the error estimate of its last grids (plain or extrapolated) is within --tol, on scenes/tmf8820-plane.json (nine zones
 //! over a plane: one bounce, a smooth integrand). Checked against the fixed budget it replaced
 //! (the refinement cap for every pixel, which `--tol 0` reproduces: no two grids agree within
 //! nothing) and against the path tracer, with z scores from the path tracer's variance.
@@ -37,9 +37,12 @@ fn the_refined_direct_light_agrees_with_the_fixed_budget_within_the_tolerance() 
         let l1: f64 = a.iter().zip(f).map(|(a, f)| (a - f).abs()).sum();
         let mass: f64 = f.iter().sum();
         assert!(mass > 0.0, "zone {p} sees the plane");
-        // The accepted grid's error estimate (its change from the one before, over the ratio of
-        // the last two changes minus one: second order, 3.9-4.7 per halving on this scene) is
-        // within `tolerance`; against the cap it differs by 2.2e-5 to 3.8e-5 (measured).
+        // The accepted grid's error estimate (for its extrapolated histograms: their change from
+        // the grid before, over the ratio of the last two changes minus one, third order at
+        // most; see direct.rs) is within `tolerance`; against the cap's plain grid the eight outer
+        // zones, kept at grid 64, differ by 7.4e-6 to 6.9e-5 and the centre, kept at 128, by
+        // 4.1e-6 (measured at cells2's first commit from `tprf render --eye-grid 64` and
+        // `--tol 0` outputs, in the eye's bins).
         assert!(
             l1 <= tolerance * mass,
             "zone {p}: relative L1 {:e} against the fixed budget",

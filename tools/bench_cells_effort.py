@@ -5,7 +5,8 @@ interleaved (base, new, base, new, ...), and print the medians and their ratio.
   python3 tools/bench_cells_effort.py BASE_TPRF NEW_TPRF [--reps 7]
 
 Each time is the render's own wall time as `tprf render` prints it ("time ... s wall"), so the
-scene load and the output write are outside it. The cases: the TMF8820 plane at the defaults,
+scene load and the output write are outside it; the process's whole time (start to exit, as the
+caller sees it: `time.perf_counter` around the run) is printed beside it. The cases: the TMF8820 plane at the defaults,
 the corner with --max-bounces 1, and the corner with its window cut to 1.40 m (no light
 scattered twice arrives before 1.414 m).
 """
@@ -16,6 +17,7 @@ import re
 import statistics
 import subprocess
 import tempfile
+import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -31,16 +33,19 @@ def corner_to_1_40_m(folder):
 
 
 def wall_seconds(binary, args, output):
+    """The render's own wall time and the whole process's, seconds."""
+    start = time.perf_counter()
     out = subprocess.run(
         [binary, "render", "--method", "cells", *args, "-o", output],
         capture_output=True,
         text=True,
         check=True,
     )
+    whole = time.perf_counter() - start
     m = re.search(r"^time\s+([0-9.]+) s wall", out.stdout + out.stderr, re.M)
     if not m:
         raise SystemExit(f"no wall time in the output of {binary} {args}:\n{out.stderr}")
-    return float(m.group(1))
+    return float(m.group(1)), whole
 
 
 def main():
@@ -58,8 +63,11 @@ def main():
             ),
             ("corner to 1.40 m, defaults", [corner_to_1_40_m(folder)]),
         ]
-        print("| case | base median s | new median s | new / base |")
-        print("|---|---|---|---|")
+        print(
+            "| case | base median s | new median s | new / base "
+            "| whole process: base, new median s | new / base |"
+        )
+        print("|---|---|---|---|---|---|")
         for name, args in cases:
             times = {"base": [], "new": []}
             for _ in range(a.reps):
@@ -68,8 +76,9 @@ def main():
                     times[which].append(
                         wall_seconds(binary, args, os.path.join(folder, "out.json"))
                     )
-            b, n = statistics.median(times["base"]), statistics.median(times["new"])
-            print(f"| {name} | {b:.3f} | {n:.3f} | {n / b:.3f} |")
+            med = {k: [statistics.median(t[i] for t in v) for i in (0, 1)] for k, v in times.items()}
+            (b, bw), (n, nw) = med["base"], med["new"]
+            print(f"| {name} | {b:.3f} | {n:.3f} | {n / b:.3f} | {bw:.3f}, {nw:.3f} | {nw / bw:.3f} |")
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ const DIRECT_SUBSAMPLES: usize = 4;
 const DIRECT_REFINE: usize = 8;
 /// ... while that cap stays within this many shadow rays (eye samples over all pixels times
 /// the point lights and emitting patch sides each one tests); each pixel stops refining below
-/// the cap once two successive grids agree within the tolerance.
+/// the cap once the error estimate of its last grids is within the tolerance.
 const DIRECT_WORK_MAX: usize = 1 << 22;
 /// Rows of the refined grid per work item: its samples are traced, used and dropped together.
 const ROWS_PER_ITEM: usize = 8;
@@ -32,11 +32,11 @@ const PIXELS_PER_BATCH: usize = 64;
 
 /// Bounce 0 into `layer0` and bounce 1 into `layer1` (per pixel, `grid.len` bins each). Where
 /// the budget allows (see `direct_refinement`), each pixel's grid of directions is refined by
-/// doubling from half of `eye_grid` until the error estimate of the finer of the last two grids
-/// (from their change, relative L1 over the pixel's bins inside the window; see
-/// `error_estimate`) is within `tolerance` (the finer one is kept, and `eye_grid` at least), or
-/// up to `eye_grid` times the refinement cap; otherwise the eye samples `samples` (split near
-/// other surfaces) serve as they are.
+/// doubling from an eighth of `eye_grid` until an error estimate of the last grid (from the
+/// changes between successive grids, relative L1 over the pixel's bins inside the window; see
+/// `Refining::step`) is within `tolerance`, `eye_grid` at least, or up to `eye_grid` times the
+/// refinement cap; otherwise the eye samples `samples` (split near other surfaces) serve as
+/// they are.
 #[allow(clippy::too_many_arguments)]
 pub fn eye_direct(
     scene: &Scene,
@@ -94,13 +94,11 @@ pub fn eye_direct(
     let window = grid.lead..grid_len;
     let all: Vec<usize> = (0..pixels).collect();
     for batch in all.chunks(PIXELS_PER_BATCH) {
-        // Per pixel of the batch: the last level's histograms, and whether it is settled.
-        let mut last: Vec<Option<(Vec<f64>, Vec<f64>)>> = vec![None; batch.len()];
-        let mut settled = vec![false; batch.len()];
-        // The relative change between the last two grids, per pixel.
-        let mut last_change: Vec<Option<f64>> = vec![None; batch.len()];
+        let mut refining: Vec<Refining> = (0..batch.len()).map(|_| Refining::default()).collect();
         for (li, &n) in levels.iter().enumerate() {
-            let open: Vec<usize> = (0..batch.len()).filter(|&i| !settled[i]).collect();
+            let open: Vec<usize> = (0..batch.len())
+                .filter(|&i| refining[i].kept.is_none())
+                .collect();
             if open.is_empty() {
                 break;
             }
@@ -112,11 +110,11 @@ pub fn eye_direct(
                         .map(move |r| (batch[i], Work::Rows(n, r..(r + ROWS_PER_ITEM).min(n))))
                 })
                 .collect();
-            let mut level: Vec<(Vec<f64>, Vec<f64>)> =
-                vec![(vec![0.0; grid_len], vec![0.0; grid_len]); batch.len()];
+            let mut level: Vec<Layers> =
+                vec![[vec![0.0; grid_len], vec![0.0; grid_len]]; batch.len()];
             for chunk in items.chunks(ITEMS_PER_BATCH) {
                 for (pixel, h0, h1, local) in trace.items(chunk) {
-                    let (l0, l1) = &mut level[pixel - batch[0]];
+                    let [l0, l1] = &mut level[pixel - batch[0]];
                     l0.iter_mut().zip(&h0).for_each(|(t, v)| *t += v);
                     l1.iter_mut().zip(&h1).for_each(|(t, v)| *t += v);
                     stats.add(&local);
@@ -125,36 +123,109 @@ pub fn eye_direct(
             let final_level = li + 1 == levels.len();
             for &i in &open {
                 let this = std::mem::take(&mut level[i]);
-                let change = last[i].as_ref().map(|before| {
-                    let change: f64 = window
-                        .clone()
-                        .map(|b| (this.0[b] - before.0[b]).abs() + (this.1[b] - before.1[b]).abs())
-                        .sum();
-                    let mass: f64 = window.clone().map(|b| this.0[b] + this.1[b]).sum();
-                    if change == 0.0 { 0.0 } else { change / mass }
-                });
-                let agrees = n >= eye_grid
-                    && change.is_some_and(|c| error_estimate(c, last_change[i]) <= tolerance);
-                last_change[i] = change;
-                if agrees || final_level {
-                    settled[i] = true;
-                }
-                last[i] = Some(this);
+                refining[i].step(this, n, n >= eye_grid, final_level, tolerance, &window);
             }
         }
-        for (i, kept) in last.into_iter().enumerate() {
-            if let Some((h0, h1)) = kept {
+        for (i, state) in refining.into_iter().enumerate() {
+            if let Some([h0, h1]) = state.kept {
                 add(batch[i], &h0, &h1);
             }
         }
     }
 }
 
-/// The error of the finer of two grids whose histograms differ by `change` (relative L1), given
-/// the change between the two before (`before`): where halving the cell has cut the change at
-/// least 3 times (second order gives 4: on the TMF8820 plane 3.9-4.7), the rest of the series
-/// of changes is geometric and sums to change / (ratio - 1), the ratio taken at most 4;
-/// otherwise the change itself.
+/// Bounces 0 and 1 of one pixel on one grid of directions.
+type Layers = [Vec<f64>; 2];
+
+/// One pixel's refinement: the plain histograms of its last grid, their extrapolation, the
+/// changes between successive grids, and what it keeps once settled.
+#[derive(Default)]
+struct Refining {
+    /// The last grid's cells per pixel edge, and its plain histograms.
+    n: usize,
+    plain: Option<Layers>,
+    extrapolated: Option<Layers>,
+    /// Relative L1 change of the plain histograms between the last two grids ...
+    plain_change: Option<f64>,
+    /// ... and of the extrapolated ones.
+    extrapolated_change: Option<f64>,
+    kept: Option<Layers>,
+}
+
+impl Refining {
+    /// Take the histograms `this` of the next grid, `n` cells per pixel edge. Where the grids
+    /// may settle (`may_settle`: `eye_grid` reached), the extrapolated histograms are kept if
+    /// their error estimate is within `tolerance` and no bin is negative, else the plain ones if
+    /// theirs is; on the last grid the plain ones are kept regardless (the fixed budget).
+    fn step(
+        &mut self,
+        this: Layers,
+        n: usize,
+        may_settle: bool,
+        final_level: bool,
+        tolerance: f64,
+        window: &std::ops::Range<usize>,
+    ) {
+        let coarse_n = std::mem::replace(&mut self.n, n);
+        let Some(before) = self.plain.take() else {
+            self.plain = Some(this);
+            return;
+        };
+        let plain_change = relative_change(&this, &before, window);
+        // The plain rule's error falls with the square of the cell (midpoint rule over each
+        // cell, the path length linear across it): cancelling that term leaves a higher order.
+        let r2 = (n as f64 / coarse_n as f64).powi(2);
+        let extrapolated: Layers = [0, 1].map(|l| {
+            this[l]
+                .iter()
+                .zip(&before[l])
+                .map(|(fine, coarse)| (r2 * fine - coarse) / (r2 - 1.0))
+                .collect()
+        });
+        let extrapolated_change = self
+            .extrapolated
+            .as_ref()
+            .map(|e| relative_change(&extrapolated, e, window));
+        let plain_ok = error_estimate(plain_change, self.plain_change) <= tolerance;
+        let extrapolated_ok = extrapolated_change
+            .is_some_and(|c| extrapolated_error_estimate(c, self.extrapolated_change) <= tolerance)
+            && extrapolated
+                .iter()
+                .all(|h| h[window.clone()].iter().all(|&v| v >= 0.0));
+        if may_settle && extrapolated_ok {
+            self.kept = Some(extrapolated);
+            return;
+        }
+        if (may_settle && plain_ok) || final_level {
+            self.kept = Some(this);
+            return;
+        }
+        self.plain = Some(this);
+        self.extrapolated = Some(extrapolated);
+        self.plain_change = Some(plain_change);
+        self.extrapolated_change = extrapolated_change;
+    }
+}
+
+/// The L1 difference of `this` and `before` over both layers' bins in `window`, relative to
+/// the mass of `this` there.
+fn relative_change(this: &Layers, before: &Layers, window: &std::ops::Range<usize>) -> f64 {
+    let mut change = 0.0;
+    let mut mass = 0.0;
+    for l in 0..2 {
+        for b in window.clone() {
+            change += (this[l][b] - before[l][b]).abs();
+            mass += this[l][b];
+        }
+    }
+    if change == 0.0 { 0.0 } else { change / mass }
+}
+
+/// The error of the plain histograms of the finer of two grids whose histograms differ by
+/// `change` (relative L1), given the change between the two before (`before`): where halving the
+/// cell has cut the change at least 3 times (second order gives 4: on the TMF8820 plane 3.9-4.7),
+/// the rest of the series of changes is geometric and sums to change / (ratio - 1), the ratio
+/// taken at most 4; otherwise the change itself.
 fn error_estimate(change: f64, before: Option<f64>) -> f64 {
     match before {
         Some(before) if change > 0.0 && before >= 3.0 * change => {
@@ -164,12 +235,35 @@ fn error_estimate(change: f64, before: Option<f64>) -> f64 {
     }
 }
 
-/// The grids per pixel edge the refinement tries: half of `eye_grid` (to compare `eye_grid`
-/// with), `eye_grid`, then doubling, and last `eye_grid * refine` (the cap).
+/// The error of the extrapolated histograms of the finer of two grids, from the change of the
+/// extrapolation between them (`change`) and the one before (`before`). With the square term
+/// cancelled the next is of third order (ratio 8 per halving; on the TMF8820 plane's zones
+/// 5.6-8.3 where the sequence is regular): a ratio of 3 to 16 is taken as convergence, at most
+/// 8, and the rest summed as a geometric series. A ratio above 16 is more than the order
+/// explains, a sign change of the error rather than its end: the change before, over 8 - 1,
+/// stands in for it (on the plane's centre zone the change fell 38 times from grid 32 to 64
+/// while the error fell 1.2 times). Below 3, the change itself.
+fn extrapolated_error_estimate(change: f64, before: Option<f64>) -> f64 {
+    const ORDER_RATIO: f64 = 8.0;
+    match before {
+        Some(before) if before > 16.0 * change => before / (ORDER_RATIO - 1.0),
+        Some(before) if before >= 3.0 * change => {
+            change / ((before / change).min(ORDER_RATIO) - 1.0)
+        }
+        _ => change,
+    }
+}
+
+/// The grids per pixel edge the refinement tries: an eighth, a quarter and half of `eye_grid`
+/// (to compare `eye_grid` with), `eye_grid`, then doubling, and last `eye_grid * refine` (the cap).
 fn grid_levels(eye_grid: usize, refine: usize) -> Vec<usize> {
     let mut levels = Vec::new();
-    if eye_grid >= 2 {
-        levels.push(eye_grid / 2);
+    // Three grids below `eye_grid` where it has them: the extrapolation's error estimate needs
+    // two changes of it, hence four grids, by the time `eye_grid` is reached.
+    for coarser in [8, 4, 2] {
+        if eye_grid >= coarser && eye_grid % coarser == 0 {
+            levels.push(eye_grid / coarser);
+        }
     }
     let mut n = eye_grid;
     while n < eye_grid * refine {

@@ -150,13 +150,23 @@ impl CellSampler<'_, '_> {
             .tess
             .side_at(scene, hit.primitive, point, -dir.direction)?;
         // Footprint of the cell on the hit plane, from the directions at its edge midpoints.
+        // The projection onto the plane needs a direction's line, not its length: on a film
+        // rectangle that is the film point itself, without the normalisation and weight of
+        // `eye_direction` (8 of the 9 directions of a sample).
+        let height = hit.normal.dot(point - eye.position);
         let on_plane = |u: f64, v: f64| {
-            let d = eye_direction(eye, region, u.clamp(0.0, 1.0), v.clamp(0.0, 1.0)).direction;
+            let (u, v) = (u.clamp(0.0, 1.0), v.clamp(0.0, 1.0));
+            let d = match *region {
+                Region::Rect { u0, u1: ue, v0, v1 } => {
+                    eye.forward + eye.right * (u0 + (ue - u0) * u) + eye.up * (v0 + (v1 - v0) * v)
+                }
+                Region::Cone { .. } => eye_direction(eye, region, u, v).direction,
+            };
             let denom = hit.normal.dot(d);
-            if denom.abs() < 1e-12 {
+            if denom * denom < 1e-24 * d.dot(d) {
                 point
             } else {
-                eye.position + d * (hit.normal.dot(point - eye.position) / denom)
+                eye.position + d * (height / denom)
             }
         };
         let h = 0.5 * cell;

@@ -177,19 +177,26 @@ pub fn render(
         &mut stats,
     );
     clock.lap(&mut stats.phases, "tessellation");
+    let one_bounce = matches!(twice, TwiceScattered::Never { .. });
+    // Bounce 1 alone with a refined direct grid traces its own samples: the eye grid's (split
+    // near other surfaces, each tested for the gap) would serve nothing.
+    let samples = if one_bounce && direct::direct_refinement(scene, &tess, settings.eye_grid) > 1 {
+        Vec::new()
+    } else {
+        eye_samples(scene, &tess, settings.eye_grid, EYE_SPLITS, &mut stats)
+    };
     let cx = Context {
         scene,
         settings,
         sides: &tess.sides,
         grid,
-        samples: eye_samples(scene, &tess, settings.eye_grid, EYE_SPLITS, &mut stats),
+        samples,
         lit_senders,
         area_lit: scene.lights.iter().any(|l| matches!(l, Light::Area { .. })),
     };
     // Eye histograms per layer on the grid, folded onto the eye's bins at the end.
     let pixels = scene.eye.layout.count();
     let mut eye_layers = vec![vec![0.0; pixels * grid.len]; settings.max_bounces + 2];
-    let one_bounce = matches!(twice, TwiceScattered::Never { .. });
     let irradiance = direct_light(&cx, &tess, &mut eye_layers, !one_bounce, &mut stats);
     clock.lap(&mut stats.phases, "direct light");
     let (mut stop, contraction) = if let TwiceScattered::Never { shortest_m } = twice {

@@ -121,10 +121,12 @@ pub fn plan(scene: &Scene, settings: &RenderSettings) -> Result<CellsPlan, Rende
     let refine = direct::direct_refinement(scene, &tess, settings.eye_grid);
     let direct_samples = if refine > 1 {
         // Each pixel refines until its error estimate meets the tolerance, which cannot be known
-        // without rendering: the estimate takes grids of half, once and twice --eye-grid (where
-        // 8 of the TMF8820 plane's 9 zones settle), within the cap.
+        // without rendering: the estimate takes grids of an eighth, a quarter, half, once and
+        // twice --eye-grid (8 of the TMF8820 plane's 9 zones settle at once, the centre at
+        // twice), within the cap.
         let g = settings.eye_grid;
-        (pixels * ((g / 2).pow(2) + g * g + (2 * g).pow(2))).min(pixels * (g * refine).pow(2))
+        let tried = (g / 8).pow(2) + (g / 4).pow(2) + (g / 2).pow(2) + g * g + (2 * g).pow(2);
+        (pixels * tried).min(pixels * (g * refine).pow(2))
     } else {
         samples.len()
     };
