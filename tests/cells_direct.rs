@@ -37,6 +37,11 @@ fn the_refined_direct_light_agrees_with_the_fixed_budget_within_the_tolerance() 
         let l1: f64 = a.iter().zip(f).map(|(a, f)| (a - f).abs()).sum();
         let mass: f64 = f.iter().sum();
         assert!(mass > 0.0, "zone {p} sees the plane");
+        // Printed for BENCHMARKS.md (`-- --nocapture`).
+        eprintln!(
+            "zone {p}: relative L1 {:.2e} against the fixed budget",
+            l1 / mass
+        );
         // The accepted grid's error estimate (for its extrapolated histograms: their change from
         // the grid before, over the ratio of the last two changes minus one, third order at
         // most; see direct.rs) is within `tolerance`; against the cap's plain grid the eight outer
