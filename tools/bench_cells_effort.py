@@ -2,13 +2,15 @@
 """Time `tprf render --method cells` on the cases of issue 16 part 3 with two binaries, runs
 interleaved (base, new, base, new, ...), and print the medians and their ratio.
 
-  python3 tools/bench_cells_effort.py BASE_TPRF NEW_TPRF [--reps 7]
+  python3 tools/bench_cells_effort.py BASE_TPRF NEW_TPRF [--reps 7] [--regions]
 
 Each time is the render's own wall time as `tprf render` prints it ("time ... s wall"), so the
 scene load and the output write are outside it; the process's whole time (start to exit, as the
 caller sees it: `time.perf_counter` around the run) is printed beside it. The cases: the TMF8820 plane at the defaults,
 the corner with --max-bounces 1, and the corner with its window cut to 1.40 m (no light
-scattered twice arrives before 1.414 m).
+scattered twice arrives before 1.414 m). With --regions, only the two rooms joined by a doorway
+(scenes/two-rooms.json, visibility by its declared regions) at --cell-size 0.25 --max-bounces 1,
+and the time of its links phase (the one the regions serve) beside the render's.
 """
 import argparse
 import json
@@ -45,7 +47,8 @@ def wall_seconds(binary, args, output):
     m = re.search(r"^time\s+([0-9.]+) s wall", out.stdout + out.stderr, re.M)
     if not m:
         raise SystemExit(f"no wall time in the output of {binary} {args}:\n{out.stderr}")
-    return float(m.group(1)), whole
+    links = re.search(r"^phases\s.*\blinks ([0-9.]+) s", out.stdout + out.stderr, re.M)
+    return float(m.group(1)), whole, float(links.group(1)) if links else float("nan")
 
 
 def main():
@@ -53,6 +56,7 @@ def main():
     p.add_argument("base")
     p.add_argument("new")
     p.add_argument("--reps", type=int, default=7)
+    p.add_argument("--regions", action="store_true")
     a = p.parse_args()
     with tempfile.TemporaryDirectory() as folder:
         cases = [
@@ -63,11 +67,20 @@ def main():
             ),
             ("corner to 1.40 m, defaults", [corner_to_1_40_m(folder)]),
         ]
+        if a.regions:
+            two_rooms = os.path.join(REPO, "scenes", "two-rooms.json")
+            cases = [
+                (
+                    "two-rooms, --cell-size 0.25 --max-bounces 1",
+                    [two_rooms, "--cell-size", "0.25", "--max-bounces", "1"],
+                )
+            ]
         print(
             "| case | base median s | new median s | new / base "
-            "| whole process: base, new median s | new / base |"
+            "| whole process: base, new median s | new / base "
+            "| links phase: base, new median s | new / base |"
         )
-        print("|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|")
         for name, args in cases:
             times = {"base": [], "new": []}
             for _ in range(a.reps):
@@ -76,9 +89,15 @@ def main():
                     times[which].append(
                         wall_seconds(binary, args, os.path.join(folder, "out.json"))
                     )
-            med = {k: [statistics.median(t[i] for t in v) for i in (0, 1)] for k, v in times.items()}
-            (b, bw), (n, nw) = med["base"], med["new"]
-            print(f"| {name} | {b:.3f} | {n:.3f} | {n / b:.3f} | {bw:.3f}, {nw:.3f} | {nw / bw:.3f} |")
+            med = {
+                k: [statistics.median(t[i] for t in v) for i in (0, 1, 2)] for k, v in times.items()
+            }
+            (b, bw, bl), (n, nw, nl) = med["base"], med["new"]
+            links = f"{bl:.3f}, {nl:.3f} | {nl / bl:.3f}" if bl == bl and bl > 0 else "- | -"
+            print(
+                f"| {name} | {b:.3f} | {n:.3f} | {n / b:.3f} | {bw:.3f}, {nw:.3f} | {nw / bw:.3f} "
+                f"| {links} |"
+            )
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ use super::form_factor::point_to_polygon;
 use super::grid::Grid;
 use super::kernel::DelayKernel;
 use super::patches::{Side, Tessellation};
+use super::regions::RegionWalk;
 use super::{EyeSample, area_light_delay_m, light_position, point_light_at, visible};
 use crate::geometry::{Ray, Vec3, surface_offset};
 use crate::render::RenderStats;
@@ -514,10 +515,10 @@ fn direct_at_point(
 /// Patch-averaged irradiance straight from the lights on one side, as a histogram.
 pub fn direct_on_side(
     scene: &Scene,
+    walk: &RegionWalk,
     sides: &[Side],
     side: &Side,
-    origin_m: f64,
-    w: f64,
+    (origin_m, w): (f64, f64),
     out: &mut [f64],
 ) {
     let m = DIRECT_SUBSAMPLES;
@@ -552,7 +553,7 @@ pub fn direct_on_side(
             continue;
         }
         let ff = point_to_polygon(side.center, side.normal, s.polygon());
-        if ff <= 0.0 || !visible(scene, side, s) {
+        if ff <= 0.0 || !visible(scene, walk, side, s) {
             continue;
         }
         let d = (s.center - side.center).length();

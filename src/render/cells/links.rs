@@ -7,6 +7,7 @@ use super::form_factor::{self, point_to_polygon};
 use super::kernel::DelayKernel;
 use super::leaves;
 use super::patches::Side;
+use super::regions::RegionWalk;
 use super::visible;
 use crate::render::RenderStats;
 use crate::scene::Scene;
@@ -195,6 +196,7 @@ fn build_links(
     stats: &mut RenderStats,
 ) -> Vec<Vec<Link>> {
     let rays = std::sync::atomic::AtomicU64::new(0);
+    let walk = RegionWalk::new(scene);
     let links: Vec<Vec<Link>> = (0..receivers.len())
         .into_par_iter()
         .map(|j| {
@@ -222,7 +224,7 @@ fn build_links(
                     continue;
                 }
                 rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                if !visible(scene, rj, si) {
+                if !visible(scene, &walk, rj, si) {
                     continue;
                 }
                 let dist = d.length();

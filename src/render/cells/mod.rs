@@ -55,6 +55,7 @@ pub use patches::Graded;
 use patches::{Side, Tessellation, check_supported};
 pub use plan::{CellsPlan, plan};
 use rayon::prelude::*;
+use regions::RegionWalk;
 use second_bounce::LitSenders;
 use twice_scattered::{TwiceScattered, twice_scattered};
 
@@ -301,6 +302,7 @@ fn direct_light(
         return Vec::new();
     }
     let grid_len = cx.grid.len;
+    let walk = RegionWalk::new(cx.scene);
     let mut irradiance: Vec<f64> = vec![0.0; cx.sides.len() * grid_len];
     irradiance
         .par_chunks_mut(grid_len)
@@ -308,7 +310,14 @@ fn direct_light(
         .for_each(|(j, out)| {
             let side = &cx.sides[j];
             if side.albedo > 0.0 {
-                direct::direct_on_side(cx.scene, cx.sides, side, cx.grid.origin_m, cx.grid.w, out);
+                direct::direct_on_side(
+                    cx.scene,
+                    &walk,
+                    cx.sides,
+                    side,
+                    (cx.grid.origin_m, cx.grid.w),
+                    out,
+                );
             }
         });
     irradiance
@@ -391,9 +400,10 @@ fn sees(scene: &Scene, origin: Vec3, target: Vec3, normal: Vec3) -> bool {
     )
 }
 
-/// Centre-to-centre visibility between two sides (virtual interfaces are transparent).
-pub(super) fn visible(scene: &Scene, a: &Side, b: &Side) -> bool {
-    if let Some(answer) = regions::visible(scene, a, b) {
+/// Centre-to-centre visibility between two sides (virtual interfaces are transparent), through
+/// the declared regions where they decide it (`walk`), else by a ray.
+pub(super) fn visible(scene: &Scene, walk: &RegionWalk, a: &Side, b: &Side) -> bool {
+    if let Some(answer) = regions::visible(scene, walk, a, b) {
         return answer;
     }
     let from = a.center + a.normal * surface_offset(a.center);

@@ -7,11 +7,35 @@ use super::patches::Side;
 use crate::geometry::{Intersector, Ray, Vec3};
 use crate::scene::{Material, Scene};
 
-/// Whether the centres of two facing sides see each other, decided from the declared regions;
-/// `None` when the regions cannot decide (a side outside every region, or a walk that leaves
-/// the declared regions), and the caller casts a ray instead.
-pub fn visible(scene: &Scene, a: &Side, b: &Side) -> Option<bool> {
-    if scene.regions.is_empty() {
+/// The scene's primitives prepared once for the walk (each one's ray test), indexed as
+/// `scene.primitives`; empty where the scene declares no regions. The walk tests every boundary
+/// primitive of each region it passes, for every pair of sides a transfer links: preparing them
+/// there repeated the same set-up for each pair and step.
+pub struct RegionWalk {
+    intersectors: Vec<Intersector>,
+}
+
+impl RegionWalk {
+    pub fn new(scene: &Scene) -> RegionWalk {
+        let intersectors = if scene.regions.is_empty() {
+            Vec::new()
+        } else {
+            scene
+                .primitives
+                .iter()
+                .map(|p| Intersector::new(&p.shape))
+                .collect()
+        };
+        RegionWalk { intersectors }
+    }
+}
+
+/// Whether the centres of two facing sides see each other, decided from the declared regions
+/// (`walk`: the scene's primitives prepared for it); `None` when the regions cannot decide (a
+/// side outside every region, or a walk that leaves the declared regions), and the caller casts
+/// a ray instead.
+pub fn visible(scene: &Scene, walk: &RegionWalk, a: &Side, b: &Side) -> Option<bool> {
+    if scene.regions.is_empty() || walk.intersectors.len() != scene.primitives.len() {
         return None;
     }
     // The same end points as the ray cast it replaces, so both decide grazing cases alike.
@@ -38,11 +62,9 @@ pub fn visible(scene: &Scene, a: &Side, b: &Side) -> Option<bool> {
         let (mut first_wall, mut portal) = (f64::INFINITY, None::<(f64, u32)>);
         for &p in members.iter().filter(|&&p| p != came_through) {
             // The BVH's own test (not the shape's), so both decide grazing cases alike.
-            if let Some(t) = Intersector::new(&scene.primitives[p as usize].shape).distance(
-                &ray,
-                0.0,
-                length * (1.0 - 1e-9),
-            ) {
+            if let Some(t) =
+                walk.intersectors[p as usize].distance(&ray, 0.0, length * (1.0 - 1e-9))
+            {
                 if !is_virtual(p) {
                     first_wall = first_wall.min(t);
                 } else if portal.is_none_or(|(best, _)| t < best) {
