@@ -75,11 +75,17 @@ fn the_refined_direct_light_agrees_with_the_path_tracer() {
         let c: f64 = cells.total[span.clone()].iter().sum();
         let m: f64 = path.total[span.clone()].iter().sum();
         // The path tracer's sigma from the variance of the pixel's sum (its own samples); the
-        // cells' stated error is the tolerance of the pixel's mass (its last two grids agreed
-        // within it in L1, which bounds the change of the sum). Measured: 1e-6 relative, at
-        // a sigma of 3e-8 relative (the stratified sampler is nearly exact on a plane).
+        // cells' stated error is the tolerance of the pixel's mass (its error estimate met it
+        // in L1, which bounds the change of the sum). Measured with the extrapolation (printed
+        // with `-- --nocapture`): within 3.3e-8 relative, |z| <= 1.7 (before it: 1e-6 relative
+        // at a sigma of 3e-8 relative; the stratified sampler is nearly exact on a plane).
         let sigma = path.pixel_sum_variance[p].sqrt();
         let stated = 1e-4 * c;
+        eprintln!(
+            "zone {p}: cells / path - 1 = {:+.2e}, z = {:.2}",
+            c / m - 1.0,
+            (c - m) / sigma
+        );
         assert!(
             (c - m).abs() <= stated + 4.5 * sigma,
             "zone {p}: cells {c:e}, path {m:e} (sigma {sigma:e}, z = {:.2}, relative {:+.2e})",
