@@ -1,5 +1,5 @@
 //! The cells solver's direct light (bounces 0 and 1) refines each pixel's grid of eye directions
-//! only until two successive grids agree within --tol, on scenes/tmf8820-plane.json (nine zones
+//! only until the error estimate of its last grids (plain or extrapolated) is within --tol, on scenes/tmf8820-plane.json (nine zones
 //! over a plane: one bounce, a smooth integrand). Checked against the fixed budget it replaced
 //! (the refinement cap for every pixel, which `--tol 0` reproduces: no two grids agree within
 //! nothing) and against the path tracer, with z scores from the path tracer's variance.
@@ -37,9 +37,17 @@ fn the_refined_direct_light_agrees_with_the_fixed_budget_within_the_tolerance() 
         let l1: f64 = a.iter().zip(f).map(|(a, f)| (a - f).abs()).sum();
         let mass: f64 = f.iter().sum();
         assert!(mass > 0.0, "zone {p} sees the plane");
-        // The accepted grid's error estimate (its change from the one before, over the ratio of
-        // the last two changes minus one: second order, 3.9-4.7 per halving on this scene) is
-        // within `tolerance`; against the cap it differs by 2.2e-5 to 3.8e-5 (measured).
+        // Printed for BENCHMARKS.md (`-- --nocapture`).
+        eprintln!(
+            "zone {p}: relative L1 {:.2e} against the fixed budget",
+            l1 / mass
+        );
+        // The accepted grid's error estimate (for its extrapolated histograms: their change from
+        // the grid before, over the ratio of the last two changes minus one, third order at
+        // most; see direct.rs) is within `tolerance`; against the cap's plain grid the eight outer
+        // zones, kept at grid 64, differ by 7.4e-6 to 6.9e-5 and the centre, kept at 128, by
+        // 4.1e-6 (measured at cells2's first commit from `tprf render --eye-grid 64` and
+        // `--tol 0` outputs, in the eye's bins).
         assert!(
             l1 <= tolerance * mass,
             "zone {p}: relative L1 {:e} against the fixed budget",
@@ -67,11 +75,17 @@ fn the_refined_direct_light_agrees_with_the_path_tracer() {
         let c: f64 = cells.total[span.clone()].iter().sum();
         let m: f64 = path.total[span.clone()].iter().sum();
         // The path tracer's sigma from the variance of the pixel's sum (its own samples); the
-        // cells' stated error is the tolerance of the pixel's mass (its last two grids agreed
-        // within it in L1, which bounds the change of the sum). Measured: 1e-6 relative, at
-        // a sigma of 3e-8 relative (the stratified sampler is nearly exact on a plane).
+        // cells' stated error is the tolerance of the pixel's mass (its error estimate met it
+        // in L1, which bounds the change of the sum). Measured with the extrapolation (printed
+        // with `-- --nocapture`): within 3.3e-8 relative, |z| <= 1.7 (before it: 1e-6 relative
+        // at a sigma of 3e-8 relative; the stratified sampler is nearly exact on a plane).
         let sigma = path.pixel_sum_variance[p].sqrt();
         let stated = 1e-4 * c;
+        eprintln!(
+            "zone {p}: cells / path - 1 = {:+.2e}, z = {:.2}",
+            c / m - 1.0,
+            (c - m) / sigma
+        );
         assert!(
             (c - m).abs() <= stated + 4.5 * sigma,
             "zone {p}: cells {c:e}, path {m:e} (sigma {sigma:e}, z = {:.2}, relative {:+.2e})",

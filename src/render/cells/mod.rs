@@ -55,6 +55,7 @@ pub use patches::Graded;
 use patches::{Side, Tessellation, check_supported};
 pub use plan::{CellsPlan, plan};
 use rayon::prelude::*;
+use regions::RegionWalk;
 use second_bounce::LitSenders;
 use twice_scattered::{TwiceScattered, twice_scattered};
 
@@ -177,19 +178,26 @@ pub fn render(
         &mut stats,
     );
     clock.lap(&mut stats.phases, "tessellation");
+    let one_bounce = matches!(twice, TwiceScattered::Never { .. });
+    // Bounce 1 alone with a refined direct grid traces its own samples: the eye grid's (split
+    // near other surfaces, each tested for the gap) would serve nothing.
+    let samples = if one_bounce && direct::direct_refinement(scene, &tess, settings.eye_grid) > 1 {
+        Vec::new()
+    } else {
+        eye_samples(scene, &tess, settings.eye_grid, EYE_SPLITS, &mut stats)
+    };
     let cx = Context {
         scene,
         settings,
         sides: &tess.sides,
         grid,
-        samples: eye_samples(scene, &tess, settings.eye_grid, EYE_SPLITS, &mut stats),
+        samples,
         lit_senders,
         area_lit: scene.lights.iter().any(|l| matches!(l, Light::Area { .. })),
     };
     // Eye histograms per layer on the grid, folded onto the eye's bins at the end.
     let pixels = scene.eye.layout.count();
     let mut eye_layers = vec![vec![0.0; pixels * grid.len]; settings.max_bounces + 2];
-    let one_bounce = matches!(twice, TwiceScattered::Never { .. });
     let irradiance = direct_light(&cx, &tess, &mut eye_layers, !one_bounce, &mut stats);
     clock.lap(&mut stats.phases, "direct light");
     let (mut stop, contraction) = if let TwiceScattered::Never { shortest_m } = twice {
@@ -294,6 +302,7 @@ fn direct_light(
         return Vec::new();
     }
     let grid_len = cx.grid.len;
+    let walk = RegionWalk::new(cx.scene);
     let mut irradiance: Vec<f64> = vec![0.0; cx.sides.len() * grid_len];
     irradiance
         .par_chunks_mut(grid_len)
@@ -301,7 +310,14 @@ fn direct_light(
         .for_each(|(j, out)| {
             let side = &cx.sides[j];
             if side.albedo > 0.0 {
-                direct::direct_on_side(cx.scene, cx.sides, side, cx.grid.origin_m, cx.grid.w, out);
+                direct::direct_on_side(
+                    cx.scene,
+                    &walk,
+                    cx.sides,
+                    side,
+                    (cx.grid.origin_m, cx.grid.w),
+                    out,
+                );
             }
         });
     irradiance
@@ -384,9 +400,10 @@ fn sees(scene: &Scene, origin: Vec3, target: Vec3, normal: Vec3) -> bool {
     )
 }
 
-/// Centre-to-centre visibility between two sides (virtual interfaces are transparent).
-pub(super) fn visible(scene: &Scene, a: &Side, b: &Side) -> bool {
-    if let Some(answer) = regions::visible(scene, a, b) {
+/// Centre-to-centre visibility between two sides (virtual interfaces are transparent), through
+/// the declared regions where they decide it (`walk`), else by a ray.
+pub(super) fn visible(scene: &Scene, walk: &RegionWalk, a: &Side, b: &Side) -> bool {
+    if let Some(answer) = regions::visible(scene, walk, a, b) {
         return answer;
     }
     let from = a.center + a.normal * surface_offset(a.center);
