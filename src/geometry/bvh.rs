@@ -1,5 +1,7 @@
-//! A bounding-volume hierarchy over primitives, built with binned SAH, for closest and any hits.
+//! A bounding-volume hierarchy over primitives, built with binned SAH and collapsed to a 4-wide
+//! tree, for closest and any hits.
 
+use super::box4::{Box4, EXIT_SLACK, RayF32, f32_at_least};
 use super::intersector::Intersector;
 use super::{Aabb, Hit, Primitive, Ray, Vec3};
 use arrayvec::ArrayVec;
@@ -27,38 +29,115 @@ struct Node {
     count: u32,
 }
 
-/// The hierarchy over a fixed set of primitives (the world owns the primitives).
+/// The hierarchy over a fixed set of primitives (the world owns the primitives): a 4-wide tree
+/// whose inner nodes test their children's boxes together (see box4), made by collapsing a
+/// binary SAH tree, each wide node taking the place of up to three levels of binary ones.
 #[derive(Debug, Clone, Default)]
 pub struct Bvh {
-    nodes: Vec<Node>,
+    /// The root first; empty for no primitives.
+    wide: Vec<WideNode>,
     /// Primitive indices in leaf order.
     order: Vec<u32>,
     /// The ray test of `order[k]` at `k`: a leaf's tests lie side by side.
     tests: Vec<Intersector>,
 }
 
+/// Up to four children: their boxes, and per lane either a wide node (`counts[lane] == 0`,
+/// `children[lane]` its index) or a leaf (`tests[children[lane]..][..counts[lane]]`).
+#[derive(Debug, Clone, Copy)]
+struct WideNode {
+    boxes: Box4,
+    children: [u32; 4],
+    counts: [u32; 4],
+}
+
+/// The binary SAH tree the wide one is collapsed from.
+struct BinaryTree {
+    nodes: Vec<Node>,
+    /// Primitive indices in leaf order.
+    order: Vec<u32>,
+}
+
 impl Bvh {
     /// Build over `primitives[i]` for every `i` in `members`.
     pub fn build(primitives: &[Primitive], members: Vec<u32>) -> Self {
-        let mut bvh = Bvh {
+        if members.is_empty() {
+            return Bvh::default();
+        }
+        let mut binary = BinaryTree {
             nodes: Vec::new(),
             order: members,
-            tests: Vec::new(),
         };
-        if bvh.order.is_empty() {
-            return bvh;
-        }
         let bounds: Vec<Aabb> = primitives.iter().map(|p| p.shape.bounds()).collect();
-        let len = bvh.order.len();
-        bvh.build_node(&bounds, 0, len, 0);
-        bvh.tests = bvh
+        let len = binary.order.len();
+        binary.build_node(&bounds, 0, len, 0);
+        let mut wide = Vec::new();
+        if binary.nodes[0].count > 0 {
+            // A single leaf: a root with one lane.
+            collapse_lanes(&binary.nodes, &[0], &mut wide);
+        } else {
+            collapse(&binary.nodes, 0, &mut wide);
+        }
+        let tests = binary
             .order
             .iter()
             .map(|&p| Intersector::new(&primitives[p as usize].shape))
             .collect();
-        bvh
+        Bvh {
+            wide,
+            order: binary.order,
+            tests,
+        }
     }
+}
 
+/// Append the wide node standing for binary inner node `index` (and, after it, those of its
+/// wide descendants); return its position.
+fn collapse(nodes: &[Node], index: usize, wide: &mut Vec<WideNode>) -> u32 {
+    // Open the inner child of largest surface area until there are four children or only
+    // leaves: the lanes then hold what a ray would most likely have to test anyway.
+    let mut lanes: ArrayVec<usize, 4> = ArrayVec::new();
+    lanes.push(index + 1);
+    lanes.push(nodes[index].offset as usize);
+    while lanes.len() < 4 {
+        let widest = lanes
+            .iter()
+            .enumerate()
+            .filter(|&(_, &n)| nodes[n].count == 0)
+            .max_by(|a, b| {
+                let area = |n: usize| nodes[n].bounds.surface_area();
+                area(*a.1).total_cmp(&area(*b.1))
+            })
+            .map(|(k, _)| k);
+        let Some(k) = widest else { break };
+        let opened = lanes[k];
+        lanes[k] = opened + 1;
+        lanes.push(nodes[opened].offset as usize);
+    }
+    collapse_lanes(nodes, &lanes, wide)
+}
+
+fn collapse_lanes(nodes: &[Node], lanes: &[usize], wide: &mut Vec<WideNode>) -> u32 {
+    let position = wide.len();
+    let boxes: ArrayVec<Aabb, 4> = lanes.iter().map(|&n| nodes[n].bounds).collect();
+    wide.push(WideNode {
+        boxes: Box4::new(&boxes),
+        children: [0; 4],
+        counts: [0; 4],
+    });
+    for (lane, &n) in lanes.iter().enumerate() {
+        let (child, count) = if nodes[n].count > 0 {
+            (nodes[n].offset, nodes[n].count)
+        } else {
+            (collapse(nodes, n, wide), 0)
+        };
+        wide[position].children[lane] = child;
+        wide[position].counts[lane] = count;
+    }
+    position as u32
+}
+
+impl BinaryTree {
     fn build_node(&mut self, bounds: &[Aabb], start: usize, end: usize, depth: usize) -> usize {
         let index = self.nodes.len();
         let node_bounds = self.order[start..end]
@@ -162,7 +241,9 @@ impl Bvh {
         // A flat node (zero area) gives NaN here, which no leaf test accepts: it is split.
         Some((start + mid, TRAVERSAL_COST + best.0 / node.surface_area()))
     }
+}
 
+impl Bvh {
     /// Nearest hit with `t` in `(t_min, t_max)`.
     pub fn closest(
         &self,
@@ -173,107 +254,118 @@ impl Bvh {
     ) -> Option<Hit> {
         let mut best: Option<(f64, u32)> = None;
         let mut limit = t_max;
-        self.traverse(
-            ray,
-            |first, count, _| {
-                for k in first..first + count {
-                    if let Some(t) = self.tests[k].distance(ray, t_min, limit) {
-                        limit = t;
-                        best = Some((t, self.order[k]));
-                    }
+        self.traverse(ray, t_max, true, |first, count| {
+            let tests = &self.tests[first..first + count];
+            for (k, test) in tests.iter().enumerate() {
+                if let Some(t) = test.distance(ray, t_min, limit) {
+                    limit = t;
+                    best = Some((t, (first + k) as u32));
                 }
-                (limit, false)
-            },
-            t_max,
-        );
-        best.map(|(t, p)| Hit {
-            t,
-            normal: primitives[p as usize].shape.normal_at(ray.at(t)),
-            primitive: p,
+            }
+            (limit, false)
+        });
+        best.map(|(t, k)| {
+            let p = self.order[k as usize];
+            Hit {
+                t,
+                normal: primitives[p as usize].shape.normal_at(ray.at(t)),
+                primitive: p,
+            }
         })
     }
 
     /// True if anything lies strictly between `t_min` and `t_max` along the ray.
     pub fn occluded(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
         let mut hit = false;
-        self.traverse(
-            ray,
-            |first, count, limit| {
-                hit = self.tests[first..first + count]
-                    .iter()
-                    .any(|test| test.distance(ray, t_min, limit).is_some());
-                (limit, hit)
-            },
-            t_max,
-        );
+        // Any occluder will do: children are visited in the order they were stored, unsorted.
+        self.traverse(ray, t_max, false, |first, count| {
+            hit = self.tests[first..first + count]
+                .iter()
+                .any(|test| test.distance(ray, t_min, t_max).is_some());
+            (t_max, hit)
+        });
         hit
     }
 
-    /// Visit leaves front to back. `visit(first, count, limit)` returns the new distance limit and
-    /// whether to stop.
+    /// Visit the leaves the ray enters, nearest entry first when `sorted`. `visit(first, count)`
+    /// tests `tests[first..first + count]` and returns the new distance limit and whether to stop.
     fn traverse(
         &self,
         ray: &Ray,
-        mut visit: impl FnMut(usize, usize, f64) -> (f64, bool),
         t_max: f64,
+        sorted: bool,
+        mut visit: impl FnMut(usize, usize) -> (f64, bool),
     ) {
-        if self.nodes.is_empty() {
+        if self.wide.is_empty() {
             return;
         }
-        let inv_dir = ray.direction.recip();
-        let mut limit = t_max;
-        // A node is pushed with the distance at which the ray enters it, so that when it is
-        // popped the test against the shrunken limit is one comparison, not a second slab
-        // test; the slack is the slab test's own (flat boxes). The stack is not zeroed for
-        // every ray (an ArrayVec): on a two-primitive scene that was a tenth of a ray's cost.
-        let slack = 1.0 + 4.0 * f64::EPSILON;
-        let Some(root_entry) = self.nodes[0].bounds.entry(ray.origin, inv_dir, limit) else {
-            return;
-        };
-        let mut stack: ArrayVec<(u32, f64), { STACK_SIZE + 2 }> = ArrayVec::new();
-        stack.push((0, root_entry));
-        while let Some((index, entry)) = stack.pop() {
-            if !(entry <= limit * slack) {
+        let prepared = RayF32::new(ray);
+        let mut limit = f32_at_least(t_max);
+        // A child is pushed with the distance at which the ray enters its box, so that when it
+        // is popped the test against the shrunken limit is one comparison, not a second box
+        // test. The stack is not zeroed for every ray (an ArrayVec): on a two-primitive scene
+        // that was a tenth of a ray's cost.
+        let mut stack: ArrayVec<Pending, { 3 * STACK_SIZE + 4 }> = ArrayVec::new();
+        stack.push(Pending {
+            child: 0,
+            count: 0,
+            entry: 0.0,
+        });
+        while let Some(pending) = stack.pop() {
+            if !(pending.entry <= limit * EXIT_SLACK) {
                 continue;
             }
-            let node = self.nodes[index as usize];
-            if node.count > 0 {
-                let (new_limit, stop) = visit(node.offset as usize, node.count as usize, limit);
-                limit = new_limit;
+            if pending.count > 0 {
+                let (new_limit, stop) = visit(pending.child as usize, pending.count as usize);
                 if stop {
                     return;
                 }
+                limit = f32_at_least(new_limit);
                 continue;
             }
-            let first = index + 1;
-            let second = node.offset;
-            // Push the farther child first so the nearer one is visited first.
-            let d1 = self.nodes[first as usize]
-                .bounds
-                .entry(ray.origin, inv_dir, limit);
-            let d2 = self.nodes[second as usize]
-                .bounds
-                .entry(ray.origin, inv_dir, limit);
-            match (d1, d2) {
-                (Some(a), Some(b)) => {
-                    let (near, far) = if a <= b {
-                        ((first, a), (second, b))
-                    } else {
-                        ((second, b), (first, a))
-                    };
-                    stack.push(far);
-                    stack.push(near);
+            let node = &self.wide[pending.child as usize];
+            let (mut mask, entries) = node.boxes.entries(&prepared, limit);
+            let entries = entries.to_array();
+            // Push the entered children farthest first, so that the nearest is popped first.
+            let mut order: ArrayVec<(f32, u32), 4> = ArrayVec::new();
+            while mask != 0 {
+                let lane = mask.trailing_zeros();
+                mask &= mask - 1;
+                order.push((entries[lane as usize], lane));
+            }
+            if sorted {
+                // Insertion sort, farthest first: at most four entries.
+                for i in 1..order.len() {
+                    let mut j = i;
+                    while j > 0 && order[j - 1].0 < order[j].0 {
+                        order.swap(j - 1, j);
+                        j -= 1;
+                    }
                 }
-                (Some(a), None) => stack.push((first, a)),
-                (None, Some(b)) => stack.push((second, b)),
-                (None, None) => {}
+            }
+            for &(entry, lane) in &order {
+                stack.push(Pending {
+                    child: node.children[lane as usize],
+                    count: node.counts[lane as usize],
+                    entry,
+                });
             }
         }
     }
 
     pub fn node_count(&self) -> usize {
-        self.nodes.len()
+        self.wide.len()
     }
+}
+
+/// A child waiting on the traversal stack.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    /// Wide node index, or a leaf's first test index when `count > 0`.
+    child: u32,
+    count: u32,
+    /// Where the ray enters the child's box (a lower bound to within `EXIT_SLACK`).
+    entry: f32,
 }
 
 #[cfg(test)]
@@ -345,5 +437,175 @@ mod tests {
             hits > 100,
             "the test rays should hit something often ({hits})"
         );
+    }
+
+    /// The nearest hit by the same prepared tests over every primitive, and the index (in
+    /// `bvh.order`) of the first primitive at that distance.
+    fn brute_force(bvh: &Bvh, ray: &Ray, t_max: f64) -> Option<f64> {
+        bvh.tests
+            .iter()
+            .filter_map(|test| test.distance(ray, 0.0, t_max))
+            .min_by(|a, b| a.total_cmp(b))
+    }
+
+    /// Triangle soups with shared vertices and edges (grid meshes, folded, at several scales and
+    /// kilometre offsets) and rays aimed exactly at vertices, edge points and faces, axis-parallel
+    /// rays and rays in a mesh's own plane: the wide BVH's f32 boxes must never lose a hit. The
+    /// brute force runs the very same prepared tests on every primitive, so the nearest distance
+    /// must agree to the bit, and the BVH's primitive must be one that the brute force finds at
+    /// that distance (shared edges tie).
+    #[test]
+    fn wide_bvh_finds_what_a_loop_over_all_primitives_finds() {
+        let mut state = 2024u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64) / (1u64 << 53) as f64
+        };
+        let (mut hits, mut grazing, mut rays_total) = (0, 0, 0);
+        for scene in 0..24 {
+            let scale = [1e-3, 1.0, 1e3][scene % 3];
+            let offset = if scene % 4 == 3 {
+                Vec3::new(2e3, -1e3, 5e2)
+            } else {
+                Vec3::ZERO
+            };
+            let mut prims = Vec::new();
+            let mut vertices = Vec::new();
+            // A folded grid: vertices shared by up to six triangles.
+            let n = 2 + scene % 9;
+            let fold = next();
+            let grid = |i: usize, j: usize| {
+                let (x, y) = (i as f64 / n as f64, j as f64 / n as f64);
+                offset + Vec3::new(x, y, fold * (x - 0.5).abs()) * scale
+            };
+            for i in 0..n {
+                for j in 0..n {
+                    let (a, b, c, d) = (
+                        grid(i, j),
+                        grid(i + 1, j),
+                        grid(i, j + 1),
+                        grid(i + 1, j + 1),
+                    );
+                    for (p0, p1, p2) in [(a, b, d), (a, d, c)] {
+                        prims.push(Shape::Triangle {
+                            p0,
+                            e1: p1 - p0,
+                            e2: p2 - p0,
+                        });
+                    }
+                    vertices.push(a);
+                }
+            }
+            // A soup of random triangles and parallelograms around it, some sharing grid vertices.
+            for k in 0..(20 + 15 * (scene % 5)) {
+                let p0 = if k % 3 == 0 {
+                    vertices[k % vertices.len()]
+                } else {
+                    offset + Vec3::new(next(), next(), next() - 0.5) * scale
+                };
+                let e1 = Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5) * 0.4 * scale;
+                let e2 = Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5) * 0.4 * scale;
+                prims.push(if k % 2 == 0 {
+                    Shape::Triangle { p0, e1, e2 }
+                } else {
+                    Shape::Parallelogram {
+                        corner: p0,
+                        u: e1,
+                        v: e2,
+                    }
+                });
+            }
+            let prims: Vec<Primitive> = prims
+                .into_iter()
+                .map(|shape| Primitive {
+                    shape,
+                    material: 0,
+                    emitter: None,
+                })
+                .collect();
+            let bvh = Bvh::build(&prims, (0..prims.len() as u32).collect());
+            for r in 0..400 {
+                let o =
+                    offset + (Vec3::new(next(), next(), next()) * 2.0 - Vec3::splat(0.5)) * scale;
+                let target = match r % 4 {
+                    // A shared vertex, exactly.
+                    0 => vertices[(next() * vertices.len() as f64) as usize],
+                    // A point of a shared edge.
+                    1 => {
+                        let v = vertices[(next() * vertices.len() as f64) as usize];
+                        v + (grid(1, 1) - grid(0, 0)) * (next() * 0.0 + 0.5)
+                    }
+                    _ => offset + Vec3::new(next(), next(), next() * 0.5) * scale,
+                };
+                let mut ray = Ray::new(o, (target - o).normalize());
+                if r % 9 == 0 {
+                    // Axis-parallel: reciprocals of zero.
+                    ray.direction = Vec3::new(0.0, 0.0, if next() < 0.5 { 1.0 } else { -1.0 });
+                }
+                if r % 11 == 0 {
+                    // In the grid's plane z = offset.z (its unfolded edge row), along a mesh line.
+                    ray = Ray::new(Vec3::new(o.x, offset.y, offset.z), Vec3::X);
+                    grazing += 1;
+                }
+                rays_total += 1;
+                for t_max in [f64::INFINITY, 0.7 * scale] {
+                    let brute = brute_force(&bvh, &ray, t_max);
+                    let fast = bvh.closest(&prims, &ray, 0.0, t_max);
+                    match (brute, &fast) {
+                        (Some(t), Some(hit)) => {
+                            assert_eq!(t.to_bits(), hit.t.to_bits(), "scene {scene}, ray {r}");
+                            let k = bvh.order.iter().position(|&p| p == hit.primitive).unwrap();
+                            assert_eq!(bvh.tests[k].distance(&ray, 0.0, t_max), Some(t));
+                            hits += 1;
+                        }
+                        (None, None) => {}
+                        _ => panic!("scene {scene}, ray {r}: brute {brute:?}, bvh {fast:?}"),
+                    }
+                    assert_eq!(
+                        bvh.occluded(&ray, 0.0, t_max),
+                        brute.is_some(),
+                        "scene {scene}, ray {r}, t_max {t_max}"
+                    );
+                    // A shadow ray stopping just short of the nearest hit sees nothing nearer.
+                    if let Some(t) = brute {
+                        assert_eq!(
+                            bvh.occluded(&ray, 0.0, t),
+                            brute_force(&bvh, &ray, t).is_some()
+                        );
+                    }
+                }
+            }
+        }
+        assert!(
+            hits > 3000 && grazing > 500,
+            "{hits} hits, {grazing} grazing of {rays_total}"
+        );
+    }
+
+    /// A tree over one primitive (a root with one leaf lane) and over none.
+    #[test]
+    fn tiny_trees() {
+        let quad = Primitive {
+            shape: Shape::Parallelogram {
+                corner: Vec3::new(1.0, -1.0, -1.0),
+                u: Vec3::new(0.0, 2.0, 0.0),
+                v: Vec3::new(0.0, 0.0, 2.0),
+            },
+            material: 0,
+            emitter: None,
+        };
+        let bvh = Bvh::build(&[quad], vec![0]);
+        assert_eq!(bvh.node_count(), 1);
+        let ray = Ray::new(Vec3::ZERO, Vec3::X);
+        assert_eq!(
+            bvh.closest(&[quad], &ray, 0.0, f64::INFINITY).unwrap().t,
+            1.0
+        );
+        assert!(bvh.occluded(&ray, 0.0, 2.0) && !bvh.occluded(&ray, 0.0, 0.5));
+        let empty = Bvh::build(&[quad], vec![]);
+        assert!(empty.closest(&[quad], &ray, 0.0, f64::INFINITY).is_none());
+        assert!(!empty.occluded(&ray, 0.0, f64::INFINITY));
     }
 }

@@ -4,6 +4,7 @@
 //! which f32 (about 6e-5 relative) cannot give.
 
 mod aabb;
+mod box4;
 mod bvh;
 mod intersector;
 mod pose;
