@@ -18,9 +18,10 @@ use super::{Aabb, Ray};
 use glam::Vec4;
 
 /// The exit distance is stretched by this factor before it is compared with the entry. The
-/// entry and the exit each carry at most about three f32 roundings (relative 2^-24 each), so
-/// the exact test's `entry <= exit` implies the computed `entry <= exit * (1 + 6 * 2^-24)`;
-/// 2^-20 leaves room for the product by this factor itself.
+/// entry and the exit each carry at most about three f32 roundings (relative 2^-24 each; the
+/// distance limit, rounded to nearest f32, one), so the exact test's `entry <= exit` implies
+/// the computed `entry <= exit * (1 + 6 * 2^-24)`; 2^-20 leaves room for the product by this
+/// factor itself. The traversal's pop-time test `entry <= limit * EXIT_SLACK` is covered alike.
 pub const EXIT_SLACK: f32 = 1.0 + 1.0 / (1u32 << 20) as f32;
 
 /// Four boxes, one per lane; unused lanes are masked off.
@@ -115,7 +116,7 @@ pub fn f32_at_most(x: f64) -> f32 {
 }
 
 /// The smallest f32 not below `x`.
-pub fn f32_at_least(x: f64) -> f32 {
+pub(crate) fn f32_at_least(x: f64) -> f32 {
     let r = x as f32;
     if (r as f64) < x { r.next_up() } else { r }
 }

@@ -1,7 +1,8 @@
 //! A bounding-volume hierarchy over primitives, built with binned SAH and collapsed to a 4-wide
 //! tree, for closest and any hits.
 
-use super::box4::{Box4, EXIT_SLACK, RayF32, f32_at_least};
+use super::box4::{Box4, EXIT_SLACK, RayF32};
+use super::flat4::Flat4;
 use super::intersector::Intersector;
 use super::{Aabb, Hit, Primitive, Ray, Vec3};
 use arrayvec::ArrayVec;
@@ -36,14 +37,25 @@ struct Node {
 pub struct Bvh {
     /// The root first; empty for no primitives.
     wide: Vec<WideNode>,
-    /// Primitive indices in leaf order.
-    order: Vec<u32>,
-    /// The ray test of `order[k]` at `k`: a leaf's tests lie side by side.
-    tests: Vec<Intersector>,
+    /// The leaves' primitives in groups of four: a leaf is a run of groups.
+    groups: Vec<Group>,
+    /// The primitive in each lane of each group, `slots[4 g + lane]` (`u32::MAX` if unused).
+    slots: Vec<u32>,
+    /// The tests of the primitives that are not flat (spheres), with their slots; each group
+    /// points at its own run.
+    curved: Vec<(u32, Intersector)>,
+}
+
+/// Up to four primitives of a leaf: the flat ones tested together, the others one by one.
+#[derive(Debug, Clone, Copy)]
+struct Group {
+    flat: Flat4,
+    curved_first: u32,
+    curved_count: u32,
 }
 
 /// Up to four children: their boxes, and per lane either a wide node (`counts[lane] == 0`,
-/// `children[lane]` its index) or a leaf (`tests[children[lane]..][..counts[lane]]`).
+/// `children[lane]` its index) or a leaf (`groups[children[lane]..][..counts[lane]]`).
 #[derive(Debug, Clone, Copy)]
 struct WideNode {
     boxes: Box4,
@@ -78,16 +90,51 @@ impl Bvh {
         } else {
             collapse(&binary.nodes, 0, &mut wide);
         }
-        let tests = binary
-            .order
+        let mut bvh = Bvh {
+            wide,
+            groups: Vec::new(),
+            slots: Vec::new(),
+            curved: Vec::new(),
+        };
+        // The collapse left leaves as runs of `binary.order`; make them runs of groups.
+        for node in 0..bvh.wide.len() {
+            for lane in 0..4 {
+                let count = bvh.wide[node].counts[lane] as usize;
+                if count == 0 {
+                    continue;
+                }
+                let first = bvh.wide[node].children[lane] as usize;
+                let members = &binary.order[first..first + count];
+                let first_group = bvh.groups.len() as u32;
+                for chunk in members.chunks(4) {
+                    bvh.push_group(primitives, chunk);
+                }
+                bvh.wide[node].children[lane] = first_group;
+                bvh.wide[node].counts[lane] = bvh.groups.len() as u32 - first_group;
+            }
+        }
+        bvh
+    }
+
+    fn push_group(&mut self, primitives: &[Primitive], members: &[u32]) {
+        let tests: ArrayVec<Intersector, 4> = members
             .iter()
             .map(|&p| Intersector::new(&primitives[p as usize].shape))
             .collect();
-        Bvh {
-            wide,
-            order: binary.order,
-            tests,
+        let curved_first = self.curved.len() as u32;
+        let base = self.slots.len() as u32;
+        for (lane, test) in tests.iter().enumerate() {
+            if let Intersector::Other(_) = test {
+                self.curved.push((base + lane as u32, *test));
+            }
         }
+        self.slots.extend(members);
+        self.slots.resize(base as usize + 4, u32::MAX);
+        self.groups.push(Group {
+            flat: Flat4::new(&tests),
+            curved_first,
+            curved_count: self.curved.len() as u32 - curved_first,
+        });
     }
 }
 
@@ -252,20 +299,34 @@ impl Bvh {
         t_min: f64,
         t_max: f64,
     ) -> Option<Hit> {
-        let mut best: Option<(f64, u32)> = None;
+        let mut best: Option<(f64, usize)> = None;
         let mut limit = t_max;
         self.traverse(ray, t_max, true, |first, count| {
-            let tests = &self.tests[first..first + count];
-            for (k, test) in tests.iter().enumerate() {
-                if let Some(t) = test.distance(ray, t_min, limit) {
-                    limit = t;
-                    best = Some((t, (first + k) as u32));
+            for (g, group) in self.groups[first..first + count].iter().enumerate() {
+                let slot = 4 * (first + g);
+                let (mut planes, t) = group.flat.plane_distances(ray, t_min, limit);
+                // Lane by lane with the limit shrinking, as one primitive after the other:
+                // of equal distances the first lane's wins.
+                while planes != 0 {
+                    let lane = planes.trailing_zeros() as usize;
+                    planes &= planes - 1;
+                    if t[lane] < limit && group.flat.inside(lane, ray, t[lane]) {
+                        limit = t[lane];
+                        best = Some((limit, slot + lane));
+                    }
+                }
+                for &(slot, test) in group.curved(&self.curved) {
+                    // (An empty run for most groups: a scene without spheres pays a comparison.)
+                    if let Some(t) = test.distance(ray, t_min, limit) {
+                        limit = t;
+                        best = Some((t, slot as usize));
+                    }
                 }
             }
             (limit, false)
         });
-        best.map(|(t, k)| {
-            let p = self.order[k as usize];
+        best.map(|(t, slot)| {
+            let p = self.slots[slot];
             Hit {
                 t,
                 normal: primitives[p as usize].shape.normal_at(ray.at(t)),
@@ -279,9 +340,13 @@ impl Bvh {
         let mut hit = false;
         // Any occluder will do: children are visited in the order they were stored, unsorted.
         self.traverse(ray, t_max, false, |first, count| {
-            hit = self.tests[first..first + count]
-                .iter()
-                .any(|test| test.distance(ray, t_min, t_max).is_some());
+            hit = self.groups[first..first + count].iter().any(|group| {
+                group.flat.any_hit(ray, t_min, t_max)
+                    || group
+                        .curved(&self.curved)
+                        .iter()
+                        .any(|(_, test)| test.distance(ray, t_min, t_max).is_some())
+            });
             (t_max, hit)
         });
         hit
@@ -300,7 +365,8 @@ impl Bvh {
             return;
         }
         let prepared = RayF32::new(ray);
-        let mut limit = f32_at_least(t_max);
+        // Rounded to nearest: one relative rounding, which `EXIT_SLACK` allows for.
+        let mut limit = t_max as f32;
         // A child is pushed with the distance at which the ray enters its box, so that when it
         // is popped the test against the shrunken limit is one comparison, not a second box
         // test. The stack is not zeroed for every ray (an ArrayVec): on a two-primitive scene
@@ -320,30 +386,29 @@ impl Bvh {
                 if stop {
                     return;
                 }
-                limit = f32_at_least(new_limit);
+                limit = new_limit as f32;
                 continue;
             }
             let node = &self.wide[pending.child as usize];
             let (mut mask, entries) = node.boxes.entries(&prepared, limit);
             let entries = entries.to_array();
             // Push the entered children farthest first, so that the nearest is popped first.
-            let mut order: ArrayVec<(f32, u32), 4> = ArrayVec::new();
+            // Insertion into a list kept farthest first (when sorted): at most four entries.
+            let mut far_first = [(0.0f32, 0u32); 4];
+            let mut entered = 0;
             while mask != 0 {
                 let lane = mask.trailing_zeros();
                 mask &= mask - 1;
-                order.push((entries[lane as usize], lane));
-            }
-            if sorted {
-                // Insertion sort, farthest first: at most four entries.
-                for i in 1..order.len() {
-                    let mut j = i;
-                    while j > 0 && order[j - 1].0 < order[j].0 {
-                        order.swap(j - 1, j);
-                        j -= 1;
-                    }
+                let entry = entries[lane as usize & 3];
+                let mut j = entered;
+                while sorted && j > 0 && far_first[j - 1].0 < entry {
+                    far_first[j] = far_first[j - 1];
+                    j -= 1;
                 }
+                far_first[j] = (entry, lane);
+                entered += 1;
             }
-            for &(entry, lane) in &order {
+            for &(entry, lane) in &far_first[..entered] {
                 stack.push(Pending {
                     child: node.children[lane as usize],
                     count: node.counts[lane as usize],
@@ -358,10 +423,20 @@ impl Bvh {
     }
 }
 
+impl Group {
+    #[inline]
+    fn curved<'a>(&self, bvh_curved: &'a [(u32, Intersector)]) -> &'a [(u32, Intersector)] {
+        if self.curved_count == 0 {
+            return &[];
+        }
+        &bvh_curved[self.curved_first as usize..][..self.curved_count as usize]
+    }
+}
+
 /// A child waiting on the traversal stack.
 #[derive(Debug, Clone, Copy)]
 struct Pending {
-    /// Wide node index, or a leaf's first test index when `count > 0`.
+    /// Wide node index, or a leaf's first group when `count > 0`.
     child: u32,
     count: u32,
     /// Where the ray enters the child's box (a lower bound to within `EXIT_SLACK`).
@@ -439,10 +514,9 @@ mod tests {
         );
     }
 
-    /// The nearest hit by the same prepared tests over every primitive, and the index (in
-    /// `bvh.order`) of the first primitive at that distance.
-    fn brute_force(bvh: &Bvh, ray: &Ray, t_max: f64) -> Option<f64> {
-        bvh.tests
+    /// The nearest hit by the same prepared tests over every primitive.
+    fn brute_force(tests: &[Intersector], ray: &Ray, t_max: f64) -> Option<f64> {
+        tests
             .iter()
             .filter_map(|test| test.distance(ray, 0.0, t_max))
             .min_by(|a, b| a.total_cmp(b))
@@ -517,6 +591,13 @@ mod tests {
                     }
                 });
             }
+            // Spheres share the leaves' groups with flat primitives but are tested aside.
+            for _ in 0..(scene % 3) {
+                prims.push(Shape::Sphere {
+                    center: offset + Vec3::new(next(), next(), next() * 0.5) * scale,
+                    radius: 0.1 * scale,
+                });
+            }
             let prims: Vec<Primitive> = prims
                 .into_iter()
                 .map(|shape| Primitive {
@@ -526,6 +607,8 @@ mod tests {
                 })
                 .collect();
             let bvh = Bvh::build(&prims, (0..prims.len() as u32).collect());
+            let tests: Vec<Intersector> =
+                prims.iter().map(|p| Intersector::new(&p.shape)).collect();
             for r in 0..400 {
                 let o =
                     offset + (Vec3::new(next(), next(), next()) * 2.0 - Vec3::splat(0.5)) * scale;
@@ -551,13 +634,13 @@ mod tests {
                 }
                 rays_total += 1;
                 for t_max in [f64::INFINITY, 0.7 * scale] {
-                    let brute = brute_force(&bvh, &ray, t_max);
+                    let brute = brute_force(&tests, &ray, t_max);
                     let fast = bvh.closest(&prims, &ray, 0.0, t_max);
                     match (brute, &fast) {
                         (Some(t), Some(hit)) => {
                             assert_eq!(t.to_bits(), hit.t.to_bits(), "scene {scene}, ray {r}");
-                            let k = bvh.order.iter().position(|&p| p == hit.primitive).unwrap();
-                            assert_eq!(bvh.tests[k].distance(&ray, 0.0, t_max), Some(t));
+                            let test = tests[hit.primitive as usize];
+                            assert_eq!(test.distance(&ray, 0.0, t_max), Some(t));
                             hits += 1;
                         }
                         (None, None) => {}
@@ -572,7 +655,7 @@ mod tests {
                     if let Some(t) = brute {
                         assert_eq!(
                             bvh.occluded(&ray, 0.0, t),
-                            brute_force(&bvh, &ray, t).is_some()
+                            brute_force(&tests, &ray, t).is_some()
                         );
                     }
                 }

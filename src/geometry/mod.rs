@@ -6,6 +6,8 @@
 mod aabb;
 mod box4;
 mod bvh;
+mod f64x4;
+mod flat4;
 mod intersector;
 mod pose;
 mod primitive;
