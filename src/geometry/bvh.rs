@@ -44,6 +44,8 @@ pub struct Bvh {
     /// The tests of the primitives that are not flat (spheres), with their slots; each group
     /// points at its own run.
     curved: Vec<(u32, Intersector)>,
+    /// The groups of the only leaf, when the tree is one leaf.
+    single_leaf: Option<(u32, u32)>,
 }
 
 /// Up to four primitives of a leaf: the flat ones tested together, the others one by one.
@@ -95,6 +97,7 @@ impl Bvh {
             groups: Vec::new(),
             slots: Vec::new(),
             curved: Vec::new(),
+            single_leaf: None,
         };
         // The collapse left leaves as runs of `binary.order`; make them runs of groups.
         for node in 0..bvh.wide.len() {
@@ -112,6 +115,9 @@ impl Bvh {
                 bvh.wide[node].children[lane] = first_group;
                 bvh.wide[node].counts[lane] = bvh.groups.len() as u32 - first_group;
             }
+        }
+        if binary.nodes[0].count > 0 {
+            bvh.single_leaf = Some((bvh.wide[0].children[0], bvh.wide[0].counts[0]));
         }
         bvh
     }
@@ -301,30 +307,24 @@ impl Bvh {
     ) -> Option<Hit> {
         let mut best: Option<(f64, usize)> = None;
         let mut limit = t_max;
-        self.traverse(ray, t_max, true, |first, count| {
-            for (g, group) in self.groups[first..first + count].iter().enumerate() {
-                let slot = 4 * (first + g);
-                let (mut planes, t) = group.flat.plane_distances(ray, t_min, limit);
-                // Lane by lane with the limit shrinking, as one primitive after the other:
-                // of equal distances the first lane's wins.
-                while planes != 0 {
-                    let lane = planes.trailing_zeros() as usize;
-                    planes &= planes - 1;
-                    if t[lane] < limit && group.flat.inside(lane, ray, t[lane]) {
-                        limit = t[lane];
-                        best = Some((limit, slot + lane));
-                    }
-                }
-                for &(slot, test) in group.curved(&self.curved) {
-                    // (An empty run for most groups: a scene without spheres pays a comparison.)
-                    if let Some(t) = test.distance(ray, t_min, limit) {
-                        limit = t;
-                        best = Some((t, slot as usize));
-                    }
-                }
-            }
-            (limit, false)
-        });
+        match self.single_leaf {
+            // One leaf for the whole scene (a few primitives) is tested without its box, which
+            // would only spare the tests of rays that miss everything at the price of preparing
+            // every ray for the box test (callgrind on the two-quad corner: a third more
+            // instructions per ray).
+            Some((first, count)) => self.nearest_in(
+                first as usize,
+                count as usize,
+                ray,
+                t_min,
+                &mut limit,
+                &mut best,
+            ),
+            None => self.traverse(ray, t_max, true, |first, count| {
+                self.nearest_in(first, count, ray, t_min, &mut limit, &mut best);
+                (limit, false)
+            }),
+        }
         best.map(|(t, slot)| {
             let p = self.slots[slot];
             Hit {
@@ -337,19 +337,63 @@ impl Bvh {
 
     /// True if anything lies strictly between `t_min` and `t_max` along the ray.
     pub fn occluded(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
+        if let Some((first, count)) = self.single_leaf {
+            return self.any_in(first as usize, count as usize, ray, t_min, t_max);
+        }
         let mut hit = false;
         // Any occluder will do: children are visited in the order they were stored, unsorted.
         self.traverse(ray, t_max, false, |first, count| {
-            hit = self.groups[first..first + count].iter().any(|group| {
-                group.flat.any_hit(ray, t_min, t_max)
-                    || group
-                        .curved(&self.curved)
-                        .iter()
-                        .any(|(_, test)| test.distance(ray, t_min, t_max).is_some())
-            });
+            hit = self.any_in(first, count, ray, t_min, t_max);
             (t_max, hit)
         });
         hit
+    }
+
+    /// The nearest hit in `groups[first..first + count]` nearer than `limit`: it becomes `best`
+    /// (distance and slot) and the new `limit`.
+    #[inline(always)]
+    fn nearest_in(
+        &self,
+        first: usize,
+        count: usize,
+        ray: &Ray,
+        t_min: f64,
+        limit: &mut f64,
+        best: &mut Option<(f64, usize)>,
+    ) {
+        for (g, group) in self.groups[first..first + count].iter().enumerate() {
+            let slot = 4 * (first + g);
+            let (mut planes, t) = group.flat.plane_distances(ray, t_min, *limit);
+            // Lane by lane with the limit shrinking, as one primitive after the other: of equal
+            // distances the first lane's wins.
+            while planes != 0 {
+                let lane = planes.trailing_zeros() as usize;
+                planes &= planes - 1;
+                if t[lane] < *limit && group.flat.inside(lane, ray, t[lane]) {
+                    *limit = t[lane];
+                    *best = Some((*limit, slot + lane));
+                }
+            }
+            for &(slot, test) in group.curved(&self.curved) {
+                // (An empty run for most groups: a scene without spheres pays a comparison.)
+                if let Some(t) = test.distance(ray, t_min, *limit) {
+                    *limit = t;
+                    *best = Some((t, slot as usize));
+                }
+            }
+        }
+    }
+
+    /// Whether anything in `groups[first..first + count]` is hit in `(t_min, t_max)`.
+    #[inline(always)]
+    fn any_in(&self, first: usize, count: usize, ray: &Ray, t_min: f64, t_max: f64) -> bool {
+        self.groups[first..first + count].iter().any(|group| {
+            group.flat.any_hit(ray, t_min, t_max)
+                || group
+                    .curved(&self.curved)
+                    .iter()
+                    .any(|(_, test)| test.distance(ray, t_min, t_max).is_some())
+        })
     }
 
     /// Visit the leaves the ray enters, nearest entry first when `sorted`. `visit(first, count)`

@@ -42,8 +42,6 @@ mod imp {
     lanewise!(div, _mm_div_pd, Lanes);
     lanewise!(gt, _mm_cmpgt_pd, Mask);
     lanewise!(lt, _mm_cmplt_pd, Mask);
-    lanewise!(ge, _mm_cmpge_pd, Mask);
-    lanewise!(le, _mm_cmple_pd, Mask);
     #[inline(always)]
     pub fn and(a: Mask, b: Mask) -> Mask {
         unsafe { Mask([_mm_and_pd(a.0[0], b.0[0]), _mm_and_pd(a.0[1], b.0[1])]) }
@@ -84,8 +82,6 @@ mod imp {
     lanewise!(div, /, Lanes);
     lanewise!(gt, >, Mask);
     lanewise!(lt, <, Mask);
-    lanewise!(ge, >=, Mask);
-    lanewise!(le, <=, Mask);
     #[inline(always)]
     pub fn and(a: Mask, b: Mask) -> Mask {
         Mask(std::array::from_fn(|k| a.0[k] & b.0[k]))
@@ -122,14 +118,6 @@ impl F64x4 {
     #[inline(always)]
     pub fn lt(self, other: F64x4) -> Mask4 {
         Mask4(imp::lt(self.0, other.0))
-    }
-    #[inline(always)]
-    pub fn ge(self, other: F64x4) -> Mask4 {
-        Mask4(imp::ge(self.0, other.0))
-    }
-    #[inline(always)]
-    pub fn le(self, other: F64x4) -> Mask4 {
-        Mask4(imp::le(self.0, other.0))
     }
 }
 
@@ -197,12 +185,11 @@ mod tests {
             |f: fn(f64, f64) -> bool| (0..4).fold(0, |m, k| m | ((f(xs[k], ys[k]) as u32) << k));
         assert_eq!(a.gt(b).bits(), mask(|x, y| x > y));
         assert_eq!(a.lt(b).bits(), mask(|x, y| x < y));
-        assert_eq!(a.ge(b).bits(), mask(|x, y| x >= y));
-        assert_eq!(a.le(b).bits(), mask(|x, y| x <= y));
-        assert_eq!((a.ge(b) & a.le(b)).bits(), mask(|x, y| x == y));
+        assert_eq!((a.gt(b) & b.gt(a)).bits(), 0);
+        assert_eq!((a.gt(b) & a.gt(b)).bits(), mask(|x, y| x > y));
         // inf - inf is NaN: every comparison false.
         let nan = a - b;
-        assert_eq!(nan.ge(nan).bits() & 0b0100, 0);
+        assert_eq!((nan.gt(b).bits() | nan.lt(b).bits()) & 0b0100, 0);
         assert_eq!(F64x4::splat(2.0).to_array(), [2.0; 4]);
     }
 }

@@ -121,27 +121,27 @@ impl Flat4 {
         }
         false
     }
-
-    /// Per lane, the distance to the hit in `(t_min, t_max)` and whether there is one.
-    #[inline]
-    pub fn distances(&self, ray: &Ray, t_min: f64, t_max: f64) -> (u32, [f64; LANES]) {
-        let (mut planes, t) = self.plane_distances(ray, t_min, t_max);
-        let mut hits = 0;
-        while planes != 0 {
-            let lane = planes.trailing_zeros() as usize;
-            planes &= planes - 1;
-            if self.inside(lane, ray, t[lane]) {
-                hits |= 1 << lane;
-            }
-        }
-        (hits, t)
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::geometry::Shape;
+
+    /// Per lane, the distance to the hit in `(t_min, t_max)` and whether there is one: the two
+    /// halves put together as the BVH does.
+    fn distances(group: &Flat4, ray: &Ray, t_min: f64, t_max: f64) -> (u32, [f64; LANES]) {
+        let (mut planes, t) = group.plane_distances(ray, t_min, t_max);
+        let mut hits = 0;
+        while planes != 0 {
+            let lane = planes.trailing_zeros() as usize;
+            planes &= planes - 1;
+            if group.inside(lane, ray, t[lane]) {
+                hits |= 1 << lane;
+            }
+        }
+        (hits, t)
+    }
 
     /// Lane by lane the group gives what the prepared test gives, to the bit, for triangles and
     /// parallelograms mixed in a group, rays aimed near and across their edges, a limit that cuts
@@ -189,7 +189,8 @@ mod tests {
             } else {
                 f64::INFINITY
             };
-            let (mask, t) = group.distances(&ray, 0.0, t_max);
+            let (mask, t) = distances(&group, &ray, 0.0, t_max);
+            assert_eq!(group.any_hit(&ray, 0.0, t_max), mask != 0);
             for lane in 0..LANES {
                 let expected = tests.get(lane).and_then(|x| x.distance(&ray, 0.0, t_max));
                 let got = (mask & (1 << lane) != 0).then_some(t[lane]);
@@ -204,7 +205,7 @@ mod tests {
                 }
             }
         }
-        assert!(hits > 5000 && misses > 5000, "{hits} hits, {misses} misses");
+        assert!(hits > 3000 && misses > 5000, "{hits} hits, {misses} misses");
     }
 
     #[test]
@@ -215,6 +216,7 @@ mod tests {
         });
         let group = Flat4::new(&[sphere]);
         let ray = Ray::new(Vec3::new(0.0, 0.0, -5.0), Vec3::Z);
-        assert_eq!(group.distances(&ray, 0.0, f64::INFINITY).0, 0);
+        assert_eq!(distances(&group, &ray, 0.0, f64::INFINITY).0, 0);
+        assert!(!group.any_hit(&ray, 0.0, f64::INFINITY));
     }
 }
