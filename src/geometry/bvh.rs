@@ -387,13 +387,18 @@ impl Bvh {
     /// Whether anything in `groups[first..first + count]` is hit in `(t_min, t_max)`.
     #[inline(always)]
     fn any_in(&self, first: usize, count: usize, ray: &Ray, t_min: f64, t_max: f64) -> bool {
-        self.groups[first..first + count].iter().any(|group| {
-            group.flat.any_hit(ray, t_min, t_max)
-                || group
-                    .curved(&self.curved)
-                    .iter()
-                    .any(|(_, test)| test.distance(ray, t_min, t_max).is_some())
-        })
+        // A plain loop: as `Iterator::any` over the groups it was not inlined (callgrind).
+        for group in &self.groups[first..first + count] {
+            if group.flat.any_hit(ray, t_min, t_max) {
+                return true;
+            }
+            for (_, test) in group.curved(&self.curved) {
+                if test.distance(ray, t_min, t_max).is_some() {
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     /// Visit the leaves the ray enters, nearest entry first when `sorted`. `visit(first, count)`
