@@ -4,7 +4,10 @@
 //! which f32 (about 6e-5 relative) cannot give.
 
 mod aabb;
+mod box4;
 mod bvh;
+mod f64x4;
+mod flat4;
 mod intersector;
 mod pose;
 mod primitive;
