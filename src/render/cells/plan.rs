@@ -121,12 +121,14 @@ pub fn plan(scene: &Scene, settings: &RenderSettings) -> Result<CellsPlan, Rende
     let refine = direct::direct_refinement(scene, &tess, settings.eye_grid);
     let direct_samples = if refine > 1 {
         // Each pixel refines until its error estimate meets the tolerance, which cannot be known
-        // without rendering: the estimate takes grids of an eighth, a quarter, half, once and
-        // twice --eye-grid (8 of the TMF8820 plane's 9 zones settle at once, the centre at
-        // twice), within the cap.
+        // without rendering: every pixel traces the grids of an eighth, a quarter, half and once
+        // --eye-grid before it may settle, and the estimate lets a quarter of them go on to
+        // twice --eye-grid (on the TMF8820 plane 8 of the 9 zones settle at once and the centre
+        // at twice: 65 344 rays traced against this estimate's 98 112), within the cap.
         let g = settings.eye_grid;
-        let tried = (g / 8).pow(2) + (g / 4).pow(2) + (g / 2).pow(2) + g * g + (2 * g).pow(2);
-        (pixels * tried).min(pixels * (g * refine).pow(2))
+        let before_settling = (g / 8).pow(2) + (g / 4).pow(2) + (g / 2).pow(2) + g * g;
+        let tried = pixels * before_settling + pixels.div_ceil(4) * (2 * g).pow(2);
+        tried.min(pixels * (g * refine).pow(2))
     } else {
         samples.len()
     };
