@@ -126,13 +126,6 @@ mod tests {
     use super::*;
     use crate::geometry::Vec3;
 
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64) / (1u64 << 53) as f64
-    }
-
     #[test]
     fn outward_rounding_brackets_the_value() {
         for x in [0.1, -0.1, 1.0, 1e-40, -3.3e5, 1234.5678, f64::INFINITY] {
@@ -153,11 +146,10 @@ mod tests {
     /// plane or edges, where the margin is zero, are entered too.
     #[test]
     fn no_box_the_exact_test_enters_is_missed() {
-        let mut s = 7u64;
+        let mut next = crate::geometry::test_stream::uniforms(7);
         let mut entered = 0;
         for k in 0..50_000 {
             let scale = [1e-3, 1.0, 1e3][k % 3];
-            let mut next = || lcg(&mut s);
             let mut boxes = Vec::new();
             for _ in 0..4 {
                 let a = Vec3::new(next(), next(), next()) * 2.0 - Vec3::ONE;

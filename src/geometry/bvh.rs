@@ -501,13 +501,7 @@ mod tests {
     /// triangles: the BVH is an acceleration, never a change of answer.
     #[test]
     fn bvh_agrees_with_brute_force() {
-        let mut state = 12345u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64) / (1u64 << 53) as f64
-        };
+        let mut next = crate::geometry::test_stream::uniforms(12345);
         let mut prims = Vec::new();
         for _ in 0..500 {
             let p0 = Vec3::new(next(), next(), next()) * 10.0;
@@ -579,13 +573,7 @@ mod tests {
     /// that distance (shared edges tie).
     #[test]
     fn wide_bvh_finds_what_a_loop_over_all_primitives_finds() {
-        let mut state = 2024u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64) / (1u64 << 53) as f64
-        };
+        let mut next = crate::geometry::test_stream::uniforms(2024);
         let (mut hits, mut grazing, mut rays_total) = (0, 0, 0);
         for scene in 0..24 {
             let scale = [1e-3, 1.0, 1e3][scene % 3];

@@ -148,13 +148,7 @@ mod tests {
     /// some hits off, and unused lanes that never hit.
     #[test]
     fn each_lane_is_the_prepared_test() {
-        let mut state = 5u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64) / (1u64 << 53) as f64
-        };
+        let mut next = crate::geometry::test_stream::uniforms(5);
         let (mut hits, mut misses) = (0, 0);
         for k in 0..20_000 {
             let used = 1 + k % LANES;

@@ -87,13 +87,7 @@ mod tests {
     /// parallelograms, away from the edges where rounding may decide either way.
     #[test]
     fn the_prepared_test_agrees_with_the_shape_s_own() {
-        let mut state = 99u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64) / (1u64 << 53) as f64
-        };
+        let mut next = crate::geometry::test_stream::uniforms(99);
         let (mut hits, mut misses) = (0, 0);
         for k in 0..20_000 {
             let p0 = Vec3::new(next(), next(), next()) * 4.0 - Vec3::splat(2.0);

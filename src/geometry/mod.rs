@@ -12,6 +12,8 @@ mod intersector;
 mod pose;
 mod primitive;
 mod ray;
+#[cfg(test)]
+mod test_stream;
 mod transform;
 
 pub use aabb::Aabb;

@@ -79,9 +79,10 @@ pub fn render(
         settings.max_bounces,
     );
     tprf.samples_per_pixel = settings.samples;
+    let batch_size = settings.sampler.batch_size(settings.samples);
     tprf.sampling = Some(crate::tprf::Sampling {
         sampler: settings.sampler.name(),
-        batch: settings.sampler.batch_size(settings.samples),
+        batch: batch_size,
     });
 
     // Items are made batch by batch from their index, so a huge sample count costs time, not an
@@ -113,7 +114,7 @@ pub fn render(
     let bins = axis.count;
     let finish = Finish {
         samples: settings.samples,
-        batch: settings.sampler.batch_size(settings.samples),
+        batch: batch_size,
     };
     let mut open = OpenPixel::new(layers, bins);
     let mut next_item = 0u64;
